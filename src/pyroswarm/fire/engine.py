@@ -1,0 +1,350 @@
+"""The fire-spread engine: Cell2Fire's cell-to-cell elliptical spread, vectorized and batched.
+
+Semantics (Pais et al. 2021, Cell2Fire; checked message by message against the binary's runs in
+tests/data/cell2fire-reference):
+- Every fire period (default 60 min) each burning cell adds ROS_k x period to its progress toward each
+  of its 8 neighbours k that is still unburned; ROS_k comes from the sender's own FBP head, flank and
+  back rates and the fire ellipse (`directional_ros`), at the period's weather row.
+- A burning cell sends only while its own head ROS > 0.1 m/min and head fire intensity > 0.1 kW/m at
+  the period's weather; the first period it fails, it burns out for good.
+- When the progress reaches the neighbour's centre (one cell size for edge neighbours, sqrt(2) cell
+  sizes for diagonal ones) the sender messages the neighbour, and again every period until the
+  neighbour ignites; a messaged unburned cell ignites if its own head ROS > 0.1 m/min at the period's
+  weather. A fire front thus moves at most one cell per period, and cells ignited in a period start
+  sending in the next. Ignition cells ignite without thresholds.
+- A burning cell with no unburned neighbour left burns out.
+- Period p (0-based) uses weather row max(0, ceil(p L / M) - 1) for fire period L and weather period
+  M (60 min): with L = M, row max(0, p - 1); an N-row weather file covers N periods, as in Cell2Fire.
+
+Cell states: `UNBURNED`, `BURNING` (with a head fire intensity, kW/m), `BURNED` (burned out),
+`QUENCHED` (put out by drones; does not reignite), `NONFUEL`.
+
+All arrays carry a batch axis first: one `FireState` holds B simulations of one landscape.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pyroswarm.errors import InputError
+from pyroswarm.fire.fbp import FBPSettings, landscape_rates
+from pyroswarm.fire.landscape import Landscape
+from pyroswarm.fire.weather import Weather
+
+UNBURNED, BURNING, BURNED, QUENCHED, NONFUEL = 0, 1, 2, 3, 4
+
+# Neighbour k: (row offset, col offset); rows grow southward. Azimuths clockwise from north.
+NEIGHBOURS = ((-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1))
+NEIGHBOUR_AZIMUTH_DEG = np.array([0.0, 45.0, 90.0, 135.0, 180.0, 225.0, 270.0, 315.0])
+NEIGHBOUR_DISTANCE = np.array([1.0, np.sqrt(2.0)] * 4)  # in cell sizes
+
+
+@dataclass(frozen=True)
+class EngineSettings:
+    """Engine options. Defaults are Cell2Fire's defaults.
+
+    period_minutes :: fire period length
+    ros_threshold_m_min :: a messaged cell ignites only if its head ROS >= this
+    hfi_threshold_kw_m :: ... and its head fire intensity >= this
+    ros_cv :: Cell2Fire's ROS-CV: each simulation draws Z ~ N(0, 1) once from its seed and multiplies
+              every rate by (1 + ros_cv |Z|) (0: deterministic)
+    """
+
+    period_minutes: float = 60.0
+    ros_threshold_m_min: float = 0.1
+    hfi_threshold_kw_m: float = 0.1
+    ros_cv: float = 0.0
+    fbp: FBPSettings = field(default_factory=FBPSettings)
+
+    def __post_init__(self):
+        if not self.period_minutes > 0:
+            raise InputError(f"engine: period_minutes must be positive, got {self.period_minutes}")
+        if self.ros_cv < 0:
+            raise InputError(f"engine: ros_cv must be >= 0, got {self.ros_cv}")
+
+
+def fit_fire_ellipse(hros: np.ndarray, fros: np.ndarray, bros: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Semi-axes (along the head axis, across it) of Cell2Fire's fire ellipse, m/min. Arrays [item].
+
+    Cell2Fire does not take the ellipse with semi-axes (HROS + BROS) / 2 and FROS as such: it fits an
+    ellipse by direct least squares (Halir & Flusser 1998, "Numerically stable direct least squares
+    fitting of ellipses", the stable form of Fitzgibbon et al. 1999) through six points on the head
+    axis frame with the back tip at the origin: (0, 0), (B, +-L^2/A0), (A0, +-L), (F + B, 0), where
+    F, L, B are head, flank, back ROS and A0 = (F + B) / 2. The fit is exact only when L^2 = F B, so
+    it is reproduced here (batched 3x3 eigenproblems), not replaced by the closed form. No library
+    offers this fit vectorized.
+    """
+    f = np.asarray(hros, dtype=np.float64)
+    l_ = np.asarray(fros, dtype=np.float64)
+    b = np.asarray(bros, dtype=np.float64)
+    n = f.shape[0]
+    semi_x = np.zeros(n)
+    semi_y = np.zeros(n)
+    ok = (f > 0) & (l_ > 0) & (b >= 0)
+    if not ok.any():
+        return semi_x, semi_y
+    f, l_, b = f[ok], l_[ok], b[ok]
+    a0 = (f + b) / 2.0
+    z = np.zeros_like(f)
+    x = np.stack([z, b, b, a0, a0, f + b], axis=1)
+    y = np.stack([z, l_ * l_ / a0, -l_ * l_ / a0, l_, -l_, z], axis=1)
+    d1 = np.stack([x * x, x * y, y * y], axis=2)  # [m, 6, 3]
+    d2 = np.stack([x, y, np.ones_like(x)], axis=2)
+    s1 = np.einsum("mpi,mpj->mij", d1, d1)
+    s2 = np.einsum("mpi,mpj->mij", d1, d2)
+    s3 = np.einsum("mpi,mpj->mij", d2, d2)
+    t = -np.linalg.solve(s3, np.swapaxes(s2, 1, 2))  # [m, 3, 3]
+    mm = s1 + s2 @ t
+    reduced = np.stack([mm[:, 2] / 2.0, -mm[:, 1], mm[:, 0] / 2.0], axis=1)  # C1^-1 M
+    _, vecs = np.linalg.eig(reduced)
+    vecs = np.real(vecs)
+    cond = 4.0 * vecs[:, 0, :] * vecs[:, 2, :] - vecs[:, 1, :] ** 2  # [m, 3]
+    pick = np.argmax(cond > 0, axis=1)
+    a1 = np.take_along_axis(vecs, pick[:, None, None].repeat(3, axis=1), axis=2)[:, :, 0]
+    a2 = np.einsum("mij,mj->mi", t, a1)
+    ca, cc, cd, ce, cf = a1[:, 0], a1[:, 2], a2[:, 0], a2[:, 1], a2[:, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        g = cd * cd / (4.0 * ca) + ce * ce / (4.0 * cc) - cf
+        semi_x[ok] = np.sqrt(g / ca)
+        semi_y[ok] = np.sqrt(g / cc)
+    return semi_x, semi_y
+
+
+def directional_ros(hros: np.ndarray, fros: np.ndarray, bros: np.ndarray, raz_deg: np.ndarray,
+                    azimuth_deg: np.ndarray) -> np.ndarray:
+    """ROS (m/min) from the ignition point toward each azimuth: Cell2Fire's elliptical spread.
+
+    With the fitted semi-axes a (head axis) and b (`fit_fire_ellipse`), e = sqrt(a^2 - b^2) / a and,
+    in polar form around a focus, r(theta) = a (1 - e^2) / (1 - e cos theta), theta from the head
+    direction `raz_deg` (azimuth the head spreads toward). As in Cell2Fire, an undefined rate (b > a)
+    becomes 1e-4 m/min.
+
+    Inputs are arrays [item]; azimuth_deg [k]; returns [item, k].
+    """
+    a, b = fit_fire_ellipse(hros, fros, bros)
+    a, b = a[:, None], b[:, None]
+    theta = np.radians(np.asarray(azimuth_deg)[None, :] - np.asarray(raz_deg)[:, None])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        e = np.sqrt(a * a - b * b) / a
+        r = a * (1.0 - e * e) / (1.0 - e * np.cos(theta))
+    r = np.where(np.isnan(r), 1e-4, r)
+    return np.where(a > 0, r, 0.0)
+
+
+@dataclass(eq=False)
+class FireState:
+    """B simulations of one landscape at a period boundary.
+
+    status :: uint8 [B, rows + 2, cols + 2], padded by one NONFUEL ring (use the accessors)
+    progress :: float32 [B, 8, rows + 2, cols + 2], metres travelled toward each neighbour
+    period :: fire periods done since ignition
+    """
+
+    status: np.ndarray
+    progress: np.ndarray
+    weather: list[Weather]
+    noise: np.ndarray | None
+    period: int = 0
+    hfi: np.ndarray | None = None
+
+    @property
+    def batch(self) -> int:
+        return self.status.shape[0]
+
+    def cells(self) -> np.ndarray:
+        """uint8 [B, rows, cols]: cell states (UNBURNED, BURNING, BURNED, QUENCHED, NONFUEL)."""
+        return self.status[:, 1:-1, 1:-1]
+
+    def burning(self) -> np.ndarray:
+        """bool [B, rows, cols]."""
+        return self.cells() == BURNING
+
+    def burned_or_burning(self) -> np.ndarray:
+        """bool [B, rows, cols]: Cell2Fire's ForestGrid value 1 (burning, burned out or quenched)."""
+        c = self.cells()
+        return (c == BURNING) | (c == BURNED) | (c == QUENCHED)
+
+    def intensity(self) -> np.ndarray:
+        """float [B, rows, cols]: head fire intensity (kW/m) of burning cells at the last period's
+        weather, 0 elsewhere."""
+        if self.hfi is None:
+            return np.zeros(self.cells().shape)
+        return np.where(self.burning(), self.hfi[:, 1:-1, 1:-1], 0.0)
+
+    def any_burning(self) -> np.ndarray:
+        """bool [B]."""
+        return self.burning().reshape(self.batch, -1).any(axis=1)
+
+
+class FireSimulator:
+    """Batched Cell2Fire-style spread on one landscape.
+
+    FBP runs once per (weather row, cell class) and is cached, so many simulations and periods
+    share it. `start` ignites, `step` advances one fire period, `quench` puts cells out between
+    periods, `run` does a whole simulation and returns the hourly grids.
+    """
+
+    def __init__(self, landscape: Landscape, settings: EngineSettings | None = None):
+        self.landscape = landscape
+        self.settings = settings or EngineSettings()
+        cls, _ = landscape.cell_classes()
+        self.n_classes = int(cls.max()) + 1
+        # padded class map: the ring gets an extra class index with zero rates
+        self._class_pad = np.full((landscape.rows + 2, landscape.cols + 2), self.n_classes, dtype=np.int32)
+        self._class_pad[1:-1, 1:-1] = cls.reshape(landscape.rows, landscape.cols)
+        self._row_index: dict[tuple[float, float, float, float], int] = {}
+        self._rosdir = np.zeros((0, self.n_classes + 1, 8), dtype=np.float32)
+        self._can_ignite = np.zeros((0, self.n_classes + 1), dtype=bool)
+        self._hfi = np.zeros((0, self.n_classes + 1), dtype=np.float32)
+        self._hros = np.zeros((0, self.n_classes + 1), dtype=np.float32)
+        self._dist_m = (NEIGHBOUR_DISTANCE * landscape.cell_size_m).astype(np.float32)
+
+    # -- FBP cache ---------------------------------------------------------------------------
+    def _rows_for(self, weathers: Sequence[Weather], period: int) -> np.ndarray:
+        """Index into the rate tables of each simulation's weather row in `period`; fills the cache."""
+        pm = self.settings.period_minutes
+        keys = [w.rows_tuple(w.row_for_period(period, pm)) for w in weathers]
+        missing = list(dict.fromkeys(k for k in keys if k not in self._row_index))
+        if missing:
+            self._add_rows(missing)
+        return np.array([self._row_index[k] for k in keys], dtype=np.int64)
+
+    def _add_rows(self, rows: list[tuple[float, float, float, float]]) -> None:
+        r = landscape_rates(self.landscape, np.array(rows), self.settings.fbp)
+        nr, nc = len(rows), self.n_classes
+        shape = (nr, nc)
+        rosdir = directional_ros(r.hros, r.fros, r.bros, r.raz_deg, NEIGHBOUR_AZIMUTH_DEG).reshape(nr, nc, 8)
+        pad = np.zeros((nr, 1, 8))
+        self._rosdir = np.concatenate([self._rosdir, np.concatenate([rosdir, pad], 1).astype(np.float32)])
+        can = r.hros > self.settings.ros_threshold_m_min
+        z = np.zeros((nr, 1))
+        self._can_ignite = np.concatenate([self._can_ignite,
+                                           np.concatenate([can.reshape(shape), z.astype(bool)], 1)])
+        self._hfi = np.concatenate([self._hfi, np.concatenate([r.hfi.reshape(shape), z], 1).astype(np.float32)])
+        self._hros = np.concatenate([self._hros,
+                                     np.concatenate([r.hros.reshape(shape), z], 1).astype(np.float32)])
+        for k in rows:
+            self._row_index[k] = len(self._row_index)
+
+    def rates(self, weather: Weather, period: int) -> dict[str, np.ndarray]:
+        """Per-cell FBP potentials [rows, cols] at the weather of `period`: head ROS (m/min),
+        head fire intensity (kW/m) and ROS toward each neighbour [8, rows, cols]."""
+        u = int(self._rows_for([weather], period)[0])
+        cls = self._class_pad[1:-1, 1:-1]
+        return {"hros": self._hros[u][cls], "hfi": self._hfi[u][cls],
+                "ros_dir": np.moveaxis(self._rosdir[u][cls], -1, 0)}
+
+    # -- simulation --------------------------------------------------------------------------
+    def start(self, ignitions: Sequence[int | Sequence[int]], weather: Weather | Sequence[Weather],
+              seeds: Sequence[int] | int | None = None) -> FireState:
+        """Ignite B simulations. ignitions[b]: a 1-based cell id or a list of them.
+
+        weather: one Weather for all, or one per simulation. seeds: one per simulation (or one base
+        seed, simulation b gets seed + b); they drive the ROS noise only.
+        """
+        lsc = self.landscape
+        b = len(ignitions)
+        if b == 0:
+            raise InputError("simulate: no ignitions given")
+        weathers = [weather] * b if isinstance(weather, Weather) else list(weather)
+        if len(weathers) != b:
+            raise InputError(f"simulate: {b} ignitions but {len(weathers)} weather series")
+        status = np.full((b, lsc.rows + 2, lsc.cols + 2), NONFUEL, dtype=np.uint8)
+        inner = status[:, 1:-1, 1:-1]
+        inner[:] = np.where(lsc.burnable.reshape(lsc.rows, lsc.cols), UNBURNED, NONFUEL)
+        u0 = self._rows_for(weathers, 0)
+        hfi = np.zeros(status.shape, dtype=np.float32)
+        for k, ign in enumerate(ignitions):
+            cells = [ign] if np.isscalar(ign) else list(ign)
+            for cid in cells:
+                idx = lsc.check_ignition(int(cid))
+                r, c = divmod(idx, lsc.cols)
+                inner[k, r, c] = BURNING
+                hfi[k, r + 1, c + 1] = self._hfi[u0[k], self._class_pad[r + 1, c + 1]]
+        noise = None
+        if self.settings.ros_cv > 0:
+            if seeds is None:
+                raise InputError("simulate: ros_cv > 0 needs seeds")
+            seed_list = [seeds + k for k in range(b)] if np.isscalar(seeds) else list(seeds)
+            z = np.abs([np.random.default_rng(int(s)).standard_normal() for s in seed_list])
+            noise = (1.0 + self.settings.ros_cv * z).astype(np.float32)
+        progress = np.zeros((b, 8, lsc.rows + 2, lsc.cols + 2), dtype=np.float32)
+        return FireState(status=status, progress=progress, weather=weathers, noise=noise, hfi=hfi)
+
+    def step(self, state: FireState) -> None:
+        """Advance every simulation of `state` by one fire period (in place)."""
+        st = state.status
+        u = self._rows_for(state.weather, state.period)
+        burning_any = (st == BURNING).any(axis=0)
+        rows_any = np.flatnonzero(burning_any.any(axis=1))
+        state.period += 1
+        if rows_any.size == 0:
+            return
+        cols_any = np.flatnonzero(burning_any.any(axis=0))
+        r0, r1 = int(rows_any[0]), int(rows_any[-1]) + 1
+        c0, c1 = int(cols_any[0]), int(cols_any[-1]) + 1
+        h, w = r1 - r0, c1 - c0
+        src = st[:, r0:r1, c0:c1]
+        burning = src == BURNING
+        cls_src = self._class_pad[r0:r1, c0:c1]
+        rd = self._rosdir[u[:, None, None], cls_src[None, :, :]]  # [B, h, w, 8]
+        step_m = np.float32(self.settings.period_minutes)
+        hros_src = self._hros[u[:, None, None], cls_src[None, :, :]]
+        hfi_src = self._hfi[u[:, None, None], cls_src[None, :, :]]
+        if state.noise is not None:
+            rd = rd * state.noise[:, None, None, None]
+            hros_src = hros_src * state.noise[:, None, None]
+        # a burning cell that fails the send thresholds burns out for good (Cell2Fire)
+        fails = burning & ~((hros_src > self.settings.ros_threshold_m_min)
+                            & (hfi_src > self.settings.hfi_threshold_kw_m))
+        src[fails] = BURNED
+        burning &= ~fails
+        incoming = np.zeros((st.shape[0], h + 2, w + 2), dtype=bool)
+        unburned_nb = np.zeros(burning.shape, dtype=np.int8)
+        for k, (dr, dc) in enumerate(NEIGHBOURS):
+            tgt_open = st[:, r0 + dr:r1 + dr, c0 + dc:c1 + dc] == UNBURNED
+            act = burning & tgt_open
+            pk = state.progress[:, k, r0:r1, c0:c1]
+            np.add(pk, rd[..., k] * step_m, out=pk, where=act)
+            incoming[:, 1 + dr:1 + dr + h, 1 + dc:1 + dc + w] |= act & (pk >= self._dist_m[k])
+        win = st[:, r0 - 1:r1 + 1, c0 - 1:c1 + 1]
+        cls_win = self._class_pad[r0 - 1:r1 + 1, c0 - 1:c1 + 1]
+        ignite = incoming & (win == UNBURNED) & self._can_ignite[u[:, None, None], cls_win[None]]
+        win[ignite] = BURNING
+        # burn-out: a cell that was burning and has no unburned neighbour left
+        for dr, dc in NEIGHBOURS:
+            unburned_nb += st[:, r0 + dr:r1 + dr, c0 + dc:c1 + dc] == UNBURNED
+        src[burning & (unburned_nb == 0)] = BURNED
+        if state.hfi is not None:
+            hw = state.hfi[:, r0 - 1:r1 + 1, c0 - 1:c1 + 1]
+            hw[:] = np.where(win == BURNING, self._hfi[u[:, None, None], cls_win[None]], 0.0)
+
+    def quench(self, state: FireState, cells: np.ndarray) -> int:
+        """Put out the burning cells where `cells` (bool [B, rows, cols]) is true. Returns how many."""
+        cells = np.asarray(cells, dtype=bool)
+        inner = state.status[:, 1:-1, 1:-1]
+        if cells.shape != inner.shape:
+            raise InputError(f"quench: mask must have shape {inner.shape}, got {cells.shape}")
+        hit = cells & (inner == BURNING)
+        inner[hit] = QUENCHED
+        return int(hit.sum())
+
+    def run(self, ignitions: Sequence[int | Sequence[int]], weather: Weather | Sequence[Weather], hours: int,
+            seeds: Sequence[int] | int | None = None) -> np.ndarray:
+        """Simulate `hours` fire periods; returns bool [B, hours + 1, rows, cols] (frame 0 = ignition),
+        True where burning or burned (Cell2Fire's ForestGrid convention)."""
+        if hours < 0:
+            raise InputError(f"simulate: hours must be >= 0, got {hours}")
+        state = self.start(ignitions, weather, seeds)
+        for w in state.weather:  # fail before simulating, not halfway
+            if hours > 0:
+                w.row_for_period(hours - 1, self.settings.period_minutes)
+        frames = np.empty((state.batch, hours + 1, self.landscape.rows, self.landscape.cols), dtype=bool)
+        frames[:, 0] = state.burned_or_burning()
+        for t in range(1, hours + 1):
+            self.step(state)
+            frames[:, t] = state.burned_or_burning()
+        return frames

@@ -1,0 +1,216 @@
+"""Raster and table I/O for Cell2Fire instance folders (the only module that parses or writes them).
+
+Reads ESRI ASCII grids (`Forest.asc`, `elevation.asc`, `slope.asc`, `saz.asc`), Cell2Fire's
+`fbp_lookup_table.csv`, `Data.csv`, weather files and `IgnitionPoints.csv`; writes Cell2Fire-style
+hourly grids (`Grids/GridsK/ForestGridHH.csv`). Every parse error is an `InputError` naming the file
+and line.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import shutil
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from pyroswarm.errors import InputError
+
+_HEADER_KEYS = ("ncols", "nrows", "xllcorner", "yllcorner", "cellsize", "nodata_value")
+
+
+@dataclass(frozen=True)
+class AsciiGrid:
+    """An ESRI ASCII raster. `data` axes: [row (north to south), col (west to east)]."""
+
+    data: np.ndarray
+    cellsize: float
+    xll: float
+    yll: float
+    nodata: float | None
+
+
+def read_ascii_grid(path: str | Path) -> AsciiGrid:
+    """Read an ESRI ASCII grid; rows run from the top (north) as in the file."""
+    path = Path(path)
+    try:
+        lines = path.read_text().splitlines()
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read ASCII grid ({exc.strerror})") from None
+    header: dict[str, float] = {}
+    i = 0
+    while i < len(lines) and len(header) < 6:
+        parts = lines[i].split()
+        if not parts:
+            i += 1
+            continue
+        key = parts[0].lower()
+        if key in ("xllcenter", "yllcenter"):
+            key = key.replace("center", "corner")
+        if key not in _HEADER_KEYS:
+            break
+        if len(parts) != 2:
+            raise InputError(f"{path}:{i + 1}: expected '{parts[0]} VALUE' in the header, got {lines[i]!r}")
+        try:
+            header[key] = float(parts[1])
+        except ValueError:
+            raise InputError(f"{path}:{i + 1}: header {parts[0]} must be a number, got {parts[1]!r}") from None
+        i += 1
+    for key in ("ncols", "nrows", "cellsize"):
+        if key not in header:
+            raise InputError(f"{path}: ASCII grid header lacks '{key}' (expected ncols, nrows, xllcorner, "
+                             f"yllcorner, cellsize, NODATA_value)")
+    ncols, nrows = header["ncols"], header["nrows"]
+    if ncols != int(ncols) or nrows != int(nrows) or ncols < 1 or nrows < 1:
+        raise InputError(f"{path}: ncols and nrows must be positive integers, got {ncols:g} and {nrows:g}")
+    if header["cellsize"] <= 0:
+        raise InputError(f"{path}: cellsize must be positive, got {header['cellsize']:g}")
+    ncols, nrows = int(ncols), int(nrows)
+    rows = []
+    for j in range(i, len(lines)):
+        parts = lines[j].split()
+        if not parts:
+            continue
+        if len(parts) != ncols:
+            raise InputError(f"{path}:{j + 1}: expected {ncols} values in grid row {len(rows) + 1}, "
+                             f"got {len(parts)}")
+        try:
+            rows.append([float(p) for p in parts])
+        except ValueError:
+            bad = next(p for p in parts if not _is_number(p))
+            raise InputError(f"{path}:{j + 1}: grid values must be numbers, got {bad!r}") from None
+    if len(rows) != nrows:
+        raise InputError(f"{path}: expected {nrows} grid rows (nrows), got {len(rows)}")
+    return AsciiGrid(np.asarray(rows, dtype=np.float64), header["cellsize"], header.get("xllcorner", 0.0),
+                     header.get("yllcorner", 0.0), header.get("nodata_value"))
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def read_csv_rows(path: str | Path) -> tuple[list[str], list[tuple[int, list[str]]]]:
+    """Read a CSV file: (header, [(line number, cells)]), skipping empty lines."""
+    path = Path(path)
+    try:
+        with path.open(newline="") as fh:
+            reader = csv.reader(fh)
+            try:
+                header = [h.strip() for h in next(reader)]
+            except StopIteration:
+                raise InputError(f"{path}: empty file, expected a CSV header") from None
+            rows = [(reader.line_num, [c.strip() for c in r]) for r in reader if any(c.strip() for c in r)]
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read ({exc.strerror})") from None
+    return header, rows
+
+
+def read_fbp_lookup(path: str | Path) -> dict[int, str]:
+    """Cell2Fire's `fbp_lookup_table.csv`: grid value -> FBP fuel type name (e.g. 'C-2', 'Non-fuel')."""
+    header, rows = read_csv_rows(path)
+    lower = [h.lower() for h in header]
+    if "grid_value" not in lower or "fuel_type" not in lower:
+        raise InputError(f"{path}: expected columns grid_value and fuel_type, got {', '.join(header)}")
+    gi, fi = lower.index("grid_value"), lower.index("fuel_type")
+    table: dict[int, str] = {}
+    for line, cells in rows:
+        try:
+            table[int(float(cells[gi]))] = cells[fi]
+        except (ValueError, IndexError):
+            raise InputError(f"{path}:{line}: expected an integer grid_value and a fuel_type") from None
+    return table
+
+
+def read_weather_table(path: str | Path) -> dict[str, np.ndarray]:
+    """A Cell2Fire weather file: columns WS (km/h), WD (deg, from), FFMC, BUI; one row per hour."""
+    header, rows = read_csv_rows(path)
+    upper = [h.upper() for h in header]
+    need = ("WS", "WD", "FFMC", "BUI")
+    missing = [c for c in need if c not in upper]
+    if missing:
+        raise InputError(f"{path}: weather file lacks column(s) {', '.join(missing)} "
+                         f"(expected {', '.join(need)}; found {', '.join(header)})")
+    if not rows:
+        raise InputError(f"{path}: weather file has a header but no rows")
+    out = {c: np.empty(len(rows)) for c in need}
+    for k, (line, cells) in enumerate(rows):
+        for c in need:
+            idx = upper.index(c)
+            text = cells[idx] if idx < len(cells) else ""
+            try:
+                out[c][k] = float(text)
+            except ValueError:
+                raise InputError(f"{path}:{line}: column {c} must be a number, got {text!r}") from None
+            if not np.isfinite(out[c][k]):
+                raise InputError(f"{path}:{line}: column {c} must be finite, got {text!r}")
+    return out
+
+
+def read_ignition_points(path: str | Path) -> list[int]:
+    """`IgnitionPoints.csv` / `Ignitions.csv`: columns Year,Ncell -> list of 1-based cell ids."""
+    header, rows = read_csv_rows(path)
+    lower = [h.lower() for h in header]
+    if "ncell" not in lower:
+        raise InputError(f"{path}: expected a column Ncell, got {', '.join(header)}")
+    ci = lower.index("ncell")
+    ids = []
+    for line, cells in rows:
+        try:
+            ids.append(int(float(cells[ci])))
+        except (ValueError, IndexError):
+            raise InputError(f"{path}:{line}: Ncell must be an integer cell id") from None
+    return ids
+
+
+def write_grids(sim_dir: Path, frames: np.ndarray) -> None:
+    """Write frames[t] (bool [H, W], burning or burned) as `sim_dir/ForestGrid{t:02d}.csv`."""
+    sim_dir.mkdir(parents=True, exist_ok=True)
+    lut = np.array(["0", "1"])
+    for t, frame in enumerate(frames):
+        text = "\n".join(",".join(row) for row in lut[frame.astype(np.int8)]) + "\n"
+        (sim_dir / f"ForestGrid{t:02d}.csv").write_text(text)
+
+
+def read_forest_grid(path: str | Path) -> np.ndarray:
+    """Read one Cell2Fire ForestGridHH.csv as bool [H, W]."""
+    path = Path(path)
+    try:
+        arr = np.loadtxt(path, delimiter=",", dtype=np.int64, ndmin=2)
+    except (OSError, ValueError) as exc:
+        raise InputError(f"{path}: expected a comma-separated 0/1 grid ({exc})") from None
+    if not np.isin(arr, (0, 1)).all():
+        raise InputError(f"{path}: expected only 0 and 1 values")
+    return arr.astype(bool)
+
+
+@contextmanager
+def staged_output(final: Path) -> Iterator[Path]:
+    """Yield a fresh temporary folder next to `final`; on success it replaces `final` whole.
+
+    On any error the temporary folder is removed and `final` is left as it was, so a failed run
+    never leaves a half-written result behind.
+    """
+    final = Path(final)
+    final.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.", dir=final.parent))
+    try:
+        yield tmp
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    old = None
+    if final.exists():
+        old = final.with_name(f".{final.name}.old-{os.getpid()}")
+        final.rename(old)
+    tmp.rename(final)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)

@@ -1,0 +1,348 @@
+"""Landscapes: per-cell FBP fuel and terrain, read from Cell2Fire instance folders or generated.
+
+Cells are numbered as in Cell2Fire: 1-based, row-major from the top-left (north-west) cell,
+`id = row * cols + col + 1`. Every per-cell array here is flat, axis [cell] (length rows * cols,
+row-major), so `arr.reshape(rows, cols)` is the map with north at the top.
+"""
+
+from __future__ import annotations
+
+import re
+import sys
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from pyroswarm.errors import InputError
+from pyroswarm.fire import io
+
+# cffdrs-fire's numeric FBP fuel codes (cffdrs.cffbps documentation of `fuel_type`).
+FUEL_CODES: dict[str, int] = {
+    "C1": 1, "C2": 2, "C3": 3, "C4": 4, "C5": 5, "C6": 6, "C7": 7, "D1": 8, "D2": 9,
+    "M1": 10, "M2": 11, "M3": 12, "M4": 13, "O1A": 14, "O1B": 15, "S1": 16, "S2": 17, "S3": 18,
+    "NF": 19, "WA": 20,
+}
+FUEL_NAMES: dict[int, str] = {
+    1: "C-1", 2: "C-2", 3: "C-3", 4: "C-4", 5: "C-5", 6: "C-6", 7: "C-7", 8: "D-1", 9: "D-2",
+    10: "M-1", 11: "M-2", 12: "M-3", 13: "M-4", 14: "O-1a", 15: "O-1b", 16: "S-1", 17: "S-2", 18: "S-3",
+    19: "NF", 20: "WA",
+}
+NONFUEL_CODES = (19, 20)
+GRASS_CODES = (14, 15)
+
+# Defaults of Cell2Fire's data generator, as seen in the bundled Data.csv files.
+DEFAULT_GFL_KG_M2 = 0.35
+DEFAULT_CURING_PCT = 60.0
+DEFAULT_PC_PCT = 50.0
+DEFAULT_PDF_PCT = 35.0
+DEFAULT_LAT, DEFAULT_LON = 51.621244, -115.608378
+
+BUNDLED = ("Sub20x20", "Sub40x40", "400cellsC1")
+
+
+def parse_fuel_name(name: str) -> tuple[int, float | None, float | None]:
+    """Fuel type name -> (cffdrs code, percent conifer or None, percent dead fir or None).
+
+    Accepts the names of Cell2Fire's lookup tables and Data.csv ('C-2', 'O1a', 'M-1 (25 PC)',
+    'M-3/M-4 (05 PDF)', 'Non-fuel', 'NF'). Mixed 'X/Y' types take the first (leafless) type.
+    """
+    text = name.strip()
+    if text.lower().replace("-", "").replace(" ", "") in ("nonfuel", "nf", "na", "water", "wa"):
+        return (20 if text.lower() in ("water", "wa") else 19), None, None
+    pc = pdf = None
+    m = re.search(r"\((\d+)\s*(PC|PDF)\)", text, flags=re.I)
+    if m:
+        if m.group(2).upper() == "PC":
+            pc = float(m.group(1))
+        else:
+            pdf = float(m.group(1))
+        text = text[: m.start()]
+    key = text.split("/")[0].replace("-", "").replace(" ", "").upper()
+    if key not in FUEL_CODES:
+        raise KeyError(name)
+    return FUEL_CODES[key], pc, pdf
+
+
+@dataclass(frozen=True, eq=False)
+class Landscape:
+    """A gridded FBP landscape. Per-cell arrays have axis [cell], length rows * cols (row-major).
+
+    fuel :: cffdrs fuel code (1..18 burnable, 19 non-fuel, 20 water)
+    pc_pct, pdf_pct :: percent conifer / dead fir (mixedwood types)
+    gfl_kg_m2 :: grass fuel load; curing_pct :: grass curing (O-1a/O-1b)
+    slope_pct :: ground slope, percent; aspect_deg :: slope azimuth as Cell2Fire's `saz`
+    elev_m :: elevation; value :: burn cost weight of each cell (default 1)
+    """
+
+    name: str
+    rows: int
+    cols: int
+    cell_size_m: float
+    fuel: np.ndarray
+    pc_pct: np.ndarray
+    pdf_pct: np.ndarray
+    gfl_kg_m2: np.ndarray
+    curing_pct: np.ndarray
+    slope_pct: np.ndarray
+    aspect_deg: np.ndarray
+    elev_m: np.ndarray
+    value: np.ndarray
+    lat: float = DEFAULT_LAT
+    lon: float = DEFAULT_LON
+    folder: Path | None = None
+    _classes: dict = field(default_factory=dict, repr=False)
+
+    def __post_init__(self):
+        n = self.rows * self.cols
+        for name in ("fuel", "pc_pct", "pdf_pct", "gfl_kg_m2", "curing_pct", "slope_pct", "aspect_deg",
+                     "elev_m", "value"):
+            arr = getattr(self, name)
+            if arr.shape != (n,):
+                raise InputError(f"landscape {self.name}: {name} must have {n} cells, got shape {arr.shape}")
+        if self.cell_size_m <= 0:
+            raise InputError(f"landscape {self.name}: cell_size_m must be positive, got {self.cell_size_m}")
+
+    @property
+    def n_cells(self) -> int:
+        return self.rows * self.cols
+
+    @property
+    def burnable(self) -> np.ndarray:
+        """bool [cell]: the cell has fuel."""
+        return ~np.isin(self.fuel, NONFUEL_CODES)
+
+    def cell_id(self, row: int, col: int) -> int:
+        """1-based Cell2Fire id of (row, col)."""
+        return row * self.cols + col + 1
+
+    def rc(self, cell_id: int) -> tuple[int, int]:
+        """(row, col) of a 1-based Cell2Fire id."""
+        return divmod(cell_id - 1, self.cols)
+
+    def check_ignition(self, cell_id: int, where: str = "ignition") -> int:
+        """Validate a 1-based ignition id; returns the 0-based flat index."""
+        if not 1 <= cell_id <= self.n_cells:
+            raise InputError(f"{where}: cell {cell_id} is out of range for {self.name} "
+                             f"(expected 1..{self.n_cells})")
+        if not self.burnable[cell_id - 1]:
+            r, c = self.rc(cell_id)
+            raise InputError(f"{where}: cell {cell_id} (row {r}, col {c}) of {self.name} is non-fuel "
+                             f"({FUEL_NAMES[int(self.fuel[cell_id - 1])]}); pick a burnable cell")
+        return cell_id - 1
+
+    def cell_classes(self) -> tuple[np.ndarray, np.ndarray]:
+        """Cells with identical FBP inputs share a class, so FBP runs once per class.
+
+        Returns (class_of_cell [cell], representative cell of each class [class]).
+        """
+        if "classes" not in self._classes:
+            key = np.stack([self.fuel.astype(np.float64), self.pc_pct, self.pdf_pct, self.gfl_kg_m2,
+                            self.curing_pct, self.slope_pct, self.aspect_deg], axis=1)
+            _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+            self._classes["classes"] = (inverse.reshape(-1).astype(np.int32), first.astype(np.int64))
+        return self._classes["classes"]
+
+    def resolve(self, relpath: str | Path) -> Path:
+        """A path given relative to the instance folder (as Cell2Fire's `Weathers/Weather5.csv`)."""
+        p = Path(relpath)
+        if not p.is_absolute() and self.folder is not None and (self.folder / p).exists():
+            return self.folder / p
+        return p
+
+
+def bundled_instance_dir(name: str) -> Path:
+    """Folder of a bundled Cell2Fire instance (package data)."""
+    root = resources.files("pyroswarm.fire") / "instances"
+    return Path(str(root / name))
+
+
+def load_instance(name_or_dir: str | Path) -> Landscape:
+    """Read a Cell2Fire instance folder as it is, or a bundled instance by name.
+
+    Fuel comes from `Forest.asc` through `fbp_lookup_table.csv`. Terrain and grass inputs come from
+    `Data.csv` when it exists, because that is the file the Cell2Fire binary reads (in the bundled
+    Sub40x40 it holds slope for the first 400 cells only, and the reference runs reflect that);
+    otherwise from `elevation.asc`, `slope.asc`, `saz.asc` when present, else flat ground.
+    """
+    text = str(name_or_dir)
+    folder = Path(text)
+    if not folder.is_dir():
+        if text in BUNDLED:
+            folder = bundled_instance_dir(text)
+        else:
+            raise InputError(f"instance {text!r}: not a folder and not a bundled instance "
+                             f"(bundled: {', '.join(BUNDLED)})")
+    forest_path = folder / "Forest.asc"
+    lookup_path = folder / "fbp_lookup_table.csv"
+    for p in (forest_path, lookup_path):
+        if not p.exists():
+            raise InputError(f"{p}: missing; a Cell2Fire instance folder needs Forest.asc and "
+                             f"fbp_lookup_table.csv")
+    forest = io.read_ascii_grid(forest_path)
+    lookup = io.read_fbp_lookup(lookup_path)
+    rows, cols = forest.data.shape
+    n = rows * cols
+    codes_grid = forest.data.reshape(-1)
+    fuel = np.full(n, 19, dtype=np.int16)
+    pc = np.full(n, DEFAULT_PC_PCT)
+    pdf = np.full(n, DEFAULT_PDF_PCT)
+    for value in np.unique(codes_grid):
+        mask = codes_grid == value
+        if forest.nodata is not None and value == forest.nodata:
+            continue
+        iv = int(value)
+        if iv not in lookup:
+            first = int(np.flatnonzero(mask)[0])
+            r, c = divmod(first, cols)
+            raise InputError(f"{forest_path}: fuel code {iv} (first at row {r}, col {c}) is not in "
+                             f"{lookup_path.name}")
+        try:
+            code, cpc, cpdf = parse_fuel_name(lookup[iv])
+        except KeyError:
+            raise InputError(f"{lookup_path}: fuel type {lookup[iv]!r} of grid value {iv} is not an FBP "
+                             f"fuel type (expected C-1..C-7, D-1, D-2, M-1..M-4, O-1a, O-1b, S-1..S-3, "
+                             f"Non-fuel)") from None
+        fuel[mask] = code
+        if cpc is not None:
+            pc[mask] = cpc
+        if cpdf is not None:
+            pdf[mask] = cpdf
+    gfl = np.full(n, DEFAULT_GFL_KG_M2)
+    cur = np.full(n, DEFAULT_CURING_PCT)
+    slope = np.zeros(n)
+    aspect = np.zeros(n)
+    elev = np.zeros(n)
+    lat, lon = DEFAULT_LAT, DEFAULT_LON
+    data_path = folder / "Data.csv"
+    if data_path.exists():
+        cols_read = _read_data_csv(data_path, n)
+        for arr, key in ((gfl, "gfl"), (cur, "cur"), (slope, "ps"), (aspect, "saz"), (elev, "elev")):
+            vals = cols_read.get(key)
+            if vals is not None:
+                ok = np.isfinite(vals)
+                if key in ("ps", "saz", "elev"):
+                    arr[:] = np.where(ok, vals, 0.0)  # Cell2Fire reads an empty field as 0
+                else:
+                    arr[ok] = vals[ok]
+        for key in ("lat", "lon"):
+            vals = cols_read.get(key)
+            if vals is not None and np.isfinite(vals).any():
+                if key == "lat":
+                    lat = float(vals[np.isfinite(vals)][0])
+                else:
+                    lon = float(vals[np.isfinite(vals)][0])
+    else:
+        for arr, fname in ((elev, "elevation.asc"), (slope, "slope.asc"), (aspect, "saz.asc")):
+            p = folder / fname
+            if p.exists():
+                g = io.read_ascii_grid(p)
+                if g.data.shape != (rows, cols):
+                    print(f"warning: {p}: grid is {g.data.shape[0]}x{g.data.shape[1]}, Forest.asc is "
+                          f"{rows}x{cols}; ignoring it (flat ground)", file=sys.stderr)
+                    continue
+                vals = g.data.reshape(-1)
+                if g.nodata is not None:
+                    vals = np.where(vals == g.nodata, 0.0, vals)
+                arr[:] = vals
+    return Landscape(name=folder.name if text not in BUNDLED else text, rows=rows, cols=cols,
+                     cell_size_m=float(forest.cellsize), fuel=fuel, pc_pct=pc, pdf_pct=pdf,
+                     gfl_kg_m2=gfl, curing_pct=cur, slope_pct=slope, aspect_deg=aspect, elev_m=elev,
+                     value=np.ones(n), lat=lat, lon=lon, folder=folder)
+
+
+def _read_data_csv(path: Path, n: int) -> dict[str, np.ndarray]:
+    header, rows = io.read_csv_rows(path)
+    if len(rows) != n:
+        raise InputError(f"{path}: expected one row per cell of Forest.asc ({n}), got {len(rows)}")
+    lower = [h.lower() for h in header]
+    out = {}
+    for key in ("gfl", "cur", "ps", "saz", "elev", "lat", "lon"):
+        if key not in lower:
+            continue
+        j = lower.index(key)
+        vals = np.full(n, np.nan)
+        for k, (line, cells) in enumerate(rows):
+            text = cells[j] if j < len(cells) else ""
+            if text:
+                try:
+                    vals[k] = float(text)
+                except ValueError:
+                    raise InputError(f"{path}:{line}: column {key} must be a number, got {text!r}") from None
+        out[key] = vals
+    return out
+
+
+def homogeneous(rows: int, cols: int, fuel: str = "C-2", cell_size_m: float = 100.0,
+                name: str | None = None) -> Landscape:
+    """A flat landscape of one fuel type."""
+    code, pc, pdf = parse_fuel_name(fuel)
+    n = rows * cols
+    return Landscape(name=name or f"homogeneous-{fuel}-{rows}x{cols}", rows=rows, cols=cols,
+                     cell_size_m=cell_size_m, fuel=np.full(n, code, dtype=np.int16),
+                     pc_pct=np.full(n, pc if pc is not None else DEFAULT_PC_PCT),
+                     pdf_pct=np.full(n, pdf if pdf is not None else DEFAULT_PDF_PCT),
+                     gfl_kg_m2=np.full(n, DEFAULT_GFL_KG_M2), curing_pct=np.full(n, DEFAULT_CURING_PCT),
+                     slope_pct=np.zeros(n), aspect_deg=np.zeros(n), elev_m=np.zeros(n), value=np.ones(n))
+
+
+def _smooth_field(rng: np.random.Generator, rows: int, cols: int, scale_cells: float) -> np.ndarray:
+    """A zero-mean, unit-variance Gaussian random field with correlation length ~ scale_cells."""
+    noise = rng.standard_normal((rows, cols))
+    fy = np.fft.fftfreq(rows)[:, None]
+    fx = np.fft.fftfreq(cols)[None, :]
+    kernel = np.exp(-2.0 * (np.pi * scale_cells) ** 2 * (fx**2 + fy**2))
+    f = np.real(np.fft.ifft2(np.fft.fft2(noise) * kernel))
+    return (f - f.mean()) / (f.std() + 1e-12)
+
+
+def generate_patchy(rows: int, cols: int, rng: np.random.Generator, *,
+                    fuel_types: tuple[str, ...] = ("C-2", "C-3", "O-1a"), nonfuel_fraction: float = 0.1,
+                    patch_cells: float = 3.0, relief_m: float = 0.0, cell_size_m: float = 100.0,
+                    name: str | None = None) -> Landscape:
+    """A seeded synthetic landscape: patchy fuel types, a non-fuel fraction, optional terrain.
+
+    Each fuel type gets a smooth random field (correlation length `patch_cells` cells); a cell takes
+    the type whose field is largest, which makes patches. Non-fuel cells are the `nonfuel_fraction`
+    quantile of another field (so they clump like rock and water). With `relief_m` > 0 a smooth
+    elevation surface of that standard deviation gives slope (percent) and aspect (degrees, the
+    downslope azimuth, as GIS aspect rasters give Cell2Fire's `saz`).
+    """
+    if rows < 1 or cols < 1:
+        raise InputError(f"generator: rows and cols must be >= 1, got {rows}x{cols}")
+    if not 0.0 <= nonfuel_fraction < 1.0:
+        raise InputError(f"generator: nonfuel_fraction must be in [0, 1), got {nonfuel_fraction}")
+    if not fuel_types:
+        raise InputError("generator: fuel_types must name at least one FBP fuel type")
+    parsed = []
+    for ft in fuel_types:
+        try:
+            parsed.append(parse_fuel_name(ft))
+        except KeyError:
+            raise InputError(f"generator: unknown fuel type {ft!r} (expected FBP names like C-2, O-1a, "
+                             f"M-1 (50 PC))") from None
+    n = rows * cols
+    fields = np.stack([_smooth_field(rng, rows, cols, patch_cells) for _ in parsed])
+    pick = np.argmax(fields, axis=0).reshape(-1)
+    fuel = np.array([p[0] for p in parsed], dtype=np.int16)[pick]
+    pc = np.array([p[1] if p[1] is not None else DEFAULT_PC_PCT for p in parsed])[pick]
+    pdf = np.array([p[2] if p[2] is not None else DEFAULT_PDF_PCT for p in parsed])[pick]
+    if nonfuel_fraction > 0:
+        nf_field = _smooth_field(rng, rows, cols, patch_cells).reshape(-1)
+        fuel = np.where(nf_field < np.quantile(nf_field, nonfuel_fraction), 19, fuel).astype(np.int16)
+    elev = np.zeros(n)
+    slope = np.zeros(n)
+    aspect = np.zeros(n)
+    if relief_m > 0:
+        z = _smooth_field(rng, rows, cols, max(patch_cells * 3, 4.0)) * relief_m + 1000.0
+        dz_drow, dz_dcol = np.gradient(z, cell_size_m)
+        slope = (100.0 * np.hypot(dz_drow, dz_dcol)).reshape(-1)
+        # downslope direction: rows grow southward, cols eastward
+        east, north = -dz_dcol, dz_drow
+        aspect = (np.degrees(np.arctan2(east, north)) % 360.0).reshape(-1)
+        elev = z.reshape(-1)
+    return Landscape(name=name or f"patchy-{rows}x{cols}", rows=rows, cols=cols, cell_size_m=cell_size_m,
+                     fuel=fuel, pc_pct=pc, pdf_pct=pdf, gfl_kg_m2=np.full(n, DEFAULT_GFL_KG_M2),
+                     curing_pct=np.full(n, DEFAULT_CURING_PCT), slope_pct=np.round(slope),
+                     aspect_deg=np.round(aspect), elev_m=elev, value=np.ones(n))
