@@ -24,7 +24,7 @@ All arrays carry a batch axis first: one `FireState` holds B simulations of one 
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -139,7 +139,7 @@ class FireState:
     """B simulations of one landscape at a period boundary.
 
     status :: uint8 [B, rows + 2, cols + 2], padded by one NONFUEL ring (use the accessors)
-    progress :: float32 [B, 8, rows + 2, cols + 2], metres travelled toward each neighbour
+    progress :: float32 [B, rows + 2, cols + 2, 8], metres travelled toward each neighbour
     period :: fire periods done since ignition
     """
 
@@ -164,8 +164,7 @@ class FireState:
 
     def burned_or_burning(self) -> np.ndarray:
         """bool [B, rows, cols]: Cell2Fire's ForestGrid value 1 (burning, burned out or quenched)."""
-        c = self.cells()
-        return (c == BURNING) | (c == BURNED) | (c == QUENCHED)
+        return burned_mask(self.cells())
 
     def intensity(self) -> np.ndarray:
         """float [B, rows, cols]: head fire intensity (kW/m) of burning cells at the last period's
@@ -201,6 +200,8 @@ class FireSimulator:
         self._hfi = np.zeros((0, self.n_classes + 1), dtype=np.float32)
         self._hros = np.zeros((0, self.n_classes + 1), dtype=np.float32)
         self._dist_m = (NEIGHBOUR_DISTANCE * landscape.cell_size_m).astype(np.float32)
+        width = landscape.cols + 2
+        self._offsets = np.array([dr * width + dc for dr, dc in NEIGHBOURS], dtype=np.int64)
 
     # -- FBP cache ---------------------------------------------------------------------------
     def _rows_for(self, weathers: Sequence[Weather], period: int) -> np.ndarray:
@@ -271,56 +272,51 @@ class FireSimulator:
             seed_list = [seeds + k for k in range(b)] if np.isscalar(seeds) else list(seeds)
             z = np.abs([np.random.default_rng(int(s)).standard_normal() for s in seed_list])
             noise = (1.0 + self.settings.ros_cv * z).astype(np.float32)
-        progress = np.zeros((b, 8, lsc.rows + 2, lsc.cols + 2), dtype=np.float32)
+        progress = np.zeros((b, lsc.rows + 2, lsc.cols + 2, 8), dtype=np.float32)
         return FireState(status=status, progress=progress, weather=weathers, noise=noise, hfi=hfi)
 
     def step(self, state: FireState) -> None:
-        """Advance every simulation of `state` by one fire period (in place)."""
-        st = state.status
+        """Advance every simulation of `state` by one fire period (in place).
+
+        Sparse over the burning cells of the whole batch: the work grows with the fire front, not
+        with the grid, so a small fire on a 1000x1000 landscape costs about what it costs on 40x40.
+        """
         u = self._rows_for(state.weather, state.period)
-        burning_any = (st == BURNING).any(axis=0)
-        rows_any = np.flatnonzero(burning_any.any(axis=1))
         state.period += 1
-        if rows_any.size == 0:
+        st = state.status.reshape(state.batch, -1)  # views of the padded arrays
+        prog = state.progress.reshape(state.batch, -1, 8)
+        sb, sc = np.nonzero(st == BURNING)
+        if sb.size == 0:
             return
-        cols_any = np.flatnonzero(burning_any.any(axis=0))
-        r0, r1 = int(rows_any[0]), int(rows_any[-1]) + 1
-        c0, c1 = int(cols_any[0]), int(cols_any[-1]) + 1
-        h, w = r1 - r0, c1 - c0
-        src = st[:, r0:r1, c0:c1]
-        burning = src == BURNING
-        cls_src = self._class_pad[r0:r1, c0:c1]
-        rd = self._rosdir[u[:, None, None], cls_src[None, :, :]]  # [B, h, w, 8]
-        step_m = np.float32(self.settings.period_minutes)
-        hros_src = self._hros[u[:, None, None], cls_src[None, :, :]]
-        hfi_src = self._hfi[u[:, None, None], cls_src[None, :, :]]
+        cls_flat = self._class_pad.reshape(-1)
+        ub, cb = u[sb], cls_flat[sc]
+        hros = self._hros[ub, cb]
+        rd = self._rosdir[ub, cb]  # [n, 8]
         if state.noise is not None:
-            rd = rd * state.noise[:, None, None, None]
-            hros_src = hros_src * state.noise[:, None, None]
+            hros = hros * state.noise[sb]
+            rd = rd * state.noise[sb, None]
         # a burning cell that fails the send thresholds burns out for good (Cell2Fire)
-        fails = burning & ~((hros_src > self.settings.ros_threshold_m_min)
-                            & (hfi_src > self.settings.hfi_threshold_kw_m))
-        src[fails] = BURNED
-        burning &= ~fails
-        incoming = np.zeros((st.shape[0], h + 2, w + 2), dtype=bool)
-        unburned_nb = np.zeros(burning.shape, dtype=np.int8)
-        for k, (dr, dc) in enumerate(NEIGHBOURS):
-            tgt_open = st[:, r0 + dr:r1 + dr, c0 + dc:c1 + dc] == UNBURNED
-            act = burning & tgt_open
-            pk = state.progress[:, k, r0:r1, c0:c1]
-            np.add(pk, rd[..., k] * step_m, out=pk, where=act)
-            incoming[:, 1 + dr:1 + dr + h, 1 + dc:1 + dc + w] |= act & (pk >= self._dist_m[k])
-        win = st[:, r0 - 1:r1 + 1, c0 - 1:c1 + 1]
-        cls_win = self._class_pad[r0 - 1:r1 + 1, c0 - 1:c1 + 1]
-        ignite = incoming & (win == UNBURNED) & self._can_ignite[u[:, None, None], cls_win[None]]
-        win[ignite] = BURNING
-        # burn-out: a cell that was burning and has no unburned neighbour left
-        for dr, dc in NEIGHBOURS:
-            unburned_nb += st[:, r0 + dr:r1 + dr, c0 + dc:c1 + dc] == UNBURNED
-        src[burning & (unburned_nb == 0)] = BURNED
+        sends = (hros > self.settings.ros_threshold_m_min) & (self._hfi[ub, cb] > self.settings.hfi_threshold_kw_m)
+        st[sb[~sends], sc[~sends]] = BURNED
+        sb, sc, rd = sb[sends], sc[sends], rd[sends]
+        tgt = sc[:, None] + self._offsets[None, :]  # [n, 8] flat padded index of each neighbour
+        open_ = st[sb[:, None], tgt] == UNBURNED
+        p = prog[sb, sc] + np.where(open_, rd * np.float32(self.settings.period_minutes), np.float32(0))
+        prog[sb, sc] = p
+        hit = open_ & (p >= self._dist_m[None, :])
+        hb = np.broadcast_to(sb[:, None], hit.shape)[hit]
+        ht = tgt[hit]
+        ok = self._can_ignite[u[hb], cls_flat[ht]]
+        st[hb[ok], ht[ok]] = BURNING
+        # burn-out: no unburned neighbour left
+        done = ~(st[sb[:, None], tgt] == UNBURNED).any(axis=1)
+        st[sb[done], sc[done]] = BURNED
         if state.hfi is not None:
-            hw = state.hfi[:, r0 - 1:r1 + 1, c0 - 1:c1 + 1]
-            hw[:] = np.where(win == BURNING, self._hfi[u[:, None, None], cls_win[None]], 0.0)
+            hf = state.hfi.reshape(state.batch, -1)
+            keep = ~done
+            hf[sb[keep], sc[keep]] = self._hfi[u[sb[keep]], cls_flat[sc[keep]]]
+            nb, nc = hb[ok], ht[ok]
+            hf[nb, nc] = self._hfi[u[nb], cls_flat[nc]]
 
     def quench(self, state: FireState, cells: np.ndarray) -> int:
         """Put out the burning cells where `cells` (bool [B, rows, cols]) is true. Returns how many."""
@@ -332,19 +328,33 @@ class FireSimulator:
         inner[hit] = QUENCHED
         return int(hit.sum())
 
-    def run(self, ignitions: Sequence[int | Sequence[int]], weather: Weather | Sequence[Weather], hours: int,
-            seeds: Sequence[int] | int | None = None) -> np.ndarray:
-        """Simulate `hours` fire periods; returns bool [B, hours + 1, rows, cols] (frame 0 = ignition),
-        True where burning or burned (Cell2Fire's ForestGrid convention)."""
+    def run_states(self, ignitions: Sequence[int | Sequence[int]], weather: Weather | Sequence[Weather],
+                   hours: int, seeds: Sequence[int] | int | None = None,
+                   on_period: Callable[[int], None] | None = None) -> np.ndarray:
+        """Simulate `hours` fire periods; returns the cell states uint8 [B, hours + 1, rows, cols]
+        (frame 0 = ignition). `on_period(t)` is called after each period (for progress bars)."""
         if hours < 0:
             raise InputError(f"simulate: hours must be >= 0, got {hours}")
         state = self.start(ignitions, weather, seeds)
         for w in state.weather:  # fail before simulating, not halfway
             if hours > 0:
                 w.row_for_period(hours - 1, self.settings.period_minutes)
-        frames = np.empty((state.batch, hours + 1, self.landscape.rows, self.landscape.cols), dtype=bool)
-        frames[:, 0] = state.burned_or_burning()
+        frames = np.empty((state.batch, hours + 1, self.landscape.rows, self.landscape.cols), dtype=np.uint8)
+        frames[:, 0] = state.cells()
         for t in range(1, hours + 1):
             self.step(state)
-            frames[:, t] = state.burned_or_burning()
+            frames[:, t] = state.cells()
+            if on_period is not None:
+                on_period(t)
         return frames
+
+    def run(self, ignitions: Sequence[int | Sequence[int]], weather: Weather | Sequence[Weather], hours: int,
+            seeds: Sequence[int] | int | None = None) -> np.ndarray:
+        """Like `run_states`, but bool [B, hours + 1, rows, cols]: True where burning or burned
+        (Cell2Fire's ForestGrid convention)."""
+        return burned_mask(self.run_states(ignitions, weather, hours, seeds))
+
+
+def burned_mask(states: np.ndarray) -> np.ndarray:
+    """Cell2Fire's ForestGrid value: True for burning, burned out or quenched cells."""
+    return (states == BURNING) | (states == BURNED) | (states == QUENCHED)

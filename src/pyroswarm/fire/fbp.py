@@ -56,6 +56,20 @@ class SpreadRates:
     hfi: np.ndarray
 
 
+def _fbp_class():
+    """cffdrs-fire's Rust FBP class.
+
+    Imported lazily and from the Rust backend module itself: `cffdrs.cffbps.FBP` (the auto
+    dispatcher) imports the Python backend and with it scipy.stats, 1.0 s against 0.19 s here
+    (measured with python -X importtime). Falls back to the dispatcher if that module moves.
+    """
+    try:
+        from cffdrs.cffbps.rust.core import FBP
+    except ImportError:  # pragma: no cover - depends on the installed cffdrs-fire layout
+        from cffdrs.cffbps import FBP
+    return FBP
+
+
 def cell2fire_ffmc(ffmc: np.ndarray | float) -> np.ndarray:
     """FFMC that gives cffdrs the fine-fuel moisture Cell2Fire computes from `ffmc`."""
     ffmc = np.asarray(ffmc, dtype=np.float64)
@@ -80,7 +94,7 @@ def fbp_rates(fuel: np.ndarray, pc_pct: np.ndarray, pdf_pct: np.ndarray, gfl_kg_
 
     Non-fuel items get zero rates. Weather arrays give each item its own weather.
     """
-    from cffdrs.cffbps import FBP  # imported here: loading the Rust backend is the slow part of import
+    FBP = _fbp_class()
 
     fuel = np.asarray(fuel, dtype=np.int64)
     n = fuel.shape[0]

@@ -138,9 +138,17 @@ class Landscape:
         Returns (class_of_cell [cell], representative cell of each class [class]).
         """
         if "classes" not in self._classes:
-            key = np.stack([self.fuel.astype(np.float64), self.pc_pct, self.pdf_pct, self.gfl_kg_m2,
-                            self.curing_pct, self.slope_pct, self.aspect_deg], axis=1)
-            _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+            # mixed-radix code of the per-column value ranks; constant columns are skipped, so a
+            # homogeneous 1000x1000 landscape costs two passes, not a 2-D unique over 7 columns
+            code = np.zeros(self.n_cells, dtype=np.int64)
+            for col in (self.fuel, self.pc_pct, self.pdf_pct, self.gfl_kg_m2, self.curing_pct,
+                        self.slope_pct, self.aspect_deg):
+                if (col == col[0]).all():
+                    continue
+                vals, inv = np.unique(col, return_inverse=True)
+                code = code * len(vals) + inv.reshape(-1)
+                code = np.unique(code, return_inverse=True)[1].reshape(-1)  # keep the code small
+            _, first, inverse = np.unique(code, return_index=True, return_inverse=True)
             self._classes["classes"] = (inverse.reshape(-1).astype(np.int32), first.astype(np.int64))
         return self._classes["classes"]
 

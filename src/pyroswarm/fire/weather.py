@@ -58,7 +58,8 @@ class Weather:
         if period * period_minutes >= self.n_rows * WEATHER_PERIOD_MINUTES and not self.hold_last:
             raise InputError(f"weather {self.source}: has {self.n_rows} hourly rows, which cover "
                              f"{self.n_rows * WEATHER_PERIOD_MINUTES / 60:g} h of fire; fire period {period + 1} "
-                             f"is past that (simulate fewer hours, or hold the last row with --hold-weather)")
+                             f"(ending at {(period + 1) * period_minutes / 60:g} h) is past that (simulate "
+                             f"fewer hours, or hold the last row with --hold-weather)")
         row = max(0, math.ceil(period * period_minutes / WEATHER_PERIOD_MINUTES - 1e-9) - 1)
         return min(row, self.n_rows - 1)
 
@@ -66,10 +67,13 @@ class Weather:
         return (float(self.ws_kmh[row]), float(self.wd_deg[row]), float(self.ffmc[row]), float(self.bui[row]))
 
 
-def read_weather(path: str | Path, hold_last: bool = False) -> Weather:
-    """Read a Cell2Fire weather CSV (columns WS, WD, FFMC, BUI; others ignored)."""
+def read_weather(path: str | Path, hold_last: bool = False, label: str | None = None) -> Weather:
+    """Read a Cell2Fire weather CSV (columns WS, WD, FFMC, BUI; others ignored).
+
+    `label` names the file in messages (default: the path)."""
     t = io.read_weather_table(path)
-    return Weather(t["WS"], t["WD"] % 360.0, t["FFMC"], t["BUI"], source=str(path), hold_last=hold_last)
+    return Weather(t["WS"], t["WD"] % 360.0, t["FFMC"], t["BUI"], source=label or str(path),
+                   hold_last=hold_last)
 
 
 def constant_weather(ws_kmh: float, wd_deg: float, ffmc: float = 90.0, bui: float = 60.0) -> Weather:

@@ -1,0 +1,137 @@
+"""Batches of simulations on one landscape: run lists, chunked batched runs, Cell2Fire-style output."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from pyroswarm.errors import InputError
+from pyroswarm.fire import io
+from pyroswarm.fire.engine import EngineSettings, FireSimulator
+from pyroswarm.fire.landscape import Landscape
+from pyroswarm.fire.weather import Weather, read_weather
+
+CHUNK = 512  # simulations per batch: bounds memory (progress is 32 bytes per cell and simulation)
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One simulation: 1-based ignition cell, weather file (None: the instance's Weather.csv), seed."""
+
+    ignition: int
+    weather: str | None
+    seed: int
+
+
+def default_ignition(landscape: Landscape, rng: np.random.Generator) -> int:
+    """The instance's `Ignitions.csv` (what the Cell2Fire binary reads) or `IgnitionPoints.csv` first
+    cell; without either, a burnable cell drawn with `rng`."""
+    if landscape.folder is not None:
+        for name in ("Ignitions.csv", "IgnitionPoints.csv"):
+            p = landscape.folder / name
+            if p.exists():
+                ids = io.read_ignition_points(p)
+                if ids:
+                    landscape.check_ignition(ids[0], where=str(p))
+                    return ids[0]
+    burnable = np.flatnonzero(landscape.burnable)
+    if burnable.size == 0:
+        raise InputError(f"landscape {landscape.name}: has no burnable cell")
+    return int(rng.choice(burnable)) + 1
+
+
+def read_runs_csv(path: str | Path, landscape: Landscape, base_seed: int) -> list[RunSpec]:
+    """A run list: columns `ignition` (1-based cell id), `weather` (file relative to the instance
+    folder, e.g. Weathers/Weather204.csv; empty = the instance's Weather.csv) and optional `seed`
+    (default: base_seed + row index from 0). Every row is validated before anything runs."""
+    path = Path(path)
+    header, rows = io.read_csv_rows(path)
+    lower = [h.lower() for h in header]
+    for col in ("ignition", "weather"):
+        if col not in lower:
+            raise InputError(f"{path}: expected columns ignition,weather[,seed], got {','.join(header)}")
+    gi, wi = lower.index("ignition"), lower.index("weather")
+    si = lower.index("seed") if "seed" in lower else None
+    if not rows:
+        raise InputError(f"{path}: no runs listed")
+    specs = []
+    for k, (line, cells) in enumerate(rows):
+        def cell(j):
+            return cells[j] if j < len(cells) else ""
+        try:
+            ign = int(cell(gi))
+        except ValueError:
+            raise InputError(f"{path}:{line}: ignition must be an integer cell id, got {cell(gi)!r}") from None
+        landscape.check_ignition(ign, where=f"{path}:{line}")
+        seed = base_seed + k
+        if si is not None and cell(si):
+            try:
+                seed = int(cell(si))
+            except ValueError:
+                raise InputError(f"{path}:{line}: seed must be an integer, got {cell(si)!r}") from None
+        specs.append(RunSpec(ign, cell(wi) or None, seed))
+    return specs
+
+
+def load_weathers(landscape: Landscape, specs: Sequence[RunSpec], override: str | None,
+                  hold_last: bool) -> list[Weather]:
+    """Read each run's weather once per distinct file."""
+    cache: dict[str, Weather] = {}
+    out = []
+    for s in specs:
+        name = override or s.weather or "Weather.csv"
+        if name not in cache:
+            p = landscape.resolve(name)
+            if not p.exists():
+                where = f" (looked in {landscape.folder.name}/ and the working folder)" if landscape.folder else ""
+                raise InputError(f"weather file {name}: not found{where}")
+            label = f"{landscape.name}/{name}" if landscape.folder and p == landscape.folder / name else name
+            cache[name] = read_weather(p, hold_last=hold_last, label=label)
+        out.append(cache[name])
+    return out
+
+
+def simulate_runs(landscape: Landscape, specs: Sequence[RunSpec], weathers: Sequence[Weather], hours: int,
+                  settings: EngineSettings, on_period: Callable[[int], None] | None = None) -> np.ndarray:
+    """Run every spec, batched in chunks; states uint8 [run, hours + 1, rows, cols]."""
+    sim = FireSimulator(landscape, settings)
+    for w in weathers:  # check every run's weather covers the hours before any work
+        if hours > 0:
+            w.row_for_period(hours - 1, settings.period_minutes)
+    parts = []
+    for lo in range(0, len(specs), CHUNK):
+        chunk = specs[lo:lo + CHUNK]
+        parts.append(sim.run_states([s.ignition for s in chunk], list(weathers[lo:lo + CHUNK]), hours,
+                                    seeds=[s.seed for s in chunk], on_period=on_period))
+    return np.concatenate(parts)
+
+
+def write_run_outputs(out_dir: Path, states: np.ndarray, config: dict, gif: bool,
+                      on_run: Callable[[int], None] | None = None) -> None:
+    """Write `Grids/GridsK/ForestGridHH.csv` (K from 1), `simulate.json` and, with `gif`,
+    `Animations/AnimationK.gif` into `out_dir`, each staged so a failure leaves old outputs whole."""
+    from pyroswarm.fire.engine import burned_mask
+
+    burned = burned_mask(states)
+    with io.staged_output(out_dir / "Grids") as grids:
+        for k in range(burned.shape[0]):
+            io.write_grids(grids / f"Grids{k + 1}", burned[k])
+            if on_run is not None:
+                on_run(k)
+    if gif:
+        from pyroswarm.report.animation import write_gif
+
+        with io.staged_output(out_dir / "Animations") as anim:
+            for k in range(states.shape[0]):
+                write_gif(anim / f"Animation{k + 1}.gif", states[k])
+    tmp = out_dir / ".simulate.json.tmp"
+    tmp.write_text(json.dumps(config, indent=2) + "\n")
+    tmp.replace(out_dir / "simulate.json")
+
+
+def specs_config(specs: Sequence[RunSpec]) -> list[dict]:
+    return [asdict(s) for s in specs]

@@ -1,0 +1,1 @@
+"""Report: tables, plots, animations and HTML pages made from runs."""
