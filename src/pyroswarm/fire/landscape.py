@@ -305,6 +305,15 @@ def _smooth_field(rng: np.random.Generator, rows: int, cols: int, scale_cells: f
     return (f - f.mean()) / (f.std() + 1e-12)
 
 
+def slope_aspect(elev_m: np.ndarray, cell_size_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Slope (percent) and aspect (degrees clockwise from north, the downslope direction) of an
+    elevation grid [row (north to south), col (west to east)], by central differences."""
+    dz_drow, dz_dcol = np.gradient(np.asarray(elev_m, dtype=np.float64), cell_size_m)
+    slope = 100.0 * np.hypot(dz_drow, dz_dcol)
+    east, north = -dz_dcol, dz_drow  # downhill vector: rows grow southward
+    return slope, np.degrees(np.arctan2(east, north)) % 360.0
+
+
 def generate_patchy(rows: int, cols: int, rng: np.random.Generator, *,
                     fuel_types: tuple[str, ...] = ("C-2", "C-3", "O-1a"), nonfuel_fraction: float = 0.1,
                     patch_cells: float = 3.0, relief_m: float = 0.0, cell_size_m: float = 100.0,
@@ -344,12 +353,8 @@ def generate_patchy(rows: int, cols: int, rng: np.random.Generator, *,
     aspect = np.zeros(n)
     if relief_m > 0:
         z = _smooth_field(rng, rows, cols, max(patch_cells * 3, 4.0)) * relief_m + 1000.0
-        dz_drow, dz_dcol = np.gradient(z, cell_size_m)
-        slope = (100.0 * np.hypot(dz_drow, dz_dcol)).reshape(-1)
-        # downslope direction: rows grow southward, cols eastward
-        east, north = -dz_dcol, dz_drow
-        aspect = (np.degrees(np.arctan2(east, north)) % 360.0).reshape(-1)
-        elev = z.reshape(-1)
+        slope, aspect = slope_aspect(z, cell_size_m)
+        slope, aspect, elev = slope.reshape(-1), aspect.reshape(-1), z.reshape(-1)
     return Landscape(name=name or f"patchy-{rows}x{cols}", rows=rows, cols=cols, cell_size_m=cell_size_m,
                      fuel=fuel, pc_pct=pc, pdf_pct=pdf, gfl_kg_m2=np.full(n, DEFAULT_GFL_KG_M2),
                      curing_pct=np.full(n, DEFAULT_CURING_PCT), slope_pct=np.round(slope),

@@ -60,8 +60,11 @@ def read_runs_csv(path: str | Path, landscape: Landscape, base_seed: int) -> lis
         raise InputError(f"{path}: no runs listed")
     specs = []
     for k, (line, cells) in enumerate(rows):
-        def cell(j):
-            return cells[j] if j < len(cells) else ""
+        cells = cells + [""] * (len(header) - len(cells))
+
+        def cell(j, cells=cells):
+            return cells[j]
+
         try:
             ign = int(cell(gi))
         except ValueError:

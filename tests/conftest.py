@@ -1,0 +1,38 @@
+"""Shared fixtures: reference runs of the real Cell2Fire binary, bundled instances."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pyroswarm.fire.landscape import bundled_instance_dir
+
+DATA = Path(__file__).parent / "data"
+REFERENCE = DATA / "cell2fire-reference"
+
+
+@pytest.fixture(scope="session")
+def reference():
+    """name -> dict of the npz arrays of 20 Cell2Fire runs (grids [20, 9, H, W], ignition_cell, ...)."""
+    out = {}
+    for name in ("Sub20x20", "Sub40x40"):
+        with np.load(REFERENCE / f"public_c2f_{name}_cv0_first20.npz") as d:
+            out[name] = {k: d[k] for k in d.files}
+    return out
+
+
+@pytest.fixture
+def instance_copy(tmp_path):
+    """Copy a bundled instance into tmp_path (to corrupt it); returns a function name -> folder."""
+
+    def make(name: str = "Sub20x20", drop: tuple[str, ...] = ()) -> Path:
+        dst = tmp_path / name
+        shutil.copytree(bundled_instance_dir(name), dst)
+        for f in drop:
+            (dst / f).unlink()
+        return dst
+
+    return make

@@ -1,0 +1,91 @@
+"""Readers and writers of Cell2Fire files: good files parse, bad ones give errors naming file and line."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pyroswarm.errors import InputError
+from pyroswarm.fire import io
+
+GRID = "ncols 3\nnrows 2\nxllcorner 0\nyllcorner 0\ncellsize 100\nNODATA_value -9999\n1 2 3\n4 5 6\n"
+
+
+def test_ascii_grid_reads_rows_from_the_top(tmp_path):
+    p = tmp_path / "g.asc"
+    p.write_text(GRID.replace("ncols 3", "ncols\t3"))
+    g = io.read_ascii_grid(p)
+    assert g.data.tolist() == [[1, 2, 3], [4, 5, 6]]
+    assert g.cellsize == 100 and g.nodata == -9999
+
+
+@pytest.mark.parametrize(
+    ("text", "fragment"),
+    [
+        (GRID.replace("cellsize 100\n", ""), "lacks 'cellsize'"),
+        (GRID.replace("ncols 3", "ncols three"), "g.asc:1: header ncols must be a number"),
+        (GRID.replace("4 5 6", "4 5"), "g.asc:8: expected 3 values in grid row 2, got 2"),
+        (GRID.replace("4 5 6", "4 x 6"), "g.asc:8: grid values must be numbers, got 'x'"),
+        (GRID.replace("4 5 6\n", ""), "expected 2 grid rows (nrows), got 1"),
+        (GRID.replace("cellsize 100", "cellsize -5"), "cellsize must be positive"),
+    ],
+)
+def test_ascii_grid_errors_name_file_and_line(tmp_path, text, fragment):
+    p = tmp_path / "g.asc"
+    p.write_text(text)
+    with pytest.raises(InputError) as exc:
+        io.read_ascii_grid(p)
+    assert fragment in str(exc.value)
+    assert "\n" not in str(exc.value)
+
+
+def test_weather_table_and_its_errors(tmp_path):
+    p = tmp_path / "w.csv"
+    p.write_text("Scenario,datetime,WS,WD,FFMC,BUI\nJCB,x,10,270,90,60\nJCB,y,12.5,280,91,61\n")
+    t = io.read_weather_table(p)
+    assert t["WS"].tolist() == [10, 12.5] and t["WD"].tolist() == [270, 280]
+    p.write_text("Scenario,datetime,WS,FFMC,BUI\nJCB,x,10,90,60\n")
+    with pytest.raises(InputError, match=r"w.csv: weather file lacks column\(s\) WD"):
+        io.read_weather_table(p)
+    p.write_text("Scenario,datetime,WS,WD,FFMC,BUI\nJCB,x,10,270,90,60\nJCB,y,fast,280,91,61\n")
+    with pytest.raises(InputError, match=r"w.csv:3: column WS must be a number, got 'fast'"):
+        io.read_weather_table(p)
+    p.write_text("Scenario,datetime,WS,WD,FFMC,BUI\n")
+    with pytest.raises(InputError, match="no rows"):
+        io.read_weather_table(p)
+
+
+def test_lookup_and_ignitions(tmp_path):
+    p = tmp_path / "fbp.csv"
+    p.write_text("grid_value,export_value,descriptive_name,fuel_type\n1,1,Spruce,C-1\n101,101,NF,Non-fuel\n")
+    assert io.read_fbp_lookup(p) == {1: "C-1", 101: "Non-fuel"}
+    q = tmp_path / "ign.csv"
+    q.write_text("Year,Ncell\n1,970\n2,320\n")
+    assert io.read_ignition_points(q) == [970, 320]
+    q.write_text("Year,Ncell\n1,abc\n")
+    with pytest.raises(InputError, match="ign.csv:2: Ncell must be an integer"):
+        io.read_ignition_points(q)
+
+
+def test_forest_grid_round_trip(tmp_path):
+    frames = np.random.default_rng(0).random((3, 4, 5)) < 0.5
+    io.write_grids(tmp_path / "G", frames)
+    text = (tmp_path / "G" / "ForestGrid01.csv").read_text()
+    assert text.splitlines()[0] == ",".join(str(int(v)) for v in frames[1, 0])
+    for t in range(3):
+        assert (io.read_forest_grid(tmp_path / "G" / f"ForestGrid{t:02d}.csv") == frames[t]).all()
+
+
+def test_staged_output_keeps_old_result_on_failure(tmp_path):
+    final = tmp_path / "Grids"
+    final.mkdir()
+    (final / "old.txt").write_text("old")
+    with pytest.raises(RuntimeError), io.staged_output(final) as tmp:
+        (tmp / "half.txt").write_text("half")
+        raise RuntimeError("boom")
+    assert [p.name for p in tmp_path.iterdir()] == ["Grids"]
+    assert (final / "old.txt").read_text() == "old" and not (final / "half.txt").exists()
+    with io.staged_output(final) as tmp:
+        (tmp / "new.txt").write_text("new")
+    assert sorted(p.name for p in final.iterdir()) == ["new.txt"]
+    assert [p.name for p in tmp_path.iterdir()] == ["Grids"]

@@ -1,0 +1,181 @@
+"""The spread engine: Cell2Fire's reference runs, message rates, and physical properties."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pyroswarm.errors import InputError
+from pyroswarm.fire import (
+    BURNED,
+    BURNING,
+    NONFUEL,
+    QUENCHED,
+    UNBURNED,
+    EngineSettings,
+    FireSimulator,
+    constant_weather,
+    homogeneous,
+    load_instance,
+    read_weather,
+)
+from pyroswarm.fire.compare import hourly_iou
+from pyroswarm.fire.engine import NEIGHBOURS, directional_ros, fit_fire_ellipse
+from pyroswarm.fire.landscape import generate_patchy
+
+REFERENCE = Path(__file__).parent / "data" / "cell2fire-reference"
+IOU_FLOOR = 0.99  # measured: 1.0 for every hour of all 40 runs (benchmarks/bench_fire_fidelity.py)
+
+
+def _reference_run(ref, name):
+    lsc = load_instance(name)
+    weathers = [read_weather(lsc.resolve(str(w))) for w in ref["weather_file"]]
+    frames = FireSimulator(lsc).run([int(c) for c in ref["ignition_cell"]], weathers, 8)
+    return lsc, weathers, frames
+
+
+@pytest.mark.parametrize("name", ["Sub20x20", "Sub40x40"])
+def test_reference_runs_floor(reference, name):
+    _, _, frames = _reference_run(reference[name], name)
+    iou = hourly_iou(frames, reference[name]["grids"].astype(bool))
+    assert iou["burned"][:, -1].mean() >= IOU_FLOOR
+    assert iou["new"].mean() >= IOU_FLOOR
+
+
+@pytest.mark.parametrize("name", ["Sub20x20", "Sub40x40"])
+def test_message_rates_match_cell2fire(reference, name):
+    """Each of Cell2Fire's messages carries the sender's ROS toward the receiver: ours is the same."""
+    lsc = load_instance(name)
+    ref = reference[name]
+    sim = FireSimulator(lsc)
+    cache = {}
+    n = 0
+    with (REFERENCE / f"messages_{name}_first20.csv").open() as fh:
+        for row in csv.DictReader(fh):
+            i, p = int(row["sim"]), int(row["period"])
+            key = (i, p)
+            if key not in cache:
+                cache[key] = sim.rates(read_weather(lsc.resolve(str(ref["weather_file"][i]))), p)["ros_dir"]
+            (r0, c0), (r1, c1) = lsc.rc(int(row["from_cell"])), lsc.rc(int(row["to_cell"]))
+            k = NEIGHBOURS.index((r1 - r0, c1 - c0))
+            assert cache[key][k, r0, c0] == pytest.approx(float(row["ros_m_per_min"]), rel=1e-4, abs=2e-5)
+            n += 1
+    assert n > 1800
+
+
+def test_ellipse_fit_is_exact_when_flank_squared_is_head_times_back():
+    h, b = np.array([10.0, 3.0]), np.array([1.0, 0.75])
+    f = np.sqrt(h * b)
+    a_fit, b_fit = fit_fire_ellipse(h, f, b)
+    assert np.allclose(a_fit, (h + b) / 2) and np.allclose(b_fit, f)
+    r = directional_ros(h, f, b, np.array([30.0, 200.0]), np.array([0.0, 30.0, 200.0, 210.0, 20.0]))
+    assert r[0, 1] == pytest.approx(10.0) and r[0, 3] == pytest.approx(1.0)  # head and back rates
+    assert r[1, 2] == pytest.approx(3.0) and r[1, 4] == pytest.approx(0.75)
+
+
+def test_burned_never_unburns_and_nonfuel_never_burns():
+    lsc = generate_patchy(50, 50, np.random.default_rng(5), nonfuel_fraction=0.15, relief_m=80)
+    sim = FireSimulator(lsc)
+    rng = np.random.default_rng(1)
+    ign = [int(c) + 1 for c in rng.choice(np.flatnonzero(lsc.burnable), size=16, replace=False)]
+    weathers = [constant_weather(ws, wd) for ws, wd in zip(rng.uniform(0, 40, 16), rng.uniform(0, 360, 16),
+                                                           strict=True)]
+    states = sim.run_states(ign, weathers, 24)
+    burned = (states == BURNING) | (states == BURNED)
+    assert (burned[:, 1:] >= burned[:, :-1]).all()
+    out = (states == BURNED)
+    assert (out[:, 1:] >= out[:, :-1]).all()  # burned out stays burned out
+    nf = ~lsc.burnable.reshape(50, 50)
+    assert (states[:, :, nf] == NONFUEL).all() and not (states[:, :, ~nf] == NONFUEL).any()
+    assert burned[:, -1].sum() > 16 * 20  # the fires did spread
+
+
+def test_front_moves_at_most_one_cell_per_period():
+    lsc = homogeneous(41, 41, "O-1a")
+    frames = FireSimulator(lsc).run([lsc.cell_id(20, 20)], constant_weather(50, 270, 95, 100), 12)
+    rr, cc = np.mgrid[0:41, 0:41]
+    cheb = np.maximum(abs(rr - 20), abs(cc - 20))
+    for t in range(13):
+        assert not (frames[0, t] & (cheb > t)).any()
+    assert frames[0, 12, 20, 32]  # with a strong wind the head does run a cell an hour
+
+
+def test_downwind_spreads_farther_than_upwind():
+    lsc = homogeneous(61, 61, "C-2")
+    for wd, head in ((270.0, (0, 1)), (0.0, (1, 0)), (135.0, (-1, -1))):
+        frames = FireSimulator(lsc).run([lsc.cell_id(30, 30)], constant_weather(25, wd), 20)
+        rr, cc = np.nonzero(frames[0, -1])
+        along = (rr - 30) * head[0] + (cc - 30) * head[1]
+        assert along.max() > 2 * max(1, -along.min()), wd
+
+
+def test_zero_wind_flat_is_symmetric():
+    lsc = homogeneous(31, 31, "C-3")
+    g = FireSimulator(lsc).run([lsc.cell_id(15, 15)], constant_weather(0, 0), 10)[0, -1]
+    assert np.array_equal(g, g[::-1]) and np.array_equal(g, g[:, ::-1]) and np.array_equal(g, g.T)
+
+
+def test_batch_equals_single_runs():
+    lsc = load_instance("Sub20x20")
+    ws = [read_weather(lsc.resolve(f"Weathers/Weather{k}.csv")) for k in (3, 50, 99)]
+    ign = [int(c) + 1 for c in np.flatnonzero(lsc.burnable)[[10, 100, 200]]]
+    sim = FireSimulator(lsc)
+    batch = sim.run(ign, ws, 8)
+    for k in range(3):
+        assert np.array_equal(batch[k], FireSimulator(lsc).run([ign[k]], ws[k], 8)[0])
+
+
+def test_seeded_ros_noise():
+    lsc = homogeneous(40, 40, "C-2")
+    sim = FireSimulator(lsc, EngineSettings(ros_cv=0.8))
+    w = constant_weather(12, 250)
+    a = sim.run([820] * 6, w, 8, seeds=[1, 2, 3, 4, 5, 6])
+    b = sim.run([820] * 6, w, 8, seeds=[1, 2, 3, 4, 5, 6])
+    assert np.array_equal(a, b)
+    sizes = a[:, -1].reshape(6, -1).sum(1)
+    assert len(set(sizes.tolist())) > 1
+    base = FireSimulator(lsc).run([820], w, 8)[0, -1].sum()
+    assert (sizes >= base).all()  # Cell2Fire's factor 1 + cv |Z| never slows a fire
+
+
+def test_quenched_cells_stop_spreading():
+    lsc = homogeneous(21, 21, "C-2")
+    sim = FireSimulator(lsc)
+    state = sim.start([lsc.cell_id(10, 10)] * 2, constant_weather(20, 270))
+    for _ in range(3):
+        sim.step(state)
+    burning = state.burning()
+    assert burning[0].sum() > 1
+    mask = np.zeros_like(burning)
+    mask[0] = burning[0]
+    assert sim.quench(state, mask) == burning[0].sum()
+    assert not state.burning()[0].any() and (state.cells()[0][burning[0]] == QUENCHED).all()
+    before = state.burned_or_burning()[0].copy()
+    for _ in range(5):
+        sim.step(state)
+    assert np.array_equal(state.burned_or_burning()[0], before)  # nothing more burns in sim 0
+    assert state.burned_or_burning()[1].sum() > before.sum()  # sim 1 went on
+    assert (state.intensity()[1][state.burning()[1]] > 0).all()
+    assert (state.intensity()[0] == 0).all()
+
+
+def test_ignition_cell_burns_out_when_it_cannot_spread():
+    lsc = homogeneous(5, 5, "C-2")
+    w = constant_weather(0, 0, ffmc=30, bui=5)  # wet: ROS below 0.1 m/min
+    states = FireSimulator(lsc).run_states([13], w, 3)
+    assert states[0, 0, 2, 2] == BURNING and states[0, 1, 2, 2] == BURNED
+    assert (states[0, -1] == UNBURNED).sum() == 24
+
+
+def test_weather_rows_run_out():
+    lsc = load_instance("Sub40x40")
+    w = read_weather(lsc.resolve("Weather.csv"))
+    assert w.n_rows == 7
+    FireSimulator(lsc).run([1065], w, 7)
+    with pytest.raises(InputError, match="has 7 hourly rows, which cover 7 h of fire"):
+        FireSimulator(lsc).run([1065], w, 8)
+    held = read_weather(lsc.resolve("Weather.csv"), hold_last=True)
+    assert FireSimulator(lsc).run([1065], held, 10).shape == (1, 11, 40, 40)
