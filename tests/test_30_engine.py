@@ -179,3 +179,35 @@ def test_weather_rows_run_out():
         FireSimulator(lsc).run([1065], w, 8)
     held = read_weather(lsc.resolve("Weather.csv"), hold_last=True)
     assert FireSimulator(lsc).run([1065], held, 10).shape == (1, 11, 40, 40)
+
+
+def _general_direct_fit(h, fl, b):
+    """Halir-Flusser direct least-squares fit with all six conic parameters (3x3 eigenproblem)."""
+    a0 = (h + b) / 2
+    x = np.array([0, b, b, a0, a0, h + b])
+    y = np.array([0, fl * fl / a0, -fl * fl / a0, fl, -fl, 0])
+    d1 = np.c_[x * x, x * y, y * y]
+    d2 = np.c_[x, y, np.ones(6)]
+    s1, s2, s3 = d1.T @ d1, d1.T @ d2, d2.T @ d2
+    t = -np.linalg.solve(s3, s2.T)
+    m = s1 + s2 @ t
+    vals, vecs = np.linalg.eig(np.array([m[2] / 2, -m[1], m[0] / 2]))
+    vecs = np.real(vecs)
+    a1 = vecs[:, (4 * vecs[0] * vecs[2] - vecs[1] ** 2) > 0][:, 0]
+    ca, cb, cc = a1
+    cd, ce, cf = t @ a1
+    assert abs(cb) < 1e-9 * abs(ca) and abs(ce) < 1e-9 * max(abs(cd), 1)  # symmetric: no xy, no y term
+    x0 = -cd / (2 * ca)
+    g = ca * x0 * x0 - cf
+    return np.sqrt(g / ca), np.sqrt(g / cc)
+
+
+def test_closed_form_ellipse_fit_equals_general_fit():
+    rng = np.random.default_rng(7)
+    h = rng.uniform(0.2, 60, 300)
+    b = h * rng.uniform(0.005, 1.0, 300)
+    fl = (h + b) / (2 * rng.uniform(1.0, 9.7, 300))
+    a_cf, b_cf = fit_fire_ellipse(h, fl, b)
+    for k in range(300):
+        a_g, b_g = _general_direct_fit(h[k], fl[k], b[k])
+        assert a_cf[k] == pytest.approx(a_g, rel=1e-9) and b_cf[k] == pytest.approx(b_g, rel=1e-9)

@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pyroswarm.errors import InputError
-from pyroswarm.fire.fbp import FBPSettings, landscape_rates
+from pyroswarm.fire.fbp import FBPSettings, fbp_rates
 from pyroswarm.fire.landscape import Landscape
 from pyroswarm.fire.weather import Weather
 
@@ -71,43 +71,65 @@ def fit_fire_ellipse(hros: np.ndarray, fros: np.ndarray, bros: np.ndarray) -> tu
 
     Cell2Fire does not take the ellipse with semi-axes (HROS + BROS) / 2 and FROS as such: it fits an
     ellipse by direct least squares (Halir & Flusser 1998, "Numerically stable direct least squares
-    fitting of ellipses", the stable form of Fitzgibbon et al. 1999) through six points on the head
+    fitting of ellipses", the stable form of Fitzgibbon et al. 1999) through six points in the head
     axis frame with the back tip at the origin: (0, 0), (B, +-L^2/A0), (A0, +-L), (F + B, 0), where
     F, L, B are head, flank, back ROS and A0 = (F + B) / 2. The fit is exact only when L^2 = F B, so
-    it is reproduced here (batched 3x3 eigenproblems), not replaced by the closed form. No library
-    offers this fit vectorized.
+    it is reproduced here rather than replaced by the closed form.
+
+    The points are symmetric about the head axis, so the fitted conic has no xy and no y term:
+    A x^2 + C y^2 + D x + E = 0 under Fitzgibbon's constraint 4 A C = 1. Halir and Flusser's
+    reduction then leaves a 2x2 eigenproblem, solved here in closed form for all items at once
+    (no library fits many ellipses vectorized); tests check it against the general 6-parameter fit.
     """
     f = np.asarray(hros, dtype=np.float64)
-    l_ = np.asarray(fros, dtype=np.float64)
+    fl = np.asarray(fros, dtype=np.float64)
     b = np.asarray(bros, dtype=np.float64)
-    n = f.shape[0]
-    semi_x = np.zeros(n)
-    semi_y = np.zeros(n)
-    ok = (f > 0) & (l_ > 0) & (b >= 0)
+    semi_x = np.zeros(f.shape)
+    semi_y = np.zeros(f.shape)
+    ok = (f > 0) & (fl > 0) & (b >= 0)
     if not ok.any():
         return semi_x, semi_y
-    f, l_, b = f[ok], l_[ok], b[ok]
+    f, fl, b = f[ok], fl[ok], b[ok]
     a0 = (f + b) / 2.0
-    z = np.zeros_like(f)
-    x = np.stack([z, b, b, a0, a0, f + b], axis=1)
-    y = np.stack([z, l_ * l_ / a0, -l_ * l_ / a0, l_, -l_, z], axis=1)
-    d1 = np.stack([x * x, x * y, y * y], axis=2)  # [m, 6, 3]
-    d2 = np.stack([x, y, np.ones_like(x)], axis=2)
-    s1 = np.einsum("mpi,mpj->mij", d1, d1)
-    s2 = np.einsum("mpi,mpj->mij", d1, d2)
-    s3 = np.einsum("mpi,mpj->mij", d2, d2)
-    t = -np.linalg.solve(s3, np.swapaxes(s2, 1, 2))  # [m, 3, 3]
-    mm = s1 + s2 @ t
-    reduced = np.stack([mm[:, 2] / 2.0, -mm[:, 1], mm[:, 0] / 2.0], axis=1)  # C1^-1 M
-    _, vecs = np.linalg.eig(reduced)
-    vecs = np.real(vecs)
-    cond = 4.0 * vecs[:, 0, :] * vecs[:, 2, :] - vecs[:, 1, :] ** 2  # [m, 3]
-    pick = np.argmax(cond > 0, axis=1)
-    a1 = np.take_along_axis(vecs, pick[:, None, None].repeat(3, axis=1), axis=2)[:, :, 0]
-    a2 = np.einsum("mij,mj->mi", t, a1)
-    ca, cc, cd, ce, cf = a1[:, 0], a1[:, 2], a2[:, 0], a2[:, 1], a2[:, 2]
+    # the six points; the y-sign does not matter in any sum below (only y^2 enters)
+    xs = (np.zeros_like(f), b, b, a0, a0, f + b)
+    y2s = (np.zeros_like(f), (fl * fl / a0) ** 2, (fl * fl / a0) ** 2, fl * fl, fl * fl, np.zeros_like(f))
+    sx4 = sum(x**4 for x in xs)
+    sx2y2 = sum(x * x * y2 for x, y2 in zip(xs, y2s, strict=True))
+    sy4 = sum(y2 * y2 for y2 in y2s)
+    sx3 = sum(x**3 for x in xs)
+    sx2 = sum(x * x for x in xs)
+    sy2x = sum(y2 * x for x, y2 in zip(xs, y2s, strict=True))
+    sy2 = sum(y2s)
+    sx = sum(xs)
+    # scatter blocks: S1 = [x^2 y^2]'[x^2 y^2], S2 = [x^2 y^2]'[x 1], S3 = [x 1]'[x 1] (6 points)
+    det3 = sx2 * 6.0 - sx * sx
+    i00, i01, i11 = 6.0 / det3, -sx / det3, sx2 / det3  # S3^-1
+    # T = -S3^-1 S2^T, rows (D, E) by columns (A, C)
+    t00 = -(i00 * sx3 + i01 * sx2)
+    t01 = -(i00 * sy2x + i01 * sy2)
+    t10 = -(i01 * sx3 + i11 * sx2)
+    t11 = -(i01 * sy2x + i11 * sy2)
+    m00 = sx4 + sx3 * t00 + sx2 * t10
+    m01 = sx2y2 + sx3 * t01 + sx2 * t11
+    m10 = sx2y2 + sy2x * t00 + sy2 * t10
+    m11 = sy4 + sy2x * t01 + sy2 * t11
+    # C1^-1 M with C1 = [[0, 2], [2, 0]]
+    n00, n01, n10, n11 = m10 / 2.0, m11 / 2.0, m00 / 2.0, m01 / 2.0
+    half_tr = (n00 + n11) / 2.0
+    disc = np.sqrt(np.maximum(half_tr * half_tr - (n00 * n11 - n01 * n10), 0.0))
+    ca = np.zeros_like(f)
+    cc = np.zeros_like(f)
+    for lam in (half_tr + disc, half_tr - disc):
+        va, vc = n01, lam - n00
+        flat = np.abs(va) + np.abs(vc) == 0
+        va, vc = np.where(flat, lam - n11, va), np.where(flat, n10, vc)
+        pick = va * vc > 0  # the eigenvector that is an ellipse (4 A C > 0)
+        ca, cc = np.where(pick, va, ca), np.where(pick, vc, cc)
+    cd = t00 * ca + t01 * cc
+    ce = t10 * ca + t11 * cc
     with np.errstate(divide="ignore", invalid="ignore"):
-        g = cd * cd / (4.0 * ca) + ce * ce / (4.0 * cc) - cf
+        g = cd * cd / (4.0 * ca) - ce
         semi_x[ok] = np.sqrt(g / ca)
         semi_y[ok] = np.sqrt(g / cc)
     return semi_x, semi_y
@@ -195,45 +217,64 @@ class FireSimulator:
         self._class_pad = np.full((landscape.rows + 2, landscape.cols + 2), self.n_classes, dtype=np.int32)
         self._class_pad[1:-1, 1:-1] = cls.reshape(landscape.rows, landscape.cols)
         self._row_index: dict[tuple[float, float, float, float], int] = {}
-        self._rosdir = np.zeros((0, self.n_classes + 1, 8), dtype=np.float32)
-        self._can_ignite = np.zeros((0, self.n_classes + 1), dtype=bool)
-        self._hfi = np.zeros((0, self.n_classes + 1), dtype=np.float32)
-        self._hros = np.zeros((0, self.n_classes + 1), dtype=np.float32)
+        self._weather_rows = np.zeros((0, 4))
+        m = self.n_classes + 1
+        self._rosdir = np.zeros((0, m, 8), dtype=np.float32)
+        self._hfi = np.zeros((0, m), dtype=np.float32)
+        self._hros = np.zeros((0, m), dtype=np.float32)
+        self._known = np.zeros((0, m), dtype=bool)
         self._dist_m = (NEIGHBOUR_DISTANCE * landscape.cell_size_m).astype(np.float32)
         width = landscape.cols + 2
         self._offsets = np.array([dr * width + dc for dr, dc in NEIGHBOURS], dtype=np.int64)
 
     # -- FBP cache ---------------------------------------------------------------------------
+    # Rates live in tables [weather row, cell class]. A pair is computed the first time a burning
+    # cell or a messaged cell needs it, many pairs per cffdrs call, so the FBP work follows the fire
+    # (a fire that touches five fuel classes costs five classes per weather row, whatever the map).
     def _rows_for(self, weathers: Sequence[Weather], period: int) -> np.ndarray:
-        """Index into the rate tables of each simulation's weather row in `period`; fills the cache."""
+        """Table row of each simulation's weather in `period`."""
         pm = self.settings.period_minutes
         keys = [w.rows_tuple(w.row_for_period(period, pm)) for w in weathers]
         missing = list(dict.fromkeys(k for k in keys if k not in self._row_index))
         if missing:
-            self._add_rows(missing)
+            for k in missing:
+                self._row_index[k] = len(self._row_index)
+            n = len(missing)
+            m = self.n_classes + 1
+            self._weather_rows = np.concatenate([self._weather_rows, np.array(missing)])
+            self._rosdir = np.concatenate([self._rosdir, np.zeros((n, m, 8), dtype=np.float32)])
+            self._hfi = np.concatenate([self._hfi, np.zeros((n, m), dtype=np.float32)])
+            self._hros = np.concatenate([self._hros, np.zeros((n, m), dtype=np.float32)])
+            known = np.zeros((n, m), dtype=bool)
+            known[:, -1] = True  # the padding ring's class: zero rates
+            self._known = np.concatenate([self._known, known])
         return np.array([self._row_index[k] for k in keys], dtype=np.int64)
 
-    def _add_rows(self, rows: list[tuple[float, float, float, float]]) -> None:
-        r = landscape_rates(self.landscape, np.array(rows), self.settings.fbp)
-        nr, nc = len(rows), self.n_classes
-        shape = (nr, nc)
-        rosdir = directional_ros(r.hros, r.fros, r.bros, r.raz_deg, NEIGHBOUR_AZIMUTH_DEG).reshape(nr, nc, 8)
-        pad = np.zeros((nr, 1, 8))
-        self._rosdir = np.concatenate([self._rosdir, np.concatenate([rosdir, pad], 1).astype(np.float32)])
-        can = r.hros > self.settings.ros_threshold_m_min
-        z = np.zeros((nr, 1))
-        self._can_ignite = np.concatenate([self._can_ignite,
-                                           np.concatenate([can.reshape(shape), z.astype(bool)], 1)])
-        self._hfi = np.concatenate([self._hfi, np.concatenate([r.hfi.reshape(shape), z], 1).astype(np.float32)])
-        self._hros = np.concatenate([self._hros,
-                                     np.concatenate([r.hros.reshape(shape), z], 1).astype(np.float32)])
-        for k in rows:
-            self._row_index[k] = len(self._row_index)
+    def _ensure(self, rows: np.ndarray, classes: np.ndarray) -> None:
+        """Compute FBP for the (table row, class) pairs not yet known, in one cffdrs call."""
+        need = ~self._known[rows, classes]
+        if not need.any():
+            return
+        m = self.n_classes + 1
+        pairs = np.unique(rows[need] * m + classes[need])
+        ur, uc = np.divmod(pairs, m)
+        lsc = self.landscape
+        _, rep = lsc.cell_classes()
+        cell = rep[uc]
+        w = self._weather_rows[ur]
+        r = fbp_rates(lsc.fuel[cell], lsc.pc_pct[cell], lsc.pdf_pct[cell], lsc.gfl_kg_m2[cell], lsc.curing_pct[cell],
+                      lsc.slope_pct[cell], lsc.aspect_deg[cell], w[:, 0], w[:, 1], w[:, 2], w[:, 3],
+                      self.settings.fbp, lat=lsc.lat, lon=lsc.lon)
+        self._rosdir[ur, uc] = directional_ros(r.hros, r.fros, r.bros, r.raz_deg, NEIGHBOUR_AZIMUTH_DEG)
+        self._hros[ur, uc] = r.hros
+        self._hfi[ur, uc] = r.hfi
+        self._known[ur, uc] = True
 
     def rates(self, weather: Weather, period: int) -> dict[str, np.ndarray]:
         """Per-cell FBP potentials [rows, cols] at the weather of `period`: head ROS (m/min),
         head fire intensity (kW/m) and ROS toward each neighbour [8, rows, cols]."""
         u = int(self._rows_for([weather], period)[0])
+        self._ensure(np.full(self.n_classes, u), np.arange(self.n_classes))
         cls = self._class_pad[1:-1, 1:-1]
         return {"hros": self._hros[u][cls], "hfi": self._hfi[u][cls],
                 "ros_dir": np.moveaxis(self._rosdir[u][cls], -1, 0)}
@@ -257,6 +298,14 @@ class FireSimulator:
         inner = status[:, 1:-1, 1:-1]
         inner[:] = np.where(lsc.burnable.reshape(lsc.rows, lsc.cols), UNBURNED, NONFUEL)
         u0 = self._rows_for(weathers, 0)
+        ign_b, ign_c = [], []
+        for k, ign in enumerate(ignitions):
+            cells = [ign] if np.isscalar(ign) else list(ign)
+            for cid in cells:
+                idx = lsc.check_ignition(int(cid))
+                ign_b.append(k)
+                ign_c.append(self._class_pad[idx // lsc.cols + 1, idx % lsc.cols + 1])
+        self._ensure(u0[np.array(ign_b)], np.array(ign_c))
         hfi = np.zeros(status.shape, dtype=np.float32)
         for k, ign in enumerate(ignitions):
             cells = [ign] if np.isscalar(ign) else list(ign)
@@ -290,6 +339,9 @@ class FireSimulator:
             return
         cls_flat = self._class_pad.reshape(-1)
         ub, cb = u[sb], cls_flat[sc]
+        tgt = sc[:, None] + self._offsets[None, :]  # [n, 8] flat padded index of each neighbour
+        # one cffdrs call per period: the senders' rates and their neighbours' (for ignition)
+        self._ensure(np.concatenate([ub, np.repeat(ub, 8)]), np.concatenate([cb, cls_flat[tgt].reshape(-1)]))
         hros = self._hros[ub, cb]
         rd = self._rosdir[ub, cb]  # [n, 8]
         if state.noise is not None:
@@ -298,15 +350,15 @@ class FireSimulator:
         # a burning cell that fails the send thresholds burns out for good (Cell2Fire)
         sends = (hros > self.settings.ros_threshold_m_min) & (self._hfi[ub, cb] > self.settings.hfi_threshold_kw_m)
         st[sb[~sends], sc[~sends]] = BURNED
-        sb, sc, rd = sb[sends], sc[sends], rd[sends]
-        tgt = sc[:, None] + self._offsets[None, :]  # [n, 8] flat padded index of each neighbour
+        sb, sc, rd, tgt = sb[sends], sc[sends], rd[sends], tgt[sends]
         open_ = st[sb[:, None], tgt] == UNBURNED
         p = prog[sb, sc] + np.where(open_, rd * np.float32(self.settings.period_minutes), np.float32(0))
         prog[sb, sc] = p
         hit = open_ & (p >= self._dist_m[None, :])
         hb = np.broadcast_to(sb[:, None], hit.shape)[hit]
         ht = tgt[hit]
-        ok = self._can_ignite[u[hb], cls_flat[ht]]
+        uh, ch = u[hb], cls_flat[ht]
+        ok = self._hros[uh, ch] > self.settings.ros_threshold_m_min
         st[hb[ok], ht[ok]] = BURNING
         # burn-out: no unburned neighbour left
         done = ~(st[sb[:, None], tgt] == UNBURNED).any(axis=1)

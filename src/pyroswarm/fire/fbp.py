@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pyroswarm.errors import InputError
-from pyroswarm.fire.landscape import GRASS_CODES, NONFUEL_CODES, Landscape
+from pyroswarm.fire.landscape import GRASS_CODES, NONFUEL_CODES
 
 CFFDRS_M_CONSTANT = 250.0 * 59.5 / 101.0
 CELL2FIRE_M_CONSTANT = 147.2
@@ -123,26 +123,3 @@ def fbp_rates(fuel: np.ndarray, pc_pct: np.ndarray, pdf_pct: np.ndarray, gfl_kg_
     out.raz_deg[idx] = raz % 360.0
     out.hfi[idx] = hfi
     return out
-
-
-def landscape_rates(landscape: Landscape, weather_rows: np.ndarray,
-                    settings: FBPSettings = FBPSettings()) -> SpreadRates:
-    """FBP for every (weather row, cell class) pair in one cffdrs call.
-
-    weather_rows :: [row, 4] = (ws_kmh, wd_deg, ffmc, bui). Returns arrays of shape [row * class]
-    (row-major); index with `row * n_classes + class_of_cell`.
-    """
-    _, rep = landscape.cell_classes()
-    w = np.asarray(weather_rows, dtype=np.float64).reshape(-1, 4)
-    nr, nc = w.shape[0], rep.shape[0]
-
-    def tile(a):
-        return np.tile(a[rep], nr)
-
-    def rep_w(j):
-        return np.repeat(w[:, j], nc)
-
-    return fbp_rates(tile(landscape.fuel), tile(landscape.pc_pct), tile(landscape.pdf_pct),
-                     tile(landscape.gfl_kg_m2), tile(landscape.curing_pct), tile(landscape.slope_pct),
-                     tile(landscape.aspect_deg), rep_w(0), rep_w(1), rep_w(2), rep_w(3), settings,
-                     lat=landscape.lat, lon=landscape.lon)

@@ -171,13 +171,26 @@ def read_ignition_points(path: str | Path) -> list[int]:
     return ids
 
 
+def forest_grid_bytes(frames: np.ndarray) -> np.ndarray:
+    """Cell2Fire ForestGrid CSV text of bool frames [..., rows, cols] as uint8 [..., rows * cols * 2].
+
+    Built as one array ('0'/'1' interleaved with ',' and a newline ending each row), because
+    formatting cell by cell in Python is what made writing grids slow.
+    """
+    frames = np.asarray(frames, dtype=bool)
+    out = np.empty((*frames.shape, 2), dtype=np.uint8)
+    out[..., 0] = frames + ord("0")
+    out[..., 1] = ord(",")
+    out[..., -1, 1] = ord("\n")
+    return out.reshape(*frames.shape[:-2], -1)
+
+
 def write_grids(sim_dir: Path, frames: np.ndarray) -> None:
     """Write frames[t] (bool [H, W], burning or burned) as `sim_dir/ForestGrid{t:02d}.csv`."""
     sim_dir.mkdir(parents=True, exist_ok=True)
-    lut = np.array(["0", "1"])
-    for t, frame in enumerate(frames):
-        text = "\n".join(",".join(row) for row in lut[frame.astype(np.int8)]) + "\n"
-        (sim_dir / f"ForestGrid{t:02d}.csv").write_text(text)
+    text = forest_grid_bytes(frames)
+    for t in range(text.shape[0]):
+        (sim_dir / f"ForestGrid{t:02d}.csv").write_bytes(text[t].tobytes())
 
 
 def read_forest_grid(path: str | Path) -> np.ndarray:
