@@ -78,12 +78,12 @@ def main() -> None:
     print(f"{'batched, FBP included, writing 9 hourly CSV grids per run':58s} {n / t:9.0f}   "
           f"{PEER_GRIDS_PER_S:.0f}/s")
 
-    print(f"\nHomogeneous C-2, flat, wind 20 km/h from the west, 8 h, one ignition in the centre\n")
+    print("\nHomogeneous C-2, flat, wind 20 km/h from the west, 8 h, one ignition in the centre\n")
     print(f"{'landscape':58s} {'seconds':>9s}   peer")
     for size, peer in ((200, f"{PEER_200_S} s"), (1000, "goal < 2 s")):
         w = constant_weather(20, 270, 90, 60)
 
-        def big():
+        def big(size=size, w=w):
             L = homogeneous(size, size, "C-2")
             FireSimulator(L).run([L.cell_id(size // 2, size // 2)], w, 8)
         t = best_of(big)
