@@ -163,14 +163,31 @@ class FireState:
     status :: uint8 [B, rows + 2, cols + 2], padded by one NONFUEL ring (use the accessors)
     progress :: float32 [B, rows + 2, cols + 2, 8], metres travelled toward each neighbour
     period :: fire periods done since ignition
+    hfi :: float32 like status: head fire intensity (kW/m) of burning cells at the last period's weather
+    ignited_at :: int16 like status: period in which each cell ignited (0 = ignition), -1 if never
     """
 
     status: np.ndarray
     progress: np.ndarray
     weather: list[Weather]
     noise: np.ndarray | None
+    hfi: np.ndarray
+    ignited_at: np.ndarray
     period: int = 0
-    hfi: np.ndarray | None = None
+
+    def take(self, index: Sequence[int] | np.ndarray) -> FireState:
+        """A new state holding copies of simulations `index` (repeats allowed), e.g. to try several
+        quench plans on one fire."""
+        idx = np.asarray(index, dtype=np.int64)
+        return FireState(status=self.status[idx].copy(), progress=self.progress[idx].copy(),
+                         weather=[self.weather[i] for i in idx],
+                         noise=None if self.noise is None else self.noise[idx].copy(),
+                         hfi=self.hfi[idx].copy(), ignited_at=self.ignited_at[idx].copy(), period=self.period)
+
+    def age_hours(self, period_minutes: float = 60.0) -> np.ndarray:
+        """float [B, rows, cols]: hours since each burning cell ignited (0 elsewhere)."""
+        age = (self.period - self.ignited_at[:, 1:-1, 1:-1]) * (period_minutes / 60.0)
+        return np.where(self.burning(), age, 0.0)
 
     @property
     def batch(self) -> int:
@@ -191,8 +208,6 @@ class FireState:
     def intensity(self) -> np.ndarray:
         """float [B, rows, cols]: head fire intensity (kW/m) of burning cells at the last period's
         weather, 0 elsewhere."""
-        if self.hfi is None:
-            return np.zeros(self.cells().shape)
         return np.where(self.burning(), self.hfi[:, 1:-1, 1:-1], 0.0)
 
     def any_burning(self) -> np.ndarray:
@@ -298,22 +313,20 @@ class FireSimulator:
         inner = status[:, 1:-1, 1:-1]
         inner[:] = np.where(lsc.burnable.reshape(lsc.rows, lsc.cols), UNBURNED, NONFUEL)
         u0 = self._rows_for(weathers, 0)
-        ign_b, ign_c = [], []
+        ign_b, ign_i = [], []
         for k, ign in enumerate(ignitions):
-            cells = [ign] if np.isscalar(ign) else list(ign)
-            for cid in cells:
+            for cid in [ign] if np.isscalar(ign) else list(ign):
                 idx = lsc.check_ignition(int(cid))
                 ign_b.append(k)
-                ign_c.append(self._class_pad[idx // lsc.cols + 1, idx % lsc.cols + 1])
-        self._ensure(u0[np.array(ign_b)], np.array(ign_c))
+                ign_i.append((idx // lsc.cols + 1) * (lsc.cols + 2) + idx % lsc.cols + 1)  # padded flat index
+        ign_b, ign_i = np.array(ign_b), np.array(ign_i)
+        cls = self._class_pad.reshape(-1)[ign_i]
+        self._ensure(u0[ign_b], cls)
+        status.reshape(b, -1)[ign_b, ign_i] = BURNING
         hfi = np.zeros(status.shape, dtype=np.float32)
-        for k, ign in enumerate(ignitions):
-            cells = [ign] if np.isscalar(ign) else list(ign)
-            for cid in cells:
-                idx = lsc.check_ignition(int(cid))
-                r, c = divmod(idx, lsc.cols)
-                inner[k, r, c] = BURNING
-                hfi[k, r + 1, c + 1] = self._hfi[u0[k], self._class_pad[r + 1, c + 1]]
+        hfi.reshape(b, -1)[ign_b, ign_i] = self._hfi[u0[ign_b], cls]
+        ignited = np.full(status.shape, -1, dtype=np.int16)
+        ignited.reshape(b, -1)[ign_b, ign_i] = 0
         noise = None
         if self.settings.ros_cv > 0:
             if seeds is None:
@@ -322,7 +335,8 @@ class FireSimulator:
             z = np.abs([np.random.default_rng(int(s)).standard_normal() for s in seed_list])
             noise = (1.0 + self.settings.ros_cv * z).astype(np.float32)
         progress = np.zeros((b, lsc.rows + 2, lsc.cols + 2, 8), dtype=np.float32)
-        return FireState(status=status, progress=progress, weather=weathers, noise=noise, hfi=hfi)
+        return FireState(status=status, progress=progress, weather=weathers, noise=noise, hfi=hfi,
+                         ignited_at=ignited)
 
     def step(self, state: FireState) -> None:
         """Advance every simulation of `state` by one fire period (in place).
@@ -360,15 +374,15 @@ class FireSimulator:
         uh, ch = u[hb], cls_flat[ht]
         ok = self._hros[uh, ch] > self.settings.ros_threshold_m_min
         st[hb[ok], ht[ok]] = BURNING
+        state.ignited_at.reshape(state.batch, -1)[hb[ok], ht[ok]] = state.period
         # burn-out: no unburned neighbour left
         done = ~(st[sb[:, None], tgt] == UNBURNED).any(axis=1)
         st[sb[done], sc[done]] = BURNED
-        if state.hfi is not None:
-            hf = state.hfi.reshape(state.batch, -1)
-            keep = ~done
-            hf[sb[keep], sc[keep]] = self._hfi[u[sb[keep]], cls_flat[sc[keep]]]
-            nb, nc = hb[ok], ht[ok]
-            hf[nb, nc] = self._hfi[u[nb], cls_flat[nc]]
+        hf = state.hfi.reshape(state.batch, -1)
+        keep = ~done
+        hf[sb[keep], sc[keep]] = self._hfi[u[sb[keep]], cls_flat[sc[keep]]]
+        nb, nc = hb[ok], ht[ok]
+        hf[nb, nc] = self._hfi[u[nb], cls_flat[nc]]
 
     def quench(self, state: FireState, cells: np.ndarray) -> int:
         """Put out the burning cells where `cells` (bool [B, rows, cols]) is true. Returns how many."""
