@@ -9,6 +9,9 @@ Fire state (what the convex input of Convex-NN-S is):
 Fire detail:
   age_h :: hours since a burning cell ignited / 8, capped at 1
   intensity :: log1p(head fire intensity kW/m) / 10 of burning cells
+  arrival :: for an unburned cell, max over burning neighbours j of (hours j has burned + 1) x reach of j
+             toward it, capped at 2: >= 1 means the fire front reaches its centre this hour if the
+             weather holds (Cell2Fire accumulates progress that way; computed from the other channels)
 Landscape:
   burnable, conifer, deciduous, mixedwood, grass, slash (one-hot FBP fuel groups)
   slope_e, slope_n :: upslope direction times slope fraction (a 2-vector)
@@ -22,12 +25,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from pyroswarm.fire.engine import BURNED, BURNING, NEIGHBOUR_DISTANCE, QUENCHED, FireSimulator, FireState
+from pyroswarm.fire.engine import BURNED, BURNING, NEIGHBOUR_DISTANCE, NEIGHBOURS, QUENCHED, FireSimulator, FireState
 from pyroswarm.fire.landscape import Landscape
 from pyroswarm.fire.weather import Weather
 
 STATE_CHANNELS = ("burning", "burned")
-DETAIL_CHANNELS = ("age_h", "intensity")
+DETAIL_CHANNELS = ("age_h", "intensity", "arrival")
 LANDSCAPE_CHANNELS = ("burnable", "conifer", "deciduous", "mixedwood", "grass", "slash", "slope_e", "slope_n")
 WEATHER_CHANNELS = ("hros", "hfi", *(f"reach_{d}" for d in ("n", "ne", "e", "se", "s", "sw", "w", "nw")),
                     "wind_e", "wind_n")
@@ -85,12 +88,27 @@ def state_channels(state: FireState, period_minutes: float = 60.0) -> np.ndarray
     return out
 
 
+def arrival(burning: np.ndarray, age_h: np.ndarray, reach: np.ndarray) -> np.ndarray:
+    """The `arrival` channel [B, H, W] from burning [B, H, W], age in hours [B, H, W] and the reach
+    channels [B, 8, H, W] (neighbour order of `pyroswarm.fire.engine.NEIGHBOURS`)."""
+    b, h, w = burning.shape
+    src = np.where(burning[:, None] > 0, np.minimum((age_h[:, None] + 1.0) * reach, 2.0), 0.0)
+    out = np.zeros((b, h + 2, w + 2), dtype=np.float32)
+    for k, (dr, dc) in enumerate(NEIGHBOURS):
+        win = out[:, 1 + dr:1 + dr + h, 1 + dc:1 + dc + w]
+        np.maximum(win, src[:, k], out=win)
+    return out[:, 1:-1, 1:-1] * (burning == 0)
+
+
 def assemble(state_ch: np.ndarray, landscape_ch: np.ndarray, weather_ch: np.ndarray) -> np.ndarray:
-    """Stack the groups in `CHANNELS` order: [B, 4, ...] + [8, ...] + [B or 1, 12, ...] -> [B, C, ...]."""
+    """Stack the groups in `CHANNELS` order: state [B, 4, ...] (burning, burned, age, intensity),
+    landscape [8, ...] and weather [B or 1, 12, ...] -> [B, C, ...], adding `arrival`."""
     b = state_ch.shape[0]
     lc = np.broadcast_to(landscape_ch, (b, *landscape_ch.shape))
     wc = np.broadcast_to(weather_ch, (b, *weather_ch.shape[-3:]))
-    return np.concatenate([state_ch, lc, wc], axis=1).astype(np.float32)
+    reach = wc[:, 2:10]
+    arr = arrival(state_ch[:, 0], np.asarray(state_ch[:, 2], dtype=np.float32) * 8.0, reach)
+    return np.concatenate([state_ch, arr[:, None], lc, wc], axis=1).astype(np.float32)
 
 
 def features(sim: FireSimulator, state: FireState) -> np.ndarray:

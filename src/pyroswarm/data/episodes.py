@@ -1,0 +1,182 @@
+"""Training episodes from the engine: environments, hourly sequences M0..M8, quenched pairs.
+
+Following the paper: each environment is a landscape with a weather series; fires start at random
+burnable cells and the engine records the hourly maps M0..M8; consecutive maps make pairs
+(Map_t, Map_t+1). For Convex-NN-SQ, at Map_t random drones quench: a random subset of the burning
+cells gets a random number of drops each, q_i = drops / ceil(g_i) (g_i = intensity / kW-per-drop), a
+cell with q_i = 1 is put out, and the engine spreads the rest one period: (Map_t, q_t) -> Map_t+1.
+
+The target at t+1 is 1 for a burning or burned-out cell and 0 otherwise; a quenched cell is 0 (it was
+saved). Its value-weighted sum is the burn cost C_t+1.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, replace
+
+import numpy as np
+
+from pyroswarm.data.features import landscape_channels, state_channels, weather_channels
+from pyroswarm.errors import InputError
+from pyroswarm.fire.engine import BURNED, BURNING, EngineSettings, FireSimulator, FireState
+from pyroswarm.fire.landscape import BUNDLED, Landscape, generate_patchy, load_instance
+from pyroswarm.fire.weather import Weather, constant_weather, read_weather
+
+HOURS = 8  # M0..M8
+WEATHER_FILES = {"Sub20x20": range(1, 130), "Sub40x40": range(0, 360), "400cellsC1": range(0, 360)}
+
+
+@dataclass(frozen=True)
+class EnvSpec:
+    """One environment. landscape: a bundled instance name or 'patchy'; weather: a file relative to the
+    instance, or None for constant weather (ws, wd, ffmc, bui)."""
+
+    index: int
+    landscape: str
+    weather: str | None
+    ws_kmh: float = 0.0
+    wd_deg: float = 0.0
+    ffmc: float = 90.0
+    bui: float = 60.0
+    rows: int = 0
+    cols: int = 0
+    fuel_types: tuple[str, ...] = ()
+    nonfuel_fraction: float = 0.0
+    relief_m: float = 0.0
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class DataSettings:
+    """How a dataset is made.
+
+    environments :: number of environments (the paper: 75)
+    fires :: fires (random ignitions) per environment
+    quench_variants :: quenched copies of each pair (0: Convex-NN-S data only)
+    kw_per_drop :: head fire intensity one drop puts out (drops needed = ceil(hfi / this))
+    mix :: fraction of environments on bundled instances; the rest are synthetic landscapes
+    """
+
+    environments: int = 75
+    fires: int = 8
+    quench_variants: int = 2
+    kw_per_drop: float = 4000.0
+    mix: float = 0.5
+    instances: tuple[str, ...] = BUNDLED
+
+    def __post_init__(self):
+        if self.environments < 1 or self.fires < 1 or self.quench_variants < 0:
+            raise InputError(f"dataset: environments and fires must be >= 1 and quench_variants >= 0, got "
+                             f"{self.environments}, {self.fires}, {self.quench_variants}")
+        if self.kw_per_drop <= 0:
+            raise InputError(f"dataset: kw_per_drop must be positive, got {self.kw_per_drop}")
+        for name in self.instances:
+            if name not in BUNDLED:
+                raise InputError(f"dataset: unknown instance {name!r} (bundled: {', '.join(BUNDLED)})")
+
+
+def environment_specs(settings: DataSettings, seed: int) -> list[EnvSpec]:
+    """The seeded list of environments: bundled instances with their weather files, and synthetic
+    patchy landscapes under constant winds of several speeds and directions."""
+    rng = np.random.default_rng(seed)
+    specs = []
+    seeds = np.random.SeedSequence(seed).generate_state(settings.environments)
+    for e in range(settings.environments):
+        s = int(seeds[e])
+        if rng.random() < settings.mix and settings.instances:
+            name = settings.instances[int(rng.integers(len(settings.instances)))]
+            files = WEATHER_FILES[name]
+            w = f"Weathers/Weather{int(rng.choice(np.asarray(files)))}.csv"
+            specs.append(EnvSpec(e, name, w, seed=s))
+        else:
+            size = int(rng.choice([20, 30, 40]))
+            fuels = tuple(rng.choice(["C-1", "C-2", "C-3", "C-4", "C-6", "D-1", "M-1 (50 PC)", "O-1a", "O-1b",
+                                      "S-1"], size=int(rng.integers(1, 4)), replace=False).tolist())
+            specs.append(EnvSpec(e, "patchy", None, ws_kmh=float(rng.choice([0, 5, 10, 20, 30, 40])),
+                                 wd_deg=float(rng.integers(0, 8) * 45), ffmc=float(rng.uniform(85, 94)),
+                                 bui=float(rng.uniform(30, 120)), rows=size, cols=size, fuel_types=fuels,
+                                 nonfuel_fraction=float(rng.uniform(0, 0.25)),
+                                 relief_m=float(rng.choice([0.0, 0.0, 30.0, 80.0])), seed=s))
+    return specs
+
+
+def build_environment(spec: EnvSpec) -> tuple[Landscape, Weather]:
+    if spec.landscape == "patchy":
+        lsc = generate_patchy(spec.rows, spec.cols, np.random.default_rng(spec.seed), fuel_types=spec.fuel_types,
+                              nonfuel_fraction=spec.nonfuel_fraction, relief_m=spec.relief_m,
+                              name=f"patchy-{spec.index}")
+        return lsc, constant_weather(spec.ws_kmh, spec.wd_deg, spec.ffmc, spec.bui)
+    lsc = load_instance(spec.landscape)
+    return lsc, read_weather(lsc.resolve(spec.weather))
+
+
+def drops_needed(hfi_kw_m: np.ndarray, kw_per_drop: float) -> np.ndarray:
+    """ceil(g): drops a burning cell needs to be put out (at least 1)."""
+    return np.maximum(1, np.ceil(hfi_kw_m / kw_per_drop)).astype(np.int32)
+
+
+def target(state: FireState) -> np.ndarray:
+    """bool [B, rows, cols]: burning or burned out (quenched cells are 0)."""
+    c = state.cells()
+    return (c == BURNING) | (c == BURNED)
+
+
+def random_quench(state: FireState, kw_per_drop: float, rng: np.random.Generator) -> np.ndarray:
+    """float32 [B, rows, cols] quench fractions q = drops / ceil(g): for each simulation, a random share
+    of its burning cells gets a uniform number of drops in 1..ceil(g)."""
+    burning = state.burning()
+    need = drops_needed(state.intensity(), kw_per_drop)
+    q = np.zeros(burning.shape, dtype=np.float32)
+    for b in range(burning.shape[0]):
+        cells = np.flatnonzero(burning[b])
+        if cells.size == 0:
+            continue
+        chosen = cells[rng.random(cells.size) < rng.uniform(0.05, 1.0)]
+        n = need[b].reshape(-1)[chosen]
+        drops = rng.integers(1, n + 1)
+        q[b].reshape(-1)[chosen] = drops / n
+    return q
+
+
+def generate_environment(spec: EnvSpec, settings: DataSettings, engine: EngineSettings) -> dict[str, np.ndarray]:
+    """All pairs of one environment (see the module docstring). Arrays:
+
+    land [8, H, W]; weather [HOURS, 12, H, W] (channels at each period's weather); value [H, W];
+    state [n, 4, H, W]; period [n]; q [n, H, W]; y [n, H, W] (target at t+1); y0 [n, H, W] (target at t).
+    """
+    rng = np.random.default_rng(spec.seed)
+    lsc, weather = build_environment(spec)
+    weather = replace(weather, hold_last=True)  # files of 7 rows still give M0..M8
+    sim = FireSimulator(lsc, engine)
+    burnable = np.flatnonzero(lsc.burnable)
+    if burnable.size == 0:
+        raise InputError(f"environment {spec.index}: landscape has no burnable cell")
+    ign = (rng.choice(burnable, size=settings.fires) + 1).tolist()
+    state = sim.start(ign, weather)
+    out = {"land": landscape_channels(lsc), "value": lsc.value.reshape(lsc.rows, lsc.cols).astype(np.float32),
+           "weather": np.stack([weather_channels(sim, weather, t) for t in range(HOURS)]).astype(np.float16)}
+    parts: dict[str, list[np.ndarray]] = {"state": [], "period": [], "q": [], "y": [], "y0": []}
+    for t in range(HOURS):
+        live = np.flatnonzero(state.any_burning())
+        if live.size == 0:
+            break
+        variants = [np.zeros((live.size, lsc.rows, lsc.cols), dtype=np.float32)]
+        sub = state.take(live)
+        for _ in range(settings.quench_variants):
+            variants.append(random_quench(sub, settings.kw_per_drop, rng))
+        rep = np.tile(np.arange(live.size), len(variants))
+        trial = sub.take(rep)
+        q = np.concatenate(variants)
+        parts["state"].append(state_channels(trial, engine.period_minutes).astype(np.float16))
+        parts["y0"].append(target(trial))
+        parts["period"].append(np.full(len(rep), t, dtype=np.int8))
+        parts["q"].append(q.astype(np.float16))
+        sim.quench(trial, q >= 1.0)
+        sim.step(trial)
+        parts["y"].append(target(trial))
+        sim.step(state)  # the unquenched fires go on to the next hour
+    for k, v in parts.items():
+        shape = {"state": (0, 4, lsc.rows, lsc.cols), "period": (0,)}.get(k, (0, lsc.rows, lsc.cols))
+        out[k] = np.concatenate(v) if v else np.zeros(shape, dtype=np.float16 if k in ("state", "q") else bool)
+    out["spec"] = np.array(str(asdict(spec)))
+    return out

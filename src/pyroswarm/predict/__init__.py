@@ -1,0 +1,1 @@
+"""Predict: input-convex spread networks (PyTorch), training, metrics, export to a numpy surrogate."""
