@@ -84,6 +84,102 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+# -- dataset / train / evaluate ------------------------------------------------------------------
+def cmd_dataset(args: argparse.Namespace) -> int:
+    from pyroswarm.data.dataset import make_dataset
+    from pyroswarm.data.episodes import DataSettings
+
+    settings = DataSettings(environments=args.environments, fires=args.fires, quench_variants=args.quench_variants,
+                            kw_per_drop=args.kw_per_drop)
+    if args.workers < 1:
+        raise InputError(f"--workers must be >= 1, got {args.workers}")
+    t0 = time.perf_counter()
+    with _progress() as bar:
+        task = bar.add_task("simulating environments", total=settings.environments)
+        ds = make_dataset(settings, args.seed, workers=args.workers, on_env=lambda: bar.advance(task))
+    ds.save(args.out)
+    print(f"wrote {args.out}: {len(ds.envs)} environments, {ds.n_pairs} pairs ({time.perf_counter() - t0:.1f} s)")
+    return 0
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    from pyroswarm.data.dataset import load_dataset
+    from pyroswarm.predict.train import train_model
+
+    _torch_threads()
+    ds = load_dataset(args.data)
+    if args.epochs < 1:
+        raise InputError(f"--epochs must be >= 1, got {args.epochs}")
+    with _progress() as bar:
+        task = bar.add_task(f"training Convex-NN-{args.model.upper()}", total=args.epochs)
+
+        def on_epoch(epoch, train_loss, val_loss):
+            bar.update(task, completed=epoch,
+                       description=f"training Convex-NN-{args.model.upper()} (val loss {val_loss:.5f})")
+            _log(f"epoch {epoch}: train loss {train_loss:.5f}, validation loss {val_loss:.5f}")
+
+        model = train_model(ds, args.model, args.seed, max_epochs=args.epochs, patience=args.patience,
+                            time_budget_s=args.time_budget, on_epoch=on_epoch)
+    model.save(args.out)
+    _print_scores(model.meta["validation"], args.json, title=f"validation ({model.meta['epochs']} epochs, "
+                                                             f"{model.meta['train_seconds']} s)")
+    _log(f"wrote {args.out}")
+    return 0
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    from pyroswarm.data.dataset import load_dataset
+    from pyroswarm.predict.model import load_model
+    from pyroswarm.predict.train import evaluate
+
+    _torch_threads()
+    model = load_model(args.model)
+    if args.data:
+        if args.instance or args.runs or args.grids:
+            raise InputError("--data excludes --instance/--runs/--grids")
+        ds = load_dataset(args.data)
+    else:
+        if not (args.instance and args.runs and args.grids):
+            raise InputError("give --data FILE, or all of --instance, --runs and --grids")
+        from pyroswarm.data.grids import grids_dataset
+        from pyroswarm.fire import load_instance
+
+        ds = grids_dataset(load_instance(args.instance), args.runs, args.grids)
+    _print_scores(evaluate(model, ds), args.json, title=f"Convex-NN-{model.kind.upper()} on {ds.n_pairs} pairs")
+    return 0
+
+
+def _torch_threads() -> None:
+    import torch
+
+    torch.set_num_threads(max(1, min(2, torch.get_num_threads())))
+
+
+def _print_scores(scores: dict, as_json: bool, title: str) -> None:
+    import json
+
+    if as_json:
+        print(json.dumps(scores))
+        return
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title=title)
+    table.add_column("cells")
+    table.add_column("predictor")
+    for k in ("sensitivity", "specificity", "precision", "accuracy", "iou"):
+        table.add_column(k, justify="right")
+    for cells in ("all", "frontier"):
+        for who, sc in (("model", scores[cells]), ("persistence", scores["persistence"][cells])):
+            table.add_row(cells, who, *(f"{sc[k]:.4f}" if k in sc else "" for k in
+                                        ("sensitivity", "specificity", "precision", "accuracy", "iou")))
+    Console().print(table)
+    if "burn_cost" in scores:
+        bc = scores["burn_cost"]
+        print(f"burn cost C_t+1: mean absolute error {bc['mean_abs_error']:.3f} cells "
+              f"(mean true {bc['mean_true']:.2f}, mean error {bc['mean_error']:+.3f})")
+
+
 # -- demo -----------------------------------------------------------------------------------------
 def cmd_demo(args: argparse.Namespace) -> int:
     """For now the fire demo: one 8-hour Sub40x40 fire, hourly table, grids and an animation."""
@@ -143,6 +239,45 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--gif", action="store_true", help="also write DIR/Animations/AnimationK.gif")
     s.add_argument("--out", required=True, metavar="DIR", help="output folder")
     s.set_defaults(func=cmd_simulate)
+
+    ds = sub.add_parser("dataset", help="generate training pairs with the fire engine",
+                        description="Generate (Map_t, q_t) -> Map_t+1 pairs: environments of bundled and "
+                                    "synthetic landscapes, random ignitions, hourly M0..M8, random quenching.")
+    ds.add_argument("--environments", type=int, default=75, help="environments (default 75, as the paper)")
+    ds.add_argument("--fires", type=int, default=8, help="random ignitions per environment (default 8)")
+    ds.add_argument("--quench-variants", type=int, default=2,
+                    help="randomly quenched copies of each pair, for Convex-NN-SQ (default 2)")
+    ds.add_argument("--kw-per-drop", type=float, default=4000.0,
+                    help="head fire intensity one drop puts out, kW/m (default 4000)")
+    ds.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    ds.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    ds.add_argument("--out", required=True, metavar="FILE.npz", help="dataset file to write")
+    ds.set_defaults(func=cmd_dataset)
+
+    tr = sub.add_parser("train", help="train Convex-NN-S or Convex-NN-SQ",
+                        description="Train an input-convex spread predictor on a dataset file.")
+    tr.add_argument("--model", required=True, choices=["s", "sq"], help="s: Convex-NN-S; sq: Convex-NN-SQ")
+    tr.add_argument("--data", required=True, metavar="FILE", help="dataset file from `pyroswarm dataset`")
+    tr.add_argument("--epochs", type=int, default=30, help="most epochs (default 30)")
+    tr.add_argument("--patience", type=int, default=4, help="early-stopping patience in epochs (default 4)")
+    tr.add_argument("--time-budget", type=float, default=540.0, metavar="SECONDS",
+                    help="stop after the epoch that passes this (default 540)")
+    tr.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    tr.add_argument("--json", action="store_true", help="print the validation scores as one JSON line")
+    tr.add_argument("--out", required=True, metavar="MODEL", help="model file to write")
+    tr.set_defaults(func=cmd_train)
+
+    ev = sub.add_parser("evaluate", help="score a predictor (Table 2 metrics)",
+                        description="Score a predictor on a dataset file, or on Cell2Fire-style grids.")
+    ev.add_argument("--model", required=True, metavar="MODEL",
+                    help="s or sq for the shipped default models, or a model file")
+    ev.add_argument("--data", metavar="FILE", help="dataset file")
+    ev.add_argument("--instance", metavar="NAME_OR_DIR", help="instance of the grids")
+    ev.add_argument("--runs", metavar="RUNS.csv", help="runs CSV (ignition,weather) of the grids")
+    ev.add_argument("--grids", metavar="DIR", help="folder holding Grids/GridsK/ForestGridHH.csv")
+    ev.add_argument("--json", action="store_true", help="print one JSON line")
+    ev.add_argument("--seed", type=int, default=0, help="unused; accepted like every command")
+    ev.set_defaults(func=cmd_evaluate)
 
     d = sub.add_parser("demo", help="run the bundled demo",
                        description="Run the bundled demo (for now: an 8-hour fire on Sub40x40).")

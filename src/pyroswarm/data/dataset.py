@@ -105,7 +105,7 @@ def make_dataset(settings: DataSettings, seed: int, engine: EngineSettings | Non
                        "hfi_threshold_kw_m": engine.hfi_threshold_kw_m},
             "channels": list(CHANNELS), "environments": len(envs), "specs": [asdict(s) for s in specs],
             "pairs": int(sum(len(e["period"]) for e in envs))}
-    return Dataset(envs, meta)
+    return Dataset(envs, json.loads(json.dumps(meta)))  # JSON-normal, as a loaded file has it
 
 
 def env_features(env: dict[str, np.ndarray], idx: np.ndarray) -> np.ndarray:

@@ -115,7 +115,7 @@ def evaluate(model: SpreadModel, ds: Dataset, quenched: bool | None = None) -> d
     for x, q, y, y0, v in batches(ds, 64, quenched=quenched):
         p = model.predict(x, q)
         sc.update(p, y, y0, x[:, BURNABLE] > 0.5)
-        cost_err.append(((p * v).sum(axis=(1, 2)) - (y * v).sum(axis=(1, 2))))
+        cost_err.append((p * v).sum(axis=(1, 2)) - (y * v).sum(axis=(1, 2)))
         cost_true.append((y * v).sum(axis=(1, 2)))
     out = sc.report()
     if cost_err:

@@ -1,0 +1,119 @@
+"""Training data: dihedral equivariance with the engine, seeded generation, files, grids as data."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pyroswarm.data import augment
+from pyroswarm.data.dataset import batches, load_dataset, make_dataset
+from pyroswarm.data.episodes import DataSettings, drops_needed, random_quench, target
+from pyroswarm.data.features import CHANNELS, N_CHANNELS, features
+from pyroswarm.data.grids import grids_dataset
+from pyroswarm.errors import InputError
+from pyroswarm.fire import FireSimulator, constant_weather, generate_patchy, load_instance, read_weather
+from pyroswarm.fire.engine import BURNING, QUENCHED
+from pyroswarm.fire.runs import RunSpec, write_run_outputs
+
+
+def _cases():
+    sub = load_instance("Sub20x20")  # real terrain: slope and aspect must turn with the grid
+    yield sub, read_weather(sub.resolve("Weathers/Weather12.csv")), 230
+    pat = generate_patchy(24, 31, np.random.default_rng(2), relief_m=60, nonfuel_fraction=0.1)  # not square
+    yield pat, constant_weather(22, 300, 91, 80), int(np.flatnonzero(pat.burnable)[300]) + 1
+
+
+@pytest.mark.parametrize("k", range(8))
+def test_transform_then_simulate_equals_simulate_then_transform(k):
+    for lsc, w, ign in _cases():
+        lsc.check_ignition(ign)
+        base = FireSimulator(lsc).run_states([ign], w, 8)[0]
+        lk, wk = augment.transform_landscape(lsc, k), augment.transform_weather(w, k)
+        ik = augment.transform_cell(ign, lsc.rows, lsc.cols, k)
+        moved = FireSimulator(lk).run_states([ik], wk, 8)[0]
+        assert np.array_equal(moved, augment.transform_maps(base, k))
+        assert base[-1].astype(bool).sum() > 5
+
+
+@pytest.mark.parametrize("k", range(8))
+def test_feature_transform_matches_features_of_transformed_fire(k):
+    for lsc, w, ign in _cases():
+        sim = FireSimulator(lsc)
+        st = sim.start([ign], w)
+        for _ in range(3):
+            sim.step(st)
+        lk = augment.transform_landscape(lsc, k)
+        simk = FireSimulator(lk)
+        stk = simk.start([augment.transform_cell(ign, lsc.rows, lsc.cols, k)], augment.transform_weather(w, k))
+        for _ in range(3):
+            simk.step(stk)
+        f, fk = features(sim, st), features(simk, stk)
+        assert f.shape[1] == N_CHANNELS
+        assert np.allclose(augment.transform_features(f, k), fk, atol=1e-5)
+
+
+def test_transforms_form_the_dihedral_group():
+    a = np.arange(12.0).reshape(3, 4)
+    seen = {augment.transform_maps(a, k).tobytes() + bytes(augment.transform_maps(a, k).shape) for k in range(8)}
+    assert len(seen) == 8
+    assert augment.transform_azimuth(0.0, 1) == 270.0 and augment.transform_azimuth(90.0, 4) == 270.0
+
+
+def test_random_quench_only_on_burning_cells():
+    lsc = load_instance("Sub40x40")
+    sim = FireSimulator(lsc)
+    st = sim.start([1065, 820, 1300], read_weather(lsc.resolve("Weathers/Weather204.csv")))
+    for _ in range(4):
+        sim.step(st)
+    q = random_quench(st, 4000.0, np.random.default_rng(0))
+    burning = st.burning()
+    assert (q[~burning] == 0).all() and (q > 0).any() and (q <= 1).all()
+    need = drops_needed(st.intensity(), 4000.0)
+    drops = q * need
+    assert np.allclose(drops, np.round(drops))  # whole drops
+    sim.quench(st, q >= 1)
+    assert (st.cells()[q >= 1] == QUENCHED).all() and not target(st)[q >= 1].any()
+
+
+def test_dataset_is_seeded_and_round_trips(tmp_path):
+    settings = DataSettings(environments=4, fires=2, quench_variants=1)
+    a = make_dataset(settings, seed=11, workers=1)
+    b = make_dataset(settings, seed=11, workers=2)
+    c = make_dataset(settings, seed=12, workers=1)
+    assert a.n_pairs == b.n_pairs > 0
+    for ea, eb in zip(a.envs, b.envs, strict=True):
+        for key in ("state", "q", "y", "weather"):
+            assert np.array_equal(ea[key], eb[key])
+    assert a.meta["specs"] != c.meta["specs"]
+    a.save(tmp_path / "d.npz")
+    back = load_dataset(tmp_path / "d.npz")
+    assert back.meta == a.meta and back.n_pairs == a.n_pairs
+    x, q, y, y0, v = next(batches(back, 8))
+    assert x.shape[1] == len(CHANNELS) and q.shape == y.shape == y0.shape == v.shape
+    # a quenched pair: the quenched cells are 0 at t+1; unquenched pairs have q = 0
+    env = back.envs[0]
+    full = env["q"] >= 1
+    assert not env["y"][full].any()
+    (tmp_path / "bad.npz").write_bytes(b"not a dataset")
+    with pytest.raises(InputError, match="bad.npz: cannot read dataset"):
+        load_dataset(tmp_path / "bad.npz")
+
+
+def test_grids_folder_as_data(tmp_path):
+    lsc = load_instance("Sub20x20")
+    specs = [RunSpec(359, "Weathers/Weather5.csv", 0), RunSpec(124, "Weathers/Weather77.csv", 1)]
+    ws = [read_weather(lsc.resolve(s.weather)) for s in specs]
+    sim = FireSimulator(lsc)
+    states = sim.run_states([s.ignition for s in specs], ws, 8)
+    write_run_outputs(tmp_path, states, {}, gif=False)
+    runs = tmp_path / "runs.csv"
+    runs.write_text("ignition,weather\n" + "".join(f"{s.ignition},{s.weather}\n" for s in specs))
+    ds = grids_dataset(lsc, runs, tmp_path)
+    assert len(ds.envs) == 2 and ds.n_pairs == 16
+    for k, env in enumerate(ds.envs):
+        burned = (states[k] == 1) | (states[k] == 2)
+        assert np.array_equal(env["y"], burned[1:]) and np.array_equal(env["y0"], burned[:-1])
+        rebuilt = env["state"][:, 0].astype(bool)
+        assert (rebuilt <= burned[:-1]).all()
+        # the engine's burning cells are burning in the rebuilt state too, unless they burned out early
+        assert (rebuilt | ~(states[k][:-1] == BURNING)).mean() > 0.99

@@ -1,0 +1,118 @@
+"""Spread predictors: convexity by construction, metrics, training, saving."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+import torch
+
+from pyroswarm.data.dataset import batches, make_dataset
+from pyroswarm.data.episodes import DataSettings
+from pyroswarm.data.features import N_CHANNELS
+from pyroswarm.errors import InputError
+from pyroswarm.predict.metrics import Confusion, Scorer
+from pyroswarm.predict.model import load_model, split_inputs
+from pyroswarm.predict.picnn import ConvPICNN
+from pyroswarm.predict.train import evaluate, evaluate_loss, train_model
+
+
+@pytest.fixture(scope="module")
+def tiny_data():
+    return make_dataset(DataSettings(environments=6, fires=3, quench_variants=1), seed=3, workers=1)
+
+
+@pytest.fixture(scope="module")
+def trained(tiny_data):
+    torch.set_num_threads(2)
+    return {k: train_model(tiny_data, k, seed=0, max_epochs=5, patience=5, batch_size=16, hidden_u=12, hidden_z=6)
+            for k in ("s", "sq")}
+
+
+def midpoint_violations(net: ConvPICNN, x: torch.Tensor, ya: torch.Tensor, yb: torch.Tensor) -> tuple[int, float]:
+    """Count (and worst excess of) f((a+b)/2) > (f(a)+f(b))/2 over every cell."""
+    net = copy.deepcopy(net).double()
+    with torch.no_grad():
+        fa, _ = net(x, ya)
+        fb, _ = net(x, yb)
+        fm, _ = net(x, (ya + yb) / 2)
+    excess = fm - (fa + fb) / 2
+    return int(excess.numel()), float(excess.max())
+
+
+@pytest.mark.parametrize("kind", ["s", "sq"])
+def test_convex_in_the_convex_input_untrained_and_trained(kind, trained, tiny_data):
+    gen = torch.Generator().manual_seed(5)
+    in_x, in_y = (N_CHANNELS, 1) if kind == "sq" else (N_CHANNELS - 2, 2)
+    nets = [ConvPICNN(in_x, in_y), trained[kind].net]
+    x_real, q_real, *_ = next(batches(tiny_data, 4))
+    fx_real, _ = split_inputs(kind, x_real, q_real)
+    checked = 0
+    for net in nets:
+        for trial in range(5):
+            x = torch.randn((4, in_x, 16, 16), generator=gen, dtype=torch.float64) if trial < 4 \
+                else torch.from_numpy(fx_real).double()
+            shape = (x.shape[0], in_y, *x.shape[2:])
+            ya = torch.rand(shape, generator=gen, dtype=torch.float64) * 3 - 1
+            yb = torch.rand(shape, generator=gen, dtype=torch.float64) * 3 - 1
+            n, worst = midpoint_violations(net, x, ya, yb)
+            assert worst <= 1e-6, worst
+            checked += n
+    assert checked >= 10_000
+
+
+def test_a_nonconvex_net_is_caught():
+    """The midpoint check can fail: negative weights on the convex path break convexity."""
+    net = ConvPICNN(3, 1, layers=3).double()
+    with torch.no_grad():
+        for w in net.wz:
+            w.weight.copy_(-w.weight.abs() * 5)
+    gen = torch.Generator().manual_seed(0)
+    x = torch.randn((8, 3, 10, 10), generator=gen, dtype=torch.float64)
+    worst = max(midpoint_violations(net, x, torch.rand((8, 1, 10, 10), generator=gen, dtype=torch.float64) * 4 - 2,
+                                    torch.rand((8, 1, 10, 10), generator=gen, dtype=torch.float64) * 4 - 2)[1]
+                for _ in range(5))
+    assert worst > 1e-6
+
+
+def test_projection_keeps_convex_path_nonnegative():
+    net = ConvPICNN(3, 1)
+    with torch.no_grad():
+        net.wz[0].weight.fill_(-1.0)
+    net.project()
+    assert all((w.weight >= 0).all() for w in net.wz)
+
+
+def test_confusion_exact_small_case():
+    c = Confusion()
+    c.update(np.array([1, 1, 0, 0, 1]), np.array([1, 0, 0, 1, 1]))
+    s = c.scores(iou=True)
+    assert s == {"sensitivity": 2 / 3, "specificity": 1 / 2, "precision": 2 / 3, "accuracy": 3 / 5, "iou": 2 / 4}
+
+
+def test_persistence_scores_nothing_on_the_frontier():
+    y0 = np.array([[1, 0, 0]], dtype=float)
+    y = np.array([[1, 1, 0]], dtype=float)
+    sc = Scorer()
+    sc.update(y0, y, y0, np.ones_like(y0, dtype=bool))  # predicting Map_t+1 = Map_t
+    rep = sc.report()
+    assert rep["frontier"]["sensitivity"] == 0.0 and rep["persistence"]["frontier"]["sensitivity"] == 0.0
+    assert rep["all"]["accuracy"] == pytest.approx(2 / 3)
+
+
+def test_training_learns_and_round_trips(trained, tiny_data, tmp_path):
+    for kind, model in trained.items():
+        scores = evaluate(model, tiny_data)
+        assert set(scores) >= {"all", "frontier", "persistence", "burn_cost"}
+        torch.manual_seed(0)
+        fresh = ConvPICNN(model.net.in_x, model.net.in_y, hidden_u=12, hidden_z=6)
+        assert evaluate_loss(model.net, kind, tiny_data) < 0.5 * evaluate_loss(fresh, kind, tiny_data), kind
+        model.save(tmp_path / f"{kind}.pt")
+        back = load_model(tmp_path / f"{kind}.pt")
+        x, q, *_ = next(batches(tiny_data, 4))
+        assert np.array_equal(back.predict(x, q), model.predict(x, q))
+        assert back.kind == kind and back.meta["seed"] == 0
+    with pytest.raises(InputError, match="not a pyroswarm model"):
+        (tmp_path / "junk.pt").write_bytes(b"junk")
+        load_model(tmp_path / "junk.pt")
