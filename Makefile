@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test lint bench clean setup
+.PHONY: demo test lint bench clean setup models
 
 setup: $(STAMP)
 
@@ -26,6 +26,14 @@ lint: $(STAMP)
 bench: $(STAMP)
 	$(PY) benchmarks/bench_fire_fidelity.py
 	$(PY) benchmarks/bench_fire_speed.py
+
+# The shipped default predictors: one dataset, then Convex-NN-S and Convex-NN-SQ (each <= 10 min).
+MODELS := src/pyroswarm/predict/models
+models: $(STAMP)
+	mkdir -p build $(MODELS)
+	$(VENV)/bin/pyroswarm dataset --environments 75 --fires 8 --quench-variants 2 --seed 2026 --out build/train.npz
+	$(VENV)/bin/pyroswarm train --model s --data build/train.npz --seed 0 --time-budget 540 --out $(MODELS)/convex_nn_s.pt
+	$(VENV)/bin/pyroswarm train --model sq --data build/train.npz --seed 0 --time-budget 540 --out $(MODELS)/convex_nn_sq.pt
 
 clean:
 	rm -rf $(VENV) build src/*.egg-info .pytest_cache

@@ -119,7 +119,8 @@ def cmd_train(args: argparse.Namespace) -> int:
             _log(f"epoch {epoch}: train loss {train_loss:.5f}, validation loss {val_loss:.5f}")
 
         model = train_model(ds, args.model, args.seed, max_epochs=args.epochs, patience=args.patience,
-                            time_budget_s=args.time_budget, on_epoch=on_epoch)
+                            time_budget_s=args.time_budget, hidden_u=args.hidden_u, hidden_z=args.hidden_z,
+                            layers=args.layers, on_epoch=on_epoch)
     model.save(args.out)
     _print_scores(model.meta["validation"], args.json, title=f"validation ({model.meta['epochs']} epochs, "
                                                              f"{model.meta['train_seconds']} s)")
@@ -262,6 +263,10 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--patience", type=int, default=4, help="early-stopping patience in epochs (default 4)")
     tr.add_argument("--time-budget", type=float, default=540.0, metavar="SECONDS",
                     help="stop after the epoch that passes this (default 540)")
+    tr.add_argument("--hidden-u", type=int, default=32, help="channels of the feature path (default 32)")
+    tr.add_argument("--hidden-z", type=int, default=16,
+                    help="channels of the convex path (default 16; fewer make a smaller MIP epigraph)")
+    tr.add_argument("--layers", type=int, default=3, help="layers of the convex path (default 3)")
     tr.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     tr.add_argument("--json", action="store_true", help="print the validation scores as one JSON line")
     tr.add_argument("--out", required=True, metavar="MODEL", help="model file to write")

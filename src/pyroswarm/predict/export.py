@@ -1,0 +1,239 @@
+"""A numpy-only convex surrogate of a trained predictor, and the exact LP epigraph the planner embeds.
+
+The planner must not import torch, so the trained network's weights are copied into numpy arrays
+(`ConvexSurrogate`, saved as a small `.npz`). `evaluate(features, q)` reproduces the torch forward
+pass. For fixed features every layer is z_k = relu(A_k z_{k-1} + B_k q + c_k) with A_k >= 0 (the
+nonnegative convex-path weights times the nonnegative gates), so
+
+    min  sum_p value_p z_L[p]   s.t.  z_k >= A_k z_{k-1} + B_k q + c_k,  z_k >= 0
+
+is exact: at the optimum each z equals the network's value (value >= 0 and A_k >= 0 make every z
+as small as it can be). `epigraph(features, q_cells, value)` gives that LP's data, restricted to the
+cells within the network's receptive field of the quenchable cells; every other cell is a constant.
+
+The convolutions are written out here (shifted sums over the 3x3 window) because numpy has none for
+multi-channel images and the planner's dependencies are kept to numpy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from pyroswarm.errors import InputError
+
+
+def conv(w: np.ndarray, x: np.ndarray, b: np.ndarray | None = None) -> np.ndarray:
+    """Cross-correlation as torch.nn.Conv2d with padding (k - 1) / 2: w [o, i, k, k], x [i, H, W]."""
+    o, i, kh, kw = w.shape
+    h, wd = x.shape[-2:]
+    ph, pw = kh // 2, kw // 2
+    xp = np.zeros((i, h + 2 * ph, wd + 2 * pw), dtype=np.float64)
+    xp[:, ph:ph + h, pw:pw + wd] = x
+    out = np.zeros((o, h, wd), dtype=np.float64)
+    for dy in range(kh):
+        for dx in range(kw):
+            out += np.einsum("oi,ihw->ohw", w[:, :, dy, dx], xp[:, dy:dy + h, dx:dx + wd])
+    if b is not None:
+        out += b[:, None, None]
+    return out
+
+
+@dataclass(frozen=True)
+class Epigraph:
+    """LP data of the predictor for one map: variables q (quench fractions of `q_cells`) and z.
+
+    z_i >= sum_j A[i, j] z_j + sum_m B[i, m] q_m + c_i and z_i >= 0, i over n_z variables, with A and B
+    in coordinate form (rows, cols, vals). The burn cost is C = const + sum_i obj[i] z_i.
+    z_layer, z_channel, z_cell tell which network unit each variable is; A only links a layer to the
+    one before it, so the rows are in topological order.
+    """
+
+    q_cells: np.ndarray
+    z_layer: np.ndarray
+    z_channel: np.ndarray
+    z_cell: np.ndarray
+    a_rows: np.ndarray
+    a_cols: np.ndarray
+    a_vals: np.ndarray
+    b_rows: np.ndarray
+    b_cols: np.ndarray
+    b_vals: np.ndarray
+    c: np.ndarray
+    obj: np.ndarray
+    const: float
+
+    @property
+    def n_z(self) -> int:
+        return int(self.c.shape[0])
+
+    def value(self, q: np.ndarray) -> float:
+        """The burn cost for quench fractions q [len(q_cells)], by propagating z = max(0, rhs) layer by
+        layer (what the LP's optimum is)."""
+        z = np.zeros(self.n_z)
+        rhs_q = self.c.copy()
+        np.add.at(rhs_q, self.b_rows, self.b_vals * np.asarray(q, dtype=np.float64)[self.b_cols])
+        for layer in range(int(self.z_layer.max()) + 1 if self.n_z else 0):
+            rows = np.flatnonzero(self.z_layer == layer)
+            rhs = rhs_q[rows].copy()
+            sel = np.isin(self.a_rows, rows)
+            acc = np.zeros(self.n_z)
+            np.add.at(acc, self.a_rows[sel], self.a_vals[sel] * z[self.a_cols[sel]])
+            z[rows] = np.maximum(0.0, rhs + acc[rows])
+        return float(self.const + self.obj @ z)
+
+
+@dataclass(frozen=True, eq=False)
+class ConvexSurrogate:
+    """Numpy copy of a ConvPICNN. Weights as torch names them: u.{k}, wy.{k}, gy.{k}, wu.{k}, wz.{k}, gz.{k}."""
+
+    kind: str
+    layers: int
+    weights: dict[str, np.ndarray] = field(repr=False)
+
+    @classmethod
+    def from_model(cls, model) -> ConvexSurrogate:
+        state = {k: v.detach().cpu().numpy().astype(np.float64) for k, v in model.net.state_dict().items()}
+        return cls(model.kind, model.net.layers, state)
+
+    def save(self, path: str | Path) -> None:
+        np.savez(path, kind=np.array(self.kind), layers=np.array(self.layers), **self.weights)
+
+    @classmethod
+    def load(cls, path: str | Path) -> ConvexSurrogate:
+        try:
+            with np.load(path) as d:
+                weights = {k: d[k] for k in d.files if k not in ("kind", "layers")}
+                return cls(str(d["kind"]), int(d["layers"]), weights)
+        except (OSError, ValueError, KeyError) as exc:
+            raise InputError(f"{path}: not a pyroswarm surrogate ({exc})") from None
+
+    def _w(self, name: str, k: int) -> tuple[np.ndarray, np.ndarray | None]:
+        return self.weights[f"{name}.{k}.weight"], self.weights.get(f"{name}.{k}.bias")
+
+    def _conv(self, name: str, k: int, x: np.ndarray) -> np.ndarray:
+        w, b = self._w(name, k)
+        return conv(w, x, b)
+
+    def fixed_parts(self, x: np.ndarray) -> list[dict[str, np.ndarray]]:
+        """For features x [C, H, W]: per layer the y gate b, the z gate a (layers >= 1) and the constant c."""
+        us = [np.asarray(x, dtype=np.float64)]
+        for k in range(self.layers - 1):
+            us.append(np.maximum(self._conv("u", k, us[-1]), 0.0))
+        parts = []
+        for k in range(self.layers):
+            p = {"b": self._conv("gy", k, us[k]), "c": self._conv("wu", k, us[k])}
+            if k > 0:
+                p["a"] = np.maximum(self._conv("gz", k - 1, us[k]), 0.0)
+            parts.append(p)
+        return parts
+
+    def forward(self, x: np.ndarray, y: np.ndarray, parts: list | None = None) -> list[np.ndarray]:
+        """Every layer's z [channels, H, W] for features x [C, H, W] and convex input y [in_y, H, W]."""
+        parts = parts or self.fixed_parts(x)
+        zs = []
+        for k, p in enumerate(parts):
+            s = self._conv("wy", k, y * p["b"]) + p["c"]
+            if k > 0:
+                s = s + self._conv("wz", k - 1, zs[-1] * p["a"])
+            zs.append(np.maximum(s, 0.0))
+        return zs
+
+    def evaluate(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Predicted probability map [H, W]; y is the quench map [H, W] (or [in_y, H, W])."""
+        y = np.asarray(y, dtype=np.float64)
+        return self.forward(x, y[None] if y.ndim == 2 else y)[-1][0]
+
+    def epigraph(self, x: np.ndarray, q_cells: np.ndarray, value: np.ndarray | None = None) -> Epigraph:
+        """The exact LP epigraph of the burn cost as a function of q at `q_cells` (flat indices of the
+        [H, W] map; q is 0 elsewhere). Only a convex input of one channel (Convex-NN-SQ) is supported."""
+        x = np.asarray(x, dtype=np.float64)
+        h, w = x.shape[-2:]
+        if self.weights["wy.0.weight"].shape[1] != 1:
+            raise InputError("epigraph: only a one-channel convex input (Convex-NN-SQ) can be embedded")
+        value = np.ones(h * w) if value is None else np.asarray(value, dtype=np.float64).reshape(-1)
+        q_cells = np.asarray(q_cells, dtype=np.int64)
+        parts = self.fixed_parts(x)
+        base = self.forward(x, np.zeros((1, h, w)), parts)  # constants outside the receptive field
+        mark = np.zeros((h, w), dtype=bool)
+        mark.reshape(-1)[q_cells] = True
+        q_index = np.full(h * w, -1)
+        q_index[q_cells] = np.arange(q_cells.size)
+        regions = []
+        reach = mark.copy()
+        for _ in range(self.layers):
+            reach = _dilate(reach)
+            regions.append(reach.copy())
+        zl, zc, zp = [], [], []
+        var_of = []  # per layer: [channels, H*W] -> variable index or -1
+        for k in range(self.layers):
+            nch = base[k].shape[0]
+            cells = np.flatnonzero(regions[k].reshape(-1))
+            idx = np.full((nch, h * w), -1)
+            start = sum(len(a) for a in zl)
+            idx[:, cells] = start + np.arange(nch * cells.size).reshape(nch, cells.size)
+            var_of.append(idx)
+            zl.append(np.full(nch * cells.size, k))
+            zc.append(np.repeat(np.arange(nch), cells.size))
+            zp.append(np.tile(cells, nch))
+        z_layer, z_channel, z_cell = (np.concatenate(a) if a else np.zeros(0, np.int64) for a in (zl, zc, zp))
+        n = z_layer.size
+        c = np.zeros(n)
+        ar, ac, av, br, bc, bv = ([] for _ in range(6))
+        rr, cc_ = np.divmod(z_cell, w)
+        for k in range(self.layers):
+            rows_k = np.flatnonzero(z_layer == k)
+            o = z_channel[rows_k]
+            c[rows_k] = parts[k]["c"][o, rr[rows_k], cc_[rows_k]]
+            wy = self._w("wy", k)[0]
+            wz = self._w("wz", k - 1)[0] if k > 0 else None
+            for dy in range(3):
+                for dx in range(3):
+                    sr, sc = rr[rows_k] + dy - 1, cc_[rows_k] + dx - 1
+                    inside = (sr >= 0) & (sr < h) & (sc >= 0) & (sc < w)
+                    r_in, o_in, sr, sc = rows_k[inside], o[inside], sr[inside], sc[inside]
+                    src = sr * w + sc
+                    # q term: only at quenchable cells
+                    qi = q_index[src]
+                    hasq = qi >= 0
+                    coef = wy[o_in[hasq], 0, dy, dx] * parts[k]["b"][0, sr[hasq], sc[hasq]]
+                    br.append(r_in[hasq])
+                    bc.append(qi[hasq])
+                    bv.append(coef)
+                    if wz is None:
+                        continue
+                    a = parts[k]["a"]
+                    for i in range(a.shape[0]):
+                        coef = wz[o_in, i, dy, dx] * a[i, sr, sc]
+                        vi = var_of[k - 1][i, src]
+                        isvar = vi >= 0
+                        ar.append(r_in[isvar])
+                        ac.append(vi[isvar])
+                        av.append(coef[isvar])
+                        np.add.at(c, r_in[~isvar], coef[~isvar] * base[k - 1][i, sr[~isvar], sc[~isvar]])
+        last = z_layer == self.layers - 1
+        obj = np.where(last, value[z_cell], 0.0)
+        outside = ~regions[-1].reshape(-1)
+        const = float((base[-1][0].reshape(-1) * value)[outside].sum())
+
+        def cat(parts_):
+            return np.concatenate(parts_) if parts_ else np.zeros(0)
+
+        keep = cat(av) != 0
+        return Epigraph(q_cells=q_cells, z_layer=z_layer, z_channel=z_channel, z_cell=z_cell,
+                        a_rows=cat(ar).astype(np.int64)[keep], a_cols=cat(ac).astype(np.int64)[keep],
+                        a_vals=cat(av)[keep], b_rows=cat(br).astype(np.int64), b_cols=cat(bc).astype(np.int64),
+                        b_vals=cat(bv), c=c, obj=obj, const=const)
+
+
+def _dilate(mask: np.ndarray) -> np.ndarray:
+    h, w = mask.shape
+    p = np.zeros((h + 2, w + 2), dtype=bool)
+    p[1:-1, 1:-1] = mask
+    out = np.zeros_like(mask)
+    for dy in range(3):
+        for dx in range(3):
+            out |= p[dy:dy + h, dx:dx + w]
+    return out

@@ -1,0 +1,93 @@
+"""The numpy surrogate equals the torch network; its LP epigraph is exact where the planner needs it."""
+
+from __future__ import annotations
+
+import ast
+import copy
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from pyroswarm.predict.export import ConvexSurrogate, conv
+from pyroswarm.predict.model import SpreadModel
+from pyroswarm.predict.picnn import ConvPICNN
+
+
+@pytest.fixture(scope="module")
+def net_and_surrogate():
+    torch.manual_seed(3)
+    net = ConvPICNN(24, 1, hidden_u=12, hidden_z=6, layers=3)
+    with torch.no_grad():  # make the gates and biases lively, as after training
+        for p in net.parameters():
+            p.add_(torch.randn_like(p) * 0.3)
+    net.project()
+    net.eval()
+    return net, ConvexSurrogate.from_model(SpreadModel("sq", net, {}))
+
+
+def test_numpy_conv_equals_torch():
+    rng = np.random.default_rng(0)
+    w, x, b = rng.normal(size=(5, 3, 3, 3)), rng.normal(size=(3, 7, 9)), rng.normal(size=5)
+    want = torch.nn.functional.conv2d(torch.from_numpy(x[None]), torch.from_numpy(w), torch.from_numpy(b), padding=1)
+    assert np.allclose(conv(w, x, b), want[0].numpy(), atol=1e-12)
+
+
+def test_surrogate_equals_forward_pass(net_and_surrogate, tmp_path):
+    net, sur = net_and_surrogate
+    rng = np.random.default_rng(1)
+    sur.save(tmp_path / "s.npz")
+    back = ConvexSurrogate.load(tmp_path / "s.npz")
+    net64 = copy.deepcopy(net).double()
+    for _ in range(5):
+        x = rng.normal(size=(24, 15, 18)).astype(np.float32)
+        q = (rng.random((15, 18)) * (rng.random((15, 18)) < 0.2)).astype(np.float32)
+        with torch.no_grad():  # float64 torch, so the comparison is not float32 rounding
+            z, _ = net64(torch.from_numpy(x[None]).double(), torch.from_numpy(q[None, None]).double())
+        assert np.abs(back.evaluate(x, q) - z[0].numpy()).max() < 1e-6
+
+
+def test_epigraph_value_equals_network_and_is_an_lp_epigraph(net_and_surrogate):
+    _, sur = net_and_surrogate
+    rng = np.random.default_rng(2)
+    x = rng.normal(size=(24, 20, 20))
+    cells = rng.choice(400, size=12, replace=False)
+    value = rng.uniform(0.5, 2.0, 400)
+    ep = sur.epigraph(x, cells, value)
+    assert (ep.a_vals >= 0).all()  # monotone in z: the minimizing LP is exact
+    assert (ep.obj >= 0).all() and ep.n_z < 3 * 400 * 6  # only the receptive field, not the map
+    for _ in range(20):
+        q = rng.random(12) * (rng.random(12) < 0.7)
+        qmap = np.zeros(400)
+        qmap[cells] = q
+        full = float((sur.evaluate(x, qmap.reshape(20, 20)).reshape(-1) * value).sum())
+        assert ep.value(q) == pytest.approx(full, rel=1e-9, abs=1e-9)
+
+
+def test_epigraph_feasible_points_bound_the_value(net_and_surrogate):
+    """Any z satisfying the constraints gives an objective >= the network's value (the LP's minimum)."""
+    _, sur = net_and_surrogate
+    rng = np.random.default_rng(3)
+    x = rng.normal(size=(24, 12, 12))
+    cells = np.array([30, 31, 77])
+    ep = sur.epigraph(x, cells)
+    q = np.array([0.5, 1.0, 0.0])
+    # build a feasible z: the tight z plus slack, propagated so later layers stay feasible
+    z = np.zeros(ep.n_z)
+    rhs = ep.c.copy()
+    np.add.at(rhs, ep.b_rows, ep.b_vals * q[ep.b_cols])
+    for layer in range(int(ep.z_layer.max()) + 1):
+        rows = np.flatnonzero(ep.z_layer == layer)
+        acc = np.zeros(ep.n_z)
+        np.add.at(acc, ep.a_rows, ep.a_vals * z[ep.a_cols])
+        z[rows] = np.maximum(0.0, rhs[rows] + acc[rows]) + rng.uniform(0, 0.1, rows.size)
+    assert ep.const + ep.obj @ z >= ep.value(q) - 1e-12
+
+
+def test_planner_side_does_not_import_torch():
+    src = Path(__file__).parents[1] / "src" / "pyroswarm" / "predict" / "export.py"
+    mods = {n.names[0].name.split(".")[0] for n in ast.walk(ast.parse(src.read_text())) if isinstance(n, ast.Import)}
+    mods |= {n.module.split(".")[0] for n in ast.walk(ast.parse(src.read_text()))
+             if isinstance(n, ast.ImportFrom) and n.module}
+    assert "torch" not in mods
