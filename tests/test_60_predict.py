@@ -116,3 +116,12 @@ def test_training_learns_and_round_trips(trained, tiny_data, tmp_path):
     with pytest.raises(InputError, match="not a pyroswarm model"):
         (tmp_path / "junk.pt").write_bytes(b"junk")
         load_model(tmp_path / "junk.pt")
+
+
+def test_same_seed_same_weights(tiny_data):
+    a = train_model(tiny_data, "sq", seed=4, max_epochs=1, batch_size=16, hidden_u=8, hidden_z=4)
+    b = train_model(tiny_data, "sq", seed=4, max_epochs=1, batch_size=16, hidden_u=8, hidden_z=4)
+    c = train_model(tiny_data, "sq", seed=5, max_epochs=1, batch_size=16, hidden_u=8, hidden_z=4)
+    sa, sb, sc = (m.net.state_dict() for m in (a, b, c))
+    assert all(torch.allclose(sa[k], sb[k], atol=1e-6) for k in sa)  # stated tolerance: 1e-6 per weight
+    assert not all(torch.allclose(sa[k], sc[k], atol=1e-6) for k in sa)

@@ -91,3 +91,26 @@ def test_planner_side_does_not_import_torch():
     mods |= {n.module.split(".")[0] for n in ast.walk(ast.parse(src.read_text()))
              if isinstance(n, ast.ImportFrom) and n.module}
     assert "torch" not in mods
+
+
+def test_shipped_sq_model_surrogate_matches_torch_float32():
+    from pyroswarm.data.episodes import random_quench
+    from pyroswarm.data.features import features
+    from pyroswarm.fire import FireSimulator, load_instance, read_weather
+    from pyroswarm.predict.model import load_model
+
+    model = load_model("sq")
+    sur = ConvexSurrogate.from_model(model)
+    lsc = load_instance("Sub40x40")
+    sim = FireSimulator(lsc)
+    st = sim.start([1065, 820], read_weather(lsc.resolve("Weathers/Weather90.csv")))
+    for _ in range(4):
+        sim.step(st)
+    x = features(sim, st)
+    q = random_quench(st, 4000.0, np.random.default_rng(0))
+    p = model.predict(x, q)
+    for b in range(2):
+        assert np.abs(sur.evaluate(x[b], q[b]) - p[b]).max() < 1e-6
+        burning = np.flatnonzero(st.burning()[b])
+        ep = sur.epigraph(x[b], burning)
+        assert ep.value(q[b].reshape(-1)[burning]) == pytest.approx(float(p[b].sum()), abs=1e-4)

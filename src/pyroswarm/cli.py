@@ -167,9 +167,9 @@ def _print_scores(scores: dict, as_json: bool, title: str) -> None:
 
     table = Table(title=title)
     table.add_column("cells")
-    table.add_column("predictor")
-    for k in ("sensitivity", "specificity", "precision", "accuracy", "iou"):
-        table.add_column(k, justify="right")
+    table.add_column("predictor", no_wrap=True)
+    for k in ("sensitivity", "specificity", "precision", "accuracy", "IoU new"):
+        table.add_column(k[:4] + "." if k != "IoU new" else k, justify="right")
     for cells in ("all", "frontier"):
         for who, sc in (("model", scores[cells]), ("persistence", scores["persistence"][cells])):
             table.add_row(cells, who, *(f"{sc[k]:.4f}" if k in sc else "" for k in
