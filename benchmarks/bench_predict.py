@@ -91,20 +91,26 @@ def main() -> None:
                   f"{sc['frontier']['sensitivity']:.4f} / {sc['frontier']['precision']:.4f}; mean |error| "
                   f"{bc['mean_abs_error']:.2f} cells of {bc['mean_true']:.1f} "
                   f"({100 * bc['mean_abs_relative_error']:.1f} %), bias {bc['mean_error']:+.2f}"))
-    print("\nSpeed (2 cores):")
+    print("\nSpeed (2 cores; a lone map at 1 torch thread, batches at 2; best of 3):")
     x, q, *_ = next(batches(data["Sub40x40", "engine"], 64))
     for kind, m in models.items():
+        torch.set_num_threads(1)
         m.predict(x[:1], q[:1])
-        t0 = time.perf_counter()
-        for i in range(50):
-            m.predict(x[i % len(x):i % len(x) + 1], q[i % len(x):i % len(x) + 1])
-        one = (time.perf_counter() - t0) / 50 * 1000
-        t0 = time.perf_counter()
-        m.predict(x, q)
-        many = (time.perf_counter() - t0) / len(x) * 1000
+        one = min(_timed(lambda i, m=m: m.predict(x[i % len(x):i % len(x) + 1], q[i % len(x):i % len(x) + 1]), 100)
+                  for _ in range(3))
+        torch.set_num_threads(2)
+        many = min(_timed(lambda i, m=m: m.predict(x, q), 1) for _ in range(3)) / len(x)
         print(f"  Convex-NN-{kind.upper()}: inference {one:.2f} ms per 40x40 map alone, {many:.2f} ms per map in a "
               f"batch of {len(x)} (goal <= 2 ms); trained in {m.meta.get('train_seconds')} s over "
               f"{m.meta.get('epochs')} epochs (goal <= 600 s)")
+
+
+def _timed(fn, n: int) -> float:
+    """Milliseconds per call of fn(i), i = 0..n-1."""
+    t0 = time.perf_counter()
+    for i in range(n):
+        fn(i)
+    return (time.perf_counter() - t0) / n * 1000
 
 
 if __name__ == "__main__":

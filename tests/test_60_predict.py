@@ -45,7 +45,7 @@ def midpoint_violations(net: ConvPICNN, x: torch.Tensor, ya: torch.Tensor, yb: t
 def test_convex_in_the_convex_input_untrained_and_trained(kind, trained, tiny_data):
     gen = torch.Generator().manual_seed(5)
     in_x, in_y = (N_CHANNELS, 1) if kind == "sq" else (N_CHANNELS - 2, 2)
-    nets = [ConvPICNN(in_x, in_y), trained[kind].net]
+    nets = [ConvPICNN(in_x, in_y), ConvPICNN(in_x, in_y, hidden_z=8, layers=4), trained[kind].net]
     x_real, q_real, *_ = next(batches(tiny_data, 4))
     fx_real, _ = split_inputs(kind, x_real, q_real)
     checked = 0

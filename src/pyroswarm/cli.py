@@ -264,9 +264,9 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--time-budget", type=float, default=540.0, metavar="SECONDS",
                     help="stop after the epoch that passes this (default 540)")
     tr.add_argument("--hidden-u", type=int, default=32, help="channels of the feature path (default 32)")
-    tr.add_argument("--hidden-z", type=int, default=16,
-                    help="channels of the convex path (default 16; fewer make a smaller MIP epigraph)")
-    tr.add_argument("--layers", type=int, default=3, help="layers of the convex path (default 3)")
+    tr.add_argument("--hidden-z", type=int, default=4,
+                    help="channels of the convex path (default 4; fewer make a smaller MIP epigraph)")
+    tr.add_argument("--layers", type=int, default=2, help="layers of the convex path (default 2)")
     tr.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     tr.add_argument("--json", action="store_true", help="print the validation scores as one JSON line")
     tr.add_argument("--out", required=True, metavar="MODEL", help="model file to write")

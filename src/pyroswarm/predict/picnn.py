@@ -27,7 +27,7 @@ class ConvPICNN(nn.Module):
     """x: [B, in_x, H, W] features; y: [B, in_y, H, W] convex input. forward -> (z [B, H, W], s [B, H, W])
     with s the last pre-activation (z = relu(s))."""
 
-    def __init__(self, in_x: int, in_y: int, hidden_u: int = 32, hidden_z: int = 16, layers: int = 3):
+    def __init__(self, in_x: int, in_y: int, hidden_u: int = 32, hidden_z: int = 4, layers: int = 2):
         super().__init__()
         if layers < 1:
             raise ValueError(f"layers must be >= 1, got {layers}")

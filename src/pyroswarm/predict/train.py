@@ -36,8 +36,8 @@ def _split_envs(n: int) -> tuple[list[int], list[int]]:
 
 
 def train_model(ds: Dataset, kind: str, seed: int, *, max_epochs: int = 30, patience: int = 4, batch_size: int = 64,
-                lr: float = 2e-3, time_budget_s: float = 540.0, hidden_u: int = 32, hidden_z: int = 16,
-                layers: int = 3, on_epoch: Callable[[int, float, float], None] | None = None) -> SpreadModel:
+                lr: float = 2e-3, time_budget_s: float = 540.0, hidden_u: int = 32, hidden_z: int = 4,
+                layers: int = 2, on_epoch: Callable[[int, float, float], None] | None = None) -> SpreadModel:
     """Train Convex-NN-`kind` on `ds`, seeded, with early stopping on the validation environments."""
     import torch
 
