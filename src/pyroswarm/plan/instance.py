@@ -1,0 +1,159 @@
+"""One slot's planning instance: burning cells, bases, drones, distances, reachability, risk data.
+
+Coordinates are metres between cell centres: x = col x cell size (east), y = row x cell size (south).
+Indices: i over burning cells (axis [cell] of every per-cell array), j over bases, l over drones.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pyroswarm.errors import InputError
+from pyroswarm.predict.export import Epigraph
+
+
+@dataclass(frozen=True)
+class DeliveryModel:
+    """tau_i, the random time a drone spends over target i (minutes): mean mu, coefficient of variation
+    cv, correlation exp(-d_ik / correlation_length_m) between targets (so Sigma is positive definite)."""
+
+    mean_minutes: float = 3.0
+    cv: float = 0.4
+    correlation_length_m: float = 300.0
+
+    def __post_init__(self):
+        if self.mean_minutes <= 0 or self.cv < 0 or self.correlation_length_m <= 0:
+            raise InputError(f"delivery: mean_minutes and correlation_length_m must be > 0 and cv >= 0, got "
+                             f"{self.mean_minutes}, {self.correlation_length_m}, {self.cv}")
+
+    def moments(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(mu [I], Sigma [I, I]) for targets at xy [I, 2] metres."""
+        n = xy.shape[0]
+        mu = np.full(n, self.mean_minutes)
+        sd = self.cv * mu
+        d = np.linalg.norm(xy[:, None, :] - xy[None, :, :], axis=2)
+        return mu, sd[:, None] * sd[None, :] * np.exp(-d / self.correlation_length_m)
+
+
+@dataclass(frozen=True)
+class Weights:
+    """Objective (T1): burn (omega_1, per predicted burning cell), base (omega_2, per active base per slot),
+    move (omega_3, per metre flown)."""
+
+    burn: float = 1.0
+    base: float = 2.0
+    move: float = 0.0005
+
+
+@dataclass(frozen=True, eq=False)
+class SlotInstance:
+    """Everything a planner needs for one slot. Arrays as named: [I] cells, [J] bases, [L] drones.
+
+    cells :: flat indices (row * cols + col) of the burning cells
+    drops_needed :: ceil(g_i), drops that put cell i out (C4 caps drops at this)
+    dist_m :: [I, J] base-to-cell distance; reach :: [I, J] pi_ij (straight path crosses no other
+      burning cell and dist >= safe distance)
+    base_safe :: [J] no burning cell within the safe distance (C8)
+    drone_base, battery, available :: [L] home base y_jl, battery fraction u_l, availability z_l
+    mu, sigma :: delivery-time moments [I], [I, I] (minutes, minutes^2), Sigma positive definite
+    epigraph :: the predictor's LP epigraph over q at `cells` (None: no predictor, burn = 0)
+    """
+
+    cells: np.ndarray
+    cell_xy: np.ndarray
+    drops_needed: np.ndarray
+    base_xy: np.ndarray
+    base_names: tuple[str, ...]
+    base_safe: np.ndarray
+    drone_base: np.ndarray
+    battery: np.ndarray
+    available: np.ndarray
+    dist_m: np.ndarray
+    reach: np.ndarray
+    mu: np.ndarray
+    sigma: np.ndarray
+    slot_minutes: float
+    speed_m_per_min: float
+    battery_range_m: float
+    risk: float
+    safe_distance_m: float
+    weights: Weights = field(default_factory=Weights)
+    epigraph: Epigraph | None = None
+
+    @property
+    def n_cells(self) -> int:
+        return int(self.cells.shape[0])
+
+    @property
+    def n_bases(self) -> int:
+        return int(self.base_xy.shape[0])
+
+    @property
+    def n_drones(self) -> int:
+        return int(self.drone_base.shape[0])
+
+    @property
+    def kappa(self) -> float:
+        """sqrt((1 - delta) / delta): the one-sided Chebyshev factor of the robust chance constraint."""
+        return float(np.sqrt((1.0 - self.risk) / self.risk))
+
+    def usable(self) -> np.ndarray:
+        """bool [I, L]: drone l may bomb cell i (available, home base safe, cell reachable from it)."""
+        ok = self.reach[:, self.drone_base] & self.base_safe[self.drone_base][None, :]
+        return ok & self.available[None, :]
+
+
+def segment_blocked(base_xy: np.ndarray, cell_xy: np.ndarray, burning_rc: np.ndarray, shape: tuple[int, int],
+                    cell_size_m: float) -> np.ndarray:
+    """bool [I, J]: the straight path from base j to burning cell i crosses another burning cell.
+
+    The segment is sampled every quarter cell; a sample inside a burning cell other than i blocks it.
+    """
+    rows, cols = shape
+    burning = np.zeros(shape, dtype=bool)
+    burning[burning_rc[:, 0], burning_rc[:, 1]] = True
+    n_i, n_j = cell_xy.shape[0], base_xy.shape[0]
+    if n_i == 0 or n_j == 0:
+        return np.zeros((n_i, n_j), dtype=bool)
+    length = np.linalg.norm(cell_xy[:, None, :] - base_xy[None, :, :], axis=2)
+    steps = int(np.ceil(length.max() / (cell_size_m / 4.0))) + 1
+    t = np.linspace(0.0, 1.0, steps)
+    pts = base_xy[None, :, None, :] + t[None, None, :, None] * (cell_xy[:, None, None, :] - base_xy[None, :, None, :])
+    c = np.clip(np.rint(pts[..., 0] / cell_size_m).astype(int), 0, cols - 1)
+    r = np.clip(np.rint(pts[..., 1] / cell_size_m).astype(int), 0, rows - 1)
+    hit = burning[r, c]
+    own = (r == burning_rc[:, None, None, 0]) & (c == burning_rc[:, None, None, 1])
+    return (hit & ~own).any(axis=2)
+
+
+def build_instance(burning: np.ndarray, intensity_kw_m: np.ndarray, cell_size_m: float, base_rc: np.ndarray,
+                   base_names: tuple[str, ...], drone_base: np.ndarray, battery: np.ndarray, available: np.ndarray, *,
+                   slot_minutes: float, speed_m_per_min: float, battery_range_m: float, kw_per_drop: float,
+                   safe_distance_m: float, risk: float, delivery: DeliveryModel = DeliveryModel(),
+                   weights: Weights = Weights(), epigraph: Epigraph | None = None) -> SlotInstance:
+    """Make the slot instance from a fire state (burning bool [R, C], intensity kW/m [R, C]) and a fleet."""
+    if not 0 < risk < 1:
+        raise InputError(f"safety.risk must be in (0, 1), got {risk}")
+    for name, v in (("slot_minutes", slot_minutes), ("speed_m_per_min", speed_m_per_min),
+                    ("battery_range_m", battery_range_m), ("kw_per_drop", kw_per_drop)):
+        if not v > 0:
+            raise InputError(f"{name} must be positive, got {v}")
+    shape = burning.shape
+    rc = np.argwhere(burning)
+    cells = rc[:, 0] * shape[1] + rc[:, 1]
+    cell_xy = np.stack([rc[:, 1], rc[:, 0]], axis=1).astype(np.float64) * cell_size_m
+    base_rc = np.asarray(base_rc, dtype=np.int64).reshape(-1, 2)
+    base_xy = np.stack([base_rc[:, 1], base_rc[:, 0]], axis=1).astype(np.float64) * cell_size_m
+    dist = np.linalg.norm(cell_xy[:, None, :] - base_xy[None, :, :], axis=2)
+    base_safe = (dist >= safe_distance_m).all(axis=0) if len(cells) else np.ones(len(base_rc), dtype=bool)
+    reach = (dist >= safe_distance_m) & ~segment_blocked(base_xy, cell_xy, rc, shape, cell_size_m)
+    need = np.maximum(1, np.ceil(intensity_kw_m[burning] / kw_per_drop)).astype(np.int64)
+    mu, sigma = delivery.moments(cell_xy)
+    return SlotInstance(cells=cells, cell_xy=cell_xy, drops_needed=need, base_xy=base_xy, base_names=tuple(base_names),
+                        base_safe=base_safe, drone_base=np.asarray(drone_base, dtype=np.int64),
+                        battery=np.asarray(battery, dtype=np.float64), available=np.asarray(available, dtype=bool),
+                        dist_m=dist, reach=reach, mu=mu, sigma=sigma, slot_minutes=slot_minutes,
+                        speed_m_per_min=speed_m_per_min, battery_range_m=battery_range_m, risk=risk,
+                        safe_distance_m=safe_distance_m, weights=weights, epigraph=epigraph)

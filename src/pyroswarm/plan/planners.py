@@ -1,0 +1,121 @@
+"""The planner registry: `mip`, `mip-ccro`, `greedy`, `none` (names as the CLI takes them).
+
+Every planner is a function (instance, time_limit, gap, seed) -> PlanResult.
+"""
+
+from __future__ import annotations
+
+import difflib
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from pyroswarm.errors import InputError
+from pyroswarm.plan.instance import SlotInstance
+from pyroswarm.plan.result import PlanResult, Status, order_sorties, score
+
+PlannerFn = Callable[..., PlanResult]
+
+
+def _empty(name: str, inst: SlotInstance, reason: str, t0: float) -> PlanResult | None:
+    """A valid empty plan when there is nothing a drone can do, else None."""
+    if inst.n_cells == 0:
+        why = "no burning cell"
+    elif not inst.available.any():
+        why = "no drone is available"
+    elif not inst.base_safe.any():
+        why = "no base is outside the safe distance of the fire"
+    elif not inst.usable().any():
+        why = "no burning cell is reachable from a safe base"
+    else:
+        return None
+    parts = score(inst, [])
+    return PlanResult(name, Status.NOTHING_TO_DO, [], parts["objective"], parts["burn"], 0.0, 0.0,
+                      parts["predicted_burn"], runtime_s=time.perf_counter() - t0, reason=reason or why)
+
+
+def plan_none(inst: SlotInstance, time_limit: float = 0.0, gap: float = 0.0, seed: int = 0) -> PlanResult:
+    """No drones fly (the counterfactual)."""
+    t0 = time.perf_counter()
+    parts = score(inst, [])
+    return PlanResult("none", Status.NOTHING_TO_DO if inst.n_cells == 0 else Status.HEURISTIC, [],
+                      parts["objective"], parts["burn"], 0.0, 0.0, parts["predicted_burn"],
+                      runtime_s=time.perf_counter() - t0, reason="no drones by design")
+
+
+def plain_mip_cap(inst: SlotInstance) -> int:
+    """The plain MIP's uniform sortie cap per drone per slot: floor(slot / worst-case sortie time), the
+    worst case being the longest usable round trip plus the largest robust delivery time
+    mu_i + kappa sigma_i (the same risk level as MIP+CCRO, so the two are compared at equal safety)."""
+    usable = inst.usable()
+    if not usable.any():
+        return 0
+    d = inst.dist_m[:, inst.drone_base][usable].max()
+    tau = (inst.mu + inst.kappa * np.sqrt(np.diag(inst.sigma))).max()
+    return int(np.floor(inst.slot_minutes / (2.0 * d / inst.speed_m_per_min + tau)))
+
+
+def plan_mip_ccro(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3, seed: int = 0) -> PlanResult:
+    """MIP+CCRO: the slot model with the robust chance constraint (C6 via Proposition 1), SCIP."""
+    from pyroswarm.plan.scip import solve_slot
+
+    t0 = time.perf_counter()
+    return _empty("mip-ccro", inst, "", t0) or solve_slot(inst, "mip-ccro", chance=True, time_limit=time_limit,
+                                                          gap=gap, seed=seed)
+
+
+def plan_mip(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3, seed: int = 0) -> PlanResult:
+    """Plain MIP: C6 replaced by a uniform cap on sorties per drone (`plain_mip_cap`), SCIP."""
+    from pyroswarm.plan.scip import solve_slot
+
+    t0 = time.perf_counter()
+    return _empty("mip", inst, "", t0) or solve_slot(inst, "mip", chance=False, sortie_cap=plain_mip_cap(inst),
+                                                     time_limit=time_limit, gap=gap, seed=seed)
+
+
+def _fits(inst: SlotInstance, l: int, cells: list[int]) -> bool:
+    """Battery (C1) and the robust slot time (C6) of drone l flying `cells`, farthest last."""
+    j = int(inst.drone_base[l])
+    d = inst.dist_m[cells, j]
+    if 2.0 * d.sum() > inst.battery_range_m * inst.battery[l]:
+        return False
+    sub = inst.sigma[np.ix_(cells, cells)]
+    t = (2.0 * d.sum() - d.max()) / inst.speed_m_per_min + inst.mu[cells].sum() + inst.kappa * np.sqrt(sub.sum())
+    return t <= inst.slot_minutes
+
+
+def plan_greedy(inst: SlotInstance, time_limit: float = 0.0, gap: float = 0.0, seed: int = 0) -> PlanResult:
+    """Nearest reachable burning cell first: each available drone in turn adds the nearest cell that
+    still needs drops while its battery and robust slot time allow."""
+    t0 = time.perf_counter()
+    empty = _empty("greedy", inst, "", t0)
+    if empty is not None:
+        return empty
+    usable = inst.usable()
+    left = inst.drops_needed.copy()
+    pairs = []
+    for l in np.flatnonzero(inst.available):
+        j = int(inst.drone_base[l])
+        mine: list[int] = []
+        for i in np.argsort(inst.dist_m[:, j], kind="stable"):
+            if usable[i, l] and left[i] > 0 and _fits(inst, l, [*mine, int(i)]):
+                mine.append(int(i))
+                left[i] -= 1
+        pairs += [(int(l), i) for i in mine]
+    sorties = order_sorties(inst, pairs)
+    parts = score(inst, sorties)
+    return PlanResult("greedy", Status.HEURISTIC, sorties, parts["objective"], parts["burn"], parts["base"],
+                      parts["move"], parts["predicted_burn"], runtime_s=time.perf_counter() - t0)
+
+
+PLANNERS: dict[str, PlannerFn] = {"mip": plan_mip, "mip-ccro": plan_mip_ccro, "greedy": plan_greedy,
+                                  "none": plan_none}
+
+
+def get_planner(name: str) -> PlannerFn:
+    if name not in PLANNERS:
+        close = difflib.get_close_matches(name, list(PLANNERS), n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        raise InputError(f"unknown planner {name!r} (known: {', '.join(PLANNERS)}){hint}")
+    return PLANNERS[name]

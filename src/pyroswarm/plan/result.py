@@ -1,0 +1,85 @@
+"""The one Planner contract and the one PlanResult every planner returns (STYLE habit 4)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import StrEnum
+
+import numpy as np
+
+from pyroswarm.plan.instance import SlotInstance
+
+
+class Status(StrEnum):
+    OPTIMAL = "optimal"
+    TIME_LIMIT = "time_limit"
+    FEASIBLE = "feasible"
+    HEURISTIC = "heuristic"
+    NOTHING_TO_DO = "nothing_to_do"
+    INFEASIBLE = "infeasible"
+
+
+@dataclass(frozen=True)
+class Sortie:
+    """Drone `drone` flies from base `base` to burning cell index `cell` (into `SlotInstance.cells`),
+    drops, and returns; `order` is its place among the drone's sorties in the slot (0 first)."""
+
+    drone: int
+    base: int
+    cell: int
+    order: int
+
+
+@dataclass
+class PlanResult:
+    """A planner's answer. objective = burn + base + move (T1); predicted_burn = C_t+1."""
+
+    planner: str
+    status: Status
+    sorties: list[Sortie] = field(default_factory=list)
+    objective: float = 0.0
+    burn: float = 0.0
+    base: float = 0.0
+    move: float = 0.0
+    predicted_burn: float = 0.0
+    gap: float | None = None
+    dual_bound: float | None = None
+    runtime_s: float = 0.0
+    reason: str = ""
+
+    def to_json(self, inst: SlotInstance) -> dict:
+        return {"planner": self.planner, "status": str(self.status), "objective": self.objective,
+                "objective_parts": {"burn": self.burn, "base": self.base, "move": self.move},
+                "predicted_burn": self.predicted_burn, "gap": self.gap, "dual_bound": self.dual_bound,
+                "runtime_s": self.runtime_s, "reason": self.reason,
+                "sorties": [{"drone": s.drone, "base": inst.base_names[s.base], "cell": int(inst.cells[s.cell]) + 1,
+                             "order": s.order} for s in self.sorties]}
+
+
+def order_sorties(inst: SlotInstance, pairs: list[tuple[int, int]]) -> list[Sortie]:
+    """Sorties from (drone, cell) pairs, each drone's in increasing distance, so its farthest is last
+    (the one that need not return: the choice that minimizes its slot time)."""
+    out = []
+    by_drone: dict[int, list[int]] = {}
+    for l, i in pairs:
+        by_drone.setdefault(int(l), []).append(int(i))
+    for l in sorted(by_drone):
+        j = int(inst.drone_base[l])
+        cells = sorted(by_drone[l], key=lambda i: (inst.dist_m[i, j], i))
+        out += [Sortie(l, j, i, k) for k, i in enumerate(cells)]
+    return out
+
+
+def score(inst: SlotInstance, sorties: list[Sortie]) -> dict[str, float]:
+    """Objective (T1) parts of a plan: burn = omega_1 C_t+1 (predictor at q = drops / ceil(g)),
+    base = omega_2 x active bases, move = 2 omega_3 x total one-way distance."""
+    drops = np.zeros(inst.n_cells)
+    for s in sorties:
+        drops[s.cell] += 1
+    q = np.minimum(drops / inst.drops_needed, 1.0)
+    c = inst.epigraph.value(q) if inst.epigraph is not None else 0.0
+    w = inst.weights
+    bases = {s.base for s in sorties}
+    dist = float(sum(inst.dist_m[s.cell, s.base] for s in sorties))
+    burn, base, move = w.burn * c, w.base * len(bases), 2.0 * w.move * dist
+    return {"burn": burn, "base": base, "move": move, "objective": burn + base + move, "predicted_burn": c}

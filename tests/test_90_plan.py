@@ -1,0 +1,153 @@
+"""The slot planners: exact optimum by brute force, the validator on every planner, the chance constraint."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+import torch
+
+from pyroswarm.errors import InputError
+from pyroswarm.plan.instance import DeliveryModel, Weights, build_instance
+from pyroswarm.plan.planners import PLANNERS, get_planner, plain_mip_cap
+from pyroswarm.plan.result import Sortie, Status, order_sorties, score
+from pyroswarm.plan.validate import check_plan
+from pyroswarm.predict.export import ConvexSurrogate
+from pyroswarm.predict.model import SpreadModel
+from pyroswarm.predict.picnn import ConvPICNN
+
+N_CH = 25
+
+
+@pytest.fixture(scope="module")
+def surrogate():
+    torch.manual_seed(0)
+    net = ConvPICNN(N_CH, 1, hidden_u=6, hidden_z=3, layers=2)
+    with torch.no_grad():
+        for w in net.wy:
+            w.weight.copy_(-w.weight.abs())  # quenching lowers the predicted burn, as a trained SQ does
+    net.eval()
+    return ConvexSurrogate.from_model(SpreadModel("sq", net, {}))
+
+
+def random_instance(rng, surrogate, *, size=8, fires=(2, 5), drones=(1, 3), bases=(1, 2), slot=30.0, burn=1.0):
+    burning = np.zeros((size, size), dtype=bool)
+    k = int(rng.integers(*fires, endpoint=True))
+    centre = rng.integers(2, size - 2, size=2)
+    for _ in range(k):
+        r, c = np.clip(centre + rng.integers(-2, 3, size=2), 0, size - 1)
+        burning[r, c] = True
+    intensity = rng.uniform(100, 12000, size=(size, size))
+    corners = np.array([[0, 0], [size - 1, size - 1], [0, size - 1], [size - 1, 0]])
+    nb = int(rng.integers(*bases, endpoint=True))
+    base_rc = corners[rng.permutation(4)[:nb]]
+    nd = int(rng.integers(*drones, endpoint=True))
+    drone_base = rng.integers(0, nb, size=nd)
+    battery = rng.uniform(0.3, 1.0, size=nd)
+    available = rng.random(nd) < 0.9
+    x = rng.normal(size=(N_CH, size, size))
+    cells = np.flatnonzero(burning.reshape(-1))
+    ep = surrogate.epigraph(x, cells)
+    return build_instance(burning, intensity, 100.0, base_rc, tuple("ABCD"[:nb]), drone_base, battery, available,
+                          slot_minutes=slot, speed_m_per_min=300.0, battery_range_m=6000.0, kw_per_drop=4000.0,
+                          safe_distance_m=150.0, risk=0.1, delivery=DeliveryModel(3.0, 0.5, 200.0),
+                          weights=Weights(burn=burn, base=0.3, move=0.0005), epigraph=ep)
+
+
+def brute_force(inst):
+    usable = list(zip(*np.nonzero(inst.usable()), strict=True))
+    best = None
+    for bits in itertools.product((0, 1), repeat=len(usable)):
+        pairs = [(int(l), int(i)) for (i, l), on in zip(usable, bits, strict=True) if on]
+        sorties = order_sorties(inst, pairs)
+        if check_plan(inst, sorties, chance=True):
+            continue
+        obj = score(inst, sorties)["objective"]
+        if best is None or obj < best - 1e-12:
+            best = obj
+    return best, len(usable)
+
+
+def test_mip_ccro_matches_brute_force(surrogate):
+    rng = np.random.default_rng(7)
+    done = flying = 0
+    while done < 20:
+        inst = random_instance(rng, surrogate, fires=(2, 4), drones=(1, 3), burn=float(rng.choice([1.0, 30.0, 300.0])))
+        best, n = brute_force(inst)
+        if n == 0 or n > 12:
+            continue
+        res = get_planner("mip-ccro")(inst, time_limit=30, gap=0.0)
+        assert not check_plan(inst, res.sorties, chance=True)
+        assert res.objective == pytest.approx(best, rel=1e-6, abs=1e-7), (res, best)
+        done += 1
+        flying += bool(res.sorties)
+    assert flying >= 8  # most optima do fly drones: the check is not only of empty plans
+
+
+def test_every_planner_passes_the_validator(surrogate):
+    rng = np.random.default_rng(11)
+    for k in range(1000):
+        inst = random_instance(rng, surrogate, fires=(0, 6), drones=(0, 4))
+        for name in ("greedy", "none"):
+            res = PLANNERS[name](inst)
+            assert check_plan(inst, res.sorties, chance=True) == [], (k, name)
+        if k % 25 == 0:  # the solver planners on every 25th instance here; benchmarks sweep more
+            res = PLANNERS["mip-ccro"](inst, time_limit=20)
+            assert check_plan(inst, res.sorties, chance=True) == [], (k, "mip-ccro")
+            res = PLANNERS["mip"](inst, time_limit=20)
+            assert check_plan(inst, res.sorties, chance=False, sortie_cap=plain_mip_cap(inst)) == [], (k, "mip")
+
+
+def test_chance_constraint_holds_under_several_distributions(surrogate):
+    rng = np.random.default_rng(3)
+    checked = 0
+    for _ in range(40):
+        inst = random_instance(rng, surrogate, fires=(4, 6), drones=(2, 4), slot=30.0, burn=200.0)
+        res = PLANNERS["mip-ccro"](inst, time_limit=20)
+        root = np.linalg.cholesky(inst.sigma)
+        n = 20000
+        draws = {
+            "gaussian": rng.standard_normal((n, inst.n_cells)),
+            "rademacher": rng.choice([-1.0, 1.0], size=(n, inst.n_cells)),
+            "exponential": rng.exponential(1.0, size=(n, inst.n_cells)) - 1.0,
+        }
+        for name, eps in draws.items():
+            tau = inst.mu + eps @ root.T  # mean mu, covariance Sigma
+            for l in {s.drone for s in res.sorties}:
+                mine = sorted((s for s in res.sorties if s.drone == l), key=lambda s: s.order)
+                cells = [s.cell for s in mine]
+                d = inst.dist_m[cells, mine[0].base]
+                fly = (2 * d.sum() - inst.dist_m[mine[-1].cell, mine[0].base]) / inst.speed_m_per_min
+                ok = (fly + tau[:, cells].sum(axis=1) <= inst.slot_minutes).mean()
+                assert ok >= 1 - inst.risk, (name, ok)
+                checked += 1
+    assert checked > 20
+
+
+def test_validator_catches_violations(surrogate):
+    rng = np.random.default_rng(5)
+    inst = random_instance(rng, surrogate, fires=(4, 4), drones=(2, 2), bases=(1, 1))
+    inst.available[:] = True
+    i = 0
+    bad = check_plan(inst, [Sortie(0, 0, i, 0), Sortie(0, 0, i, 1)])
+    assert any("twice" in b for b in bad)
+    bad = check_plan(inst, [Sortie(0, 0, i, 0)] * 1 + [Sortie(1, 0, i, 0)] * int(inst.drops_needed[i]))
+    assert any("drops" in b for b in bad)
+    bad = check_plan(inst, [Sortie(0, 0, i, 3)])
+    assert any("orders" in b for b in bad)
+    inst.available[1] = False
+    assert any("unavailable" in b for b in check_plan(inst, [Sortie(1, 0, i, 0)]))
+
+
+def test_nothing_to_do_cases(surrogate):
+    rng = np.random.default_rng(9)
+    inst = random_instance(rng, surrogate, fires=(0, 0))
+    for name in PLANNERS:
+        res = PLANNERS[name](inst)
+        assert res.status == Status.NOTHING_TO_DO and res.sorties == []
+    inst = random_instance(rng, surrogate, drones=(0, 0))
+    res = PLANNERS["mip-ccro"](inst)
+    assert res.status == Status.NOTHING_TO_DO and "no drone" in res.reason
+    with pytest.raises(InputError, match="did you mean 'mip-ccro'"):
+        get_planner("mip_ccro")
