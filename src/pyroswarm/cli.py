@@ -122,6 +122,10 @@ def cmd_train(args: argparse.Namespace) -> int:
                             time_budget_s=args.time_budget, hidden_u=args.hidden_u, hidden_z=args.hidden_z,
                             layers=args.layers, on_epoch=on_epoch)
     model.save(args.out)
+    if model.kind == "sq":  # the planner reads this numpy copy, never torch
+        from pyroswarm.predict.export import ConvexSurrogate
+
+        ConvexSurrogate.from_model(model).save(surrogate_path(args.out))
     _print_scores(model.meta["validation"], args.json, title=f"validation ({model.meta['epochs']} epochs, "
                                                              f"{model.meta['train_seconds']} s)")
     _log(f"wrote {args.out}")
@@ -148,6 +152,12 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         ds = grids_dataset(load_instance(args.instance), args.runs, args.grids)
     _print_scores(evaluate(model, ds), args.json, title=f"Convex-NN-{model.kind.upper()} on {ds.n_pairs} pairs")
     return 0
+
+
+def surrogate_path(model_path: str | Path) -> Path:
+    """Where `train --model sq` writes the numpy surrogate: MODEL.pt -> MODEL.surrogate.npz."""
+    p = Path(model_path)
+    return p.with_name(p.name.removesuffix(".pt") + ".surrogate.npz")
 
 
 def _torch_threads() -> None:
@@ -179,6 +189,44 @@ def _print_scores(scores: dict, as_json: bool, title: str) -> None:
         bc = scores["burn_cost"]
         print(f"burn cost C_t+1: mean absolute error {bc['mean_abs_error']:.3f} cells "
               f"(mean true {bc['mean_true']:.2f}, mean error {bc['mean_error']:+.3f})")
+
+
+# -- plan -----------------------------------------------------------------------------------------
+def cmd_plan(args: argparse.Namespace) -> int:
+    import json
+
+    from pyroswarm.config import load_scenario
+    from pyroswarm.mission.world import build_world, default_surrogate, ignite, slot_instance
+    from pyroswarm.plan.planners import get_planner
+
+    planner = get_planner(args.planner)
+    if args.time_limit is not None and not args.time_limit > 0:
+        raise InputError(f"--time-limit must be positive, got {args.time_limit}")
+    scn = load_scenario(args.scenario)
+    world = build_world(scn)
+    state = ignite(world)
+    n = len(world.drone_base)
+    inst = slot_instance(world, state, np.ones(n), np.ones(n, dtype=bool), default_surrogate())
+    res = planner(inst, time_limit=args.time_limit or 30.0, gap=args.gap, seed=args.seed)
+    out = res.to_json(inst)
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title=f"{scn['']['name']}: first slot, {inst.n_cells} burning cells, planner {res.planner}")
+    for col in ("drone", "base", "cell", "order", "distance m"):
+        table.add_column(col, justify="right")
+    for srt, row in zip(res.sorties, out["sorties"], strict=True):
+        table.add_row(str(row["drone"]), row["base"], str(row["cell"]), str(row["order"]),
+                      f"{inst.dist_m[srt.cell, srt.base]:.0f}")
+    Console().print(table)
+    gap = "" if res.gap is None else f", gap {res.gap:.2%}"
+    print(f"status {res.status}{gap}; objective {res.objective:.3f} = burn {res.burn:.3f} + bases {res.base:.3f} "
+          f"+ moves {res.move:.3f}; predicted burn C_t+1 {res.predicted_burn:.2f}; {res.runtime_s:.2f} s"
+          + (f"; {res.reason}" if res.reason else ""))
+    return 0
 
 
 # -- demo -----------------------------------------------------------------------------------------
@@ -283,6 +331,18 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--json", action="store_true", help="print one JSON line")
     ev.add_argument("--seed", type=int, default=0, help="unused; accepted like every command")
     ev.set_defaults(func=cmd_evaluate)
+
+    pl = sub.add_parser("plan", help="plan the first slot of a scenario",
+                        description="Build the first slot of a scenario (ignition, then the detection delay of "
+                                    "free burn) and plan it with one planner.")
+    pl.add_argument("--scenario", required=True, metavar="FILE_OR_NAME", help="scenario TOML or bundled name")
+    pl.add_argument("--planner", required=True, metavar="NAME", help="mip, mip-ccro, greedy or none")
+    pl.add_argument("--time-limit", type=float, metavar="SECONDS", help="solver time limit (default 30)")
+    pl.add_argument("--gap", type=float, default=1e-3, help="relative optimality gap to stop at (default 0.001)")
+    pl.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    pl.add_argument("--json", action="store_true", help="print one JSON line")
+    pl.add_argument("--out", metavar="DIR", help="unused for now; accepted like every command")
+    pl.set_defaults(func=cmd_plan)
 
     d = sub.add_parser("demo", help="run the bundled demo",
                        description="Run the bundled demo (for now: an 8-hour fire on Sub40x40).")

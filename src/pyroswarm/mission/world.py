@@ -1,0 +1,125 @@
+"""A scenario made concrete: landscape, weather, ignitions, bases and drones, and the first slot.
+
+The engine's fire period is the scenario's slot length, so one slot of drone work is followed by one
+fire period; the detection delay must be a whole number of slots.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from pyroswarm.config import Scenario
+from pyroswarm.errors import InputError
+from pyroswarm.fire import EngineSettings, FireSimulator, FireState, generate_patchy, load_instance
+from pyroswarm.fire.landscape import Landscape
+from pyroswarm.fire.weather import Weather, constant_weather, read_weather
+from pyroswarm.plan.instance import DeliveryModel, SlotInstance, Weights, build_instance
+from pyroswarm.predict.export import ConvexSurrogate
+
+DEFAULT_SURROGATE = "convex_nn_sq.surrogate.npz"
+
+
+@dataclass(frozen=True, eq=False)
+class World:
+    scenario: Scenario
+    landscape: Landscape
+    weather: Weather
+    ignitions: tuple[int, ...]
+    base_rc: np.ndarray
+    drone_base: np.ndarray
+    sim: FireSimulator
+
+
+def default_surrogate() -> ConvexSurrogate:
+    path = Path(str(resources.files("pyroswarm.predict") / "models" / DEFAULT_SURROGATE))
+    if not path.exists():
+        raise InputError(f"default predictor surrogate {DEFAULT_SURROGATE} not found (made by `make models`)")
+    return ConvexSurrogate.load(path)
+
+
+def build_world(scn: Scenario) -> World:
+    where = scn.path
+    lv = scn["landscape"]
+    if lv["instance"] is not None:
+        lsc = load_instance(lv["instance"])
+    else:
+        lsc = generate_patchy(lv["rows"], lv["cols"], np.random.default_rng(lv["seed"]),
+                              fuel_types=tuple(lv["fuel_types"]), nonfuel_fraction=lv["nonfuel_fraction"],
+                              relief_m=lv["relief_m"], cell_size_m=lv["cell_size_m"], name=scn[""]["name"])
+    wv = scn["weather"]
+    if wv["file"] is not None:
+        p = lsc.resolve(wv["file"])
+        if not p.exists():
+            raise InputError(f"{where}: weather.file {wv['file']!r} not found")
+        weather = replace(read_weather(p, label=wv["file"]), hold_last=True)
+    else:
+        weather = constant_weather(wv["ws_kmh"], wv["wd_deg"], wv["ffmc"], wv["bui"])
+    ig = scn["ignition"]
+    if ig["cells"] is not None:
+        ids = []
+        for c in ig["cells"]:
+            if not isinstance(c, int) or isinstance(c, bool):
+                raise InputError(f"{where}: ignition.cells: expected integer cell ids, got {c!r}")
+            ids.append(c)
+    else:
+        ids = []
+        for pair in ig["rc"]:
+            if not (isinstance(pair, list) and len(pair) == 2 and all(isinstance(v, int) for v in pair)):
+                raise InputError(f"{where}: ignition.rc: expected [[row, col], ...], got {pair!r}")
+            r, c = pair
+            if not (0 <= r < lsc.rows and 0 <= c < lsc.cols):
+                raise InputError(f"{where}: ignition.rc {pair} is off the {lsc.rows}x{lsc.cols} grid")
+            ids.append(lsc.cell_id(r, c))
+    if not ids:
+        raise InputError(f"{where}: ignition: no cells given")
+    for cid in ids:
+        lsc.check_ignition(cid, where=f"{where}: ignition")
+    base_rc = []
+    drone_base = []
+    for j, b in enumerate(scn.bases):
+        if not (0 <= b.row < lsc.rows and 0 <= b.col < lsc.cols):
+            raise InputError(f"{where}: fleet.bases[{j}] ({b.name}) at row {b.row}, col {b.col} is off the "
+                             f"{lsc.rows}x{lsc.cols} grid")
+        base_rc.append((b.row, b.col))
+        drone_base += [j] * b.drones
+    slot = scn[""]["slot_minutes"]
+    delay = scn[""]["detection_delay_minutes"]
+    if abs(delay / slot - round(delay / slot)) > 1e-9:
+        raise InputError(f"{where}: detection_delay_minutes ({delay:g}) must be a multiple of slot_minutes ({slot:g})")
+    sim = FireSimulator(lsc, EngineSettings(period_minutes=slot))
+    return World(scn, lsc, weather, tuple(ids), np.array(base_rc), np.array(drone_base, dtype=np.int64), sim)
+
+
+def ignite(world: World) -> FireState:
+    """Ignite and let the fire burn free for the detection delay."""
+    state = world.sim.start([list(world.ignitions)], world.weather)
+    for _ in range(round(world.scenario[""]["detection_delay_minutes"] / world.scenario[""]["slot_minutes"])):
+        world.sim.step(state)
+    return state
+
+
+def slot_instance(world: World, state: FireState, battery: np.ndarray, available: np.ndarray,
+                  surrogate: ConvexSurrogate | None) -> SlotInstance:
+    """The planning instance of the slot starting at `state` (simulation 0)."""
+    from pyroswarm.data.features import features
+
+    s = world.scenario
+    burning = state.burning()[0]
+    epigraph = None
+    if surrogate is not None:
+        x = features(world.sim, state.take([0]))[0]
+        epigraph = surrogate.epigraph(x, np.flatnonzero(burning.reshape(-1)), world.landscape.value)
+    d = s["delivery"]
+    o = s["objective"]
+    return build_instance(burning, state.intensity()[0], world.landscape.cell_size_m, world.base_rc,
+                          tuple(b.name for b in s.bases), world.drone_base, battery, available,
+                          slot_minutes=s[""]["slot_minutes"], speed_m_per_min=s["fleet"]["speed_m_per_min"],
+                          battery_range_m=s["fleet"]["battery_range_m"],
+                          kw_per_drop=s["drops"]["intensity_kw_per_m_per_drop"],
+                          safe_distance_m=s["safety"]["safe_distance_m"], risk=s["safety"]["risk"],
+                          delivery=DeliveryModel(d["mean_minutes"], d["cv"], d["correlation_length_m"]),
+                          weights=Weights(o["burn"], o["base"], o["move"]), epigraph=epigraph)

@@ -1,0 +1,63 @@
+"""Scenario files and `pyroswarm plan` end to end."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from pyroswarm.cli import main
+from pyroswarm.config import bundled_scenarios, load_scenario
+from pyroswarm.errors import InputError
+from pyroswarm.mission.world import build_world
+
+
+@pytest.fixture
+def scenario_text():
+    return bundled_scenarios()["sub40-east-wind"].read_text()
+
+
+def test_bundled_scenario_loads_with_every_section(scenario_text):
+    s = load_scenario("sub40-east-wind")
+    assert s[""]["slot_minutes"] == 60.0 and s["safety"]["risk"] == 0.05 and len(s.bases) == 2
+    w = build_world(s)
+    assert w.ignitions == (820,) and len(w.drone_base) == 12
+
+
+@pytest.mark.parametrize(("edit", "fragment"), [
+    (lambda t: t.replace("horizon_slots = 12", "horizon_slot = 12"),
+     "unknown key horizon_slot (did you mean 'horizon_slots'?)"),
+    (lambda t: t.replace("risk = 0.05", "risk = \"low\""), "safety.risk: expected int or float, got str"),
+    (lambda t: t.replace("risk = 0.05", "risk = 1.5"), "safety.risk must be in (0, 1), got 1.5"),
+    (lambda t: t.replace("[delivery]", "[delivry]"), "unknown key delivry (did you mean 'delivery'?)"),
+    (lambda t: t.replace("row = 39", "row = 45"), "fleet.bases[1] (B) at row 45, col 39 is off the 40x40 grid"),
+    (lambda t: t.replace("cells = [820]", "cells = [1]"), "cell 1 (row 0, col 0) of Sub40x40 is non-fuel"),
+    (lambda t: t.replace("cells = [820]", "cells = [99999]"), "cell 99999 is out of range"),
+    (lambda t: t.replace("drones = 6\n[[fleet.bases]]", "drones = 6\ndrone = 1\n[[fleet.bases]]"),
+     "fleet.bases[0]: unknown key drone (did you mean 'drones'?)"),
+    (lambda t: t + "\n[[[broken", "not valid TOML"),
+])
+def test_bad_scenarios(tmp_path, scenario_text, edit, fragment):
+    p = tmp_path / "s.toml"
+    p.write_text(edit(scenario_text))
+    with pytest.raises(InputError) as exc:
+        build_world(load_scenario(p))
+    assert fragment in str(exc.value), str(exc.value)
+
+
+def test_plan_cli_json(capsys):
+    code = main(["plan", "--scenario", "sub40-east-wind", "--planner", "greedy", "--json"])
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    line = json.loads(out)
+    assert {"status", "objective", "runtime_s", "gap", "predicted_burn", "sorties"} <= set(line)
+    assert all({"drone", "base", "cell", "order"} <= set(s) for s in line["sorties"])
+    code = main(["plan", "--scenario", "sub40-east-wind", "--planner", "mip-ccro", "--time-limit", "10"])
+    out, err = capsys.readouterr()
+    assert code == 0 and "status optimal" in out, err
+
+
+def test_plan_cli_bad_planner(capsys):
+    code = main(["plan", "--scenario", "sub40-east-wind", "--planner", "mip_ccro"])
+    _, err = capsys.readouterr()
+    assert code == 2 and "did you mean 'mip-ccro'" in err and err.count("\n") == 1
