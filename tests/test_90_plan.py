@@ -95,6 +95,8 @@ def test_every_planner_passes_the_validator(surrogate):
         if k % 25 == 0:  # the solver planners on every 25th instance here; benchmarks sweep more
             res = PLANNERS["mip-ccro"](inst, time_limit=20)
             assert check_plan(inst, res.sorties, chance=True) == [], (k, "mip-ccro")
+            res = PLANNERS["ga"](inst, time_limit=0.2)
+            assert check_plan(inst, res.sorties, chance=True) == [], (k, "ga")
             res = PLANNERS["mip"](inst, time_limit=20)
             assert check_plan(inst, res.sorties, chance=False, sortie_cap=plain_mip_cap(inst)) == [], (k, "mip")
 
@@ -151,3 +153,16 @@ def test_nothing_to_do_cases(surrogate):
     assert res.status == Status.NOTHING_TO_DO and "no drone" in res.reason
     with pytest.raises(InputError, match="did you mean 'mip-ccro'"):
         get_planner("mip_ccro")
+
+
+def test_ga_is_seeded_and_never_beats_the_optimum(surrogate):
+    from pyroswarm.plan.ga import plan_ga
+
+    rng = np.random.default_rng(21)
+    for _ in range(5):
+        inst = random_instance(rng, surrogate, fires=(3, 5), drones=(2, 3), burn=50.0)
+        a = plan_ga(inst, time_limit=60, seed=3, generations=15)
+        b = plan_ga(inst, time_limit=60, seed=3, generations=15)
+        assert a.sorties == b.sorties and a.objective == b.objective
+        opt = PLANNERS["mip-ccro"](inst, time_limit=30, gap=0.0)
+        assert a.objective >= opt.objective - 1e-6

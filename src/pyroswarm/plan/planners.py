@@ -1,4 +1,4 @@
-"""The planner registry: `mip`, `mip-ccro`, `greedy`, `none` (names as the CLI takes them).
+"""The planner registry: `mip`, `mip-ccro`, `ga`, `greedy`, `none` (names as the CLI takes them).
 
 Every planner is a function (instance, time_limit, gap, seed) -> PlanResult.
 """
@@ -109,7 +109,14 @@ def plan_greedy(inst: SlotInstance, time_limit: float = 0.0, gap: float = 0.0, s
                       parts["move"], parts["predicted_burn"], runtime_s=time.perf_counter() - t0)
 
 
-PLANNERS: dict[str, PlannerFn] = {"mip": plan_mip, "mip-ccro": plan_mip_ccro, "greedy": plan_greedy,
+def plan_ga(inst: SlotInstance, time_limit: float = 5.0, gap: float = 0.0, seed: int = 0) -> PlanResult:
+    """The genetic-algorithm baseline (`pyroswarm.plan.ga`)."""
+    from pyroswarm.plan.ga import plan_ga as run
+
+    return run(inst, time_limit=time_limit, seed=seed)
+
+
+PLANNERS: dict[str, PlannerFn] = {"mip": plan_mip, "mip-ccro": plan_mip_ccro, "ga": plan_ga, "greedy": plan_greedy,
                                   "none": plan_none}
 
 
