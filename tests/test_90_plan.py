@@ -166,3 +166,18 @@ def test_ga_is_seeded_and_never_beats_the_optimum(surrogate):
         assert a.sorties == b.sorties and a.objective == b.objective
         opt = PLANNERS["mip-ccro"](inst, time_limit=30, gap=0.0)
         assert a.objective >= opt.objective - 1e-6
+
+
+def test_benders_equals_mip_ccro(surrogate):
+    rng = np.random.default_rng(31)
+    done = 0
+    while done < 20:
+        inst = random_instance(rng, surrogate, fires=(3, 6), drones=(2, 5), bases=(2, 4),
+                               burn=float(rng.choice([5.0, 50.0, 300.0])))
+        if not inst.usable().any():
+            continue
+        mono = PLANNERS["mip-ccro"](inst, time_limit=30, gap=0.0)
+        dec = PLANNERS["benders"](inst, time_limit=60, gap=0.0)
+        assert dec.objective == pytest.approx(mono.objective, rel=1e-6, abs=1e-7)
+        assert check_plan(inst, dec.sorties, chance=True) == []
+        done += 1

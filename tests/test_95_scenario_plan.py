@@ -61,3 +61,18 @@ def test_plan_cli_bad_planner(capsys):
     code = main(["plan", "--scenario", "sub40-east-wind", "--planner", "mip_ccro"])
     _, err = capsys.readouterr()
     assert code == 2 and "did you mean 'mip-ccro'" in err and err.count("\n") == 1
+
+
+def test_benders_equals_mip_ccro_on_every_bundled_scenario():
+    import numpy as np
+
+    from pyroswarm.mission.world import default_surrogate, ignite, slot_instance
+    from pyroswarm.plan.planners import PLANNERS
+
+    for name in bundled_scenarios():
+        w = build_world(load_scenario(name))
+        n = len(w.drone_base)
+        inst = slot_instance(w, ignite(w), np.ones(n), np.ones(n, dtype=bool), default_surrogate())
+        a = PLANNERS["mip-ccro"](inst, time_limit=60, gap=0.0)
+        b = PLANNERS["benders"](inst, time_limit=60, gap=0.0)
+        assert b.objective == pytest.approx(a.objective, rel=1e-6), name

@@ -1,4 +1,4 @@
-"""The planner registry: `mip`, `mip-ccro`, `ga`, `greedy`, `none` (names as the CLI takes them).
+"""The planner registry: `mip`, `mip-ccro`, `benders`, `ga`, `greedy`, `none` (names as the CLI takes them).
 
 Every planner is a function (instance, time_limit, gap, seed) -> PlanResult.
 """
@@ -116,8 +116,15 @@ def plan_ga(inst: SlotInstance, time_limit: float = 5.0, gap: float = 0.0, seed:
     return run(inst, time_limit=time_limit, seed=seed)
 
 
-PLANNERS: dict[str, PlannerFn] = {"mip": plan_mip, "mip-ccro": plan_mip_ccro, "ga": plan_ga, "greedy": plan_greedy,
-                                  "none": plan_none}
+def plan_benders(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3, seed: int = 0) -> PlanResult:
+    """MIP+CCRO by Benders decomposition over base activation (`pyroswarm.plan.benders`)."""
+    from pyroswarm.plan.benders import plan_benders as run
+
+    return run(inst, time_limit=time_limit, gap=gap, seed=seed)
+
+
+PLANNERS: dict[str, PlannerFn] = {"mip": plan_mip, "mip-ccro": plan_mip_ccro, "benders": plan_benders, "ga": plan_ga,
+                                  "greedy": plan_greedy, "none": plan_none}
 
 
 def get_planner(name: str) -> PlannerFn:

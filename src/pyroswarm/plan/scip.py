@@ -133,3 +133,25 @@ def solve_slot(inst: SlotInstance, name: str, *, chance: bool = True, sortie_cap
     return PlanResult(name, st, sorties, parts["objective"], parts["burn"], parts["base"], parts["move"],
                       parts["predicted_burn"], gap=float(m.getGap()), dual_bound=float(m.getDualbound()),
                       runtime_s=runtime)
+
+
+def solve_master(base_cost: float, safe: np.ndarray, lower: float, cuts: list[tuple[float, np.ndarray]],
+                 time_limit: float = 30.0) -> tuple[np.ndarray, float]:
+    """Benders master: min base_cost sum b + eta, eta >= lower, b_j = 0 for unsafe bases, and for each
+    cut (Q_k, S_k) the monotone combinatorial cut eta >= Q_k - (Q_k - lower) sum_{j not in S_k} b_j
+    (the slot value can only fall when bases open, so it holds for every b). Returns (b, bound)."""
+    scip = _scip()
+    m = scip.Model("benders-master")
+    m.hideOutput()
+    m.setParam("limits/time", max(0.01, float(time_limit)))
+    b = [m.addVar(f"b{j}", vtype="B", ub=1.0 if safe[j] else 0.0) for j in range(len(safe))]
+    eta = m.addVar("eta", lb=float(lower))
+    for q, s in cuts:
+        outside = [b[j] for j in range(len(safe)) if not s[j]]
+        m.addCons(eta >= q - (q - lower) * scip.quicksum(outside))
+    m.setObjective(base_cost * scip.quicksum(b) + eta, "minimize")
+    m.optimize()
+    if m.getNSols() == 0:
+        raise SolverError(f"Benders master found no solution (status {m.getStatus()})")
+    sol = m.getBestSol()
+    return np.array([m.getSolVal(sol, v) > 0.5 for v in b]), float(m.getObjVal())
