@@ -37,15 +37,24 @@ def _scip():
 
 def solve_slot(inst: SlotInstance, name: str, *, chance: bool = True, sortie_cap: int | None = None,
                time_limit: float = 30.0, gap: float = 1e-3, seed: int = 0,
-               fixed_bases: np.ndarray | None = None) -> PlanResult:
-    """Solve one slot. fixed_bases (bool [J]) fixes b (used by Benders' subproblem)."""
+               fixed_bases: np.ndarray | None = None, verbose: bool = False,
+               params: dict | None = None) -> PlanResult:
+    """Solve one slot. fixed_bases (bool [J]) fixes b (used by Benders' subproblem); verbose shows
+    SCIP's log on stdout."""
     t0 = time.perf_counter()
     scip = _scip()
     m = scip.Model(name)
-    m.hideOutput()
+    if not verbose:
+        m.hideOutput()
     m.setParam("limits/time", max(0.01, float(time_limit)))
     m.setParam("limits/gap", float(gap))
     m.setParam("randomization/randomseedshift", int(seed) % 2**31)
+    # The root's cut loop closes the last few percent of gap slowly on this model (measured: 3.6-5.1 s
+    # at default, 0.6-1.5 s with 5 rounds, on Sub40x40 fires of 6-32 cells and 20 drones); branching
+    # does the rest faster.
+    m.setParam("separating/maxroundsroot", 5)
+    for k, v in (params or {}).items():
+        m.setParam(k, v)
     usable = inst.usable()
     w = inst.weights
     alpha = inst.speed_m_per_min
