@@ -25,6 +25,8 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--time-limit", type=float, default=60.0)
     ap.add_argument("--drones", type=int, default=20)
+    ap.add_argument("--seeds", type=int, default=5)
+    ap.add_argument("--sweep", choices=["none", "small", "full"], default="small")
     args = ap.parse_args()
     lsc = load_instance("Sub40x40")
     sim = FireSimulator(lsc)
@@ -56,6 +58,66 @@ def main() -> None:
                              sortie_cap=plain_mip_cap(inst) if name == "mip" else None)
             cells.append(f"{dt:6.2f} s obj {r.objective:7.2f}{' !' if bad else ''}")
         print(f"{h:5d} {inst.n_cells:7d} {ep.n_z:6d} | " + " | ".join(f"{c:>22}" for c in cells))
+    if args.sweep != "none":
+        sweep(args.time_limit, args.seeds, SWEEPS[args.sweep])
+
+
+
+
+def synthetic_instance(rng, n_cells: int, n_drones: int, n_bases: int, sur, size: int = 40):
+    """A real engine fire with about n_cells burning cells: a seeded patchy 40x40 landscape under a
+    20 km/h wind, ignited at several cells and burned until that many burn; bases on random cells
+    outside the fire, real features for the predictor."""
+    from pyroswarm.fire import constant_weather, generate_patchy
+
+    lsc = generate_patchy(size, size, rng, fuel_types=("C-2", "C-3", "O-1a"), nonfuel_fraction=0.05)
+    sim = FireSimulator(lsc)
+    ign = [int(c) + 1 for c in rng.choice(np.flatnonzero(lsc.burnable), size=max(1, n_cells // 25), replace=False)]
+    st = sim.start([ign], constant_weather(20, float(rng.integers(0, 360)), 92, 80))
+    for _ in range(40):
+        if st.burning()[0].sum() >= n_cells:
+            break
+        sim.step(st)
+    burning = st.burning()[0]
+    far = np.argwhere(~st.burned_or_burning()[0])
+    base_rc = far[rng.choice(len(far), size=n_bases, replace=False)]
+    ep = sur.epigraph(features(sim, st)[0], np.flatnonzero(burning.reshape(-1)), lsc.value)
+    return build_instance(burning, st.intensity()[0], lsc.cell_size_m, base_rc, tuple(f"B{k}" for k in range(n_bases)),
+                          np.arange(n_drones) % n_bases, np.ones(n_drones), np.ones(n_drones, dtype=bool),
+                          slot_minutes=60, speed_m_per_min=900, battery_range_m=30000, kw_per_drop=4000,
+                          safe_distance_m=300, risk=0.05, delivery=DeliveryModel(3.0, 0.4, 300.0),
+                          weights=Weights(10.0, 2.0, 0.0005), epigraph=ep)
+
+
+def sweep(time_limit: float, seeds: int, configs: list[tuple[int, int, int]]) -> None:
+    sur = default_surrogate()
+    print(f"\nSynthetic slots (compact fire, C-2 40x40, random safe bases), {seeds} seeds each, gap 0.1 %, "
+          f"limit {time_limit:g} s; GA gets mip-ccro's wall-clock time\n")
+    print("| cells (asked / got) | drones | bases | mip-ccro median / p90 s | benders median / p90 s | "
+          "GA gap to mip-ccro, median | sorties (mip-ccro) |")
+    print("|---|---|---|---|---|---|---|")
+    for n_cells, n_drones, n_bases in configs:
+        tm, tb, gaps, got, flown = [], [], [], [], []
+        for s in range(seeds):
+            inst = synthetic_instance(np.random.default_rng(s), n_cells, n_drones, n_bases, sur)
+            a = PLANNERS["mip-ccro"](inst, time_limit=time_limit, gap=1e-3, seed=s)
+            b = PLANNERS["benders"](inst, time_limit=time_limit, gap=1e-3, seed=s)
+            g = PLANNERS["ga"](inst, time_limit=max(a.runtime_s, 0.2), seed=s)
+            got.append(inst.n_cells)
+            flown.append(len(a.sorties))
+            tm.append(a.runtime_s)
+            tb.append(b.runtime_s)
+            gaps.append((g.objective - a.objective) / max(abs(a.objective), 1e-9))
+        print(f"| {n_cells} / {int(np.median(got))} | {n_drones} | {n_bases} | {np.median(tm):.2f} / "
+              f"{np.percentile(tm, 90):.2f} | {np.median(tb):.2f} / {np.percentile(tb, 90):.2f} | "
+              f"{100 * np.median(gaps):.1f} % | {int(np.median(flown))} |", flush=True)
+
+
+SWEEPS = {
+    "small": [(10, 20, 3), (50, 20, 3), (100, 20, 3)],
+    "full": [(10, 20, 3), (50, 20, 3), (100, 20, 3), (200, 20, 3), (50, 5, 3), (50, 50, 3), (50, 20, 1),
+             (50, 20, 8)],
+}
 
 
 if __name__ == "__main__":
