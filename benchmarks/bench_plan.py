@@ -65,19 +65,25 @@ def main() -> None:
 
 
 def synthetic_instance(rng, n_cells: int, n_drones: int, n_bases: int, sur, size: int = 40):
-    """A real engine fire with about n_cells burning cells: a seeded patchy 40x40 landscape under a
-    20 km/h wind, ignited at several cells and burned until that many burn; bases on random cells
-    outside the fire, real features for the predictor."""
+    """A real engine fire with about n_cells burning cells: a seeded patchy landscape (40x40, or 60x60
+    past 100 cells) under a 20 km/h wind, ignited at several cells and burned until that many burn
+    (or the hour with the most burning cells); bases on random cells outside the fire, real features."""
+    size = 40 if n_cells <= 100 else 60
     from pyroswarm.fire import constant_weather, generate_patchy
 
     lsc = generate_patchy(size, size, rng, fuel_types=("C-2", "C-3", "O-1a"), nonfuel_fraction=0.05)
     sim = FireSimulator(lsc)
-    ign = [int(c) + 1 for c in rng.choice(np.flatnonzero(lsc.burnable), size=max(1, n_cells // 25), replace=False)]
+    ign = [int(c) + 1 for c in rng.choice(np.flatnonzero(lsc.burnable), size=max(1, n_cells // 15), replace=False)]
     st = sim.start([ign], constant_weather(20, float(rng.integers(0, 360)), 92, 80))
+    best = st.take([0])
     for _ in range(40):
         if st.burning()[0].sum() >= n_cells:
+            best = st
             break
         sim.step(st)
+        if st.burning()[0].sum() > best.burning()[0].sum():
+            best = st.take([0])
+    st = best
     burning = st.burning()[0]
     far = np.argwhere(~st.burned_or_burning()[0])
     base_rc = far[rng.choice(len(far), size=n_bases, replace=False)]
@@ -91,7 +97,7 @@ def synthetic_instance(rng, n_cells: int, n_drones: int, n_bases: int, sur, size
 
 def sweep(time_limit: float, seeds: int, configs: list[tuple[int, int, int]]) -> None:
     sur = default_surrogate()
-    print(f"\nSynthetic slots (compact fire, C-2 40x40, random safe bases), {seeds} seeds each, gap 0.1 %, "
+    print(f"\nEngine fires on seeded patchy landscapes, random bases outside the fire, {seeds} seeds each, gap 0.1 %, "
           f"limit {time_limit:g} s; GA gets mip-ccro's wall-clock time\n")
     print("| cells (asked / got) | drones | bases | mip-ccro median / p90 s | benders median / p90 s | "
           "GA gap to mip-ccro, median | sorties (mip-ccro) |")

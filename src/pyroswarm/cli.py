@@ -73,7 +73,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     with _progress() as bar:
         task = bar.add_task("writing grids", total=len(specs))
         write_run_outputs(out, states, config, args.gif, on_run=lambda k: bar.advance(task))
-    burned = ((states[:, -1] == 1) | (states[:, -1] == 2) | (states[:, -1] == 3)).reshape(len(specs), -1).sum(1)
+    from pyroswarm.fire.engine import burned_mask
+
+    burned = burned_mask(states[:, -1]).reshape(len(specs), -1).sum(1)
     _log(f"simulated {len(specs)} fire(s) x {args.hours} h in {sim_s:.2f} s; wrote {out / 'Grids'}")
     for k, (s, b) in enumerate(zip(specs, burned, strict=True)):
         if k < 10 or k == len(specs) - 1:

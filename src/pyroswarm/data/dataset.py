@@ -19,7 +19,7 @@ import numpy as np
 
 from pyroswarm import __version__
 from pyroswarm.data.augment import N_TRANSFORMS, transform_features, transform_maps
-from pyroswarm.data.episodes import DataSettings, EnvSpec, environment_specs, generate_environment
+from pyroswarm.data.episodes import DataSettings, environment_specs, generate_environment
 from pyroswarm.data.features import CHANNELS, assemble
 from pyroswarm.errors import InputError
 from pyroswarm.fire.engine import EngineSettings
@@ -146,7 +146,3 @@ def batches(ds: Dataset, batch_size: int, rng: np.random.Generator | None = None
             q, y, y0, v = (transform_maps(a, k) for a in (q, y, y0, v))
         yield x, q, y, y0, v
 
-
-def specs_of(ds: Dataset) -> list[EnvSpec]:
-    return [EnvSpec(**{k: tuple(v) if isinstance(v, list) else v for k, v in s.items()})
-            for s in ds.meta.get("specs", [])]
