@@ -86,19 +86,19 @@ def test_mip_ccro_matches_brute_force(surrogate):
 
 
 def test_every_planner_passes_the_validator(surrogate):
+    """1000 fixed-seed random instances, every planner (about 35 ms an instance for all of them)."""
+    from pyroswarm.plan.ga import plan_ga
+
     rng = np.random.default_rng(11)
     for k in range(1000):
         inst = random_instance(rng, surrogate, fires=(0, 6), drones=(0, 4))
-        for name in ("greedy", "none"):
-            res = PLANNERS[name](inst)
+        for name in ("greedy", "none", "mip-ccro", "benders"):
+            res = PLANNERS[name](inst, time_limit=20)
             assert check_plan(inst, res.sorties, chance=True) == [], (k, name)
-        if k % 25 == 0:  # the solver planners on every 25th instance here; benchmarks sweep more
-            res = PLANNERS["mip-ccro"](inst, time_limit=20)
-            assert check_plan(inst, res.sorties, chance=True) == [], (k, "mip-ccro")
-            res = PLANNERS["ga"](inst, time_limit=0.2)
-            assert check_plan(inst, res.sorties, chance=True) == [], (k, "ga")
-            res = PLANNERS["mip"](inst, time_limit=20)
-            assert check_plan(inst, res.sorties, chance=False, sortie_cap=plain_mip_cap(inst)) == [], (k, "mip")
+        res = plan_ga(inst, time_limit=20, generations=5, population=16, seed=k)
+        assert check_plan(inst, res.sorties, chance=True) == [], (k, "ga")
+        res = PLANNERS["mip"](inst, time_limit=20)
+        assert check_plan(inst, res.sorties, chance=False, sortie_cap=plain_mip_cap(inst)) == [], (k, "mip")
 
 
 def test_chance_constraint_holds_under_several_distributions(surrogate):
