@@ -76,3 +76,30 @@ def test_benders_equals_mip_ccro_on_every_bundled_scenario():
         a = PLANNERS["mip-ccro"](inst, time_limit=60, gap=0.0)
         b = PLANNERS["benders"](inst, time_limit=60, gap=0.0)
         assert b.objective == pytest.approx(a.objective, rel=1e-6), name
+
+
+def test_predicted_burn_at_the_solution_equals_the_network(tmp_path):
+    import numpy as np
+
+    from pyroswarm.data.features import features
+    from pyroswarm.mission.world import default_surrogate, ignite, slot_instance
+    from pyroswarm.plan.planners import PLANNERS
+    from pyroswarm.predict.model import load_model
+
+    text = bundled_scenarios()["sub40-east-wind"].read_text().replace("burn = 1.0", "burn = 40.0")
+    p = tmp_path / "s.toml"
+    p.write_text(text)
+    w = build_world(load_scenario(p))
+    state = ignite(w)
+    n = len(w.drone_base)
+    inst = slot_instance(w, state, np.ones(n), np.ones(n, dtype=bool), default_surrogate())
+    res = PLANNERS["mip-ccro"](inst, time_limit=30, gap=0.0)
+    assert res.sorties  # with a high burn weight the drones fly
+    drops = np.zeros(inst.n_cells)
+    for s in res.sorties:
+        drops[s.cell] += 1
+    q = np.zeros(w.landscape.n_cells, dtype=np.float32)
+    q[inst.cells] = np.minimum(drops / inst.drops_needed, 1.0)
+    x = features(w.sim, state.take([0]))
+    torch_burn = float(load_model("sq").predict(x, q.reshape(1, w.landscape.rows, w.landscape.cols)).sum())
+    assert res.predicted_burn == pytest.approx(torch_burn, abs=1e-4)
