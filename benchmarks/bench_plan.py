@@ -37,13 +37,15 @@ def main() -> None:
     print(f"Sub40x40, ignition 820, Weathers/Weather45.csv; 3 bases, {args.drones} drones; gap 0.1 %, "
           f"time limit {args.time_limit:g} s\n")
     names = ("mip-ccro", "mip", "greedy")
-    print(f"{'hours':>5} {'burning':>7} {'z vars':>6} | " + " | ".join(f"{n:>22}" for n in names))
+    print(f"{'hours':>5} {'burning':>7} {'z vars':>6} {'epigraph':>8} | " + " | ".join(f"{n:>22}" for n in names))
     st = sim.start([820], w)
     for h in range(1, 9):
         sim.step(st)
         burning = st.burning()[0]
         x = features(sim, st)[0]
+        te = time.perf_counter()
         ep = sur.epigraph(x, np.flatnonzero(burning.reshape(-1)), lsc.value)
+        te = time.perf_counter() - te
         inst = build_instance(burning, st.intensity()[0], lsc.cell_size_m, base_rc, ("A", "B", "C"), drone_base,
                               np.ones(args.drones), np.ones(args.drones, dtype=bool), slot_minutes=60,
                               speed_m_per_min=900, battery_range_m=30000, kw_per_drop=4000, safe_distance_m=300,
@@ -57,7 +59,7 @@ def main() -> None:
             bad = check_plan(inst, r.sorties, chance=name != "mip",
                              sortie_cap=plain_mip_cap(inst) if name == "mip" else None)
             cells.append(f"{dt:6.2f} s obj {r.objective:7.2f}{' !' if bad else ''}")
-        print(f"{h:5d} {inst.n_cells:7d} {ep.n_z:6d} | " + " | ".join(f"{c:>22}" for c in cells))
+        print(f"{h:5d} {inst.n_cells:7d} {ep.n_z:6d} {te:7.3f}s | " + " | ".join(f"{c:>22}" for c in cells))
     if args.sweep != "none":
         sweep(args.time_limit, args.seeds, SWEEPS[args.sweep])
 

@@ -75,7 +75,10 @@ def plan_mip(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3, se
 
 
 def _fits(inst: SlotInstance, l: int, cells: list[int]) -> bool:
-    """Battery (C1) and the robust slot time (C6) of drone l flying `cells`, farthest last."""
+    """Battery (C1) and the robust slot time (C6) of drone l flying `cells`, farthest last.
+
+    `pyroswarm.plan.validate.check_plan` computes the same on purpose: the validator stays
+    independent of the planners it checks."""
     j = int(inst.drone_base[l])
     d = inst.dist_m[cells, j]
     if 2.0 * d.sum() > inst.battery_range_m * inst.battery[l]:

@@ -115,11 +115,11 @@ def solve_slot(inst: SlotInstance, name: str, *, chance: bool = True, sortie_cap
         terms: list[list] = [[] for _ in range(ep.n_z)]
         for r_, c_, v_ in zip(ep.a_rows, ep.a_cols, ep.a_vals, strict=True):
             terms[r_].append(float(v_) * z[c_])
+        # q_i = drops_i / ceil(g_i), built once per cell, not once per epigraph row it enters
+        q = {i: scip.quicksum(x[i, l] for l in ls) * (1.0 / float(inst.drops_needed[i])) for i, ls in by_cell.items()}
         for r_, c_, v_ in zip(ep.b_rows, ep.b_cols, ep.b_vals, strict=True):
-            ls = by_cell.get(int(c_), [])
-            if ls:
-                coef = float(v_) / float(inst.drops_needed[c_])
-                terms[r_].append(coef * scip.quicksum(x[int(c_), l] for l in ls))
+            if int(c_) in q:
+                terms[r_].append(float(v_) * q[int(c_)])
         for k in range(ep.n_z):
             m.addCons(z[k] >= scip.quicksum(terms[k]) + rhs[k])
         burn = w.burn * (ep.const + scip.quicksum(float(ep.obj[k]) * z[k] for k in np.flatnonzero(ep.obj)))
