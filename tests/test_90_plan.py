@@ -181,3 +181,33 @@ def test_benders_equals_mip_ccro(surrogate):
         assert dec.objective == pytest.approx(mono.objective, rel=1e-6, abs=1e-7)
         assert check_plan(inst, dec.sorties, chance=True) == []
         done += 1
+
+
+def test_relaxation_cuts_bound_the_slot_value_at_every_base_set(surrogate):
+    """Benders' cuts from the continuous relaxation: v + g'(b - b_bar) <= Q(b) (the MIP's burn + move part
+    with exactly the bases b allowed) for every b in {0,1}^J, at several b_bar; tight at b_bar for the LP."""
+    from pyroswarm.plan.benders import lp_cut
+    from pyroswarm.plan.scip import relaxation_cut, solve_slot
+
+    rng = np.random.default_rng(77)
+    checked = nonzero = 0
+    while checked < 6:
+        inst = random_instance(rng, surrogate, fires=(4, 7), drones=(3, 5), bases=(3, 4), burn=50.0)
+        if not inst.usable().any() or inst.base_safe.sum() < 2:
+            continue
+        safe = np.flatnonzero(inst.base_safe)
+        subsets = [np.isin(np.arange(inst.n_bases), s) for r in range(len(safe) + 1)
+                   for s in itertools.combinations(safe, r)]
+        q = []
+        for b in subsets:
+            res = solve_slot(inst, "q", fixed_bases=b, gap=0.0)
+            q.append(res.burn + res.move)
+        for b_bar in subsets:
+            a0, a = lp_cut(inst, b_bar)
+            v, g = relaxation_cut(inst, b_bar.astype(float))
+            assert v <= q[[s.tobytes() for s in subsets].index(b_bar.tobytes())] + 1e-6
+            nonzero += int(np.any(g != 0))
+            for b, qb in zip(subsets, q, strict=True):
+                assert a0 + a @ b <= qb + 1e-6 * max(1.0, abs(qb))
+        checked += 1
+    assert nonzero >= 6  # the cuts carry slopes, not only levels

@@ -53,8 +53,40 @@ def solve_slot(inst: SlotInstance, name: str, *, chance: bool = True, sortie_cap
     # at default, 0.6-1.5 s with 5 rounds, on Sub40x40 fires of 6-32 cells and 20 drones); branching
     # does the rest faster.
     m.setParam("separating/maxroundsroot", 5)
+    # Presolve dominated the rest (0.3-1.1 s of 0.6-1.7 s on ~100-cell slots, all solved at the root),
+    # most of it probing that found nothing; without presolve probing the median 100-cell solve fell
+    # from 1.29 s to 0.68 s (6 seeds, benchmarks/bench_plan.py's fires). SCIP's symmetry handling
+    # (orbitopes over identical drones of one base) stays on: without it one of those slots took 5.5 s.
+    m.setParam("propagating/probing/maxprerounds", 0)
     for k, v in (params or {}).items():
         m.setParam(k, v)
+    x, b, _ = _build(scip, m, inst, chance=chance, sortie_cap=sortie_cap, fixed_bases=fixed_bases)
+    m.optimize()
+    status = m.getStatus()
+    runtime = time.perf_counter() - t0
+    if m.getNSols() == 0:
+        if status == "infeasible":
+            return PlanResult(name, Status.INFEASIBLE, runtime_s=runtime, reason="the slot model is infeasible")
+        raise SolverError(f"SCIP found no plan for the slot (status {status}, {runtime:.1f} s)")
+    sol = m.getBestSol()
+    pairs = [(l, i) for (i, l), v in x.items() if m.getSolVal(sol, v) > 0.5]
+    sorties = order_sorties(inst, pairs)
+    parts = score(inst, sorties)
+    st = {"optimal": Status.OPTIMAL, "gaplimit": Status.OPTIMAL, "timelimit": Status.TIME_LIMIT}.get(status,
+                                                                                                 Status.FEASIBLE)
+    return PlanResult(name, st, sorties, parts["objective"], parts["burn"], parts["base"], parts["move"],
+                      parts["predicted_burn"], gap=float(m.getGap()), dual_bound=float(m.getDualbound()),
+                      runtime_s=runtime)
+
+
+def _build(scip, m, inst: SlotInstance, *, chance: bool, sortie_cap: int | None,
+           fixed_bases: np.ndarray | None, relax: np.ndarray | None = None):
+    """Add the slot model to m; returns (x, b, base_rows). With relax = b_bar (float [J]), the model is
+    the continuous relaxation at b = b_bar: x and m continuous, no b variables but one row per base
+    base_rows[j] = (n_j, row) with right-hand side n_j b_bar_j (n_j times its dual is dQ/db_j), the cone replaced by its tangent at x = 1, which under-estimates it
+    everywhere (a norm is convex), and no base cost in the objective."""
+    vtype = "B" if relax is None else "C"
+    base_rows = {}
     usable = inst.usable()
     w = inst.weights
     alpha = inst.speed_m_per_min
@@ -66,17 +98,25 @@ def solve_slot(inst: SlotInstance, name: str, *, chance: bool = True, sortie_cap
                 m.fixVar(b[j], float(bool(fixed_bases[j])))
     x: dict[tuple[int, int], object] = {}
     for i, l in zip(*np.nonzero(usable), strict=True):
-        x[int(i), int(l)] = m.addVar(f"x{i}_{l}", vtype="B")
+        x[int(i), int(l)] = m.addVar(f"x{i}_{l}", vtype=vtype, lb=0.0, ub=1.0)
     by_drone: dict[int, list[int]] = {}
     by_cell: dict[int, list[int]] = {}
     for i, l in x:
         by_drone.setdefault(l, []).append(i)
         by_cell.setdefault(i, []).append(l)
     move = 0
+    at_base: dict[int, list] = {}
     for (i, l), v in x.items():
         j = int(inst.drone_base[l])
-        m.addCons(v <= b[j])
+        if relax is None:
+            m.addCons(v <= b[j])
+        else:
+            at_base.setdefault(j, []).append(v)
         move = move + 2.0 * w.move * inst.dist_m[i, j] * v
+    for j, vs in at_base.items():
+        # One row per base, sum_x <= n_j b_bar_j: at integer b_bar the same x as x <= b_j (x <= 1), and
+        # a row with many variables, whose dual SCIP reports (single-variable rows gave duals of 0).
+        base_rows[j] = (len(vs), m.addCons(scip.quicksum(vs) <= len(vs) * float(relax[j])))
     for i, ls in by_cell.items():
         m.addCons(scip.quicksum(x[i, l] for l in ls) <= int(inst.drops_needed[i]))
     for l, cells in by_drone.items():
@@ -85,14 +125,18 @@ def solve_slot(inst: SlotInstance, name: str, *, chance: bool = True, sortie_cap
         xs = [x[i, l] for i in cells]
         m.addCons(scip.quicksum(2.0 * di * v for di, v in zip(d, xs, strict=True))
                   <= inst.battery_range_m * inst.battery[l])
-        last = [m.addVar(f"m{i}_{l}", vtype="B") for i in cells]
+        last = [m.addVar(f"m{i}_{l}", vtype=vtype, lb=0.0, ub=1.0) for i in cells]
         for mv, xv in zip(last, xs, strict=True):
             m.addCons(mv <= xv)
         m.addCons(scip.quicksum(last) <= 1)
         theta = scip.quicksum(di * mv for di, mv in zip(d, last, strict=True))
         nominal = scip.quicksum((2.0 * di / alpha + inst.mu[i]) * v for i, di, v in zip(cells, d, xs, strict=True))
         slack = inst.slot_minutes - nominal + theta / alpha
-        if chance:
+        if chance and relax is not None:
+            sub = inst.sigma[np.ix_(cells, cells)]
+            g = sub.sum(axis=1) / np.sqrt(sub.sum())  # ||R'x|| >= g'x, the tangent at x = 1
+            m.addCons(slack >= inst.kappa * scip.quicksum(float(gi) * v for gi, v in zip(g, xs, strict=True)))
+        elif chance:
             r = np.linalg.cholesky(inst.sigma[np.ix_(cells, cells)] + 1e-12 * np.eye(len(cells)))
             t = m.addVar(f"t{l}", lb=0.0)
             m.addCons(t * inst.kappa == slack)
@@ -125,42 +169,51 @@ def solve_slot(inst: SlotInstance, name: str, *, chance: bool = True, sortie_cap
         burn = w.burn * (ep.const + scip.quicksum(float(ep.obj[k]) * z[k] for k in np.flatnonzero(ep.obj)))
     elif ep is not None:
         burn = w.burn * ep.const
-    m.setObjective(burn + w.base * scip.quicksum(b.values()) + move, "minimize")
+    base = w.base * scip.quicksum(b.values()) if relax is None else 0.0
+    m.setObjective(burn + base + move, "minimize")
+    return x, b, base_rows
+
+
+def relaxation_cut(inst: SlotInstance, b_bar: np.ndarray) -> tuple[float, np.ndarray]:
+    """A Benders optimality cut from the subproblem's continuous relaxation at b_bar (float [J]):
+    returns (v, g) with Q(b) >= Q_LP(b) >= v + g'(b - b_bar) for every b, where Q is the slot's burn and
+    move part with bases b and Q_LP its relaxation (x, m continuous, the cone by its tangent at x = 1).
+    Q_LP is the value of a linear program whose right-hand side is linear in b, hence convex in b, and
+    the duals of the rows b = b_bar are a subgradient (LP duality). Presolve is off so SCIP's duals
+    belong to the rows as written."""
+    scip = _scip()
+    m = scip.Model("benders-relaxation")
+    m.hideOutput()
+    m.setPresolve(scip.SCIP_PARAMSETTING.OFF)
+    m.setHeuristics(scip.SCIP_PARAMSETTING.OFF)
+    m.disablePropagation()
+    _, _, rows = _build(scip, m, inst, chance=True, sortie_cap=None, fixed_bases=None,
+                        relax=np.asarray(b_bar, dtype=np.float64))
     m.optimize()
-    status = m.getStatus()
-    runtime = time.perf_counter() - t0
-    if m.getNSols() == 0:
-        if status == "infeasible":
-            return PlanResult(name, Status.INFEASIBLE, runtime_s=runtime, reason="the slot model is infeasible")
-        raise SolverError(f"SCIP found no plan for the slot (status {status}, {runtime:.1f} s)")
-    sol = m.getBestSol()
-    pairs = [(l, i) for (i, l), v in x.items() if m.getSolVal(sol, v) > 0.5]
-    sorties = order_sorties(inst, pairs)
-    parts = score(inst, sorties)
-    st = {"optimal": Status.OPTIMAL, "gaplimit": Status.OPTIMAL, "timelimit": Status.TIME_LIMIT}.get(status,
-                                                                                                 Status.FEASIBLE)
-    return PlanResult(name, st, sorties, parts["objective"], parts["burn"], parts["base"], parts["move"],
-                      parts["predicted_burn"], gap=float(m.getGap()), dual_bound=float(m.getDualbound()),
-                      runtime_s=runtime)
+    if m.getStatus() != "optimal":
+        raise SolverError(f"the Benders relaxation did not solve (status {m.getStatus()})")
+    g = np.zeros(inst.n_bases)
+    for j, (n_j, row) in rows.items():
+        g[j] = n_j * m.getDualsolLinear(row)
+    return float(m.getObjVal()), g
 
 
 def solve_master(base_cost: float, safe: np.ndarray, lower: float, cuts: list[tuple[float, np.ndarray]],
-                 time_limit: float = 30.0) -> tuple[np.ndarray, float]:
+                 time_limit: float = 30.0) -> tuple[np.ndarray, float, float]:
     """Benders master: min base_cost sum b + eta, eta >= lower, b_j = 0 for unsafe bases, and for each
-    cut (Q_k, S_k) the monotone combinatorial cut eta >= Q_k - (Q_k - lower) sum_{j not in S_k} b_j
-    (the slot value can only fall when bases open, so it holds for every b). Returns (b, bound)."""
+    cut (a0, a) the row eta >= a0 + a'b. Returns (b, bound, eta at the solution)."""
     scip = _scip()
     m = scip.Model("benders-master")
     m.hideOutput()
     m.setParam("limits/time", max(0.01, float(time_limit)))
     b = [m.addVar(f"b{j}", vtype="B", ub=1.0 if safe[j] else 0.0) for j in range(len(safe))]
     eta = m.addVar("eta", lb=float(lower))
-    for q, s in cuts:
-        outside = [b[j] for j in range(len(safe)) if not s[j]]
-        m.addCons(eta >= q - (q - lower) * scip.quicksum(outside))
+    for a0, a in cuts:
+        m.addCons(eta >= float(a0) + scip.quicksum(float(a[j]) * b[j] for j in range(len(safe)) if a[j] != 0.0))
     m.setObjective(base_cost * scip.quicksum(b) + eta, "minimize")
     m.optimize()
     if m.getNSols() == 0:
         raise SolverError(f"Benders master found no solution (status {m.getStatus()})")
     sol = m.getBestSol()
-    return np.array([m.getSolVal(sol, v) > 0.5 for v in b]), float(m.getObjVal())
+    return (np.array([m.getSolVal(sol, v) > 0.5 for v in b]), float(m.getDualbound()),
+            float(m.getSolVal(sol, eta)))
