@@ -26,7 +26,7 @@ def main() -> None:
     ap.add_argument("--time-limit", type=float, default=60.0)
     ap.add_argument("--drones", type=int, default=20)
     ap.add_argument("--seeds", type=int, default=5)
-    ap.add_argument("--sweep", choices=["none", "small", "full"], default="small")
+    ap.add_argument("--sweep", choices=["none", "goal", "small", "full"], default="small")
     args = ap.parse_args()
     lsc = load_instance("Sub40x40")
     sim = FireSimulator(lsc)
@@ -101,7 +101,7 @@ def sweep(time_limit: float, seeds: int, configs: list[tuple[int, int, int]]) ->
     sur = default_surrogate()
     print(f"\nEngine fires on seeded patchy landscapes, random bases outside the fire, {seeds} seeds each, gap 0.1 %, "
           f"limit {time_limit:g} s; GA gets mip-ccro's wall-clock time\n")
-    print("| cells (asked / got) | drones | bases | mip-ccro median / p90 s | benders median / p90 s | "
+    print("| cells (asked / got) | drones | bases | mip-ccro median / p90 / p95 s | benders median / p90 s | "
           "GA gap to mip-ccro, median | sorties (mip-ccro) |")
     print("|---|---|---|---|---|---|---|")
     for n_cells, n_drones, n_bases in configs:
@@ -117,11 +117,12 @@ def sweep(time_limit: float, seeds: int, configs: list[tuple[int, int, int]]) ->
             tb.append(b.runtime_s)
             gaps.append((g.objective - a.objective) / max(abs(a.objective), 1e-9))
         print(f"| {n_cells} / {int(np.median(got))} | {n_drones} | {n_bases} | {np.median(tm):.2f} / "
-              f"{np.percentile(tm, 90):.2f} | {np.median(tb):.2f} / {np.percentile(tb, 90):.2f} | "
+              f"{np.percentile(tm, 90):.2f} / {np.percentile(tm, 95):.2f} | {np.median(tb):.2f} / {np.percentile(tb, 90):.2f} | "
               f"{100 * np.median(gaps):.1f} % | {int(np.median(flown))} |", flush=True)
 
 
 SWEEPS = {
+    "goal": [(100, 20, 3)],
     "small": [(10, 20, 3), (50, 20, 3), (100, 20, 3)],
     "full": [(10, 20, 3), (50, 20, 3), (100, 20, 3), (200, 20, 3), (50, 5, 3), (50, 50, 3), (50, 20, 1),
              (50, 20, 8)],

@@ -86,7 +86,9 @@ def test_predicted_burn_at_the_solution_equals_the_network(tmp_path):
     from pyroswarm.plan.planners import PLANNERS
     from pyroswarm.predict.model import load_model
 
-    text = bundled_scenarios()["sub40-east-wind"].read_text().replace("burn = 1.0", "burn = 40.0")
+    import re
+
+    text = re.sub(r"(?m)^burn = .*$", "burn = 40.0", bundled_scenarios()["sub40-east-wind"].read_text())
     p = tmp_path / "s.toml"
     p.write_text(text)
     w = build_world(load_scenario(p))

@@ -206,7 +206,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         raise InputError(f"--time-limit must be positive, got {args.time_limit}")
     scn = load_scenario(args.scenario)
     world = build_world(scn)
-    state = ignite(world)
+    state = ignite(world, args.seed)
     n = len(world.drone_base)
     inst = slot_instance(world, state, np.ones(n), np.ones(n, dtype=bool), default_surrogate())
     res = planner(inst, time_limit=args.time_limit or 30.0, gap=args.gap, seed=args.seed)
@@ -231,35 +231,112 @@ def cmd_plan(args: argparse.Namespace) -> int:
     return 0
 
 
-# -- demo -----------------------------------------------------------------------------------------
-def cmd_demo(args: argparse.Namespace) -> int:
-    """For now the fire demo: one 8-hour Sub40x40 fire, hourly table, grids and an animation."""
-    from rich.console import Console
+DEMO_SCENARIO = "forest20-a"
+
+
+# -- run / demo -----------------------------------------------------------------------------------
+def _episode(scenario: str, planner: str, seed, time_limit: float, gap: float, label: str):
+    """One episode with a per-slot progress bar on stderr."""
+    from pyroswarm.config import load_scenario
+    from pyroswarm.mission.episode import run_episode
+    from pyroswarm.plan.planners import get_planner
+
+    get_planner(planner)  # bad names fail before any work
+    if not time_limit > 0:
+        raise InputError(f"--time-limit must be positive, got {time_limit}")
+    scn = load_scenario(scenario)
+    with _progress() as prog:
+        task = prog.add_task(f"{label} {scn['']['name']} / {planner}", total=scn[""]["horizon_slots"])
+
+        def tick(o):
+            prog.update(task, advance=1, description=f"{label} {scn['']['name']} / {planner}: slot {o.slot}, "
+                                                     f"{o.burning} burning, {o.drops} drops, {o.status}")
+
+        return run_episode(scn, planner, seed, time_limit=time_limit, gap=gap, on_slot=tick)
+
+
+def _summary_table(eps, title: str):
+    from rich import box
     from rich.table import Table
 
-    from pyroswarm.fire import EngineSettings, load_instance
-    from pyroswarm.fire.engine import BURNED, BURNING
-    from pyroswarm.fire.runs import RunSpec, load_weathers, simulate_runs, write_run_outputs
+    table = Table(title=title, caption="moves in cells flown; solve s = the slowest slot's plan", box=box.SIMPLE_HEAD, padding=(0, 1),
+                  pad_edge=False, collapse_padding=True, show_edge=False)
+    for col in ("planner", "out", "rounds", "burned", "cost", "moves", "drops", "overrun", "swaps", "solve s"):
+        table.add_column(col, justify="right", no_wrap=True)
+    for e in eps:
+        s = e.summary
+        rounds = "-" if s["rounds"] is None else str(s["rounds"])
+        table.add_row(s["planner"], "yes" if s["extinguished"] else "no", rounds,
+                      str(s["burned_cells"]), f"{s['burn_cost']:.1f}", f"{s['moves']:.1f}", str(s["drops"]),
+                      str(s["sorties_overrun"]), str(s["battery_swaps"]), f"{max(s['solve_time_s'], default=0.0):.2f}")
+    return table
 
-    landscape = load_instance("Sub40x40")
-    specs = [RunSpec(1065, "Weathers/Weather204.csv", args.seed)]
-    weathers = load_weathers(landscape, specs, None, False)
-    hours = 8
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from rich.console import Console
+
+    from pyroswarm.config import bundled_scenarios, load_scenario
+
+    if args.list:
+        from rich.table import Table
+
+        table = Table(title="bundled scenarios (pyroswarm run --scenario NAME)")
+        for col in ("name", "landscape", "fire", "bases / drones", "slot, horizon"):
+            table.add_column(col)
+        for name in sorted(bundled_scenarios()):
+            scn = load_scenario(name)
+            lv, ig = scn["landscape"], scn["ignition"]
+            fire = f"cells {ig['cells']}" if ig["cells"] is not None else f"rc {ig['rc']}"
+            table.add_row(name, lv["instance"] or f"patchy {lv['rows']}x{lv['cols']}",
+                          f"{fire}, found after {scn['']['detection_delay_minutes']:g} min",
+                          f"{len(scn.bases)} / {sum(b.drones for b in scn.bases)}",
+                          f"{scn['']['slot_minutes']:g} min x {scn['']['horizon_slots']}")
+        Console().print(table)
+        return 0
+    if args.scenario is None or args.planner is None:
+        raise InputError("run: give --scenario and --planner (or --list)")
+    from pyroswarm.report.episode import write_run
+
+    ep = _episode(args.scenario, args.planner, args.seed, args.time_limit, args.gap, "run")
+    out = Path(args.out or f"runs/{ep.summary['scenario']}-{args.planner}-{ep.summary['seed']}")
+    write_run(out, ep)
+    Console().print(_summary_table([ep], f"{ep.summary['scenario']}, seed {ep.summary['seed']}"))
+    _log(f"wrote {out}/summary.json, slots.csv, episode.gif, report.html")
+    return 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    """The bundled default scenario with mip-ccro and the shipped predictor, against doing nothing."""
+    from rich.console import Console
+
+    from pyroswarm.report.episode import write_run
+
     t0 = time.perf_counter()
-    states = simulate_runs(landscape, specs, weathers, hours, EngineSettings())
-    sim_s = time.perf_counter() - t0
+    ep = _episode(DEMO_SCENARIO, "mip-ccro", args.seed, 30.0, 1e-3, "demo")
+    base = _episode(DEMO_SCENARIO, "none", args.seed, 30.0, 1e-3, "counterfactual")
     out = Path(args.out)
-    write_run_outputs(out, states, {"command": "demo", "runs": [vars(s) for s in specs], "hours": hours},
-                      gif=True)
-    table = Table(title=f"Sub40x40, ignition 1065, Weathers/Weather204.csv ({sim_s:.2f} s)")
-    for col in ("hour", "burning", "burned out", "burned total"):
-        table.add_column(col, justify="right")
-    for t in range(hours + 1):
-        s = states[0, t]
-        nb, no = int((s == BURNING).sum()), int((s == BURNED).sum())
-        table.add_row(str(t), str(nb), str(no), str(nb + no))
-    Console().print(table)
-    print(f"grids: {out / 'Grids' / 'Grids1'}  animation: {out / 'Animations' / 'Animation1.gif'}")
+    write_run(out, ep)
+    s, b = ep.summary, base.summary
+    Console().print(_summary_table([ep, base], f"{s['scenario']}, seed {s['seed']}: drones (mip-ccro) vs none"))
+    saved = b["burned_cells"] - s["burned_cells"]
+    print(f"mip-ccro: {s['burned_cells']} cells burned vs {b['burned_cells']} with no drones ({saved:+d} saved), "
+          f"{s['moves']:.1f} cells flown; {time.perf_counter() - t0:.1f} s")
+    print(f"run folder: {out} (summary.json, slots.csv, episode.gif, report.html)")
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from pyroswarm.mission.bench import TABLE1_PLANNERS, run_bench
+
+    names = args.scenarios.split(",") if args.scenarios else None
+    planners = args.planners.split(",") if args.planners else list(TABLE1_PLANNERS)
+    if args.seeds < 1:
+        raise InputError(f"--seeds must be >= 1, got {args.seeds}")
+    out = Path(args.out)
+    md = run_bench(out, names, planners, args.seeds, seed0=args.seed, workers=args.workers,
+                   time_limit=args.time_limit, gap=args.gap)
+    print(md)
+    _log(f"wrote {out}/episodes.csv and {out}/table1.md")
     return 0
 
 
@@ -346,11 +423,40 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--out", metavar="DIR", help="unused for now; accepted like every command")
     pl.set_defaults(func=cmd_plan)
 
-    d = sub.add_parser("demo", help="run the bundled demo",
-                       description="Run the bundled demo (for now: an 8-hour fire on Sub40x40).")
-    d.add_argument("--seed", type=int, default=0, help="seed")
+    r = sub.add_parser("run", help="run a closed-loop mission (slot by slot) and write its report",
+                       description="Ignite, let the fire burn for the detection delay, then plan, fly, quench and "
+                                   "spread slot by slot until nothing burns or the horizon ends. Writes "
+                                   "summary.json, slots.csv, episode.gif and report.html into --out.")
+    r.add_argument("--scenario", metavar="FILE_OR_NAME", help="scenario TOML or bundled name (see --list)")
+    r.add_argument("--planner", metavar="NAME", help="mip, mip-ccro, benders, ga, greedy or none")
+    r.add_argument("--seed", type=int, help="episode seed (default: the scenario's seed)")
+    r.add_argument("--out", metavar="DIR", help="run folder (default runs/SCENARIO-PLANNER-SEED)")
+    r.add_argument("--time-limit", type=float, default=30.0, metavar="SECONDS",
+                   help="per-slot solver limit (default 30)")
+    r.add_argument("--gap", type=float, default=1e-3, help="relative optimality gap (default 0.001)")
+    r.add_argument("--list", action="store_true", help="list the bundled scenarios and stop")
+    r.set_defaults(func=cmd_run)
+
+    d = sub.add_parser("demo", help="run the bundled demo mission",
+                       description=f"Run the default scenario ({DEMO_SCENARIO}) with mip-ccro and the shipped "
+                                   "predictor, compare it with no drones, and write the run folder.")
+    d.add_argument("--seed", type=int, help="episode seed (default: the scenario's)")
     d.add_argument("--out", default="runs/demo", metavar="DIR", help="output folder (default runs/demo)")
     d.set_defaults(func=cmd_demo)
+
+    bn = sub.add_parser("bench", help="reproduce Table 1: scenarios x planners x seeds",
+                        description="Run every scenario with every planner over N seeds in a process pool; write "
+                                    "episodes.csv and table1.md (means with 95 %% confidence intervals).")
+    bn.add_argument("--scenarios", metavar="A,B",
+                    help="comma-separated scenario names or files (default forest20-a..d)")
+    bn.add_argument("--planners", metavar="A,B", help="comma-separated planners (default mip,mip-ccro,ga,greedy,none)")
+    bn.add_argument("--seeds", type=int, default=30, help="episodes per scenario and planner (default 30)")
+    bn.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
+    bn.add_argument("--workers", type=int, default=None, help="processes (default: CPU count)")
+    bn.add_argument("--time-limit", type=float, default=30.0, metavar="SECONDS", help="per-slot solver limit")
+    bn.add_argument("--gap", type=float, default=1e-3, help="relative optimality gap (default 0.001)")
+    bn.add_argument("--out", default="runs/bench", metavar="DIR", help="output folder (default runs/bench)")
+    bn.set_defaults(func=cmd_bench)
     return p
 
 

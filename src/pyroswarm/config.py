@@ -32,6 +32,7 @@ SCHEMA: dict[str, dict[str, tuple[type | tuple, Any]]] = {
                  "correlation_length_m": ((int, float), 300.0)},
     "objective": {"burn": ((int, float), 1.0), "base": ((int, float), 2.0), "move": ((int, float), 0.0005)},
     "safety": {"safe_distance_m": ((int, float), 300.0), "risk": ((int, float), 0.05)},
+    "spread": {"ros_cv": ((int, float), 0.0)},
 }
 BASE_KEYS = {"name": str, "row": int, "col": int, "drones": int}
 
@@ -144,6 +145,8 @@ def _check_values(path: Path, v: dict[str, dict[str, Any]]) -> None:
         positive(section, key)
     if v[""]["detection_delay_minutes"] < 0:
         raise InputError(f"{path}: detection_delay_minutes must be >= 0, got {v['']['detection_delay_minutes']}")
+    if v["spread"]["ros_cv"] < 0:
+        raise InputError(f"{path}: spread.ros_cv must be >= 0, got {v['spread']['ros_cv']}")
     if not 0 < v["safety"]["risk"] < 1:
         raise InputError(f"{path}: safety.risk must be in (0, 1), got {v['safety']['risk']}")
     if not 0 <= v["fleet"]["battery_swap_below"] < 1:

@@ -90,20 +90,21 @@ def build_world(scn: Scenario) -> World:
     delay = scn[""]["detection_delay_minutes"]
     if abs(delay / slot - round(delay / slot)) > 1e-9:
         raise InputError(f"{where}: detection_delay_minutes ({delay:g}) must be a multiple of slot_minutes ({slot:g})")
-    sim = FireSimulator(lsc, EngineSettings(period_minutes=slot))
+    sim = FireSimulator(lsc, EngineSettings(period_minutes=slot, ros_cv=float(scn["spread"]["ros_cv"])))
     return World(scn, lsc, weather, tuple(ids), np.array(base_rc), np.array(drone_base, dtype=np.int64), sim)
 
 
-def ignite(world: World) -> FireState:
-    """Ignite and let the fire burn free for the detection delay."""
-    state = world.sim.start([list(world.ignitions)], world.weather)
+def ignite(world: World, seed: int | None = None) -> FireState:
+    """Ignite and let the fire burn free for the detection delay. `seed` drives the engine's ROS noise
+    (scenario key spread.ros_cv; none when it is 0)."""
+    state = world.sim.start([list(world.ignitions)], world.weather, seeds=None if seed is None else [int(seed)])
     for _ in range(round(world.scenario[""]["detection_delay_minutes"] / world.scenario[""]["slot_minutes"])):
         world.sim.step(state)
     return state
 
 
 def slot_instance(world: World, state: FireState, battery: np.ndarray, available: np.ndarray,
-                  surrogate: ConvexSurrogate | None) -> SlotInstance:
+                  surrogate: ConvexSurrogate | None, busy_minutes: np.ndarray | None = None) -> SlotInstance:
     """The planning instance of the slot starting at `state` (simulation 0)."""
     from pyroswarm.data.features import features
 
@@ -122,4 +123,5 @@ def slot_instance(world: World, state: FireState, battery: np.ndarray, available
                           kw_per_drop=s["drops"]["intensity_kw_per_m_per_drop"],
                           safe_distance_m=s["safety"]["safe_distance_m"], risk=s["safety"]["risk"],
                           delivery=DeliveryModel(d["mean_minutes"], d["cv"], d["correlation_length_m"]),
-                          weights=Weights(o["burn"], o["base"], o["move"]), epigraph=epigraph)
+                          weights=Weights(o["burn"], o["base"], o["move"]), epigraph=epigraph,
+                          busy_minutes=busy_minutes)

@@ -57,6 +57,8 @@ class SlotInstance:
       burning cell and dist >= safe distance)
     base_safe :: [J] no burning cell within the safe distance (C8)
     drone_base, battery, available :: [L] home base y_jl, battery fraction u_l, availability z_l
+    busy_minutes :: [L] overrun zeta_l carried from the last slot: drone l starts work that many minutes
+      into the slot and has slot_minutes - busy_minutes[l] left (None: all zero)
     mu, sigma :: delivery-time moments [I], [I, I] (minutes, minutes^2), Sigma positive definite
     epigraph :: the predictor's LP epigraph over q at `cells` (None: no predictor, burn = 0)
     """
@@ -81,6 +83,7 @@ class SlotInstance:
     safe_distance_m: float
     weights: Weights = field(default_factory=Weights)
     epigraph: Epigraph | None = None
+    busy_minutes: np.ndarray | None = None
 
     @property
     def n_cells(self) -> int:
@@ -98,6 +101,11 @@ class SlotInstance:
     def kappa(self) -> float:
         """sqrt((1 - delta) / delta): the one-sided Chebyshev factor of the robust chance constraint."""
         return float(np.sqrt((1.0 - self.risk) / self.risk))
+
+    def time_left(self) -> np.ndarray:
+        """float [L]: minutes of the slot each drone can work (slot length minus its carried overrun)."""
+        busy = np.zeros(self.n_drones) if self.busy_minutes is None else self.busy_minutes
+        return self.slot_minutes - busy
 
     def usable(self) -> np.ndarray:
         """bool [I, L]: drone l may bomb cell i (available, home base safe, cell reachable from it)."""
@@ -132,8 +140,10 @@ def build_instance(burning: np.ndarray, intensity_kw_m: np.ndarray, cell_size_m:
                    base_names: tuple[str, ...], drone_base: np.ndarray, battery: np.ndarray, available: np.ndarray, *,
                    slot_minutes: float, speed_m_per_min: float, battery_range_m: float, kw_per_drop: float,
                    safe_distance_m: float, risk: float, delivery: DeliveryModel = DeliveryModel(),
-                   weights: Weights = Weights(), epigraph: Epigraph | None = None) -> SlotInstance:
-    """Make the slot instance from a fire state (burning bool [R, C], intensity kW/m [R, C]) and a fleet."""
+                   weights: Weights = Weights(), epigraph: Epigraph | None = None,
+                   busy_minutes: np.ndarray | None = None) -> SlotInstance:
+    """Make the slot instance from a fire state (burning bool [R, C], intensity kW/m [R, C]) and a fleet.
+    A drone busy for the whole slot (busy_minutes >= slot_minutes) is unavailable."""
     if not 0 < risk < 1:
         raise InputError(f"safety.risk must be in (0, 1), got {risk}")
     for name, v in (("slot_minutes", slot_minutes), ("speed_m_per_min", speed_m_per_min),
@@ -151,9 +161,14 @@ def build_instance(burning: np.ndarray, intensity_kw_m: np.ndarray, cell_size_m:
     reach = (dist >= safe_distance_m) & ~segment_blocked(base_xy, cell_xy, rc, shape, cell_size_m)
     need = np.maximum(1, np.ceil(intensity_kw_m[burning] / kw_per_drop)).astype(np.int64)
     mu, sigma = delivery.moments(cell_xy)
+    available = np.asarray(available, dtype=bool)
+    if busy_minutes is not None:
+        busy_minutes = np.maximum(0.0, np.asarray(busy_minutes, dtype=np.float64))
+        available = available & (busy_minutes < slot_minutes)
     return SlotInstance(cells=cells, cell_xy=cell_xy, drops_needed=need, base_xy=base_xy, base_names=tuple(base_names),
                         base_safe=base_safe, drone_base=np.asarray(drone_base, dtype=np.int64),
-                        battery=np.asarray(battery, dtype=np.float64), available=np.asarray(available, dtype=bool),
+                        battery=np.asarray(battery, dtype=np.float64), available=available,
                         dist_m=dist, reach=reach, mu=mu, sigma=sigma, slot_minutes=slot_minutes,
                         speed_m_per_min=speed_m_per_min, battery_range_m=battery_range_m, risk=risk,
-                        safe_distance_m=safe_distance_m, weights=weights, epigraph=epigraph)
+                        safe_distance_m=safe_distance_m, weights=weights, epigraph=epigraph,
+                        busy_minutes=busy_minutes)

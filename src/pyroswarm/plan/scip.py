@@ -83,11 +83,13 @@ def _build(scip, m, inst: SlotInstance, *, chance: bool, sortie_cap: int | None,
            fixed_bases: np.ndarray | None, relax: np.ndarray | None = None):
     """Add the slot model to m; returns (x, b, base_rows). With relax = b_bar (float [J]), the model is
     the continuous relaxation at b = b_bar: x and m continuous, no b variables but one row per base
-    base_rows[j] = (n_j, row) with right-hand side n_j b_bar_j (n_j times its dual is dQ/db_j), the cone replaced by its tangent at x = 1, which under-estimates it
-    everywhere (a norm is convex), and no base cost in the objective."""
+    base_rows[j] = (n_j, row) with right-hand side n_j b_bar_j (n_j times its dual is dQ/db_j), the cone
+    replaced by its tangent at x = 1, which under-estimates it everywhere (a norm is convex), and no base
+    cost in the objective."""
     vtype = "B" if relax is None else "C"
     base_rows = {}
     usable = inst.usable()
+    time_left = inst.time_left()
     w = inst.weights
     alpha = inst.speed_m_per_min
     b = {}
@@ -131,7 +133,7 @@ def _build(scip, m, inst: SlotInstance, *, chance: bool, sortie_cap: int | None,
         m.addCons(scip.quicksum(last) <= 1)
         theta = scip.quicksum(di * mv for di, mv in zip(d, last, strict=True))
         nominal = scip.quicksum((2.0 * di / alpha + inst.mu[i]) * v for i, di, v in zip(cells, d, xs, strict=True))
-        slack = inst.slot_minutes - nominal + theta / alpha
+        slack = float(time_left[l]) - nominal + theta / alpha
         if chance and relax is not None:
             sub = inst.sigma[np.ix_(cells, cells)]
             g = sub.sum(axis=1) / np.sqrt(sub.sum())  # ||R'x|| >= g'x, the tangent at x = 1

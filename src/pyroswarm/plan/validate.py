@@ -65,12 +65,14 @@ def check_plan(inst: SlotInstance, sorties: list[Sortie], *, chance: bool = True
         a = np.zeros(inst.n_cells)
         a[cells] = 1.0
         nominal = fly + float(a @ inst.mu)
-        if nominal > inst.slot_minutes + TOL:
-            bad.append(f"drone {l} needs {nominal:.2f} min at mean delivery times, slot is {inst.slot_minutes}")
+        # the slot minus the overrun the drone carries in (zeta_l)
+        slot = inst.slot_minutes - (0.0 if inst.busy_minutes is None else float(inst.busy_minutes[l]))
+        if nominal > slot + TOL:
+            bad.append(f"drone {l} needs {nominal:.2f} min at mean delivery times, it has {slot:.2f} of the slot")
         if chance:
             robust = nominal + inst.kappa * float(np.sqrt(max(a @ inst.sigma @ a, 0.0)))
-            if robust > inst.slot_minutes + TOL:
-                bad.append(f"drone {l}: robust time {robust:.2f} min exceeds the slot {inst.slot_minutes} "
+            if robust > slot + TOL:
+                bad.append(f"drone {l}: robust time {robust:.2f} min exceeds its {slot:.2f} min of the slot "
                            f"(risk {inst.risk})")
         if sortie_cap is not None and len(ss) > sortie_cap:
             bad.append(f"drone {l} flies {len(ss)} sorties, the uniform cap is {sortie_cap}")

@@ -1,0 +1,223 @@
+"""The mission loop (the paper's myopic DP) as a Gymnasium-style environment.
+
+One `step(plan)` is one slot:
+1. the plan's sorties are checked against the physics (drone exists, is not busy for the whole slot,
+   bombs a burning cell reachable from its safe home base, within its battery) -- a broken plan is an
+   error, not a silent repair;
+2. delivery times tau are drawn (seeded; `pyroswarm.mission.delivery`) with the scenario's mu and Sigma;
+3. each drone flies its sorties in order from minute zeta_l (the overrun it carried in): out D/alpha,
+   tau_i over the target, back D/alpha. A drop counts if it is delivered by the end of the slot; a
+   sortie whose drop comes later is an overrun (its drop is lost) and a sortie that would start after
+   the slot's end is not flown (also an overrun). The drone's overrun zeta = max(0, return - Delta) is
+   carried into the next slot (fly1); it is unavailable for those minutes, and for the whole slot when
+   zeta >= Delta (fly2);
+4. cells that received >= ceil(g_i) drops are put out (quenched, for good);
+5. the engine spreads the fire one period of Delta minutes;
+6. batteries fall by the distance flown / D_l (batt1); a drone that ends below s gets a fresh battery
+   (batt2, counted as a swap);
+7. the episode ends when no cell burns (terminated) or after horizon_slots slots (truncated).
+
+Choice (DESIGN.md is silent): zeta blocks the drone for zeta minutes of the next slot, not for the
+whole slot. The paper's z_lt = ceil(zeta / M) would idle every drone whose last sortie (which C6 lets
+end after the slot) returns a minute late; the planner instead gets Delta - zeta for that drone.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pyroswarm.config import Scenario, load_scenario
+from pyroswarm.errors import InputError
+from pyroswarm.fire.engine import BURNED, BURNING, FireState
+from pyroswarm.mission.delivery import sample_tau
+from pyroswarm.mission.world import World, build_world, default_surrogate, ignite, slot_instance
+from pyroswarm.plan.instance import SlotInstance
+from pyroswarm.plan.result import PlanResult, Sortie
+from pyroswarm.predict.export import ConvexSurrogate
+
+
+@dataclass
+class Observation:
+    """What a policy sees at the start of a slot: the fire (simulation 0 of `state`), the fleet, and the
+    slot's planning instance (the predictor's epigraph included)."""
+
+    slot: int
+    state: FireState
+    battery: np.ndarray
+    busy_minutes: np.ndarray
+    instance: SlotInstance
+
+
+@dataclass
+class SlotOutcome:
+    """What happened in one slot (a row of slots.csv)."""
+
+    slot: int
+    burning: int
+    predicted_next: float | None
+    actual_next: float
+    sorties_planned: int
+    sorties_flown: int
+    drops: int
+    drops_lost: int
+    overrun: int
+    quenched: int
+    distance_m: float
+    bases_active: int
+    battery_min: float
+    battery_mean: float
+    busy_drones: int
+    swaps: int
+    status: str
+    solve_time_s: float
+    paths: list[tuple[int, int, int, int, bool]] = field(default_factory=list)  # base r, c, cell r, c, dropped
+
+
+def fly(inst: SlotInstance, sorties: list[Sortie], tau: np.ndarray, busy: np.ndarray):
+    """Execute the sorties with delivery times tau [I]. Returns (drops [I] delivered in the slot,
+    flown [L] metres, zeta [L] overrun into the next slot, overrun count, flown sortie list with a
+    delivered flag)."""
+    alpha = inst.speed_m_per_min
+    slot = inst.slot_minutes
+    drops = np.zeros(inst.n_cells, dtype=np.int64)
+    flown = np.zeros(inst.n_drones)
+    clock = np.asarray(busy, dtype=np.float64).copy()
+    overrun = 0
+    done: list[tuple[Sortie, bool]] = []
+    for s in sorted(sorties, key=lambda s: (s.drone, s.order)):
+        if clock[s.drone] >= slot:
+            overrun += 1  # would start after the slot: not flown
+            continue
+        d = float(inst.dist_m[s.cell, s.base])
+        delivered = clock[s.drone] + d / alpha + float(tau[s.cell])
+        ok = delivered <= slot
+        if ok:
+            drops[s.cell] += 1
+        else:
+            overrun += 1
+        clock[s.drone] = delivered + d / alpha
+        flown[s.drone] += 2.0 * d
+        done.append((s, ok))
+    zeta = np.maximum(0.0, clock - slot)
+    return drops, flown, zeta, overrun, done
+
+
+class MissionEnv:
+    """Gymnasium-style: `reset(seed=...) -> (obs, info)`, `step(plan) -> (obs, reward, terminated,
+    truncated, info)`. `plan` is a PlanResult or a list of Sortie for obs.instance. The reward is minus
+    the slot's realised cost: burn weight x value of newly ignited cells + base weight x bases used +
+    move weight x metres flown."""
+
+    def __init__(self, scenario: Scenario | str, surrogate: ConvexSurrogate | None | str = "default",
+                 delivery_distribution: str = "lognormal"):
+        self.scenario = load_scenario(scenario) if isinstance(scenario, str) else scenario
+        self.world: World = build_world(self.scenario)
+        self.surrogate = default_surrogate() if surrogate == "default" else surrogate
+        self.distribution = delivery_distribution
+        self.obs: Observation | None = None
+
+    # -- state helpers --------------------------------------------------------------------------------
+    def _observe(self) -> Observation:
+        inst = slot_instance(self.world, self.state, self.battery, np.ones(len(self.battery), dtype=bool),
+                             self.surrogate, busy_minutes=self.busy)
+        self.obs = Observation(self.slot, self.state.take([0]), self.battery.copy(), self.busy.copy(), inst)
+        return self.obs
+
+    def ever_burned(self) -> np.ndarray:
+        """bool [rows, cols]: cells that ever ignited (burning, burned out or quenched)."""
+        return self.state.ignited_at[0, 1:-1, 1:-1] >= 0
+
+    def burn_cost(self) -> float:
+        return float(self.world.landscape.value.reshape(self.ever_burned().shape)[self.ever_burned()].sum())
+
+    @property
+    def burning_now(self) -> int:
+        return int(self.state.burning()[0].sum())
+
+    # -- the Gymnasium-style API ----------------------------------------------------------------------
+    def reset(self, seed: int | None = None) -> tuple[Observation, dict]:
+        self.seed = self.scenario[""]["seed"] if seed is None else int(seed)
+        self.rng = np.random.default_rng(self.seed)
+        self.state = ignite(self.world, self.seed)
+        n = len(self.world.drone_base)
+        self.battery = np.ones(n)
+        self.busy = np.zeros(n)
+        self.slot = 0
+        self.done = self.burning_now == 0
+        return self._observe(), {"burning": self.burning_now, "burn_cost": self.burn_cost()}
+
+    def check(self, sorties: list[Sortie]) -> None:
+        """The physics a plan must respect (InputError naming the first broken sortie)."""
+        inst = self.obs.instance
+        usable = inst.usable()
+        per_drone: dict[int, float] = {}
+        for s in sorties:
+            if not 0 <= s.drone < inst.n_drones:
+                raise InputError(f"plan: sortie by drone {s.drone}, the fleet has drones 0..{inst.n_drones - 1}")
+            if not 0 <= s.cell < inst.n_cells:
+                raise InputError(f"plan: sortie to cell index {s.cell}, the slot has {inst.n_cells} burning "
+                                 "cells")
+            if s.base != int(inst.drone_base[s.drone]):
+                raise InputError(f"plan: drone {s.drone} flies from base {s.base}, its home is "
+                                 f"{inst.drone_base[s.drone]}")
+            if not usable[s.cell, s.drone]:
+                raise InputError(f"plan: drone {s.drone} cannot bomb cell {int(inst.cells[s.cell])} (busy, unsafe "
+                                 "base, or path over the fire)")
+            per_drone[s.drone] = per_drone.get(s.drone, 0.0) + 2.0 * float(inst.dist_m[s.cell, s.base])
+        for l, dist in per_drone.items():
+            if dist > inst.battery_range_m * inst.battery[l] + 1e-6:
+                raise InputError(f"plan: drone {l} would fly {dist:.0f} m on a battery good for "
+                                 f"{inst.battery_range_m * inst.battery[l]:.0f} m")
+
+    def step(self, plan: PlanResult | list[Sortie]) -> tuple[Observation, float, bool, bool, dict]:
+        if self.obs is None or self.done:
+            raise InputError("step() needs reset() first, and no step after the episode ended")
+        inst = self.obs.instance
+        sorties = list(plan.sorties if isinstance(plan, PlanResult) else plan)
+        self.check(sorties)
+        s = self.scenario
+        before_cost = self.burn_cost()
+        burning = inst.n_cells
+        tau = sample_tau(inst.mu, inst.sigma, self.rng, distribution=self.distribution)
+        drops, flown, zeta, overrun, done = fly(inst, sorties, tau, self.busy)
+        out = np.zeros(self.state.burning().shape[1:], dtype=bool).reshape(-1)
+        put_out = drops >= inst.drops_needed
+        out[inst.cells[put_out]] = True
+        quenched = self.world.sim.quench(self.state, out.reshape(1, *self.state.burning().shape[1:]))
+        self.world.sim.step(self.state)
+        # batteries (batt1, batt2) and overrun (fly1)
+        self.battery = self.battery - flown / s["fleet"]["battery_range_m"]
+        low = self.battery < s["fleet"]["battery_swap_below"]
+        self.battery[low] = 1.0
+        self.busy = zeta  # fly() started each drone at its carried overrun, so this is fly1
+        self.slot += 1
+        lsc = self.world.landscape
+        dist = float(flown.sum())
+        bases_used = len({x.base for x, _ in done})
+        w = s["objective"]
+        after_cost = self.burn_cost()
+        reward = -(w["burn"] * (after_cost - before_cost) + w["base"] * bases_used + w["move"] * dist)
+        status = plan.status.value if isinstance(plan, PlanResult) else "external"
+        nxt = self.state.cells()[0]
+        actual_next = float(lsc.value.reshape(nxt.shape)[(nxt == BURNING) | (nxt == BURNED)].sum())
+        brc = self.world.base_rc
+        cols = lsc.cols
+        outcome = SlotOutcome(
+            slot=self.slot - 1, burning=burning,
+            predicted_next=plan.predicted_burn if isinstance(plan, PlanResult) else None,
+            actual_next=actual_next, sorties_planned=len(sorties), sorties_flown=len(done),
+            drops=int(drops.sum()), drops_lost=sum(1 for _, ok in done if not ok), overrun=overrun,
+            quenched=quenched, distance_m=dist, bases_active=bases_used,
+            battery_min=float(self.battery.min()) if len(self.battery) else 1.0,
+            battery_mean=float(self.battery.mean()) if len(self.battery) else 1.0,
+            busy_drones=int((self.busy > 0).sum()), swaps=int(low.sum()), status=status,
+            solve_time_s=float(plan.runtime_s) if isinstance(plan, PlanResult) else 0.0,
+            paths=[(int(brc[x.base][0]), int(brc[x.base][1]), int(inst.cells[x.cell]) // cols,
+                    int(inst.cells[x.cell]) % cols, ok) for x, ok in done])
+        terminated = self.burning_now == 0
+        truncated = not terminated and self.slot >= s[""]["horizon_slots"]
+        self.done = terminated or truncated
+        obs = self._observe()
+        return obs, reward, terminated, truncated, {"outcome": outcome, "burn_cost": after_cost}

@@ -1,0 +1,89 @@
+"""One closed-loop episode: a planner from the registry drives `MissionEnv` slot by slot."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from pyroswarm.config import Scenario, load_scenario
+from pyroswarm.mission.env import MissionEnv, SlotOutcome
+from pyroswarm.plan.planners import get_planner
+from pyroswarm.predict.export import ConvexSurrogate
+
+SUMMARY_KEYS = ("scenario", "planner", "seed", "extinguished", "rounds", "burned_cells", "burn_cost", "moves",
+                "moves_m", "drops", "sorties_overrun", "battery_swaps", "solve_time_s", "status")
+GA_GENERATIONS = 60
+TIMING_KEYS = ("solve_time_s", "wall_time_s")  # differ between runs of the same seed
+
+
+@dataclass
+class Episode:
+    summary: dict
+    slots: list[SlotOutcome]
+    frames: np.ndarray  # uint8 [n_slots + 1, rows, cols]: the fire at each observation, then at the end
+    base_rc: np.ndarray
+    base_names: tuple[str, ...]
+    cell_size_m: float
+
+
+def run_episode(scenario: Scenario | str, planner: str, seed: int | None = None, *, time_limit: float = 30.0,
+                gap: float = 1e-3, surrogate: ConvexSurrogate | None | str = "default",
+                on_slot: Callable[[SlotOutcome], None] | None = None, env: MissionEnv | None = None,
+                ga_generations: int = GA_GENERATIONS) -> Episode:
+    """Run one episode; `on_slot` is called after every slot (progress). The GA runs on a generation
+    budget (time_limit stays its wall-clock cap), so that the same seed gives the same episode."""
+    import time
+
+    t0 = time.perf_counter()
+    plan_fn = get_planner(planner)
+    if planner == "ga":
+        from pyroswarm.plan.ga import plan_ga
+
+        def plan_fn(inst, time_limit, gap, seed):
+            return plan_ga(inst, time_limit=time_limit, seed=seed, generations=ga_generations)
+    scn = load_scenario(scenario) if isinstance(scenario, str) else scenario
+    env = env or MissionEnv(scn, surrogate)
+    obs, _ = env.reset(seed=seed)
+    frames = [obs.state.cells()[0].copy()]
+    slots: list[SlotOutcome] = []
+    done = env.done
+    while not done:
+        res = plan_fn(obs.instance, time_limit=time_limit, gap=gap, seed=env.seed + obs.slot)
+        obs, _, terminated, truncated, info = env.step(res)
+        slots.append(info["outcome"])
+        frames.append(obs.state.cells()[0].copy())
+        done = terminated or truncated
+        if on_slot is not None:
+            on_slot(info["outcome"])
+    burned = env.ever_burned()
+    extinguished = env.burning_now == 0
+    cell = env.world.landscape.cell_size_m
+    moves_m = float(sum(s.distance_m for s in slots))
+    summary = {
+        "scenario": scn[""]["name"],
+        "planner": planner,
+        "seed": env.seed,
+        "extinguished": bool(extinguished),
+        "rounds": len(slots) if extinguished else None,
+        "burned_cells": int(burned.sum()),
+        "burn_cost": env.burn_cost(),
+        "moves": moves_m / cell,
+        "moves_m": moves_m,
+        "drops": int(sum(s.drops for s in slots)),
+        "sorties_overrun": int(sum(s.overrun for s in slots)),
+        "battery_swaps": int(sum(s.swaps for s in slots)),
+        "solve_time_s": [s.solve_time_s for s in slots],
+        "status": [s.status for s in slots],
+        # more than DESIGN.md's keys
+        "slots": len(slots),
+        "horizon_slots": int(scn[""]["horizon_slots"]),
+        "burning_at_detection": int(frames[0].__eq__(1).sum()),
+        "quenched_cells": int(sum(s.quenched for s in slots)),
+        "sorties": int(sum(s.sorties_flown for s in slots)),
+        "drones": int(len(env.world.drone_base)),
+        "wall_time_s": time.perf_counter() - t0,
+    }
+    return Episode(summary, slots, np.stack(frames), env.world.base_rc.copy(),
+                   tuple(b.name for b in scn.bases), cell)
