@@ -117,7 +117,8 @@ def sweep(time_limit: float, seeds: int, configs: list[tuple[int, int, int]]) ->
             tb.append(b.runtime_s)
             gaps.append((g.objective - a.objective) / max(abs(a.objective), 1e-9))
         print(f"| {n_cells} / {int(np.median(got))} | {n_drones} | {n_bases} | {np.median(tm):.2f} / "
-              f"{np.percentile(tm, 90):.2f} / {np.percentile(tm, 95):.2f} | {np.median(tb):.2f} / {np.percentile(tb, 90):.2f} | "
+              f"{np.percentile(tm, 90):.2f} / {np.percentile(tm, 95):.2f} | {np.median(tb):.2f} / "
+              f"{np.percentile(tb, 90):.2f} | "
               f"{100 * np.median(gaps):.1f} % | {int(np.median(flown))} |", flush=True)
 
 

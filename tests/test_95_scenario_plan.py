@@ -79,14 +79,14 @@ def test_benders_equals_mip_ccro_on_every_bundled_scenario():
 
 
 def test_predicted_burn_at_the_solution_equals_the_network(tmp_path):
+    import re
+
     import numpy as np
 
     from pyroswarm.data.features import features
     from pyroswarm.mission.world import default_surrogate, ignite, slot_instance
     from pyroswarm.plan.planners import PLANNERS
     from pyroswarm.predict.model import load_model
-
-    import re
 
     text = re.sub(r"(?m)^burn = .*$", "burn = 40.0", bundled_scenarios()["sub40-east-wind"].read_text())
     p = tmp_path / "s.toml"

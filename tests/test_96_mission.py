@@ -248,8 +248,9 @@ def test_run_cli_writes_the_run_folder_and_the_report_reads_back(tmp_path, capsy
     if browser is None:
         pytest.skip("no Chromium on this machine (.ci/run installs Debian's chromium)")
     with tempfile.TemporaryDirectory() as profile:
-        dom = subprocess.run([browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                              "--disable-background-networking", "--disable-component-update", "--disable-sync",
+        dom = subprocess.run([browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
+                              "--no-first-run", "--disable-background-networking", "--disable-component-update",
+                              "--disable-sync",
                               f"--user-data-dir={profile}", "--dump-dom", (out / "report.html").as_uri()],
                              capture_output=True, text=True, timeout=120).stdout
     t = _Table()

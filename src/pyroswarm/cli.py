@@ -259,8 +259,8 @@ def _summary_table(eps, title: str):
     from rich import box
     from rich.table import Table
 
-    table = Table(title=title, caption="moves in cells flown; solve s = the slowest slot's plan", box=box.SIMPLE_HEAD, padding=(0, 1),
-                  pad_edge=False, collapse_padding=True, show_edge=False)
+    table = Table(title=title, caption="moves in cells flown; solve s = the slowest slot's plan",
+                  box=box.SIMPLE_HEAD, padding=(0, 1), pad_edge=False, collapse_padding=True, show_edge=False)
     for col in ("planner", "out", "rounds", "burned", "cost", "moves", "drops", "overrun", "swaps", "solve s"):
         table.add_column(col, justify="right", no_wrap=True)
     for e in eps:

@@ -96,8 +96,9 @@ def build_world(scn: Scenario) -> World:
 
 def ignite(world: World, seed: int | None = None) -> FireState:
     """Ignite and let the fire burn free for the detection delay. `seed` drives the engine's ROS noise
-    (scenario key spread.ros_cv; none when it is 0)."""
-    state = world.sim.start([list(world.ignitions)], world.weather, seeds=None if seed is None else [int(seed)])
+    (scenario key spread.ros_cv; none when it is 0); default: the scenario's seed."""
+    seed = world.scenario[""]["seed"] if seed is None else int(seed)
+    state = world.sim.start([list(world.ignitions)], world.weather, seeds=[seed])
     for _ in range(round(world.scenario[""]["detection_delay_minutes"] / world.scenario[""]["slot_minutes"])):
         world.sim.step(state)
     return state

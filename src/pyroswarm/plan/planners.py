@@ -61,8 +61,14 @@ def plan_mip_ccro(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-
     from pyroswarm.plan.scip import solve_slot
 
     t0 = time.perf_counter()
-    return _empty("mip-ccro", inst, "", t0) or solve_slot(inst, "mip-ccro", chance=True, time_limit=time_limit,
-                                                          gap=gap, seed=seed)
+    empty = _empty("mip-ccro", inst, "", t0)
+    if empty is not None:
+        return empty
+    start = plan_greedy(inst).sorties  # a feasible first incumbent (greedy respects C6)
+    res = solve_slot(inst, "mip-ccro", chance=True, time_limit=max(0.01, time_limit - (time.perf_counter() - t0)),
+                     gap=gap, seed=seed, start=start)
+    res.runtime_s = time.perf_counter() - t0
+    return res
 
 
 def plan_mip(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3, seed: int = 0) -> PlanResult:

@@ -19,12 +19,15 @@ Objective (T1): omega_1 (const + obj'z) + omega_2 sum_j b_j + 2 omega_3 sum D_ij
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import numpy as np
 
 from pyroswarm.errors import SolverError
 from pyroswarm.plan.instance import SlotInstance
 from pyroswarm.plan.result import PlanResult, Status, order_sorties, score
+
+_IPOPT_OPTIONS = Path(__file__).with_name("ipopt.opt")
 
 
 def _scip():
@@ -38,9 +41,10 @@ def _scip():
 def solve_slot(inst: SlotInstance, name: str, *, chance: bool = True, sortie_cap: int | None = None,
                time_limit: float = 30.0, gap: float = 1e-3, seed: int = 0,
                fixed_bases: np.ndarray | None = None, verbose: bool = False,
-               params: dict | None = None) -> PlanResult:
+               params: dict | None = None, start: list | None = None) -> PlanResult:
     """Solve one slot. fixed_bases (bool [J]) fixes b (used by Benders' subproblem); verbose shows
-    SCIP's log on stdout."""
+    SCIP's log on stdout; start (a list of Sortie, e.g. greedy's plan) is handed to SCIP as a partial
+    solution over x and b, which SCIP completes and uses as its first incumbent."""
     t0 = time.perf_counter()
     scip = _scip()
     m = scip.Model(name)
@@ -60,7 +64,13 @@ def solve_slot(inst: SlotInstance, name: str, *, chance: bool = True, sortie_cap
     m.setParam("propagating/probing/maxprerounds", 0)
     for k, v in (params or {}).items():
         m.setParam(k, v)
+    # SCIP 10's NLP heuristics (Ipopt + MUMPS) crashed the process ("free(): invalid pointer") on one of
+    # the 20 benchmark slots of 100 cells; PySCIPOpt issue #1234 traces such crashes to MUMPS' METIS
+    # ordering, and with MUMPS' AMD ordering (mumps_pivot_order 0) the same slot solved.
+    m.setParam("nlpi/ipopt/optfile", str(_IPOPT_OPTIONS))
     x, b, _ = _build(scip, m, inst, chance=chance, sortie_cap=sortie_cap, fixed_bases=fixed_bases)
+    if start:
+        _warm_start(m, inst, x, b, start, fixed_bases)
     m.optimize()
     status = m.getStatus()
     runtime = time.perf_counter() - t0
@@ -77,6 +87,20 @@ def solve_slot(inst: SlotInstance, name: str, *, chance: bool = True, sortie_cap
     return PlanResult(name, st, sorties, parts["objective"], parts["burn"], parts["base"], parts["move"],
                       parts["predicted_burn"], gap=float(m.getGap()), dual_bound=float(m.getDualbound()),
                       runtime_s=runtime)
+
+
+def _warm_start(m, inst: SlotInstance, x: dict, b: dict, start: list, fixed_bases) -> None:
+    chosen = {(s.cell, s.drone) for s in start}
+    used = {int(inst.drone_base[s.drone]) for s in start}
+    if fixed_bases is not None and any(not fixed_bases[j] for j in used):
+        return
+    sol = m.createPartialSol()
+    for key, v in x.items():
+        m.setSolVal(sol, v, 1.0 if key in chosen else 0.0)
+    for j, v in b.items():
+        if fixed_bases is None:
+            m.setSolVal(sol, v, 1.0 if j in used else 0.0)
+    m.addSol(sol)
 
 
 def _build(scip, m, inst: SlotInstance, *, chance: bool, sortie_cap: int | None,
