@@ -415,7 +415,8 @@ def build_parser() -> argparse.ArgumentParser:
                         description="Build the first slot of a scenario (ignition, then the detection delay of "
                                     "free burn) and plan it with one planner.")
     pl.add_argument("--scenario", required=True, metavar="FILE_OR_NAME", help="scenario TOML or bundled name")
-    pl.add_argument("--planner", required=True, metavar="NAME", help="mip, mip-ccro, greedy or none")
+    pl.add_argument("--planner", required=True, metavar="NAME",
+                    help="mip, mip-ccro, benders, ga, greedy or none")
     pl.add_argument("--time-limit", type=float, metavar="SECONDS", help="solver time limit (default 30)")
     pl.add_argument("--gap", type=float, default=1e-3, help="relative optimality gap to stop at (default 0.001)")
     pl.add_argument("--seed", type=int, default=0, help="seed (default 0)")

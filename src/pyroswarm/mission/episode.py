@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pyroswarm.config import Scenario, load_scenario
+from pyroswarm.fire.engine import BURNING
 from pyroswarm.mission.env import MissionEnv, SlotOutcome
 from pyroswarm.plan.planners import get_planner
 from pyroswarm.predict.export import ConvexSurrogate
@@ -79,7 +80,7 @@ def run_episode(scenario: Scenario | str, planner: str, seed: int | None = None,
         # more than DESIGN.md's keys
         "slots": len(slots),
         "horizon_slots": int(scn[""]["horizon_slots"]),
-        "burning_at_detection": int(frames[0].__eq__(1).sum()),
+        "burning_at_detection": int((frames[0] == BURNING).sum()),
         "quenched_cells": int(sum(s.quenched for s in slots)),
         "sorties": int(sum(s.sorties_flown for s in slots)),
         "drones": int(len(env.world.drone_base)),

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pyroswarm.fire.engine import BURNING
 from pyroswarm.fire.io import staged_output
 from pyroswarm.mission.episode import SUMMARY_KEYS, Episode
 from pyroswarm.report.animation import colour_frames
@@ -46,13 +47,16 @@ def episode_frames(ep: Episode, max_px: int = 480) -> np.ndarray:
     rows, cols = ep.frames.shape[1:]
     px = max(2, min(16, max_px // max(rows, cols)))
     rgb = colour_frames(ep.frames, px)
+
+    def centre(r: int, c: int) -> tuple[int, int]:
+        return c * px + px // 2, r * px + px // 2
+
     out = []
     for k in range(len(rgb)):
         im = Image.fromarray(rgb[k])
         dr = ImageDraw.Draw(im)
         if k < len(ep.slots):
             for br, bc, cr, cc, ok in ep.slots[k].paths:
-                centre = lambda r, c: (c * px + px // 2, r * px + px // 2)  # noqa: E731
                 dr.line([centre(br, bc), centre(cr, cc)], fill=(255, 230, 60) if ok else (255, 40, 40), width=1)
         for r, c in ep.base_rc:
             x0, y0 = int(c) * px, int(r) * px
@@ -114,7 +118,7 @@ def report_html(ep: Episode, gif: bytes) -> str:
             v = f"{v:.2f}"
         rows.append(f'<tr><th scope="row">{html.escape(k)}</th><td>{html.escape(str(v))}</td></tr>')
     burning = [float(x.burning) for x in ep.slots]
-    burning.append(float((ep.frames[-1] == 1).sum()))
+    burning.append(float((ep.frames[-1] == BURNING).sum()))
     chart1 = _svg_lines({"burning cells (observed)": burning,
                          "predicted next burn": [x.predicted_next or 0.0 for x in ep.slots],
                          "actual next burn": [x.actual_next for x in ep.slots]}, "Fire over the slots", "cells")
