@@ -244,15 +244,21 @@ def _episode(scenario: str, planner: str, seed, time_limit: float, gap: float, l
     get_planner(planner)  # bad names fail before any work
     if not time_limit > 0:
         raise InputError(f"--time-limit must be positive, got {time_limit}")
+    from pyroswarm.mission.env import MissionEnv
+
     scn = load_scenario(scenario)
+    env = MissionEnv(scn)  # landscape, fleet and ignition errors surface before any progress output
     with _progress() as prog:
         task = prog.add_task(f"{label} {scn['']['name']} / {planner}", total=scn[""]["horizon_slots"])
 
         def tick(o):
-            prog.update(task, advance=1, description=f"{label} {scn['']['name']} / {planner}: slot {o.slot}, "
-                                                     f"{o.burning} burning, {o.drops} drops, {o.status}")
+            line = (f"{label} {scn['']['name']} / {planner}: slot {o.slot}, {o.burning} burning, {o.drops} drops, "
+                    f"{o.status}, {o.solve_time_s:.2f} s")
+            prog.update(task, advance=1, description=line)
+            if not prog.console.is_terminal:
+                _log(line)  # no live bar when stderr is a file or a pipe: one line per slot instead
 
-        return run_episode(scn, planner, seed, time_limit=time_limit, gap=gap, on_slot=tick)
+        return run_episode(scn, planner, seed, time_limit=time_limit, gap=gap, on_slot=tick, env=env)
 
 
 def _summary_table(eps, title: str):

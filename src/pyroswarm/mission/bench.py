@@ -12,6 +12,7 @@ import csv
 import io
 import math
 import os
+import sys
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
@@ -109,16 +110,24 @@ def run_bench(out: Path, scenarios: list[str] | None, planners: list[str], seeds
     rows: list[dict] = []
     with _progress() as prog:
         bar = prog.add_task("bench episodes", total=len(tasks))
+        step = max(1, len(tasks) // 10)
+
+        def done_one() -> None:
+            prog.update(bar, advance=1)
+            n = len(rows)
+            if not prog.console.is_terminal and (n % step == 0 or n == len(tasks)):
+                print(f"bench: {n}/{len(tasks)} episodes", file=sys.stderr)  # no live bar in a pipe
+
         if workers == 1:
             for t in tasks:
                 rows.append(_one(t))
-                prog.update(bar, advance=1)
+                done_one()
         else:
             with ProcessPoolExecutor(max_workers=workers) as pool:
                 futs = [pool.submit(_one, t) for t in tasks]
                 for f in as_completed(futs):
                     rows.append(f.result())
-                    prog.update(bar, advance=1)
+                    done_one()
     order = {(s, p, seed0 + k): n for n, (s, p, k) in enumerate((s, p, k) for s in scenarios for p in planners
                                                               for k in range(seeds))}
     rows.sort(key=lambda r: order[(r["scenario_arg"], r["planner"], r["seed"])])
