@@ -14,14 +14,7 @@ import numpy as np
 
 from pyroswarm import __version__
 from pyroswarm.errors import InputError, PyroswarmError
-
-
-def _progress():
-    from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                    console=Console(stderr=True), transient=True)
+from pyroswarm.progress import progress_bar
 
 
 def _log(msg: str) -> None:
@@ -58,7 +51,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         specs = [RunSpec(ign, None, args.seed)]
     weathers = load_weathers(landscape, specs, args.weather, args.hold_weather)
     t0 = time.perf_counter()
-    with _progress() as bar:
+    with progress_bar() as bar:
         task = bar.add_task(f"simulating {len(specs)} fire(s) on {landscape.name}",
                             total=args.hours * ((len(specs) + 511) // 512))
         states = simulate_runs(landscape, specs, weathers, args.hours, settings,
@@ -70,7 +63,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         "ros_cv": args.ros_cv, "hold_weather": args.hold_weather, "weather_override": args.weather,
         "runs": specs_config(specs),
     }
-    with _progress() as bar:
+    with progress_bar() as bar:
         task = bar.add_task("writing grids", total=len(specs))
         write_run_outputs(out, states, config, args.gif, on_run=lambda k: bar.advance(task))
     from pyroswarm.fire.engine import burned_mask
@@ -96,7 +89,7 @@ def cmd_dataset(args: argparse.Namespace) -> int:
     if args.workers < 1:
         raise InputError(f"--workers must be >= 1, got {args.workers}")
     t0 = time.perf_counter()
-    with _progress() as bar:
+    with progress_bar() as bar:
         task = bar.add_task("simulating environments", total=settings.environments)
         ds = make_dataset(settings, args.seed, workers=args.workers, on_env=lambda: bar.advance(task))
     ds.save(args.out)
@@ -112,7 +105,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     ds = load_dataset(args.data)
     if args.epochs < 1:
         raise InputError(f"--epochs must be >= 1, got {args.epochs}")
-    with _progress() as bar:
+    with progress_bar() as bar:
         task = bar.add_task(f"training Convex-NN-{args.model.upper()}", total=args.epochs)
 
         def on_epoch(epoch, train_loss, val_loss):
@@ -238,17 +231,16 @@ DEMO_SCENARIO = "forest20-a"
 def _episode(scenario: str, planner: str, seed, time_limit: float, gap: float, label: str):
     """One episode with a per-slot progress bar on stderr."""
     from pyroswarm.config import load_scenario
+    from pyroswarm.mission.env import MissionEnv
     from pyroswarm.mission.episode import run_episode
     from pyroswarm.plan.planners import get_planner
 
     get_planner(planner)  # bad names fail before any work
     if not time_limit > 0:
         raise InputError(f"--time-limit must be positive, got {time_limit}")
-    from pyroswarm.mission.env import MissionEnv
-
     scn = load_scenario(scenario)
     env = MissionEnv(scn)  # landscape, fleet and ignition errors surface before any progress output
-    with _progress() as prog:
+    with progress_bar() as prog:
         task = prog.add_task(f"{label} {scn['']['name']} / {planner}", total=scn[""]["horizon_slots"])
 
         def tick(o):
@@ -258,7 +250,7 @@ def _episode(scenario: str, planner: str, seed, time_limit: float, gap: float, l
             if not prog.console.is_terminal:
                 _log(line)  # no live bar when stderr is a file or a pipe: one line per slot instead
 
-        return run_episode(scn, planner, seed, time_limit=time_limit, gap=gap, on_slot=tick, env=env)
+        return run_episode(env, planner, seed, time_limit=time_limit, gap=gap, on_slot=tick)
 
 
 def _summary_table(eps, title: str):
@@ -338,6 +330,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
     planners = args.planners.split(",") if args.planners else list(TABLE1_PLANNERS)
     if args.seeds < 1:
         raise InputError(f"--seeds must be >= 1, got {args.seeds}")
+    if args.workers is not None and args.workers < 1:
+        raise InputError(f"--workers must be >= 1, got {args.workers}")
+    if not args.time_limit > 0:
+        raise InputError(f"--time-limit must be positive, got {args.time_limit}")
     out = Path(args.out)
     md = run_bench(out, names, planners, args.seeds, seed0=args.seed, workers=args.workers,
                    time_limit=args.time_limit, gap=args.gap)

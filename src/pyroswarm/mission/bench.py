@@ -13,10 +13,13 @@ import io
 import math
 import os
 import sys
+import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 import numpy as np
+
+from pyroswarm.progress import progress_bar
 
 TABLE1_SCENARIOS = ("forest20-a", "forest20-b", "forest20-c", "forest20-d")
 TABLE1_PLANNERS = ("mip", "mip-ccro", "ga", "greedy", "none")
@@ -52,9 +55,6 @@ def wilson(k: int, n: int) -> tuple[float, float, float]:
 
 
 def _one(task: tuple[str, str, int, float, float]) -> dict:
-    import torch
-
-    torch.set_num_threads(1)
     from pyroswarm.mission.episode import run_episode
 
     scenario, planner, seed, time_limit, gap = task
@@ -95,7 +95,6 @@ def table_markdown(rows: list[dict], scenarios: list[str], planners: list[str], 
 
 def run_bench(out: Path, scenarios: list[str] | None, planners: list[str], seeds: int, *, seed0: int = 0,
               workers: int | None = None, time_limit: float = 30.0, gap: float = 1e-3) -> str:
-    from pyroswarm.cli import _progress
     from pyroswarm.config import load_scenario
     from pyroswarm.fire.io import staged_output
     from pyroswarm.plan.planners import get_planner
@@ -107,30 +106,31 @@ def run_bench(out: Path, scenarios: list[str] | None, planners: list[str], seeds
         load_scenario(s)  # bad files fail before the pool starts
     tasks = [(s, p, seed0 + k, time_limit, gap) for s in scenarios for p in planners for k in range(seeds)]
     workers = workers or os.cpu_count() or 1
-    rows: list[dict] = []
-    with _progress() as prog:
+    rows: list[dict | None] = [None] * len(tasks)  # in task order, whatever order the pool finishes in
+    t0 = time.perf_counter()
+    with progress_bar() as prog:
         bar = prog.add_task("bench episodes", total=len(tasks))
         step = max(1, len(tasks) // 10)
+        finished = 0
 
-        def done_one() -> None:
+        def done(k: int, row: dict) -> None:
+            nonlocal finished
+            rows[k] = row
+            finished += 1
+            n = finished
             prog.update(bar, advance=1)
-            n = len(rows)
             if not prog.console.is_terminal and (n % step == 0 or n == len(tasks)):
-                print(f"bench: {n}/{len(tasks)} episodes", file=sys.stderr)  # no live bar in a pipe
+                # no live bar in a pipe
+                print(f"bench: {n}/{len(tasks)} episodes, {time.perf_counter() - t0:.0f} s", file=sys.stderr)
 
         if workers == 1:
-            for t in tasks:
-                rows.append(_one(t))
-                done_one()
+            for k, t in enumerate(tasks):
+                done(k, _one(t))
         else:
             with ProcessPoolExecutor(max_workers=workers) as pool:
-                futs = [pool.submit(_one, t) for t in tasks]
+                futs = {pool.submit(_one, t): k for k, t in enumerate(tasks)}
                 for f in as_completed(futs):
-                    rows.append(f.result())
-                    done_one()
-    order = {(s, p, seed0 + k): n for n, (s, p, k) in enumerate((s, p, k) for s in scenarios for p in planners
-                                                              for k in range(seeds))}
-    rows.sort(key=lambda r: order[(r["scenario_arg"], r["planner"], r["seed"])])
+                    done(futs[f], f.result())
     command = (f"pyroswarm bench --scenarios {','.join(scenarios)} --planners {','.join(planners)} --seeds {seeds}"
                f"{'' if seed0 == 0 else f' --seed {seed0}'}")
     md = table_markdown(rows, scenarios, planners, seeds, command)

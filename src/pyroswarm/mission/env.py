@@ -130,7 +130,8 @@ class MissionEnv:
         return self.state.ignited_at[0, 1:-1, 1:-1] >= 0
 
     def burn_cost(self) -> float:
-        return float(self.world.landscape.value.reshape(self.ever_burned().shape)[self.ever_burned()].sum())
+        burned = self.ever_burned()
+        return float(self.world.landscape.value.reshape(burned.shape)[burned].sum())
 
     @property
     def burning_now(self) -> int:
@@ -182,10 +183,10 @@ class MissionEnv:
         burning = inst.n_cells
         tau = sample_tau(inst.mu, inst.sigma, self.rng, distribution=self.distribution)
         drops, flown, zeta, overrun, done = fly(inst, sorties, tau, self.busy)
-        out = np.zeros(self.state.burning().shape[1:], dtype=bool).reshape(-1)
-        put_out = drops >= inst.drops_needed
-        out[inst.cells[put_out]] = True
-        quenched = self.world.sim.quench(self.state, out.reshape(1, *self.state.burning().shape[1:]))
+        lsc = self.world.landscape
+        out = np.zeros(lsc.rows * lsc.cols, dtype=bool)
+        out[inst.cells[drops >= inst.drops_needed]] = True
+        quenched = self.world.sim.quench(self.state, out.reshape(1, lsc.rows, lsc.cols))
         self.world.sim.step(self.state)
         # batteries (batt1, batt2) and overrun (fly1)
         self.battery = self.battery - flown / s["fleet"]["battery_range_m"]
@@ -193,7 +194,6 @@ class MissionEnv:
         self.battery[low] = 1.0
         self.busy = zeta  # fly() started each drone at its carried overrun, so this is fly1
         self.slot += 1
-        lsc = self.world.landscape
         dist = float(flown.sum())
         bases_used = len({x.base for x, _ in done})
         w = s["objective"]

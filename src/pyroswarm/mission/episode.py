@@ -25,16 +25,15 @@ class Episode:
     slots: list[SlotOutcome]
     frames: np.ndarray  # uint8 [n_slots + 1, rows, cols]: the fire at each observation, then at the end
     base_rc: np.ndarray
-    base_names: tuple[str, ...]
-    cell_size_m: float
 
 
-def run_episode(scenario: Scenario | str, planner: str, seed: int | None = None, *, time_limit: float = 30.0,
-                gap: float = 1e-3, surrogate: ConvexSurrogate | None | str = "default",
-                on_slot: Callable[[SlotOutcome], None] | None = None, env: MissionEnv | None = None,
+def run_episode(scenario: Scenario | str | MissionEnv, planner: str, seed: int | None = None, *,
+                time_limit: float = 30.0, gap: float = 1e-3, surrogate: ConvexSurrogate | None | str = "default",
+                on_slot: Callable[[SlotOutcome], None] | None = None,
                 ga_generations: int = GA_GENERATIONS) -> Episode:
-    """Run one episode; `on_slot` is called after every slot (progress). The GA runs on a generation
-    budget (time_limit stays its wall-clock cap), so that the same seed gives the same episode."""
+    """Run one episode of a scenario (a name, a file, a loaded Scenario, or a MissionEnv already built
+    from one); `on_slot` is called after every slot (progress). The GA runs on a generation budget
+    (time_limit stays its wall-clock cap), so that the same seed gives the same episode."""
     import time
 
     t0 = time.perf_counter()
@@ -44,8 +43,11 @@ def run_episode(scenario: Scenario | str, planner: str, seed: int | None = None,
 
         def plan_fn(inst, time_limit, gap, seed):
             return plan_ga(inst, time_limit=time_limit, seed=seed, generations=ga_generations)
-    scn = load_scenario(scenario) if isinstance(scenario, str) else scenario
-    env = env or MissionEnv(scn, surrogate)
+    if isinstance(scenario, MissionEnv):
+        env = scenario
+    else:
+        env = MissionEnv(load_scenario(scenario) if isinstance(scenario, str) else scenario, surrogate)
+    scn = env.scenario
     obs, _ = env.reset(seed=seed)
     frames = [obs.state.cells()[0].copy()]
     slots: list[SlotOutcome] = []
@@ -86,5 +88,4 @@ def run_episode(scenario: Scenario | str, planner: str, seed: int | None = None,
         "drones": int(len(env.world.drone_base)),
         "wall_time_s": time.perf_counter() - t0,
     }
-    return Episode(summary, slots, np.stack(frames), env.world.base_rc.copy(),
-                   tuple(b.name for b in scn.bases), cell)
+    return Episode(summary, slots, np.stack(frames), env.world.base_rc.copy())

@@ -71,7 +71,7 @@ def plan_benders(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3
     # The subproblems stop at the gap, so the cuts use their dual bounds, which bound Q for certain.
     _, lower, best = sub(safe)
     best_total = best.objective
-    cuts = [lshaped_cut(lower, lower, safe), lp_cut(inst, safe)]
+    cuts = [lp_cut(inst, safe)]  # eta >= lower is eta's bound in the master
     tol = max(1e-9, gap) * max(1.0, abs(best_total))
     # Phase 1: cuts from the relaxation only, while they still raise the master's eta.
     lp_rounds = 0

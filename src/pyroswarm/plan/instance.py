@@ -7,6 +7,7 @@ Indices: i over burning cells (axis [cell] of every per-cell array), j over base
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -102,6 +103,7 @@ class SlotInstance:
         """sqrt((1 - delta) / delta): the one-sided Chebyshev factor of the robust chance constraint."""
         return float(np.sqrt((1.0 - self.risk) / self.risk))
 
+    @cached_property
     def time_left(self) -> np.ndarray:
         """float [L]: minutes of the slot each drone can work (slot length minus its carried overrun)."""
         busy = np.zeros(self.n_drones) if self.busy_minutes is None else self.busy_minutes

@@ -91,7 +91,7 @@ def _fits(inst: SlotInstance, l: int, cells: list[int]) -> bool:
         return False
     sub = inst.sigma[np.ix_(cells, cells)]
     t = (2.0 * d.sum() - d.max()) / inst.speed_m_per_min + inst.mu[cells].sum() + inst.kappa * np.sqrt(sub.sum())
-    return t <= inst.time_left()[l]
+    return t <= inst.time_left[l]
 
 
 def plan_greedy(inst: SlotInstance, time_limit: float = 0.0, gap: float = 0.0, seed: int = 0) -> PlanResult:

@@ -97,8 +97,8 @@ def _warm_start(m, inst: SlotInstance, x: dict, b: dict, start: list, fixed_base
     sol = m.createPartialSol()
     for key, v in x.items():
         m.setSolVal(sol, v, 1.0 if key in chosen else 0.0)
-    for j, v in b.items():
-        if fixed_bases is None:
+    if fixed_bases is None:  # fixed b are already set
+        for j, v in b.items():
             m.setSolVal(sol, v, 1.0 if j in used else 0.0)
     m.addSol(sol)
 
@@ -113,7 +113,7 @@ def _build(scip, m, inst: SlotInstance, *, chance: bool, sortie_cap: int | None,
     vtype = "B" if relax is None else "C"
     base_rows = {}
     usable = inst.usable()
-    time_left = inst.time_left()
+    time_left = inst.time_left
     w = inst.weights
     alpha = inst.speed_m_per_min
     b = {}
@@ -205,7 +205,8 @@ def relaxation_cut(inst: SlotInstance, b_bar: np.ndarray) -> tuple[float, np.nda
     returns (v, g) with Q(b) >= Q_LP(b) >= v + g'(b - b_bar) for every b, where Q is the slot's burn and
     move part with bases b and Q_LP its relaxation (x, m continuous, the cone by its tangent at x = 1).
     Q_LP is the value of a linear program whose right-hand side is linear in b, hence convex in b, and
-    the duals of the rows b = b_bar are a subgradient (LP duality). Presolve is off so SCIP's duals
+    the duals of the per-base rows sum x <= n_j b_bar_j, times n_j, are a subgradient (LP
+    duality). Presolve is off so SCIP's duals
     belong to the rows as written."""
     scip = _scip()
     m = scip.Model("benders-relaxation")

@@ -66,7 +66,7 @@ def check_plan(inst: SlotInstance, sorties: list[Sortie], *, chance: bool = True
         a[cells] = 1.0
         nominal = fly + float(a @ inst.mu)
         # the slot minus the overrun the drone carries in (zeta_l)
-        slot = inst.slot_minutes - (0.0 if inst.busy_minutes is None else float(inst.busy_minutes[l]))
+        slot = float(inst.time_left[l])
         if nominal > slot + TOL:
             bad.append(f"drone {l} needs {nominal:.2f} min at mean delivery times, it has {slot:.2f} of the slot")
         if chance:
