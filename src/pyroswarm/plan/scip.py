@@ -43,8 +43,8 @@ def solve_slot(inst: SlotInstance, name: str, *, chance: bool = True, sortie_cap
                fixed_bases: np.ndarray | None = None, verbose: bool = False,
                params: dict | None = None, start: list | None = None) -> PlanResult:
     """Solve one slot. fixed_bases (bool [J]) fixes b (used by Benders' subproblem); verbose shows
-    SCIP's log on stdout; start (a list of Sortie, e.g. greedy's plan) is handed to SCIP as a partial
-    solution over x and b, which SCIP completes and uses as its first incumbent."""
+    SCIP's log on stdout; start (a list of Sortie, e.g. greedy's plan) is handed to SCIP as a complete
+    solution, its first incumbent."""
     t0 = time.perf_counter()
     scip = _scip()
     m = scip.Model(name)
@@ -68,9 +68,9 @@ def solve_slot(inst: SlotInstance, name: str, *, chance: bool = True, sortie_cap
     # the 20 benchmark slots of 100 cells; PySCIPOpt issue #1234 traces such crashes to MUMPS' METIS
     # ordering, and with MUMPS' AMD ordering (mumps_pivot_order 0) the same slot solved.
     m.setParam("nlpi/ipopt/optfile", str(_IPOPT_OPTIONS))
-    x, b, _ = _build(scip, m, inst, chance=chance, sortie_cap=sortie_cap, fixed_bases=fixed_bases)
+    x, b, _, aux = _build(scip, m, inst, chance=chance, sortie_cap=sortie_cap, fixed_bases=fixed_bases)
     if start:
-        _warm_start(m, inst, x, b, start, fixed_bases)
+        _warm_start(m, inst, x, b, aux, [(s.drone, s.cell) for s in start], fixed_bases)
     m.optimize()
     status = m.getStatus()
     runtime = time.perf_counter() - t0
@@ -89,30 +89,67 @@ def solve_slot(inst: SlotInstance, name: str, *, chance: bool = True, sortie_cap
                       runtime_s=runtime)
 
 
-def _warm_start(m, inst: SlotInstance, x: dict, b: dict, start: list, fixed_bases) -> None:
-    chosen = {(s.cell, s.drone) for s in start}
-    used = {int(inst.drone_base[s.drone]) for s in start}
+def _warm_start(m, inst: SlotInstance, x: dict, b: dict, aux: dict, plan: list[tuple[int, int]],
+                fixed_bases: np.ndarray | None) -> bool:
+    """Hand SCIP a plan (a list of (drone, cell) pairs) as a complete solution: x and b, and the values
+    it implies for every other variable (m on each drone's farthest cell, t and w = R'x, z by the
+    predictor's forward pass). A partial solution over x and b alone is not enough: SCIP 10 ignores one
+    whose share of unset variables exceeds 85 % ("unknown rate is too large"), which it is here, with
+    the cone and predictor variables outnumbering x. Returns whether SCIP accepted it."""
+    used = {int(inst.drone_base[l]) for l, _ in plan}
     if fixed_bases is not None and any(not fixed_bases[j] for j in used):
-        return
-    sol = m.createPartialSol()
+        return False
+    chosen = {(int(i), int(l)) for l, i in plan}
+    sol = m.createSol()
     for key, v in x.items():
         m.setSolVal(sol, v, 1.0 if key in chosen else 0.0)
-    if fixed_bases is None:  # fixed b are already set
-        for j, v in b.items():
-            m.setSolVal(sol, v, 1.0 if j in used else 0.0)
-    m.addSol(sol)
+    for j, v in b.items():
+        m.setSolVal(sol, v, 1.0 if j in used else 0.0)
+    for l, d in aux["drone"].items():
+        xs = np.array([1.0 if (i, l) in chosen else 0.0 for i in d["cells"]])
+        dist = inst.dist_m[d["cells"], int(inst.drone_base[l])]
+        far = int(np.argmax(np.where(xs > 0, dist, -1.0))) if xs.any() else -1
+        for k, mv in enumerate(d["last"]):
+            m.setSolVal(sol, mv, 1.0 if k == far else 0.0)
+        if "t" in d:
+            theta = dist[far] if far >= 0 else 0.0
+            nominal = float(((2.0 * dist / inst.speed_m_per_min + inst.mu[d["cells"]]) * xs).sum())
+            slack = float(inst.time_left[l]) - nominal + theta / inst.speed_m_per_min
+            m.setSolVal(sol, d["t"], max(0.0, slack / inst.kappa))
+            for wk, val in zip(d["w"], d["r"].T @ xs, strict=True):
+                m.setSolVal(sol, wk, float(val))
+    if aux["z"]:
+        drops = np.zeros(inst.n_cells)
+        for _, i in plan:
+            drops[i] += 1
+        for zk, val in zip(aux["z"], inst.epigraph.forward(drops / inst.drops_needed), strict=True):
+            m.setSolVal(sol, zk, float(val))
+    return bool(m.addSol(sol))
 
 
 def _build(scip, m, inst: SlotInstance, *, chance: bool, sortie_cap: int | None,
-           fixed_bases: np.ndarray | None, relax: np.ndarray | None = None):
-    """Add the slot model to m; returns (x, b, base_rows). With relax = b_bar (float [J]), the model is
+           fixed_bases: np.ndarray | None, relax: np.ndarray | None = None,
+           keep: list[tuple[int, int]] | None = None, free: np.ndarray | None = None):
+    """Add the slot model to m; returns (x, b, base_rows, aux), aux holding the other variables for
+    `_start_solution` (per drone: cells, last = the m, t and w with R; z). With relax = b_bar (float [J]), the model is
     the continuous relaxation at b = b_bar: x and m continuous, no b variables but one row per base
     base_rows[j] = (n_j, row) with right-hand side n_j b_bar_j (n_j times its dual is dQ/db_j), the cone
     replaced by its tangent at x = 1, which under-estimates it everywhere (a norm is convex), and no base
-    cost in the objective."""
+    cost in the objective.
+
+    With free (bool [L]) and keep (a list of (cell, drone) pairs of the other drones), the model is the
+    neighbourhood of a plan in which only the free drones are re-planned: keep's drops enter C4 and q as
+    constants and its drones' bases are open (the large-neighbourhood search of `improve`)."""
     vtype = "B" if relax is None else "C"
     base_rows = {}
     usable = inst.usable()
+    kept = np.zeros(inst.n_cells, dtype=np.int64)
+    opened = set()
+    if free is not None:
+        for i, l in keep or []:
+            kept[i] += 1
+            opened.add(int(inst.drone_base[l]))
+        usable = usable & free[None, :] & (kept < inst.drops_needed)[:, None]
     time_left = inst.time_left
     w = inst.weights
     alpha = inst.speed_m_per_min
@@ -122,6 +159,9 @@ def _build(scip, m, inst: SlotInstance, *, chance: bool, sortie_cap: int | None,
             b[j] = m.addVar(f"b{j}", vtype="B")
             if fixed_bases is not None:
                 m.fixVar(b[j], float(bool(fixed_bases[j])))
+            elif j in opened:
+                m.fixVar(b[j], 1.0)
+    aux: dict = {"drone": {}, "z": []}
     x: dict[tuple[int, int], object] = {}
     for i, l in zip(*np.nonzero(usable), strict=True):
         x[int(i), int(l)] = m.addVar(f"x{i}_{l}", vtype=vtype, lb=0.0, ub=1.0)
@@ -130,7 +170,8 @@ def _build(scip, m, inst: SlotInstance, *, chance: bool, sortie_cap: int | None,
     for i, l in x:
         by_drone.setdefault(l, []).append(i)
         by_cell.setdefault(i, []).append(l)
-    move = 0
+    # the kept drones' flying cost, a constant, so that the neighbourhood's objective is the plan's
+    move = sum(2.0 * w.move * float(inst.dist_m[i, inst.drone_base[l]]) for i, l in keep or []) if free is not None else 0
     at_base: dict[int, list] = {}
     for (i, l), v in x.items():
         j = int(inst.drone_base[l])
@@ -144,7 +185,7 @@ def _build(scip, m, inst: SlotInstance, *, chance: bool, sortie_cap: int | None,
         # a row with many variables, whose dual SCIP reports (single-variable rows gave duals of 0).
         base_rows[j] = (len(vs), m.addCons(scip.quicksum(vs) <= len(vs) * float(relax[j])))
     for i, ls in by_cell.items():
-        m.addCons(scip.quicksum(x[i, l] for l in ls) <= int(inst.drops_needed[i]))
+        m.addCons(scip.quicksum(x[i, l] for l in ls) <= int(inst.drops_needed[i] - kept[i]))
     for l, cells in by_drone.items():
         j = int(inst.drone_base[l])
         d = inst.dist_m[cells, j]
@@ -152,6 +193,7 @@ def _build(scip, m, inst: SlotInstance, *, chance: bool, sortie_cap: int | None,
         m.addCons(scip.quicksum(2.0 * di * v for di, v in zip(d, xs, strict=True))
                   <= inst.battery_range_m * inst.battery[l])
         last = [m.addVar(f"m{i}_{l}", vtype=vtype, lb=0.0, ub=1.0) for i in cells]
+        aux["drone"][l] = {"cells": cells, "last": last}
         for mv, xv in zip(last, xs, strict=True):
             m.addCons(mv <= xv)
         m.addCons(scip.quicksum(last) <= 1)
@@ -173,6 +215,7 @@ def _build(scip, m, inst: SlotInstance, *, chance: bool, sortie_cap: int | None,
                 m.addCons(wk == scip.quicksum(r[c, k] * xs[c] for c in range(k, len(cells))))
                 ws.append(wk)
             m.addCons(scip.quicksum(wk * wk for wk in ws) <= t * t)
+            aux["drone"][l].update(t=t, w=ws, r=r)
         else:
             m.addCons(slack >= 0)
             if sortie_cap is not None:
@@ -181,12 +224,15 @@ def _build(scip, m, inst: SlotInstance, *, chance: bool, sortie_cap: int | None,
     ep = inst.epigraph
     if ep is not None and ep.n_z:
         z = [m.addVar(f"z{k}", lb=0.0) for k in range(ep.n_z)]
+        aux["z"] = z
         rhs = [float(c) for c in ep.c]
         terms: list[list] = [[] for _ in range(ep.n_z)]
         for r_, c_, v_ in zip(ep.a_rows, ep.a_cols, ep.a_vals, strict=True):
             terms[r_].append(float(v_) * z[c_])
         # q_i = drops_i / ceil(g_i), built once per cell, not once per epigraph row it enters
-        q = {i: scip.quicksum(x[i, l] for l in ls) * (1.0 / float(inst.drops_needed[i])) for i, ls in by_cell.items()}
+        q = {i: (scip.quicksum(x[i, l] for l in ls) + float(kept[i])) * (1.0 / float(inst.drops_needed[i]))
+             for i, ls in by_cell.items()}
+        q.update({int(i): float(kept[i] / inst.drops_needed[i]) for i in np.flatnonzero(kept) if int(i) not in q})
         for r_, c_, v_ in zip(ep.b_rows, ep.b_cols, ep.b_vals, strict=True):
             if int(c_) in q:
                 terms[r_].append(float(v_) * q[int(c_)])
@@ -197,7 +243,7 @@ def _build(scip, m, inst: SlotInstance, *, chance: bool, sortie_cap: int | None,
         burn = w.burn * ep.const
     base = w.base * scip.quicksum(b.values()) if relax is None else 0.0
     m.setObjective(burn + base + move, "minimize")
-    return x, b, base_rows
+    return x, b, base_rows, aux
 
 
 def relaxation_cut(inst: SlotInstance, b_bar: np.ndarray) -> tuple[float, np.ndarray]:
@@ -214,7 +260,7 @@ def relaxation_cut(inst: SlotInstance, b_bar: np.ndarray) -> tuple[float, np.nda
     m.setPresolve(scip.SCIP_PARAMSETTING.OFF)
     m.setHeuristics(scip.SCIP_PARAMSETTING.OFF)
     m.disablePropagation()
-    _, _, rows = _build(scip, m, inst, chance=True, sortie_cap=None, fixed_bases=None,
+    _, _, rows, _ = _build(scip, m, inst, chance=True, sortie_cap=None, fixed_bases=None,
                         relax=np.asarray(b_bar, dtype=np.float64))
     m.optimize()
     if m.getStatus() != "optimal":
@@ -244,3 +290,45 @@ def solve_master(base_cost: float, safe: np.ndarray, lower: float, cuts: list[tu
     sol = m.getBestSol()
     return (np.array([m.getSolVal(sol, v) > 0.5 for v in b]), float(m.getDualbound()),
             float(m.getSolVal(sol, eta)))
+
+
+def improve(inst: SlotInstance, pairs: list[tuple[int, int]], *, rng: np.random.Generator, rounds: int = 12,
+            free_drones: int = 4, time_limit: float = 5.0, sub_time: float = 1.0, sub_gap: float = 1e-4,
+            trace=None, sub_params: dict | None = None) -> list[tuple[int, int]]:
+    """Large-neighbourhood search from a plan (a list of (drone, cell) pairs): each round frees a few
+    drones, re-plans them exactly with the others' drops held fixed (`_build`'s neighbourhood), and keeps
+    the result when it is better. Returns the best plan's pairs."""
+    scip = _scip()
+    t0 = time.perf_counter()
+    cand = np.flatnonzero(inst.usable().any(axis=0))
+    best = list(pairs)
+    best_obj = score(inst, order_sorties(inst, best))["objective"]
+    for _ in range(rounds):
+        left = time_limit - (time.perf_counter() - t0)
+        if left <= 0.01 or len(cand) == 0:
+            break
+        free = np.zeros(inst.n_drones, dtype=bool)
+        free[rng.choice(cand, size=min(free_drones, len(cand)), replace=False)] = True
+        keep = [(i, l) for l, i in best if not free[l]]
+        m = scip.Model("lns")
+        m.hideOutput()
+        m.setParam("limits/time", max(0.01, min(sub_time, left)))
+        m.setParam("limits/gap", sub_gap)
+        m.setParam("nlpi/ipopt/optfile", str(_IPOPT_OPTIONS))
+        m.setParam("separating/maxroundsroot", 5)
+        m.setParam("propagating/probing/maxprerounds", 0)
+        for k_, v_ in (sub_params or {}).items():
+            m.setParam(k_, v_)
+        x, b, _, aux = _build(scip, m, inst, chance=True, sortie_cap=None, fixed_bases=None, keep=keep, free=free)
+        _warm_start(m, inst, x, b, aux, best, None)
+        m.optimize()
+        if m.getNSols() == 0:
+            continue
+        s = m.getBestSol()
+        new = [(l, i) for l, i in best if not free[l]] + [(l, i) for (i, l), v in x.items() if m.getSolVal(s, v) > 0.5]
+        obj = score(inst, order_sorties(inst, new))["objective"]
+        if obj < best_obj - 1e-9:
+            best, best_obj = new, obj
+        if trace is not None:
+            trace.append((time.perf_counter() - t0, best_obj))
+    return best

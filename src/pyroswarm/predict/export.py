@@ -70,8 +70,12 @@ class Epigraph:
         return int(self.c.shape[0])
 
     def value(self, q: np.ndarray) -> float:
-        """The burn cost for quench fractions q [len(q_cells)], by propagating z = max(0, rhs) layer by
-        layer (what the LP's optimum is)."""
+        """The burn cost for quench fractions q [len(q_cells)] (at the LP's optimum z, `forward`)."""
+        return float(self.const + self.obj @ self.forward(q))
+
+    def forward(self, q: np.ndarray) -> np.ndarray:
+        """z [n_z] at the LP's optimum for quench fractions q, by propagating z = max(0, rhs) layer by
+        layer (the network's forward pass)."""
         z = np.zeros(self.n_z)
         rhs_q = self.c.copy()
         np.add.at(rhs_q, self.b_rows, self.b_vals * np.asarray(q, dtype=np.float64)[self.b_cols])
@@ -82,7 +86,7 @@ class Epigraph:
             acc = np.zeros(self.n_z)
             np.add.at(acc, self.a_rows[sel], self.a_vals[sel] * z[self.a_cols[sel]])
             z[rows] = np.maximum(0.0, rhs + acc[rows])
-        return float(self.const + self.obj @ z)
+        return z
 
 
 @dataclass(frozen=True, eq=False)
