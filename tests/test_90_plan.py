@@ -211,3 +211,126 @@ def test_relaxation_cuts_bound_the_slot_value_at_every_base_set(surrogate):
                 assert a0 + a @ b <= qb + 1e-6 * max(1.0, abs(qb))
         checked += 1
     assert nonzero >= 6  # the cuts carry slopes, not only levels
+
+
+def test_batch_predictor_matches_the_forward_pass(surrogate):
+    """BatchPredictor (dense layer blocks, many q at once) against Epigraph.value, on 2- and 3-layer nets."""
+    from pyroswarm.plan.local import BatchPredictor
+
+    torch.manual_seed(1)
+    net3 = ConvPICNN(N_CH, 1, hidden_u=5, hidden_z=4, layers=3)
+    net3.eval()
+    deep = ConvexSurrogate.from_model(SpreadModel("sq", net3, {}))
+    rng = np.random.default_rng(5)
+    checked = 0
+    for sur in (surrogate, deep):
+        for _ in range(10):
+            inst = random_instance(rng, sur, size=10, fires=(3, 9))
+            ep = inst.epigraph
+            predict = BatchPredictor(ep, inst.n_cells)
+            q = rng.random((inst.n_cells, 6))
+            q[:, 0] = 0.0
+            got = predict(q)
+            want = np.array([ep.value(q[:, c]) for c in range(q.shape[1])])
+            np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-10)
+            assert predict(q[:, 3]) == pytest.approx(want[3], rel=1e-10, abs=1e-10)
+            checked += 1
+    assert checked == 20 and int(deep.layers) == 3
+
+
+def test_local_search_feasibility_tests_agree_with_the_planners(surrogate):
+    """The local search's incremental C1/C6 tests (add a cell, swap a cell) against `_fits`, which
+    recomputes both from scratch, on random drone sets that do and do not fit."""
+    from pyroswarm.plan.local import _Drone, _fits_add, _fits_replace
+    from pyroswarm.plan.planners import _fits
+
+    rng = np.random.default_rng(9)
+    seen = {True: 0, False: 0}
+    for _ in range(60):
+        inst = random_instance(rng, surrogate, size=12, fires=(8, 14), drones=(1, 3), slot=float(rng.choice([20, 40])))
+        usable = inst.usable()
+        for l in np.flatnonzero(usable.any(axis=0)):
+            cells = np.flatnonzero(usable[:, l])
+            mine = [int(c) for c in rng.choice(cells, size=int(rng.integers(0, min(4, cells.size) + 1)), replace=False)]
+            dr = _Drone(inst, int(l), mine)
+            cand = np.array([c for c in cells if c not in mine], dtype=np.int64)
+            if cand.size == 0:
+                continue
+            want = [_fits(inst, int(l), [*mine, int(c)]) for c in cand]
+            assert _fits_add(inst, dr, cand).tolist() == want
+            for k in range(len(mine)):
+                rest = mine[:k] + mine[k + 1:]
+                want = [_fits(inst, int(l), [*rest, int(c)]) for c in cand]
+                assert _fits_replace(inst, dr, k, cand).tolist() == want
+                for v in want:
+                    seen[v] += 1
+    assert seen[True] > 50 and seen[False] > 50  # both outcomes are exercised
+
+
+def test_local_search_never_worsens_and_stays_feasible(surrogate):
+    from pyroswarm.plan.local import improve_plan
+    from pyroswarm.plan.planners import plan_greedy
+
+    rng = np.random.default_rng(21)
+    better = 0
+    for k in range(300):
+        big = k % 3 == 0
+        inst = random_instance(rng, surrogate, size=12 if big else 8, fires=(4, 14) if big else (0, 6),
+                               drones=(2, 6) if big else (0, 4), burn=float(rng.choice([1.0, 30.0, 300.0])))
+        start = plan_greedy(inst)
+        pairs = improve_plan(inst, [(s.drone, s.cell) for s in start.sorties])
+        assert pairs == improve_plan(inst, [(s.drone, s.cell) for s in start.sorties])  # deterministic
+        sorties = order_sorties(inst, pairs)
+        assert check_plan(inst, sorties, chance=True) == [], k
+        obj = score(inst, sorties)["objective"]
+        assert obj <= start.objective + 1e-9 * max(1.0, abs(start.objective)), k
+        better += obj < start.objective - 1e-9
+    assert better > 50  # it does move
+
+
+def test_local_search_finds_the_brute_force_optimum(surrogate):
+    """On tiny instances the local search from greedy's plan reaches the enumerated optimum (measured:
+    40 of 40, greedy alone 21 of 40)."""
+    from pyroswarm.plan.local import improve_plan
+    from pyroswarm.plan.planners import plan_greedy
+
+    rng = np.random.default_rng(7)
+    done = hit = greedy_hit = 0
+    while done < 40:
+        inst = random_instance(rng, surrogate, fires=(2, 4), drones=(1, 3), burn=float(rng.choice([1.0, 30.0, 300.0])))
+        best, n = brute_force(inst)
+        if n == 0 or n > 12:
+            continue
+        start = plan_greedy(inst)
+        obj = score(inst, order_sorties(inst, improve_plan(inst, [(s.drone, s.cell) for s in start.sorties])))
+        tol = 1e-9 * max(1.0, abs(best))
+        hit += obj["objective"] <= best + tol
+        greedy_hit += start.objective <= best + tol
+        done += 1
+    assert hit >= 36 and greedy_hit < hit
+
+
+def test_warm_start_is_a_complete_solution_scip_accepts(surrogate):
+    """SCIP 10 drops a partial solution when most variables are unset, which silently lost greedy's
+    start on 100-cell slots. The start is now complete: SCIP takes it as is, at its exact objective."""
+    import pyscipopt
+
+    from pyroswarm.plan.planners import plan_greedy
+    from pyroswarm.plan.scip import _build, _warm_start
+
+    rng = np.random.default_rng(4)
+    checked = 0
+    for _ in range(30):
+        inst = random_instance(rng, surrogate, size=12, fires=(6, 14), drones=(2, 6), burn=30.0)
+        plan = plan_greedy(inst)
+        if not plan.sorties:
+            continue
+        m = pyscipopt.Model()
+        m.hideOutput()
+        x, b, _, aux = _build(pyscipopt, m, inst, chance=True, sortie_cap=None, fixed_bases=None)
+        assert _warm_start(m, inst, x, b, aux, [(s.drone, s.cell) for s in plan.sorties], None)
+        m.presolve()  # the stored candidate is checked and becomes the incumbent here
+        assert m.getNSols() >= 1
+        assert m.getPrimalbound() == pytest.approx(plan.objective, rel=1e-7)
+        checked += 1
+    assert checked >= 20

@@ -20,6 +20,7 @@ The loop stops when the master's bound meets the best plan found, so `benders` r
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -42,7 +43,7 @@ def lp_cut(inst: SlotInstance, b_bar: np.ndarray) -> tuple[float, np.ndarray]:
 
 
 def plan_benders(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3, seed: int = 0) -> PlanResult:
-    from pyroswarm.plan.planners import _empty
+    from pyroswarm.plan.planners import _empty, polished_start
 
     t0 = time.perf_counter()
     empty = _empty("benders", inst, "", t0)
@@ -61,8 +62,9 @@ def plan_benders(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3
         unused, but SCIP's bound counts the base cost of all of S (b is fixed)."""
         key = bset.tobytes()
         if key not in evaluated:
+            start = polished_start(replace(inst, base_safe=inst.base_safe & bset), time_limit=0.25 * left())
             evaluated[key] = solve_slot(inst, "benders", chance=True, time_limit=left(), gap=gap, seed=seed,
-                                        fixed_bases=bset)
+                                        fixed_bases=bset, start=start)
         res = evaluated[key]
         q = res.burn + res.move
         q_dual = q if res.dual_bound is None else min(q, res.dual_bound - w_base * int(bset.sum()))

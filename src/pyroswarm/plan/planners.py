@@ -64,11 +64,21 @@ def plan_mip_ccro(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-
     empty = _empty("mip-ccro", inst, "", t0)
     if empty is not None:
         return empty
-    start = plan_greedy(inst).sorties  # a feasible first incumbent (greedy respects C6)
+    start = polished_start(inst, time_limit=0.25 * time_limit)
     res = solve_slot(inst, "mip-ccro", chance=True, time_limit=max(0.01, time_limit - (time.perf_counter() - t0)),
                      gap=gap, seed=seed, start=start)
     res.runtime_s = time.perf_counter() - t0
     return res
+
+
+def polished_start(inst: SlotInstance, time_limit: float = 5.0) -> list:
+    """A feasible first incumbent for the SCIP planners: greedy's plan (it respects C6) improved by the
+    local search of `pyroswarm.plan.local` (measured: within 0.07 % of the optimum on the 20 goal-row
+    slots of benchmarks/bench_plan.py, against greedy's 1.7-12 %)."""
+    from pyroswarm.plan.local import improve_plan
+
+    greedy = plan_greedy(inst).sorties
+    return order_sorties(inst, improve_plan(inst, [(s.drone, s.cell) for s in greedy], time_limit=time_limit))
 
 
 def plan_mip(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3, seed: int = 0) -> PlanResult:

@@ -91,20 +91,30 @@ def solve_slot(inst: SlotInstance, name: str, *, chance: bool = True, sortie_cap
 
 def _warm_start(m, inst: SlotInstance, x: dict, b: dict, aux: dict, plan: list[tuple[int, int]],
                 fixed_bases: np.ndarray | None) -> bool:
-    """Hand SCIP a plan (a list of (drone, cell) pairs) as a complete solution: x and b, and the values
-    it implies for every other variable (m on each drone's farthest cell, t and w = R'x, z by the
-    predictor's forward pass). A partial solution over x and b alone is not enough: SCIP 10 ignores one
-    whose share of unset variables exceeds 85 % ("unknown rate is too large"), which it is here, with
-    the cone and predictor variables outnumbering x. Returns whether SCIP accepted it."""
+    """Hand SCIP a plan (a list of (drone, cell) pairs) as a complete solution, its first incumbent.
+    A partial solution over x and b alone is not enough: SCIP 10 ignores one whose share of unset
+    variables exceeds 85 % ("unknown rate is too large"), which it is here, with the cone and predictor
+    variables outnumbering x. Returns whether SCIP accepted it."""
     used = {int(inst.drone_base[l]) for l, _ in plan}
     if fixed_bases is not None and any(not fixed_bases[j] for j in used):
         return False
-    chosen = {(int(i), int(l)) for l, i in plan}
     sol = m.createSol()
+    _fill(m, sol, inst, x, b, aux, plan, fixed_bases)
+    return bool(m.addSol(sol))
+
+
+def _fill(m, sol, inst: SlotInstance, x: dict, b: dict, aux: dict, plan: list[tuple[int, int]],
+          fixed_bases: np.ndarray | None = None) -> None:
+    """Set every variable of `_build`'s model in sol to the values a plan implies: x and b (b as fixed,
+    if it is), m on each drone's farthest cell, t = slack / kappa and w = R'x, and z by the predictor's
+    forward pass."""
+    used = {int(inst.drone_base[l]) for l, _ in plan}
+    chosen = {(int(i), int(l)) for l, i in plan}
     for key, v in x.items():
         m.setSolVal(sol, v, 1.0 if key in chosen else 0.0)
     for j, v in b.items():
-        m.setSolVal(sol, v, 1.0 if j in used else 0.0)
+        on = bool(fixed_bases[j]) if fixed_bases is not None else j in used
+        m.setSolVal(sol, v, 1.0 if on else 0.0)
     for l, d in aux["drone"].items():
         xs = np.array([1.0 if (i, l) in chosen else 0.0 for i in d["cells"]])
         dist = inst.dist_m[d["cells"], int(inst.drone_base[l])]
@@ -124,32 +134,19 @@ def _warm_start(m, inst: SlotInstance, x: dict, b: dict, aux: dict, plan: list[t
             drops[i] += 1
         for zk, val in zip(aux["z"], inst.epigraph.forward(drops / inst.drops_needed), strict=True):
             m.setSolVal(sol, zk, float(val))
-    return bool(m.addSol(sol))
 
 
 def _build(scip, m, inst: SlotInstance, *, chance: bool, sortie_cap: int | None,
-           fixed_bases: np.ndarray | None, relax: np.ndarray | None = None,
-           keep: list[tuple[int, int]] | None = None, free: np.ndarray | None = None):
+           fixed_bases: np.ndarray | None, relax: np.ndarray | None = None):
     """Add the slot model to m; returns (x, b, base_rows, aux), aux holding the other variables for
-    `_start_solution` (per drone: cells, last = the m, t and w with R; z). With relax = b_bar (float [J]), the model is
-    the continuous relaxation at b = b_bar: x and m continuous, no b variables but one row per base
+    `_fill` (per drone: cells, last = the m, t and w with R; z). With relax = b_bar (float [J]), the
+    model is the continuous relaxation at b = b_bar: x and m continuous, no b variables but one row per base
     base_rows[j] = (n_j, row) with right-hand side n_j b_bar_j (n_j times its dual is dQ/db_j), the cone
     replaced by its tangent at x = 1, which under-estimates it everywhere (a norm is convex), and no base
-    cost in the objective.
-
-    With free (bool [L]) and keep (a list of (cell, drone) pairs of the other drones), the model is the
-    neighbourhood of a plan in which only the free drones are re-planned: keep's drops enter C4 and q as
-    constants and its drones' bases are open (the large-neighbourhood search of `improve`)."""
+    cost in the objective."""
     vtype = "B" if relax is None else "C"
     base_rows = {}
     usable = inst.usable()
-    kept = np.zeros(inst.n_cells, dtype=np.int64)
-    opened = set()
-    if free is not None:
-        for i, l in keep or []:
-            kept[i] += 1
-            opened.add(int(inst.drone_base[l]))
-        usable = usable & free[None, :] & (kept < inst.drops_needed)[:, None]
     time_left = inst.time_left
     w = inst.weights
     alpha = inst.speed_m_per_min
@@ -159,8 +156,6 @@ def _build(scip, m, inst: SlotInstance, *, chance: bool, sortie_cap: int | None,
             b[j] = m.addVar(f"b{j}", vtype="B")
             if fixed_bases is not None:
                 m.fixVar(b[j], float(bool(fixed_bases[j])))
-            elif j in opened:
-                m.fixVar(b[j], 1.0)
     aux: dict = {"drone": {}, "z": []}
     x: dict[tuple[int, int], object] = {}
     for i, l in zip(*np.nonzero(usable), strict=True):
@@ -170,8 +165,7 @@ def _build(scip, m, inst: SlotInstance, *, chance: bool, sortie_cap: int | None,
     for i, l in x:
         by_drone.setdefault(l, []).append(i)
         by_cell.setdefault(i, []).append(l)
-    # the kept drones' flying cost, a constant, so that the neighbourhood's objective is the plan's
-    move = sum(2.0 * w.move * float(inst.dist_m[i, inst.drone_base[l]]) for i, l in keep or []) if free is not None else 0
+    move = 0
     at_base: dict[int, list] = {}
     for (i, l), v in x.items():
         j = int(inst.drone_base[l])
@@ -185,7 +179,7 @@ def _build(scip, m, inst: SlotInstance, *, chance: bool, sortie_cap: int | None,
         # a row with many variables, whose dual SCIP reports (single-variable rows gave duals of 0).
         base_rows[j] = (len(vs), m.addCons(scip.quicksum(vs) <= len(vs) * float(relax[j])))
     for i, ls in by_cell.items():
-        m.addCons(scip.quicksum(x[i, l] for l in ls) <= int(inst.drops_needed[i] - kept[i]))
+        m.addCons(scip.quicksum(x[i, l] for l in ls) <= int(inst.drops_needed[i]))
     for l, cells in by_drone.items():
         j = int(inst.drone_base[l])
         d = inst.dist_m[cells, j]
@@ -230,9 +224,7 @@ def _build(scip, m, inst: SlotInstance, *, chance: bool, sortie_cap: int | None,
         for r_, c_, v_ in zip(ep.a_rows, ep.a_cols, ep.a_vals, strict=True):
             terms[r_].append(float(v_) * z[c_])
         # q_i = drops_i / ceil(g_i), built once per cell, not once per epigraph row it enters
-        q = {i: (scip.quicksum(x[i, l] for l in ls) + float(kept[i])) * (1.0 / float(inst.drops_needed[i]))
-             for i, ls in by_cell.items()}
-        q.update({int(i): float(kept[i] / inst.drops_needed[i]) for i in np.flatnonzero(kept) if int(i) not in q})
+        q = {i: scip.quicksum(x[i, l] for l in ls) * (1.0 / float(inst.drops_needed[i])) for i, ls in by_cell.items()}
         for r_, c_, v_ in zip(ep.b_rows, ep.b_cols, ep.b_vals, strict=True):
             if int(c_) in q:
                 terms[r_].append(float(v_) * q[int(c_)])
@@ -290,45 +282,3 @@ def solve_master(base_cost: float, safe: np.ndarray, lower: float, cuts: list[tu
     sol = m.getBestSol()
     return (np.array([m.getSolVal(sol, v) > 0.5 for v in b]), float(m.getDualbound()),
             float(m.getSolVal(sol, eta)))
-
-
-def improve(inst: SlotInstance, pairs: list[tuple[int, int]], *, rng: np.random.Generator, rounds: int = 12,
-            free_drones: int = 4, time_limit: float = 5.0, sub_time: float = 1.0, sub_gap: float = 1e-4,
-            trace=None, sub_params: dict | None = None) -> list[tuple[int, int]]:
-    """Large-neighbourhood search from a plan (a list of (drone, cell) pairs): each round frees a few
-    drones, re-plans them exactly with the others' drops held fixed (`_build`'s neighbourhood), and keeps
-    the result when it is better. Returns the best plan's pairs."""
-    scip = _scip()
-    t0 = time.perf_counter()
-    cand = np.flatnonzero(inst.usable().any(axis=0))
-    best = list(pairs)
-    best_obj = score(inst, order_sorties(inst, best))["objective"]
-    for _ in range(rounds):
-        left = time_limit - (time.perf_counter() - t0)
-        if left <= 0.01 or len(cand) == 0:
-            break
-        free = np.zeros(inst.n_drones, dtype=bool)
-        free[rng.choice(cand, size=min(free_drones, len(cand)), replace=False)] = True
-        keep = [(i, l) for l, i in best if not free[l]]
-        m = scip.Model("lns")
-        m.hideOutput()
-        m.setParam("limits/time", max(0.01, min(sub_time, left)))
-        m.setParam("limits/gap", sub_gap)
-        m.setParam("nlpi/ipopt/optfile", str(_IPOPT_OPTIONS))
-        m.setParam("separating/maxroundsroot", 5)
-        m.setParam("propagating/probing/maxprerounds", 0)
-        for k_, v_ in (sub_params or {}).items():
-            m.setParam(k_, v_)
-        x, b, _, aux = _build(scip, m, inst, chance=True, sortie_cap=None, fixed_bases=None, keep=keep, free=free)
-        _warm_start(m, inst, x, b, aux, best, None)
-        m.optimize()
-        if m.getNSols() == 0:
-            continue
-        s = m.getBestSol()
-        new = [(l, i) for l, i in best if not free[l]] + [(l, i) for (i, l), v in x.items() if m.getSolVal(s, v) > 0.5]
-        obj = score(inst, order_sorties(inst, new))["objective"]
-        if obj < best_obj - 1e-9:
-            best, best_obj = new, obj
-        if trace is not None:
-            trace.append((time.perf_counter() - t0, best_obj))
-    return best

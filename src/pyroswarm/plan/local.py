@@ -1,0 +1,263 @@
+"""A local search on the slot objective: the start `mip-ccro` hands SCIP.
+
+Greedy fills every drone with the nearest cells it can reach, so it flies too much (in one 104-cell
+slot, 145 sorties where the optimum flies 104) and puts drops on cells where they save little. On the
+hard 100-cell slots SCIP's own heuristics then take 5-15 s to find a plan within 0.1 % of its root
+bound. This search moves from greedy's plan by the best of three kinds of move, evaluated exactly
+on the objective (T1) with the predictor's forward pass:
+
+- drop a sortie (it always stays feasible: C1 and C6 only loosen);
+- add a sortie (l, i) that still fits drone l's battery (C1) and robust slot time (C6);
+- replace cell i by cell i' in drone l's sorties, if the new set fits.
+
+Each iteration evaluates the predictor once for every single-cell change (one batched forward pass),
+scores every move by its separable estimate (burn change of the cell or cells, plus move and base
+cost), and applies the best moves that touch distinct cells and drones, checking the real objective
+after: if the batch made it worse, the best single moves are tried one by one (estimates are exact
+for drops and adds, and for a replacement only when the two cells do not interact in the predictor).
+It stops when no move improves.
+
+No library does this: it is a problem-specific neighbourhood over the planner's own objective.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from pyroswarm.plan.instance import SlotInstance
+
+_TOL = 1e-9
+
+
+class BatchPredictor:
+    """The epigraph's burn cost C(q) for many q at once: columns of Q [n_cells, batch] -> [batch].
+    The layers as dense blocks (layer k from q and from every earlier layer), which for a slot's
+    epigraph (a few thousand units, two layers) is a few matrix products."""
+
+    def __init__(self, ep, n_cells: int):
+        self.const = float(ep.const)
+        self.layers = []
+        n_layers = int(ep.z_layer.max()) + 1 if ep.n_z else 0
+        for k in range(n_layers):
+            rows = np.flatnonzero(ep.z_layer == k)
+            pos = np.full(ep.n_z, -1)
+            pos[rows] = np.arange(rows.size)
+            prev = np.flatnonzero(ep.z_layer < k)
+            ppos = np.full(ep.n_z, -1)
+            ppos[prev] = np.arange(prev.size)
+            b = np.zeros((rows.size, n_cells))
+            sel = pos[ep.b_rows] >= 0
+            np.add.at(b, (pos[ep.b_rows[sel]], ep.b_cols[sel]), ep.b_vals[sel])
+            a = np.zeros((rows.size, prev.size))
+            sel = pos[ep.a_rows] >= 0
+            np.add.at(a, (pos[ep.a_rows[sel]], ppos[ep.a_cols[sel]]), ep.a_vals[sel])
+            self.layers.append((rows, prev, b, a, ep.c[rows]))
+        self.n_z = ep.n_z
+        self.obj = ep.obj
+
+    def __call__(self, q: np.ndarray) -> np.ndarray:
+        q = np.asarray(q, dtype=np.float64)
+        single = q.ndim == 1
+        qq = q[:, None] if single else q
+        z = np.zeros((self.n_z, qq.shape[1]))
+        for rows, prev, b, a, c in self.layers:
+            rhs = b @ qq + c[:, None]
+            if prev.size:
+                rhs += a @ z[prev]
+            z[rows] = np.maximum(0.0, rhs)
+        out = self.const + self.obj @ z
+        return out[0] if single else out
+
+
+class _Drone:
+    """One drone's sorties with the sums its constraints need, kept up to date."""
+
+    def __init__(self, inst: SlotInstance, l: int, cells: list[int]):
+        self.l, self.j = l, int(inst.drone_base[l])
+        self.cells = list(cells)
+        self.d = inst.dist_m[:, self.j]
+        self.nominal = 2.0 * self.d / inst.speed_m_per_min + inst.mu  # [I] one sortie's nominal minutes
+        self.refresh(inst)
+
+    def refresh(self, inst: SlotInstance) -> None:
+        c = np.asarray(self.cells, dtype=np.int64)
+        self.dist = float(self.d[c].sum())
+        self.nom = float(self.nominal[c].sum())
+        self.dmax = float(self.d[c].max()) if c.size else 0.0
+        self.s = inst.sigma[:, c].sum(axis=1)  # [I] sum_k in S Sigma[:, k]
+        self.ss = float(self.s[c].sum())
+
+    def time(self, inst, nom, dmax, ss):
+        return nom - dmax / inst.speed_m_per_min + inst.kappa * np.sqrt(np.maximum(ss, 0.0))
+
+
+def _fits_add(inst: SlotInstance, dr: _Drone, cand: np.ndarray) -> np.ndarray:
+    """bool [len(cand)]: drone dr can add each candidate cell (C1 battery, C6 robust time)."""
+    d = dr.d[cand]
+    ok = 2.0 * (dr.dist + d) <= inst.battery_range_m * inst.battery[dr.l] + _TOL
+    ss = dr.ss + 2.0 * dr.s[cand] + np.diag(inst.sigma)[cand]
+    t = dr.time(inst, dr.nom + dr.nominal[cand], np.maximum(dr.dmax, d), ss)
+    return ok & (t <= inst.time_left[dr.l] - _TOL)
+
+
+def _fits_replace(inst: SlotInstance, dr: _Drone, k: int, cand: np.ndarray) -> np.ndarray:
+    """bool [len(cand)]: drone dr can swap its k-th cell for each candidate cell."""
+    i = dr.cells[k]
+    rest = [c for n, c in enumerate(dr.cells) if n != k]
+    d = dr.d[cand]
+    dmax_rest = float(dr.d[rest].max()) if rest else 0.0
+    ok = 2.0 * (dr.dist - dr.d[i] + d) <= inst.battery_range_m * inst.battery[dr.l] + _TOL
+    s_rest = dr.s - inst.sigma[:, i]
+    ss_rest = dr.ss - 2.0 * dr.s[i] + inst.sigma[i, i]
+    ss = ss_rest + 2.0 * s_rest[cand] + np.diag(inst.sigma)[cand]
+    t = dr.time(inst, dr.nom - dr.nominal[i] + dr.nominal[cand], np.maximum(dmax_rest, d), ss)
+    return ok & (t <= inst.time_left[dr.l] - _TOL)
+
+
+def improve_plan(inst: SlotInstance, pairs: list[tuple[int, int]], *, time_limit: float = 2.0,
+                 max_iters: int = 500) -> list[tuple[int, int]]:
+    """Local search from a feasible plan (a list of (drone, cell) pairs); returns a plan that is
+    feasible and no worse. Deterministic (no random draw, no clock unless time_limit is reached)."""
+    t0 = time.perf_counter()
+    if inst.epigraph is None:
+        return list(pairs)
+    w = inst.weights
+    need = inst.drops_needed.astype(np.float64)
+    usable = inst.usable()
+    predict = BatchPredictor(inst.epigraph, inst.n_cells)
+    by: dict[int, list[int]] = {int(l): [] for l in np.flatnonzero(usable.any(axis=0))}
+    for l, i in pairs:
+        by.setdefault(int(l), []).append(int(i))
+    drones = {l: _Drone(inst, l, cs) for l, cs in by.items()}
+    if not drones:
+        return list(pairs)
+    drops = np.zeros(inst.n_cells)
+    base_n = np.zeros(inst.n_bases)
+    for dr in drones.values():
+        for i in dr.cells:
+            drops[i] += 1
+        base_n[dr.j] += len(dr.cells)
+
+    def objective(drops_, base_n_) -> float:
+        move = sum(2.0 * w.move * dr.dist for dr in drones.values())
+        return w.burn * predict(np.minimum(drops_ / need, 1.0)) + w.base * (base_n_ > 0).sum() + move
+
+    cur = objective(drops, base_n)
+    idx = np.arange(inst.n_cells)
+    drone_ids = sorted(drones)
+    for _ in range(max_iters):
+        if time.perf_counter() - t0 > time_limit:
+            break
+        q = np.minimum(drops / need, 1.0)
+        room = (need - drops).astype(np.int64)
+        # one batched forward pass: q itself, one drop less on each bombed cell, and k more drops on
+        # each cell with room, for k = 1, 2 and the k that completes it
+        cols = [(int(i), -1) for i in np.flatnonzero(drops > 0)]
+        cols += [(int(i), k) for i in np.flatnonzero(room > 0) for k in sorted({1, min(2, room[i]), room[i]})]
+        qq = np.repeat(q[:, None], len(cols) + 1, axis=1)
+        for c, (i, k) in enumerate(cols, start=1):
+            qq[i, c] = min((drops[i] + k) / need[i], 1.0)
+        vals = predict(qq)
+        f0 = vals[0]
+        dminus = np.zeros(inst.n_cells)
+        gain: dict[tuple[int, int], float] = {}
+        for c, (i, k) in enumerate(cols, start=1):
+            if k < 0:
+                dminus[i] = w.burn * (vals[c] - f0)
+            else:
+                gain[i, k] = w.burn * (vals[c] - f0)
+        moves = []  # (estimate, [(drone, cell out or -1, cell in or -1), ...])
+        # per drone and cell with room: the cheapest way for the drone to take one more drop there,
+        # adding a sortie or swapping one of its cells for it (cost in objective units, inf if neither fits)
+        take = np.full((len(drone_ids), inst.n_cells), np.inf)
+        how = np.full((len(drone_ids), inst.n_cells), -2, dtype=np.int64)  # -1 add, else the cell swapped out
+        # add[n, c]: drone n adds a sortie to c, whatever c's room (for the second leg of a chain)
+        add = np.full((len(drone_ids), inst.n_cells), np.inf)
+        for n, l in enumerate(drone_ids):
+            dr = drones[l]
+            cand = idx[usable[:, l]]
+            cand = cand[~np.isin(cand, dr.cells)]
+            if cand.size:
+                ok = _fits_add(inst, dr, cand)
+                add[n, cand] = np.where(ok, 2.0 * w.move * dr.d[cand] + (w.base if base_n[dr.j] == 0 else 0.0), np.inf)
+        two = np.sort(add, axis=0)[:2] if len(drone_ids) > 1 else np.full((2, inst.n_cells), np.inf)  # 2 cheapest
+        first = np.argmin(add, axis=0)
+        gain1 = np.full(inst.n_cells, np.inf)
+        for (i, k), g in gain.items():
+            if k == 1:
+                gain1[i] = g
+        for n, l in enumerate(drone_ids):
+            dr = drones[l]
+            opening = w.base if base_n[dr.j] == 0 else 0.0
+            for i in dr.cells:
+                moves.append((dminus[i] - 2.0 * w.move * dr.d[i] - (w.base if base_n[dr.j] == 1 else 0.0),
+                              [(l, i, -1)]))
+            mine = np.zeros(inst.n_cells, dtype=bool)
+            mine[dr.cells] = True
+            cand = idx[usable[:, l] & (room > 0) & ~mine]  # x_il is binary: a drone bombs a cell at most once
+            if not cand.size:
+                continue
+            ok = _fits_add(inst, dr, cand)
+            cost = np.where(ok, 2.0 * w.move * dr.d[cand] + opening, np.inf)
+            take[n, cand], how[n, cand] = cost, np.where(ok, -1, -2)
+            for k, i in enumerate(dr.cells):
+                ok = _fits_replace(inst, dr, k, cand)
+                swap = np.where(ok, 2.0 * w.move * (dr.d[cand] - dr.d[i]), np.inf)
+                cost = dminus[i] + swap
+                better = cost < take[n, cand]
+                take[n, cand[better]], how[n, cand[better]] = cost[better], i
+                # a chain: this drone swaps i for a cell with room, another drone takes over i
+                other = two[1, i] if first[i] == n else two[0, i]
+                if np.isfinite(other):
+                    est = gain1[cand] + swap + other
+                    best = int(np.argmin(est))
+                    if est[best] < -_TOL:
+                        m_ = first[i] if first[i] != n else int(np.argsort(add[:, i], kind="stable")[1])
+                        moves.append((float(est[best]), [(l, i, int(cand[best])), (drone_ids[m_], -1, i)]))
+        for (i, k), g in gain.items():
+            order = np.argsort(take[:, i], kind="stable")[:k]
+            if order.size < k or not np.isfinite(take[order, i]).all():
+                continue
+            est = g + float(take[order, i].sum())
+            if est < -_TOL:
+                moves.append((est, [(drone_ids[n], int(how[n, i]) if how[n, i] >= 0 else -1, i) for n in order]))
+        moves = [mv for mv in moves if mv[0] < -_TOL]
+        if not moves:
+            break
+        moves.sort(key=lambda mv: (mv[0], mv[1]))
+        chosen, cells_used, drones_used = [], set(), set()
+        for mv in moves:
+            ls = {l for l, _, _ in mv[1]}
+            touch = {c for _, out, inn in mv[1] for c in (out, inn) if c >= 0}
+            if ls & drones_used or touch & cells_used:
+                continue
+            chosen += mv[1]
+            drones_used |= ls
+            cells_used |= touch
+        improved = False
+        for batch in [chosen] + [mv[1] for mv in moves[:8]]:
+            saved = {l: list(drones[l].cells) for l, _, _ in batch}
+            d2, b2 = drops.copy(), base_n.copy()
+            for l, out, inn in batch:
+                dr = drones[l]
+                if out >= 0:
+                    dr.cells.remove(out)
+                    d2[out] -= 1
+                    b2[dr.j] -= 1
+                if inn >= 0:
+                    dr.cells.append(inn)
+                    d2[inn] += 1
+                    b2[dr.j] += 1
+                dr.refresh(inst)
+            new = objective(d2, b2)
+            if new < cur - _TOL:
+                drops, base_n, cur, improved = d2, b2, new, True
+                break
+            for l, cs in saved.items():
+                drones[l].cells = cs
+                drones[l].refresh(inst)
+        if not improved:
+            break  # the eight best moves' estimates were all wrong: a local optimum for these moves
+    return [(l, i) for l, dr in drones.items() for i in dr.cells]
