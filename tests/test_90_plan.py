@@ -214,7 +214,7 @@ def test_relaxation_cuts_bound_the_slot_value_at_every_base_set(surrogate):
 
 
 def test_batch_predictor_matches_the_forward_pass(surrogate):
-    """BatchPredictor (dense layer blocks, many q at once) against Epigraph.value, on 2- and 3-layer nets."""
+    """BatchPredictor (many q at once, and one-cell changes) against Epigraph.value, on 2- and 3-layer nets."""
     from pyroswarm.plan.local import BatchPredictor
 
     torch.manual_seed(1)
@@ -234,6 +234,15 @@ def test_batch_predictor_matches_the_forward_pass(surrogate):
             want = np.array([ep.value(q[:, c]) for c in range(q.shape[1])])
             np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-10)
             assert predict(q[:, 3]) == pytest.approx(want[3], rel=1e-10, abs=1e-10)
+            # one-cell changes, propagated sparsely, against whole forward passes
+            cells = rng.integers(0, inst.n_cells, size=8)
+            values = rng.random(8)
+            base, delta = predict.changes(q[:, 1], cells, values)
+            assert base == pytest.approx(ep.value(q[:, 1]), rel=1e-10, abs=1e-10)
+            for c, (i, v) in enumerate(zip(cells, values, strict=True)):
+                q2 = q[:, 1].copy()
+                q2[i] = v
+                assert base + delta[c] == pytest.approx(ep.value(q2), rel=1e-10, abs=1e-9)
             checked += 1
     assert checked == 20 and int(deep.layers) == 3
 
@@ -252,7 +261,7 @@ def test_local_search_feasibility_tests_agree_with_the_planners(surrogate):
         for l in np.flatnonzero(usable.any(axis=0)):
             cells = np.flatnonzero(usable[:, l])
             mine = [int(c) for c in rng.choice(cells, size=int(rng.integers(0, min(4, cells.size) + 1)), replace=False)]
-            dr = _Drone(inst, int(l), mine)
+            dr = _Drone(inst, int(l), mine, usable[:, l])
             cand = np.array([c for c in cells if c not in mine], dtype=np.int64)
             if cand.size == 0:
                 continue

@@ -17,7 +17,8 @@ after: if the batch made it worse, the best single moves are tried one by one (e
 for drops and adds, and for a replacement only when the two cells do not interact in the predictor).
 It stops when no move improves.
 
-No library does this: it is a problem-specific neighbourhood over the planner's own objective.
+No library does this: it is a problem-specific neighbourhood over the planner's own objective
+(scipy's sparse matrices do the batched forward pass).
 """
 
 from __future__ import annotations
@@ -33,10 +34,12 @@ _TOL = 1e-9
 
 class BatchPredictor:
     """The epigraph's burn cost C(q) for many q at once: columns of Q [n_cells, batch] -> [batch].
-    The layers as dense blocks (layer k from q and from every earlier layer), which for a slot's
-    epigraph (a few thousand units, two layers) is a few matrix products."""
+    Each layer as sparse matrices (layer k from q and from every earlier layer; about 1 % of the
+    entries are nonzero in a 100-cell slot), so a batch is a few sparse products."""
 
     def __init__(self, ep, n_cells: int):
+        from scipy import sparse
+
         self.const = float(ep.const)
         self.layers = []
         n_layers = int(ep.z_layer.max()) + 1 if ep.n_z else 0
@@ -47,12 +50,11 @@ class BatchPredictor:
             prev = np.flatnonzero(ep.z_layer < k)
             ppos = np.full(ep.n_z, -1)
             ppos[prev] = np.arange(prev.size)
-            b = np.zeros((rows.size, n_cells))
             sel = pos[ep.b_rows] >= 0
-            np.add.at(b, (pos[ep.b_rows[sel]], ep.b_cols[sel]), ep.b_vals[sel])
-            a = np.zeros((rows.size, prev.size))
+            b = sparse.csr_matrix((ep.b_vals[sel], (pos[ep.b_rows[sel]], ep.b_cols[sel])), shape=(rows.size, n_cells))
             sel = pos[ep.a_rows] >= 0
-            np.add.at(a, (pos[ep.a_rows[sel]], ppos[ep.a_cols[sel]]), ep.a_vals[sel])
+            a = sparse.csr_matrix((ep.a_vals[sel], (pos[ep.a_rows[sel]], ppos[ep.a_cols[sel]])),
+                                  shape=(rows.size, prev.size))
             self.layers.append((rows, prev, b, a, ep.c[rows]))
         self.n_z = ep.n_z
         self.obj = ep.obj
@@ -70,15 +72,43 @@ class BatchPredictor:
         out = self.const + self.obj @ z
         return out[0] if single else out
 
+    def changes(self, q: np.ndarray, cells: np.ndarray, values: np.ndarray) -> tuple[float, np.ndarray]:
+        """C(q) and, for each c, C(q with q[cells[c]] set to values[c]) - C(q). A change of one q
+        reaches only the units within the network's receptive field of its cell, so the differences
+        are propagated as sparse columns (exact: relu is applied to the changed rows in full)."""
+        from scipy import sparse
+
+        q = np.asarray(q, dtype=np.float64)
+        n = len(cells)
+        dq = sparse.csr_matrix((np.asarray(values, dtype=np.float64) - q[cells], (cells, np.arange(n))),
+                               shape=(q.size, n))
+        z = np.zeros(self.n_z)
+        dz = sparse.csr_matrix((self.n_z, n))
+        for rows, prev, b, a, c in self.layers:
+            rhs = b @ q + c
+            if prev.size:
+                rhs += a @ z[prev]
+            z_k = np.maximum(0.0, rhs)
+            d = b @ dq
+            if prev.size:
+                d = d + a @ dz[prev]
+            d = d.tocoo()
+            new = np.maximum(0.0, rhs[d.row] + d.data) - z_k[d.row]
+            dz = dz + sparse.csr_matrix((new, (rows[d.row], d.col)), shape=(self.n_z, n))
+            z[rows] = z_k
+        return self.const + float(self.obj @ z), np.asarray(dz.T @ self.obj).reshape(-1)
+
 
 class _Drone:
-    """One drone's sorties with the sums its constraints need, kept up to date."""
+    """One drone's sorties with the sums its constraints need, and which one-cell changes still fit
+    (recomputed only when its sorties change)."""
 
-    def __init__(self, inst: SlotInstance, l: int, cells: list[int]):
+    def __init__(self, inst: SlotInstance, l: int, cells: list[int], usable: np.ndarray):
         self.l, self.j = l, int(inst.drone_base[l])
         self.cells = list(cells)
         self.d = inst.dist_m[:, self.j]
         self.nominal = 2.0 * self.d / inst.speed_m_per_min + inst.mu  # [I] one sortie's nominal minutes
+        self.usable = usable
         self.refresh(inst)
 
     def refresh(self, inst: SlotInstance) -> None:
@@ -88,6 +118,11 @@ class _Drone:
         self.dmax = float(self.d[c].max()) if c.size else 0.0
         self.s = inst.sigma[:, c].sum(axis=1)  # [I] sum_k in S Sigma[:, k]
         self.ss = float(self.s[c].sum())
+        free = self.usable.copy()
+        free[c] = False  # x_il is binary: a drone bombs a cell at most once
+        self.cand = np.flatnonzero(free)
+        self.add_ok = _fits_add(inst, self, self.cand)  # [len(cand)]
+        self.swap_ok = [_fits_replace(inst, self, k, self.cand) for k in range(len(self.cells))]
 
     def time(self, inst, nom, dmax, ss):
         return nom - dmax / inst.speed_m_per_min + inst.kappa * np.sqrt(np.maximum(ss, 0.0))
@@ -97,7 +132,7 @@ def _fits_add(inst: SlotInstance, dr: _Drone, cand: np.ndarray) -> np.ndarray:
     """bool [len(cand)]: drone dr can add each candidate cell (C1 battery, C6 robust time)."""
     d = dr.d[cand]
     ok = 2.0 * (dr.dist + d) <= inst.battery_range_m * inst.battery[dr.l] + _TOL
-    ss = dr.ss + 2.0 * dr.s[cand] + np.diag(inst.sigma)[cand]
+    ss = dr.ss + 2.0 * dr.s[cand] + inst.sigma[cand, cand]
     t = dr.time(inst, dr.nom + dr.nominal[cand], np.maximum(dr.dmax, d), ss)
     return ok & (t <= inst.time_left[dr.l] - _TOL)
 
@@ -111,7 +146,7 @@ def _fits_replace(inst: SlotInstance, dr: _Drone, k: int, cand: np.ndarray) -> n
     ok = 2.0 * (dr.dist - dr.d[i] + d) <= inst.battery_range_m * inst.battery[dr.l] + _TOL
     s_rest = dr.s - inst.sigma[:, i]
     ss_rest = dr.ss - 2.0 * dr.s[i] + inst.sigma[i, i]
-    ss = ss_rest + 2.0 * s_rest[cand] + np.diag(inst.sigma)[cand]
+    ss = ss_rest + 2.0 * s_rest[cand] + inst.sigma[cand, cand]
     t = dr.time(inst, dr.nom - dr.nominal[i] + dr.nominal[cand], np.maximum(dmax_rest, d), ss)
     return ok & (t <= inst.time_left[dr.l] - _TOL)
 
@@ -130,7 +165,7 @@ def improve_plan(inst: SlotInstance, pairs: list[tuple[int, int]], *, time_limit
     by: dict[int, list[int]] = {int(l): [] for l in np.flatnonzero(usable.any(axis=0))}
     for l, i in pairs:
         by.setdefault(int(l), []).append(int(i))
-    drones = {l: _Drone(inst, l, cs) for l, cs in by.items()}
+    drones = {l: _Drone(inst, l, cs, usable[:, l]) for l, cs in by.items()}
     if not drones:
         return list(pairs)
     drops = np.zeros(inst.n_cells)
@@ -145,7 +180,6 @@ def improve_plan(inst: SlotInstance, pairs: list[tuple[int, int]], *, time_limit
         return w.burn * predict(np.minimum(drops_ / need, 1.0)) + w.base * (base_n_ > 0).sum() + move
 
     cur = objective(drops, base_n)
-    idx = np.arange(inst.n_cells)
     drone_ids = sorted(drones)
     for _ in range(max_iters):
         if time.perf_counter() - t0 > time_limit:
@@ -156,73 +190,70 @@ def improve_plan(inst: SlotInstance, pairs: list[tuple[int, int]], *, time_limit
         # each cell with room, for k = 1, 2 and the k that completes it
         cols = [(int(i), -1) for i in np.flatnonzero(drops > 0)]
         cols += [(int(i), k) for i in np.flatnonzero(room > 0) for k in sorted({1, min(2, room[i]), room[i]})]
-        qq = np.repeat(q[:, None], len(cols) + 1, axis=1)
-        for c, (i, k) in enumerate(cols, start=1):
-            qq[i, c] = min((drops[i] + k) / need[i], 1.0)
-        vals = predict(qq)
-        f0 = vals[0]
+        ci = np.array([i for i, _ in cols], dtype=np.int64)
+        _, delta = predict.changes(q, ci, np.array([min((drops[i] + k) / need[i], 1.0) for i, k in cols]))
         dminus = np.zeros(inst.n_cells)
         gain: dict[tuple[int, int], float] = {}
-        for c, (i, k) in enumerate(cols, start=1):
+        for (i, k), dv in zip(cols, delta, strict=True):
             if k < 0:
-                dminus[i] = w.burn * (vals[c] - f0)
+                dminus[i] = w.burn * dv
             else:
-                gain[i, k] = w.burn * (vals[c] - f0)
+                gain[i, k] = w.burn * dv
         moves = []  # (estimate, [(drone, cell out or -1, cell in or -1), ...])
-        # per drone and cell with room: the cheapest way for the drone to take one more drop there,
-        # adding a sortie or swapping one of its cells for it (cost in objective units, inf if neither fits)
-        take = np.full((len(drone_ids), inst.n_cells), np.inf)
-        how = np.full((len(drone_ids), inst.n_cells), -2, dtype=np.int64)  # -1 add, else the cell swapped out
-        # add[n, c]: drone n adds a sortie to c, whatever c's room (for the second leg of a chain)
-        add = np.full((len(drone_ids), inst.n_cells), np.inf)
+        n_d = len(drone_ids)
+        # add[n, c]: drone n adds a sortie to c, whatever c's room (the second leg of a chain);
+        # take[n, i]: the cheapest way for drone n to put one more drop on cell i (which has room),
+        # adding a sortie or swapping one of its cells for i (how: -1 add, else the cell swapped out)
+        add = np.full((n_d, inst.n_cells), np.inf)
+        take = np.full((n_d, inst.n_cells), np.inf)
+        how = np.full((n_d, inst.n_cells), -1, dtype=np.int64)
         for n, l in enumerate(drone_ids):
             dr = drones[l]
-            cand = idx[usable[:, l]]
-            cand = cand[~np.isin(cand, dr.cells)]
-            if cand.size:
-                ok = _fits_add(inst, dr, cand)
-                add[n, cand] = np.where(ok, 2.0 * w.move * dr.d[cand] + (w.base if base_n[dr.j] == 0 else 0.0), np.inf)
-        two = np.sort(add, axis=0)[:2] if len(drone_ids) > 1 else np.full((2, inst.n_cells), np.inf)  # 2 cheapest
-        first = np.argmin(add, axis=0)
+            opening = w.base if base_n[dr.j] == 0 else 0.0
+            c = dr.cand[dr.add_ok]
+            add[n, c] = 2.0 * w.move * dr.d[c] + opening
+            has_room = room[dr.cand] > 0
+            c = dr.cand[dr.add_ok & has_room]
+            take[n, c] = add[n, c]
+            for k, i in enumerate(dr.cells):
+                c = dr.cand[dr.swap_ok[k] & has_room]
+                cost = dminus[i] + 2.0 * w.move * (dr.d[c] - dr.d[i])
+                better = cost < take[n, c]
+                take[n, c[better]], how[n, c[better]] = cost[better], i
+        if n_d > 1:
+            add_order = np.argsort(add, axis=0, kind="stable")
+            first, second = add_order[0], add_order[1]
         gain1 = np.full(inst.n_cells, np.inf)
         for (i, k), g in gain.items():
             if k == 1:
                 gain1[i] = g
         for n, l in enumerate(drone_ids):
             dr = drones[l]
-            opening = w.base if base_n[dr.j] == 0 else 0.0
-            for i in dr.cells:
-                moves.append((dminus[i] - 2.0 * w.move * dr.d[i] - (w.base if base_n[dr.j] == 1 else 0.0),
-                              [(l, i, -1)]))
-            mine = np.zeros(inst.n_cells, dtype=bool)
-            mine[dr.cells] = True
-            cand = idx[usable[:, l] & (room > 0) & ~mine]  # x_il is binary: a drone bombs a cell at most once
-            if not cand.size:
-                continue
-            ok = _fits_add(inst, dr, cand)
-            cost = np.where(ok, 2.0 * w.move * dr.d[cand] + opening, np.inf)
-            take[n, cand], how[n, cand] = cost, np.where(ok, -1, -2)
+            closing = w.base if base_n[dr.j] == 1 else 0.0
+            has_room = room[dr.cand] > 0
             for k, i in enumerate(dr.cells):
-                ok = _fits_replace(inst, dr, k, cand)
-                swap = np.where(ok, 2.0 * w.move * (dr.d[cand] - dr.d[i]), np.inf)
-                cost = dminus[i] + swap
-                better = cost < take[n, cand]
-                take[n, cand[better]], how[n, cand[better]] = cost[better], i
+                moves.append((dminus[i] - 2.0 * w.move * dr.d[i] - closing, [(l, i, -1)]))
+                if n_d < 2:
+                    continue
                 # a chain: this drone swaps i for a cell with room, another drone takes over i
-                other = two[1, i] if first[i] == n else two[0, i]
-                if np.isfinite(other):
-                    est = gain1[cand] + swap + other
+                other = int(second[i] if first[i] == n else first[i])
+                if not np.isfinite(add[other, i]):
+                    continue
+                c = dr.cand[dr.swap_ok[k] & has_room]
+                if c.size:
+                    est = gain1[c] + 2.0 * w.move * (dr.d[c] - dr.d[i]) + add[other, i]
                     best = int(np.argmin(est))
                     if est[best] < -_TOL:
-                        m_ = first[i] if first[i] != n else int(np.argsort(add[:, i], kind="stable")[1])
-                        moves.append((float(est[best]), [(l, i, int(cand[best])), (drone_ids[m_], -1, i)]))
+                        moves.append((float(est[best]), [(l, i, int(c[best])), (drone_ids[other], -1, i)]))
+        # k more drops on one cell from the k drones for which it is cheapest
+        order = np.argsort(take, axis=0, kind="stable")
+        csum = np.cumsum(np.take_along_axis(take, order, axis=0), axis=0)
         for (i, k), g in gain.items():
-            order = np.argsort(take[:, i], kind="stable")[:k]
-            if order.size < k or not np.isfinite(take[order, i]).all():
+            if k > n_d or not np.isfinite(csum[k - 1, i]):
                 continue
-            est = g + float(take[order, i].sum())
+            est = g + float(csum[k - 1, i])
             if est < -_TOL:
-                moves.append((est, [(drone_ids[n], int(how[n, i]) if how[n, i] >= 0 else -1, i) for n in order]))
+                moves.append((est, [(drone_ids[n], int(how[n, i]), i) for n in order[:k, i]]))
         moves = [mv for mv in moves if mv[0] < -_TOL]
         if not moves:
             break
