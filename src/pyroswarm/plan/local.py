@@ -1,24 +1,27 @@
-"""A local search on the slot objective: the start `mip-ccro` hands SCIP.
+"""A local search on the slot objective: the start `mip-ccro` and `benders` hand SCIP.
 
 Greedy fills every drone with the nearest cells it can reach, so it flies too much (in one 104-cell
-slot, 145 sorties where the optimum flies 104) and puts drops on cells where they save little. On the
-hard 100-cell slots SCIP's own heuristics then take 5-15 s to find a plan within 0.1 % of its root
-bound. This search moves from greedy's plan by the best of three kinds of move, evaluated exactly
-on the objective (T1) with the predictor's forward pass:
+slot, 145 sorties where the optimum flies 104) and leaves drops on cells where they save little. On
+the hard 100-cell slots SCIP's own heuristics then took 5-15 s to find a plan within 0.1 % of its root
+bound. This search improves greedy's plan with five kinds of move, all kept within battery (C1), the
+robust slot time (C6), the drop caps (C4) and one sortie per drone and cell:
 
 - drop a sortie (it always stays feasible: C1 and C6 only loosen);
-- add a sortie (l, i) that still fits drone l's battery (C1) and robust slot time (C6);
-- replace cell i by cell i' in drone l's sorties, if the new set fits.
+- add a sortie;
+- swap one of a drone's cells for another;
+- give a cell k more drops at once (k = 1, 2, or what completes it) from the k drones for which one
+  more drop there is cheapest (adding or swapping);
+- a chain: one drone swaps cell i for cell i', and another drone takes over i.
 
-Each iteration evaluates the predictor once for every single-cell change (one batched forward pass),
-scores every move by its separable estimate (burn change of the cell or cells, plus move and base
-cost), and applies the best moves that touch distinct cells and drones, checking the real objective
-after: if the batch made it worse, the best single moves are tried one by one (estimates are exact
-for drops and adds, and for a replacement only when the two cells do not interact in the predictor).
-It stops when no move improves.
+Each iteration computes the predictor's change for every one-cell change of q (one sparse pass: a
+cell reaches only the units in its receptive field), scores every move by its separable estimate
+(burn change of the cell, plus flying, base and lost-drop costs), applies the best moves that touch
+distinct cells and drones, and checks the real objective by a full forward pass. If that batch made
+it worse, the eight best moves are tried one at a time (an estimate is exact for a drop or an add,
+and for a swap when the two cells do not interact in the predictor). It stops when nothing improves.
 
 No library does this: it is a problem-specific neighbourhood over the planner's own objective
-(scipy's sparse matrices do the batched forward pass).
+(scipy's sparse matrices do the predictor's passes).
 """
 
 from __future__ import annotations
@@ -131,7 +134,7 @@ class _Drone:
 def _fits_add(inst: SlotInstance, dr: _Drone, cand: np.ndarray) -> np.ndarray:
     """bool [len(cand)]: drone dr can add each candidate cell (C1 battery, C6 robust time)."""
     d = dr.d[cand]
-    ok = 2.0 * (dr.dist + d) <= inst.battery_range_m * inst.battery[dr.l] + _TOL
+    ok = 2.0 * (dr.dist + d) <= inst.battery_range_m * inst.battery[dr.l] - _TOL
     ss = dr.ss + 2.0 * dr.s[cand] + inst.sigma[cand, cand]
     t = dr.time(inst, dr.nom + dr.nominal[cand], np.maximum(dr.dmax, d), ss)
     return ok & (t <= inst.time_left[dr.l] - _TOL)
@@ -143,7 +146,7 @@ def _fits_replace(inst: SlotInstance, dr: _Drone, k: int, cand: np.ndarray) -> n
     rest = [c for n, c in enumerate(dr.cells) if n != k]
     d = dr.d[cand]
     dmax_rest = float(dr.d[rest].max()) if rest else 0.0
-    ok = 2.0 * (dr.dist - dr.d[i] + d) <= inst.battery_range_m * inst.battery[dr.l] + _TOL
+    ok = 2.0 * (dr.dist - dr.d[i] + d) <= inst.battery_range_m * inst.battery[dr.l] - _TOL
     s_rest = dr.s - inst.sigma[:, i]
     ss_rest = dr.ss - 2.0 * dr.s[i] + inst.sigma[i, i]
     ss = ss_rest + 2.0 * s_rest[cand] + inst.sigma[cand, cand]
@@ -186,8 +189,8 @@ def improve_plan(inst: SlotInstance, pairs: list[tuple[int, int]], *, time_limit
             break
         q = np.minimum(drops / need, 1.0)
         room = (need - drops).astype(np.int64)
-        # one batched forward pass: q itself, one drop less on each bombed cell, and k more drops on
-        # each cell with room, for k = 1, 2 and the k that completes it
+        # the predictor's change for one drop less on each bombed cell, and for k more drops on each
+        # cell with room, k = 1, 2 and the k that completes it (one sparse pass for all of them)
         cols = [(int(i), -1) for i in np.flatnonzero(drops > 0)]
         cols += [(int(i), k) for i in np.flatnonzero(room > 0) for k in sorted({1, min(2, room[i]), room[i]})]
         ci = np.array([i for i, _ in cols], dtype=np.int64)

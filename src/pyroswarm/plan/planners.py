@@ -73,8 +73,8 @@ def plan_mip_ccro(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-
 
 def polished_start(inst: SlotInstance, time_limit: float = 5.0) -> list:
     """A feasible first incumbent for the SCIP planners: greedy's plan (it respects C6) improved by the
-    local search of `pyroswarm.plan.local` (measured: within 0.07 % of the optimum on the 20 goal-row
-    slots of benchmarks/bench_plan.py, against greedy's 1.7-12 %)."""
+    local search of `pyroswarm.plan.local` (measured: within 0.08 % of SCIP's plan on 11 goal-row
+    slots of benchmarks/bench_plan.py, against greedy's 1.7-12 %; docs/plan.md)."""
     from pyroswarm.plan.local import improve_plan
 
     greedy = plan_greedy(inst).sorties
