@@ -17,7 +17,7 @@ from pyroswarm.data.features import features
 from pyroswarm.fire import FireSimulator, load_instance, read_weather
 from pyroswarm.mission.world import default_surrogate
 from pyroswarm.plan.instance import DeliveryModel, Weights, build_instance
-from pyroswarm.plan.planners import PLANNERS, plain_mip_cap
+from pyroswarm.plan.planners import PLANNERS, plain_mip_cap, polished_start
 from pyroswarm.plan.validate import check_plan
 
 
@@ -101,14 +101,17 @@ def sweep(time_limit: float, seeds: int, configs: list[tuple[int, int, int]]) ->
     sur = default_surrogate()
     print(f"\nEngine fires on seeded patchy landscapes, random bases outside the fire, {seeds} seeds each, gap 0.1 %, "
           f"limit {time_limit:g} s; GA gets mip-ccro's wall-clock time\n")
-    print("| cells (asked / got) | drones | bases | mip-ccro median / p90 / p95 s | benders median / p90 s | "
-          "GA gap to mip-ccro, median | sorties (mip-ccro) |")
-    print("|---|---|---|---|---|---|---|")
+    print("| cells (asked / got) | drones | bases | mip-ccro median / p90 / p95 s | of which local-search start, "
+          "median / max s | benders median / p90 s | GA gap to mip-ccro, median | sorties (mip-ccro) |")
+    print("|---|---|---|---|---|---|---|---|")
     for n_cells, n_drones, n_bases in configs:
-        tm, tb, gaps, got, flown = [], [], [], [], []
+        tm, tb, tls, gaps, got, flown = [], [], [], [], [], []
         for s in range(seeds):
             inst = synthetic_instance(np.random.default_rng(s), n_cells, n_drones, n_bases, sur)
             a = PLANNERS["mip-ccro"](inst, time_limit=time_limit, gap=1e-3, seed=s)
+            t0 = time.perf_counter()
+            polished_start(inst)  # the part of mip-ccro's time its start takes, timed again on its own
+            tls.append(time.perf_counter() - t0)
             b = PLANNERS["benders"](inst, time_limit=time_limit, gap=1e-3, seed=s)
             g = PLANNERS["ga"](inst, time_limit=max(a.runtime_s, 0.2), seed=s)
             got.append(inst.n_cells)
@@ -117,7 +120,8 @@ def sweep(time_limit: float, seeds: int, configs: list[tuple[int, int, int]]) ->
             tb.append(b.runtime_s)
             gaps.append((g.objective - a.objective) / max(abs(a.objective), 1e-9))
         print(f"| {n_cells} / {int(np.median(got))} | {n_drones} | {n_bases} | {np.median(tm):.2f} / "
-              f"{np.percentile(tm, 90):.2f} / {np.percentile(tm, 95):.2f} | {np.median(tb):.2f} / "
+              f"{np.percentile(tm, 90):.2f} / {np.percentile(tm, 95):.2f} | {np.median(tls):.2f} / {max(tls):.2f} | "
+              f"{np.median(tb):.2f} / "
               f"{np.percentile(tb, 90):.2f} | "
               f"{100 * np.median(gaps):.1f} % | {int(np.median(flown))} |", flush=True)
 

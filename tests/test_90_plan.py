@@ -213,10 +213,9 @@ def test_relaxation_cuts_bound_the_slot_value_at_every_base_set(surrogate):
     assert nonzero >= 6  # the cuts carry slopes, not only levels
 
 
-def test_batch_predictor_matches_the_forward_pass(surrogate):
-    """BatchPredictor (many q at once, and one-cell changes) against Epigraph.value, on 2- and 3-layer nets."""
-    from pyroswarm.plan.local import BatchPredictor
-
+def test_epigraph_batches_and_one_cell_changes_match_single_passes(surrogate):
+    """Epigraph.value on many q at once (columns), and its sparse one-cell changes, against one q at a
+    time, on 2- and 3-layer nets (test_70_export checks the single pass against the network)."""
     torch.manual_seed(1)
     net3 = ConvPICNN(N_CH, 1, hidden_u=5, hidden_z=4, layers=3)
     net3.eval()
@@ -227,17 +226,16 @@ def test_batch_predictor_matches_the_forward_pass(surrogate):
         for _ in range(10):
             inst = random_instance(rng, sur, size=10, fires=(3, 9))
             ep = inst.epigraph
-            predict = BatchPredictor(ep, inst.n_cells)
             q = rng.random((inst.n_cells, 6))
             q[:, 0] = 0.0
-            got = predict(q)
+            got = ep.value(q)
             want = np.array([ep.value(q[:, c]) for c in range(q.shape[1])])
             np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-10)
-            assert predict(q[:, 3]) == pytest.approx(want[3], rel=1e-10, abs=1e-10)
+            assert ep.value(q[:, 3]) == pytest.approx(want[3], rel=1e-10, abs=1e-10)
             # one-cell changes, propagated sparsely, against whole forward passes
             cells = rng.integers(0, inst.n_cells, size=8)
             values = rng.random(8)
-            base, delta = predict.changes(q[:, 1], cells, values)
+            base, delta = ep.changes(q[:, 1], cells, values)
             assert base == pytest.approx(ep.value(q[:, 1]), rel=1e-10, abs=1e-10)
             for c, (i, v) in enumerate(zip(cells, values, strict=True)):
                 q2 = q[:, 1].copy()

@@ -2,8 +2,8 @@
 
 Writes `episodes.csv` (one row per episode) and `table1.md` (means with 95 % confidence intervals).
 Intervals: Student t for means (the t quantiles below are the standard two-sided 97.5 % table values,
-e.g. Abramowitz and Stegun 26.10; scipy is not a dependency for one table), Wilson for the share of
-episodes extinguished (containment).
+e.g. Abramowitz and Stegun 26.10, with the normal 1.96 past 30 degrees of freedom), Wilson for the
+share of episodes extinguished (containment).
 """
 
 from __future__ import annotations
@@ -117,11 +117,10 @@ def run_bench(out: Path, scenarios: list[str] | None, planners: list[str], seeds
             nonlocal finished
             rows[k] = row
             finished += 1
-            n = finished
             prog.update(bar, advance=1)
-            if not prog.console.is_terminal and (n % step == 0 or n == len(tasks)):
+            if not prog.console.is_terminal and (finished % step == 0 or finished == len(tasks)):
                 # no live bar in a pipe
-                print(f"bench: {n}/{len(tasks)} episodes, {time.perf_counter() - t0:.0f} s", file=sys.stderr)
+                print(f"bench: {finished}/{len(tasks)} episodes, {time.perf_counter() - t0:.0f} s", file=sys.stderr)
 
         if workers == 1:
             for k, t in enumerate(tasks):

@@ -29,8 +29,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pyroswarm.config import Scenario, load_scenario
+from pyroswarm.data.episodes import target
 from pyroswarm.errors import InputError
-from pyroswarm.fire.engine import BURNED, BURNING, FireState
+from pyroswarm.fire.engine import FireState
 from pyroswarm.mission.delivery import sample_tau
 from pyroswarm.mission.world import World, build_world, default_surrogate, ignite, slot_instance
 from pyroswarm.plan.instance import SlotInstance
@@ -200,8 +201,8 @@ class MissionEnv:
         after_cost = self.burn_cost()
         reward = -(w["burn"] * (after_cost - before_cost) + w["base"] * bases_used + w["move"] * dist)
         status = plan.status.value if isinstance(plan, PlanResult) else "external"
-        nxt = self.state.cells()[0]
-        actual_next = float(lsc.value.reshape(nxt.shape)[(nxt == BURNING) | (nxt == BURNED)].sum())
+        nxt = target(self.state)[0]  # what the predictor predicts: burning or burned out, not quenched
+        actual_next = float(lsc.value.reshape(nxt.shape)[nxt].sum())
         brc = self.world.base_rc
         cols = lsc.cols
         outcome = SlotOutcome(

@@ -11,6 +11,7 @@ from functools import cached_property
 
 import numpy as np
 
+from pyroswarm.data.episodes import drops_needed
 from pyroswarm.errors import InputError
 from pyroswarm.predict.export import Epigraph
 
@@ -161,7 +162,7 @@ def build_instance(burning: np.ndarray, intensity_kw_m: np.ndarray, cell_size_m:
     dist = np.linalg.norm(cell_xy[:, None, :] - base_xy[None, :, :], axis=2)
     base_safe = (dist >= safe_distance_m).all(axis=0) if len(cells) else np.ones(len(base_rc), dtype=bool)
     reach = (dist >= safe_distance_m) & ~segment_blocked(base_xy, cell_xy, rc, shape, cell_size_m)
-    need = np.maximum(1, np.ceil(intensity_kw_m[burning] / kw_per_drop)).astype(np.int64)
+    need = drops_needed(intensity_kw_m[burning], kw_per_drop).astype(np.int64)  # as the training data
     mu, sigma = delivery.moments(cell_xy)
     available = np.asarray(available, dtype=bool)
     if busy_minutes is not None:

@@ -21,7 +21,7 @@ it worse, the eight best moves are tried one at a time (an estimate is exact for
 and for a swap when the two cells do not interact in the predictor). It stops when nothing improves.
 
 No library does this: it is a problem-specific neighbourhood over the planner's own objective
-(scipy's sparse matrices do the predictor's passes).
+(`Epigraph.changes` and `Epigraph.value` do the predictor's passes).
 """
 
 from __future__ import annotations
@@ -33,73 +33,6 @@ import numpy as np
 from pyroswarm.plan.instance import SlotInstance
 
 _TOL = 1e-9
-
-
-class BatchPredictor:
-    """The epigraph's burn cost C(q) for many q at once: columns of Q [n_cells, batch] -> [batch].
-    Each layer as sparse matrices (layer k from q and from every earlier layer; about 1 % of the
-    entries are nonzero in a 100-cell slot), so a batch is a few sparse products."""
-
-    def __init__(self, ep, n_cells: int):
-        from scipy import sparse
-
-        self.const = float(ep.const)
-        self.layers = []
-        n_layers = int(ep.z_layer.max()) + 1 if ep.n_z else 0
-        for k in range(n_layers):
-            rows = np.flatnonzero(ep.z_layer == k)
-            pos = np.full(ep.n_z, -1)
-            pos[rows] = np.arange(rows.size)
-            prev = np.flatnonzero(ep.z_layer < k)
-            ppos = np.full(ep.n_z, -1)
-            ppos[prev] = np.arange(prev.size)
-            sel = pos[ep.b_rows] >= 0
-            b = sparse.csr_matrix((ep.b_vals[sel], (pos[ep.b_rows[sel]], ep.b_cols[sel])), shape=(rows.size, n_cells))
-            sel = pos[ep.a_rows] >= 0
-            a = sparse.csr_matrix((ep.a_vals[sel], (pos[ep.a_rows[sel]], ppos[ep.a_cols[sel]])),
-                                  shape=(rows.size, prev.size))
-            self.layers.append((rows, prev, b, a, ep.c[rows]))
-        self.n_z = ep.n_z
-        self.obj = ep.obj
-
-    def __call__(self, q: np.ndarray) -> np.ndarray:
-        q = np.asarray(q, dtype=np.float64)
-        single = q.ndim == 1
-        qq = q[:, None] if single else q
-        z = np.zeros((self.n_z, qq.shape[1]))
-        for rows, prev, b, a, c in self.layers:
-            rhs = b @ qq + c[:, None]
-            if prev.size:
-                rhs += a @ z[prev]
-            z[rows] = np.maximum(0.0, rhs)
-        out = self.const + self.obj @ z
-        return out[0] if single else out
-
-    def changes(self, q: np.ndarray, cells: np.ndarray, values: np.ndarray) -> tuple[float, np.ndarray]:
-        """C(q) and, for each c, C(q with q[cells[c]] set to values[c]) - C(q). A change of one q
-        reaches only the units within the network's receptive field of its cell, so the differences
-        are propagated as sparse columns (exact: relu is applied to the changed rows in full)."""
-        from scipy import sparse
-
-        q = np.asarray(q, dtype=np.float64)
-        n = len(cells)
-        dq = sparse.csr_matrix((np.asarray(values, dtype=np.float64) - q[cells], (cells, np.arange(n))),
-                               shape=(q.size, n))
-        z = np.zeros(self.n_z)
-        dz = sparse.csr_matrix((self.n_z, n))
-        for rows, prev, b, a, c in self.layers:
-            rhs = b @ q + c
-            if prev.size:
-                rhs += a @ z[prev]
-            z_k = np.maximum(0.0, rhs)
-            d = b @ dq
-            if prev.size:
-                d = d + a @ dz[prev]
-            d = d.tocoo()
-            new = np.maximum(0.0, rhs[d.row] + d.data) - z_k[d.row]
-            dz = dz + sparse.csr_matrix((new, (rows[d.row], d.col)), shape=(self.n_z, n))
-            z[rows] = z_k
-        return self.const + float(self.obj @ z), np.asarray(dz.T @ self.obj).reshape(-1)
 
 
 class _Drone:
@@ -164,7 +97,7 @@ def improve_plan(inst: SlotInstance, pairs: list[tuple[int, int]], *, time_limit
     w = inst.weights
     need = inst.drops_needed.astype(np.float64)
     usable = inst.usable()
-    predict = BatchPredictor(inst.epigraph, inst.n_cells)
+    ep = inst.epigraph
     by: dict[int, list[int]] = {int(l): [] for l in np.flatnonzero(usable.any(axis=0))}
     for l, i in pairs:
         by.setdefault(int(l), []).append(int(i))
@@ -180,7 +113,7 @@ def improve_plan(inst: SlotInstance, pairs: list[tuple[int, int]], *, time_limit
 
     def objective(drops_, base_n_) -> float:
         move = sum(2.0 * w.move * dr.dist for dr in drones.values())
-        return w.burn * predict(np.minimum(drops_ / need, 1.0)) + w.base * (base_n_ > 0).sum() + move
+        return w.burn * ep.value(np.minimum(drops_ / need, 1.0)) + w.base * (base_n_ > 0).sum() + move
 
     cur = objective(drops, base_n)
     drone_ids = sorted(drones)
@@ -194,14 +127,17 @@ def improve_plan(inst: SlotInstance, pairs: list[tuple[int, int]], *, time_limit
         cols = [(int(i), -1) for i in np.flatnonzero(drops > 0)]
         cols += [(int(i), k) for i in np.flatnonzero(room > 0) for k in sorted({1, min(2, room[i]), room[i]})]
         ci = np.array([i for i, _ in cols], dtype=np.int64)
-        _, delta = predict.changes(q, ci, np.array([min((drops[i] + k) / need[i], 1.0) for i, k in cols]))
+        _, delta = ep.changes(q, ci, np.array([min((drops[i] + k) / need[i], 1.0) for i, k in cols]))
         dminus = np.zeros(inst.n_cells)
         gain: dict[tuple[int, int], float] = {}
+        gain1 = np.full(inst.n_cells, np.inf)  # gain[i, 1] as an array
         for (i, k), dv in zip(cols, delta, strict=True):
             if k < 0:
                 dminus[i] = w.burn * dv
             else:
                 gain[i, k] = w.burn * dv
+                if k == 1:
+                    gain1[i] = w.burn * dv
         moves = []  # (estimate, [(drone, cell out or -1, cell in or -1), ...])
         n_d = len(drone_ids)
         # add[n, c]: drone n adds a sortie to c, whatever c's room (the second leg of a chain);
@@ -226,10 +162,6 @@ def improve_plan(inst: SlotInstance, pairs: list[tuple[int, int]], *, time_limit
         if n_d > 1:
             add_order = np.argsort(add, axis=0, kind="stable")
             first, second = add_order[0], add_order[1]
-        gain1 = np.full(inst.n_cells, np.inf)
-        for (i, k), g in gain.items():
-            if k == 1:
-                gain1[i] = g
         for n, l in enumerate(drone_ids):
             dr = drones[l]
             closing = w.base if base_n[dr.j] == 1 else 0.0

@@ -1,4 +1,4 @@
-"""A numpy-only convex surrogate of a trained predictor, and the exact LP epigraph the planner embeds.
+"""A torch-free (numpy) convex surrogate of a trained predictor, and the exact LP epigraph the planner embeds.
 
 The planner must not import torch, so the trained network's weights are copied into numpy arrays
 (`ConvexSurrogate`, saved as a small `.npz`). `evaluate(features, q)` reproduces the torch forward
@@ -12,12 +12,13 @@ as small as it can be). `epigraph(features, q_cells, value)` gives that LP's dat
 cells within the network's receptive field of the quenchable cells; every other cell is a constant.
 
 The convolutions are written out here (shifted sums over the 3x3 window) because numpy has none for
-multi-channel images and the planner's dependencies are kept to numpy.
+multi-channel images; the epigraph's own forward pass uses scipy's sparse matrices.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -69,24 +70,72 @@ class Epigraph:
     def n_z(self) -> int:
         return int(self.c.shape[0])
 
-    def value(self, q: np.ndarray) -> float:
-        """The burn cost for quench fractions q [len(q_cells)] (at the LP's optimum z, `forward`)."""
-        return float(self.const + self.obj @ self.forward(q))
+    def value(self, q: np.ndarray) -> float | np.ndarray:
+        """The burn cost for quench fractions q [len(q_cells)], or one per column of q [len(q_cells),
+        batch] (at the LP's optimum z, `forward`)."""
+        out = self.const + self.obj @ self.forward(q)
+        return float(out) if np.ndim(out) == 0 else out
 
     def forward(self, q: np.ndarray) -> np.ndarray:
-        """z [n_z] at the LP's optimum for quench fractions q, by propagating z = max(0, rhs) layer by
-        layer (the network's forward pass)."""
-        z = np.zeros(self.n_z)
-        rhs_q = self.c.copy()
-        np.add.at(rhs_q, self.b_rows, self.b_vals * np.asarray(q, dtype=np.float64)[self.b_cols])
-        for layer in range(int(self.z_layer.max()) + 1 if self.n_z else 0):
-            rows = np.flatnonzero(self.z_layer == layer)
-            rhs = rhs_q[rows].copy()
-            sel = np.isin(self.a_rows, rows)
-            acc = np.zeros(self.n_z)
-            np.add.at(acc, self.a_rows[sel], self.a_vals[sel] * z[self.a_cols[sel]])
-            z[rows] = np.maximum(0.0, rhs + acc[rows])
+        """z [n_z] (or [n_z, batch]) at the LP's optimum for quench fractions q, by propagating
+        z = max(0, rhs) layer by layer (the network's forward pass)."""
+        q = np.asarray(q, dtype=np.float64)
+        z = np.zeros((self.n_z,) + q.shape[1:])
+        for rows, prev, b, a, c in self._layers:
+            rhs = b @ q + (c[:, None] if q.ndim == 2 else c)
+            if prev.size:
+                rhs += a @ z[prev]
+            z[rows] = np.maximum(0.0, rhs)
         return z
+
+    def changes(self, q: np.ndarray, cells: np.ndarray, values: np.ndarray) -> tuple[float, np.ndarray]:
+        """C(q) and, for each c, C(q with q[cells[c]] set to values[c]) - C(q). One q reaches only the
+        units within the network's receptive field of its cell, so the differences are propagated as
+        sparse columns (exact: relu is applied to every changed row)."""
+        from scipy import sparse
+
+        q = np.asarray(q, dtype=np.float64)
+        n = len(cells)
+        dq = sparse.csr_matrix((np.asarray(values, dtype=np.float64) - q[cells], (cells, np.arange(n))),
+                               shape=(q.size, n))
+        z = np.zeros(self.n_z)
+        dz = sparse.csr_matrix((self.n_z, n))
+        for rows, prev, b, a, c in self._layers:
+            rhs = b @ q + c
+            if prev.size:
+                rhs += a @ z[prev]
+            z_k = np.maximum(0.0, rhs)
+            d = b @ dq
+            if prev.size:
+                d = d + a @ dz[prev]
+            d = d.tocoo()
+            new = np.maximum(0.0, rhs[d.row] + d.data) - z_k[d.row]
+            dz = dz + sparse.csr_matrix((new, (rows[d.row], d.col)), shape=(self.n_z, n))
+            z[rows] = z_k
+        return self.const + float(self.obj @ z), np.asarray(dz.T @ self.obj).reshape(-1)
+
+    @cached_property
+    def _layers(self) -> list:
+        """Per layer k: (its rows, the rows of all earlier layers, B_k and A_k as scipy sparse matrices,
+        c_k). A slot's A and B are about 1 % nonzero."""
+        from scipy import sparse
+
+        out = []
+        for k in range(int(self.z_layer.max()) + 1 if self.n_z else 0):
+            rows = np.flatnonzero(self.z_layer == k)
+            pos = np.full(self.n_z, -1)
+            pos[rows] = np.arange(rows.size)
+            prev = np.flatnonzero(self.z_layer < k)
+            ppos = np.full(self.n_z, -1)
+            ppos[prev] = np.arange(prev.size)
+            sel = pos[self.b_rows] >= 0
+            b = sparse.csr_matrix((self.b_vals[sel], (pos[self.b_rows[sel]], self.b_cols[sel])),
+                                  shape=(rows.size, self.q_cells.size))
+            sel = pos[self.a_rows] >= 0
+            a = sparse.csr_matrix((self.a_vals[sel], (pos[self.a_rows[sel]], ppos[self.a_cols[sel]])),
+                                  shape=(rows.size, prev.size))
+            out.append((rows, prev, b, a, self.c[rows]))
+        return out
 
 
 @dataclass(frozen=True, eq=False)
