@@ -85,7 +85,7 @@ def cmd_dataset(args: argparse.Namespace) -> int:
     from pyroswarm.data.episodes import DataSettings
 
     settings = DataSettings(environments=args.environments, fires=args.fires, quench_variants=args.quench_variants,
-                            kw_per_drop=args.kw_per_drop)
+                            kw_per_drop=args.kw_per_drop, quench=args.quench)
     if args.workers < 1:
         raise InputError(f"--workers must be >= 1, got {args.workers}")
     t0 = time.perf_counter()
@@ -377,6 +377,9 @@ def build_parser() -> argparse.ArgumentParser:
     ds.add_argument("--fires", type=int, default=8, help="random ignitions per environment (default 8)")
     ds.add_argument("--quench-variants", type=int, default=2,
                     help="randomly quenched copies of each pair, for Convex-NN-SQ (default 2)")
+    ds.add_argument("--quench", choices=["whole", "partial"], default="whole",
+                    help="whole: quenched cells get all their drops (q = 1), as the planner decides; partial: "
+                         "a random number of drops, q = drops / ceil(g) (default whole)")
     ds.add_argument("--kw-per-drop", type=float, default=4000.0,
                     help="head fire intensity one drop puts out, kW/m (default 4000)")
     ds.add_argument("--workers", type=int, default=2, help="processes (default 2)")

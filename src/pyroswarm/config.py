@@ -30,10 +30,14 @@ SCHEMA: dict[str, dict[str, tuple[type | tuple, Any]]] = {
     "drops": {"intensity_kw_per_m_per_drop": ((int, float), 4000.0)},
     "delivery": {"mean_minutes": ((int, float), 3.0), "cv": ((int, float), 0.4),
                  "correlation_length_m": ((int, float), 300.0)},
-    "objective": {"burn": ((int, float), 1.0), "base": ((int, float), 2.0), "move": ((int, float), 0.0005)},
+    "objective": {"burn": ((int, float), 1.0), "base": ((int, float), 2.0), "move": ((int, float), 0.0005),
+                  "lookahead": (str, "mission"), "future_samples": (int, 4)},
     "safety": {"safe_distance_m": ((int, float), 300.0), "risk": ((int, float), 0.05)},
     "spread": {"ros_cv": ((int, float), 0.0)},
 }
+# objective.lookahead: "mission" weighs the burn a plan leaves until the horizon (the default);
+# "slot" is the paper's one-slot objective C_t+1
+LOOKAHEADS = ("mission", "slot")
 BASE_KEYS = {"name": str, "row": int, "col": int, "drones": int}
 
 
@@ -151,6 +155,15 @@ def _check_values(path: Path, v: dict[str, dict[str, Any]]) -> None:
         raise InputError(f"{path}: safety.risk must be in (0, 1), got {v['safety']['risk']}")
     if not 0 <= v["fleet"]["battery_swap_below"] < 1:
         raise InputError(f"{path}: fleet.battery_swap_below must be in [0, 1), got {v['fleet']['battery_swap_below']}")
+    o = v["objective"]
+    if o["lookahead"] not in LOOKAHEADS:
+        raise InputError(f"{path}: objective.lookahead: expected one of {', '.join(map(repr, LOOKAHEADS))}, got "
+                         f"{o['lookahead']!r}")
+    if o["future_samples"] < 1:
+        raise InputError(f"{path}: objective.future_samples must be >= 1, got {o['future_samples']}")
+    for key in ("burn", "base", "move"):
+        if o[key] < 0:
+            raise InputError(f"{path}: objective.{key} must be >= 0, got {o[key]}")
     lsc = v["landscape"]
     if (lsc["instance"] is None) == (lsc["generator"] is None):
         raise InputError(f"{path}: landscape: give exactly one of instance or generator")

@@ -3,8 +3,11 @@
 Following the paper: each environment is a landscape with a weather series; fires start at random
 burnable cells and the engine records the hourly maps M0..M8; consecutive maps make pairs
 (Map_t, Map_t+1). For Convex-NN-SQ, at Map_t random drones quench: a random subset of the burning
-cells gets a random number of drops each, q_i = drops / ceil(g_i) (g_i = intensity / kW-per-drop), a
-cell with q_i = 1 is put out, and the engine spreads the rest one period: (Map_t, q_t) -> Map_t+1.
+cells is put out, and the engine spreads the rest one period: (Map_t, q_t) -> Map_t+1. By default
+quenching is whole-cell (q_i in {0, 1}), as the planner decides it: the engine puts a cell out only
+when it gets all ceil(g_i) drops (g_i = intensity / kW-per-drop), so partial drops do nothing. With
+`quench = "partial"` each chosen cell gets a random number of drops, q_i = drops / ceil(g_i), and only
+cells with q_i = 1 are put out (the earlier data, kept to compare).
 
 The target at t+1 is 1 for a burning or burned-out cell and 0 otherwise; a quenched cell is 0 (it was
 saved). Its value-weighted sum is the burn cost C_t+1.
@@ -23,6 +26,7 @@ from pyroswarm.fire.landscape import BUNDLED, Landscape, generate_patchy, load_i
 from pyroswarm.fire.weather import Weather, constant_weather, read_weather
 
 HOURS = 8  # M0..M8
+QUENCH_MODES = ("whole", "partial")
 WEATHER_FILES = {"Sub20x20": range(1, 130), "Sub40x40": range(0, 360), "400cellsC1": range(0, 360)}
 
 
@@ -55,6 +59,8 @@ class DataSettings:
     quench_variants :: quenched copies of each pair (0: Convex-NN-S data only)
     kw_per_drop :: head fire intensity one drop puts out (drops needed = ceil(hfi / this))
     mix :: fraction of environments on bundled instances; the rest are synthetic landscapes
+    quench :: "whole" (a quenched cell gets q = 1: the planner's whole-cell rule) or "partial"
+      (q = drops / ceil(g) for a random number of drops)
     """
 
     environments: int = 75
@@ -63,8 +69,11 @@ class DataSettings:
     kw_per_drop: float = 4000.0
     mix: float = 0.5
     instances: tuple[str, ...] = BUNDLED
+    quench: str = "whole"
 
     def __post_init__(self):
+        if self.quench not in QUENCH_MODES:
+            raise InputError(f"dataset: quench must be one of {', '.join(QUENCH_MODES)}, got {self.quench!r}")
         if self.environments < 1 or self.fires < 1 or self.quench_variants < 0:
             raise InputError(f"dataset: environments and fires must be >= 1 and quench_variants >= 0, got "
                              f"{self.environments}, {self.fires}, {self.quench_variants}")
@@ -121,9 +130,11 @@ def target(state: FireState) -> np.ndarray:
     return (c == BURNING) | (c == BURNED)
 
 
-def random_quench(state: FireState, kw_per_drop: float, rng: np.random.Generator) -> np.ndarray:
+def random_quench(state: FireState, kw_per_drop: float, rng: np.random.Generator,
+                  whole: bool = False) -> np.ndarray:
     """float32 [B, rows, cols] quench fractions q = drops / ceil(g): for each simulation, a random share
-    of its burning cells gets a uniform number of drops in 1..ceil(g)."""
+    of its burning cells gets a uniform number of drops in 1..ceil(g), or with `whole` all ceil(g)
+    (q = 1, the cell is put out)."""
     burning = state.burning()
     need = drops_needed(state.intensity(), kw_per_drop)
     q = np.zeros(burning.shape, dtype=np.float32)
@@ -132,6 +143,9 @@ def random_quench(state: FireState, kw_per_drop: float, rng: np.random.Generator
         if cells.size == 0:
             continue
         chosen = cells[rng.random(cells.size) < rng.uniform(0.05, 1.0)]
+        if whole:
+            q[b].reshape(-1)[chosen] = 1.0
+            continue
         n = need[b].reshape(-1)[chosen]
         drops = rng.integers(1, n + 1)
         q[b].reshape(-1)[chosen] = drops / n
@@ -163,7 +177,7 @@ def generate_environment(spec: EnvSpec, settings: DataSettings, engine: EngineSe
         variants = [np.zeros((live.size, lsc.rows, lsc.cols), dtype=np.float32)]
         sub = state.take(live)
         for _ in range(settings.quench_variants):
-            variants.append(random_quench(sub, settings.kw_per_drop, rng))
+            variants.append(random_quench(sub, settings.kw_per_drop, rng, whole=settings.quench == "whole"))
         rep = np.tile(np.arange(live.size), len(variants))
         trial = sub.take(rep)
         q = np.concatenate(variants)

@@ -122,7 +122,8 @@ class MissionEnv:
     # -- state helpers --------------------------------------------------------------------------------
     def _observe(self) -> Observation:
         inst = slot_instance(self.world, self.state, self.battery, np.ones(len(self.battery), dtype=bool),
-                             self.surrogate, busy_minutes=self.busy)
+                             self.surrogate, busy_minutes=self.busy, slot=self.slot,
+                             seed=int(np.random.SeedSequence([self.seed, self.slot]).generate_state(1)[0]))
         self.obs = Observation(self.slot, self.state.take([0]), self.battery.copy(), self.busy.copy(), inst)
         return self.obs
 

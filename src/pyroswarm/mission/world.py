@@ -105,12 +105,24 @@ def ignite(world: World, seed: int | None = None) -> FireState:
 
 
 def slot_instance(world: World, state: FireState, battery: np.ndarray, available: np.ndarray,
-                  surrogate: ConvexSurrogate | None, busy_minutes: np.ndarray | None = None) -> SlotInstance:
-    """The planning instance of the slot starting at `state` (simulation 0)."""
+                  surrogate: ConvexSurrogate | None, busy_minutes: np.ndarray | None = None, *, slot: int = 0,
+                  seed: int = 0) -> SlotInstance:
+    """The planning instance of slot `slot` (0-based) starting at `state` (simulation 0). With the
+    default objective.lookahead = "mission", the value of the future comes from engine runs to the
+    horizon (`pyroswarm.mission.future`; `seed` draws their ROS noise) and a cell put out counts as
+    burned; with "slot" the objective is the paper's C_t+1."""
     from pyroswarm.data.features import features
 
     s = world.scenario
     burning = state.burning()[0]
+    future = quenched_value = None
+    if s["objective"]["lookahead"] == "mission":
+        from pyroswarm.mission.future import future_damage
+
+        left = int(s[""]["horizon_slots"]) - int(slot) - 1
+        future = future_damage(world.sim, state.take([0]), world.landscape.value, left,
+                               samples=s["objective"]["future_samples"], seed=seed)
+        quenched_value = world.landscape.value[np.flatnonzero(burning.reshape(-1))]
     epigraph = None
     if surrogate is not None:
         x = features(world.sim, state.take([0]))[0]
@@ -125,4 +137,4 @@ def slot_instance(world: World, state: FireState, battery: np.ndarray, available
                           safe_distance_m=s["safety"]["safe_distance_m"], risk=s["safety"]["risk"],
                           delivery=DeliveryModel(d["mean_minutes"], d["cv"], d["correlation_length_m"]),
                           weights=Weights(o["burn"], o["base"], o["move"]), epigraph=epigraph,
-                          busy_minutes=busy_minutes)
+                          busy_minutes=busy_minutes, future=future, quenched_value=quenched_value)

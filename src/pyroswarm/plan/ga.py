@@ -1,9 +1,7 @@
 """The paper's genetic-algorithm baseline, on the same objective and predictor, with PyGAD.
 
 A genome has one bit per usable (cell, drone) pair: the drone bombs the cell. Every genome is repaired
-before it is scored, so every plan the GA returns is feasible: a cell keeps at most ceil(g) of its
-drops (nearest drones first), and a drone drops its farthest cells until its battery (C1) and robust
-slot time (C6) fit. Fitness is minus the objective (T1). The initial population is drawn from a seeded
+before it is scored, so every plan the GA returns is feasible and whole-cell (`repair`). Fitness is minus the objective (T1). The initial population is drawn from a seeded
 numpy Generator; PyGAD's own operators are seeded with the same seed (`random_seed`).
 """
 
@@ -18,25 +16,35 @@ from pyroswarm.plan.result import PlanResult, Status, order_sorties, score
 
 
 def repair(inst: SlotInstance, pairs: np.ndarray, genome: np.ndarray) -> list[tuple[int, int]]:
-    """Feasible (drone, cell) list from a 0/1 genome over `pairs` [(cell, drone)]."""
+    """Feasible whole-cell (drone, cell) list from a 0/1 genome over `pairs` [(cell, drone)]: a cell
+    with at least ceil(g) of its bits on keeps its ceil(g) nearest drones, one with fewer is dropped;
+    then each drone drops its farthest cells until battery and robust time fit, and a cell that so
+    lost a drop is dropped by all its drones (whole-cell quenching), until nothing changes."""
     from pyroswarm.plan.planners import _fits
 
     on = pairs[np.asarray(genome) > 0.5]
-    keep: list[tuple[int, int]] = []
     per_cell: dict[int, list[int]] = {}
     for i, l in on:
         per_cell.setdefault(int(i), []).append(int(l))
     chosen: dict[int, list[int]] = {}
     for i, ls in per_cell.items():
-        ls.sort(key=lambda l: inst.dist_m[i, inst.drone_base[l]])
-        for l in ls[: int(inst.drops_needed[i])]:
+        k = int(inst.drops_needed[i])
+        if len(ls) < k:
+            continue
+        ls.sort(key=lambda l: (inst.dist_m[i, inst.drone_base[l]], l))
+        for l in ls[:k]:
             chosen.setdefault(l, []).append(i)
-    for l, cells in chosen.items():
-        cells.sort(key=lambda i: inst.dist_m[i, inst.drone_base[l]])
-        while cells and not _fits(inst, l, cells):
-            cells.pop()
-        keep += [(l, i) for i in cells]
-    return keep
+    while True:
+        lost: set[int] = set()
+        for l, cells in chosen.items():
+            cells.sort(key=lambda i: inst.dist_m[i, inst.drone_base[l]])
+            while cells and not _fits(inst, l, cells):
+                lost.add(cells.pop())
+        if not lost:
+            break
+        for l in chosen:
+            chosen[l] = [i for i in chosen[l] if i not in lost]
+    return [(l, i) for l, cells in chosen.items() for i in cells]
 
 
 def plan_ga(inst: SlotInstance, time_limit: float = 5.0, gap: float = 0.0, seed: int = 0, *,

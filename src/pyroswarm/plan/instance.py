@@ -54,7 +54,8 @@ class SlotInstance:
     """Everything a planner needs for one slot. Arrays as named: [I] cells, [J] bases, [L] drones.
 
     cells :: flat indices (row * cols + col) of the burning cells
-    drops_needed :: ceil(g_i), drops that put cell i out (C4 caps drops at this)
+    drops_needed :: ceil(g_i), drops that put cell i out. C4 is all-or-nothing (whole-cell quenching):
+      a cell gets exactly ceil(g_i) drops (y_i = 1) or none, as in the engine, where fewer do nothing
     dist_m :: [I, J] base-to-cell distance; reach :: [I, J] pi_ij (straight path crosses no other
       burning cell and dist >= safe distance)
     base_safe :: [J] no burning cell within the safe distance (C8)
@@ -63,6 +64,14 @@ class SlotInstance:
       into the slot and has slot_minutes - busy_minutes[l] left (None: all zero)
     mu, sigma :: delivery-time moments [I], [I, I] (minutes, minutes^2), Sigma positive definite
     epigraph :: the predictor's LP epigraph over q at `cells` (None: no predictor, burn = 0)
+    future :: [I] the value of the future: burn cost from the end of this slot to the mission's horizon
+      that cell i causes if it is left burning (None: the paper's one-slot objective)
+    quenched_value :: [I] value counted for a cell that is put out (None: 0, the paper's C_t+1, where a
+      quenched cell counts as saved; the default objective counts it as burned, as the mission's burn
+      cost does, so a quench is worth only the spread it prevents)
+
+    The burn part of the objective (T1) is omega_1 (C_t+1(y) + quenched_value'y + future'(1 - y)), y_i = 1
+    for each cell put out.
     """
 
     cells: np.ndarray
@@ -86,6 +95,8 @@ class SlotInstance:
     weights: Weights = field(default_factory=Weights)
     epigraph: Epigraph | None = None
     busy_minutes: np.ndarray | None = None
+    future: np.ndarray | None = None
+    quenched_value: np.ndarray | None = None
 
     @property
     def n_cells(self) -> int:
@@ -109,6 +120,18 @@ class SlotInstance:
         """float [L]: minutes of the slot each drone can work (slot length minus its carried overrun)."""
         busy = np.zeros(self.n_drones) if self.busy_minutes is None else self.busy_minutes
         return self.slot_minutes - busy
+
+    def linear_burn(self) -> tuple[float, np.ndarray]:
+        """(const, coef [I]): the objective's burn terms outside the predictor, const + coef'y, before the
+        weight omega_1: coef = quenched_value - future, const = sum(future)."""
+        coef = np.zeros(self.n_cells)
+        const = 0.0
+        if self.future is not None:
+            coef -= self.future
+            const = float(np.sum(self.future))
+        if self.quenched_value is not None:
+            coef += self.quenched_value
+        return const, coef
 
     def usable(self) -> np.ndarray:
         """bool [I, L]: drone l may bomb cell i (available, home base safe, cell reachable from it)."""
@@ -144,7 +167,8 @@ def build_instance(burning: np.ndarray, intensity_kw_m: np.ndarray, cell_size_m:
                    slot_minutes: float, speed_m_per_min: float, battery_range_m: float, kw_per_drop: float,
                    safe_distance_m: float, risk: float, delivery: DeliveryModel = DeliveryModel(),
                    weights: Weights = Weights(), epigraph: Epigraph | None = None,
-                   busy_minutes: np.ndarray | None = None) -> SlotInstance:
+                   busy_minutes: np.ndarray | None = None, future: np.ndarray | None = None,
+                   quenched_value: np.ndarray | None = None) -> SlotInstance:
     """Make the slot instance from a fire state (burning bool [R, C], intensity kW/m [R, C]) and a fleet.
     A drone busy for the whole slot (busy_minutes >= slot_minutes) is unavailable."""
     if not 0 < risk < 1:
@@ -174,4 +198,6 @@ def build_instance(burning: np.ndarray, intensity_kw_m: np.ndarray, cell_size_m:
                         dist_m=dist, reach=reach, mu=mu, sigma=sigma, slot_minutes=slot_minutes,
                         speed_m_per_min=speed_m_per_min, battery_range_m=battery_range_m, risk=risk,
                         safe_distance_m=safe_distance_m, weights=weights, epigraph=epigraph,
-                        busy_minutes=busy_minutes)
+                        busy_minutes=busy_minutes,
+                        future=None if future is None else np.asarray(future, dtype=np.float64),
+                        quenched_value=None if quenched_value is None else np.asarray(quenched_value, np.float64))

@@ -1,24 +1,21 @@
-"""A local search on the slot objective: the start `mip-ccro` and `benders` hand SCIP.
+"""A whole-cell local search on the slot objective: the start `mip-ccro` and `benders` hand SCIP.
 
-Greedy fills every drone with the nearest cells it can reach, so it flies too much (in one 104-cell
-slot, 145 sorties where the optimum flies 104) and leaves drops on cells where they save little. On
-the hard 100-cell slots SCIP's own heuristics then took 5-15 s to find a plan within 0.1 % of its root
-bound. This search improves greedy's plan with five kinds of move, all kept within battery (C1), the
-robust slot time (C6), the drop caps (C4) and one sortie per drone and cell:
+Quenching is all-or-nothing (C4: a cell gets ceil(g_i) drops, one each from distinct drones, or none),
+so a move adds or removes whole cells. Every move keeps battery (C1), the robust slot time (C6) and
+one sortie per drone and cell:
 
-- drop a sortie (it always stays feasible: C1 and C6 only loosen);
-- add a sortie;
-- swap one of a drone's cells for another;
-- give a cell k more drops at once (k = 1, 2, or what completes it) from the k drones for which one
-  more drop there is cheapest (adding or swapping);
-- a chain: one drone swaps cell i for cell i', and another drone takes over i.
+- remove a cell: all its drops go (it always stays feasible: C1 and C6 only loosen);
+- add a cell: its ceil(g_i) drops from the distinct drones for which one more sortie there is
+  cheapest (flying, plus a base's cost if the drone opens it);
+- swap: remove one cell and add another with the freed drones (and any others);
+- move one drop of a cell from its drone to a cheaper one (same cell, less flying or a base closed).
 
-Each iteration computes the predictor's change for every one-cell change of q (one sparse pass: a
-cell reaches only the units in its receptive field), scores every move by its separable estimate
-(burn change of the cell, plus flying, base and lost-drop costs), applies the best moves that touch
-distinct cells and drones, and checks the real objective by a full forward pass. If that batch made
-it worse, the eight best moves are tried one at a time (an estimate is exact for a drop or an add,
-and for a swap when the two cells do not interact in the predictor). It stops when nothing improves.
+Each iteration computes the predictor's change for toggling every cell (one sparse pass: a cell
+reaches only the units in its receptive field), adds the objective's linear terms (the value of the
+future, the value of a cell put out), scores every move, applies the best moves that touch distinct
+cells and drones, and checks the real objective by a full forward pass. If that batch made it worse,
+the eight best moves are tried one at a time (an add's or a removal's estimate is exact; a swap's is
+exact when its two cells do not interact in the predictor). It stops when nothing improves.
 
 No library does this: it is a problem-specific neighbourhood over the planner's own objective
 (`Epigraph.changes` and `Epigraph.value` do the predictor's passes).
@@ -33,10 +30,11 @@ import numpy as np
 from pyroswarm.plan.instance import SlotInstance
 
 _TOL = 1e-9
+SWAP_CANDIDATES = 12  # cells tried on each side of a swap (the best to add, the cheapest to remove)
 
 
 class _Drone:
-    """One drone's sorties with the sums its constraints need, and which one-cell changes still fit
+    """One drone's sorties with the sums its constraints need, and which cells it could still add
     (recomputed only when its sorties change)."""
 
     def __init__(self, inst: SlotInstance, l: int, cells: list[int], usable: np.ndarray):
@@ -57,8 +55,8 @@ class _Drone:
         free = self.usable.copy()
         free[c] = False  # x_il is binary: a drone bombs a cell at most once
         self.cand = np.flatnonzero(free)
-        self.add_ok = _fits_add(inst, self, self.cand)  # [len(cand)]
-        self.swap_ok = [_fits_replace(inst, self, k, self.cand) for k in range(len(self.cells))]
+        self.can_add = np.zeros(inst.n_cells, dtype=bool)
+        self.can_add[self.cand[_fits_add(inst, self, self.cand)]] = True
 
     def time(self, inst, nom, dmax, ss):
         return nom - dmax / inst.speed_m_per_min + inst.kappa * np.sqrt(np.maximum(ss, 0.0))
@@ -73,122 +71,166 @@ def _fits_add(inst: SlotInstance, dr: _Drone, cand: np.ndarray) -> np.ndarray:
     return ok & (t <= inst.time_left[dr.l] - _TOL)
 
 
-def _fits_replace(inst: SlotInstance, dr: _Drone, k: int, cand: np.ndarray) -> np.ndarray:
-    """bool [len(cand)]: drone dr can swap its k-th cell for each candidate cell."""
-    i = dr.cells[k]
-    rest = [c for n, c in enumerate(dr.cells) if n != k]
-    d = dr.d[cand]
-    dmax_rest = float(dr.d[rest].max()) if rest else 0.0
-    ok = 2.0 * (dr.dist - dr.d[i] + d) <= inst.battery_range_m * inst.battery[dr.l] - _TOL
-    s_rest = dr.s - inst.sigma[:, i]
-    ss_rest = dr.ss - 2.0 * dr.s[i] + inst.sigma[i, i]
-    ss = ss_rest + 2.0 * s_rest[cand] + inst.sigma[cand, cand]
-    t = dr.time(inst, dr.nom - dr.nominal[i] + dr.nominal[cand], np.maximum(dmax_rest, d), ss)
-    return ok & (t <= inst.time_left[dr.l] - _TOL)
+def fits(inst: SlotInstance, l: int, cells: list[int]) -> bool:
+    """Battery (C1) and the robust slot time (C6) of drone l flying `cells`, farthest last.
+
+    `pyroswarm.plan.validate.check_plan` computes the same on purpose: the validator stays
+    independent of the planners it checks."""
+    if not cells:
+        return True
+    j = int(inst.drone_base[l])
+    d = inst.dist_m[cells, j]
+    if 2.0 * d.sum() > inst.battery_range_m * inst.battery[l]:
+        return False
+    sub = inst.sigma[np.ix_(cells, cells)]
+    t = (2.0 * d.sum() - d.max()) / inst.speed_m_per_min + inst.mu[cells].sum() + inst.kappa * np.sqrt(sub.sum())
+    return t <= inst.time_left[l]
+
+
+def whole_cells(inst: SlotInstance, pairs: list[tuple[int, int]]) -> list[tuple[int, int]]:
+    """The (drone, cell) pairs of the cells that get exactly their ceil(g) drops (partial cells and
+    surplus drops removed), so any feasible plan becomes a whole-cell one."""
+    by_cell: dict[int, list[int]] = {}
+    for l, i in pairs:
+        by_cell.setdefault(int(i), []).append(int(l))
+    out = []
+    for i, ls in by_cell.items():
+        ls = sorted(set(ls), key=lambda l: (inst.dist_m[i, inst.drone_base[l]], l))
+        if len(ls) >= inst.drops_needed[i]:
+            out += [(l, i) for l in ls[: int(inst.drops_needed[i])]]
+    return out
 
 
 def improve_plan(inst: SlotInstance, pairs: list[tuple[int, int]], *, time_limit: float = 2.0,
-                 max_iters: int = 500) -> list[tuple[int, int]]:
-    """Local search from a feasible plan (a list of (drone, cell) pairs); returns a plan that is
-    feasible and no worse. Deterministic (no random draw, no clock unless time_limit is reached)."""
+                 max_iters: int = 1000) -> list[tuple[int, int]]:
+    """Local search from a feasible plan (a list of (drone, cell) pairs; partial cells are removed
+    first); returns a whole-cell plan that is feasible and no worse. Deterministic (no random draw,
+    no clock unless time_limit is reached)."""
     t0 = time.perf_counter()
-    if inst.epigraph is None:
-        return list(pairs)
+    pairs = whole_cells(inst, pairs)
     w = inst.weights
-    need = inst.drops_needed.astype(np.float64)
+    need = inst.drops_needed.astype(np.int64)
     usable = inst.usable()
     ep = inst.epigraph
+    const, coef = inst.linear_burn()
     by: dict[int, list[int]] = {int(l): [] for l in np.flatnonzero(usable.any(axis=0))}
     for l, i in pairs:
         by.setdefault(int(l), []).append(int(i))
     drones = {l: _Drone(inst, l, cs, usable[:, l]) for l, cs in by.items()}
     if not drones:
         return list(pairs)
-    drops = np.zeros(inst.n_cells)
+    drone_ids = sorted(drones)
+    y = np.zeros(inst.n_cells)
+    holders: dict[int, list[int]] = {}
     base_n = np.zeros(inst.n_bases)
     for dr in drones.values():
         for i in dr.cells:
-            drops[i] += 1
+            y[i] = 1.0
+            holders.setdefault(i, []).append(dr.l)
         base_n[dr.j] += len(dr.cells)
+    # cells that could ever be put out: enough distinct drones may bomb them
+    possible = usable[:, drone_ids].sum(axis=1) >= need
 
-    def objective(drops_, base_n_) -> float:
+    def burn(y_) -> float:
+        return w.burn * ((ep.value(y_) if ep is not None else 0.0) + const + float(coef @ y_))
+
+    def objective(y_, base_n_) -> float:
         move = sum(2.0 * w.move * dr.dist for dr in drones.values())
-        return w.burn * ep.value(np.minimum(drops_ / need, 1.0)) + w.base * (base_n_ > 0).sum() + move
+        return burn(y_) + w.base * (base_n_ > 0).sum() + move
 
-    cur = objective(drops, base_n)
-    drone_ids = sorted(drones)
+    def add_plan(i: int, base_cnt: np.ndarray, exclude: set[int], extra: dict[int, bool] | None = None):
+        """(cost, drones) of the cheapest ceil(g_i) distinct drones that can add cell i, or None.
+        extra[l] overrides drone l's can_add (drones freed by a swap)."""
+        cost, who = [], []
+        for l in drone_ids:
+            if l in exclude:
+                continue
+            dr = drones[l]
+            ok = extra[l] if extra is not None and l in extra else dr.can_add[i]
+            if not ok:
+                continue
+            opening = w.base if base_cnt[dr.j] == 0 else 0.0
+            cost.append(2.0 * w.move * dr.d[i] + opening)
+            who.append(l)
+        k = int(need[i])
+        if len(who) < k:
+            return None
+        order = np.argsort(cost, kind="stable")[:k]
+        chosen = [who[n] for n in order]
+        # two drones of one closed base pay its opening once
+        total = sum(2.0 * w.move * drones[l].d[i] for l in chosen)
+        total += w.base * len({drones[l].j for l in chosen if base_cnt[drones[l].j] == 0})
+        return total, chosen
+
+    cur = objective(y, base_n)
     for _ in range(max_iters):
         if time.perf_counter() - t0 > time_limit:
             break
-        q = np.minimum(drops / need, 1.0)
-        room = (need - drops).astype(np.int64)
-        # the predictor's change for one drop less on each bombed cell, and for k more drops on each
-        # cell with room, k = 1, 2 and the k that completes it (one sparse pass for all of them)
-        cols = [(int(i), -1) for i in np.flatnonzero(drops > 0)]
-        cols += [(int(i), k) for i in np.flatnonzero(room > 0) for k in sorted({1, min(2, room[i]), room[i]})]
-        ci = np.array([i for i, _ in cols], dtype=np.int64)
-        _, delta = ep.changes(q, ci, np.array([min((drops[i] + k) / need[i], 1.0) for i, k in cols]))
-        dminus = np.zeros(inst.n_cells)
-        gain: dict[tuple[int, int], float] = {}
-        gain1 = np.full(inst.n_cells, np.inf)  # gain[i, 1] as an array
-        for (i, k), dv in zip(cols, delta, strict=True):
-            if k < 0:
-                dminus[i] = w.burn * dv
-            else:
-                gain[i, k] = w.burn * dv
-                if k == 1:
-                    gain1[i] = w.burn * dv
+        cand = np.flatnonzero(possible | (y > 0))
+        if ep is not None and cand.size:
+            _, dpred = ep.changes(y, cand, 1.0 - y[cand])
+        else:
+            dpred = np.zeros(cand.size)
+        toggle = np.zeros(inst.n_cells)
+        toggle[cand] = w.burn * (dpred + coef[cand] * (1.0 - 2.0 * y[cand]))  # change of burn if i flips
         moves = []  # (estimate, [(drone, cell out or -1, cell in or -1), ...])
-        n_d = len(drone_ids)
-        # add[n, c]: drone n adds a sortie to c, whatever c's room (the second leg of a chain);
-        # take[n, i]: the cheapest way for drone n to put one more drop on cell i (which has room),
-        # adding a sortie or swapping one of its cells for i (how: -1 add, else the cell swapped out)
-        add = np.full((n_d, inst.n_cells), np.inf)
-        take = np.full((n_d, inst.n_cells), np.inf)
-        how = np.full((n_d, inst.n_cells), -1, dtype=np.int64)
-        for n, l in enumerate(drone_ids):
-            dr = drones[l]
-            opening = w.base if base_n[dr.j] == 0 else 0.0
-            c = dr.cand[dr.add_ok]
-            add[n, c] = 2.0 * w.move * dr.d[c] + opening
-            has_room = room[dr.cand] > 0
-            c = dr.cand[dr.add_ok & has_room]
-            take[n, c] = add[n, c]
-            for k, i in enumerate(dr.cells):
-                c = dr.cand[dr.swap_ok[k] & has_room]
-                cost = dminus[i] + 2.0 * w.move * (dr.d[c] - dr.d[i])
-                better = cost < take[n, c]
-                take[n, c[better]], how[n, c[better]] = cost[better], i
-        if n_d > 1:
-            add_order = np.argsort(add, axis=0, kind="stable")
-            first, second = add_order[0], add_order[1]
-        for n, l in enumerate(drone_ids):
-            dr = drones[l]
-            closing = w.base if base_n[dr.j] == 1 else 0.0
-            has_room = room[dr.cand] > 0
-            for k, i in enumerate(dr.cells):
-                moves.append((dminus[i] - 2.0 * w.move * dr.d[i] - closing, [(l, i, -1)]))
-                if n_d < 2:
-                    continue
-                # a chain: this drone swaps i for a cell with room, another drone takes over i
-                other = int(second[i] if first[i] == n else first[i])
-                if not np.isfinite(add[other, i]):
-                    continue
-                c = dr.cand[dr.swap_ok[k] & has_room]
-                if c.size:
-                    est = gain1[c] + 2.0 * w.move * (dr.d[c] - dr.d[i]) + add[other, i]
-                    best = int(np.argmin(est))
-                    if est[best] < -_TOL:
-                        moves.append((float(est[best]), [(l, i, int(c[best])), (drone_ids[other], -1, i)]))
-        # k more drops on one cell from the k drones for which it is cheapest
-        order = np.argsort(take, axis=0, kind="stable")
-        csum = np.cumsum(np.take_along_axis(take, order, axis=0), axis=0)
-        for (i, k), g in gain.items():
-            if k > n_d or not np.isfinite(csum[k - 1, i]):
+        # remove a cell
+        for i, ls in holders.items():
+            saved = sum(2.0 * w.move * drones[l].d[i] for l in ls)
+            per_base: dict[int, int] = {}
+            for l in ls:
+                per_base[drones[l].j] = per_base.get(drones[l].j, 0) + 1
+            closing = w.base * sum(1 for j, n in per_base.items() if base_n[j] == n)
+            moves.append((toggle[i] - saved - closing, [(l, i, -1) for l in ls]))
+        # add a cell
+        adds = []
+        for i in np.flatnonzero(possible & (y == 0)):
+            if toggle[i] >= -_TOL:
                 continue
-            est = g + float(csum[k - 1, i])
-            if est < -_TOL:
-                moves.append((est, [(drone_ids[n], int(how[n, i]), i) for n in order[:k, i]]))
+            plan = add_plan(int(i), base_n, set())
+            if plan is not None:
+                est = toggle[i] + plan[0]
+                if est < -_TOL:
+                    moves.append((est, [(l, -1, int(i)) for l in plan[1]]))
+            adds.append(int(i))
+        # swap: remove a cheap cell, add a valuable one it makes room for
+        if holders and adds:
+            best_add = sorted(adds, key=lambda i: toggle[i])[:SWAP_CANDIDATES]
+            rem = sorted(holders, key=lambda i: toggle[i] - sum(2.0 * w.move * drones[l].d[i] for l in holders[i]))
+            for i_out in rem[:SWAP_CANDIDATES]:
+                ls_out = holders[i_out]
+                b2 = base_n.copy()
+                for l in ls_out:
+                    b2[drones[l].j] -= 1
+                for i_in in best_add:
+                    extra = {}
+                    for l in ls_out:
+                        if usable[i_in, l]:
+                            cs = [c for c in drones[l].cells if c != i_out]
+                            extra[l] = i_in not in cs and fits(inst, l, [*cs, i_in])
+                    plan = add_plan(i_in, b2, set(), extra)
+                    if plan is None:
+                        continue
+                    est = (toggle[i_out] + toggle[i_in] + plan[0]
+                           - sum(2.0 * w.move * drones[l].d[i_out] for l in ls_out)
+                           - w.base * sum(1 for j in range(inst.n_bases) if base_n[j] > 0 and b2[j] == 0))
+                    if est < -_TOL:
+                        mv = [(l, i_out, -1) for l in ls_out if l not in plan[1]]
+                        mv += [(l, i_out, i_in) if l in ls_out else (l, -1, i_in) for l in plan[1]]
+                        moves.append((est, mv))
+        # move one drop of a cell to a cheaper drone
+        for i, ls in holders.items():
+            for l in ls:
+                dr = drones[l]
+                closing = w.base if base_n[dr.j] == 1 else 0.0
+                for l2 in drone_ids:
+                    d2 = drones[l2]
+                    if l2 in ls or not d2.can_add[i]:
+                        continue
+                    opening = w.base if base_n[d2.j] == 0 else 0.0
+                    est = 2.0 * w.move * (d2.d[i] - dr.d[i]) + opening - closing
+                    if est < -_TOL:
+                        moves.append((est, [(l, i, -1), (l2, -1, i)]))
         moves = [mv for mv in moves if mv[0] < -_TOL]
         if not moves:
             break
@@ -204,24 +246,32 @@ def improve_plan(inst: SlotInstance, pairs: list[tuple[int, int]], *, time_limit
             cells_used |= touch
         improved = False
         for batch in [chosen] + [mv[1] for mv in moves[:8]]:
-            saved = {l: list(drones[l].cells) for l, _, _ in batch}
-            d2, b2 = drops.copy(), base_n.copy()
+            saved_cells = {l: list(drones[l].cells) for l, _, _ in batch}
+            b2 = base_n.copy()
             for l, out, inn in batch:
                 dr = drones[l]
                 if out >= 0:
                     dr.cells.remove(out)
-                    d2[out] -= 1
                     b2[dr.j] -= 1
                 if inn >= 0:
                     dr.cells.append(inn)
-                    d2[inn] += 1
                     b2[dr.j] += 1
-                dr.refresh(inst)
-            new = objective(d2, b2)
-            if new < cur - _TOL:
-                drops, base_n, cur, improved = d2, b2, new, True
-                break
-            for l, cs in saved.items():
+            feasible = all(fits(inst, l, drones[l].cells) for l in saved_cells)
+            if feasible:
+                for l in saved_cells:
+                    drones[l].refresh(inst)
+                h2: dict[int, list[int]] = {}
+                for dr in drones.values():
+                    for i in dr.cells:
+                        h2.setdefault(i, []).append(dr.l)
+                y2 = np.zeros(inst.n_cells)
+                y2[[i for i, ls in h2.items() if len(ls) == need[i]]] = 1.0
+                whole = all(len(ls) == need[i] for i, ls in h2.items())
+                new = objective(y2, b2) if whole else np.inf
+                if new < cur - _TOL:
+                    y, base_n, cur, holders, improved = y2, b2, new, h2, True
+                    break
+            for l, cs in saved_cells.items():
                 drones[l].cells = cs
                 drones[l].refresh(inst)
         if not improved:

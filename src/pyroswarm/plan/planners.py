@@ -72,9 +72,8 @@ def plan_mip_ccro(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-
 
 
 def polished_start(inst: SlotInstance, time_limit: float = 5.0) -> list:
-    """A feasible first incumbent for the SCIP planners: greedy's plan (it respects C6) improved by the
-    local search of `pyroswarm.plan.local` (measured: within 0.08 % of SCIP's plan on 11 goal-row
-    slots of benchmarks/bench_plan.py, against greedy's 1.7-12 %; docs/plan.md)."""
+    """A feasible first incumbent for the SCIP planners: greedy's whole-cell plan (it respects C6)
+    improved by the whole-cell local search of `pyroswarm.plan.local`."""
     from pyroswarm.plan.local import improve_plan
 
     greedy = plan_greedy(inst).sorties
@@ -91,37 +90,44 @@ def plan_mip(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3, se
 
 
 def _fits(inst: SlotInstance, l: int, cells: list[int]) -> bool:
-    """Battery (C1) and the robust slot time (C6) of drone l flying `cells`, farthest last.
+    """Battery (C1) and the robust slot time (C6) of drone l flying `cells` (`pyroswarm.plan.local.fits`)."""
+    from pyroswarm.plan.local import fits
 
-    `pyroswarm.plan.validate.check_plan` computes the same on purpose: the validator stays
-    independent of the planners it checks."""
-    j = int(inst.drone_base[l])
-    d = inst.dist_m[cells, j]
-    if 2.0 * d.sum() > inst.battery_range_m * inst.battery[l]:
-        return False
-    sub = inst.sigma[np.ix_(cells, cells)]
-    t = (2.0 * d.sum() - d.max()) / inst.speed_m_per_min + inst.mu[cells].sum() + inst.kappa * np.sqrt(sub.sum())
-    return t <= inst.time_left[l]
+    return fits(inst, l, cells)
 
 
 def plan_greedy(inst: SlotInstance, time_limit: float = 0.0, gap: float = 0.0, seed: int = 0) -> PlanResult:
-    """Nearest reachable burning cell first: each available drone in turn adds the nearest cell that
-    still needs drops while its battery and robust slot time allow."""
+    """Nearest reachable burning cell first, whole cells only: cells in increasing distance from the
+    nearest base that can reach them; each gets its ceil(g) drops from the nearest drones that can
+    still fit one more sortie (battery and robust slot time), or, if too few can, none."""
     t0 = time.perf_counter()
     empty = _empty("greedy", inst, "", t0)
     if empty is not None:
         return empty
     usable = inst.usable()
-    left = inst.drops_needed.copy()
+    d_drone = inst.dist_m[:, inst.drone_base]  # [I, L]
+    near = np.where(usable, d_drone, np.inf).min(axis=1)
+    loads: dict[int, list[int]] = {}
     pairs = []
-    for l in np.flatnonzero(inst.available):
-        j = int(inst.drone_base[l])
-        mine: list[int] = []
-        for i in np.argsort(inst.dist_m[:, j], kind="stable"):
-            if usable[i, l] and left[i] > 0 and _fits(inst, l, [*mine, int(i)]):
-                mine.append(int(i))
-                left[i] -= 1
-        pairs += [(int(l), i) for i in mine]
+    for i in np.argsort(near, kind="stable"):
+        if not np.isfinite(near[i]):
+            break
+        i = int(i)
+        k = int(inst.drops_needed[i])
+        ls = np.flatnonzero(usable[i])
+        if ls.size < k:
+            continue
+        chosen = []
+        for l in sorted(ls.tolist(), key=lambda l: (d_drone[i, l], len(loads.get(l, [])), l)):
+            if _fits(inst, l, [*loads.get(l, []), i]):
+                chosen.append(l)
+                if len(chosen) == k:
+                    break
+        if len(chosen) < k:
+            continue
+        for l in chosen:
+            loads.setdefault(l, []).append(i)
+            pairs.append((l, i))
     sorties = order_sorties(inst, pairs)
     parts = score(inst, sorties)
     return PlanResult("greedy", Status.HEURISTIC, sorties, parts["objective"], parts["burn"], parts["base"],

@@ -70,16 +70,29 @@ def order_sorties(inst: SlotInstance, pairs: list[tuple[int, int]]) -> list[Sort
     return out
 
 
+def quenched(inst: SlotInstance, drops: np.ndarray) -> np.ndarray:
+    """float [I] y: 1 where a cell gets all the drops it needs (whole-cell quenching), else 0."""
+    return (np.asarray(drops) >= inst.drops_needed).astype(np.float64)
+
+
+def burn_value(inst: SlotInstance, y: np.ndarray) -> tuple[float, float]:
+    """(burn part of the objective before omega_1, the predictor's C_t+1) for quench decisions y [I]."""
+    c = inst.epigraph.value(y) if inst.epigraph is not None else 0.0
+    const, coef = inst.linear_burn()
+    return c + const + float(coef @ y), c
+
+
 def score(inst: SlotInstance, sorties: list[Sortie]) -> dict[str, float]:
-    """Objective (T1) parts of a plan: burn = omega_1 C_t+1 (predictor at q = drops / ceil(g)),
-    base = omega_2 x active bases, move = 2 omega_3 x total one-way distance."""
+    """Objective (T1) parts of a plan: burn = omega_1 (C_t+1(y) + the linear terms of
+    `SlotInstance.linear_burn`), y_i = 1 for each cell that gets all ceil(g_i) drops (partial drops put
+    nothing out and count for nothing), base = omega_2 x active bases, move = 2 omega_3 x total one-way
+    distance. predicted_burn is the predictor's C_t+1 alone."""
     drops = np.zeros(inst.n_cells)
     for s in sorties:
         drops[s.cell] += 1
-    q = np.minimum(drops / inst.drops_needed, 1.0)
-    c = inst.epigraph.value(q) if inst.epigraph is not None else 0.0
+    total, c = burn_value(inst, quenched(inst, drops))
     w = inst.weights
     bases = {s.base for s in sorties}
     dist = float(sum(inst.dist_m[s.cell, s.base] for s in sorties))
-    burn, base, move = w.burn * c, w.base * len(bases), 2.0 * w.move * dist
+    burn, base, move = w.burn * total, w.base * len(bases), 2.0 * w.move * dist
     return {"burn": burn, "base": base, "move": move, "objective": burn + base + move, "predicted_burn": c}

@@ -3,7 +3,8 @@
 Formulation (exact, no big-M):
 - b_j in {0, 1} for safe bases (C8: unsafe bases get no variable); x_il in {0, 1} for each drone l and
   cell i it may bomb (available, home base safe, reachable: C2); x_il <= b_j(l).
-- C4: sum_l x_il <= ceil(g_i). C1: sum_i 2 D_ij x_il <= D_l u_l.
+- C4, all-or-nothing (whole-cell quenching): y_i in {0, 1} and sum_l x_il = ceil(g_i) y_i; a cell
+  that fewer than ceil(g_i) drones may bomb gets no variables. C1: sum_i 2 D_ij x_il <= D_l u_l.
 - The last sortie: m_il <= x_il, sum_i m_il <= 1, theta_l = sum_i D_ij m_il. The drone may fly any one
   sortie last and skip its return; the solver picks the one that helps, the farthest. (This replaces
   the paper's theta/M construction by an equivalent one without a big-M.)
@@ -12,8 +13,9 @@ Formulation (exact, no big-M):
   sum w^2 <= t^2 with t >= 0 declared, the form SCIP recognizes as a second-order cone
   (SOLVER-NOTES.md).
 - `sortie_cap` (plain MIP): sum_i x_il <= cap instead of C6, plus the slot at nominal times.
-- The predictor: q_i = sum_l x_il / ceil(g_i) enters the LP epigraph z >= A z + B q + c, z >= 0.
-Objective (T1): omega_1 (const + obj'z) + omega_2 sum_j b_j + 2 omega_3 sum D_ij x_il.
+- The predictor: q_i = y_i enters the LP epigraph z >= A z + B q + c, z >= 0.
+Objective (T1): omega_1 (const + obj'z + the linear terms k + c'y of `SlotInstance.linear_burn`: the
+value of the future and of cells put out) + omega_2 sum_j b_j + 2 omega_3 sum D_ij x_il.
 """
 
 from __future__ import annotations
@@ -115,6 +117,12 @@ def _fill(m, sol, inst: SlotInstance, x: dict, b: dict, aux: dict, plan: list[tu
     for j, v in b.items():
         on = bool(fixed_bases[j]) if fixed_bases is not None else j in used
         m.setSolVal(sol, v, 1.0 if on else 0.0)
+    drops = np.zeros(inst.n_cells)
+    for _, i in plan:
+        drops[i] += 1
+    yv = (drops >= inst.drops_needed).astype(np.float64)
+    for i, v in aux["y"].items():
+        m.setSolVal(sol, v, float(yv[i]))
     for l, d in aux["drone"].items():
         xs = np.array([1.0 if (i, l) in chosen else 0.0 for i in d["cells"]])
         dist = inst.dist_m[d["cells"], int(inst.drone_base[l])]
@@ -129,10 +137,7 @@ def _fill(m, sol, inst: SlotInstance, x: dict, b: dict, aux: dict, plan: list[tu
             for wk, val in zip(d["w"], d["r"].T @ xs, strict=True):
                 m.setSolVal(sol, wk, float(val))
     if aux["z"]:
-        drops = np.zeros(inst.n_cells)
-        for _, i in plan:
-            drops[i] += 1
-        for zk, val in zip(aux["z"], inst.epigraph.forward(drops / inst.drops_needed), strict=True):
+        for zk, val in zip(aux["z"], inst.epigraph.forward(yv), strict=True):
             m.setSolVal(sol, zk, float(val))
 
 
@@ -156,8 +161,10 @@ def _build(scip, m, inst: SlotInstance, *, chance: bool, sortie_cap: int | None,
             b[j] = m.addVar(f"b{j}", vtype="B")
             if fixed_bases is not None:
                 m.fixVar(b[j], float(bool(fixed_bases[j])))
-    aux: dict = {"drone": {}, "z": []}
+    aux: dict = {"drone": {}, "z": [], "y": {}}
     x: dict[tuple[int, int], object] = {}
+    # a cell fewer drones may bomb than it needs can never be put out: no variables
+    usable = usable & (usable.sum(axis=1) >= inst.drops_needed)[:, None]
     for i, l in zip(*np.nonzero(usable), strict=True):
         x[int(i), int(l)] = m.addVar(f"x{i}_{l}", vtype=vtype, lb=0.0, ub=1.0)
     by_drone: dict[int, list[int]] = {}
@@ -178,8 +185,11 @@ def _build(scip, m, inst: SlotInstance, *, chance: bool, sortie_cap: int | None,
         # One row per base, sum_x <= n_j b_bar_j: at integer b_bar the same x as x <= b_j (x <= 1), and
         # a row with many variables, whose dual SCIP reports (single-variable rows gave duals of 0).
         base_rows[j] = (len(vs), m.addCons(scip.quicksum(vs) <= len(vs) * float(relax[j])))
+    y = {}
     for i, ls in by_cell.items():
-        m.addCons(scip.quicksum(x[i, l] for l in ls) <= int(inst.drops_needed[i]))
+        y[i] = m.addVar(f"y{i}", vtype=vtype, lb=0.0, ub=1.0)
+        m.addCons(scip.quicksum(x[i, l] for l in ls) == int(inst.drops_needed[i]) * y[i])
+    aux["y"] = y
     for l, cells in by_drone.items():
         j = int(inst.drone_base[l])
         d = inst.dist_m[cells, j]
@@ -223,16 +233,16 @@ def _build(scip, m, inst: SlotInstance, *, chance: bool, sortie_cap: int | None,
         terms: list[list] = [[] for _ in range(ep.n_z)]
         for r_, c_, v_ in zip(ep.a_rows, ep.a_cols, ep.a_vals, strict=True):
             terms[r_].append(float(v_) * z[c_])
-        # q_i = drops_i / ceil(g_i), built once per cell, not once per epigraph row it enters
-        q = {i: scip.quicksum(x[i, l] for l in ls) * (1.0 / float(inst.drops_needed[i])) for i, ls in by_cell.items()}
         for r_, c_, v_ in zip(ep.b_rows, ep.b_cols, ep.b_vals, strict=True):
-            if int(c_) in q:
-                terms[r_].append(float(v_) * q[int(c_)])
+            if int(c_) in y:  # q_i = y_i: whole cells
+                terms[r_].append(float(v_) * y[int(c_)])
         for k in range(ep.n_z):
             m.addCons(z[k] >= scip.quicksum(terms[k]) + rhs[k])
         burn = w.burn * (ep.const + scip.quicksum(float(ep.obj[k]) * z[k] for k in np.flatnonzero(ep.obj)))
     elif ep is not None:
         burn = w.burn * ep.const
+    const, coef = inst.linear_burn()
+    burn = burn + w.burn * (const + scip.quicksum(float(coef[i]) * v for i, v in y.items() if coef[i] != 0.0))
     base = w.base * scip.quicksum(b.values()) if relax is None else 0.0
     m.setObjective(burn + base + move, "minimize")
     return x, b, base_rows, aux

@@ -24,7 +24,8 @@ def check_plan(inst: SlotInstance, sorties: list[Sortie], *, chance: bool = True
                sortie_cap: int | None = None) -> list[str]:
     """Every violated constraint, as readable strings (empty = valid).
 
-    Checks availability (fly1-fly2), home base (y), base safety (C8), reachability (C2), drop caps (C4),
+    Checks availability (fly1-fly2), home base (y), base safety (C8), reachability (C2), whole-cell drops
+    (C4: 0 or ceil(g_i) per cell),
     one sortie per drone and cell, sortie order, battery (C1), slot time at nominal delivery times, and
     with `chance` the robust chance constraint's deterministic equivalent (C6 / Proposition 1), or with
     `sortie_cap` the plain MIP's uniform cap on sorties per drone.
@@ -47,8 +48,9 @@ def check_plan(inst: SlotInstance, sorties: list[Sortie], *, chance: bool = True
             bad.append(f"cell {s.cell} is not reachable from base {inst.base_names[s.base]}")
         drops[s.cell] += 1
         per_drone.setdefault(s.drone, []).append(s)
-    over = np.flatnonzero(drops > inst.drops_needed)
-    bad += [f"cell {i} gets {drops[i]} drops, needs at most {inst.drops_needed[i]}" for i in over]
+    # C4, all-or-nothing: a cell gets exactly the drops that put it out, or none
+    wrong = np.flatnonzero((drops > 0) & (drops != inst.drops_needed))
+    bad += [f"cell {i} gets {drops[i]} drops: whole-cell quenching needs 0 or {inst.drops_needed[i]}" for i in wrong]
     for l, ss in per_drone.items():
         cells = [s.cell for s in ss]
         if len(set(cells)) != len(cells):

@@ -1,0 +1,90 @@
+"""The value of the future: how much burn each burning cell causes over the rest of the mission.
+
+The paper's objective sees only the next hour (C_t+1), so a cell's later spread is invisible and one
+hour's saving seldom pays for a base or a few sorties. pyroswarm's default objective adds, for every
+burning cell i left burning, the burn cost it causes from the end of this slot to the mission's
+horizon, measured with the fire engine itself (the planner's forecast is the scenario's weather):
+
+    d_i = cost(horizon) - cost(t + 1)   in a run where every other burning cell is put out now,
+
+cost being the value of the cells ever ignited. It enters the slot objective as the linear term
+omega_1 sum_i d_i (1 - y_i). Cells with no unburned neighbour cannot spread, so d_i = 0 for them
+without a run. With ROS noise (spread.ros_cv > 0) the planner does not know the episode's draw:
+d_i is the mean over `samples` draws of its own.
+
+Why "every other cell put out" (the value of the last cell) rather than "only cell i put out" (the
+value of the first): with the rest of the fire burning, putting out one cell saves almost nothing
+later, since its neighbours burn the same ground, so the second measure makes every quench look
+worthless and the planner lets fires grow (the failure of the one-slot objective, made worse). The
+first measures what a burning cell can still do if the fleet wins everywhere else, which is what
+containment needs: a fire is out only when its last cell is. Its error is the other way: two
+neighbouring cells left burning do less than the sum of their d_i, so quenching looks worth more than
+it is when most of the fire stays lit (docs/missions.md measures what this costs against the
+`rollout` reference).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pyroswarm.fire.engine import BURNING, UNBURNED, FireSimulator, FireState
+
+MEMORY_PER_CHUNK = 2e8  # bytes of engine state per batch of runs
+
+
+def front_cells(state: FireState) -> np.ndarray:
+    """bool [rows, cols]: burning cells of simulation 0 with at least one unburned neighbour."""
+    st = state.status[0]
+    burning = st[1:-1, 1:-1] == BURNING
+    h, w = burning.shape
+    open_ = np.zeros_like(burning)
+    for dr in (-1, 0, 1):
+        for dc in (-1, 0, 1):
+            if dr or dc:
+                open_ |= st[1 + dr:1 + dr + h, 1 + dc:1 + dc + w] == UNBURNED
+    return burning & open_
+
+
+def future_damage(sim: FireSimulator, state: FireState, value: np.ndarray, slots_left: int, *,
+                  samples: int = 4, seed: int = 0) -> np.ndarray:
+    """d [I] for the burning cells of simulation 0 of `state` in flat (row-major) order, the order of
+    `SlotInstance.cells` (see the module docstring). value [rows * cols]; slots_left: engine periods
+    after the next one until the horizon (0: d = 0)."""
+    burning = state.burning()[0]
+    cells = np.flatnonzero(burning.reshape(-1))
+    out = np.zeros(cells.size)
+    if slots_left <= 0 or cells.size == 0:
+        return out
+    front = np.flatnonzero(front_cells(state).reshape(-1))
+    if front.size == 0:
+        return out
+    cv = sim.settings.ros_cv
+    draws = max(1, int(samples)) if cv > 0 else 1
+    rng = np.random.default_rng(seed)
+    noise = (1.0 + cv * np.abs(rng.standard_normal(draws))).astype(np.float32) if cv > 0 else None
+    runs = np.repeat(front, draws)  # run r leaves cell runs[r] burning, noise draw r % draws
+    which = np.tile(np.arange(draws), front.size)
+    value = np.asarray(value, dtype=np.float64).reshape(-1)
+    lsc = sim.landscape
+    per_run = (lsc.rows + 2) * (lsc.cols + 2) * 40  # status, progress, hfi, ignited_at
+    chunk = max(1, int(MEMORY_PER_CHUNK // per_run))
+    gain = np.zeros(front.size)
+    pos = {int(c): k for k, c in enumerate(front)}
+    for a in range(0, runs.size, chunk):
+        r = runs[a:a + chunk]
+        st = state.take(np.zeros(r.size, dtype=np.int64))
+        if noise is not None:
+            st.noise = noise[which[a:a + chunk]]
+        mask = np.repeat(burning[None], r.size, axis=0)
+        mask.reshape(r.size, -1)[np.arange(r.size), r] = False
+        sim.quench(st, mask)
+        sim.step(st)
+        first = ((st.ignited_at[:, 1:-1, 1:-1] >= 0).reshape(r.size, -1) * value).sum(axis=1)
+        for _ in range(slots_left):
+            if not st.any_burning().any():
+                break
+            sim.step(st)
+        last = ((st.ignited_at[:, 1:-1, 1:-1] >= 0).reshape(r.size, -1) * value).sum(axis=1)
+        np.add.at(gain, [pos[int(c)] for c in r], (last - first) / draws)
+    out[np.searchsorted(cells, front)] = gain
+    return out

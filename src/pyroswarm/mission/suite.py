@@ -1,0 +1,175 @@
+"""A seeded random scenario suite: `pyroswarm bench --suite random:N[:SEED]`.
+
+Planners are judged on missions they were not tuned on. `draw_suite(n, seed)` draws n scenario files
+from a seed; scenario k depends only on (seed, k), so `random:10:7` is the first ten of `random:50:7`.
+What is drawn (uniformly unless said otherwise):
+
+- landscape: one of the bundled Cell2Fire instances (40 %) or a generated patchy landscape of 20x20 to
+  100x100 cells (100 m cells; 1-3 fuel types of the training set's ten; 0-20 % non-fuel; flat or with
+  relief);
+- weather: for a bundled instance, one of its weather files (half the time), else constant weather:
+  wind 0-40 km/h from any of 8 directions, FFMC 85-94, BUI 30-120;
+- 1-3 ignitions at burnable cells, a detection delay of 1-4 slots of 60 min, ROS noise 0 or 0.2;
+- 1-4 bases at safe spots: every cell of the fire at detection (simulated without noise) at least
+  the safe distance plus two cells away, and the nearest fire cell within 3 km (so a drone can fly
+  several sorties a slot); 4-50 drones split at random over the bases, at least one each;
+- burn weight 1-10 (the base and move weights keep their defaults), drop intensity 3,000-10,000 kW/m
+  per drop.
+
+A draw whose fire is out by detection, or that leaves no safe spot for a base, is drawn again (from
+the same scenario's generator, so the result stays a function of (seed, k)).
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from pyroswarm.errors import InputError
+
+FUELS = ("C-1", "C-2", "C-3", "C-4", "C-6", "D-1", "M-1 (50 PC)", "O-1a", "O-1b", "S-1")
+SUITE_RE = re.compile(r"^random:(\d+)(?::(\d+))?$")
+SAFE_DISTANCE_M = 300.0
+BASE_MAX_DISTANCE_M = 3000.0
+
+
+@dataclass(frozen=True)
+class SuiteScenario:
+    name: str
+    toml: str
+
+
+def parse_suite(spec: str) -> tuple[int, int]:
+    """'random:N' or 'random:N:SEED' -> (N, SEED); SEED defaults to 0."""
+    m = SUITE_RE.match(spec.strip())
+    if not m or int(m.group(1)) < 1:
+        raise InputError(f"--suite: expected random:N or random:N:SEED with N >= 1, got {spec!r}")
+    return int(m.group(1)), int(m.group(2) or 0)
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, float):
+        return repr(round(v, 6))
+    return str(v)
+
+
+def _toml(values: dict, bases: list[dict], comment: str) -> str:
+    lines = [f"# {comment}"]
+    for k, v in values[""].items():
+        lines.append(f"{k} = {_toml_value(v)}")
+    for section, keys in values.items():
+        if section == "":
+            continue
+        lines += ["", f"[{section}]"] + [f"{k} = {_toml_value(v)}" for k, v in keys.items()]
+        if section == "fleet":
+            for b in bases:
+                lines += ["[[fleet.bases]]"] + [f"{k} = {_toml_value(v)}" for k, v in b.items()]
+    return "\n".join(lines) + "\n"
+
+
+def draw_scenario(seed: int, k: int) -> SuiteScenario:
+    """Scenario k of suite `seed` (see the module docstring)."""
+    from pyroswarm.data.episodes import WEATHER_FILES
+    from pyroswarm.fire import EngineSettings, FireSimulator, generate_patchy, load_instance
+    from pyroswarm.fire.engine import NONFUEL, UNBURNED
+    from pyroswarm.fire.landscape import BUNDLED
+    from pyroswarm.fire.weather import constant_weather, read_weather
+
+    rng = np.random.default_rng([int(seed), int(k)])
+    name = f"suite{seed}-{k:03d}"
+    for _ in range(50):
+        values: dict[str, dict] = {"": {"name": name, "seed": int(rng.integers(0, 2**31 - 1)),
+                                        "slot_minutes": 60, "horizon_slots": 12}}
+        if rng.random() < 0.4:
+            inst = str(rng.choice(BUNDLED))
+            lsc = load_instance(inst)
+            land = {"instance": inst}
+            desc = inst
+        else:
+            size = int(rng.integers(2, 11)) * 10
+            fuels = [str(f) for f in rng.choice(FUELS, size=int(rng.integers(1, 4)), replace=False)]
+            land = {"generator": "patchy", "rows": size, "cols": size, "cell_size_m": 100.0,
+                    "fuel_types": fuels, "nonfuel_fraction": round(float(rng.uniform(0.0, 0.2)), 3),
+                    "relief_m": float(rng.choice([0.0, 0.0, 30.0, 80.0])), "seed": int(rng.integers(0, 2**31 - 1))}
+            lsc = generate_patchy(size, size, np.random.default_rng(land["seed"]), fuel_types=tuple(fuels),
+                                  nonfuel_fraction=land["nonfuel_fraction"], relief_m=land["relief_m"],
+                                  cell_size_m=100.0, name=name)
+            desc = f"generated {size}x{size} ({', '.join(fuels)})"
+        if "instance" in land and rng.random() < 0.5:
+            files = np.asarray(WEATHER_FILES[land["instance"]])
+            wfile = f"Weathers/Weather{int(rng.choice(files))}.csv"
+            weather = {"file": wfile}
+            wx = replace(read_weather(lsc.resolve(wfile), label=wfile), hold_last=True)
+            desc += f", weather {wfile}"
+        else:
+            weather = {"ws_kmh": round(float(rng.uniform(0.0, 40.0)), 1), "wd_deg": float(rng.integers(0, 8) * 45),
+                       "ffmc": round(float(rng.uniform(85.0, 94.0)), 1), "bui": round(float(rng.uniform(30.0, 120.0)), 1)}
+            wx = constant_weather(weather["ws_kmh"], weather["wd_deg"], weather["ffmc"], weather["bui"])
+            desc += f", wind {weather['ws_kmh']:g} km/h from {weather['wd_deg']:g} deg"
+        burnable = np.flatnonzero(lsc.burnable)
+        if burnable.size == 0:
+            continue
+        n_ign = int(rng.integers(1, 4))
+        ign = sorted(int(c) + 1 for c in rng.choice(burnable, size=min(n_ign, burnable.size), replace=False))
+        delay = int(rng.integers(1, 5))
+        values[""]["detection_delay_minutes"] = 60 * delay
+        sim = FireSimulator(lsc, EngineSettings(period_minutes=60.0))
+        state = sim.start([ign], wx)
+        for _ in range(delay):
+            sim.step(state)
+        if not state.any_burning()[0]:
+            continue
+        cells = state.cells()[0]
+        fire = np.argwhere((cells != UNBURNED) & (cells != NONFUEL))  # burning, burned or quenched
+        rr, cc = np.mgrid[0:lsc.rows, 0:lsc.cols]
+        grid = np.stack([rr.reshape(-1), cc.reshape(-1)], axis=1)
+        d = np.full(grid.shape[0], np.inf)
+        for a in range(0, fire.shape[0], 256):  # chunks keep a 100x100 map's distances small
+            f = fire[a:a + 256]
+            d = np.minimum(d, np.sqrt(((grid[:, None, :] - f[None, :, :]) ** 2).sum(axis=2)).min(axis=1))
+        d *= lsc.cell_size_m
+        ok = np.flatnonzero((d >= SAFE_DISTANCE_M + 2 * lsc.cell_size_m) & (d <= BASE_MAX_DISTANCE_M))
+        n_bases = int(rng.integers(1, 5))
+        if ok.size < n_bases:
+            continue
+        spots = grid[rng.choice(ok, size=n_bases, replace=False)]
+        n_drones = int(rng.integers(max(4, n_bases), 51))
+        split = np.ones(n_bases, dtype=int) + rng.multinomial(n_drones - n_bases, np.ones(n_bases) / n_bases)
+        bases = [{"name": chr(ord("A") + j), "row": int(r), "col": int(c), "drones": int(n)}
+                 for j, ((r, c), n) in enumerate(zip(spots, split, strict=True))]
+        values["landscape"] = land
+        values["weather"] = weather
+        values["ignition"] = {"cells": ign}
+        values["fleet"] = {"speed_m_per_min": 900.0, "battery_range_m": 30000.0, "battery_swap_below": 0.2}
+        values["drops"] = {"intensity_kw_per_m_per_drop": float(rng.integers(30, 101) * 100)}
+        values["objective"] = {"burn": round(float(rng.uniform(1.0, 10.0)), 1)}
+        values["safety"] = {"safe_distance_m": SAFE_DISTANCE_M, "risk": 0.05}
+        values["spread"] = {"ros_cv": float(rng.choice([0.0, 0.2]))}
+        comment = (f"random suite {seed}, scenario {k}: {desc}; {len(ign)} ignition(s), found after {delay} h; "
+                   f"{n_bases} base(s), {n_drones} drones")
+        return SuiteScenario(name, _toml(values, bases, comment))
+    raise InputError(f"suite {seed}: scenario {k} could not be drawn in 50 tries")
+
+
+def draw_suite(n: int, seed: int) -> list[SuiteScenario]:
+    return [draw_scenario(seed, k) for k in range(n)]
+
+
+def write_suite(n: int, seed: int, folder: Path) -> list[Path]:
+    """Write the suite's scenario files into folder; returns their paths (in suite order)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for s in draw_suite(n, seed):
+        p = folder / f"{s.name}.toml"
+        p.write_text(s.toml)
+        paths.append(p)
+    return paths
