@@ -93,8 +93,85 @@ def table_markdown(rows: list[dict], scenarios: list[str], planners: list[str], 
     return "\n".join(out) + "\n"
 
 
+def _scenario_means(rows: list[dict], scn: str, pl: str) -> dict | None:
+    rs = [r for r in rows if r["scenario_arg"] == scn and r["planner"] == pl]
+    if not rs:
+        return None
+    return {"contained": sum(1 for r in rs if r["extinguished"]), "n": len(rs),
+            "burn": float(np.mean([r["burn_cost"] for r in rs])), "moves": float(np.mean([r["moves"] for r in rs]))}
+
+
+def summary_markdown(rows: list[dict], scenarios: list[str], planners: list[str]) -> str:
+    """Over all scenarios: each planner's containment, burn, flying and time, and how it fares scenario
+    by scenario against the reference (`rollout` if it ran, else `greedy`): where it contains at least
+    as many episodes, burns at most the reference's x 1.05 + 1 cell, flies no more; and its regret,
+    the relative excess of its mean burn over the reference's."""
+    ref = "rollout" if "rollout" in planners else "greedy" if "greedy" in planners else None
+    out = [f"### Over all {len(scenarios)} scenarios", ""]
+    head = "| planner | episodes | containment | burn cost | moves (cells) | solve time / slot (s) |"
+    sep = "|---|---|---|---|---|---|"
+    if ref:
+        head += f" contains ≥ {ref} | burn ≤ {ref} × 1.05 + 1 | flies ≤ {ref} | regret to {ref} (mean, 95 % CI) |" \
+                f" Σ burn / Σ {ref} burn |"
+        sep += "---|---|---|---|---|"
+    out += [head, sep]
+    for pl in planners:
+        rs = [r for r in rows if r["planner"] == pl]
+        if not rs:
+            continue
+        k = sum(1 for r in rs if r["extinguished"])
+        share, lo, hi = wilson(k, len(rs))
+        per_slot = [r["solve_time_total_s"] / max(r["slots"], 1) for r in rs]
+        line = (f"| {pl} | {len(rs)} | {share:.0%} ({lo:.0%}–{hi:.0%}) | {_fmt(mean_ci(r['burn_cost'] for r in rs))} | "
+                f"{_fmt(mean_ci(r['moves'] for r in rs))} | {_fmt(mean_ci(per_slot), 3)} |")
+        if ref:
+            c_ok = b_ok = m_ok = 0
+            regret, mine, theirs = [], 0.0, 0.0
+            n = 0
+            for scn in scenarios:
+                a, b = _scenario_means(rows, scn, pl), _scenario_means(rows, scn, ref)
+                if a is None or b is None:
+                    continue
+                n += 1
+                c_ok += a["contained"] >= b["contained"]
+                b_ok += a["burn"] <= b["burn"] * 1.05 + 1.0
+                m_ok += a["moves"] <= b["moves"] + 1e-9
+                regret.append((a["burn"] - b["burn"]) / max(b["burn"], 1.0))
+                mine += a["burn"]
+                theirs += b["burn"]
+            rg = mean_ci(regret)
+            line += (f" {c_ok}/{n} | {b_ok}/{n} | {m_ok}/{n} | "
+                     f"{'–' if rg is None else f'{rg[0]:+.1%} ± {rg[1]:.1%}'} | "
+                     f"{mine / theirs if theirs > 0 else float('nan'):.3f} |")
+        out.append(line)
+    return "\n".join(out) + "\n"
+
+
 def run_bench(out: Path, scenarios: list[str] | None, planners: list[str], seeds: int, *, seed0: int = 0,
-              workers: int | None = None, time_limit: float = 30.0, gap: float = 1e-3) -> str:
+              workers: int | None = None, time_limit: float = 30.0, gap: float = 1e-3,
+              suite: str | None = None) -> str:
+    """Run the bench; with suite = 'random:N[:SEED]' the suite's N scenario files are drawn (added to
+    `scenarios`, which then default to none) and written to out/suite/."""
+    import shutil
+    import tempfile
+
+    if suite is None:
+        return _run(out, scenarios, planners, seeds, seed0, workers, time_limit, gap, None, None)
+    from pyroswarm.mission.suite import parse_suite, write_suite
+
+    n, sseed = parse_suite(suite)
+    suite_dir = Path(tempfile.mkdtemp(prefix="pyroswarm-suite-"))
+    try:
+        scenarios = list(scenarios or []) + [str(p) for p in write_suite(n, sseed, suite_dir)]
+        return _run(out, scenarios, planners, seeds, seed0, workers, time_limit, gap, suite, suite_dir)
+    finally:
+        shutil.rmtree(suite_dir, ignore_errors=True)
+
+
+def _run(out: Path, scenarios: list[str] | None, planners: list[str], seeds: int, seed0: int, workers: int | None,
+         time_limit: float, gap: float, suite: str | None, suite_dir: Path | None) -> str:
+    import shutil
+
     from pyroswarm.config import load_scenario
     from pyroswarm.fire.io import staged_output
     from pyroswarm.plan.planners import get_planner
@@ -130,9 +207,13 @@ def run_bench(out: Path, scenarios: list[str] | None, planners: list[str], seeds
                 futs = {pool.submit(_one, t): k for k, t in enumerate(tasks)}
                 for f in as_completed(futs):
                     done(futs[f], f.result())
-    command = (f"pyroswarm bench --scenarios {','.join(scenarios)} --planners {','.join(planners)} --seeds {seeds}"
-               f"{'' if seed0 == 0 else f' --seed {seed0}'}")
+    named = [s for s in scenarios if suite_dir is None or not s.startswith(str(suite_dir))]
+    command = (f"pyroswarm bench{f' --scenarios {chr(44).join(named)}' if named else ''}"
+               f"{f' --suite {suite}' if suite else ''} --planners {','.join(planners)} --seeds {seeds}"
+               f"{'' if seed0 == 0 else f' --seed {seed0}'} --time-limit {time_limit:g} --gap {gap:g}")
     md = table_markdown(rows, scenarios, planners, seeds, command)
+    if len(scenarios) > 1:
+        md += "\n" + summary_markdown(rows, scenarios, planners)
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=COLUMNS, extrasaction="ignore", lineterminator="\n")
     w.writeheader()
@@ -141,4 +222,6 @@ def run_bench(out: Path, scenarios: list[str] | None, planners: list[str], seeds
     with staged_output(Path(out)) as tmp:
         (tmp / "episodes.csv").write_text(buf.getvalue())
         (tmp / "table1.md").write_text(md)
+        if suite_dir is not None:
+            shutil.copytree(suite_dir, tmp / "suite")
     return md

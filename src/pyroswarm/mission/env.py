@@ -24,7 +24,7 @@ end after the slot) returns a minute late; the planner instead gets Delta - zeta
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -37,6 +37,20 @@ from pyroswarm.mission.world import World, build_world, default_surrogate, ignit
 from pyroswarm.plan.instance import SlotInstance
 from pyroswarm.plan.result import PlanResult, Sortie
 from pyroswarm.predict.export import ConvexSurrogate
+
+
+@dataclass(frozen=True, eq=False)
+class MissionContext:
+    """The mission behind a slot instance (`SlotInstance.context`), for planners that simulate the
+    rest of the mission (`rollout`): the world, a copy of the fire, the fleet's state, the slot and
+    the episode seed."""
+
+    world: World
+    state: FireState
+    battery: np.ndarray
+    busy: np.ndarray
+    slot: int
+    seed: int
 
 
 @dataclass
@@ -105,6 +119,41 @@ def fly(inst: SlotInstance, sorties: list[Sortie], tau: np.ndarray, busy: np.nda
     return drops, flown, zeta, overrun, done
 
 
+@dataclass
+class SlotResult:
+    """What `advance` did: drops [I] delivered, flown [L] metres, the fleet's new battery [L] and busy
+    minutes [L], the overrun count, the flown sorties with a delivered flag, cells quenched, and which
+    drones got a fresh battery [L]."""
+
+    drops: np.ndarray
+    flown: np.ndarray
+    battery: np.ndarray
+    busy: np.ndarray
+    overrun: int
+    done: list
+    quenched: int
+    swapped: np.ndarray
+
+
+def advance(world: World, state: FireState, battery: np.ndarray, inst: SlotInstance, sorties: list[Sortie],
+            tau: np.ndarray, busy: np.ndarray) -> SlotResult:
+    """One slot of physics, in place on `state` (simulation 0): fly the sorties with delivery times
+    tau, quench the cells that got all their drops, spread one period, update batteries (batt1, batt2)
+    and overruns (fly1). `MissionEnv.step` and the `rollout` planner's simulations both use it."""
+    s = world.scenario
+    drops, flown, zeta, overrun, done = fly(inst, sorties, tau, busy)
+    lsc = world.landscape
+    out = np.zeros((state.batch, lsc.rows * lsc.cols), dtype=bool)
+    out[0, inst.cells[drops >= inst.drops_needed]] = True
+    quenched = world.sim.quench(state, out.reshape(state.batch, lsc.rows, lsc.cols))
+    world.sim.step(state)
+    battery = battery - flown / s["fleet"]["battery_range_m"]
+    low = battery < s["fleet"]["battery_swap_below"]
+    battery[low] = 1.0
+    # fly() started each drone at its carried overrun, so zeta is fly1
+    return SlotResult(drops, flown, battery, zeta, overrun, done, quenched, low)
+
+
 class MissionEnv:
     """Gymnasium-style: `reset(seed=...) -> (obs, info)`, `step(plan) -> (obs, reward, terminated,
     truncated, info)`. `plan` is a PlanResult or a list of Sortie for obs.instance. The reward is minus
@@ -124,6 +173,8 @@ class MissionEnv:
         inst = slot_instance(self.world, self.state, self.battery, np.ones(len(self.battery), dtype=bool),
                              self.surrogate, busy_minutes=self.busy, slot=self.slot,
                              seed=int(np.random.SeedSequence([self.seed, self.slot]).generate_state(1)[0]))
+        inst = replace(inst, context=MissionContext(self.world, self.state.take([0]), self.battery.copy(),
+                                                    self.busy.copy(), self.slot, self.seed))
         self.obs = Observation(self.slot, self.state.take([0]), self.battery.copy(), self.busy.copy(), inst)
         return self.obs
 
@@ -184,17 +235,10 @@ class MissionEnv:
         before_cost = self.burn_cost()
         burning = inst.n_cells
         tau = sample_tau(inst.mu, inst.sigma, self.rng, distribution=self.distribution)
-        drops, flown, zeta, overrun, done = fly(inst, sorties, tau, self.busy)
+        r = advance(self.world, self.state, self.battery, inst, sorties, tau, self.busy)
+        drops, flown, overrun, done, quenched, low = r.drops, r.flown, r.overrun, r.done, r.quenched, r.swapped
         lsc = self.world.landscape
-        out = np.zeros(lsc.rows * lsc.cols, dtype=bool)
-        out[inst.cells[drops >= inst.drops_needed]] = True
-        quenched = self.world.sim.quench(self.state, out.reshape(1, lsc.rows, lsc.cols))
-        self.world.sim.step(self.state)
-        # batteries (batt1, batt2) and overrun (fly1)
-        self.battery = self.battery - flown / s["fleet"]["battery_range_m"]
-        low = self.battery < s["fleet"]["battery_swap_below"]
-        self.battery[low] = 1.0
-        self.busy = zeta  # fly() started each drone at its carried overrun, so this is fly1
+        self.battery, self.busy = r.battery, r.busy
         self.slot += 1
         dist = float(flown.sum())
         bases_used = len({x.base for x, _ in done})

@@ -106,7 +106,7 @@ def ignite(world: World, seed: int | None = None) -> FireState:
 
 def slot_instance(world: World, state: FireState, battery: np.ndarray, available: np.ndarray,
                   surrogate: ConvexSurrogate | None, busy_minutes: np.ndarray | None = None, *, slot: int = 0,
-                  seed: int = 0) -> SlotInstance:
+                  seed: int = 0, lookahead: str | None = None) -> SlotInstance:
     """The planning instance of slot `slot` (0-based) starting at `state` (simulation 0). With the
     default objective.lookahead = "mission", the value of the future comes from engine runs to the
     horizon (`pyroswarm.mission.future`; `seed` draws their ROS noise) and a cell put out counts as
@@ -116,7 +116,7 @@ def slot_instance(world: World, state: FireState, battery: np.ndarray, available
     s = world.scenario
     burning = state.burning()[0]
     future = quenched_value = None
-    if s["objective"]["lookahead"] == "mission":
+    if (lookahead or s["objective"]["lookahead"]) == "mission":
         from pyroswarm.mission.future import future_damage
 
         left = int(s[""]["horizon_slots"]) - int(slot) - 1

@@ -97,6 +97,7 @@ class SlotInstance:
     busy_minutes: np.ndarray | None = None
     future: np.ndarray | None = None
     quenched_value: np.ndarray | None = None
+    context: object | None = None  # the mission behind the slot (MissionContext), for `rollout`
 
     @property
     def n_cells(self) -> int:

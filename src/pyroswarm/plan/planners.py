@@ -1,4 +1,5 @@
-"""The planner registry: `mip`, `mip-ccro`, `benders`, `ga`, `greedy`, `none` (names as the CLI takes them).
+"""The planner registry: `mip`, `mip-ccro`, `benders`, `ga`, `greedy`, `none`, `rollout` (names as the CLI
+takes them).
 
 Every planner is a function (instance, time_limit, gap, seed) -> PlanResult.
 """
@@ -104,15 +105,25 @@ def plan_greedy(inst: SlotInstance, time_limit: float = 0.0, gap: float = 0.0, s
     empty = _empty("greedy", inst, "", t0)
     if empty is not None:
         return empty
+    sorties = order_sorties(inst, greedy_pairs(inst))
+    parts = score(inst, sorties)
+    return PlanResult("greedy", Status.HEURISTIC, sorties, parts["objective"], parts["burn"], parts["base"],
+                      parts["move"], parts["predicted_burn"], runtime_s=time.perf_counter() - t0)
+
+
+def greedy_pairs(inst: SlotInstance, order: np.ndarray | None = None) -> list[tuple[int, int]]:
+    """Greedy's whole-cell (drone, cell) pairs, cells taken nearest first or in `order` (cell indices)."""
     usable = inst.usable()
     d_drone = inst.dist_m[:, inst.drone_base]  # [I, L]
     near = np.where(usable, d_drone, np.inf).min(axis=1)
     loads: dict[int, list[int]] = {}
     pairs = []
-    for i in np.argsort(near, kind="stable"):
-        if not np.isfinite(near[i]):
-            break
+    for i in (np.argsort(near, kind="stable") if order is None else order):
         i = int(i)
+        if not np.isfinite(near[i]):
+            if order is None:
+                break
+            continue
         k = int(inst.drops_needed[i])
         ls = np.flatnonzero(usable[i])
         if ls.size < k:
@@ -128,10 +139,7 @@ def plan_greedy(inst: SlotInstance, time_limit: float = 0.0, gap: float = 0.0, s
         for l in chosen:
             loads.setdefault(l, []).append(i)
             pairs.append((l, i))
-    sorties = order_sorties(inst, pairs)
-    parts = score(inst, sorties)
-    return PlanResult("greedy", Status.HEURISTIC, sorties, parts["objective"], parts["burn"], parts["base"],
-                      parts["move"], parts["predicted_burn"], runtime_s=time.perf_counter() - t0)
+    return pairs
 
 
 def plan_ga(inst: SlotInstance, time_limit: float = 5.0, gap: float = 0.0, seed: int = 0) -> PlanResult:
@@ -139,6 +147,14 @@ def plan_ga(inst: SlotInstance, time_limit: float = 5.0, gap: float = 0.0, seed:
     from pyroswarm.plan.ga import plan_ga as run
 
     return run(inst, time_limit=time_limit, seed=seed)
+
+
+def plan_rollout(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3, seed: int = 0) -> PlanResult:
+    """The reference: candidate plans scored by Monte Carlo runs of the engine to the horizon
+    (`pyroswarm.mission.rollout`; it needs the mission behind the slot, `SlotInstance.context`)."""
+    from pyroswarm.mission.rollout import plan_rollout as run
+
+    return run(inst, time_limit=time_limit, gap=gap, seed=seed)
 
 
 def plan_benders(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3, seed: int = 0) -> PlanResult:
@@ -149,7 +165,8 @@ def plan_benders(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3
 
 
 PLANNERS: dict[str, PlannerFn] = {"mip": plan_mip, "mip-ccro": plan_mip_ccro, "benders": plan_benders, "ga": plan_ga,
-                                  "greedy": plan_greedy, "none": plan_none}
+                                  "greedy": plan_greedy, "none": plan_none,
+                                  "rollout": plan_rollout}
 
 
 def get_planner(name: str) -> PlannerFn:

@@ -32,6 +32,7 @@ from pyroswarm.plan.result import PlanResult, Status, order_sorties, score
 _IPOPT_OPTIONS = Path(__file__).with_name("ipopt.opt")
 
 
+
 def _scip():
     try:
         import pyscipopt
@@ -184,12 +185,21 @@ def _build(scip, m, inst: SlotInstance, *, chance: bool, sortie_cap: int | None,
     for j, vs in at_base.items():
         # One row per base, sum_x <= n_j b_bar_j: at integer b_bar the same x as x <= b_j (x <= 1), and
         # a row with many variables, whose dual SCIP reports (single-variable rows gave duals of 0).
-        base_rows[j] = (len(vs), m.addCons(scip.quicksum(vs) <= len(vs) * float(relax[j])))
+        # a zero-cost slack keeps the row a row when it has one x (SCIP turns a one-variable row into a
+        # bound and reports its dual as 0)
+        pad = m.addVar(f"pad{j}", lb=0.0)
+        base_rows[j] = (len(vs), m.addCons(scip.quicksum(vs) + pad <= len(vs) * float(relax[j])))
     y = {}
     for i, ls in by_cell.items():
-        y[i] = m.addVar(f"y{i}", vtype=vtype, lb=0.0, ub=1.0)
-        m.addCons(scip.quicksum(x[i, l] for l in ls) == int(inst.drops_needed[i]) * y[i])
-    aux["y"] = y
+        drops = scip.quicksum(x[i, l] for l in ls)
+        if relax is None:
+            y[i] = m.addVar(f"y{i}", vtype="B")
+            m.addCons(drops == int(inst.drops_needed[i]) * y[i])
+        else:
+            # the relaxation with y = drops / ceil(g) substituted: an LP in x alone
+            y[i] = drops * (1.0 / float(inst.drops_needed[i]))
+            m.addCons(drops <= int(inst.drops_needed[i]))
+    aux["y"] = y if relax is None else {}
     for l, cells in by_drone.items():
         j = int(inst.drone_base[l])
         d = inst.dist_m[cells, j]

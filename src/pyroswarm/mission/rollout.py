@@ -1,0 +1,143 @@
+"""`rollout`: the reference planner. Candidate plans are scored by Monte Carlo runs of the fire engine
+itself over the rest of the mission, so no predictor stands between a plan and its outcome.
+
+It is a one-step rollout (Bertsekas, "Rollout algorithms for discrete optimization", 2013): for each
+candidate plan of this slot and each of `samples` draws of the unknowns, the mission is simulated to
+the horizon with the exact physics of `MissionEnv` (`pyroswarm.mission.env.advance`): this slot's
+delivery times drawn from the slot's mu and Sigma, the ROS noise drawn afresh when the scenario has
+some (the planner does not know the episode's draw), and every later slot planned by the base policy,
+`greedy`, and flown with its own delivery draws. A run's cost is the mission's realised cost from now
+on (burn weight x burn cost added, base weight x bases used, move weight x metres flown, as
+`MissionEnv`'s reward counts it). The candidate with the lowest mean cost wins; all candidates see
+the same draws (common random numbers), so their differences are not noise of the draws.
+
+Candidates: `greedy`'s plan, the plan of `mip-ccro` (on the slot's own objective), `greedy` taking
+cells by their value of the future instead of distance, the `mip-ccro` plan with each of its least
+valuable cells removed in turn (up to 3), and no sorties. The rollout policy is therefore never worse
+than greedy or mip-ccro by its own estimate, which is what a reference must be; its cost is compute:
+candidates x samples x remaining slots engine periods and greedy plans per slot (`time_limit` caps
+the samples, at least 2 are always run).
+
+It needs the mission (`SlotInstance.context`), so it runs inside `pyroswarm run` / `bench`, not on a
+bare slot instance (`pyroswarm plan`).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from pyroswarm.errors import InputError
+from pyroswarm.plan.instance import SlotInstance
+from pyroswarm.plan.result import PlanResult, Sortie, Status, order_sorties, score
+
+SAMPLES = 6
+
+
+def _base_instance(world, state, battery, busy):
+    """A slot instance without predictor or future terms: greedy needs only the geometry and fleet."""
+    from pyroswarm.mission.world import slot_instance
+
+    return slot_instance(world, state, battery, np.ones(len(battery), dtype=bool), None, busy_minutes=busy,
+                         lookahead="slot")
+
+
+def simulate(ctx, inst: SlotInstance, sorties: list[Sortie], rng: np.random.Generator,
+             noise: float | None) -> float:
+    """Realised cost of flying `sorties` now and greedy after, to the horizon, for one draw."""
+    from pyroswarm.mission.delivery import sample_tau
+    from pyroswarm.mission.env import advance
+    from pyroswarm.plan.planners import plan_greedy
+
+    world = ctx.world
+    s = world.scenario
+    w = s["objective"]
+    value = world.landscape.value.reshape(-1)
+    state = ctx.state.take([0])
+    if noise is not None:
+        state.noise = np.array([noise], dtype=np.float32)
+    battery, busy = ctx.battery.copy(), ctx.busy.copy()
+
+    def burned() -> float:
+        return float(value[(state.ignited_at[0, 1:-1, 1:-1] >= 0).reshape(-1)].sum())
+
+    start = burned()
+    cost = 0.0
+    slot = ctx.slot
+    cur, plan = inst, sorties
+    while True:
+        tau = sample_tau(cur.mu, cur.sigma, rng)
+        r = advance(world, state, battery, cur, plan, tau, busy)
+        battery, busy = r.battery, r.busy
+        cost += w["base"] * len({x.base for x, _ in r.done}) + w["move"] * float(r.flown.sum())
+        slot += 1
+        if slot >= s[""]["horizon_slots"] or not state.any_burning()[0]:
+            break
+        cur = _base_instance(world, state, battery, busy)
+        plan = plan_greedy(cur).sorties
+    return cost + w["burn"] * (burned() - start)
+
+
+def _by_value(inst: SlotInstance) -> list[Sortie]:
+    """Greedy's rule with cells taken by their value of the future (largest first) instead of distance."""
+    from pyroswarm.plan.planners import greedy_pairs
+
+    if inst.future is None or not np.any(inst.future > 0):
+        return []
+    return order_sorties(inst, greedy_pairs(inst, np.argsort(-inst.future, kind="stable")))
+
+
+def candidates(inst: SlotInstance, time_limit: float, gap: float, seed: int) -> list[tuple[str, list[Sortie]]]:
+    from pyroswarm.plan.planners import plan_greedy, plan_mip_ccro
+
+    out = [("greedy", plan_greedy(inst).sorties)]
+    mip = plan_mip_ccro(inst, time_limit=time_limit, gap=gap, seed=seed).sorties
+    out.append(("mip-ccro", mip))
+    out.append(("value-greedy", _by_value(inst)))
+    # mip-ccro's plan without each of its three least valuable cells
+    cells = sorted({s.cell for s in mip}, key=lambda i: (inst.future[i] if inst.future is not None else 0.0, i))
+    for i in cells[:3]:
+        out.append((f"mip-ccro-minus-{i}", order_sorties(inst, [(s.drone, s.cell) for s in mip if s.cell != i])))
+    out.append(("none", []))
+    seen, uniq = set(), []
+    for name, plan in out:
+        key = frozenset((s.drone, s.cell) for s in plan)
+        if key not in seen:
+            seen.add(key)
+            uniq.append((name, plan))
+    return uniq
+
+
+def plan_rollout(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3, seed: int = 0, *,
+                 samples: int = SAMPLES) -> PlanResult:
+    from pyroswarm.plan.planners import _empty
+
+    t0 = time.perf_counter()
+    empty = _empty("rollout", inst, "", t0)
+    if empty is not None:
+        return empty
+    ctx = inst.context
+    if ctx is None:
+        raise InputError("planner rollout simulates the rest of the mission: run it with `pyroswarm run` or "
+                         "`bench`, not on a single slot")
+    cands = candidates(inst, 0.2 * time_limit, gap, seed)
+    cv = ctx.world.sim.settings.ros_cv
+    costs = np.zeros((0, len(cands)))
+    for k in range(max(2, samples)):
+        if k >= 2 and time.perf_counter() - t0 > time_limit:
+            break
+        draw = np.random.SeedSequence([int(seed), int(ctx.slot), k])
+        z = np.random.default_rng(draw.spawn(1)[0]).standard_normal()
+        noise = float(1.0 + cv * abs(z)) if cv > 0 else None
+        # common random numbers: every candidate sees the same delivery and noise draws
+        row = [simulate(ctx, inst, plan, np.random.default_rng(draw), noise) for _, plan in cands]
+        costs = np.vstack([costs, row])
+    mean = costs.mean(axis=0)
+    best = int(np.argmin(mean))
+    sorties = cands[best][1]
+    parts = score(inst, sorties)
+    return PlanResult("rollout", Status.HEURISTIC, sorties, parts["objective"], parts["burn"], parts["base"],
+                      parts["move"], parts["predicted_burn"], runtime_s=time.perf_counter() - t0,
+                      reason=f"{cands[best][0]} of {len(cands)} candidates, {costs.shape[0]} samples, mean cost "
+                             f"{mean[best]:.1f}")
