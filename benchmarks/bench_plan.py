@@ -1,9 +1,13 @@
 """Solve time of the slot planners against fire size and fleet size (2 cores), with the gap of GA-free
 baselines beside them. First cut: mip-ccro, mip and greedy on Sub40x40 fires after 1..8 hours of
-free burn, 3 bases and 20 drones. SOLVER-NOTES.md's naive per-drone model took 24-30 s (or > 300 s
+free burn, 3 bases and 20 drones. A naive per-drone model (measured early in development) took 24-30 s (or > 300 s
 at 1-3 % gap) for 40 cells and 12 drones.
 
-    python benchmarks/bench_plan.py [--time-limit 60]
+    python benchmarks/bench_plan.py [--time-limit 60] [--sweep goal --seeds 20] [--objective mission|slot]
+
+--objective mission (the default, as missions plan): each slot's objective carries the value of the
+future from engine runs over the next 11 slots (`pyroswarm.mission.future`) and counts quenched cells
+as burned; slot: the paper's one-slot C_t+1 alone.
 """
 
 from __future__ import annotations
@@ -27,7 +31,10 @@ def main() -> None:
     ap.add_argument("--drones", type=int, default=20)
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--sweep", choices=["none", "goal", "small", "full"], default="small")
+    ap.add_argument("--objective", choices=["mission", "slot"], default="mission")
     args = ap.parse_args()
+    global OBJECTIVE
+    OBJECTIVE = args.objective
     lsc = load_instance("Sub40x40")
     sim = FireSimulator(lsc)
     sur = default_surrogate()
@@ -50,7 +57,7 @@ def main() -> None:
                               np.ones(args.drones), np.ones(args.drones, dtype=bool), slot_minutes=60,
                               speed_m_per_min=900, battery_range_m=30000, kw_per_drop=4000, safe_distance_m=300,
                               risk=0.05, delivery=DeliveryModel(3.0, 0.4, 300.0), weights=Weights(10.0, 2.0, 0.0005),
-                              epigraph=ep)
+                              epigraph=ep, **objective_terms(sim, st, lsc.value))
         cells = []
         for name in ("mip-ccro", "mip", "greedy"):
             t0 = time.perf_counter()
@@ -64,6 +71,20 @@ def main() -> None:
         sweep(args.time_limit, args.seeds, SWEEPS[args.sweep])
 
 
+
+
+OBJECTIVE = "mission"
+FUTURE_SLOTS = 11  # a 12-slot scenario's window
+
+
+def objective_terms(sim, st, value) -> dict:
+    """The default objective's linear terms for the fire `st` (none for --objective slot)."""
+    if OBJECTIVE == "slot":
+        return {}
+    from pyroswarm.mission.future import future_damage
+
+    cells = np.flatnonzero(st.burning()[0].reshape(-1))
+    return {"future": future_damage(sim, st, value, FUTURE_SLOTS), "quenched_value": value[cells]}
 
 
 def synthetic_instance(rng, n_cells: int, n_drones: int, n_bases: int, sur, size: int = 40):
@@ -94,13 +115,13 @@ def synthetic_instance(rng, n_cells: int, n_drones: int, n_bases: int, sur, size
                           np.arange(n_drones) % n_bases, np.ones(n_drones), np.ones(n_drones, dtype=bool),
                           slot_minutes=60, speed_m_per_min=900, battery_range_m=30000, kw_per_drop=4000,
                           safe_distance_m=300, risk=0.05, delivery=DeliveryModel(3.0, 0.4, 300.0),
-                          weights=Weights(10.0, 2.0, 0.0005), epigraph=ep)
+                          weights=Weights(10.0, 2.0, 0.0005), epigraph=ep, **objective_terms(sim, st, lsc.value))
 
 
 def sweep(time_limit: float, seeds: int, configs: list[tuple[int, int, int]]) -> None:
     sur = default_surrogate()
     print(f"\nEngine fires on seeded patchy landscapes, random bases outside the fire, {seeds} seeds each, gap 0.1 %, "
-          f"limit {time_limit:g} s; GA gets mip-ccro's wall-clock time\n")
+          f"limit {time_limit:g} s, objective {OBJECTIVE}; GA gets mip-ccro's wall-clock time\n")
     print("| cells (asked / got) | drones | bases | mip-ccro median / p90 / p95 s | of which local-search start, "
           "median / max s | benders median / p90 s | GA gap to mip-ccro, median | sorties (mip-ccro) |")
     print("|---|---|---|---|---|---|---|---|")

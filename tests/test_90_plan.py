@@ -31,7 +31,10 @@ def surrogate():
     return ConvexSurrogate.from_model(SpreadModel("sq", net, {}))
 
 
-def random_instance(rng, surrogate, *, size=8, fires=(2, 5), drones=(1, 3), bases=(1, 2), slot=30.0, burn=1.0):
+def random_instance(rng, surrogate, *, size=8, fires=(2, 5), drones=(1, 3), bases=(1, 2), slot=30.0, burn=1.0,
+                    future=False):
+    """A random slot; with `future`, the default objective's linear terms too (a random value of the
+    future per cell, some 0, and quenched cells counted as burned)."""
     burning = np.zeros((size, size), dtype=bool)
     k = int(rng.integers(*fires, endpoint=True))
     centre = rng.integers(2, size - 2, size=2)
@@ -49,10 +52,15 @@ def random_instance(rng, surrogate, *, size=8, fires=(2, 5), drones=(1, 3), base
     x = rng.normal(size=(N_CH, size, size))
     cells = np.flatnonzero(burning.reshape(-1))
     ep = surrogate.epigraph(x, cells)
+    fut = qv = None
+    if future:
+        fut = np.where(rng.random(cells.size) < 0.3, 0.0, rng.uniform(0.0, 5.0, cells.size))
+        qv = np.ones(cells.size)
     return build_instance(burning, intensity, 100.0, base_rc, tuple("ABCD"[:nb]), drone_base, battery, available,
                           slot_minutes=slot, speed_m_per_min=300.0, battery_range_m=6000.0, kw_per_drop=4000.0,
                           safe_distance_m=150.0, risk=0.1, delivery=DeliveryModel(3.0, 0.5, 200.0),
-                          weights=Weights(burn=burn, base=0.3, move=0.0005), epigraph=ep)
+                          weights=Weights(burn=burn, base=0.3, move=0.0005), epigraph=ep, future=fut,
+                          quenched_value=qv)
 
 
 def brute_force(inst):
@@ -70,10 +78,13 @@ def brute_force(inst):
 
 
 def test_mip_ccro_matches_brute_force(surrogate):
+    """The optimum over every subset of (cell, drone) pairs that passes the validator (whole cells
+    only), with the paper's objective and with the value of the future."""
     rng = np.random.default_rng(7)
     done = flying = 0
     while done < 20:
-        inst = random_instance(rng, surrogate, fires=(2, 4), drones=(1, 3), burn=float(rng.choice([1.0, 30.0, 300.0])))
+        inst = random_instance(rng, surrogate, fires=(2, 4), drones=(1, 3), burn=float(rng.choice([1.0, 30.0, 300.0])),
+                               future=done % 2 == 1)
         best, n = brute_force(inst)
         if n == 0 or n > 12:
             continue
@@ -91,7 +102,7 @@ def test_every_planner_passes_the_validator(surrogate):
 
     rng = np.random.default_rng(11)
     for k in range(1000):
-        inst = random_instance(rng, surrogate, fires=(0, 6), drones=(0, 4))
+        inst = random_instance(rng, surrogate, fires=(0, 6), drones=(0, 4), future=k % 2 == 1)
         for name in ("greedy", "none", "mip-ccro", "benders"):
             res = PLANNERS[name](inst, time_limit=20)
             assert check_plan(inst, res.sorties, chance=True) == [], (k, name)
@@ -246,9 +257,9 @@ def test_epigraph_batches_and_one_cell_changes_match_single_passes(surrogate):
 
 
 def test_local_search_feasibility_tests_agree_with_the_planners(surrogate):
-    """The local search's incremental C1/C6 tests (add a cell, swap a cell) against `_fits`, which
-    recomputes both from scratch, on random drone sets that do and do not fit."""
-    from pyroswarm.plan.local import _Drone, _fits_add, _fits_replace
+    """The local search's incremental C1/C6 test (add a cell) against `_fits`, which recomputes both
+    from scratch, on random drone sets that do and do not fit."""
+    from pyroswarm.plan.local import _Drone, _fits_add
     from pyroswarm.plan.planners import _fits
 
     rng = np.random.default_rng(9)
@@ -265,13 +276,59 @@ def test_local_search_feasibility_tests_agree_with_the_planners(surrogate):
                 continue
             want = [_fits(inst, int(l), [*mine, int(c)]) for c in cand]
             assert _fits_add(inst, dr, cand).tolist() == want
-            for k in range(len(mine)):
-                rest = mine[:k] + mine[k + 1:]
-                want = [_fits(inst, int(l), [*rest, int(c)]) for c in cand]
-                assert _fits_replace(inst, dr, k, cand).tolist() == want
-                for v in want:
-                    seen[v] += 1
+            assert dr.can_add[cand].tolist() == want
+            for v in want:
+                seen[v] += 1
     assert seen[True] > 50 and seen[False] > 50  # both outcomes are exercised
+
+
+def test_whole_cell_rule_in_validator_score_and_heuristics(surrogate):
+    """C4 is all-or-nothing: the validator rejects a partly bombed cell, score counts no quench for
+    it, and greedy, the GA's repair and the local search only ever plan whole cells."""
+    from pyroswarm.plan.ga import repair
+    from pyroswarm.plan.local import improve_plan, whole_cells
+    from pyroswarm.plan.planners import plan_greedy
+
+    rng = np.random.default_rng(5)
+    partial = 0
+    for k in range(200):
+        inst = random_instance(rng, surrogate, size=10, fires=(3, 8), drones=(2, 6), burn=30.0, future=k % 2 == 0)
+        usable = inst.usable()
+        for sorties in (plan_greedy(inst).sorties,
+                        order_sorties(inst, repair(inst, np.argwhere(usable), rng.random(int(usable.sum())) < 0.6)),
+                        order_sorties(inst, improve_plan(inst, [(s.drone, s.cell) for s in plan_greedy(inst).sorties]))):
+            drops = np.bincount([s.cell for s in sorties], minlength=inst.n_cells)
+            assert np.all((drops == 0) | (drops == inst.drops_needed)), k
+        # a plan with one drop short on a cell needing two
+        two = [i for i in range(inst.n_cells) if inst.drops_needed[i] == 2 and usable[i].sum() >= 1]
+        if two:
+            i = two[0]
+            l = int(np.flatnonzero(usable[i])[0])
+            one = [Sortie(l, int(inst.drone_base[l]), i, 0)]
+            assert any("whole-cell" in e for e in check_plan(inst, one))
+            assert score(inst, one)["burn"] == pytest.approx(score(inst, [])["burn"])
+            assert whole_cells(inst, [(l, i)]) == []
+            partial += 1
+    assert partial > 20
+
+
+def test_future_terms_enter_the_objective_as_documented(surrogate):
+    """burn = omega_1 (C_t+1(y) + quenched_value'y + future'(1 - y)): a quenched cell's future is saved."""
+    from pyroswarm.plan.planners import plan_greedy
+
+    rng = np.random.default_rng(13)
+    checked = 0
+    while checked < 20:
+        inst = random_instance(rng, surrogate, fires=(3, 6), drones=(2, 4), burn=3.0, future=True)
+        plan = plan_greedy(inst)
+        if not plan.sorties:
+            continue
+        drops = np.bincount([s.cell for s in plan.sorties], minlength=inst.n_cells)
+        y = (drops >= inst.drops_needed).astype(float)
+        want = 3.0 * (inst.epigraph.value(y) + y.sum() + inst.future @ (1.0 - y))
+        assert plan.burn == pytest.approx(want, rel=1e-10)
+        assert plan.predicted_burn == pytest.approx(inst.epigraph.value(y), rel=1e-10)
+        checked += 1
 
 
 def test_local_search_never_worsens_and_stays_feasible(surrogate):
@@ -283,7 +340,8 @@ def test_local_search_never_worsens_and_stays_feasible(surrogate):
     for k in range(300):
         big = k % 3 == 0
         inst = random_instance(rng, surrogate, size=12 if big else 8, fires=(4, 14) if big else (0, 6),
-                               drones=(2, 6) if big else (0, 4), burn=float(rng.choice([1.0, 30.0, 300.0])))
+                               drones=(2, 6) if big else (0, 4), burn=float(rng.choice([1.0, 30.0, 300.0])),
+                               future=k % 2 == 1)
         start = plan_greedy(inst)
         pairs = improve_plan(inst, [(s.drone, s.cell) for s in start.sorties])
         assert pairs == improve_plan(inst, [(s.drone, s.cell) for s in start.sorties])  # deterministic
@@ -297,14 +355,15 @@ def test_local_search_never_worsens_and_stays_feasible(surrogate):
 
 def test_local_search_finds_the_brute_force_optimum(surrogate):
     """On tiny instances the local search from greedy's plan reaches the enumerated optimum (measured:
-    40 of 40, greedy alone 21 of 40)."""
+    39 of 40 with whole cells, greedy alone 21 of 40)."""
     from pyroswarm.plan.local import improve_plan
     from pyroswarm.plan.planners import plan_greedy
 
     rng = np.random.default_rng(7)
     done = hit = greedy_hit = 0
     while done < 40:
-        inst = random_instance(rng, surrogate, fires=(2, 4), drones=(1, 3), burn=float(rng.choice([1.0, 30.0, 300.0])))
+        inst = random_instance(rng, surrogate, fires=(2, 4), drones=(1, 3), burn=float(rng.choice([1.0, 30.0, 300.0])),
+                               future=done % 2 == 1)
         best, n = brute_force(inst)
         if n == 0 or n > 12:
             continue

@@ -169,8 +169,8 @@ def test_same_seed_same_summary_apart_from_timings(tmp_path):
         for k in TIMING_KEYS:
             x.pop(k), y.pop(k)
         assert x == y
-    # the seed matters: ROS-CV and delivery times differ
-    c = [run_episode(scn, "mip-ccro", k).summary["burned_cells"] for k in range(6)]
+    # the seed matters: ROS-CV (the free-burning fire) and delivery times differ
+    c = [run_episode(scn, "none", k).summary["burned_cells"] for k in range(6)]
     assert len(set(c)) > 1
 
 

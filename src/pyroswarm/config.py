@@ -1,4 +1,4 @@
-"""Scenario files (TOML): the keys of DESIGN.md "Scenario files", validated with errors that name the key.
+"""Scenario files (TOML): the keys of docs/scenarios.md, validated with errors that name the key.
 
 Units are in the key names. Every unknown key is an error with a "did you mean" when one is close.
 """
@@ -31,7 +31,7 @@ SCHEMA: dict[str, dict[str, tuple[type | tuple, Any]]] = {
     "delivery": {"mean_minutes": ((int, float), 3.0), "cv": ((int, float), 0.4),
                  "correlation_length_m": ((int, float), 300.0)},
     "objective": {"burn": ((int, float), 1.0), "base": ((int, float), 2.0), "move": ((int, float), 0.0005),
-                  "lookahead": (str, "mission"), "future_samples": (int, 4)},
+                  "lookahead": (str, "mission"), "future_slots": (int, 0), "future_samples": (int, 4)},
     "safety": {"safe_distance_m": ((int, float), 300.0), "risk": ((int, float), 0.05)},
     "spread": {"ros_cv": ((int, float), 0.0)},
 }
@@ -159,6 +159,8 @@ def _check_values(path: Path, v: dict[str, dict[str, Any]]) -> None:
     if o["lookahead"] not in LOOKAHEADS:
         raise InputError(f"{path}: objective.lookahead: expected one of {', '.join(map(repr, LOOKAHEADS))}, got "
                          f"{o['lookahead']!r}")
+    if o["future_slots"] < 0:
+        raise InputError(f"{path}: objective.future_slots must be >= 0 (0: horizon_slots - 1), got {o['future_slots']}")
     if o["future_samples"] < 1:
         raise InputError(f"{path}: objective.future_samples must be >= 1, got {o['future_samples']}")
     for key in ("burn", "base", "move"):

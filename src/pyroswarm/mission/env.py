@@ -17,7 +17,7 @@ One `step(plan)` is one slot:
    (batt2, counted as a swap);
 7. the episode ends when no cell burns (terminated) or after horizon_slots slots (truncated).
 
-Choice (DESIGN.md is silent): zeta blocks the drone for zeta minutes of the next slot, not for the
+Choice (the paper's z_lt rule, changed): zeta blocks the drone for zeta minutes of the next slot, not for the
 whole slot. The paper's z_lt = ceil(zeta / M) would idle every drone whose last sortie (which C6 lets
 end after the slot) returns a minute late; the planner instead gets Delta - zeta for that drone.
 """
@@ -171,7 +171,7 @@ class MissionEnv:
     # -- state helpers --------------------------------------------------------------------------------
     def _observe(self) -> Observation:
         inst = slot_instance(self.world, self.state, self.battery, np.ones(len(self.battery), dtype=bool),
-                             self.surrogate, busy_minutes=self.busy, slot=self.slot,
+                             self.surrogate, busy_minutes=self.busy,
                              seed=int(np.random.SeedSequence([self.seed, self.slot]).generate_state(1)[0]))
         inst = replace(inst, context=MissionContext(self.world, self.state.take([0]), self.battery.copy(),
                                                     self.busy.copy(), self.slot, self.seed))

@@ -79,7 +79,7 @@ def run_episode(scenario: Scenario | str | MissionEnv, planner: str, seed: int |
         "battery_swaps": int(sum(s.swaps for s in slots)),
         "solve_time_s": [s.solve_time_s for s in slots],
         "status": [s.status for s in slots],
-        # more than DESIGN.md's keys
+        # more than the documented core keys
         "slots": len(slots),
         "horizon_slots": int(scn[""]["horizon_slots"]),
         "burning_at_detection": int((frames[0] == BURNING).sum()),

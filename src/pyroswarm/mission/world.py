@@ -105,12 +105,12 @@ def ignite(world: World, seed: int | None = None) -> FireState:
 
 
 def slot_instance(world: World, state: FireState, battery: np.ndarray, available: np.ndarray,
-                  surrogate: ConvexSurrogate | None, busy_minutes: np.ndarray | None = None, *, slot: int = 0,
+                  surrogate: ConvexSurrogate | None, busy_minutes: np.ndarray | None = None, *,
                   seed: int = 0, lookahead: str | None = None) -> SlotInstance:
-    """The planning instance of slot `slot` (0-based) starting at `state` (simulation 0). With the
-    default objective.lookahead = "mission", the value of the future comes from engine runs to the
-    horizon (`pyroswarm.mission.future`; `seed` draws their ROS noise) and a cell put out counts as
-    burned; with "slot" the objective is the paper's C_t+1."""
+    """The planning instance of the slot starting at `state` (simulation 0). With the default
+    objective.lookahead = "mission", the value of the future comes from engine runs over the next
+    objective.future_slots slots (`pyroswarm.mission.future`; `seed` draws their ROS noise) and a cell
+    put out counts as burned; with "slot" the objective is the paper's C_t+1."""
     from pyroswarm.data.features import features
 
     s = world.scenario
@@ -119,7 +119,9 @@ def slot_instance(world: World, state: FireState, battery: np.ndarray, available
     if (lookahead or s["objective"]["lookahead"]) == "mission":
         from pyroswarm.mission.future import future_damage
 
-        left = int(s[""]["horizon_slots"]) - int(slot) - 1
+        # a receding window: the fire does not stop at the mission's horizon, so every slot values the
+        # same number of slots ahead (default horizon_slots - 1, what the first slot sees)
+        left = s["objective"]["future_slots"] or int(s[""]["horizon_slots"]) - 1
         future = future_damage(world.sim, state.take([0]), world.landscape.value, left,
                                samples=s["objective"]["future_samples"], seed=seed)
         quenched_value = world.landscape.value[np.flatnonzero(burning.reshape(-1))]

@@ -218,6 +218,43 @@ def improve_plan(inst: SlotInstance, pairs: list[tuple[int, int]], *, time_limit
                         mv = [(l, i_out, -1) for l in ls_out if l not in plan[1]]
                         mv += [(l, i_out, i_in) if l in ls_out else (l, -1, i_in) for l in plan[1]]
                         moves.append((est, mv))
+        # make room: add a valuable cell with drones that each give up one cell for it (a removed
+        # cell is lost by all its drones: whole cells)
+        if holders and adds:
+            for i_in in sorted(adds, key=lambda i: toggle[i])[:2 * SWAP_CANDIDATES]:
+                opts = []  # (cost, drone, cell it gives up or -1)
+                for l in drone_ids:
+                    dr = drones[l]
+                    if not usable[i_in, l] or i_in in dr.cells:
+                        continue
+                    if dr.can_add[i_in]:
+                        opts.append((2.0 * w.move * dr.d[i_in], l, -1))
+                        continue
+                    best = None
+                    for c in dr.cells:
+                        if fits(inst, l, [*(x for x in dr.cells if x != c), i_in]):
+                            lost = toggle[c] - sum(2.0 * w.move * drones[h].d[c] for h in holders[c])
+                            cost = lost + 2.0 * w.move * dr.d[i_in]
+                            if best is None or cost < best[0]:
+                                best = (cost, l, c)
+                    if best is not None:
+                        opts.append(best)
+                k = int(need[i_in])
+                if len(opts) < k:
+                    continue
+                opts.sort()
+                chosen_opts = opts[:k]
+                gone = {c for _, _, c in chosen_opts if c >= 0}
+                if not gone:
+                    continue  # a plain add, scored above
+                est = toggle[i_in] + sum(2.0 * w.move * drones[l].d[i_in] for _, l, _ in chosen_opts)
+                est += sum(toggle[c] - sum(2.0 * w.move * drones[h].d[c] for h in holders[c]) for c in gone)
+                if est < -_TOL:
+                    mv = [(l, c, i_in) for _, l, c in chosen_opts]
+                    takers = {l for _, l, _ in chosen_opts}
+                    mv += [(h, c, -1) for c in gone for h in holders[c] if not (h in takers and
+                                                                             (h, c, i_in) in mv)]
+                    moves.append((est, mv))
         # move one drop of a cell to a cheaper drone
         for i, ls in holders.items():
             for l in ls:

@@ -11,7 +11,7 @@ Formulation (exact, no big-M):
 - C6 (`chance=True`, Proposition 1): sum_i (2 D_ij / alpha + mu_i) x_il - theta_l / alpha
   + kappa ||R_l' x_l|| <= Delta, R_l R_l' = Sigma restricted to drone l's cells; written as
   sum w^2 <= t^2 with t >= 0 declared, the form SCIP recognizes as a second-order cone
-  (SOLVER-NOTES.md).
+  (`sqrt(sum w^2) <= t` was treated as general nonlinear: measured, docs/plan.md).
 - `sortie_cap` (plain MIP): sum_i x_il <= cap instead of C6, plus the slot at nominal times.
 - The predictor: q_i = y_i enters the LP epigraph z >= A z + B q + c, z >= 0.
 Objective (T1): omega_1 (const + obj'z + the linear terms k + c'y of `SlotInstance.linear_burn`: the
@@ -30,6 +30,8 @@ from pyroswarm.plan.instance import SlotInstance
 from pyroswarm.plan.result import PlanResult, Status, order_sorties, score
 
 _IPOPT_OPTIONS = Path(__file__).with_name("ipopt.opt")
+KNAPSACK_ROWS = True
+Y_PRIORITY = 10
 
 
 
@@ -195,6 +197,8 @@ def _build(scip, m, inst: SlotInstance, *, chance: bool, sortie_cap: int | None,
         if relax is None:
             y[i] = m.addVar(f"y{i}", vtype="B")
             m.addCons(drops == int(inst.drops_needed[i]) * y[i])
+            if Y_PRIORITY:
+                m.chgVarBranchPriority(y[i], Y_PRIORITY)
         else:
             # the relaxation with y = drops / ceil(g) substituted: an LP in x alone
             y[i] = drops * (1.0 / float(inst.drops_needed[i]))
@@ -219,6 +223,19 @@ def _build(scip, m, inst: SlotInstance, *, chance: bool, sortie_cap: int | None,
             g = sub.sum(axis=1) / np.sqrt(sub.sum())  # ||R'x|| >= g'x, the tangent at x = 1
             m.addCons(slack >= inst.kappa * scip.quicksum(float(gi) * v for gi, v in zip(g, xs, strict=True)))
         elif chance:
+            if KNAPSACK_ROWS:
+                # An implied all-binary knapsack row: the cone by its tangent at x = 1 (a norm lies above
+                # its tangents) and the skipped return by the farthest one. SCIP derives cover cuts from
+                # it, which it cannot from the cone.
+                sub = inst.sigma[np.ix_(cells, cells)]
+                g = sub.sum(axis=1) / np.sqrt(sub.sum())
+                a = 2.0 * d / alpha + inst.mu[cells] + inst.kappa * g
+                cap = float(time_left[l]) + float(d.max()) / alpha
+                m.addCons(scip.quicksum(float(ai) * v for ai, v in zip(a, xs, strict=True)) <= cap)
+                # and its cardinality cut: no more sorties than the k cheapest fit
+                k = int(np.searchsorted(np.cumsum(np.sort(a)), cap * (1 + 1e-9), side="right"))
+                if k < len(xs):
+                    m.addCons(scip.quicksum(xs) <= k)
             r = np.linalg.cholesky(inst.sigma[np.ix_(cells, cells)] + 1e-12 * np.eye(len(cells)))
             t = m.addVar(f"t{l}", lb=0.0)
             m.addCons(t * inst.kappa == slack)
@@ -248,14 +265,25 @@ def _build(scip, m, inst: SlotInstance, *, chance: bool, sortie_cap: int | None,
                 terms[r_].append(float(v_) * y[int(c_)])
         for k in range(ep.n_z):
             m.addCons(z[k] >= scip.quicksum(terms[k]) + rhs[k])
-        burn = w.burn * (ep.const + scip.quicksum(float(ep.obj[k]) * z[k] for k in np.flatnonzero(ep.obj)))
-    elif ep is not None:
-        burn = w.burn * ep.const
+        burn = w.burn * scip.quicksum(float(ep.obj[k]) * z[k] for k in np.flatnonzero(ep.obj))
     const, coef = inst.linear_burn()
-    burn = burn + w.burn * (const + scip.quicksum(float(coef[i]) * v for i, v in y.items() if coef[i] != 0.0))
+    burn = burn + w.burn * scip.quicksum(float(coef[i]) * v for i, v in y.items() if coef[i] != 0.0)
+    # The constant part (cells outside the predictor's reach, the future of every cell) is SCIP's
+    # objective offset, so the gap is relative to the whole objective (T1) as the paper states it.
+    # (Relative to the decision part alone, 2 of 12 slots of a 27-cell, 8-drone tuning-suite fire hit
+    # the 30 s limit at 1-2 % gap, for plans within 0.01 % of the whole objective.)
+    aux["offset"] = objective_offset(inst)
     base = w.base * scip.quicksum(b.values()) if relax is None else 0.0
     m.setObjective(burn + base + move, "minimize")
+    if relax is None:
+        m.addObjoffset(aux["offset"])  # after setObjective, which resets the offset
     return x, b, base_rows, aux
+
+
+def objective_offset(inst: SlotInstance) -> float:
+    """The constant part of the objective that `_build` keeps out of SCIP's objective."""
+    ep = inst.epigraph
+    return inst.weights.burn * (inst.linear_burn()[0] + (ep.const if ep is not None else 0.0))
 
 
 def relaxation_cut(inst: SlotInstance, b_bar: np.ndarray) -> tuple[float, np.ndarray]:
@@ -272,7 +300,7 @@ def relaxation_cut(inst: SlotInstance, b_bar: np.ndarray) -> tuple[float, np.nda
     m.setPresolve(scip.SCIP_PARAMSETTING.OFF)
     m.setHeuristics(scip.SCIP_PARAMSETTING.OFF)
     m.disablePropagation()
-    _, _, rows, _ = _build(scip, m, inst, chance=True, sortie_cap=None, fixed_bases=None,
+    _, _, rows, aux = _build(scip, m, inst, chance=True, sortie_cap=None, fixed_bases=None,
                         relax=np.asarray(b_bar, dtype=np.float64))
     m.optimize()
     if m.getStatus() != "optimal":
@@ -280,7 +308,7 @@ def relaxation_cut(inst: SlotInstance, b_bar: np.ndarray) -> tuple[float, np.nda
     g = np.zeros(inst.n_bases)
     for j, (n_j, row) in rows.items():
         g[j] = n_j * m.getDualsolLinear(row)
-    return float(m.getObjVal()), g
+    return float(m.getObjVal()) + aux["offset"], g
 
 
 def solve_master(base_cost: float, safe: np.ndarray, lower: float, cuts: list[tuple[float, np.ndarray]],

@@ -1,0 +1,193 @@
+"""Decisions over missions: the value of the future, the random scenario suite, the rollout reference."""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+import pytest
+
+from pyroswarm.cli import main
+from pyroswarm.config import load_scenario
+from pyroswarm.errors import InputError
+from pyroswarm.fire.engine import BURNING, UNBURNED
+from pyroswarm.mission.env import MissionEnv
+from pyroswarm.mission.episode import TIMING_KEYS, run_episode
+from pyroswarm.mission.future import front_cells, future_damage
+from pyroswarm.mission.suite import draw_scenario, draw_suite, parse_suite, write_suite
+from pyroswarm.mission.world import build_world, ignite, slot_instance
+from pyroswarm.plan.validate import check_plan
+
+
+def scenario_with(tmp_path, base: str, section: str, line: str):
+    """A bundled scenario with `line` added to its [section]."""
+    from pyroswarm.config import bundled_scenarios
+
+    text = bundled_scenarios()[base].read_text().replace(f"[{section}]\n", f"[{section}]\n{line}\n", 1)
+    p = tmp_path / f"{base}-{abs(hash(line))}.toml"
+    p.write_text(text)
+    return p
+
+
+def _ever(state, value):
+    return ((state.ignited_at[:, 1:-1, 1:-1] >= 0).reshape(state.batch, -1) * value.reshape(1, -1)).sum(axis=1)
+
+
+@pytest.mark.parametrize("scenario", ["forest20-a", "sub40-two-fronts"])
+def test_future_damage_is_the_lone_cell_run_by_hand(scenario):
+    """d_i against one engine run per cell written out here: every other burning cell put out, one
+    period, then the rest of the horizon; interior cells (nothing left to ignite) get 0 without a run."""
+    world = build_world(load_scenario(scenario))
+    state = ignite(world, 1)
+    value = world.landscape.value
+    left = 4
+    d = future_damage(world.sim, state, value, left, seed=3)
+    burning = state.burning()[0].reshape(-1)
+    cells = np.flatnonzero(burning)
+    front = front_cells(state).reshape(-1)
+    assert d.shape == cells.shape and (d >= 0).all()
+    st = state.status[0]
+    for k, c in enumerate(cells):
+        r, col = divmod(int(c), world.landscape.cols)
+        nb = st[r:r + 3, col:col + 3]
+        assert front[c] == bool((nb == UNBURNED).any())
+        if not front[c]:
+            assert d[k] == 0.0
+            continue
+        cv = world.sim.settings.ros_cv
+        # the planner does not know the episode's noise: it averages over 4 draws of its own
+        draws = [1.0 + cv * abs(z) for z in np.random.default_rng(3).standard_normal(4)] if cv > 0 else [None]
+        want = 0.0
+        for noise in draws:
+            one = state.take([0])
+            if noise is not None:
+                one.noise = np.array([noise], dtype=np.float32)
+            mask = burning.copy()
+            mask[c] = False
+            world.sim.quench(one, mask.reshape(1, world.landscape.rows, world.landscape.cols))
+            world.sim.step(one)
+            first = _ever(one, value)[0]
+            for _ in range(left):
+                world.sim.step(one)
+            want += (_ever(one, value)[0] - first) / len(draws)
+        assert d[k] == pytest.approx(want)
+    assert (d > 0).sum() >= 2
+    assert np.all(future_damage(world.sim, state, value, 0) == 0.0)
+    assert np.array_equal(d, future_damage(world.sim, state, value, left, seed=3))  # seeded
+
+
+def test_lookahead_key_selects_the_objective(tmp_path):
+    """`objective.lookahead = "slot"` is the paper's C_t+1; the default ("mission") adds the value of
+    the future and counts quenched cells as burned; anything else is a one-line error naming the key."""
+    mission = slot_instance_of(load_scenario("forest20-b"))
+    assert mission.future is not None and mission.quenched_value is not None
+    paper = slot_instance_of(load_scenario(scenario_with(tmp_path, "forest20-b", "objective", 'lookahead = "slot"')))
+    assert paper.future is None and paper.quenched_value is None
+    bad = scenario_with(tmp_path, "forest20-b", "objective", 'lookahead = "week"')
+    with pytest.raises(InputError, match="objective.lookahead"):
+        load_scenario(bad)
+
+
+def slot_instance_of(scn):
+    world = build_world(scn)
+    state = ignite(world, 0)
+    n = len(world.drone_base)
+    return slot_instance(world, state, np.ones(n), np.ones(n, dtype=bool), None)
+
+
+def test_suite_is_a_function_of_seed_and_index(tmp_path):
+    assert parse_suite("random:7") == (7, 0) and parse_suite("random:3:11") == (3, 11)
+    for bad in ("random:0", "random", "suite:3", "random:3:x"):
+        with pytest.raises(InputError, match="--suite"):
+            parse_suite(bad)
+    five = draw_suite(5, 4)
+    assert [s.toml for s in five] == [s.toml for s in draw_suite(8, 4)[:5]]
+    assert draw_scenario(4, 2).toml == five[2].toml
+    assert draw_scenario(5, 2).toml != five[2].toml
+
+
+def test_suite_scenarios_are_valid_and_within_the_drawn_ranges(tmp_path):
+    """Every drawn file loads; 1-4 bases, 4-50 drones, burn weight 1-10, drop intensity 3-10 MW/m,
+    1-3 ignitions, 1-4 h delay; the bases are safe when the fire is found and a drone can reach it."""
+    paths = write_suite(12, 9, tmp_path / "suite")
+    generated = bundled = 0
+    for p in paths:
+        scn = load_scenario(p)
+        assert 1 <= len(scn.bases) <= 4 and 4 <= sum(b.drones for b in scn.bases) <= 50
+        assert all(b.drones >= 1 for b in scn.bases)
+        assert 1.0 <= scn["objective"]["burn"] <= 10.0
+        assert 3000 <= scn["drops"]["intensity_kw_per_m_per_drop"] <= 10000
+        assert 1 <= len(scn["ignition"]["cells"]) <= 3
+        assert 60 <= scn[""]["detection_delay_minutes"] <= 240
+        lsc = scn["landscape"]
+        if lsc["generator"]:
+            generated += 1
+            assert 20 <= lsc["rows"] <= 100 and lsc["rows"] == lsc["cols"]
+        else:
+            bundled += 1
+        if scn["weather"]["file"] is None:
+            assert 0.0 <= scn["weather"]["ws_kmh"] <= 40.0
+        world = build_world(scn)
+        state = ignite(world, scn[""]["seed"])
+        if world.sim.settings.ros_cv == 0:
+            n = len(world.drone_base)
+            inst = slot_instance(world, state, np.ones(n), np.ones(n, dtype=bool), None, lookahead="slot")
+            assert inst.base_safe.all(), p.name
+            assert (state.cells()[0] == BURNING).any()
+    assert generated and bundled
+
+
+def test_rollout_is_valid_seeded_and_needs_a_mission():
+    from pyroswarm.plan.planners import get_planner
+
+    env = MissionEnv("forest20-c")
+    obs, _ = env.reset(seed=2)
+    inst = obs.instance
+    res = get_planner("rollout")(inst, time_limit=30, seed=2)
+    assert check_plan(inst, res.sorties) == []
+    assert "candidates" in res.reason
+    from dataclasses import replace
+
+    with pytest.raises(InputError, match="rollout"):
+        get_planner("rollout")(replace(inst, context=None))
+    a = run_episode("forest20-c", "rollout", 1).summary
+    b = run_episode("forest20-c", "rollout", 1).summary
+    assert {k: v for k, v in a.items() if k not in TIMING_KEYS} == {k: v for k, v in b.items() if k not in TIMING_KEYS}
+
+
+def test_rollout_never_loses_to_greedy_on_its_own_estimate():
+    """The rollout scores greedy's plan among its candidates with common draws, so the plan it picks
+    has the lowest estimated cost of them all."""
+    from pyroswarm.mission import rollout
+
+    env = MissionEnv("forest20-b")
+    obs, _ = env.reset(seed=0)
+    inst = obs.instance
+    cands = rollout.candidates(inst, 5.0, 1e-3, 0)
+    names = [n for n, _ in cands]
+    assert names[0] == "greedy" and "none" in names
+    costs = np.zeros(len(cands))
+    for k in range(3):
+        draw = np.random.SeedSequence([0, 0, k])
+        costs += [rollout.simulate(inst.context, inst, plan, np.random.default_rng(draw), None) for _, plan in cands]
+    # doing nothing on a fire greedy can put out costs more
+    assert costs[names.index("none")] > costs[0]
+
+
+def test_bench_suite_writes_tables_and_the_drawn_files(tmp_path, capsys):
+    out = tmp_path / "bench"
+    assert main(["bench", "--suite", "random:2:3", "--planners", "greedy,none", "--seeds", "1", "--workers", "1",
+                 "--out", str(out)]) == 0
+    md = (out / "table1.md").read_text()
+    assert "--suite random:2:3" in md and "--time-limit" in md
+    assert "Over all 2 scenarios" in md and "regret to greedy" in md
+    rows = list(csv.DictReader((out / "episodes.csv").open()))
+    assert len(rows) == 4 and {r["planner"] for r in rows} == {"greedy", "none"}
+    files = sorted(p.name for p in (out / "suite").glob("*.toml"))
+    assert files == ["suite3-000.toml", "suite3-001.toml"]
+    assert (out / "suite" / files[0]).read_text() == draw_scenario(3, 0).toml
+    capsys.readouterr()
+    assert main(["bench", "--suite", "random:x", "--out", str(tmp_path / "b2")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--suite" in err[0]
+    assert not (tmp_path / "b2").exists()
