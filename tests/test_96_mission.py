@@ -318,7 +318,7 @@ def test_confidence_intervals_against_textbook_values():
     assert t975(9) == 2.262 and t975(100) == 1.96
     m, h = mean_ci([1.0, 2.0, 3.0, 4.0])  # sd 1.291, n 4: 3.182 * 1.291 / 2
     assert m == 2.5 and h == pytest.approx(3.182 * np.std([1, 2, 3, 4], ddof=1) / 2)
-    assert mean_ci([None, None]) is None and mean_ci([5.0]) == (5.0, 0.0)
+    assert mean_ci([None, None]) is None and mean_ci([5.0]) == (5.0, None)
     p, lo, hi = wilson(0, 10)
     assert p == 0 and lo == 0 and hi == pytest.approx(0.2775, abs=1e-4)
     p, lo, hi = wilson(5, 10)

@@ -191,3 +191,41 @@ def test_bench_suite_writes_tables_and_the_drawn_files(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--suite" in err[0]
     assert not (tmp_path / "b2").exists()
+
+
+def test_mission_cost_is_the_weighted_outcome():
+    """summary.json's mission_cost = burn x burn cost added after detection + base x bases used per
+    slot + move x metres flown, from the slot rows."""
+    from pyroswarm.config import load_scenario
+
+    ep = run_episode("forest20-b", "greedy", 3)
+    w = load_scenario("forest20-b")["objective"]
+    env = MissionEnv("forest20-b")
+    _, info = env.reset(seed=3)
+    want = (w["burn"] * (ep.summary["burn_cost"] - info["burn_cost"])
+            + w["base"] * sum(s.bases_active for s in ep.slots) + w["move"] * sum(s.distance_m for s in ep.slots))
+    assert ep.summary["mission_cost"] == pytest.approx(want)
+
+
+def test_bench_lookahead_override_reproduces_the_paper_objective(tmp_path, capsys):
+    """--lookahead slot runs every scenario with the paper's one-slot objective: on forest20-b with
+    burn = 1 the one-slot planner never flies (one hour's saving never pays for a base), the default
+    one does."""
+    from pyroswarm.config import with_lookahead
+
+    scn = with_lookahead(load_scenario("forest20-b"), "slot")
+    assert scn["objective"]["lookahead"] == "slot" and load_scenario("forest20-b")["objective"]["lookahead"] == "mission"
+    with pytest.raises(InputError, match="--lookahead"):
+        with_lookahead(scn, "day")
+    path = scenario_with(tmp_path, "forest20-b", "objective", "")
+    text = path.read_text().replace("burn = 10.0", "burn = 1.0")
+    path.write_text(text)
+    moves = {}
+    for la in ("slot", "mission"):
+        out = tmp_path / la
+        assert main(["bench", "--scenarios", str(path), "--planners", "mip-ccro", "--seeds", "1", "--workers", "1",
+                     "--lookahead", la, "--out", str(out)]) == 0
+        moves[la] = float(next(csv.DictReader((out / "episodes.csv").open()))["moves"])
+        assert f"--lookahead {la}" in (out / "table1.md").read_text()
+    assert moves["slot"] == 0.0 and moves["mission"] > 0.0
+    capsys.readouterr()

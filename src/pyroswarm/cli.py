@@ -336,7 +336,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
         raise InputError(f"--time-limit must be positive, got {args.time_limit}")
     out = Path(args.out)
     md = run_bench(out, names, planners, args.seeds, seed0=args.seed, workers=args.workers,
-                   time_limit=args.time_limit, gap=args.gap, suite=args.suite)
+                   time_limit=args.time_limit, gap=args.gap, suite=args.suite, lookahead=args.lookahead)
     print(md)
     _log(f"wrote {out}/episodes.csv and {out}/table1.md")
     return 0
@@ -458,6 +458,9 @@ def build_parser() -> argparse.ArgumentParser:
     bn.add_argument("--suite", metavar="random:N[:SEED]",
                     help="add N scenarios drawn at random from SEED (default 0): bundled and generated landscapes, "
                          "fires, fleets and weights (docs/missions.md); their files are written to OUT/suite/")
+    bn.add_argument("--lookahead", choices=["mission", "slot"],
+                    help="override every scenario's objective.lookahead: slot = the paper's one-slot objective "
+                         "(default: as each scenario says)")
     bn.add_argument("--planners", metavar="A,B", help="comma-separated planners (default mip,mip-ccro,ga,greedy,none)")
     bn.add_argument("--seeds", type=int, default=30, help="episodes per scenario and planner (default 30)")
     bn.add_argument("--seed", type=int, default=0, help="first seed (default 0)")

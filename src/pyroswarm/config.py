@@ -61,6 +61,17 @@ class Scenario:
         return self.values[section]
 
 
+def with_lookahead(scn: Scenario, lookahead: str | None) -> Scenario:
+    """The scenario with objective.lookahead replaced (None: as it is)."""
+    if lookahead is None:
+        return scn
+    if lookahead not in LOOKAHEADS:
+        raise InputError(f"--lookahead: expected one of {', '.join(LOOKAHEADS)}, got {lookahead!r}")
+    values = {k: dict(v) for k, v in scn.values.items()}
+    values["objective"]["lookahead"] = lookahead
+    return Scenario(scn.path, values, scn.bases)
+
+
 def _did_you_mean(word: str, options) -> str:
     close = difflib.get_close_matches(word, list(options), n=1)
     return f" (did you mean {close[0]!r}?)" if close else ""

@@ -24,7 +24,8 @@ from pyroswarm.progress import progress_bar
 TABLE1_SCENARIOS = ("forest20-a", "forest20-b", "forest20-c", "forest20-d")
 TABLE1_PLANNERS = ("mip", "mip-ccro", "ga", "greedy", "none")
 COLUMNS = ("scenario", "planner", "seed", "extinguished", "rounds", "burned_cells", "burn_cost", "moves", "moves_m",
-           "drops", "sorties_overrun", "battery_swaps", "solve_time_total_s", "solve_time_max_s", "slots")
+           "drops", "sorties_overrun", "battery_swaps", "solve_time_total_s", "solve_time_max_s", "slots",
+           "mission_cost")
 
 # t_{0.975, df} for df = 1..30; beyond 30 the normal 1.96 is within 2 %.
 _T975 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145, 2.131,
@@ -35,13 +36,14 @@ def t975(df: int) -> float:
     return _T975[df - 1] if 1 <= df <= 30 else 1.96
 
 
-def mean_ci(values) -> tuple[float, float] | None:
-    """(mean, half-width of the 95 % t interval); half-width 0 for a single value; None if empty."""
+def mean_ci(values) -> tuple[float, float | None] | None:
+    """(mean, half-width of the 95 % t interval); half-width None for a single value (no interval);
+    None if empty."""
     v = np.asarray([x for x in values if x is not None], dtype=np.float64)
     if v.size == 0:
         return None
     if v.size == 1:
-        return float(v[0]), 0.0
+        return float(v[0]), None
     return float(v.mean()), t975(v.size - 1) * float(v.std(ddof=1)) / math.sqrt(v.size)
 
 
@@ -54,11 +56,13 @@ def wilson(k: int, n: int) -> tuple[float, float, float]:
     return p, max(0.0, centre - half), min(1.0, centre + half)
 
 
-def _one(task: tuple[str, str, int, float, float]) -> dict:
+def _one(task: tuple[str, str, int, float, float, str | None]) -> dict:
+    from pyroswarm.config import load_scenario, with_lookahead
     from pyroswarm.mission.episode import run_episode
 
-    scenario, planner, seed, time_limit, gap = task
-    s = run_episode(scenario, planner, seed, time_limit=time_limit, gap=gap).summary
+    scenario, planner, seed, time_limit, gap, lookahead = task
+    scn = with_lookahead(load_scenario(scenario), lookahead)
+    s = run_episode(scn, planner, seed, time_limit=time_limit, gap=gap).summary
     row = {k: s[k] for k in COLUMNS if k in s}
     row["solve_time_total_s"] = float(sum(s["solve_time_s"]))
     row["solve_time_max_s"] = float(max(s["solve_time_s"], default=0.0))
@@ -70,15 +74,17 @@ def _fmt(ci, digits=1) -> str:
     if ci is None:
         return "–"
     m, h = ci
-    return f"{m:.{digits}f} ± {h:.{digits}f}"
+    return f"{m:.{digits}f} (n = 1)" if h is None else f"{m:.{digits}f} ± {h:.{digits}f}"
 
 
 def table_markdown(rows: list[dict], scenarios: list[str], planners: list[str], seeds: int, command: str) -> str:
-    out = [f"Produced by `{command}` ({seeds} seeds per cell; mean ± 95 % CI half-width; rounds over the "
-           "extinguished episodes only; containment = share of episodes extinguished within the horizon, "
-           "Wilson 95 % interval).", ""]
-    out.append("| scenario | planner | moves (cells) | rounds | burn cost | solve time / slot (s) | containment |")
-    out.append("|---|---|---|---|---|---|---|")
+    out = [f"Produced by `{command}` ({seeds} seeds per cell; mean ± 95 % CI half-width, none for one value; "
+           "rounds over the extinguished episodes only; mission cost = the scenario's weights times what "
+           "happened (burn x burn cost added, base x bases used per slot, move x metres flown); containment = "
+           "share of episodes extinguished within the horizon, Wilson 95 % interval).", ""]
+    out.append("| scenario | planner | moves (cells) | rounds | burn cost | mission cost | solve time / slot (s) | "
+               "containment |")
+    out.append("|---|---|---|---|---|---|---|---|")
     for scn in scenarios:
         for pl in planners:
             rs = [r for r in rows if r["scenario_arg"] == scn and r["planner"] == pl]
@@ -89,8 +95,15 @@ def table_markdown(rows: list[dict], scenarios: list[str], planners: list[str], 
             per_slot = [r["solve_time_total_s"] / max(r["slots"], 1) for r in rs]
             out.append(f"| {rs[0]['scenario']} | {pl} | {_fmt(mean_ci(r['moves'] for r in rs))} | "
                        f"{_fmt(mean_ci(r['rounds'] for r in rs), 2)} | {_fmt(mean_ci(r['burn_cost'] for r in rs))} | "
+                       f"{_fmt(mean_ci(r['mission_cost'] for r in rs))} | "
                        f"{_fmt(mean_ci(per_slot), 3)} | {share:.0%} ({lo:.0%}–{hi:.0%}) |")
     return "\n".join(out) + "\n"
+
+
+def _pct(ci) -> str:
+    if ci is None:
+        return "–"
+    return f"{ci[0]:+.1%}" if ci[1] is None else f"{ci[0]:+.1%} ± {ci[1]:.1%}"
 
 
 def _scenario_means(rows: list[dict], scn: str, pl: str) -> dict | None:
@@ -98,22 +111,24 @@ def _scenario_means(rows: list[dict], scn: str, pl: str) -> dict | None:
     if not rs:
         return None
     return {"contained": sum(1 for r in rs if r["extinguished"]), "n": len(rs),
-            "burn": float(np.mean([r["burn_cost"] for r in rs])), "moves": float(np.mean([r["moves"] for r in rs]))}
+            "burn": float(np.mean([r["burn_cost"] for r in rs])), "moves": float(np.mean([r["moves"] for r in rs])),
+            "cost": float(np.mean([r["mission_cost"] for r in rs]))}
 
 
 def summary_markdown(rows: list[dict], scenarios: list[str], planners: list[str]) -> str:
     """Over all scenarios: each planner's containment, burn, flying and time, and how it fares scenario
     by scenario against the reference (`rollout` if it ran, else `greedy`): where it contains at least
     as many episodes, burns at most the reference's x 1.05 + 1 cell, flies no more; and its regret,
-    the relative excess of its mean burn over the reference's."""
+    the relative excess of its mean burn over the reference's, and of its mean mission cost (the
+    weighted objective every planner minimizes: `mission_cost` of summary.json)."""
     ref = "rollout" if "rollout" in planners else "greedy" if "greedy" in planners else None
     out = [f"### Over all {len(scenarios)} scenarios", ""]
-    head = "| planner | episodes | containment | burn cost | moves (cells) | solve time / slot (s) |"
-    sep = "|---|---|---|---|---|---|"
+    head = "| planner | episodes | containment | burn cost | moves (cells) | mission cost | solve time / slot (s) |"
+    sep = "|---|---|---|---|---|---|---|"
     if ref:
-        head += f" contains ≥ {ref} | burn ≤ {ref} × 1.05 + 1 | flies ≤ {ref} | regret to {ref} (mean, 95 % CI) |" \
-                f" Σ burn / Σ {ref} burn |"
-        sep += "---|---|---|---|---|"
+        head += (f" contains ≥ {ref} | burn ≤ {ref} × 1.05 + 1 | flies ≤ {ref} | burn regret to {ref} (mean, 95 % CI) |"
+                 f" Σ burn / Σ {ref} burn | cost regret to {ref} | Σ moves / Σ {ref} moves |")
+        sep += "---|---|---|---|---|---|---|"
     out += [head, sep]
     for pl in planners:
         rs = [r for r in rows if r["planner"] == pl]
@@ -123,10 +138,11 @@ def summary_markdown(rows: list[dict], scenarios: list[str], planners: list[str]
         share, lo, hi = wilson(k, len(rs))
         per_slot = [r["solve_time_total_s"] / max(r["slots"], 1) for r in rs]
         line = (f"| {pl} | {len(rs)} | {share:.0%} ({lo:.0%}–{hi:.0%}) | {_fmt(mean_ci(r['burn_cost'] for r in rs))} | "
-                f"{_fmt(mean_ci(r['moves'] for r in rs))} | {_fmt(mean_ci(per_slot), 3)} |")
+                f"{_fmt(mean_ci(r['moves'] for r in rs))} | {_fmt(mean_ci(r['mission_cost'] for r in rs))} | "
+                f"{_fmt(mean_ci(per_slot), 3)} |")
         if ref:
             c_ok = b_ok = m_ok = 0
-            regret, mine, theirs = [], 0.0, 0.0
+            regret, mine, theirs, cregret, mv, mv_ref = [], 0.0, 0.0, [], 0.0, 0.0
             n = 0
             for scn in scenarios:
                 a, b = _scenario_means(rows, scn, pl), _scenario_means(rows, scn, ref)
@@ -137,42 +153,46 @@ def summary_markdown(rows: list[dict], scenarios: list[str], planners: list[str]
                 b_ok += a["burn"] <= b["burn"] * 1.05 + 1.0
                 m_ok += a["moves"] <= b["moves"] + 1e-9
                 regret.append((a["burn"] - b["burn"]) / max(b["burn"], 1.0))
+                cregret.append((a["cost"] - b["cost"]) / max(abs(b["cost"]), 1.0))
                 mine += a["burn"]
                 theirs += b["burn"]
-            rg = mean_ci(regret)
+                mv += a["moves"]
+                mv_ref += b["moves"]
+            rg, cg = mean_ci(regret), mean_ci(cregret)
             line += (f" {c_ok}/{n} | {b_ok}/{n} | {m_ok}/{n} | "
-                     f"{'–' if rg is None else f'{rg[0]:+.1%} ± {rg[1]:.1%}'} | "
-                     f"{mine / theirs if theirs > 0 else float('nan'):.3f} |")
+                     f"{_pct(rg)} | {mine / theirs if theirs > 0 else float('nan'):.3f} | {_pct(cg)} | "
+                     f"{mv / mv_ref if mv_ref > 0 else float('nan'):.3f} |")
         out.append(line)
     return "\n".join(out) + "\n"
 
 
 def run_bench(out: Path, scenarios: list[str] | None, planners: list[str], seeds: int, *, seed0: int = 0,
               workers: int | None = None, time_limit: float = 30.0, gap: float = 1e-3,
-              suite: str | None = None) -> str:
+              suite: str | None = None, lookahead: str | None = None) -> str:
     """Run the bench; with suite = 'random:N[:SEED]' the suite's N scenario files are drawn (added to
-    `scenarios`, which then default to none) and written to out/suite/."""
+    `scenarios`, which then default to none) and written to out/suite/; `lookahead` overrides every
+    scenario's objective.lookahead ("slot": the paper's one-slot objective)."""
     import shutil
     import tempfile
 
     if suite is None:
-        return _run(out, scenarios, planners, seeds, seed0, workers, time_limit, gap, None, None)
+        return _run(out, scenarios, planners, seeds, seed0, workers, time_limit, gap, None, None, lookahead)
     from pyroswarm.mission.suite import parse_suite, write_suite
 
     n, sseed = parse_suite(suite)
     suite_dir = Path(tempfile.mkdtemp(prefix="pyroswarm-suite-"))
     try:
         scenarios = list(scenarios or []) + [str(p) for p in write_suite(n, sseed, suite_dir)]
-        return _run(out, scenarios, planners, seeds, seed0, workers, time_limit, gap, suite, suite_dir)
+        return _run(out, scenarios, planners, seeds, seed0, workers, time_limit, gap, suite, suite_dir, lookahead)
     finally:
         shutil.rmtree(suite_dir, ignore_errors=True)
 
 
 def _run(out: Path, scenarios: list[str] | None, planners: list[str], seeds: int, seed0: int, workers: int | None,
-         time_limit: float, gap: float, suite: str | None, suite_dir: Path | None) -> str:
+         time_limit: float, gap: float, suite: str | None, suite_dir: Path | None, lookahead: str | None) -> str:
     import shutil
 
-    from pyroswarm.config import load_scenario
+    from pyroswarm.config import load_scenario, with_lookahead
     from pyroswarm.fire.io import staged_output
     from pyroswarm.plan.planners import get_planner
 
@@ -180,8 +200,8 @@ def _run(out: Path, scenarios: list[str] | None, planners: list[str], seeds: int
     for p in planners:
         get_planner(p)
     for s in scenarios:
-        load_scenario(s)  # bad files fail before the pool starts
-    tasks = [(s, p, seed0 + k, time_limit, gap) for s in scenarios for p in planners for k in range(seeds)]
+        with_lookahead(load_scenario(s), lookahead)  # bad files and values fail before the pool starts
+    tasks = [(s, p, seed0 + k, time_limit, gap, lookahead) for s in scenarios for p in planners for k in range(seeds)]
     workers = workers or os.cpu_count() or 1
     rows: list[dict | None] = [None] * len(tasks)  # in task order, whatever order the pool finishes in
     t0 = time.perf_counter()
@@ -210,7 +230,8 @@ def _run(out: Path, scenarios: list[str] | None, planners: list[str], seeds: int
     named = [s for s in scenarios if suite_dir is None or not s.startswith(str(suite_dir))]
     command = (f"pyroswarm bench{f' --scenarios {chr(44).join(named)}' if named else ''}"
                f"{f' --suite {suite}' if suite else ''} --planners {','.join(planners)} --seeds {seeds}"
-               f"{'' if seed0 == 0 else f' --seed {seed0}'} --time-limit {time_limit:g} --gap {gap:g}")
+               f"{'' if seed0 == 0 else f' --seed {seed0}'} --time-limit {time_limit:g} --gap {gap:g}"
+               f"{f' --lookahead {lookahead}' if lookahead else ''}")
     md = table_markdown(rows, scenarios, planners, seeds, command)
     if len(scenarios) > 1:
         md += "\n" + summary_markdown(rows, scenarios, planners)

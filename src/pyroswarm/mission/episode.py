@@ -52,9 +52,11 @@ def run_episode(scenario: Scenario | str | MissionEnv, planner: str, seed: int |
     frames = [obs.state.cells()[0].copy()]
     slots: list[SlotOutcome] = []
     done = env.done
+    cost = 0.0
     while not done:
         res = plan_fn(obs.instance, time_limit=time_limit, gap=gap, seed=env.seed + obs.slot)
-        obs, _, terminated, truncated, info = env.step(res)
+        obs, reward, terminated, truncated, info = env.step(res)
+        cost -= reward
         slots.append(info["outcome"])
         frames.append(obs.state.cells()[0].copy())
         done = terminated or truncated
@@ -86,6 +88,9 @@ def run_episode(scenario: Scenario | str | MissionEnv, planner: str, seed: int |
         "quenched_cells": int(sum(s.quenched for s in slots)),
         "sorties": int(sum(s.sorties_flown for s in slots)),
         "drones": int(len(env.world.drone_base)),
+        # what every planner minimizes, realised: burn x burn cost added after detection + base x bases
+        # used per slot + move x metres flown (minus the sum of MissionEnv's rewards)
+        "mission_cost": cost,
         "wall_time_s": time.perf_counter() - t0,
     }
     return Episode(summary, slots, np.stack(frames), env.world.base_rc.copy())
