@@ -32,6 +32,7 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--sweep", choices=["none", "goal", "small", "full"], default="small")
     ap.add_argument("--objective", choices=["mission", "slot"], default="mission")
+    ap.add_argument("--no-baselines", action="store_true", help="sweep: mip-ccro only (no benders, no GA)")
     args = ap.parse_args()
     global OBJECTIVE
     OBJECTIVE = args.objective
@@ -68,7 +69,7 @@ def main() -> None:
             cells.append(f"{dt:6.2f} s obj {r.objective:7.2f}{' !' if bad else ''}")
         print(f"{h:5d} {inst.n_cells:7d} {ep.n_z:6d} {te:7.3f}s | " + " | ".join(f"{c:>22}" for c in cells))
     if args.sweep != "none":
-        sweep(args.time_limit, args.seeds, SWEEPS[args.sweep])
+        sweep(args.time_limit, args.seeds, SWEEPS[args.sweep], baselines=not args.no_baselines)
 
 
 
@@ -118,7 +119,7 @@ def synthetic_instance(rng, n_cells: int, n_drones: int, n_bases: int, sur, size
                           weights=Weights(10.0, 2.0, 0.0005), epigraph=ep, **objective_terms(sim, st, lsc.value))
 
 
-def sweep(time_limit: float, seeds: int, configs: list[tuple[int, int, int]]) -> None:
+def sweep(time_limit: float, seeds: int, configs: list[tuple[int, int, int]], baselines: bool = True) -> None:
     sur = default_surrogate()
     print(f"\nEngine fires on seeded patchy landscapes, random bases outside the fire, {seeds} seeds each, gap 0.1 %, "
           f"limit {time_limit:g} s, objective {OBJECTIVE}; GA gets mip-ccro's wall-clock time\n")
@@ -133,11 +134,13 @@ def sweep(time_limit: float, seeds: int, configs: list[tuple[int, int, int]]) ->
             t0 = time.perf_counter()
             polished_start(inst)  # the part of mip-ccro's time its start takes, timed again on its own
             tls.append(time.perf_counter() - t0)
-            b = PLANNERS["benders"](inst, time_limit=time_limit, gap=1e-3, seed=s)
-            g = PLANNERS["ga"](inst, time_limit=max(a.runtime_s, 0.2), seed=s)
+            b = PLANNERS["benders"](inst, time_limit=time_limit, gap=1e-3, seed=s) if baselines else a
+            g = PLANNERS["ga"](inst, time_limit=max(a.runtime_s, 0.2), seed=s) if baselines else a
             got.append(inst.n_cells)
             flown.append(len(a.sorties))
             tm.append(a.runtime_s)
+            print(f"  seed {s}: {inst.n_cells} cells, mip-ccro {a.status} {a.runtime_s:.2f} s, gap "
+                  f"{a.gap if a.gap is not None else float('nan'):.4f}", flush=True)
             tb.append(b.runtime_s)
             gaps.append((g.objective - a.objective) / max(abs(a.objective), 1e-9))
         print(f"| {n_cells} / {int(np.median(got))} | {n_drones} | {n_bases} | {np.median(tm):.2f} / "

@@ -180,7 +180,7 @@ def test_bench_suite_writes_tables_and_the_drawn_files(tmp_path, capsys):
                  "--out", str(out)]) == 0
     md = (out / "table1.md").read_text()
     assert "--suite random:2:3" in md and "--time-limit" in md
-    assert "Over all 2 scenarios" in md and "regret to greedy" in md
+    assert "Over all 2 scenarios, against greedy" in md and "regret to greedy" in md
     rows = list(csv.DictReader((out / "episodes.csv").open()))
     assert len(rows) == 4 and {r["planner"] for r in rows} == {"greedy", "none"}
     files = sorted(p.name for p in (out / "suite").glob("*.toml"))

@@ -116,13 +116,19 @@ def _scenario_means(rows: list[dict], scn: str, pl: str) -> dict | None:
 
 
 def summary_markdown(rows: list[dict], scenarios: list[str], planners: list[str]) -> str:
+    """One over-all table per reference that ran (`greedy`, the baseline to beat, and `rollout`, the
+    reference that measures what the predictor costs), or a plain one if neither did."""
+    refs = [r for r in ("greedy", "rollout") if r in planners] or [None]
+    return "\n".join(_summary(rows, scenarios, planners, ref) for ref in refs)
+
+
+def _summary(rows: list[dict], scenarios: list[str], planners: list[str], ref: str | None) -> str:
     """Over all scenarios: each planner's containment, burn, flying and time, and how it fares scenario
-    by scenario against the reference (`rollout` if it ran, else `greedy`): where it contains at least
+    by scenario against the reference `ref`: where it contains at least
     as many episodes, burns at most the reference's x 1.05 + 1 cell, flies no more; and its regret,
     the relative excess of its mean burn over the reference's, and of its mean mission cost (the
     weighted objective every planner minimizes: `mission_cost` of summary.json)."""
-    ref = "rollout" if "rollout" in planners else "greedy" if "greedy" in planners else None
-    out = [f"### Over all {len(scenarios)} scenarios", ""]
+    out = [f"### Over all {len(scenarios)} scenarios{f', against {ref}' if ref else ''}", ""]
     head = "| planner | episodes | containment | burn cost | moves (cells) | mission cost | solve time / slot (s) |"
     sep = "|---|---|---|---|---|---|---|"
     if ref:

@@ -31,6 +31,7 @@ from pyroswarm.plan.result import PlanResult, Status, order_sorties, score
 
 _IPOPT_OPTIONS = Path(__file__).with_name("ipopt.opt")
 KNAPSACK_ROWS = True
+DIVE_SHARE = 0.25  # of the time limit, at most, for the dive after the root
 Y_PRIORITY = 10
 
 
@@ -46,36 +47,35 @@ def _scip():
 def solve_slot(inst: SlotInstance, name: str, *, chance: bool = True, sortie_cap: int | None = None,
                time_limit: float = 30.0, gap: float = 1e-3, seed: int = 0,
                fixed_bases: np.ndarray | None = None, verbose: bool = False,
-               params: dict | None = None, start: list | None = None) -> PlanResult:
+               params: dict | None = None, start: list | None = None, dive: bool = True) -> PlanResult:
     """Solve one slot. fixed_bases (bool [J]) fixes b (used by Benders' subproblem); verbose shows
     SCIP's log on stdout; start (a list of Sortie, e.g. greedy's plan) is handed to SCIP as a complete
-    solution, its first incumbent."""
+    solution, its first incumbent; dive: if the root does not close the gap, `_y_dive` on the root
+    LP's y and hand SCIP what it finds."""
     t0 = time.perf_counter()
     scip = _scip()
     m = scip.Model(name)
     if not verbose:
         m.hideOutput()
-    m.setParam("limits/time", max(0.01, float(time_limit)))
-    m.setParam("limits/gap", float(gap))
-    m.setParam("randomization/randomseedshift", int(seed) % 2**31)
-    # The root's cut loop closes the last few percent of gap slowly on this model (measured: 3.6-5.1 s
-    # at default, 0.6-1.5 s with 5 rounds, on Sub40x40 fires of 6-32 cells and 20 drones); branching
-    # does the rest faster.
-    m.setParam("separating/maxroundsroot", 5)
-    # Presolve dominated the rest (0.3-1.1 s of 0.6-1.7 s on ~100-cell slots, all solved at the root),
-    # most of it probing that found nothing; without presolve probing the median 100-cell solve fell
-    # from 1.29 s to 0.68 s (6 seeds, benchmarks/bench_plan.py's fires). SCIP's symmetry handling
-    # (orbitopes over identical drones of one base) stays on: without it one of those slots took 5.5 s.
-    m.setParam("propagating/probing/maxprerounds", 0)
-    for k, v in (params or {}).items():
-        m.setParam(k, v)
-    # SCIP 10's NLP heuristics (Ipopt + MUMPS) crashed the process ("free(): invalid pointer") on one of
-    # the 20 benchmark slots of 100 cells; PySCIPOpt issue #1234 traces such crashes to MUMPS' METIS
-    # ordering, and with MUMPS' AMD ordering (mumps_pivot_order 0) the same slot solved.
-    m.setParam("nlpi/ipopt/optfile", str(_IPOPT_OPTIONS))
+    _set_params(m, time_limit, gap, seed, params)
     x, b, _, aux = _build(scip, m, inst, chance=chance, sortie_cap=sortie_cap, fixed_bases=fixed_bases)
     if start:
         _warm_start(m, inst, x, b, aux, [(s.drone, s.cell) for s in start], fixed_bases)
+    if dive and aux["y"]:
+        # Stop after the root, dive on its LP's y, hand SCIP the plan found, then go on.
+        m.setParam("limits/nodes", 1)
+        m.optimize()
+        if m.getStatus() == "nodelimit" and m.getGap() > gap:
+            plan = _y_dive(scip, inst, aux, chance=chance, sortie_cap=sortie_cap, fixed_bases=fixed_bases,
+                           time_limit=min(DIVE_SHARE * time_limit, time_limit - (time.perf_counter() - t0)),
+                           gap=gap, params=params)
+            if plan:
+                sol = m.createOrigSol()  # the problem is transformed by now
+                _fill(m, sol, inst, x, b, aux, plan, fixed_bases)
+                m.addSol(sol)
+        m.setParam("limits/nodes", -1)
+        # SCIP's clock does not count the dive: give it what is left of the wall-clock limit
+        m.setParam("limits/time", max(0.01, m.getSolvingTime() + time_limit - (time.perf_counter() - t0)))
     m.optimize()
     status = m.getStatus()
     runtime = time.perf_counter() - t0
@@ -92,6 +92,59 @@ def solve_slot(inst: SlotInstance, name: str, *, chance: bool = True, sortie_cap
     return PlanResult(name, st, sorties, parts["objective"], parts["burn"], parts["base"], parts["move"],
                       parts["predicted_burn"], gap=float(m.getGap()), dual_bound=float(m.getDualbound()),
                       runtime_s=runtime)
+
+
+def _set_params(m, time_limit: float, gap: float, seed: int, params: dict | None) -> None:
+    m.setParam("limits/time", max(0.01, float(time_limit)))
+    m.setParam("limits/gap", float(gap))
+    m.setParam("randomization/randomseedshift", int(seed) % 2**31)
+    # The root's cut loop closes the last few percent of gap slowly on this model (measured: 3.6-5.1 s
+    # at default, 0.6-1.5 s with 5 rounds, on Sub40x40 fires of 6-32 cells and 20 drones); branching
+    # does the rest faster.
+    m.setParam("separating/maxroundsroot", 5)
+    # Presolve dominated the rest (0.3-1.1 s of 0.6-1.7 s on ~100-cell slots, all solved at the root),
+    # most of it probing that found nothing; without presolve probing the median 100-cell solve fell
+    # from 1.29 s to 0.68 s (6 seeds, benchmarks/bench_plan.py's fires). SCIP's symmetry handling
+    # (orbitopes over identical drones of one base) stays on: without it one of those slots took 5.5 s.
+    m.setParam("propagating/probing/maxprerounds", 0)
+    # SCIP 10's NLP heuristics (Ipopt + MUMPS) crashed the process ("free(): invalid pointer") on one of
+    # the 20 benchmark slots of 100 cells; PySCIPOpt issue #1234 traces such crashes to MUMPS' METIS
+    # ordering, and with MUMPS' AMD ordering (mumps_pivot_order 0) the same slot solved.
+    m.setParam("nlpi/ipopt/optfile", str(_IPOPT_OPTIONS))
+    for k, v in (params or {}).items():
+        m.setParam(k, v)
+
+
+def _y_dive(scip, inst: SlotInstance, aux: dict, *, chance: bool, sortie_cap: int | None,
+            fixed_bases: np.ndarray | None, time_limit: float, gap: float, params: dict | None):
+    """A plan from the root LP of the slot model: the same model with y fixed where the LP's y is 0
+    or 1 (fractional ones left free), solved for x. Returns (drone, cell) pairs, or None.
+
+    Why: whole-cell quenching makes the slot an assignment of cells, each needing ceil(g) distinct
+    drones, to drones of limited time, and SCIP's primal heuristics and the local search both miss
+    packings the LP finds. On a 52-cell, 50-drone slot of a 100x100 fire the local search's plan was
+    28,453 and the root LP's bound 27,053; fixing y at the LP's (all 0 or 1) gave a plan of 27,054 in
+    8 s, where SCIP alone was at 5 % gap after 30 s (one-off, docs/plan.md)."""
+    if time_limit <= 0.05:
+        return None
+    try:
+        yv = {i: v.getLPSol() for i, v in aux["y"].items()}
+    except Exception:  # noqa: BLE001 - no LP at the root (solved in presolve): nothing to dive on
+        return None
+    sub = scip.Model("dive")
+    sub.hideOutput()
+    _set_params(sub, time_limit, gap, 0, params)
+    x, b, _, sub_aux = _build(scip, sub, inst, chance=chance, sortie_cap=sortie_cap, fixed_bases=fixed_bases)
+    for i, v in sub_aux["y"].items():
+        if yv[i] > 1 - 1e-6:
+            sub.fixVar(v, 1.0)
+        elif yv[i] < 1e-6:
+            sub.fixVar(v, 0.0)
+    sub.optimize()
+    if sub.getNSols() == 0:
+        return None
+    sol = sub.getBestSol()
+    return [(l, i) for (i, l), v in x.items() if sub.getSolVal(sol, v) > 0.5]
 
 
 def _warm_start(m, inst: SlotInstance, x: dict, b: dict, aux: dict, plan: list[tuple[int, int]],
