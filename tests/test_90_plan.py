@@ -294,9 +294,10 @@ def test_whole_cell_rule_in_validator_score_and_heuristics(surrogate):
     for k in range(200):
         inst = random_instance(rng, surrogate, size=10, fires=(3, 8), drones=(2, 6), burn=30.0, future=k % 2 == 0)
         usable = inst.usable()
-        for sorties in (plan_greedy(inst).sorties,
-                        order_sorties(inst, repair(inst, np.argwhere(usable), rng.random(int(usable.sum())) < 0.6)),
-                        order_sorties(inst, improve_plan(inst, [(s.drone, s.cell) for s in plan_greedy(inst).sorties]))):
+        genome = rng.random(int(usable.sum())) < 0.6
+        greedy = [(s.drone, s.cell) for s in plan_greedy(inst).sorties]
+        for sorties in (plan_greedy(inst).sorties, order_sorties(inst, repair(inst, np.argwhere(usable), genome)),
+                        order_sorties(inst, improve_plan(inst, greedy))):
             drops = np.bincount([s.cell for s in sorties], minlength=inst.n_cells)
             assert np.all((drops == 0) | (drops == inst.drops_needed)), k
         # a plan with one drop short on a cell needing two

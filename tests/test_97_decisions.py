@@ -214,7 +214,8 @@ def test_bench_lookahead_override_reproduces_the_paper_objective(tmp_path, capsy
     from pyroswarm.config import with_lookahead
 
     scn = with_lookahead(load_scenario("forest20-b"), "slot")
-    assert scn["objective"]["lookahead"] == "slot" and load_scenario("forest20-b")["objective"]["lookahead"] == "mission"
+    assert scn["objective"]["lookahead"] == "slot"
+    assert load_scenario("forest20-b")["objective"]["lookahead"] == "mission"
     with pytest.raises(InputError, match="--lookahead"):
         with_lookahead(scn, "day")
     path = scenario_with(tmp_path, "forest20-b", "objective", "")

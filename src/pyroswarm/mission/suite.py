@@ -111,8 +111,10 @@ def draw_scenario(seed: int, k: int) -> SuiteScenario:
             wx = replace(read_weather(lsc.resolve(wfile), label=wfile), hold_last=True)
             desc += f", weather {wfile}"
         else:
-            weather = {"ws_kmh": round(float(rng.uniform(0.0, 40.0)), 1), "wd_deg": float(rng.integers(0, 8) * 45),
-                       "ffmc": round(float(rng.uniform(85.0, 94.0)), 1), "bui": round(float(rng.uniform(30.0, 120.0)), 1)}
+            weather = {"ws_kmh": round(float(rng.uniform(0.0, 40.0)), 1),
+                       "wd_deg": float(rng.integers(0, 8) * 45),
+                       "ffmc": round(float(rng.uniform(85.0, 94.0)), 1),
+                       "bui": round(float(rng.uniform(30.0, 120.0)), 1)}
             wx = constant_weather(weather["ws_kmh"], weather["wd_deg"], weather["ffmc"], weather["bui"])
             desc += f", wind {weather['ws_kmh']:g} km/h from {weather['wd_deg']:g} deg"
         burnable = np.flatnonzero(lsc.burnable)

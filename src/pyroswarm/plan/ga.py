@@ -1,8 +1,9 @@
 """The paper's genetic-algorithm baseline, on the same objective and predictor, with PyGAD.
 
 A genome has one bit per usable (cell, drone) pair: the drone bombs the cell. Every genome is repaired
-before it is scored, so every plan the GA returns is feasible and whole-cell (`repair`). Fitness is minus the objective (T1). The initial population is drawn from a seeded
-numpy Generator; PyGAD's own operators are seeded with the same seed (`random_seed`).
+before it is scored, so every plan the GA returns is feasible and whole-cell (`repair`). Fitness is
+minus the objective (T1). The initial population is drawn from a seeded numpy Generator; PyGAD's own
+operators are seeded with the same seed (`random_seed`).
 """
 
 from __future__ import annotations
