@@ -184,7 +184,7 @@ def test_benders_equals_mip_ccro(surrogate):
     done = 0
     while done < 20:
         inst = random_instance(rng, surrogate, fires=(3, 6), drones=(2, 5), bases=(2, 4),
-                               burn=float(rng.choice([5.0, 50.0, 300.0])))
+                               burn=float(rng.choice([5.0, 50.0, 300.0])), future=done % 2 == 1)
         if not inst.usable().any():
             continue
         mono = PLANNERS["mip-ccro"](inst, time_limit=30, gap=0.0)

@@ -1,1 +1,2 @@
-"""Mission: scenarios turned into worlds, the slot loop (myopic DP), drone state, episode metrics."""
+"""Mission: scenarios turned into worlds, the slot loop (the paper's DP, with a value of the future),
+drone state, episode metrics."""

@@ -1,4 +1,4 @@
-"""The mission loop (the paper's myopic DP) as a Gymnasium-style environment.
+"""The mission loop (the paper's slot-by-slot DP) as a Gymnasium-style environment.
 
 One `step(plan)` is one slot:
 1. the plan's sorties are checked against the physics (drone exists, is not busy for the whole slot,
