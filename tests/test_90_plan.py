@@ -401,3 +401,39 @@ def test_warm_start_is_a_complete_solution_scip_accepts(surrogate):
         assert m.getPrimalbound() == pytest.approx(plan.objective, rel=1e-7)
         checked += 1
     assert checked >= 20
+
+
+def test_y_dive_returns_valid_whole_cell_plans(surrogate):
+    """The dive after the root (`scip._y_dive`): the slot model with y fixed at the root LP's integral
+    values, solved for x. Its plans pass the validator, and they keep every cell the LP put out."""
+    import pyscipopt
+
+    from pyroswarm.plan.scip import _build, _set_params, _y_dive
+
+    rng = np.random.default_rng(19)
+    plans = 0
+    for k in range(40):
+        inst = random_instance(rng, surrogate, size=12, fires=(8, 16), drones=(4, 8), bases=(2, 3), burn=30.0,
+                               future=True)
+        m = pyscipopt.Model()
+        m.hideOutput()
+        _set_params(m, 20.0, 1e-3, 0, None)
+        x, b, _, aux = _build(pyscipopt, m, inst, chance=True, sortie_cap=None, fixed_bases=None)
+        if not aux["y"]:
+            continue
+        m.setParam("limits/nodes", 1)
+        m.optimize()  # on these small slots the root often closes the gap: the dive is tested anyway
+        try:
+            ones = [i for i, v in aux["y"].items() if v.getLPSol() > 1 - 1e-6]
+        except Exception:  # noqa: BLE001 - no root LP (solved in presolve)
+            continue
+        plan = _y_dive(pyscipopt, inst, aux, chance=True, sortie_cap=None, fixed_bases=None, time_limit=20.0,
+                       gap=1e-3, params=None)
+        if plan is None:
+            continue
+        sorties = order_sorties(inst, plan)
+        assert check_plan(inst, sorties) == [], k
+        drops = np.bincount([s.cell for s in sorties], minlength=inst.n_cells)
+        assert all(drops[i] == inst.drops_needed[i] for i in ones), k
+        plans += 1
+    assert plans >= 3
