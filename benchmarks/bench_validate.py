@@ -1,6 +1,7 @@
 """The validator sweep: every planner on many random slot instances (the tests run 1000).
 
-Uses the same random instances as tests/test_90_plan.py, with a fixed seed per run. Prints the number
+Uses the same random instances as tests/test_90_plan.py, with a fixed seed per run; every second one
+carries the default objective's value-of-the-future terms. Prints the number
 of instances, of plans checked and of constraint violations per planner (the target is zero).
 
     python benchmarks/bench_validate.py [--instances 5000] [--seed 1]
@@ -44,7 +45,7 @@ def main() -> None:
     t0 = time.perf_counter()
     for k in range(args.instances):
         inst = random_instance(rng, sur, fires=(0, 7), drones=(0, 5), bases=(1, 3),
-                               burn=float(rng.choice([1.0, 30.0, 300.0])))
+                               burn=float(rng.choice([1.0, 30.0, 300.0])), future=k % 2 == 1)
         for name in names:
             if name == "ga":
                 res = plan_ga(inst, time_limit=20, generations=8, population=16, seed=k)
