@@ -454,7 +454,7 @@ def build_parser() -> argparse.ArgumentParser:
                         description="Run every scenario with every planner over N seeds in a process pool; write "
                                     "episodes.csv and table1.md (means with 95 %% confidence intervals).")
     bn.add_argument("--scenarios", metavar="A,B",
-                    help="comma-separated scenario names or files (default forest20-a..d)")
+                    help="comma-separated scenario names or files (default forest20-a..d; none with --suite)")
     bn.add_argument("--suite", metavar="random:N[:SEED]",
                     help="add N scenarios drawn at random from SEED (default 0): bundled and generated landscapes, "
                          "fires, fleets and weights (docs/missions.md); their files are written to OUT/suite/")
