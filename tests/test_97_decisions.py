@@ -230,3 +230,23 @@ def test_bench_lookahead_override_reproduces_the_paper_objective(tmp_path, capsy
         assert f"--lookahead {la}" in (out / "table1.md").read_text()
     assert moves["slot"] == 0.0 and moves["mission"] > 0.0
     capsys.readouterr()
+
+
+def test_run_takes_the_lookahead_override(tmp_path, capsys):
+    """`run --lookahead slot` plans with the paper's objective: on forest20-b at burn = 1 it flies
+    nothing, where the scenario's default objective flies."""
+    import json
+
+    path = scenario_with(tmp_path, "forest20-b", "objective", "")
+    path.write_text(path.read_text().replace("burn = 10.0", "burn = 1.0"))
+    moves = {}
+    for la in ("slot", "mission"):
+        out = tmp_path / f"run-{la}"
+        assert main(["run", "--scenario", str(path), "--planner", "mip-ccro", "--lookahead", la, "--seed", "0",
+                     "--out", str(out)]) == 0
+        moves[la] = json.loads((out / "summary.json").read_text())["moves"]
+    assert moves["slot"] == 0.0 and moves["mission"] > 0.0
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as exc:  # argparse's own usage error for a value outside the choices
+        main(["run", "--scenario", str(path), "--planner", "greedy", "--lookahead", "week"])
+    assert exc.value.code == 2 and "--lookahead" in capsys.readouterr().err

@@ -228,9 +228,10 @@ DEMO_SCENARIO = "forest20-a"
 
 
 # -- run / demo -----------------------------------------------------------------------------------
-def _episode(scenario: str, planner: str, seed, time_limit: float, gap: float, label: str):
+def _episode(scenario: str, planner: str, seed, time_limit: float, gap: float, label: str,
+             lookahead: str | None = None):
     """One episode with a per-slot progress bar on stderr."""
-    from pyroswarm.config import load_scenario
+    from pyroswarm.config import load_scenario, with_lookahead
     from pyroswarm.mission.env import MissionEnv
     from pyroswarm.mission.episode import run_episode
     from pyroswarm.plan.planners import get_planner
@@ -238,7 +239,7 @@ def _episode(scenario: str, planner: str, seed, time_limit: float, gap: float, l
     get_planner(planner)  # bad names fail before any work
     if not time_limit > 0:
         raise InputError(f"--time-limit must be positive, got {time_limit}")
-    scn = load_scenario(scenario)
+    scn = with_lookahead(load_scenario(scenario), lookahead)
     env = MissionEnv(scn)  # landscape, fleet and ignition errors surface before any progress output
     with progress_bar() as prog:
         task = prog.add_task(f"{label} {scn['']['name']} / {planner}", total=scn[""]["horizon_slots"])
@@ -295,7 +296,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise InputError("run: give --scenario and --planner (or --list)")
     from pyroswarm.report.episode import write_run
 
-    ep = _episode(args.scenario, args.planner, args.seed, args.time_limit, args.gap, "run")
+    ep = _episode(args.scenario, args.planner, args.seed, args.time_limit, args.gap, "run", args.lookahead)
     out = Path(args.out or f"runs/{ep.summary['scenario']}-{args.planner}-{ep.summary['seed']}")
     write_run(out, ep)
     Console().print(_summary_table([ep], f"{ep.summary['scenario']}, seed {ep.summary['seed']}"))
@@ -434,7 +435,9 @@ def build_parser() -> argparse.ArgumentParser:
                                    "spread slot by slot until nothing burns or the horizon ends. Writes "
                                    "summary.json, slots.csv, episode.gif and report.html into --out.")
     r.add_argument("--scenario", metavar="FILE_OR_NAME", help="scenario TOML or bundled name (see --list)")
-    r.add_argument("--planner", metavar="NAME", help="mip, mip-ccro, benders, ga, greedy or none")
+    r.add_argument("--planner", metavar="NAME", help="mip, mip-ccro, benders, ga, greedy, none or rollout")
+    r.add_argument("--lookahead", choices=["mission", "slot"],
+                   help="override the scenario's objective.lookahead (slot: the paper's one-slot objective)")
     r.add_argument("--seed", type=int, help="episode seed (default: the scenario's seed)")
     r.add_argument("--out", metavar="DIR", help="run folder (default runs/SCENARIO-PLANNER-SEED)")
     r.add_argument("--time-limit", type=float, default=30.0, metavar="SECONDS",
