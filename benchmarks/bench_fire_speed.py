@@ -1,6 +1,6 @@
 """Speed of the fire engine on 2 cores, next to the Cell2Fire binary's figures.
 
-Peer: the Cell2Fire C++ binary on a 2-core machine of this workplace, as recorded in
+Peer: the Cell2Fire C++ binary on a 2-core machine like this one, as recorded in
 tests/data/cell2fire-reference/README.md and earlier measurements (the binary cannot be built here, so its
 figures are quoted, not re-measured): about 1000 Sub40x40 8-h simulations per second without output,
 250/s writing hourly CSV grids, and 0.9 s for a 200x200 landscape.

@@ -34,8 +34,6 @@ def main() -> None:
     ap.add_argument("--objective", choices=["mission", "slot"], default="mission")
     ap.add_argument("--no-baselines", action="store_true", help="sweep: mip-ccro only (no benders, no GA)")
     args = ap.parse_args()
-    global OBJECTIVE
-    OBJECTIVE = args.objective
     lsc = load_instance("Sub40x40")
     sim = FireSimulator(lsc)
     sur = default_surrogate()
@@ -58,7 +56,7 @@ def main() -> None:
                               np.ones(args.drones), np.ones(args.drones, dtype=bool), slot_minutes=60,
                               speed_m_per_min=900, battery_range_m=30000, kw_per_drop=4000, safe_distance_m=300,
                               risk=0.05, delivery=DeliveryModel(3.0, 0.4, 300.0), weights=Weights(10.0, 2.0, 0.0005),
-                              epigraph=ep, **objective_terms(sim, st, lsc.value))
+                              epigraph=ep, **objective_terms(sim, st, lsc.value, args.objective))
         cells = []
         for name in ("mip-ccro", "mip", "greedy"):
             t0 = time.perf_counter()
@@ -69,18 +67,18 @@ def main() -> None:
             cells.append(f"{dt:6.2f} s obj {r.objective:7.2f}{' !' if bad else ''}")
         print(f"{h:5d} {inst.n_cells:7d} {ep.n_z:6d} {te:7.3f}s | " + " | ".join(f"{c:>22}" for c in cells))
     if args.sweep != "none":
-        sweep(args.time_limit, args.seeds, SWEEPS[args.sweep], baselines=not args.no_baselines)
+        sweep(args.time_limit, args.seeds, SWEEPS[args.sweep], baselines=not args.no_baselines,
+              objective=args.objective)
 
 
 
 
-OBJECTIVE = "mission"
 FUTURE_SLOTS = 11  # a 12-slot scenario's window
 
 
-def objective_terms(sim, st, value) -> dict:
+def objective_terms(sim, st, value, objective: str) -> dict:
     """The default objective's linear terms for the fire `st` (none for --objective slot)."""
-    if OBJECTIVE == "slot":
+    if objective == "slot":
         return {}
     from pyroswarm.mission.future import future_damage
 
@@ -88,7 +86,8 @@ def objective_terms(sim, st, value) -> dict:
     return {"future": future_damage(sim, st, value, FUTURE_SLOTS), "quenched_value": value[cells]}
 
 
-def synthetic_instance(rng, n_cells: int, n_drones: int, n_bases: int, sur, size: int = 40):
+def synthetic_instance(rng, n_cells: int, n_drones: int, n_bases: int, sur, size: int = 40,
+                       objective: str = "mission"):
     """A real engine fire with about n_cells burning cells: a seeded patchy landscape (40x40, or 60x60
     past 100 cells) under a 20 km/h wind, ignited at several cells and burned until that many burn
     (or the hour with the most burning cells); bases on random cells outside the fire, real features."""
@@ -116,20 +115,22 @@ def synthetic_instance(rng, n_cells: int, n_drones: int, n_bases: int, sur, size
                           np.arange(n_drones) % n_bases, np.ones(n_drones), np.ones(n_drones, dtype=bool),
                           slot_minutes=60, speed_m_per_min=900, battery_range_m=30000, kw_per_drop=4000,
                           safe_distance_m=300, risk=0.05, delivery=DeliveryModel(3.0, 0.4, 300.0),
-                          weights=Weights(10.0, 2.0, 0.0005), epigraph=ep, **objective_terms(sim, st, lsc.value))
+                          weights=Weights(10.0, 2.0, 0.0005), epigraph=ep,
+                          **objective_terms(sim, st, lsc.value, objective))
 
 
-def sweep(time_limit: float, seeds: int, configs: list[tuple[int, int, int]], baselines: bool = True) -> None:
+def sweep(time_limit: float, seeds: int, configs: list[tuple[int, int, int]], baselines: bool = True,
+          objective: str = "mission") -> None:
     sur = default_surrogate()
     print(f"\nEngine fires on seeded patchy landscapes, random bases outside the fire, {seeds} seeds each, gap 0.1 %, "
-          f"limit {time_limit:g} s, objective {OBJECTIVE}; GA gets mip-ccro's wall-clock time\n")
+          f"limit {time_limit:g} s, objective {objective}; GA gets mip-ccro's wall-clock time\n")
     print("| cells (asked / got) | drones | bases | mip-ccro median / p90 / p95 s | of which local-search start, "
           "median / max s | benders median / p90 s | GA gap to mip-ccro, median | sorties (mip-ccro) |")
     print("|---|---|---|---|---|---|---|---|")
     for n_cells, n_drones, n_bases in configs:
         tm, tb, tls, gaps, got, flown = [], [], [], [], [], []
         for s in range(seeds):
-            inst = synthetic_instance(np.random.default_rng(s), n_cells, n_drones, n_bases, sur)
+            inst = synthetic_instance(np.random.default_rng(s), n_cells, n_drones, n_bases, sur, objective=objective)
             a = PLANNERS["mip-ccro"](inst, time_limit=time_limit, gap=1e-3, seed=s)
             t0 = time.perf_counter()
             polished_start(inst)  # the part of mip-ccro's time its start takes, timed again on its own

@@ -257,10 +257,10 @@ def test_epigraph_batches_and_one_cell_changes_match_single_passes(surrogate):
 
 
 def test_local_search_feasibility_tests_agree_with_the_planners(surrogate):
-    """The local search's incremental C1/C6 test (add a cell) against `_fits`, which recomputes both
+    """The local search's incremental C1/C6 test (add a cell) against `fits`, which recomputes both
     from scratch, on random drone sets that do and do not fit."""
     from pyroswarm.plan.local import _Drone, _fits_add
-    from pyroswarm.plan.planners import _fits
+    from pyroswarm.plan.local import fits as _fits
 
     rng = np.random.default_rng(9)
     seen = {True: 0, False: 0}

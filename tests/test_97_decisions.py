@@ -155,22 +155,27 @@ def test_rollout_is_valid_seeded_and_needs_a_mission():
     assert {k: v for k, v in a.items() if k not in TIMING_KEYS} == {k: v for k, v in b.items() if k not in TIMING_KEYS}
 
 
-def test_rollout_never_loses_to_greedy_on_its_own_estimate():
-    """The rollout scores greedy's plan among its candidates with common draws, so the plan it picks
-    has the lowest estimated cost of them all."""
+def test_rollout_picks_the_candidate_with_the_lowest_mean_cost():
+    """The rollout's plan is the candidate whose mean cost over its samples (recomputed here from the
+    same draws) is lowest; greedy's plan and no sorties are among the candidates, and on a fire greedy
+    can put out, doing nothing costs more."""
     from pyroswarm.mission import rollout
 
     env = MissionEnv("forest20-b")
     obs, _ = env.reset(seed=0)
     inst = obs.instance
-    cands = rollout.candidates(inst, 5.0, 1e-3, 0)
+    res = rollout.plan_rollout(inst, time_limit=300.0, seed=4)
+    cands = rollout.candidates(inst, 60.0, 1e-3, 4)
     names = [n for n, _ in cands]
     assert names[0] == "greedy" and "none" in names
+    cv = env.world.sim.settings.ros_cv
     costs = np.zeros(len(cands))
-    for k in range(3):
-        draw = np.random.SeedSequence([0, 0, k])
-        costs += [rollout.simulate(inst.context, inst, plan, np.random.default_rng(draw), None) for _, plan in cands]
-    # doing nothing on a fire greedy can put out costs more
+    for k in range(rollout.SAMPLES):
+        draw, noise = rollout.sample_draw(4, inst.context.slot, k, cv)
+        costs += [rollout.simulate(inst.context, inst, plan, np.random.default_rng(draw), noise) for _, plan in cands]
+    best = int(np.argmin(costs))
+    assert sorted((s.drone, s.cell) for s in res.sorties) == sorted((s.drone, s.cell) for s in cands[best][1])
+    assert res.reason.startswith(names[best])
     assert costs[names.index("none")] > costs[0]
 
 

@@ -210,6 +210,14 @@ class FireState:
         weather, 0 elsewhere."""
         return np.where(self.burning(), self.hfi[:, 1:-1, 1:-1], 0.0)
 
+    def ever_ignited(self) -> np.ndarray:
+        """bool [B, rows, cols]: cells that ever ignited (burning, burned out or quenched)."""
+        return self.ignited_at[:, 1:-1, 1:-1] >= 0
+
+    def burned_value(self, value: np.ndarray) -> np.ndarray:
+        """float [B]: the value (value [rows * cols]) of the cells each simulation ever ignited."""
+        return self.ever_ignited().reshape(self.batch, -1) @ np.asarray(value, dtype=np.float64).reshape(-1)
+
     def any_burning(self) -> np.ndarray:
         """bool [B]."""
         return self.burning().reshape(self.batch, -1).any(axis=1)

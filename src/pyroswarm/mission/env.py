@@ -173,18 +173,19 @@ class MissionEnv:
         inst = slot_instance(self.world, self.state, self.battery, np.ones(len(self.battery), dtype=bool),
                              self.surrogate, busy_minutes=self.busy,
                              seed=int(np.random.SeedSequence([self.seed, self.slot]).generate_state(1)[0]))
-        inst = replace(inst, context=MissionContext(self.world, self.state.take([0]), self.battery.copy(),
-                                                    self.busy.copy(), self.slot, self.seed))
-        self.obs = Observation(self.slot, self.state.take([0]), self.battery.copy(), self.busy.copy(), inst)
+        # one copy of the fire and fleet serves the policy and the mission context (the rollout copies
+        # it again before it simulates)
+        state, battery, busy = self.state.take([0]), self.battery.copy(), self.busy.copy()
+        inst = replace(inst, context=MissionContext(self.world, state, battery, busy, self.slot, self.seed))
+        self.obs = Observation(self.slot, state, battery, busy, inst)
         return self.obs
 
     def ever_burned(self) -> np.ndarray:
         """bool [rows, cols]: cells that ever ignited (burning, burned out or quenched)."""
-        return self.state.ignited_at[0, 1:-1, 1:-1] >= 0
+        return self.state.ever_ignited()[0]
 
     def burn_cost(self) -> float:
-        burned = self.ever_burned()
-        return float(self.world.landscape.value.reshape(burned.shape)[burned].sum())
+        return float(self.state.burned_value(self.world.landscape.value)[0])
 
     @property
     def burning_now(self) -> int:

@@ -1,11 +1,12 @@
-"""The value of the future: how much burn each burning cell causes over the rest of the mission.
+"""The value of the future: how much burn each burning cell causes over the slots ahead.
 
 The paper's objective sees only the next hour (C_t+1), so a cell's later spread is invisible and one
 hour's saving seldom pays for a base or a few sorties. pyroswarm's default objective adds, for every
-burning cell i left burning, the burn cost it causes from the end of this slot to the mission's
-horizon, measured with the fire engine itself (the planner's forecast is the scenario's weather):
+burning cell i left burning, the burn cost it causes from the end of this slot over the next
+`objective.future_slots` slots, measured with the fire engine itself (the planner's forecast is the
+scenario's weather):
 
-    d_i = cost(horizon) - cost(t + 1)   in a run where every other burning cell is put out now,
+    d_i = cost(t + 1 + K) - cost(t + 1)   in a run where every other burning cell is put out now,
 
 cost being the value of the cells ever ignited. It enters the slot objective as the linear term
 omega_1 sum_i d_i (1 - y_i). Cells with no unburned neighbour cannot spread, so d_i = 0 for them
@@ -49,7 +50,7 @@ def future_damage(sim: FireSimulator, state: FireState, value: np.ndarray, slots
                   samples: int = 4, seed: int = 0) -> np.ndarray:
     """d [I] for the burning cells of simulation 0 of `state` in flat (row-major) order, the order of
     `SlotInstance.cells` (see the module docstring). value [rows * cols]; slots_left: engine periods
-    after the next one until the horizon (0: d = 0)."""
+    K after the next one (0: d = 0)."""
     burning = state.burning()[0]
     cells = np.flatnonzero(burning.reshape(-1))
     out = np.zeros(cells.size)
@@ -62,29 +63,26 @@ def future_damage(sim: FireSimulator, state: FireState, value: np.ndarray, slots
     draws = max(1, int(samples)) if cv > 0 else 1
     rng = np.random.default_rng(seed)
     noise = (1.0 + cv * np.abs(rng.standard_normal(draws))).astype(np.float32) if cv > 0 else None
-    runs = np.repeat(front, draws)  # run r leaves cell runs[r] burning, noise draw r % draws
-    which = np.tile(np.arange(draws), front.size)
-    value = np.asarray(value, dtype=np.float64).reshape(-1)
+    runs = np.repeat(front, draws)  # run n leaves cell runs[n] burning, with noise draw n % draws
     lsc = sim.landscape
     per_run = (lsc.rows + 2) * (lsc.cols + 2) * 40  # status, progress, hfi, ignited_at
     chunk = max(1, int(MEMORY_PER_CHUNK // per_run))
     gain = np.zeros(front.size)
-    pos = {int(c): k for k, c in enumerate(front)}
     for a in range(0, runs.size, chunk):
         r = runs[a:a + chunk]
         st = state.take(np.zeros(r.size, dtype=np.int64))
         if noise is not None:
-            st.noise = noise[which[a:a + chunk]]
+            st.noise = noise[np.arange(a, a + r.size) % draws]
         mask = np.repeat(burning[None], r.size, axis=0)
         mask.reshape(r.size, -1)[np.arange(r.size), r] = False
         sim.quench(st, mask)
         sim.step(st)
-        first = ((st.ignited_at[:, 1:-1, 1:-1] >= 0).reshape(r.size, -1) * value).sum(axis=1)
+        first = st.burned_value(value)
         for _ in range(slots_left):
             if not st.any_burning().any():
                 break
             sim.step(st)
-        last = ((st.ignited_at[:, 1:-1, 1:-1] >= 0).reshape(r.size, -1) * value).sum(axis=1)
-        np.add.at(gain, [pos[int(c)] for c in r], (last - first) / draws)
+        # run a + n is front cell (a + n) // draws
+        np.add.at(gain, np.arange(a, a + r.size) // draws, (st.burned_value(value) - first) / draws)
     out[np.searchsorted(cells, front)] = gain
     return out

@@ -53,16 +53,13 @@ def simulate(ctx, inst: SlotInstance, sorties: list[Sortie], rng: np.random.Gene
     world = ctx.world
     s = world.scenario
     w = s["objective"]
-    value = world.landscape.value.reshape(-1)
+    value = world.landscape.value
     state = ctx.state.take([0])
     if noise is not None:
         state.noise = np.array([noise], dtype=np.float32)
     battery, busy = ctx.battery.copy(), ctx.busy.copy()
 
-    def burned() -> float:
-        return float(value[(state.ignited_at[0, 1:-1, 1:-1] >= 0).reshape(-1)].sum())
-
-    start = burned()
+    start = float(state.burned_value(value)[0])
     cost = 0.0
     slot = ctx.slot
     cur, plan = inst, sorties
@@ -76,7 +73,7 @@ def simulate(ctx, inst: SlotInstance, sorties: list[Sortie], rng: np.random.Gene
             break
         cur = _base_instance(world, state, battery, busy)
         plan = plan_greedy(cur).sorties
-    return cost + w["burn"] * (burned() - start)
+    return cost + w["burn"] * (float(state.burned_value(value)[0]) - start)
 
 
 def _by_value(inst: SlotInstance) -> list[Sortie]:
@@ -109,6 +106,14 @@ def candidates(inst: SlotInstance, time_limit: float, gap: float, seed: int) -> 
     return uniq
 
 
+def sample_draw(seed: int, slot: int, k: int, ros_cv: float) -> tuple[np.random.SeedSequence, float | None]:
+    """Sample k of a slot: the seed of its delivery-time draws, and its ROS noise factor (None without
+    ROS noise)."""
+    draw = np.random.SeedSequence([int(seed), int(slot), int(k)])
+    z = np.random.default_rng(draw.spawn(1)[0]).standard_normal()  # a child stream: not the delivery draws
+    return draw, (float(1.0 + ros_cv * abs(z)) if ros_cv > 0 else None)
+
+
 def plan_rollout(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3, seed: int = 0, *,
                  samples: int = SAMPLES) -> PlanResult:
     from pyroswarm.plan.planners import _empty
@@ -127,9 +132,7 @@ def plan_rollout(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3
     for k in range(max(2, samples)):
         if k >= 2 and time.perf_counter() - t0 > time_limit:
             break
-        draw = np.random.SeedSequence([int(seed), int(ctx.slot), k])
-        z = np.random.default_rng(draw.spawn(1)[0]).standard_normal()
-        noise = float(1.0 + cv * abs(z)) if cv > 0 else None
+        draw, noise = sample_draw(seed, ctx.slot, k, cv)
         # common random numbers: every candidate sees the same delivery and noise draws
         row = [simulate(ctx, inst, plan, np.random.default_rng(draw), noise) for _, plan in cands]
         costs = np.vstack([costs, row])

@@ -13,6 +13,7 @@ import time
 import numpy as np
 
 from pyroswarm.plan.instance import SlotInstance
+from pyroswarm.plan.local import fits
 from pyroswarm.plan.result import PlanResult, Status, order_sorties, score
 
 
@@ -21,8 +22,6 @@ def repair(inst: SlotInstance, pairs: np.ndarray, genome: np.ndarray) -> list[tu
     with at least ceil(g) of its bits on keeps its ceil(g) nearest drones, one with fewer is dropped;
     then each drone drops its farthest cells until battery and robust time fit, and a cell that so
     lost a drop is dropped by all its drones (whole-cell quenching), until nothing changes."""
-    from pyroswarm.plan.planners import _fits
-
     on = pairs[np.asarray(genome) > 0.5]
     per_cell: dict[int, list[int]] = {}
     for i, l in on:
@@ -39,7 +38,7 @@ def repair(inst: SlotInstance, pairs: np.ndarray, genome: np.ndarray) -> list[tu
         lost: set[int] = set()
         for l, cells in chosen.items():
             cells.sort(key=lambda i: inst.dist_m[i, inst.drone_base[l]])
-            while cells and not _fits(inst, l, cells):
+            while cells and not fits(inst, l, cells):
                 lost.add(cells.pop())
         if not lost:
             break

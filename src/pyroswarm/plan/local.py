@@ -28,6 +28,7 @@ import time
 import numpy as np
 
 from pyroswarm.plan.instance import SlotInstance
+from pyroswarm.plan.result import burn_value
 
 _TOL = 1e-9
 SWAP_CANDIDATES = 12  # cells tried on each side of a swap (the best to add, the cheapest to remove)
@@ -112,7 +113,7 @@ def improve_plan(inst: SlotInstance, pairs: list[tuple[int, int]], *, time_limit
     need = inst.drops_needed.astype(np.int64)
     usable = inst.usable()
     ep = inst.epigraph
-    const, coef = inst.linear_burn()
+    _, coef = inst.linear_burn()
     by: dict[int, list[int]] = {int(l): [] for l in np.flatnonzero(usable.any(axis=0))}
     for l, i in pairs:
         by.setdefault(int(l), []).append(int(i))
@@ -131,12 +132,9 @@ def improve_plan(inst: SlotInstance, pairs: list[tuple[int, int]], *, time_limit
     # cells that could ever be put out: enough distinct drones may bomb them
     possible = usable[:, drone_ids].sum(axis=1) >= need
 
-    def burn(y_) -> float:
-        return w.burn * ((ep.value(y_) if ep is not None else 0.0) + const + float(coef @ y_))
-
     def objective(y_, base_n_) -> float:
         move = sum(2.0 * w.move * dr.dist for dr in drones.values())
-        return burn(y_) + w.base * (base_n_ > 0).sum() + move
+        return w.burn * burn_value(inst, y_)[0] + w.base * (base_n_ > 0).sum() + move
 
     def add_plan(i: int, base_cnt: np.ndarray, exclude: set[int], extra: dict[int, bool] | None = None):
         """(cost, drones) of the cheapest ceil(g_i) distinct drones that can add cell i, or None.
@@ -251,9 +249,8 @@ def improve_plan(inst: SlotInstance, pairs: list[tuple[int, int]], *, time_limit
                 est += sum(toggle[c] - sum(2.0 * w.move * drones[h].d[c] for h in holders[c]) for c in gone)
                 if est < -_TOL:
                     mv = [(l, c, i_in) for _, l, c in chosen_opts]
-                    takers = {l for _, l, _ in chosen_opts}
-                    mv += [(h, c, -1) for c in gone for h in holders[c] if not (h in takers and
-                                                                             (h, c, i_in) in mv)]
+                    given = {(l, c) for _, l, c in chosen_opts}
+                    mv += [(h, c, -1) for c in gone for h in holders[c] if (h, c) not in given]
                     moves.append((est, mv))
         # move one drop of a cell to a cheaper drone
         for i, ls in holders.items():

@@ -14,6 +14,7 @@ import numpy as np
 
 from pyroswarm.errors import InputError
 from pyroswarm.plan.instance import SlotInstance
+from pyroswarm.plan.local import fits, improve_plan
 from pyroswarm.plan.result import PlanResult, Status, order_sorties, score
 
 PlannerFn = Callable[..., PlanResult]
@@ -75,8 +76,6 @@ def plan_mip_ccro(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-
 def polished_start(inst: SlotInstance, time_limit: float = 5.0) -> list:
     """A feasible first incumbent for the SCIP planners: greedy's whole-cell plan (it respects C6)
     improved by the whole-cell local search of `pyroswarm.plan.local`."""
-    from pyroswarm.plan.local import improve_plan
-
     greedy = plan_greedy(inst).sorties
     return order_sorties(inst, improve_plan(inst, [(s.drone, s.cell) for s in greedy], time_limit=time_limit))
 
@@ -88,13 +87,6 @@ def plan_mip(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3, se
     t0 = time.perf_counter()
     return _empty("mip", inst, "", t0) or solve_slot(inst, "mip", chance=False, sortie_cap=plain_mip_cap(inst),
                                                      time_limit=time_limit, gap=gap, seed=seed)
-
-
-def _fits(inst: SlotInstance, l: int, cells: list[int]) -> bool:
-    """Battery (C1) and the robust slot time (C6) of drone l flying `cells` (`pyroswarm.plan.local.fits`)."""
-    from pyroswarm.plan.local import fits
-
-    return fits(inst, l, cells)
 
 
 def plan_greedy(inst: SlotInstance, time_limit: float = 0.0, gap: float = 0.0, seed: int = 0) -> PlanResult:
@@ -130,7 +122,7 @@ def greedy_pairs(inst: SlotInstance, order: np.ndarray | None = None) -> list[tu
             continue
         chosen = []
         for l in sorted(ls.tolist(), key=lambda l: (d_drone[i, l], len(loads.get(l, [])), l)):
-            if _fits(inst, l, [*loads.get(l, []), i]):
+            if fits(inst, l, [*loads.get(l, []), i]):
                 chosen.append(l)
                 if len(chosen) == k:
                     break

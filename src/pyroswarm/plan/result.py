@@ -1,4 +1,4 @@
-"""The one Planner contract and the one PlanResult every planner returns (STYLE habit 4)."""
+"""The one Planner contract and the one PlanResult every planner returns, so reports never branch on the planner."""
 
 from __future__ import annotations
 

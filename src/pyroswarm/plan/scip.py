@@ -32,8 +32,7 @@ from pyroswarm.plan.result import PlanResult, Status, order_sorties, score
 _IPOPT_OPTIONS = Path(__file__).with_name("ipopt.opt")
 KNAPSACK_ROWS = True
 DIVE_SHARE = 0.25  # of the time limit, at most, for the dive after the root
-Y_PRIORITY = 10
-
+Y_PRIORITY = 10  # y is branched on before x
 
 
 def _scip():
@@ -238,10 +237,9 @@ def _build(scip, m, inst: SlotInstance, *, chance: bool, sortie_cap: int | None,
             at_base.setdefault(j, []).append(v)
         move = move + 2.0 * w.move * inst.dist_m[i, j] * v
     for j, vs in at_base.items():
-        # One row per base, sum_x <= n_j b_bar_j: at integer b_bar the same x as x <= b_j (x <= 1), and
-        # a row with many variables, whose dual SCIP reports (single-variable rows gave duals of 0).
-        # a zero-cost slack keeps the row a row when it has one x (SCIP turns a one-variable row into a
-        # bound and reports its dual as 0)
+        # One row per base, sum_x <= n_j b_bar_j: at integer b_bar the same x as x <= b_j (x <= 1). SCIP
+        # turns a one-variable row into a bound and reports its dual as 0, so a zero-cost slack keeps
+        # every row at two variables or more.
         pad = m.addVar(f"pad{j}", lb=0.0)
         base_rows[j] = (len(vs), m.addCons(scip.quicksum(vs) + pad <= len(vs) * float(relax[j])))
     y = {}
@@ -271,17 +269,15 @@ def _build(scip, m, inst: SlotInstance, *, chance: bool, sortie_cap: int | None,
         theta = scip.quicksum(di * mv for di, mv in zip(d, last, strict=True))
         nominal = scip.quicksum((2.0 * di / alpha + inst.mu[i]) * v for i, di, v in zip(cells, d, xs, strict=True))
         slack = float(time_left[l]) - nominal + theta / alpha
+        sub = inst.sigma[np.ix_(cells, cells)]
+        g = sub.sum(axis=1) / np.sqrt(sub.sum())  # ||R'x|| >= g'x, the tangent at x = 1
         if chance and relax is not None:
-            sub = inst.sigma[np.ix_(cells, cells)]
-            g = sub.sum(axis=1) / np.sqrt(sub.sum())  # ||R'x|| >= g'x, the tangent at x = 1
             m.addCons(slack >= inst.kappa * scip.quicksum(float(gi) * v for gi, v in zip(g, xs, strict=True)))
         elif chance:
             if KNAPSACK_ROWS:
                 # An implied all-binary knapsack row: the cone by its tangent at x = 1 (a norm lies above
                 # its tangents) and the skipped return by the farthest one. SCIP derives cover cuts from
                 # it, which it cannot from the cone.
-                sub = inst.sigma[np.ix_(cells, cells)]
-                g = sub.sum(axis=1) / np.sqrt(sub.sum())
                 a = 2.0 * d / alpha + inst.mu[cells] + inst.kappa * g
                 cap = float(time_left[l]) + float(d.max()) / alpha
                 m.addCons(scip.quicksum(float(ai) * v for ai, v in zip(a, xs, strict=True)) <= cap)
@@ -289,7 +285,7 @@ def _build(scip, m, inst: SlotInstance, *, chance: bool, sortie_cap: int | None,
                 k = int(np.searchsorted(np.cumsum(np.sort(a)), cap * (1 + 1e-9), side="right"))
                 if k < len(xs):
                     m.addCons(scip.quicksum(xs) <= k)
-            r = np.linalg.cholesky(inst.sigma[np.ix_(cells, cells)] + 1e-12 * np.eye(len(cells)))
+            r = np.linalg.cholesky(sub + 1e-12 * np.eye(len(cells)))
             t = m.addVar(f"t{l}", lb=0.0)
             m.addCons(t * inst.kappa == slack)
             ws = []
@@ -323,20 +319,12 @@ def _build(scip, m, inst: SlotInstance, *, chance: bool, sortie_cap: int | None,
     burn = burn + w.burn * scip.quicksum(float(coef[i]) * v for i, v in y.items() if coef[i] != 0.0)
     # The constant part (cells outside the predictor's reach, the future of every cell) is SCIP's
     # objective offset, so the gap is relative to the whole objective (T1) as the paper states it.
-    # (Relative to the decision part alone, 2 of 12 slots of a 27-cell, 8-drone tuning-suite fire hit
-    # the 30 s limit at 1-2 % gap, for plans within 0.01 % of the whole objective.)
-    aux["offset"] = objective_offset(inst)
+    aux["offset"] = w.burn * (const + (ep.const if ep is not None else 0.0))
     base = w.base * scip.quicksum(b.values()) if relax is None else 0.0
     m.setObjective(burn + base + move, "minimize")
     if relax is None:
         m.addObjoffset(aux["offset"])  # after setObjective, which resets the offset
     return x, b, base_rows, aux
-
-
-def objective_offset(inst: SlotInstance) -> float:
-    """The constant part of the objective that `_build` keeps out of SCIP's objective."""
-    ep = inst.epigraph
-    return inst.weights.burn * (inst.linear_burn()[0] + (ep.const if ep is not None else 0.0))
 
 
 def relaxation_cut(inst: SlotInstance, b_bar: np.ndarray) -> tuple[float, np.ndarray]:
