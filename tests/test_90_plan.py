@@ -437,3 +437,92 @@ def test_y_dive_returns_valid_whole_cell_plans(surrogate):
         assert all(drops[i] == inst.drops_needed[i] for i in ones), k
         plans += 1
     assert plans >= 3
+
+
+def _all_patterns(inst, cls):
+    """Every feasible pattern of every drone class (tiny instances only)."""
+    from pyroswarm.plan.local import fits
+
+    cols = []
+    for k, c in enumerate(cls):
+        cells = [int(i) for i in c.cells]
+        for r in range(1, len(cells) + 1):
+            for pat in itertools.combinations(cells, r):
+                if fits(inst, c.drones[0], list(pat)):
+                    cols.append((k, tuple(sorted(pat))))
+    return cols
+
+
+def test_pattern_master_over_every_pattern_is_the_exact_optimum(surrogate):
+    """The drone-pattern integer program (`plan.patterns.solve_columns`) over every feasible pattern
+    of every class equals the brute-force optimum: the covering rows, the class rows and the trimming
+    of surplus drops lose nothing and allow nothing infeasible."""
+    from pyroswarm.plan.patterns import _Class, drone_classes, solve_columns
+
+    rng = np.random.default_rng(31)
+    done = flying = 0
+    while done < 15:
+        inst = random_instance(rng, surrogate, fires=(2, 4), drones=(1, 3), burn=float(rng.choice([1.0, 30.0, 300.0])),
+                               future=done % 2 == 1)
+        best, n = brute_force(inst)
+        if n == 0 or n > 12:
+            continue
+        usable = inst.usable() & (inst.usable().sum(axis=1) >= inst.drops_needed)[:, None]
+        cls = [_Class(inst, ls, np.flatnonzero(usable[:, ls[0]])) for ls in drone_classes(inst, usable)]
+        cols = _all_patterns(inst, cls)
+        pairs = solve_columns(inst, cls, cols, [], time_limit=30.0) if cols else []
+        sorties = order_sorties(inst, pairs)
+        assert check_plan(inst, sorties, chance=True) == []
+        assert score(inst, sorties)["objective"] == pytest.approx(best, rel=1e-6, abs=1e-7)
+        done += 1
+        flying += bool(pairs)
+    assert flying >= 5
+
+
+def test_drone_classes_group_only_interchangeable_drones(surrogate):
+    from pyroswarm.plan.patterns import drone_classes
+
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        inst = random_instance(rng, surrogate, size=10, fires=(3, 10), drones=(2, 8), bases=(1, 3))
+        inst.battery[: inst.n_drones // 2] = 1.0  # some equal batteries, so classes have several drones
+        usable = inst.usable()
+        groups = drone_classes(inst, usable)
+        flat = sorted(l for g in groups for l in g)
+        assert flat == sorted(int(l) for l in np.flatnonzero(usable.any(axis=0)))
+        for g in groups:
+            for l in g[1:]:
+                assert inst.drone_base[l] == inst.drone_base[g[0]] and inst.battery[l] == inst.battery[g[0]]
+                assert inst.time_left[l] == inst.time_left[g[0]] and (usable[:, l] == usable[:, g[0]]).all()
+
+
+def test_pattern_plan_is_feasible_and_never_worse_than_its_start(surrogate):
+    """On larger random slots (where the per-drone model's bound is weak), the pattern plan passes
+    the validator, is whole-cell, respects fixed bases, and is never worse than the start; it does
+    improve some."""
+    from pyroswarm.plan.local import whole_cells
+    from pyroswarm.plan.patterns import pattern_plan
+    from pyroswarm.plan.planners import polished_start
+
+    rng = np.random.default_rng(12)
+    better = 0
+    for k in range(40):
+        inst = random_instance(rng, surrogate, size=14, fires=(10, 24), drones=(4, 10), bases=(2, 3),
+                               burn=float(rng.choice([30.0, 300.0])), future=True, slot=float(rng.choice([20.0, 30.0])))
+        inst.battery[:] = 1.0  # interchangeable drones per base, as at a mission's start
+        start = [(s.drone, s.cell) for s in polished_start(inst)]
+        fixed = None
+        if k % 4 == 3:
+            fixed = np.zeros(inst.n_bases, dtype=bool)
+            fixed[0] = True
+            start = whole_cells(inst, [(l, i) for l, i in start if fixed[inst.drone_base[l]]])
+        pairs, info = pattern_plan(inst, start, time_limit=5.0, fixed_bases=fixed)
+        sorties = order_sorties(inst, pairs)
+        assert check_plan(inst, sorties, chance=True) == [], k
+        if fixed is not None:
+            assert all(fixed[s.base] for s in sorties)
+        before = score(inst, order_sorties(inst, start))["objective"]
+        after = score(inst, sorties)["objective"]
+        assert after <= before + 1e-9 * max(1.0, abs(before)), k
+        better += after < before - 1e-6 * abs(before)
+    assert better >= 3

@@ -27,11 +27,13 @@ import numpy as np
 
 from pyroswarm.errors import SolverError
 from pyroswarm.plan.instance import SlotInstance
+from pyroswarm.plan.patterns import pattern_plan, rel_gap
 from pyroswarm.plan.result import PlanResult, Status, order_sorties, score
 
 _IPOPT_OPTIONS = Path(__file__).with_name("ipopt.opt")
 KNAPSACK_ROWS = True
 DIVE_SHARE = 0.25  # of the time limit, at most, for the dive after the root
+PATTERN_SHARE = 0.5  # of the time limit, at most, for the drone-pattern start before SCIP
 Y_PRIORITY = 10  # y is branched on before x
 
 
@@ -46,11 +48,13 @@ def _scip():
 def solve_slot(inst: SlotInstance, name: str, *, chance: bool = True, sortie_cap: int | None = None,
                time_limit: float = 30.0, gap: float = 1e-3, seed: int = 0,
                fixed_bases: np.ndarray | None = None, verbose: bool = False,
-               params: dict | None = None, start: list | None = None, dive: bool = True) -> PlanResult:
+               params: dict | None = None, start: list | None = None, dive: bool = True,
+               patterns: bool = True) -> PlanResult:
     """Solve one slot. fixed_bases (bool [J]) fixes b (used by Benders' subproblem); verbose shows
     SCIP's log on stdout; start (a list of Sortie, e.g. greedy's plan) is handed to SCIP as a complete
-    solution, its first incumbent; dive: if the root does not close the gap, `_y_dive` on the root
-    LP's y and hand SCIP what it finds."""
+    solution, its first incumbent; patterns (robust model with a start): first improve the start by
+    `pyroswarm.plan.patterns.pattern_plan`; dive: if the root does not close the gap, `_y_dive` on
+    the root LP's y and hand SCIP what it finds."""
     t0 = time.perf_counter()
     scip = _scip()
     m = scip.Model(name)
@@ -58,6 +62,19 @@ def solve_slot(inst: SlotInstance, name: str, *, chance: bool = True, sortie_cap
         m.hideOutput()
     _set_params(m, time_limit, gap, seed, params)
     x, b, _, aux = _build(scip, m, inst, chance=chance, sortie_cap=sortie_cap, fixed_bases=fixed_bases)
+    bound = -np.inf
+    if start and chance and patterns and aux["y"]:
+        # A better start from drone patterns, and their Lagrangian bound: if it proves the start within
+        # the gap, SCIP is not needed; otherwise it enters as a row on the objective.
+        pairs, info = pattern_plan(inst, [(s.drone, s.cell) for s in start], seed=seed, fixed_bases=fixed_bases,
+                                   time_limit=PATTERN_SHARE * time_limit, gap=gap)
+        start = order_sorties(inst, pairs)
+        bound = info["bound"]
+        if info["proven"]:
+            return _result(name, inst, start, Status.OPTIMAL, bound, time.perf_counter() - t0)
+        if np.isfinite(bound):
+            m.addCons(aux["objective"] >= bound - aux["offset"])
+        m.setParam("limits/time", max(0.01, time_limit - (time.perf_counter() - t0)))
     if start:
         _warm_start(m, inst, x, b, aux, [(s.drone, s.cell) for s in start], fixed_bases)
     if dive and aux["y"]:
@@ -85,12 +102,20 @@ def solve_slot(inst: SlotInstance, name: str, *, chance: bool = True, sortie_cap
     sol = m.getBestSol()
     pairs = [(l, i) for (i, l), v in x.items() if m.getSolVal(sol, v) > 0.5]
     sorties = order_sorties(inst, pairs)
-    parts = score(inst, sorties)
     st = {"optimal": Status.OPTIMAL, "gaplimit": Status.OPTIMAL, "timelimit": Status.TIME_LIMIT}.get(status,
                                                                                                  Status.FEASIBLE)
-    return PlanResult(name, st, sorties, parts["objective"], parts["burn"], parts["base"], parts["move"],
-                      parts["predicted_burn"], gap=float(m.getGap()), dual_bound=float(m.getDualbound()),
-                      runtime_s=runtime)
+    dual = max(float(m.getDualbound()), bound)
+    if st == Status.TIME_LIMIT and rel_gap(score(inst, sorties)["objective"], dual) <= gap:
+        st = Status.OPTIMAL  # the patterns' bound closes what SCIP's did not
+    return _result(name, inst, sorties, st, dual, runtime)
+
+
+def _result(name: str, inst: SlotInstance, sorties: list, status: Status, dual: float, runtime: float) -> PlanResult:
+    parts = score(inst, sorties)
+    g = rel_gap(parts["objective"], dual)
+    return PlanResult(name, status, sorties, parts["objective"], parts["burn"], parts["base"], parts["move"],
+                      parts["predicted_burn"], gap=g if np.isfinite(g) else None,
+                      dual_bound=dual if np.isfinite(dual) else None, runtime_s=runtime)
 
 
 def _set_params(m, time_limit: float, gap: float, seed: int, params: dict | None) -> None:
@@ -321,7 +346,8 @@ def _build(scip, m, inst: SlotInstance, *, chance: bool, sortie_cap: int | None,
     # objective offset, so the gap is relative to the whole objective (T1) as the paper states it.
     aux["offset"] = w.burn * (const + (ep.const if ep is not None else 0.0))
     base = w.base * scip.quicksum(b.values()) if relax is None else 0.0
-    m.setObjective(burn + base + move, "minimize")
+    aux["objective"] = burn + base + move
+    m.setObjective(aux["objective"], "minimize")
     if relax is None:
         m.addObjoffset(aux["offset"])  # after setObjective, which resets the offset
     return x, b, base_rows, aux

@@ -1,0 +1,444 @@
+"""Drone patterns: column generation over each drone's feasible cell sets, and a plan from the
+columns found ("price and branch"). `mip-ccro` uses it on slots its root does not close.
+
+Why: with whole-cell quenching a slot is an assignment of cells, each needing ceil(g_i) distinct
+drones, to drones of limited time. In the per-drone model's LP a fractional x packs a drone's time
+better than any set of whole sorties can, so its bound is weak, and both SCIP's heuristics and the
+local search miss good packings. Written by patterns, a drone flies one feasible set of cells (a
+column): the LP over patterns is the strong, bin-packing-like one, and the integer program over the
+columns it generates gives plans the per-drone model does not find in its time limit (measured in
+docs/plan.md).
+
+Drones that are interchangeable this slot (same base, battery, working time and reachable cells)
+form a class and share their columns. The master, over y (cells put out), the predictor's z, the
+bases b and the pattern counts lambda:
+
+    min  omega_1 (C(y) + c'y) + omega_2 sum_j b_j + sum_p cost_p lambda_p
+    s.t. sum_{p contains i} lambda_p >= ceil(g_i) y_i         (each cell put out gets its drops)
+         sum_{p in class k} lambda_p <= n_k b_j(k)            (drones of a class, base open)
+         the predictor's epigraph in (y, z)
+
+(>= rows: surplus drops are dropped afterwards, which only loosens C1 and C6). The pricing problem,
+one per class, is the most profitable feasible pattern at the LP's duals; it is solved by greedy
+constructions from several seeds (numpy over the class's cells), so the column generation is a
+heuristic and its LP value is not used as a bound. No library prices this: the pattern's
+feasibility is the robust slot time of `pyroswarm.plan.local.fits`. The master LP is HiGHS through
+scipy; the integer program over the columns is SCIP.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from scipy import sparse
+from scipy.optimize import linprog
+
+from pyroswarm.plan.instance import SlotInstance
+from pyroswarm.plan.local import fits, whole_cells
+from pyroswarm.plan.result import order_sorties, score
+
+SEEDS = 6  # greedy pricing constructions started from each of the most profitable cells
+ENUMERATE_CAP = 300_000  # feasible patterns per class enumerated for exact pricing, at most
+COLUMNS = 5  # columns added per class and round (exact pricing)
+_TOL = 1e-9
+
+
+class _Class:
+    """Interchangeable drones: their cells, and what one more sortie costs in battery and time."""
+
+    def __init__(self, inst: SlotInstance, drones: list[int], cells: np.ndarray):
+        l = drones[0]
+        self.drones = drones
+        self.j = int(inst.drone_base[l])
+        self.cells = cells
+        self.d = inst.dist_m[cells, self.j]
+        self.nominal = 2.0 * self.d / inst.speed_m_per_min + inst.mu[cells]
+        self.sigma = inst.sigma[np.ix_(cells, cells)]
+        self.battery = float(inst.battery_range_m * inst.battery[l])
+        self.time = float(inst.time_left[l])
+        self.move = 2.0 * inst.weights.move * self.d
+        self.alpha = inst.speed_m_per_min
+        self.kappa = inst.kappa
+        self.inc: sparse.csr_matrix | None = None  # every feasible pattern, when enumerated
+
+    def construct(self, profit: np.ndarray, first: int | None, ratio: bool) -> list[int]:
+        """A feasible pattern (indices into self.cells) built by adding, while one fits, the cell of
+        best profit (ratio: per minute it adds). Only cells of positive profit are added."""
+        n = len(self.cells)
+        sel = np.zeros(n, dtype=bool)
+        s = np.zeros(n)  # Sigma[:, S] summed
+        nom = dist = dmax = ss = 0.0
+        out: list[int] = []
+        base_t = 0.0
+        while True:
+            new_ss = ss + 2.0 * s + np.diag(self.sigma)
+            t = (nom + self.nominal - np.maximum(dmax, self.d) / self.alpha
+                 + self.kappa * np.sqrt(np.maximum(new_ss, 0.0)))
+            ok = (~sel) & (profit > _TOL) & (t <= self.time - _TOL) & (2.0 * (dist + self.d) <= self.battery - _TOL)
+            if not ok.any():
+                return out
+            if first is not None and not out:
+                if not ok[first]:
+                    return out
+                k = first
+            else:
+                score = profit / np.maximum(t - base_t, 1e-6) if ratio else profit
+                k = int(np.argmax(np.where(ok, score, -np.inf)))
+            sel[k] = True
+            out.append(k)
+            s += self.sigma[:, k]
+            ss = float(new_ss[k])
+            nom += float(self.nominal[k])
+            dist += float(self.d[k])
+            dmax = max(dmax, float(self.d[k]))
+            base_t = float(t[k])
+
+    def enumerate(self, cap: int) -> bool:
+        """Every feasible pattern of the class, as a sparse incidence matrix self.inc [P, n] (level by
+        level: each pattern of k cells extended by every cell of larger index that still fits, since
+        a subset of a feasible pattern is feasible). False, and no matrix, past cap patterns."""
+        n = len(self.cells)
+        diag = np.diag(self.sigma)
+
+        def ok(nom, dmax, ss, dist):
+            t = nom - dmax / self.alpha + self.kappa * np.sqrt(np.maximum(ss, 0.0))
+            return (t <= self.time - _TOL) & (2.0 * dist <= self.battery - _TOL)
+
+        keep = ok(self.nominal, self.d, diag, self.d)
+        sets = [np.flatnonzero(keep)[:, None]]
+        last, nom, dist, dmax, ss = sets[0][:, 0], self.nominal[keep], self.d[keep], self.d[keep], diag[keep]
+        s = self.sigma[keep]  # [m, n]: Sigma's columns summed over each pattern
+        total = len(last)
+        while len(last):
+            par, new = np.nonzero(np.arange(n)[None, :] > last[:, None])
+            if par.size > 8 * cap:
+                return False
+            nom2, dist2 = nom[par] + self.nominal[new], dist[par] + self.d[new]
+            dmax2 = np.maximum(dmax[par], self.d[new])
+            ss2 = ss[par] + 2.0 * s[par, new] + diag[new]
+            keep = ok(nom2, dmax2, ss2, dist2)
+            par, new = par[keep], new[keep]
+            total += len(new)
+            if total > cap:
+                return False
+            sets.append(np.concatenate([sets[-1][par], new[:, None]], axis=1))
+            last, nom, dist, dmax, ss = new, nom2[keep], dist2[keep], dmax2[keep], ss2[keep]
+            s = s[par] + self.sigma[new]
+        rows = np.concatenate([np.repeat(np.arange(len(x)), x.shape[1]) + off
+                               for x, off in zip(sets, np.cumsum([0] + [len(x) for x in sets[:-1]]), strict=True)])
+        cols = np.concatenate([x.reshape(-1) for x in sets])
+        self.inc = sparse.csr_matrix((np.ones(len(cols)), (rows, cols)), shape=(total, n))
+        return True
+
+    def price(self, pi: np.ndarray, rho: float) -> tuple[list[tuple[int, ...]], float | None]:
+        """Patterns (sorted cell ids) of negative reduced cost at the duals pi [I] (cell rows) and rho
+        (this class's row), best first, and an upper bound on any pattern's profit. Exact over the
+        enumerated patterns when there are any (the bound is then the largest profit), else from greedy
+        constructions (the bound is `profit_bound`'s)."""
+        profit = pi[self.cells] - self.move
+        if self.inc is not None:
+            if self.inc.shape[0] == 0:
+                return [], 0.0
+            val = self.inc @ profit
+            top = np.argpartition(-val, min(COLUMNS, len(val) - 1))[:COLUMNS]
+            top = top[np.argsort(-val[top], kind="stable")]
+            pats = [tuple(sorted(int(i) for i in self.cells[self.inc.indices[self.inc.indptr[p]:self.inc.indptr[p + 1]]]))
+                    for p in top if val[p] - rho > 1e-7]
+            # and the greedy constructions' columns: more varied ones for the integer program
+            return pats + self.construct_all(profit, rho), max(0.0, float(val.max()))
+        return self.construct_all(profit, rho), self.profit_bound(profit)
+
+    def construct_all(self, profit: np.ndarray, rho: float) -> list[tuple[int, ...]]:
+        """The best (at most 3) patterns of negative reduced cost from greedy constructions."""
+        found: dict[tuple[int, ...], float] = {}
+        top = np.argsort(-profit, kind="stable")[:SEEDS]
+        for first in [None, *(int(k) for k in top if profit[k] > _TOL)]:
+            for ratio in (True, False):
+                pat = self.construct(profit, first, ratio)
+                if pat:
+                    key = tuple(sorted(int(self.cells[k]) for k in pat))
+                    found[key] = float(profit[pat].sum()) - rho
+        good = sorted((v, k) for k, v in found.items() if v > 1e-7)
+        return [k for _, k in reversed(good)][:3]
+
+    def profit_bound(self, profit: np.ndarray) -> float:
+        """An upper bound on any feasible pattern's profit: the LP (Dantzig) bound of the knapsack every
+        feasible pattern satisfies, the robust time's norm by its tangent at all of the class's cells
+        (a norm lies above its tangents) and the skipped return by the farthest one."""
+        g = self.sigma.sum(axis=1) / np.sqrt(self.sigma.sum())
+        a = self.nominal + self.kappa * g
+        cap = self.time + float(self.d.max()) / self.alpha
+        pos = np.flatnonzero(profit > 0)
+        order = pos[np.argsort(-profit[pos] / a[pos], kind="stable")]
+        room, total = cap, 0.0
+        for k in order:
+            take = min(1.0, room / a[k])
+            total += take * profit[k]
+            room -= take * a[k]
+            if room <= 0:
+                break
+        return total
+
+
+def rel_gap(primal: float, dual: float) -> float:
+    """SCIP's relative gap: |primal - dual| / min(|primal|, |dual|); 0 if equal, inf if of other signs."""
+    if primal == dual:
+        return 0.0
+    if primal * dual < 0 or min(abs(primal), abs(dual)) < 1e-12 or not np.isfinite(dual):
+        return float("inf")
+    return abs(primal - dual) / min(abs(primal), abs(dual))
+
+
+def drone_classes(inst: SlotInstance, usable: np.ndarray) -> list[list[int]]:
+    """Drones grouped by (base, battery, working time, cells they may bomb): interchangeable this slot."""
+    groups: dict[tuple, list[int]] = {}
+    for l in np.flatnonzero(usable.any(axis=0)):
+        key = (int(inst.drone_base[l]), float(inst.battery[l]), float(inst.time_left[l]), usable[:, l].tobytes())
+        groups.setdefault(key, []).append(int(l))
+    return list(groups.values())
+
+
+def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit: float = 5.0,
+                 max_rounds: int = 200, seed: int = 0, fixed_bases: np.ndarray | None = None,
+                 gap: float = 1e-3) -> tuple[list[tuple[int, int]], dict]:
+    """A whole-cell plan (list of (drone, cell) pairs) from column generation over drone patterns and
+    SCIP over the columns found, started from the plan `start`, whose patterns are the first columns
+    (so the result is never worse than start on the model's objective). Returns (pairs, info) with
+    info = rounds, columns, lp (the master LP's last value), seconds."""
+    t0 = time.perf_counter()
+    w = inst.weights
+    usable = inst.usable()
+    if fixed_bases is not None:
+        usable = usable & np.asarray(fixed_bases, dtype=bool)[inst.drone_base][None, :]
+    need = inst.drops_needed.astype(np.int64)
+    usable = usable & (usable.sum(axis=1) >= need)[:, None]
+    classes = drone_classes(inst, usable)
+    info = {"rounds": 0, "columns": 0, "lp": float("nan"), "seconds": 0.0, "bound": -np.inf, "proven": False}
+    if not classes:
+        return list(start), info
+    cand = np.flatnonzero(usable.any(axis=1))
+    row_of = np.full(inst.n_cells, -1)
+    row_of[cand] = np.arange(len(cand))
+    cls = [_Class(inst, ls, np.flatnonzero(usable[:, ls[0]])) for ls in classes]
+    for c in cls:
+        c.enumerate(ENUMERATE_CAP)
+    class_of = {l: k for k, ls in enumerate(classes) for l in ls}
+    cols: list[tuple[int, tuple[int, ...]]] = []
+    seen: set[tuple[int, tuple[int, ...]]] = set()
+
+    def add(k: int, pat: tuple[int, ...]) -> bool:
+        if (k, pat) in seen or not pat:
+            return False
+        seen.add((k, pat))
+        cols.append((k, pat))
+        return True
+
+    # the start's whole cells by the usable drones (what a valid start is; anything else is dropped)
+    start = whole_cells(inst, [(int(l), int(i)) for l, i in start if usable[i, l]])
+    by: dict[int, list[int]] = {}
+    for l, i in start:
+        by.setdefault(l, []).append(i)
+    for l, cs in by.items():
+        if l in class_of:
+            add(class_of[l], tuple(sorted(cs)))
+    start_obj = score(inst, order_sorties(inst, start))["objective"]
+    for k, c in enumerate(cls):  # singletons of every cell one sortie can reach: columns everywhere
+        for i in c.cells[np.argsort(c.d, kind="stable")]:
+            if fits(inst, c.drones[0], [int(i)]):
+                add(k, (int(i),))
+
+    ep = inst.epigraph
+    nz = ep.n_z if ep is not None else 0
+    ny, nb, nk = len(cand), inst.n_bases, len(cls)
+    const, coef = inst.linear_burn()
+    # fixed part of the master: y and z columns, epigraph rows, class rows' b entries
+    fixed_rows, fixed_cols, fixed_vals = [], [], []
+    for q, i in enumerate(cand):  # cell rows: g_i y_i - sum lambda <= 0
+        fixed_rows.append(q)
+        fixed_cols.append(q)
+        fixed_vals.append(float(need[i]))
+    if nz:
+        fixed_rows += list(ny + np.asarray(ep.a_rows))
+        fixed_cols += list(ny + np.asarray(ep.a_cols))
+        fixed_vals += list(np.asarray(ep.a_vals, dtype=np.float64))
+        fixed_rows += list(ny + np.arange(nz))
+        fixed_cols += list(ny + np.arange(nz))
+        fixed_vals += [-1.0] * nz
+        bc = np.asarray(ep.b_cols)
+        keep = row_of[bc] >= 0
+        fixed_rows += list(ny + np.asarray(ep.b_rows)[keep])
+        fixed_cols += list(row_of[bc[keep]])
+        fixed_vals += list(np.asarray(ep.b_vals, dtype=np.float64)[keep])
+    for k, c in enumerate(cls):
+        fixed_rows.append(ny + nz + k)
+        fixed_cols.append(ny + nz + c.j)
+        fixed_vals.append(-float(len(c.drones)))
+    n_rows = ny + nz + nk
+    rhs = np.concatenate([np.zeros(ny), -np.asarray(ep.c, dtype=np.float64) if nz else np.zeros(0), np.zeros(nk)])
+    c_fixed = np.concatenate([w.burn * coef[cand], w.burn * np.asarray(ep.obj, dtype=np.float64) if nz else [],
+                              w.base * np.ones(nb)])
+    base_lo = np.zeros(nb) if fixed_bases is None else np.asarray(fixed_bases, dtype=np.float64)
+    base_hi = np.where(inst.base_safe, 1.0 if fixed_bases is None else base_lo, 0.0)
+    bounds_fixed = [(0.0, 1.0)] * ny + [(0.0, None)] * nz + [(min(lo, hi), hi) for lo, hi in zip(base_lo, base_hi)]
+
+    def cost(k: int, pat: tuple[int, ...]) -> float:
+        return float(2.0 * w.move * inst.dist_m[list(pat), cls[k].j].sum())
+
+    def master():
+        n0 = ny + nz + nb
+        rows, cl, vals = list(fixed_rows), list(fixed_cols), list(fixed_vals)
+        for p, (k, pat) in enumerate(cols):
+            for i in pat:
+                rows.append(int(row_of[i]))
+                cl.append(n0 + p)
+                vals.append(-1.0)
+            rows.append(ny + nz + k)
+            cl.append(n0 + p)
+            vals.append(1.0)
+        a = sparse.csr_matrix((vals, (rows, cl)), shape=(n_rows, n0 + len(cols)))
+        c = np.concatenate([c_fixed, [cost(k, pat) for k, pat in cols]])
+        return linprog(c, A_ub=a, b_ub=rhs, bounds=bounds_fixed + [(0.0, None)] * len(cols), method="highs")
+
+    budget = 0.6 * time_limit
+    for rnd in range(max_rounds):
+        res = master()
+        if res.status != 0:
+            break
+        info["rounds"] = rnd + 1
+        info["lp"] = float(res.fun) + w.burn * (const + (ep.const if ep is not None else 0.0))
+        marg = -np.asarray(res.ineqlin.marginals)
+        pi = np.zeros(inst.n_cells)
+        pi[cand] = np.maximum(marg[:ny], 0.0)
+        rho = np.maximum(marg[ny + nz:], 0.0)
+        added = 0
+        lagrange = info["lp"]
+        for k, c in enumerate(cls):
+            pats, best = c.price(pi, float(rho[k]))
+            for pat in pats:
+                added += add(k, pat)
+            # Lagrangian bound: at any duals, LP* >= LP_RMP + sum_k n_k min(0, min reduced cost in k)
+            lagrange = None if best is None or lagrange is None else lagrange + len(c.drones) * min(0.0, rho[k] - best)
+        if lagrange is not None:
+            info["bound"] = max(info["bound"], lagrange - 1e-7 * max(1.0, abs(lagrange)))
+            if rel_gap(start_obj, info["bound"]) <= gap:
+                info.update(columns=len(cols), seconds=time.perf_counter() - t0, proven=True)
+                return list(start), info  # the start is within the gap of the bound
+        if not added or time.perf_counter() - t0 > budget:
+            break
+    info["columns"] = len(cols)
+    info["seconds"] = time.perf_counter() - t0
+    if not info["lp"] < start_obj - gap * abs(info["lp"]):
+        return list(start), info  # the patterns' LP finds nothing better than the start: no IP
+    pairs = solve_columns(inst, cls, cols, start, time_limit=max(0.05, time_limit - (time.perf_counter() - t0)),
+                          seed=seed, fixed_bases=fixed_bases)
+    obj = score(inst, order_sorties(inst, pairs))["objective"]
+    info.update(seconds=time.perf_counter() - t0, proven=rel_gap(obj, info["bound"]) <= gap)
+    return pairs, info
+
+
+def solve_columns(inst: SlotInstance, cls: list[_Class], cols: list[tuple[int, tuple[int, ...]]],
+                  start: list[tuple[int, int]], *, time_limit: float, seed: int = 0,
+                  fixed_bases: np.ndarray | None = None) -> list[tuple[int, int]]:
+    """The master as an integer program over the columns cols ((class index, sorted cells) pairs):
+    y binary, pattern counts integer, in SCIP, started from `start`'s patterns (which must be among
+    the columns). The solution's patterns are dealt to the class's drones and surplus drops removed
+    (each cell keeps its ceil(g) nearest drones). Returns (drone, cell) pairs."""
+    from pyroswarm.plan.scip import _scip
+
+    cand = sorted({i for _, pat in cols for i in pat})
+    class_of = {l: k for k, c in enumerate(cls) for l in c.drones}
+    by: dict[int, list[int]] = {}
+    for l, i in start:
+        by.setdefault(int(l), []).append(int(i))
+
+    scip = _scip()
+    w = inst.weights
+    ep = inst.epigraph
+    need = inst.drops_needed
+    m = scip.Model("patterns")
+    m.hideOutput()
+    m.setParam("limits/time", float(time_limit))
+    m.setParam("limits/gap", 1e-4)
+    # as for the per-drone model: 5 root cut rounds and no presolve probing (on a 96-cell, 50-drone
+    # slot's columns: 48,486 after 1 s and 47,878 after 3 s, against 51,129 and 49,207 at SCIP's defaults)
+    m.setParam("separating/maxroundsroot", 5)
+    m.setParam("propagating/probing/maxprerounds", 0)
+    m.setParam("randomization/randomseedshift", int(seed) % 2**31)
+    y = {int(i): m.addVar(f"y{i}", vtype="B") for i in cand}
+    b = {}
+    for j in range(inst.n_bases):
+        lo = hi = float(bool(fixed_bases[j])) if fixed_bases is not None else None
+        b[j] = m.addVar(f"b{j}", vtype="B", lb=lo if lo is not None else 0.0,
+                        ub=0.0 if not inst.base_safe[j] else (hi if hi is not None else 1.0))
+    lam = [m.addVar(f"p{p}", vtype="I", lb=0.0, ub=float(len(cls[k].drones))) for p, (k, _) in enumerate(cols)]
+    cover: dict[int, list] = {i: [] for i in y}
+    for p, (_, pat) in enumerate(cols):
+        for i in pat:
+            cover[i].append(lam[p])
+    for i, vs in cover.items():
+        m.addCons(scip.quicksum(vs) >= int(need[i]) * y[i])
+    for k, c in enumerate(cls):
+        m.addCons(scip.quicksum(lam[p] for p, (kk, _) in enumerate(cols) if kk == k) <= len(c.drones) * b[c.j])
+    z = []
+    burn = 0.0
+    if ep is not None and ep.n_z:
+        z = [m.addVar(f"z{q}", lb=0.0) for q in range(ep.n_z)]
+        terms: list[list] = [[] for _ in range(ep.n_z)]
+        for r_, c_, v_ in zip(ep.a_rows, ep.a_cols, ep.a_vals, strict=True):
+            terms[r_].append(float(v_) * z[c_])
+        for r_, c_, v_ in zip(ep.b_rows, ep.b_cols, ep.b_vals, strict=True):
+            if int(c_) in y:
+                terms[r_].append(float(v_) * y[int(c_)])
+        for q in range(ep.n_z):
+            m.addCons(z[q] >= scip.quicksum(terms[q]) + float(ep.c[q]))
+        burn = w.burn * scip.quicksum(float(ep.obj[q]) * z[q] for q in np.flatnonzero(ep.obj))
+    _, coef = inst.linear_burn()
+    burn = burn + w.burn * scip.quicksum(float(coef[i]) * v for i, v in y.items() if coef[i] != 0.0)
+    move = scip.quicksum(float(2.0 * w.move * inst.dist_m[list(pat), cls[k].j].sum()) * lam[p]
+                         for p, (k, pat) in enumerate(cols))
+    m.setObjective(burn + w.base * scip.quicksum(b.values()) + move, "minimize")
+    # the start as a complete solution
+    index = {col: p for p, col in enumerate(cols)}
+    count = np.zeros(len(cols))
+    for l, cs in by.items():
+        p = index.get((class_of.get(l, -1), tuple(sorted(cs))))
+        if p is None:
+            raise ValueError(f"solve_columns: drone {l}'s start pattern is not a column")
+        count[p] += 1
+    yv = np.zeros(inst.n_cells)
+    drops = np.bincount([int(i) for _, i in start], minlength=inst.n_cells)
+    yv[drops >= need] = 1.0
+    sol = m.createSol()
+    for p, v in enumerate(lam):
+        m.setSolVal(sol, v, float(count[p]))
+    for i, v in y.items():
+        m.setSolVal(sol, v, float(yv[i]))
+    used = {int(inst.drone_base[l]) for l, _ in start}
+    for j, v in b.items():
+        on = bool(fixed_bases[j]) if fixed_bases is not None else j in used
+        m.setSolVal(sol, v, 1.0 if on else 0.0)
+    if z:
+        for zq, val in zip(z, ep.forward(yv), strict=True):
+            m.setSolVal(sol, zq, float(val))
+    m.addSol(sol)
+    m.optimize()
+    if m.getNSols() == 0:
+        return list(start)
+    best = m.getBestSol()
+    on = {i for i, v in y.items() if m.getSolVal(best, v) > 0.5}
+    free = {k: list(c.drones) for k, c in enumerate(cls)}
+    pairs = []
+    for p, (k, pat) in enumerate(cols):
+        for _ in range(int(round(m.getSolVal(best, lam[p])))):
+            l = free[k].pop(0)
+            pairs += [(l, i) for i in pat if i in on]
+    # surplus drops: keep each cell's ceil(g) nearest drones (fewer sorties only loosen C1 and C6)
+    by_cell: dict[int, list[int]] = {}
+    for l, i in pairs:
+        by_cell.setdefault(i, []).append(l)
+    out = []
+    for i, ls in by_cell.items():
+        ls = sorted(ls, key=lambda l: (inst.dist_m[i, inst.drone_base[l]], l))
+        out += [(l, i) for l in ls[: int(need[i])]]
+    return out
