@@ -526,3 +526,33 @@ def test_pattern_plan_is_feasible_and_never_worse_than_its_start(surrogate):
         assert after <= before + 1e-9 * max(1.0, abs(before)), k
         better += after < before - 1e-6 * abs(before)
     assert better >= 3
+
+
+def test_pattern_bound_is_valid_and_mip_ccro_reports_it(surrogate):
+    """The drone patterns' Lagrangian bound never exceeds the brute-force optimum (exact pricing and
+    the greedy classes' knapsack bound both), and mip-ccro's dual bound is at most its objective."""
+    from pyroswarm.plan import patterns
+    from pyroswarm.plan.patterns import pattern_plan
+    from pyroswarm.plan.planners import polished_start
+
+    rng = np.random.default_rng(23)
+    done = finite = 0
+    cap = patterns.ENUMERATE_CAP
+    try:
+        while done < 24:
+            patterns.ENUMERATE_CAP = cap if done % 2 == 0 else 0  # odd cases: greedy pricing, knapsack bound
+            inst = random_instance(rng, surrogate, fires=(2, 4), drones=(1, 3), burn=float(rng.choice([30.0, 300.0])),
+                                   future=True)
+            best, n = brute_force(inst)
+            if n == 0 or n > 12:
+                continue
+            start = [(s.drone, s.cell) for s in polished_start(inst)]
+            _, info = pattern_plan(inst, start, time_limit=10.0, gap=0.0)
+            assert info["bound"] <= best + 1e-6 * max(1.0, abs(best)), (info, best)
+            finite += bool(np.isfinite(info["bound"]))
+            res = get_planner("mip-ccro")(inst, time_limit=10, gap=1e-3)
+            assert res.dual_bound is None or res.dual_bound <= res.objective + 1e-6 * max(1.0, abs(res.objective))
+            done += 1
+    finally:
+        patterns.ENUMERATE_CAP = cap
+    assert finite >= 14  # the others: no cell enough drones can reach, so no pattern and no bound

@@ -1,5 +1,6 @@
 """Drone patterns: column generation over each drone's feasible cell sets, and a plan from the
-columns found ("price and branch"). `mip-ccro` uses it on slots its root does not close.
+columns found ("price and branch"). `mip-ccro` and `benders` start from it, and its bound can end a
+solve before SCIP runs.
 
 Why: with whole-cell quenching a slot is an assignment of cells, each needing ceil(g_i) distinct
 drones, to drones of limited time. In the per-drone model's LP a fractional x packs a drone's time
@@ -18,12 +19,15 @@ bases b and the pattern counts lambda:
          sum_{p in class k} lambda_p <= n_k b_j(k)            (drones of a class, base open)
          the predictor's epigraph in (y, z)
 
-(>= rows: surplus drops are dropped afterwards, which only loosens C1 and C6). The pricing problem,
-one per class, is the most profitable feasible pattern at the LP's duals; it is solved by greedy
-constructions from several seeds (numpy over the class's cells), so the column generation is a
-heuristic and its LP value is not used as a bound. No library prices this: the pattern's
-feasibility is the robust slot time of `pyroswarm.plan.local.fits`. The master LP is HiGHS through
-scipy; the integer program over the columns is SCIP.
+(>= rows: surplus drops are dropped afterwards, which only loosens C1 and C6). Pricing, one problem
+per class, finds the most profitable feasible pattern at the LP's duals. A class's feasible patterns
+are few enough to enumerate (a subset of a feasible pattern is feasible, so level by level in
+numpy), and pricing over them is one sparse product: exact. Past ENUMERATE_CAP patterns a class is
+priced by greedy constructions, and its profit bounded by a knapsack's LP bound. Either way the
+Lagrangian bound LP_master + sum_k n_k min(0, rho_k - max profit_k) is a valid lower bound on the
+slot's optimum at every round. No library prices this: a pattern's feasibility is the robust slot
+time of `pyroswarm.plan.local.fits`. The master LP is HiGHS through scipy; the integer program
+over the columns (price and branch) is SCIP.
 """
 
 from __future__ import annotations
@@ -143,7 +147,8 @@ class _Class:
             val = self.inc @ profit
             top = np.argpartition(-val, min(COLUMNS, len(val) - 1))[:COLUMNS]
             top = top[np.argsort(-val[top], kind="stable")]
-            pats = [tuple(sorted(int(i) for i in self.cells[self.inc.indices[self.inc.indptr[p]:self.inc.indptr[p + 1]]]))
+            ptr, idx = self.inc.indptr, self.inc.indices
+            pats = [tuple(sorted(int(i) for i in self.cells[idx[ptr[p]:ptr[p + 1]]]))
                     for p in top if val[p] - rho > 1e-7]
             # and the greedy constructions' columns: more varied ones for the integer program
             return pats + self.construct_all(profit, rho), max(0.0, float(val.max()))
@@ -280,7 +285,8 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
                               w.base * np.ones(nb)])
     base_lo = np.zeros(nb) if fixed_bases is None else np.asarray(fixed_bases, dtype=np.float64)
     base_hi = np.where(inst.base_safe, 1.0 if fixed_bases is None else base_lo, 0.0)
-    bounds_fixed = [(0.0, 1.0)] * ny + [(0.0, None)] * nz + [(min(lo, hi), hi) for lo, hi in zip(base_lo, base_hi)]
+    bounds_fixed = ([(0.0, 1.0)] * ny + [(0.0, None)] * nz
+                    + [(min(lo, hi), hi) for lo, hi in zip(base_lo, base_hi, strict=True)])
 
     def cost(k: int, pat: tuple[int, ...]) -> float:
         return float(2.0 * w.move * inst.dist_m[list(pat), cls[k].j].sum())
