@@ -89,3 +89,61 @@ def test_staged_output_keeps_old_result_on_failure(tmp_path):
         (tmp / "new.txt").write_text("new")
     assert sorted(p.name for p in final.iterdir()) == ["new.txt"]
     assert [p.name for p in tmp_path.iterdir()] == ["Grids"]
+
+
+def _slow_grid(path):
+    """The line-by-line parse (the fast path switched off)."""
+    from unittest import mock
+
+    with mock.patch.object(io, "_fast_grid_body", return_value=None):
+        return io.read_ascii_grid(path)
+
+
+def test_ascii_grid_fast_path_equals_the_line_by_line_parse(tmp_path):
+    rng = np.random.default_rng(0)
+    for k in range(20):
+        rows, cols = int(rng.integers(1, 30)), int(rng.integers(1, 30))
+        vals = np.round(rng.normal(0, 1000, size=(rows, cols)), int(rng.integers(0, 4)))
+        vals[rng.random((rows, cols)) < 0.1] = -9999
+        text = (f"ncols {cols}\nnrows {rows}\nxllcorner 0\nyllcorner 0\ncellsize 30\nNODATA_value -9999\n"
+                + "\n".join(" ".join(f"{v:g}" for v in r) for r in vals) + ("\n" if k % 2 else ""))
+        p = tmp_path / f"g{k}.asc"
+        p.write_text(text.replace("\n", "\r\n") if k % 3 == 0 else text)
+        fast, slow = io.read_ascii_grid(p), _slow_grid(p)
+        assert np.array_equal(fast.data, slow.data) and fast.data.shape == (rows, cols)
+        assert (fast.cellsize, fast.nodata) == (slow.cellsize, slow.nodata)
+    # a comment sign is not a number on either path
+    p = tmp_path / "c.asc"
+    p.write_text(GRID.replace("4 5 6", "4 5 # 6"))
+    with pytest.raises(InputError, match="expected 3 values in grid row 2, got 4"):
+        io.read_ascii_grid(p)
+
+
+def test_numeric_columns_fast_path_equals_the_line_by_line_parse(tmp_path, monkeypatch):
+    from pyroswarm.fire.landscape import _read_data_csv
+
+    rng = np.random.default_rng(1)
+    n = 300
+    lines = ["fueltype,mon,lat,lon,elev,ps,saz,gfl,cur,time"]
+    for k in range(n):
+        f = [("C1", "NF", "O1a")[k % 3], "", "51.6", "-115.6", f"{rng.uniform(1000, 2000):.1f}",
+             "" if k % 7 == 0 else f"{rng.uniform(0, 40):.0f}", f"{rng.uniform(0, 360):.0f}",
+             "" if k % 2 else "0.35", "" if k % 5 else "60", "20"]
+        if k % 11 == 0:
+            f = f[:-1]  # a short row, as some Cell2Fire Data.csv files have
+        lines.append(",".join(f))
+    p = tmp_path / "Data.csv"
+    p.write_text("\n".join(lines) + "\n")
+    monkeypatch.setattr(io, "FAST_CSV_BYTES", 1 << 40)
+    slow = _read_data_csv(p, n)
+    monkeypatch.setattr(io, "FAST_CSV_BYTES", 0)
+    assert io.read_numeric_columns(p, ("ps", "elev")) is not None  # the fast path does run
+    fast = _read_data_csv(p, n)
+    assert sorted(fast) == sorted(slow)
+    for key in slow:
+        assert np.array_equal(fast[key], slow[key], equal_nan=True), key
+    # a value that is not a number: the fast path gives up, the careful one names the line
+    p.write_text("\n".join(lines[:5] + [lines[5].replace("51.6", "north")] + lines[6:]) + "\n")
+    assert io.read_numeric_columns(p, ("lat",)) is None
+    with pytest.raises(InputError, match=r"Data.csv:6: column lat must be a number, got 'north'"):
+        _read_data_csv(p, n)

@@ -9,9 +9,11 @@ and line.
 from __future__ import annotations
 
 import csv
+import io
 import os
 import shutil
 import tempfile
+import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -39,9 +41,11 @@ def read_ascii_grid(path: str | Path) -> AsciiGrid:
     """Read an ESRI ASCII grid; rows run from the top (north) as in the file."""
     path = Path(path)
     try:
-        lines = path.read_text().splitlines()
+        text = path.read_text()
     except OSError as exc:
         raise InputError(f"{path}: cannot read ASCII grid ({exc.strerror})") from None
+    # the header is in the first lines: split only those, the body is parsed in one piece
+    lines = text.split("\n", 12)[:12]
     header: dict[str, float] = {}
     i = 0
     while i < len(lines) and len(header) < 6:
@@ -71,6 +75,11 @@ def read_ascii_grid(path: str | Path) -> AsciiGrid:
     if header["cellsize"] <= 0:
         raise InputError(f"{path}: cellsize must be positive, got {header['cellsize']:g}")
     ncols, nrows = int(ncols), int(nrows)
+    fast = _fast_grid_body(text, i, nrows, ncols)
+    if fast is not None:
+        return AsciiGrid(fast, header["cellsize"], header.get("xllcorner", 0.0), header.get("yllcorner", 0.0),
+                         header.get("nodata_value"))
+    lines = text.splitlines()
     rows = []
     for j in range(i, len(lines)):
         parts = lines[j].split()
@@ -88,6 +97,19 @@ def read_ascii_grid(path: str | Path) -> AsciiGrid:
         raise InputError(f"{path}: expected {nrows} grid rows (nrows), got {len(rows)}")
     return AsciiGrid(np.asarray(rows, dtype=np.float64), header["cellsize"], header.get("xllcorner", 0.0),
                      header.get("yllcorner", 0.0), header.get("nodata_value"))
+
+
+def _fast_grid_body(text: str, start_line: int, nrows: int, ncols: int) -> np.ndarray | None:
+    """The grid's values parsed in C (numpy), or None if anything is off; the caller then parses line
+    by line to name the line at fault. Per-line Python parsing took most of a 1000x1000 load."""
+    body = text.split("\n", start_line)[-1] if start_line else text
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # an empty body: the careful path reports it
+            data = np.loadtxt(io.StringIO(body), dtype=np.float64, ndmin=2, comments=None)
+    except ValueError:
+        return None
+    return data if data.shape == (nrows, ncols) else None
 
 
 def _is_number(text: str) -> bool:
@@ -112,6 +134,28 @@ def read_csv_rows(path: str | Path) -> tuple[list[str], list[tuple[int, list[str
     except OSError as exc:
         raise InputError(f"{path}: cannot read ({exc.strerror})") from None
     return header, rows
+
+
+FAST_CSV_BYTES = 1 << 21  # CSV files past 2 MB are parsed by pandas (its import costs 0.3 s)
+
+
+def read_numeric_columns(path: str | Path, keys: tuple[str, ...]) -> tuple[int, dict[str, np.ndarray]] | None:
+    """Rows and the named numeric columns (header names matched case- and space-insensitively; empty
+    fields are nan) of a big CSV file, parsed by pandas' C reader; None for a small file, or when
+    pandas fails or finds a value that is not a number: the caller then parses it line by line and
+    names the line at fault. On a 1000x1000 Data.csv: 0.3 s, against 8 s line by line."""
+    path = Path(path)
+    try:
+        if path.stat().st_size < FAST_CSV_BYTES:
+            return None
+        import pandas as pd
+
+        want = set(keys)
+        df = pd.read_csv(path, usecols=lambda c: c.strip().lower() in want, dtype=np.float64, index_col=False,
+                         skip_blank_lines=True, engine="c")
+    except (OSError, ValueError, ImportError):  # pandas' ParserError is a ValueError
+        return None
+    return len(df), {c.strip().lower(): df[c].to_numpy(dtype=np.float64) for c in df.columns}
 
 
 def read_fbp_lookup(path: str | Path) -> dict[int, str]:

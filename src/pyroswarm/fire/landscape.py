@@ -141,13 +141,17 @@ class Landscape:
             # mixed-radix code of the per-column value ranks; constant columns are skipped, so a
             # homogeneous 1000x1000 landscape costs two passes, not a 2-D unique over 7 columns
             code = np.zeros(self.n_cells, dtype=np.int64)
+            span = 1  # code < span
             for col in (self.fuel, self.pc_pct, self.pdf_pct, self.gfl_kg_m2, self.curing_pct,
                         self.slope_pct, self.aspect_deg):
                 if (col == col[0]).all():
                     continue
                 vals, inv = np.unique(col, return_inverse=True)
+                if span * len(vals) >= 2**62:  # renumber only when the code would overflow int64
+                    uniq, code = np.unique(code, return_inverse=True)
+                    code, span = code.reshape(-1), len(uniq)
                 code = code * len(vals) + inv.reshape(-1)
-                code = np.unique(code, return_inverse=True)[1].reshape(-1)  # keep the code small
+                span *= len(vals)
             _, first, inverse = np.unique(code, return_index=True, return_inverse=True)
             self._classes["classes"] = (inverse.reshape(-1).astype(np.int32), first.astype(np.int64))
         return self._classes["classes"]
@@ -260,13 +264,19 @@ def load_instance(name_or_dir: str | Path) -> Landscape:
                      value=np.ones(n), lat=lat, lon=lon, folder=folder)
 
 
+_DATA_KEYS = ("gfl", "cur", "ps", "saz", "elev", "lat", "lon")
+
+
 def _read_data_csv(path: Path, n: int) -> dict[str, np.ndarray]:
+    fast = io.read_numeric_columns(path, _DATA_KEYS)
+    if fast is not None and fast[0] == n:
+        return fast[1]
     header, rows = io.read_csv_rows(path)
     if len(rows) != n:
         raise InputError(f"{path}: expected one row per cell of Forest.asc ({n}), got {len(rows)}")
     lower = [h.lower() for h in header]
     out = {}
-    for key in ("gfl", "cur", "ps", "saz", "elev", "lat", "lon"):
+    for key in _DATA_KEYS:
         if key not in lower:
             continue
         j = lower.index(key)
