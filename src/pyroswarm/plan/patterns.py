@@ -32,6 +32,7 @@ over the columns (price and branch) is SCIP.
 
 from __future__ import annotations
 
+import heapq
 import time
 
 import numpy as np
@@ -43,7 +44,7 @@ from pyroswarm.plan.local import fits, whole_cells
 from pyroswarm.plan.result import order_sorties, score
 
 SEEDS = 6  # greedy pricing constructions started from each of the most profitable cells
-ENUMERATE_CAP = 300_000  # feasible patterns per class enumerated for exact pricing, at most
+ENUMERATE_CAP = 1_500_000  # feasible patterns per class enumerated for exact pricing, at most
 COLUMNS = 5  # columns added per class and round (exact pricing)
 _TOL = 1e-9
 
@@ -204,148 +205,233 @@ def drone_classes(inst: SlotInstance, usable: np.ndarray) -> list[list[int]]:
     return list(groups.values())
 
 
+class _Master:
+    """The pattern master's LP over a growing pool of columns, with bounds on y (the branching of
+    `pattern_plan`). Each cell row has a slack at a large cost, so the LP is feasible whatever y is
+    forced to; the true problem has slack 0, so the LP's value stays a lower bound."""
+
+    def __init__(self, inst: SlotInstance, cls: list[_Class], cand: np.ndarray, fixed_bases, penalty: float):
+        self.inst, self.cls, self.cand = inst, cls, cand
+        w = inst.weights
+        need = inst.drops_needed
+        self.row_of = np.full(inst.n_cells, -1)
+        self.row_of[cand] = np.arange(len(cand))
+        ep = inst.epigraph
+        self.nz = nz = ep.n_z if ep is not None else 0
+        self.ny, self.nb, self.nk = ny, nb, nk = len(cand), inst.n_bases, len(cls)
+        const, coef = inst.linear_burn()
+        self.offset = w.burn * (const + (ep.const if ep is not None else 0.0))
+        rows, cols, vals = [], [], []
+        rows += list(range(ny))  # cell rows: g_i y_i - s_i - sum lambda <= 0
+        cols += list(range(ny))
+        vals += [float(need[i]) for i in cand]
+        if nz:
+            rows += list(ny + np.asarray(ep.a_rows)) + list(ny + np.arange(nz))
+            cols += list(ny + np.asarray(ep.a_cols)) + list(ny + np.arange(nz))
+            vals += list(np.asarray(ep.a_vals, dtype=np.float64)) + [-1.0] * nz
+            bc = np.asarray(ep.b_cols)
+            keep = self.row_of[bc] >= 0
+            rows += list(ny + np.asarray(ep.b_rows)[keep])
+            cols += list(self.row_of[bc[keep]])
+            vals += list(np.asarray(ep.b_vals, dtype=np.float64)[keep])
+        for k, c in enumerate(cls):
+            rows.append(ny + nz + k)
+            cols.append(ny + nz + c.j)
+            vals.append(-float(len(c.drones)))
+        rows += list(range(ny))  # the slacks
+        cols += list(ny + nz + nb + np.arange(ny))
+        vals += [-1.0] * ny
+        self.fixed = (rows, cols, vals)
+        self.n0 = ny + nz + nb + ny
+        self.n_rows = ny + nz + nk
+        self.rhs = np.concatenate([np.zeros(ny), -np.asarray(ep.c, dtype=np.float64) if nz else np.zeros(0),
+                                   np.zeros(nk)])
+        self.c_fixed = np.concatenate([w.burn * coef[cand], w.burn * np.asarray(ep.obj, dtype=np.float64) if nz else [],
+                                       w.base * np.ones(nb), penalty * np.ones(ny)])
+        base_lo = np.zeros(nb) if fixed_bases is None else np.asarray(fixed_bases, dtype=np.float64)
+        base_hi = np.where(inst.base_safe, 1.0 if fixed_bases is None else base_lo, 0.0)
+        self.bounds_rest = ([(0.0, None)] * nz + [(min(lo, hi), hi) for lo, hi in zip(base_lo, base_hi, strict=True)]
+                            + [(0.0, None)] * ny)
+        self.cols: list[tuple[int, tuple[int, ...]]] = []
+        self.cost: list[float] = []
+        self.seen: set[tuple[int, tuple[int, ...]]] = set()
+        self.entries: tuple[list, list, list] = ([], [], [])
+        self.rounds = 0
+
+    def add(self, k: int, pat: tuple[int, ...]) -> bool:
+        if (k, pat) in self.seen or not pat:
+            return False
+        self.seen.add((k, pat))
+        p = self.n0 + len(self.cols)
+        self.cols.append((k, pat))
+        self.cost.append(float(2.0 * self.inst.weights.move * self.inst.dist_m[list(pat), self.cls[k].j].sum()))
+        rows, cols, vals = self.entries
+        rows += [int(self.row_of[i]) for i in pat] + [self.ny + self.nz + k]
+        cols += [p] * (len(pat) + 1)
+        vals += [-1.0] * len(pat) + [1.0]
+        return True
+
+    def generate(self, lo: np.ndarray, hi: np.ndarray, deadline: float, max_rounds: int = 500,
+                 stop: tuple[float, float] | None = None) -> dict:
+        """Column generation with y in [lo, hi] (over candidate cells): until no column prices out
+        (exact classes), the round limit, the deadline, or (stop = (objective, gap)) a bound that
+        proves that objective within the gap. Returns lp, bound (the best Lagrangian
+        bound of the rounds, valid for this y box), y [n_cells], lam, converged."""
+        out = {"lp": np.inf, "bound": -np.inf, "y": None, "lam": None, "converged": False}
+        for _ in range(max_rounds):
+            rows, cols, vals = self.fixed
+            er, ec, ev = self.entries
+            a = sparse.csr_matrix((vals + ev, (rows + er, cols + ec)), shape=(self.n_rows, self.n0 + len(self.cols)))
+            c = np.concatenate([self.c_fixed, self.cost])
+            bounds = list(zip(lo, hi, strict=True)) + self.bounds_rest + [(0.0, None)] * len(self.cols)
+            res = linprog(c, A_ub=a, b_ub=self.rhs, bounds=bounds, method="highs")
+            self.rounds += 1
+            if res.status != 0:
+                return out
+            lp = float(res.fun) + self.offset
+            marg = -np.asarray(res.ineqlin.marginals)
+            pi = np.zeros(self.inst.n_cells)
+            pi[self.cand] = np.maximum(marg[: self.ny], 0.0)
+            rho = np.maximum(marg[self.ny + self.nz:], 0.0)
+            added, lagrange = 0, lp
+            for k, cl in enumerate(self.cls):
+                pats, best = cl.price(pi, float(rho[k]))
+                for pat in pats:
+                    added += self.add(k, pat)
+                # Lagrangian bound: at any duals, LP* >= LP_RMP + sum_k n_k min(0, min reduced cost in k)
+                lagrange += len(cl.drones) * min(0.0, rho[k] - best)
+            y = np.zeros(self.inst.n_cells)
+            y[self.cand] = res.x[: self.ny]
+            out.update(lp=lp, y=y, lam=res.x[self.n0:],
+                       bound=max(out["bound"], lagrange - 1e-7 * max(1.0, abs(lagrange))))
+            if stop is not None and rel_gap(stop[0], out["bound"]) <= stop[1]:
+                return out  # the bound already proves the plan stop[0] within the gap stop[1]
+            if not added:
+                out["converged"] = True
+                return out
+            if time.perf_counter() > deadline:
+                return out
+        return out
+
+
 def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit: float = 5.0,
                  max_rounds: int = 200, seed: int = 0, fixed_bases: np.ndarray | None = None,
                  gap: float = 1e-3) -> tuple[list[tuple[int, int]], dict]:
-    """A whole-cell plan (list of (drone, cell) pairs) from column generation over drone patterns and
-    SCIP over the columns found, started from the plan `start`, whose patterns are the first columns
-    (so the result is never worse than start on the model's objective). Returns (pairs, info) with
-    info = rounds, columns, lp (the master LP's last value), seconds."""
+    """A whole-cell plan (list of (drone, cell) pairs) from drone patterns, never worse than the plan
+    `start`, and a lower bound on the slot's optimum. Returns (pairs, info): info has bound, proven
+    (the plan is within gap of the bound), rounds (LPs solved), nodes, columns, lp (the root LP),
+    seconds. fixed_bases (bool [J]): bases open or shut as given (Benders' subproblem).
+
+    Column generation at the root; SCIP over the root's columns for a plan; then branch and price:
+    best-first branching on the most fractional y (weighted by its drops), columns generated at every
+    node, until the bound proves the best plan within the gap or the time runs out. A node whose y
+    comes out integral gets its plan from SCIP over the columns with y fixed; if that plan is not
+    within the gap of the node's bound, the node's bound stays in the final bound (no branching on
+    patterns)."""
     t0 = time.perf_counter()
-    w = inst.weights
+    deadline = t0 + time_limit
     usable = inst.usable()
     if fixed_bases is not None:
         usable = usable & np.asarray(fixed_bases, dtype=bool)[inst.drone_base][None, :]
     need = inst.drops_needed.astype(np.int64)
     usable = usable & (usable.sum(axis=1) >= need)[:, None]
     classes = drone_classes(inst, usable)
-    info = {"rounds": 0, "columns": 0, "lp": float("nan"), "seconds": 0.0, "bound": -np.inf, "proven": False}
+    info = {"rounds": 0, "nodes": 0, "columns": 0, "lp": float("nan"), "seconds": 0.0, "bound": -np.inf,
+            "proven": False}
     if not classes:
         return list(start), info
     cand = np.flatnonzero(usable.any(axis=1))
-    row_of = np.full(inst.n_cells, -1)
-    row_of[cand] = np.arange(len(cand))
     cls = [_Class(inst, ls, np.flatnonzero(usable[:, ls[0]])) for ls in classes]
     for c in cls:
         c.enumerate(ENUMERATE_CAP)
     class_of = {l: k for k, ls in enumerate(classes) for l in ls}
-    cols: list[tuple[int, tuple[int, ...]]] = []
-    seen: set[tuple[int, tuple[int, ...]]] = set()
-
-    def add(k: int, pat: tuple[int, ...]) -> bool:
-        if (k, pat) in seen or not pat:
-            return False
-        seen.add((k, pat))
-        cols.append((k, pat))
-        return True
-
     # the start's whole cells by the usable drones (what a valid start is; anything else is dropped)
     start = whole_cells(inst, [(int(l), int(i)) for l, i in start if usable[i, l]])
+    best_pairs = list(start)
+    best = score(inst, order_sorties(inst, start))["objective"]
+    master = _Master(inst, cls, cand, fixed_bases, penalty=10.0 * (abs(best) + 1.0))
     by: dict[int, list[int]] = {}
     for l, i in start:
         by.setdefault(l, []).append(i)
     for l, cs in by.items():
         if l in class_of:
-            add(class_of[l], tuple(sorted(cs)))
-    start_obj = score(inst, order_sorties(inst, start))["objective"]
+            master.add(class_of[l], tuple(sorted(cs)))
     for k, c in enumerate(cls):  # singletons of every cell one sortie can reach: columns everywhere
         for i in c.cells[np.argsort(c.d, kind="stable")]:
             if fits(inst, c.drones[0], [int(i)]):
-                add(k, (int(i),))
+                master.add(k, (int(i),))
 
-    ep = inst.epigraph
-    nz = ep.n_z if ep is not None else 0
-    ny, nb, nk = len(cand), inst.n_bases, len(cls)
-    const, coef = inst.linear_burn()
-    # fixed part of the master: y and z columns, epigraph rows, class rows' b entries
-    fixed_rows, fixed_cols, fixed_vals = [], [], []
-    for q, i in enumerate(cand):  # cell rows: g_i y_i - sum lambda <= 0
-        fixed_rows.append(q)
-        fixed_cols.append(q)
-        fixed_vals.append(float(need[i]))
-    if nz:
-        fixed_rows += list(ny + np.asarray(ep.a_rows))
-        fixed_cols += list(ny + np.asarray(ep.a_cols))
-        fixed_vals += list(np.asarray(ep.a_vals, dtype=np.float64))
-        fixed_rows += list(ny + np.arange(nz))
-        fixed_cols += list(ny + np.arange(nz))
-        fixed_vals += [-1.0] * nz
-        bc = np.asarray(ep.b_cols)
-        keep = row_of[bc] >= 0
-        fixed_rows += list(ny + np.asarray(ep.b_rows)[keep])
-        fixed_cols += list(row_of[bc[keep]])
-        fixed_vals += list(np.asarray(ep.b_vals, dtype=np.float64)[keep])
-    for k, c in enumerate(cls):
-        fixed_rows.append(ny + nz + k)
-        fixed_cols.append(ny + nz + c.j)
-        fixed_vals.append(-float(len(c.drones)))
-    n_rows = ny + nz + nk
-    rhs = np.concatenate([np.zeros(ny), -np.asarray(ep.c, dtype=np.float64) if nz else np.zeros(0), np.zeros(nk)])
-    c_fixed = np.concatenate([w.burn * coef[cand], w.burn * np.asarray(ep.obj, dtype=np.float64) if nz else [],
-                              w.base * np.ones(nb)])
-    base_lo = np.zeros(nb) if fixed_bases is None else np.asarray(fixed_bases, dtype=np.float64)
-    base_hi = np.where(inst.base_safe, 1.0 if fixed_bases is None else base_lo, 0.0)
-    bounds_fixed = ([(0.0, 1.0)] * ny + [(0.0, None)] * nz
-                    + [(min(lo, hi), hi) for lo, hi in zip(base_lo, base_hi, strict=True)])
+    def done(bound: float) -> tuple[list[tuple[int, int]], dict]:
+        info.update(bound=bound, proven=rel_gap(best, bound) <= gap, rounds=master.rounds,
+                    columns=len(master.cols), seconds=time.perf_counter() - t0)
+        return best_pairs, info
 
-    def cost(k: int, pat: tuple[int, ...]) -> float:
-        return float(2.0 * w.move * inst.dist_m[list(pat), cls[k].j].sum())
+    lo, hi = np.zeros(len(cand)), np.ones(len(cand))
+    root = master.generate(lo, hi, t0 + 0.4 * time_limit, max_rounds, stop=(best, gap))
+    info["lp"] = root["lp"]
+    if root["y"] is None or rel_gap(best, root["bound"]) <= gap:
+        return done(root["bound"])
+    if root["lp"] < best - gap * abs(best):
+        pairs = solve_columns(inst, cls, master.cols, start, seed=seed, fixed_bases=fixed_bases,
+                              time_limit=max(0.05, min(0.3 * time_limit, deadline - time.perf_counter())))
+        obj = score(inst, order_sorties(inst, pairs))["objective"]
+        if obj < best:
+            best, best_pairs = obj, pairs
+    if not root["converged"]:
+        return done(root["bound"])
+    kept: list[float] = []  # bounds of leaves with integral y that stay open
+    pruned = np.inf  # the least bound of the nodes pruned (within the gap of the plan, or above it)
 
-    def master():
-        n0 = ny + nz + nb
-        rows, cl, vals = list(fixed_rows), list(fixed_cols), list(fixed_vals)
-        for p, (k, pat) in enumerate(cols):
-            for i in pat:
-                rows.append(int(row_of[i]))
-                cl.append(n0 + p)
-                vals.append(-1.0)
-            rows.append(ny + nz + k)
-            cl.append(n0 + p)
-            vals.append(1.0)
-        a = sparse.csr_matrix((vals, (rows, cl)), shape=(n_rows, n0 + len(cols)))
-        c = np.concatenate([c_fixed, [cost(k, pat) for k, pat in cols]])
-        return linprog(c, A_ub=a, b_ub=rhs, bounds=bounds_fixed + [(0.0, None)] * len(cols), method="highs")
+    def integral(y: np.ndarray) -> bool:
+        yc = y[cand]
+        return not ((yc > 1e-6) & (yc < 1 - 1e-6)).any()
 
-    budget = 0.6 * time_limit
-    for rnd in range(max_rounds):
-        res = master()
-        if res.status != 0:
+    def leaf(b: float, y: np.ndarray) -> None:
+        """A node whose y is integral: its plan from SCIP over the columns with y fixed."""
+        nonlocal best, best_pairs
+        pairs = solve_columns(inst, cls, master.cols, [], seed=seed, fixed_bases=fixed_bases, fixed_y=np.round(y),
+                              time_limit=max(0.05, min(0.1 * time_limit, deadline - time.perf_counter())))
+        obj = score(inst, order_sorties(inst, pairs))["objective"]
+        if obj < best:
+            best, best_pairs = obj, pairs
+        if rel_gap(obj, b) > gap:
+            kept.append(b)
+
+    if integral(root["y"]):
+        leaf(root["bound"], root["y"])
+        return done(min(kept + [best]))
+    heap = [(root["bound"], 0, lo, hi, root["y"])]
+    count = 1
+    while heap and time.perf_counter() < deadline:
+        bound, _, lo, hi, y = heapq.heappop(heap)
+        if rel_gap(best, bound) <= gap:
+            heap.append((bound, 0, lo, hi, y))
             break
-        info["rounds"] = rnd + 1
-        info["lp"] = float(res.fun) + w.burn * (const + (ep.const if ep is not None else 0.0))
-        marg = -np.asarray(res.ineqlin.marginals)
-        pi = np.zeros(inst.n_cells)
-        pi[cand] = np.maximum(marg[:ny], 0.0)
-        rho = np.maximum(marg[ny + nz:], 0.0)
-        added = 0
-        lagrange = info["lp"]
-        for k, c in enumerate(cls):
-            pats, best = c.price(pi, float(rho[k]))
-            for pat in pats:
-                added += add(k, pat)
-            # Lagrangian bound: at any duals, LP* >= LP_RMP + sum_k n_k min(0, min reduced cost in k)
-            lagrange = None if best is None or lagrange is None else lagrange + len(c.drones) * min(0.0, rho[k] - best)
-        if lagrange is not None:
-            info["bound"] = max(info["bound"], lagrange - 1e-7 * max(1.0, abs(lagrange)))
-            if rel_gap(start_obj, info["bound"]) <= gap:
-                info.update(columns=len(cols), seconds=time.perf_counter() - t0, proven=True)
-                return list(start), info  # the start is within the gap of the bound
-        if not added or time.perf_counter() - t0 > budget:
-            break
-    info["columns"] = len(cols)
-    info["seconds"] = time.perf_counter() - t0
-    if not info["lp"] < start_obj - gap * abs(info["lp"]):
-        return list(start), info  # the patterns' LP finds nothing better than the start: no IP
-    pairs = solve_columns(inst, cls, cols, start, time_limit=max(0.05, time_limit - (time.perf_counter() - t0)),
-                          seed=seed, fixed_bases=fixed_bases)
-    obj = score(inst, order_sorties(inst, pairs))["objective"]
-    info.update(seconds=time.perf_counter() - t0, proven=rel_gap(obj, info["bound"]) <= gap)
-    return pairs, info
+        yc = y[cand]
+        frac = np.flatnonzero((yc > 1e-6) & (yc < 1 - 1e-6))
+        q = int(frac[np.argmax(np.minimum(yc[frac], 1 - yc[frac]) * need[cand[frac]])])
+        for v in (1.0, 0.0):
+            lo2, hi2 = lo.copy(), hi.copy()
+            lo2[q] = hi2[q] = v
+            node = master.generate(lo2, hi2, deadline, max_rounds, stop=(best, gap))
+            info["nodes"] += 1
+            if node["y"] is None:
+                continue
+            b2 = max(bound, node["bound"])  # the Lagrangian bound is valid at any round
+            if rel_gap(best, b2) <= gap or b2 >= best:
+                pruned = min(pruned, b2)
+                continue
+            if integral(node["y"]):
+                leaf(b2, node["y"])
+                continue
+            heapq.heappush(heap, (b2, count, lo2, hi2, node["y"]))
+            count += 1
+    return done(min([h[0] for h in heap] + kept + [pruned, best]))
 
 
 def solve_columns(inst: SlotInstance, cls: list[_Class], cols: list[tuple[int, tuple[int, ...]]],
                   start: list[tuple[int, int]], *, time_limit: float, seed: int = 0,
-                  fixed_bases: np.ndarray | None = None) -> list[tuple[int, int]]:
+                  fixed_bases: np.ndarray | None = None, fixed_y: np.ndarray | None = None) -> list[tuple[int, int]]:
     """The master as an integer program over the columns cols ((class index, sorted cells) pairs):
     y binary, pattern counts integer, in SCIP, started from `start`'s patterns (which must be among
     the columns). The solution's patterns are dealt to the class's drones and surplus drops removed
@@ -372,6 +458,9 @@ def solve_columns(inst: SlotInstance, cls: list[_Class], cols: list[tuple[int, t
     m.setParam("propagating/probing/maxprerounds", 0)
     m.setParam("randomization/randomseedshift", int(seed) % 2**31)
     y = {int(i): m.addVar(f"y{i}", vtype="B") for i in cand}
+    if fixed_y is not None:  # y as given (a node of the branching in `pattern_plan`)
+        for i, v in y.items():
+            m.fixVar(v, float(fixed_y[i]))
     b = {}
     for j in range(inst.n_bases):
         lo = hi = float(bool(fixed_bases[j])) if fixed_bases is not None else None
