@@ -26,18 +26,20 @@ numpy), and pricing over them is one sparse product: exact. Past ENUMERATE_CAP p
 priced by greedy constructions, and its profit bounded by a knapsack's LP bound. Either way the
 Lagrangian bound LP_master + sum_k n_k min(0, rho_k - max profit_k) is a valid lower bound on the
 slot's optimum at every round. No library prices this: a pattern's feasibility is the robust slot
-time of `pyroswarm.plan.local.fits`. The master LP is HiGHS through scipy; the integer program
-over the columns (price and branch) is SCIP.
+time of `pyroswarm.plan.local.fits`. The master LP is HiGHS (highspy), one model warm-started
+across rounds and nodes; the integer programs over the columns are SCIP. Then a branch and price on
+y (`pattern_plan`) closes the gap the LP leaves.
 """
 
 from __future__ import annotations
 
 import heapq
+import os
+import sys
 import time
 
 import numpy as np
 from scipy import sparse
-from scipy.optimize import linprog
 
 from pyroswarm.plan.instance import SlotInstance
 from pyroswarm.plan.local import fits, whole_cells
@@ -187,6 +189,31 @@ class _Class:
         return total
 
 
+def _highs(highspy):
+    """A quiet HiGHS model. highspy prints its banner on stdout when the process's first model is
+    made, before any option can be set; stdout carries results (`plan --json`), so that first
+    construction runs with file descriptor 1 pointed at /dev/null."""
+    global _HIGHS_QUIET
+    if not _HIGHS_QUIET:
+        sys.stdout.flush()
+        saved, null = os.dup(1), os.open(os.devnull, os.O_WRONLY)
+        os.dup2(null, 1)
+        try:
+            h = highspy.Highs()
+        finally:
+            os.dup2(saved, 1)
+            os.close(saved)
+            os.close(null)
+        _HIGHS_QUIET = True
+    else:
+        h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    return h
+
+
+_HIGHS_QUIET = False
+
+
 def rel_gap(primal: float, dual: float) -> float:
     """SCIP's relative gap: |primal - dual| / min(|primal|, |dual|); 0 if equal, inf if of other signs."""
     if primal == dual:
@@ -241,7 +268,6 @@ class _Master:
         rows += list(range(ny))  # the slacks
         cols += list(ny + nz + nb + np.arange(ny))
         vals += [-1.0] * ny
-        self.fixed = (rows, cols, vals)
         self.n0 = ny + nz + nb + ny
         self.n_rows = ny + nz + nk
         self.rhs = np.concatenate([np.zeros(ny), -np.asarray(ep.c, dtype=np.float64) if nz else np.zeros(0),
@@ -253,22 +279,34 @@ class _Master:
         self.bounds_rest = ([(0.0, None)] * nz + [(min(lo, hi), hi) for lo, hi in zip(base_lo, base_hi, strict=True)]
                             + [(0.0, None)] * ny)
         self.cols: list[tuple[int, tuple[int, ...]]] = []
-        self.cost: list[float] = []
         self.seen: set[tuple[int, tuple[int, ...]]] = set()
-        self.entries: tuple[list, list, list] = ([], [], [])
         self.rounds = 0
+        # One HiGHS model for the whole search: columns are added and y's bounds changed in place, so
+        # every LP starts from the last basis (scipy's linprog solves each from scratch).
+        import highspy
+
+        self.h = h = _highs(highspy)
+        inf = highspy.kHighsInf
+        a = sparse.csc_matrix((vals, (rows, cols)), shape=(self.n_rows, self.n0))
+        lower = np.zeros(self.n0)
+        upper = np.concatenate([np.ones(ny), [inf if hi is None else hi for _, hi in self.bounds_rest]])
+        lower[ny:] = [lo for lo, _ in self.bounds_rest]
+        h.addVars(self.n0, lower, upper)
+        h.changeColsCost(self.n0, np.arange(self.n0, dtype=np.int32), self.c_fixed)
+        ar = a.tocsr()
+        h.addRows(self.n_rows, np.full(self.n_rows, -inf), self.rhs, ar.nnz, ar.indptr[:-1].astype(np.int32),
+                  ar.indices.astype(np.int32), ar.data)
+        self.inf = inf
+        self.kOptimal = highspy.HighsModelStatus.kOptimal
 
     def add(self, k: int, pat: tuple[int, ...]) -> bool:
         if (k, pat) in self.seen or not pat:
             return False
         self.seen.add((k, pat))
-        p = self.n0 + len(self.cols)
         self.cols.append((k, pat))
-        self.cost.append(float(2.0 * self.inst.weights.move * self.inst.dist_m[list(pat), self.cls[k].j].sum()))
-        rows, cols, vals = self.entries
-        rows += [int(self.row_of[i]) for i in pat] + [self.ny + self.nz + k]
-        cols += [p] * (len(pat) + 1)
-        vals += [-1.0] * len(pat) + [1.0]
+        cost = float(2.0 * self.inst.weights.move * self.inst.dist_m[list(pat), self.cls[k].j].sum())
+        idx = np.array([int(self.row_of[i]) for i in pat] + [self.ny + self.nz + k], dtype=np.int32)
+        self.h.addCol(cost, 0.0, self.inf, len(idx), idx, np.array([-1.0] * len(pat) + [1.0]))
         return True
 
     def generate(self, lo: np.ndarray, hi: np.ndarray, deadline: float, max_rounds: int = 500,
@@ -278,18 +316,18 @@ class _Master:
         proves that objective within the gap. Returns lp, bound (the best Lagrangian
         bound of the rounds, valid for this y box), y [n_cells], lam, converged."""
         out = {"lp": np.inf, "bound": -np.inf, "y": None, "lam": None, "converged": False}
+        h = self.h
+        h.changeColsBounds(self.ny, np.arange(self.ny, dtype=np.int32), np.asarray(lo, dtype=np.float64),
+                           np.asarray(hi, dtype=np.float64))
         for _ in range(max_rounds):
-            rows, cols, vals = self.fixed
-            er, ec, ev = self.entries
-            a = sparse.csr_matrix((vals + ev, (rows + er, cols + ec)), shape=(self.n_rows, self.n0 + len(self.cols)))
-            c = np.concatenate([self.c_fixed, self.cost])
-            bounds = list(zip(lo, hi, strict=True)) + self.bounds_rest + [(0.0, None)] * len(self.cols)
-            res = linprog(c, A_ub=a, b_ub=self.rhs, bounds=bounds, method="highs")
+            h.run()
             self.rounds += 1
-            if res.status != 0:
+            if h.getModelStatus() != self.kOptimal:
                 return out
-            lp = float(res.fun) + self.offset
-            marg = -np.asarray(res.ineqlin.marginals)
+            sol = h.getSolution()
+            x = np.asarray(sol.col_value)
+            lp = float(h.getInfo().objective_function_value) + self.offset
+            marg = -np.asarray(sol.row_dual)
             pi = np.zeros(self.inst.n_cells)
             pi[self.cand] = np.maximum(marg[: self.ny], 0.0)
             rho = np.maximum(marg[self.ny + self.nz:], 0.0)
@@ -301,8 +339,8 @@ class _Master:
                 # Lagrangian bound: at any duals, LP* >= LP_RMP + sum_k n_k min(0, min reduced cost in k)
                 lagrange += len(cl.drones) * min(0.0, rho[k] - best)
             y = np.zeros(self.inst.n_cells)
-            y[self.cand] = res.x[: self.ny]
-            out.update(lp=lp, y=y, lam=res.x[self.n0:],
+            y[self.cand] = x[: self.ny]
+            out.update(lp=lp, y=y, lam=x[self.n0:],
                        bound=max(out["bound"], lagrange - 1e-7 * max(1.0, abs(lagrange))))
             if stop is not None and rel_gap(stop[0], out["bound"]) <= stop[1]:
                 return out  # the bound already proves the plan stop[0] within the gap stop[1]
