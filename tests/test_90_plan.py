@@ -556,3 +556,31 @@ def test_pattern_bound_is_valid_and_mip_ccro_reports_it(surrogate):
     finally:
         patterns.ENUMERATE_CAP = cap
     assert finite >= 14  # the others: no cell enough drones can reach, so no pattern and no bound
+
+
+def test_branch_and_price_optimum_agrees_with_the_per_drone_model(surrogate):
+    """Where the drone-pattern branch and price proves its plan within a gap of 1e-4, the per-drone
+    SCIP model alone, solved to 1e-6, agrees within that gap; and the patterns' bound never exceeds
+    its optimum. Mid-size slots, too big to enumerate by brute force. (Not 1e-6 for the patterns: with
+    y integral, fractional pattern counts can still mix flights a little shorter than any whole
+    assignment, about 0.1 units of move cost here, and there is no branching on patterns.)"""
+    from pyroswarm.plan.patterns import pattern_plan
+    from pyroswarm.plan.planners import polished_start
+    from pyroswarm.plan.scip import solve_slot
+
+    rng = np.random.default_rng(41)
+    proven = nodes = 0
+    for _ in range(12):
+        inst = random_instance(rng, surrogate, size=12, fires=(8, 14), drones=(4, 7), bases=(2, 3), burn=300.0,
+                               future=True, slot=20.0)
+        inst.battery[:] = 1.0
+        start = [(s.drone, s.cell) for s in polished_start(inst)]
+        pairs, info = pattern_plan(inst, start, time_limit=20.0, gap=1e-4)
+        ref = solve_slot(inst, "mip-ccro", chance=True, time_limit=60.0, gap=1e-6, patterns=False)
+        obj = score(inst, order_sorties(inst, pairs))["objective"]
+        assert info["bound"] <= ref.objective + 1e-6 * max(1.0, abs(ref.objective))
+        if info["proven"]:
+            assert ref.objective * (1 - 2e-6) - 1e-6 <= obj <= ref.objective * (1 + 1e-4) + 1e-6
+            proven += 1
+            nodes += info["nodes"]
+    assert proven >= 8 and nodes >= 1  # most are proven, and some needed branching
