@@ -47,6 +47,7 @@ from pyroswarm.plan.result import order_sorties, score
 
 SEEDS = 6  # greedy pricing constructions started from each of the most profitable cells
 ENUMERATE_CAP = 1_500_000  # feasible patterns per class enumerated for exact pricing, at most
+TOTAL_CAP = 3_000_000  # and over all classes of a slot
 COLUMNS = 5  # columns added per class and round (exact pricing)
 _TOL = 1e-9
 
@@ -380,8 +381,10 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
         return list(start), info
     cand = np.flatnonzero(usable.any(axis=1))
     cls = [_Class(inst, ls, np.flatnonzero(usable[:, ls[0]])) for ls in classes]
-    for c in cls:
-        c.enumerate(ENUMERATE_CAP)
+    room = TOTAL_CAP  # patterns enumerated over all classes, at most (memory: about 100 bytes each)
+    for c in sorted(cls, key=lambda c: len(c.cells)):
+        if room > 0 and c.enumerate(min(ENUMERATE_CAP, room)):
+            room -= c.inc.shape[0]
     class_of = {l: k for k, ls in enumerate(classes) for l in ls}
     # the start's whole cells by the usable drones (what a valid start is; anything else is dropped)
     start = whole_cells(inst, [(int(l), int(i)) for l, i in start if usable[i, l]])
