@@ -456,7 +456,8 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
             lo2[q] = hi2[q] = v
             node = master.generate(lo2, hi2, deadline, max_rounds, stop=(best, gap))
             info["nodes"] += 1
-            if node["y"] is None:
+            if node["y"] is None:  # the LP failed: the child keeps its parent's bound
+                kept.append(bound)
                 continue
             b2 = max(bound, node["bound"])  # the Lagrangian bound is valid at any round
             if rel_gap(best, b2) <= gap or b2 >= best:
