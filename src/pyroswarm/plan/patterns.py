@@ -139,7 +139,7 @@ class _Class:
         self.inc = sparse.csr_matrix((np.ones(len(cols)), (rows, cols)), shape=(total, n))
         return True
 
-    def price(self, pi: np.ndarray, rho: float) -> tuple[list[tuple[int, ...]], float | None]:
+    def price(self, pi: np.ndarray, rho: float) -> tuple[list[tuple[int, ...]], float]:
         """Patterns (sorted cell ids) of negative reduced cost at the duals pi [I] (cell rows) and rho
         (this class's row), best first, and an upper bound on any pattern's profit. Exact over the
         enumerated patterns when there are any (the bound is then the largest profit), else from greedy
@@ -288,13 +288,12 @@ class _Master:
 
         self.h = h = _highs(highspy)
         inf = highspy.kHighsInf
-        a = sparse.csc_matrix((vals, (rows, cols)), shape=(self.n_rows, self.n0))
+        ar = sparse.csr_matrix((vals, (rows, cols)), shape=(self.n_rows, self.n0))
         lower = np.zeros(self.n0)
         upper = np.concatenate([np.ones(ny), [inf if hi is None else hi for _, hi in self.bounds_rest]])
         lower[ny:] = [lo for lo, _ in self.bounds_rest]
         h.addVars(self.n0, lower, upper)
         h.changeColsCost(self.n0, np.arange(self.n0, dtype=np.int32), self.c_fixed)
-        ar = a.tocsr()
         h.addRows(self.n_rows, np.full(self.n_rows, -inf), self.rhs, ar.nnz, ar.indptr[:-1].astype(np.int32),
                   ar.indices.astype(np.int32), ar.data)
         self.inf = inf
