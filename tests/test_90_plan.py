@@ -77,21 +77,29 @@ def brute_force(inst):
     return best, len(usable)
 
 
+def tiny_cases(rng, surrogate, count, burns=(1.0, 30.0, 300.0), future=None):
+    """count tiny random slots (1-12 usable (cell, drone) pairs) with their brute-force optimum, as
+    (k, inst, best); the value-of-the-future terms on every second one unless `future` is given."""
+    k = 0
+    while k < count:
+        inst = random_instance(rng, surrogate, fires=(2, 4), drones=(1, 3), burn=float(rng.choice(burns)),
+                               future=k % 2 == 1 if future is None else future)
+        best, n = brute_force(inst)
+        if n == 0 or n > 12:
+            continue
+        yield k, inst, best
+        k += 1
+
+
 def test_mip_ccro_matches_brute_force(surrogate):
     """The optimum over every subset of (cell, drone) pairs that passes the validator (whole cells
     only), with the paper's objective and with the value of the future."""
     rng = np.random.default_rng(7)
-    done = flying = 0
-    while done < 20:
-        inst = random_instance(rng, surrogate, fires=(2, 4), drones=(1, 3), burn=float(rng.choice([1.0, 30.0, 300.0])),
-                               future=done % 2 == 1)
-        best, n = brute_force(inst)
-        if n == 0 or n > 12:
-            continue
+    flying = 0
+    for _, inst, best in tiny_cases(rng, surrogate, 20):
         res = get_planner("mip-ccro")(inst, time_limit=30, gap=0.0)
         assert not check_plan(inst, res.sorties, chance=True)
         assert res.objective == pytest.approx(best, rel=1e-6, abs=1e-7), (res, best)
-        done += 1
         flying += bool(res.sorties)
     assert flying >= 8  # most optima do fly drones: the check is not only of empty plans
 
@@ -361,19 +369,13 @@ def test_local_search_finds_the_brute_force_optimum(surrogate):
     from pyroswarm.plan.planners import plan_greedy
 
     rng = np.random.default_rng(7)
-    done = hit = greedy_hit = 0
-    while done < 40:
-        inst = random_instance(rng, surrogate, fires=(2, 4), drones=(1, 3), burn=float(rng.choice([1.0, 30.0, 300.0])),
-                               future=done % 2 == 1)
-        best, n = brute_force(inst)
-        if n == 0 or n > 12:
-            continue
+    hit = greedy_hit = 0
+    for _, inst, best in tiny_cases(rng, surrogate, 40):
         start = plan_greedy(inst)
         obj = score(inst, order_sorties(inst, improve_plan(inst, [(s.drone, s.cell) for s in start.sorties])))
         tol = 1e-9 * max(1.0, abs(best))
         hit += obj["objective"] <= best + tol
         greedy_hit += start.objective <= best + tol
-        done += 1
     assert hit >= 36 and greedy_hit < hit
 
 
@@ -460,13 +462,8 @@ def test_pattern_master_over_every_pattern_is_the_exact_optimum(surrogate):
     from pyroswarm.plan.patterns import _Class, drone_classes, solve_columns
 
     rng = np.random.default_rng(31)
-    done = flying = 0
-    while done < 15:
-        inst = random_instance(rng, surrogate, fires=(2, 4), drones=(1, 3), burn=float(rng.choice([1.0, 30.0, 300.0])),
-                               future=done % 2 == 1)
-        best, n = brute_force(inst)
-        if n == 0 or n > 12:
-            continue
+    flying = 0
+    for _, inst, best in tiny_cases(rng, surrogate, 15):
         usable = inst.usable() & (inst.usable().sum(axis=1) >= inst.drops_needed)[:, None]
         cls = [_Class(inst, ls, np.flatnonzero(usable[:, ls[0]])) for ls in drone_classes(inst, usable)]
         cols = _all_patterns(inst, cls)
@@ -474,7 +471,6 @@ def test_pattern_master_over_every_pattern_is_the_exact_optimum(surrogate):
         sorties = order_sorties(inst, pairs)
         assert check_plan(inst, sorties, chance=True) == []
         assert score(inst, sorties)["objective"] == pytest.approx(best, rel=1e-6, abs=1e-7)
-        done += 1
         flying += bool(pairs)
     assert flying >= 5
 
@@ -536,23 +532,17 @@ def test_pattern_bound_is_valid_and_mip_ccro_reports_it(surrogate):
     from pyroswarm.plan.planners import polished_start
 
     rng = np.random.default_rng(23)
-    done = finite = 0
+    finite = 0
     cap = patterns.ENUMERATE_CAP
     try:
-        while done < 24:
-            patterns.ENUMERATE_CAP = cap if done % 2 == 0 else 0  # odd cases: greedy pricing, knapsack bound
-            inst = random_instance(rng, surrogate, fires=(2, 4), drones=(1, 3), burn=float(rng.choice([30.0, 300.0])),
-                                   future=True)
-            best, n = brute_force(inst)
-            if n == 0 or n > 12:
-                continue
+        for k, inst, best in tiny_cases(rng, surrogate, 24, burns=(30.0, 300.0), future=True):
+            patterns.ENUMERATE_CAP = cap if k % 2 == 0 else 0  # odd cases: greedy pricing, knapsack bound
             start = [(s.drone, s.cell) for s in polished_start(inst)]
             _, info = pattern_plan(inst, start, time_limit=10.0, gap=0.0)
             assert info["bound"] <= best + 1e-6 * max(1.0, abs(best)), (info, best)
             finite += bool(np.isfinite(info["bound"]))
             res = get_planner("mip-ccro")(inst, time_limit=10, gap=1e-3)
             assert res.dual_bound is None or res.dual_bound <= res.objective + 1e-6 * max(1.0, abs(res.objective))
-            done += 1
     finally:
         patterns.ENUMERATE_CAP = cap
     assert finite >= 14  # the others: no cell enough drones can reach, so no pattern and no bound

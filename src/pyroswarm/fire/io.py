@@ -143,7 +143,8 @@ def read_numeric_columns(path: str | Path, keys: tuple[str, ...]) -> tuple[int, 
     """Rows and the named numeric columns (header names matched case- and space-insensitively; empty
     fields are nan) of a big CSV file, parsed by pandas' C reader; None for a small file, or when
     pandas fails or finds a value that is not a number: the caller then parses it line by line and
-    names the line at fault. On a 1000x1000 Data.csv: 0.3 s, against 8 s line by line."""
+    names the line at fault. On a 1000x1000 Data.csv: 0.3 s, against 8 s line by line
+    (benchmarks/bench_load.py)."""
     path = Path(path)
     try:
         if path.stat().st_size < FAST_CSV_BYTES:
@@ -153,7 +154,7 @@ def read_numeric_columns(path: str | Path, keys: tuple[str, ...]) -> tuple[int, 
         want = set(keys)
         df = pd.read_csv(path, usecols=lambda c: c.strip().lower() in want, dtype=np.float64, index_col=False,
                          skip_blank_lines=True, engine="c")
-    except (OSError, ValueError, ImportError):  # pandas' ParserError is a ValueError
+    except (OSError, ValueError):  # pandas' ParserError is a ValueError
         return None
     return len(df), {c.strip().lower(): df[c].to_numpy(dtype=np.float64) for c in df.columns}
 

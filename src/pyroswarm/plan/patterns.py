@@ -69,6 +69,9 @@ class _Class:
         self.alpha = inst.speed_m_per_min
         self.kappa = inst.kappa
         self.inc: sparse.csr_matrix | None = None  # every feasible pattern, when enumerated
+        # the implied knapsack row of `profit_bound`: weights and capacity, fixed for the slot
+        g = self.sigma.sum(axis=1) / np.sqrt(self.sigma.sum())
+        self.knapsack = (self.nominal + self.kappa * g, self.time + float(self.d.max()) / self.alpha)
 
     def construct(self, profit: np.ndarray, first: int | None, ratio: bool) -> list[int]:
         """A feasible pattern (indices into self.cells) built by adding, while one fits, the cell of
@@ -175,9 +178,7 @@ class _Class:
         """An upper bound on any feasible pattern's profit: the LP (Dantzig) bound of the knapsack every
         feasible pattern satisfies, the robust time's norm by its tangent at all of the class's cells
         (a norm lies above its tangents) and the skipped return by the farthest one."""
-        g = self.sigma.sum(axis=1) / np.sqrt(self.sigma.sum())
-        a = self.nominal + self.kappa * g
-        cap = self.time + float(self.d.max()) / self.alpha
+        a, cap = self.knapsack
         pos = np.flatnonzero(profit > 0)
         order = pos[np.argsort(-profit[pos] / a[pos], kind="stable")]
         room, total = cap, 0.0
