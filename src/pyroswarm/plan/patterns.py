@@ -152,11 +152,12 @@ class _Class:
             if self.inc.shape[0] == 0:
                 return [], 0.0
             val = self.inc @ profit
-            top = np.argpartition(-val, min(COLUMNS, len(val) - 1))[:COLUMNS]
+            top = np.flatnonzero(val > rho + 1e-7)  # the columns that price out: few, so this is faster
+            if len(top) > COLUMNS:                  # than partitioning all of val
+                top = top[np.argpartition(-val[top], COLUMNS - 1)[:COLUMNS]]
             top = top[np.argsort(-val[top], kind="stable")]
             ptr, idx = self.inc.indptr, self.inc.indices
-            pats = [tuple(sorted(int(i) for i in self.cells[idx[ptr[p]:ptr[p + 1]]]))
-                    for p in top if val[p] - rho > 1e-7]
+            pats = [tuple(sorted(int(i) for i in self.cells[idx[ptr[p]:ptr[p + 1]]])) for p in top]
             # and the greedy constructions' columns: more varied ones for the integer program
             return pats + self.construct_all(profit, rho), max(0.0, float(val.max()))
         return self.construct_all(profit, rho), self.profit_bound(profit)
