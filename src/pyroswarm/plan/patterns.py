@@ -48,6 +48,8 @@ from pyroswarm.plan.result import order_sorties, score
 SEEDS = 6  # greedy pricing constructions started from each of the most profitable cells
 ENUMERATE_CAP = 1_500_000  # feasible patterns per class enumerated for exact pricing, at most
 TOTAL_CAP = 3_000_000  # and over all classes of a slot
+ROOT_IP = 0.1  # of pattern_plan's time, at most, for SCIP over the root's columns (the leaves find plans too:
+#               0.3 took seed 7 of docs/plan.md's goal row from 4.4 to 5.9 s, no seed got a better plan)
 COLUMNS = 5  # columns added per class and round (exact pricing)
 _TOL = 1e-9
 
@@ -107,39 +109,53 @@ class _Class:
 
     def enumerate(self, cap: int) -> bool:
         """Every feasible pattern of the class, as a sparse incidence matrix self.inc [P, n] (level by
-        level: each pattern of k cells extended by every cell of larger index that still fits, since
-        a subset of a feasible pattern is feasible). False, and no matrix, past cap patterns."""
+        level: each pattern of k cells extended by cells farther from the base than its farthest,
+        since a subset of a feasible pattern is feasible). False, and no matrix, past cap patterns.
+
+        In that order the new cell is the pattern's farthest, the one whose return is skipped, so a
+        pattern's time with any cell at position k or beyond is at least its time so far plus the
+        least one-way time of those cells: the cells a pattern can take are a range, found by a
+        binary search, not tried one by one."""
         n = len(self.cells)
-        diag = np.diag(self.sigma)
+        order = np.argsort(self.d, kind="stable")
+        d, nominal = self.d[order], self.nominal[order]
+        sigma = self.sigma[np.ix_(order, order)]
+        diag = np.diag(sigma)
+        one_way = nominal - d / self.alpha  # the time a farthest cell adds
+        least = np.minimum.accumulate(one_way[::-1])[::-1]  # the least of positions k.. (non-decreasing)
 
         def ok(nom, dmax, ss, dist):
             t = nom - dmax / self.alpha + self.kappa * np.sqrt(np.maximum(ss, 0.0))
             return (t <= self.time - _TOL) & (2.0 * dist <= self.battery - _TOL)
 
-        keep = ok(self.nominal, self.d, diag, self.d)
-        sets = [np.flatnonzero(keep)[:, None]]
-        last, nom, dist, dmax, ss = sets[0][:, 0], self.nominal[keep], self.d[keep], self.d[keep], diag[keep]
-        s = self.sigma[keep]  # [m, n]: Sigma's columns summed over each pattern
+        first = np.flatnonzero(ok(nominal, d, diag, d))
+        sets = [first[:, None]]
+        last, nom, dist, ss = first, nominal[first], d[first], diag[first]
         total = len(last)
         while len(last):
-            par, new = np.nonzero(np.arange(n)[None, :] > last[:, None])
-            if par.size > 8 * cap:
+            # positions last+1 .. end-1 may still fit (time and battery lower bounds)
+            room = self.time - _TOL - nom - self.kappa * np.sqrt(np.maximum(ss, 0.0))
+            end = np.minimum(np.searchsorted(least, room, side="right"),
+                             np.searchsorted(d, 0.5 * (self.battery - _TOL) - dist, side="right"))
+            count = np.maximum(end - last - 1, 0)
+            if count.sum() > 8 * cap:
                 return False
-            nom2, dist2 = nom[par] + self.nominal[new], dist[par] + self.d[new]
-            dmax2 = np.maximum(dmax[par], self.d[new])
-            ss2 = ss[par] + 2.0 * s[par, new] + diag[new]
-            keep = ok(nom2, dmax2, ss2, dist2)
+            par = np.repeat(np.arange(len(last)), count)
+            new = last[par] + 1 + np.arange(len(par)) - np.repeat(np.cumsum(count) - count, count)
+            nom2, dist2 = nom[par] + nominal[new], dist[par] + d[new]
+            # the pattern's covariance with the new cell, summed over its cells
+            ss2 = ss[par] + 2.0 * sigma[sets[-1][par], new[:, None]].sum(axis=1) + diag[new]
+            keep = ok(nom2, d[new], ss2, dist2)
             par, new = par[keep], new[keep]
             total += len(new)
             if total > cap:
                 return False
             sets.append(np.concatenate([sets[-1][par], new[:, None]], axis=1))
-            last, nom, dist, dmax, ss = new, nom2[keep], dist2[keep], dmax2[keep], ss2[keep]
-            s = s[par] + self.sigma[new]
-        rows = np.concatenate([np.repeat(np.arange(len(x)), x.shape[1]) + off
-                               for x, off in zip(sets, np.cumsum([0] + [len(x) for x in sets[:-1]]), strict=True)])
-        cols = np.concatenate([x.reshape(-1) for x in sets])
-        self.inc = sparse.csr_matrix((np.ones(len(cols)), (rows, cols)), shape=(total, n))
+            last, nom, dist, ss = new, nom2[keep], dist2[keep], ss2[keep]
+        # rows in order, level by level: the CSR arrays directly (no COO sort); columns as self.cells
+        indptr = np.concatenate([[0], np.cumsum(np.concatenate([np.full(len(x), x.shape[1]) for x in sets]))])
+        indices = order[np.concatenate([x.reshape(-1) for x in sets])].astype(np.int32)
+        self.inc = sparse.csr_matrix((np.ones(len(indices)), indices, indptr), shape=(total, n))
         return True
 
     def price(self, pi: np.ndarray, rho: float) -> tuple[list[tuple[int, ...]], float]:
@@ -157,9 +173,10 @@ class _Class:
                 top = top[np.argpartition(-val[top], COLUMNS - 1)[:COLUMNS]]
             top = top[np.argsort(-val[top], kind="stable")]
             ptr, idx = self.inc.indptr, self.inc.indices
+            # (greedy constructions' columns as well made the integer programs slower, not better:
+            # seeds 2 and 7 of docs/plan.md's goal row took twice as long for the same plans)
             pats = [tuple(sorted(int(i) for i in self.cells[idx[ptr[p]:ptr[p + 1]]])) for p in top]
-            # and the greedy constructions' columns: more varied ones for the integer program
-            return pats + self.construct_all(profit, rho), max(0.0, float(val.max()))
+            return pats, max(0.0, float(val.max()))
         return self.construct_all(profit, rho), self.profit_bound(profit)
 
     def construct_all(self, profit: np.ndarray, rho: float) -> list[tuple[int, ...]]:
@@ -415,7 +432,7 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
         return done(root["bound"])
     if root["lp"] < best - gap * abs(best):
         pairs = solve_columns(inst, cls, master.cols, start, seed=seed, fixed_bases=fixed_bases,
-                              time_limit=max(0.05, min(0.3 * time_limit, deadline - time.perf_counter())))
+                              time_limit=max(0.05, min(ROOT_IP * time_limit, deadline - time.perf_counter())))
         obj = score(inst, order_sorties(inst, pairs))["objective"]
         if obj < best:
             best, best_pairs = obj, pairs
