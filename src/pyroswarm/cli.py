@@ -10,8 +10,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 from pyroswarm import __version__
 from pyroswarm.errors import InputError, PyroswarmError
 from pyroswarm.progress import progress_bar
@@ -23,6 +21,8 @@ def _log(msg: str) -> None:
 
 # -- simulate -------------------------------------------------------------------------------------
 def cmd_simulate(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from pyroswarm.fire import EngineSettings, load_instance
     from pyroswarm.fire.runs import (
         RunSpec,
@@ -189,6 +189,8 @@ def _print_scores(scores: dict, as_json: bool, title: str) -> None:
 # -- plan -----------------------------------------------------------------------------------------
 def cmd_plan(args: argparse.Namespace) -> int:
     import json
+
+    import numpy as np
 
     from pyroswarm.config import load_scenario
     from pyroswarm.mission.world import build_world, default_surrogate, ignite, slot_instance
