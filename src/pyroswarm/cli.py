@@ -88,10 +88,14 @@ def cmd_dataset(args: argparse.Namespace) -> int:
                             kw_per_drop=args.kw_per_drop, quench=args.quench)
     if args.workers < 1:
         raise InputError(f"--workers must be >= 1, got {args.workers}")
+    from pyroswarm.parallel import check_backend
+
+    check_backend(args.backend, args.address)
     t0 = time.perf_counter()
     with progress_bar() as bar:
         task = bar.add_task("simulating environments", total=settings.environments)
-        ds = make_dataset(settings, args.seed, workers=args.workers, on_env=lambda: bar.advance(task))
+        ds = make_dataset(settings, args.seed, workers=args.workers, on_env=lambda: bar.advance(task),
+                          backend=args.backend, address=args.address)
     ds.save(args.out)
     print(f"wrote {args.out}: {len(ds.envs)} environments, {ds.n_pairs} pairs ({time.perf_counter() - t0:.1f} s)")
     return 0
@@ -339,13 +343,22 @@ def cmd_bench(args: argparse.Namespace) -> int:
         raise InputError(f"--time-limit must be positive, got {args.time_limit}")
     out = Path(args.out)
     md = run_bench(out, names, planners, args.seeds, seed0=args.seed, workers=args.workers,
-                   time_limit=args.time_limit, gap=args.gap, suite=args.suite, lookahead=args.lookahead)
+                   time_limit=args.time_limit, gap=args.gap, suite=args.suite, lookahead=args.lookahead,
+                   backend=args.backend, address=args.address)
     print(md)
     _log(f"wrote {out}/episodes.csv and {out}/table1.md")
     return 0
 
 
 # -- parser ---------------------------------------------------------------------------------------
+def _backend_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--backend", choices=["process", "ray"], default="process",
+                   help="where tasks run: a process pool here, or Ray (pip install 'pyroswarm[ray]'); the "
+                        "results are the same (default process)")
+    p.add_argument("--address", metavar="auto|HOST:PORT",
+                   help="with --backend ray: join this Ray cluster (default: start a local Ray for the run)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="pyroswarm", description="Plan drone swarms that put out wildfires.")
     p.add_argument("--version", action="version", version=f"pyroswarm {__version__}")
@@ -385,7 +398,8 @@ def build_parser() -> argparse.ArgumentParser:
                          "a random number of drops, q = drops / ceil(g) (default whole)")
     ds.add_argument("--kw-per-drop", type=float, default=4000.0,
                     help="head fire intensity one drop puts out, kW/m (default 4000)")
-    ds.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    ds.add_argument("--workers", type=int, default=2, help="processes, or local Ray CPUs (default 2)")
+    _backend_args(ds)
     ds.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     ds.add_argument("--out", required=True, metavar="FILE.npz", help="dataset file to write")
     ds.set_defaults(func=cmd_dataset)
@@ -456,8 +470,8 @@ def build_parser() -> argparse.ArgumentParser:
     d.set_defaults(func=cmd_demo)
 
     bn = sub.add_parser("bench", help="reproduce Table 1: scenarios x planners x seeds",
-                        description="Run every scenario with every planner over N seeds in a process pool; write "
-                                    "episodes.csv and table1.md (means with 95 %% confidence intervals).")
+                        description="Run every scenario with every planner over N seeds in a process pool or on "
+                                    "Ray; write episodes.csv and table1.md (means with 95 %% confidence intervals).")
     bn.add_argument("--scenarios", metavar="A,B",
                     help="comma-separated scenario names or files (default forest20-a..d; none with --suite)")
     bn.add_argument("--suite", metavar="random:N[:SEED]",
@@ -469,7 +483,8 @@ def build_parser() -> argparse.ArgumentParser:
     bn.add_argument("--planners", metavar="A,B", help="comma-separated planners (default mip,mip-ccro,ga,greedy,none)")
     bn.add_argument("--seeds", type=int, default=30, help="episodes per scenario and planner (default 30)")
     bn.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
-    bn.add_argument("--workers", type=int, default=None, help="processes (default: CPU count)")
+    bn.add_argument("--workers", type=int, default=None, help="processes, or local Ray CPUs (default: CPU count)")
+    _backend_args(bn)
     bn.add_argument("--time-limit", type=float, default=30.0, metavar="SECONDS", help="per-slot solver limit")
     bn.add_argument("--gap", type=float, default=1e-3, help="relative optimality gap (default 0.001)")
     bn.add_argument("--out", default="runs/bench", metavar="DIR", help="output folder (default runs/bench)")

@@ -11,7 +11,6 @@ from __future__ import annotations
 import json
 import os
 from collections.abc import Callable, Iterator
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -82,23 +81,17 @@ def _work(args):
 
 
 def make_dataset(settings: DataSettings, seed: int, engine: EngineSettings | None = None, workers: int = 2,
-                 on_env: Callable[[], None] | None = None) -> Dataset:
-    """Generate every environment of `settings` (seeded) in a process pool of `workers`."""
+                 on_env: Callable[[], None] | None = None, backend: str = "process",
+                 address: str | None = None) -> Dataset:
+    """Generate every environment of `settings` (seeded) on `workers` processes, or on Ray
+    (`pyroswarm.parallel.run_tasks`: the same environments either way)."""
+    from pyroswarm.parallel import run_tasks
+
     engine = engine or EngineSettings()
     specs = environment_specs(settings, seed)
     jobs = [(s, settings, engine) for s in specs]
-    envs: list[dict] = []
-    if workers <= 1:
-        for j in jobs:
-            envs.append(_work(j))
-            if on_env:
-                on_env()
-    else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            for env in pool.map(_work, jobs):
-                envs.append(env)
-                if on_env:
-                    on_env()
+    envs = run_tasks(_work, jobs, backend=backend, workers=workers, address=address,
+                     on_result=(lambda k, env: on_env()) if on_env else None)
     meta = {"format": FORMAT, "pyroswarm": __version__, "seed": seed, "settings": asdict(settings),
             "engine": {"period_minutes": engine.period_minutes, "ros_cv": engine.ros_cv,
                        "ros_threshold_m_min": engine.ros_threshold_m_min,

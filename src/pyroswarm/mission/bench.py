@@ -11,10 +11,8 @@ from __future__ import annotations
 import csv
 import io
 import math
-import os
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 import numpy as np
@@ -174,6 +172,7 @@ def _summary(rows: list[dict], scenarios: list[str], planners: list[str], ref: s
 
 def run_bench(out: Path, scenarios: list[str] | None, planners: list[str], seeds: int, *, seed0: int = 0,
               workers: int | None = None, time_limit: float = 30.0, gap: float = 1e-3,
+              backend: str = "process", address: str | None = None,
               suite: str | None = None, lookahead: str | None = None) -> str:
     """Run the bench; with suite = 'random:N[:SEED]' the suite's N scenario files are drawn (added to
     `scenarios`, which then default to none) and written to out/suite/; `lookahead` overrides every
@@ -181,21 +180,27 @@ def run_bench(out: Path, scenarios: list[str] | None, planners: list[str], seeds
     import shutil
     import tempfile
 
+    from pyroswarm.parallel import check_backend
+
+    check_backend(backend, address)
+    how = {"seed0": seed0, "workers": workers, "time_limit": time_limit, "gap": gap, "lookahead": lookahead,
+           "backend": backend, "address": address}
     if suite is None:
-        return _run(out, scenarios, planners, seeds, seed0, workers, time_limit, gap, None, None, lookahead)
+        return _run(out, scenarios, planners, seeds, suite=None, suite_dir=None, **how)
     from pyroswarm.mission.suite import parse_suite, write_suite
 
     n, sseed = parse_suite(suite)
     suite_dir = Path(tempfile.mkdtemp(prefix="pyroswarm-suite-"))
     try:
         scenarios = list(scenarios or []) + [str(p) for p in write_suite(n, sseed, suite_dir)]
-        return _run(out, scenarios, planners, seeds, seed0, workers, time_limit, gap, suite, suite_dir, lookahead)
+        return _run(out, scenarios, planners, seeds, suite=suite, suite_dir=suite_dir, **how)
     finally:
         shutil.rmtree(suite_dir, ignore_errors=True)
 
 
-def _run(out: Path, scenarios: list[str] | None, planners: list[str], seeds: int, seed0: int, workers: int | None,
-         time_limit: float, gap: float, suite: str | None, suite_dir: Path | None, lookahead: str | None) -> str:
+def _run(out: Path, scenarios: list[str] | None, planners: list[str], seeds: int, *, seed0: int, workers: int | None,
+         time_limit: float, gap: float, suite: str | None, suite_dir: Path | None, lookahead: str | None,
+         backend: str, address: str | None) -> str:
     import shutil
 
     from pyroswarm.config import load_scenario, with_lookahead
@@ -208,8 +213,8 @@ def _run(out: Path, scenarios: list[str] | None, planners: list[str], seeds: int
     for s in scenarios:
         with_lookahead(load_scenario(s), lookahead)  # bad files and values fail before the pool starts
     tasks = [(s, p, seed0 + k, time_limit, gap, lookahead) for s in scenarios for p in planners for k in range(seeds)]
-    workers = workers or os.cpu_count() or 1
-    rows: list[dict | None] = [None] * len(tasks)  # in task order, whatever order the pool finishes in
+    from pyroswarm.parallel import run_tasks
+
     t0 = time.perf_counter()
     with progress_bar() as prog:
         bar = prog.add_task("bench episodes", total=len(tasks))
@@ -218,21 +223,14 @@ def _run(out: Path, scenarios: list[str] | None, planners: list[str], seeds: int
 
         def done(k: int, row: dict) -> None:
             nonlocal finished
-            rows[k] = row
             finished += 1
-            prog.update(bar, advance=1)
+            s = tasks[k]
+            prog.update(bar, advance=1, description=f"bench episodes (last: {Path(s[0]).stem} / {s[1]} / seed {s[2]})")
             if not prog.console.is_terminal and (finished % step == 0 or finished == len(tasks)):
                 # no live bar in a pipe
                 print(f"bench: {finished}/{len(tasks)} episodes, {time.perf_counter() - t0:.0f} s", file=sys.stderr)
 
-        if workers == 1:
-            for k, t in enumerate(tasks):
-                done(k, _one(t))
-        else:
-            with ProcessPoolExecutor(max_workers=workers) as pool:
-                futs = {pool.submit(_one, t): k for k, t in enumerate(tasks)}
-                for f in as_completed(futs):
-                    done(futs[f], f.result())
+        rows = run_tasks(_one, tasks, backend=backend, workers=workers, address=address, on_result=done)
     named = [s for s in scenarios if suite_dir is None or not s.startswith(str(suite_dir))]
     command = (f"pyroswarm bench{f' --scenarios {chr(44).join(named)}' if named else ''}"
                f"{f' --suite {suite}' if suite else ''} --planners {','.join(planners)} --seeds {seeds}"

@@ -1,0 +1,129 @@
+"""Where sweeps run (`bench`, `dataset`): a process pool on this machine, or Ray, on this machine or a
+cluster (docs/missions.md, "Sweeps on a Ray cluster").
+
+Each task carries its own seed, so a task's result does not depend on which worker ran it or when:
+both backends give the same results, in task order. Ray is an optional dependency
+(`pip install 'pyroswarm[ray]'`); it is imported only when asked for.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from typing import Any
+
+from pyroswarm.errors import InputError
+
+BACKENDS = ("process", "ray")
+
+
+def check_backend(backend: str, address: str | None) -> None:
+    """Bad --backend/--address values, before any work starts."""
+    if backend not in BACKENDS:
+        raise InputError(f"--backend: expected one of {', '.join(BACKENDS)}, got {backend!r}")
+    if address is not None and backend != "ray":
+        raise InputError(f"--address is for --backend ray (got --backend {backend})")
+    if address is not None and not address.strip():
+        raise InputError("--address: expected 'auto' or HOST:PORT, got an empty string")
+    if backend == "ray":
+        _ray()
+        if address is not None and address != "auto":
+            _reachable(address)
+
+
+def _reachable(address: str) -> None:
+    """HOST:PORT (or ray://HOST:PORT) must accept a TCP connection: Ray itself retries an unreachable
+    address for minutes before it gives up."""
+    import socket
+
+    hostport = address.split("://", 1)[-1]
+    host, sep, port = hostport.rpartition(":")
+    if not sep or not host or not port.isdigit():
+        raise InputError(f"--address: expected 'auto' or HOST:PORT, got {address!r}")
+    try:
+        socket.create_connection((host, int(port)), timeout=5.0).close()
+    except OSError as exc:
+        raise InputError(f"--address {address}: no Ray cluster answers there ({exc.strerror or exc})") from None
+
+
+def _ray():
+    try:
+        import ray
+    except ImportError:
+        raise InputError("--backend ray needs Ray, which is not installed: pip install 'pyroswarm[ray]'") from None
+    return ray
+
+
+def run_tasks(fn: Callable[[Any], Any], tasks: Sequence[Any], *, backend: str = "process",
+              workers: int | None = None, address: str | None = None,
+              on_result: Callable[[int, Any], None] | None = None) -> list:
+    """fn(task) for every task, results in task order; on_result(k, result) as task k finishes.
+    fn must be a module-level function (workers import it by name).
+
+    backend "process": a pool of `workers` processes (default: the CPU count; 1 runs here, in order).
+    backend "ray": address None starts a local Ray with `workers` CPUs for this call and stops it
+    after; "auto" or HOST:PORT joins a running cluster, which decides how many tasks run at once.
+    On any exception, Ctrl-C included, tasks not yet started are cancelled before it propagates."""
+    check_backend(backend, address)
+    results: list = [None] * len(tasks)
+
+    def done(k: int, value) -> None:
+        results[k] = value
+        if on_result is not None:
+            on_result(k, value)
+
+    if backend == "ray":
+        _run_ray(fn, tasks, workers, address, done)
+        return results
+    workers = workers or os.cpu_count() or 1
+    if workers == 1 or len(tasks) <= 1:
+        for k, t in enumerate(tasks):
+            done(k, fn(t))
+        return results
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(tasks)))
+    try:
+        futs = {pool.submit(fn, t): k for k, t in enumerate(tasks)}
+        for f in as_completed(futs):
+            done(futs[f], f.result())
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown()
+    return results
+
+
+def _run_ray(fn, tasks, workers, address, done) -> None:
+    ray = _ray()
+    started = False
+    if not ray.is_initialized():
+        try:
+            if address is None:
+                ray.init(num_cpus=workers or os.cpu_count() or 1, include_dashboard=False, log_to_driver=False)
+            else:
+                ray.init(address=address, log_to_driver=False)
+        except ConnectionError as exc:
+            raise InputError(f"--address {address}: cannot join a Ray cluster there ({exc})") from None
+        started = True
+    try:
+        remote = ray.remote(num_cpus=1)(fn)
+        refs = {remote.remote(t): k for k, t in enumerate(tasks)}
+        pending = list(refs)
+        try:
+            while pending:
+                ready, pending = ray.wait(pending, num_returns=1)
+                for r in ready:
+                    try:
+                        value = ray.get(r)
+                    except ray.exceptions.RayTaskError as exc:  # the task's own exception, as in a pool
+                        if isinstance(getattr(exc, "cause", None), Exception):
+                            raise exc.cause from None
+                        raise
+                    done(refs[r], value)
+        except BaseException:
+            for r in pending:
+                ray.cancel(r, force=True)
+            raise
+    finally:
+        if started:
+            ray.shutdown()
