@@ -113,3 +113,61 @@ def test_flat_generator_and_homogeneous():
     assert not generate_patchy(30, 30, np.random.default_rng(0), relief_m=0.0).slope_pct.any()
     h = homogeneous(3, 4, "C-2")
     assert h.n_cells == 12 and h.burnable.all() and set(h.fuel) == {2}
+
+
+def _to_geotiff(asc, tif, *, bands=1, cell=None, dtype="float32"):
+    """Write an ESRI ASCII grid as a GeoTIFF with the same georeference (rasterio)."""
+    rasterio = pytest.importorskip("rasterio")
+    from affine import Affine  # rasterio's own dependency
+
+    g = io.read_ascii_grid(asc)
+    rows, cols = g.data.shape
+    cx, cy = cell or (g.cellsize, g.cellsize)
+    transform = Affine(cx, 0.0, g.xll, 0.0, -cy, g.yll + rows * cy)  # north-up: x = col, y = -row
+    with rasterio.open(tif, "w", driver="GTiff", height=rows, width=cols, count=bands, dtype=dtype,
+                       transform=transform, nodata=g.nodata) as dst:
+        for b in range(1, bands + 1):
+            dst.write(g.data.astype(dtype), b)
+
+
+def test_geotiff_landscape_equals_the_ascii_one(instance_copy):
+    """Forest, elevation, slope and aspect as GeoTIFFs: the same landscape as from the .asc files."""
+    folder = instance_copy("Sub20x20", drop=("Data.csv",))
+    for stem in ("Forest", "elevation", "slope", "saz"):
+        _to_geotiff(folder / f"{stem}.asc", folder / f"{stem}.tif", dtype="int16" if stem == "Forest" else "float64")
+    from_asc = load_instance(folder)
+    for stem in ("Forest", "elevation", "slope", "saz"):
+        (folder / f"{stem}.asc").unlink()
+    from_tif = load_instance(folder)
+    for key in ("fuel", "slope_pct", "aspect_deg", "elev_m", "pc_pct", "pdf_pct"):
+        assert np.array_equal(getattr(from_asc, key), getattr(from_tif, key)), key
+    assert (from_tif.rows, from_tif.cols, from_tif.cell_size_m) == (20, 20, 100)
+    assert from_asc.slope_pct.any()  # the comparison covers real terrain, not flat ground
+
+
+def test_geotiff_errors_name_the_file(instance_copy, monkeypatch):
+    folder = instance_copy("Sub20x20")
+    _to_geotiff(folder / "Forest.asc", folder / "Forest.tif", bands=2)
+    (folder / "Forest.asc").unlink()
+    with pytest.raises(InputError, match=r"Forest.tif: expected a single-band raster, got 2 bands"):
+        load_instance(folder)
+    _to_geotiff(folder / "elevation.asc", folder / "Forest.tif", cell=(100.0, 50.0))
+    with pytest.raises(InputError, match=r"Forest.tif: expected square cells"):
+        load_instance(folder)
+    (folder / "Forest.tif").write_bytes(b"II*\x00 not really a tiff")
+    with pytest.raises(InputError, match=r"Forest.tif: cannot read GeoTIFF"):
+        load_instance(folder)
+    monkeypatch.setitem(__import__("sys").modules, "rasterio", None)  # rasterio not installed
+    with pytest.raises(InputError, match=r"Forest.tif: reading GeoTIFF needs rasterio.*pyroswarm\[geotiff\]"):
+        load_instance(folder)
+
+
+def test_fractional_fuel_codes_are_refused(instance_copy):
+    folder = instance_copy("Sub20x20")
+    text = (folder / "Forest.asc").read_text().splitlines()
+    header = [l for l in text if l.split() and l.split()[0].lower() in io._HEADER_KEYS]
+    body = text[len(header):]
+    body[3] = " ".join(["2.5"] + body[3].split()[1:])
+    (folder / "Forest.asc").write_text("\n".join(header + body) + "\n")
+    with pytest.raises(InputError, match=r"Forest.asc: fuel codes must be integers, got 2.5 \(first at row 3, col 0\)"):
+        load_instance(folder)

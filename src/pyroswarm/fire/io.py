@@ -99,6 +99,47 @@ def read_ascii_grid(path: str | Path) -> AsciiGrid:
                      header.get("yllcorner", 0.0), header.get("nodata_value"))
 
 
+def read_geotiff_grid(path: str | Path) -> AsciiGrid:
+    """Read a single-band GeoTIFF raster (national fuel and terrain grids ship as these) through
+    rasterio, an optional dependency (`pip install 'pyroswarm[geotiff]'`). North-up rasters with
+    square cells only, as an ESRI ASCII grid has; the band's nodata value is kept as NODATA_value."""
+    path = Path(path)
+    try:
+        import rasterio
+    except ImportError:
+        raise InputError(f"{path}: reading GeoTIFF needs rasterio, which is not installed: "
+                         f"pip install 'pyroswarm[geotiff]' (or convert the raster to an ESRI ASCII .asc)") from None
+    from rasterio.errors import RasterioError
+
+    try:
+        with rasterio.open(path) as src:
+            if src.count != 1:
+                raise InputError(f"{path}: expected a single-band raster, got {src.count} bands")
+            t = src.transform
+            if t.b != 0 or t.d != 0:
+                raise InputError(f"{path}: expected a north-up raster (no rotation), got transform {tuple(t)[:6]}")
+            if not (t.a > 0 and t.e < 0 and abs(t.a + t.e) <= 1e-6 * t.a):
+                raise InputError(f"{path}: expected square cells, north up, got a cell of {t.a:g} x {-t.e:g} "
+                                 f"(map units)")
+            data = src.read(1).astype(np.float64)
+            nodata = None if src.nodata is None else float(src.nodata)
+            xll, yll = float(t.c), float(t.f + t.e * src.height)
+    except RasterioError as exc:
+        raise InputError(f"{path}: cannot read GeoTIFF ({str(exc).splitlines()[0] if str(exc) else exc})") from None
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read GeoTIFF ({exc.strerror or exc})") from None
+    return AsciiGrid(data, float(t.a), xll, yll, nodata)
+
+
+def read_grid(folder: Path, stem: str) -> tuple[Path, AsciiGrid] | None:
+    """The grid STEM.asc of a folder, else STEM.tif / STEM.tiff (GeoTIFF); None if none exists."""
+    for ext in (".asc", ".tif", ".tiff"):
+        p = folder / f"{stem}{ext}"
+        if p.exists():
+            return p, (read_ascii_grid(p) if ext == ".asc" else read_geotiff_grid(p))
+    return None
+
+
 def _fast_grid_body(text: str, start_line: int, nrows: int, ncols: int) -> np.ndarray | None:
     """The grid's values parsed in C (numpy), or None if anything is off; the caller then parses line
     by line to name the line at fault. Per-line Python parsing took most of a 1000x1000 load."""

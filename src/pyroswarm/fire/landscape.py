@@ -176,7 +176,9 @@ def load_instance(name_or_dir: str | Path) -> Landscape:
     Fuel comes from `Forest.asc` through `fbp_lookup_table.csv`. Terrain and grass inputs come from
     `Data.csv` when it exists, because that is the file the Cell2Fire binary reads (in the bundled
     Sub40x40 it holds slope for the first 400 cells only, and the reference runs reflect that);
-    otherwise from `elevation.asc`, `slope.asc`, `saz.asc` when present, else flat ground.
+    otherwise from `elevation.asc`, `slope.asc`, `saz.asc` when present, else flat ground. Any of
+    these grids may be a single-band GeoTIFF instead (`Forest.tif`, `elevation.tif`, ...; read with
+    rasterio, an optional extra), with the same checks; an .asc is taken first where both exist.
     """
     text = str(name_or_dir)
     folder = Path(text)
@@ -186,13 +188,15 @@ def load_instance(name_or_dir: str | Path) -> Landscape:
         else:
             raise InputError(f"instance {text!r}: not a folder and not a bundled instance "
                              f"(bundled: {', '.join(BUNDLED)})")
-    forest_path = folder / "Forest.asc"
     lookup_path = folder / "fbp_lookup_table.csv"
-    for p in (forest_path, lookup_path):
-        if not p.exists():
-            raise InputError(f"{p}: missing; a Cell2Fire instance folder needs Forest.asc and "
-                             f"fbp_lookup_table.csv")
-    forest = io.read_ascii_grid(forest_path)
+    found = io.read_grid(folder, "Forest")
+    if found is None:
+        raise InputError(f"{folder / 'Forest.asc'}: missing; a Cell2Fire instance folder needs Forest.asc (or a "
+                         f"GeoTIFF Forest.tif) and fbp_lookup_table.csv")
+    if not lookup_path.exists():
+        raise InputError(f"{lookup_path}: missing; a Cell2Fire instance folder needs Forest.asc and "
+                         f"fbp_lookup_table.csv")
+    forest_path, forest = found
     lookup = io.read_fbp_lookup(lookup_path)
     rows, cols = forest.data.shape
     n = rows * cols
@@ -204,6 +208,9 @@ def load_instance(name_or_dir: str | Path) -> Landscape:
         mask = codes_grid == value
         if forest.nodata is not None and value == forest.nodata:
             continue
+        if not np.isfinite(value) or value != np.round(value):
+            r, c = divmod(int(np.flatnonzero(mask)[0]), cols)
+            raise InputError(f"{forest_path}: fuel codes must be integers, got {value:g} (first at row {r}, col {c})")
         iv = int(value)
         if iv not in lookup:
             first = int(np.flatnonzero(mask)[0])
@@ -246,12 +253,12 @@ def load_instance(name_or_dir: str | Path) -> Landscape:
                 else:
                     lon = float(vals[np.isfinite(vals)][0])
     else:
-        for arr, fname in ((elev, "elevation.asc"), (slope, "slope.asc"), (aspect, "saz.asc")):
-            p = folder / fname
-            if p.exists():
-                g = io.read_ascii_grid(p)
+        for arr, stem in ((elev, "elevation"), (slope, "slope"), (aspect, "saz")):
+            grid = io.read_grid(folder, stem)
+            if grid is not None:
+                p, g = grid
                 if g.data.shape != (rows, cols):
-                    print(f"warning: {p}: grid is {g.data.shape[0]}x{g.data.shape[1]}, Forest.asc is "
+                    print(f"warning: {p}: grid is {g.data.shape[0]}x{g.data.shape[1]}, {forest_path.name} is "
                           f"{rows}x{cols}; ignoring it (flat ground)", file=sys.stderr)
                     continue
                 vals = g.data.reshape(-1)
