@@ -243,6 +243,7 @@ def test_run_cli_writes_the_run_folder_and_the_report_reads_back(tmp_path, capsy
     rows = list(csv.DictReader((out / "slots.csv").open()))
     assert len(rows) == summary["slots"] == len(summary["solve_time_s"])
     assert sum(int(r["drops"]) for r in rows) == summary["drops"]
+    assert all(r["gap"] == "" or 0 <= float(r["gap"]) <= 1e-3 + 1e-9 for r in rows if r["status"] == "optimal")
     assert (out / "episode.gif").read_bytes()[:6] == b"GIF89a"
     browser = _chromium()
     if browser is None:
@@ -335,3 +336,39 @@ def test_bench_writes_csv_and_table(tmp_path, capsys):
     md = (out / "table1.md").read_text()
     assert "| forest20-c | greedy |" in md and "| forest20-c | none |" in md and "0% (0%–66%)" in md
     assert md in capsys.readouterr().out
+
+
+def test_reduced_frames_keep_the_most_urgent_state():
+    from pyroswarm.report.animation import reduce_states
+
+    s = np.full((1, 5, 7), UNBURNED, dtype=np.uint8)
+    s[0, 0, 0], s[0, 1, 1] = BURNED, BURNING  # one 3x3 block: burning wins over burned and unburned
+    s[0, 0, 3:6] = NONFUEL  # the next block: unburned wins over non-fuel
+    s[0, 4, 6] = QUENCHED  # the corner block, mostly padding: its one cell shows
+    r = reduce_states(s, 3)
+    assert r.shape == (1, 2, 3)
+    assert r[0, 0, 0] == BURNING and r[0, 0, 1] == UNBURNED and r[0, 1, 2] == QUENCHED
+    assert np.array_equal(reduce_states(s, 1), s)
+
+
+def test_episode_frames_frame_the_fire_on_a_big_landscape():
+    """A 2000x2000 landscape with a small fire far from the edges: the frames crop to the fire and
+    the bases, fit the size asked for, and show the burning cell."""
+    from types import SimpleNamespace
+
+    from pyroswarm.report.animation import STATE_COLOURS
+    from pyroswarm.report.episode import episode_frames
+
+    frames = np.full((2, 2000, 2000), UNBURNED, dtype=np.uint8)
+    frames[:, 1000:1010, 1200:1230] = BURNED
+    frames[1, 1005, 1215] = BURNING
+    ep = SimpleNamespace(frames=frames, base_rc=np.array([[990, 1190]]), slots=[])
+    out = episode_frames(ep, max_px=480)
+    assert out.shape[0] == 2 and max(out.shape[1:3]) <= 480
+    assert out.shape[1] < out.shape[2]  # the fire's window is wider than tall, as the fire is
+    assert (out[1] == STATE_COLOURS[BURNING]).all(axis=-1).any()
+    big = np.full((2, 3000, 3000), UNBURNED, dtype=np.uint8)
+    big[:, 0, 0] = BURNED
+    big[:, 2999, 2999] = BURNING  # a fire spanning the grid: reduced, not cropped
+    out = episode_frames(SimpleNamespace(frames=big, base_rc=np.zeros((0, 2), int), slots=[]), max_px=480)
+    assert max(out.shape[1:3]) <= 480 and (out[1] == STATE_COLOURS[BURNING]).all(axis=-1).any()

@@ -87,6 +87,7 @@ class SlotOutcome:
     swaps: int
     status: str
     solve_time_s: float
+    gap: float | None = None  # the plan's proven relative gap (None: no bound, e.g. greedy)
     paths: list[tuple[int, int, int, int, bool]] = field(default_factory=list)  # base r, c, cell r, c, dropped
 
 
@@ -261,6 +262,7 @@ class MissionEnv:
             battery_mean=float(self.battery.mean()) if len(self.battery) else 1.0,
             busy_drones=int((self.busy > 0).sum()), swaps=int(low.sum()), status=status,
             solve_time_s=float(plan.runtime_s) if isinstance(plan, PlanResult) else 0.0,
+            gap=plan.gap if isinstance(plan, PlanResult) else None,
             paths=[(int(brc[x.base][0]), int(brc[x.base][1]), int(inst.cells[x.cell]) // cols,
                     int(inst.cells[x.cell]) % cols, ok) for x, ok in done])
         terminated = self.burning_now == 0

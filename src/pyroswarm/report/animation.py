@@ -27,11 +27,54 @@ def colour_frames(states: np.ndarray, cell_px: int = 8) -> np.ndarray:
     return np.repeat(np.repeat(rgb, cell_px, axis=1), cell_px, axis=2)
 
 
+# on a reduced frame, a pixel shows the most urgent state of its block of cells (lowest rank)
+_RANK = np.array([3, 0, 2, 1, 4], dtype=np.uint8)  # by state code: burning, quenched, burned, unburned, non-fuel
+_BY_RANK = np.argsort(_RANK).astype(np.uint8)
+
+
+def reduce_states(states: np.ndarray, factor: int) -> np.ndarray:
+    """States [T, rows, cols] -> [T, ceil(rows / f), ceil(cols / f)]: each f x f block of cells as its
+    most urgent state (a burning cell stays visible however far the frame is reduced)."""
+    if factor <= 1:
+        return states
+    t, rows, cols = states.shape
+    r2, c2 = -(-rows // factor), -(-cols // factor)
+    ranks = np.full((t, r2 * factor, c2 * factor), _RANK[NONFUEL], dtype=np.uint8)
+    ranks[:, :rows, :cols] = _RANK[states]
+    blocks = ranks.reshape(t, r2, factor, c2, factor).min(axis=(2, 4))
+    return _BY_RANK[blocks]
+
+
+def fire_window(states: np.ndarray, points: np.ndarray | None = None, margin: int = 5) -> tuple[int, int, int, int]:
+    """(r0, r1, c0, c1): the rows and columns any frame's fire (burning, burned, quenched) and the
+    points [K, 2] (row, col; bases) touch, `margin` cells wider, within the grid."""
+    rows, cols = states.shape[1:]
+    touched = ((states == BURNING) | (states == BURNED) | (states == QUENCHED)).any(axis=0)
+    rr, cc = np.nonzero(touched)
+    if points is not None and len(points):
+        rr = np.concatenate([rr, np.asarray(points)[:, 0]])
+        cc = np.concatenate([cc, np.asarray(points)[:, 1]])
+    if rr.size == 0:
+        return 0, rows, 0, cols
+    return (max(0, int(rr.min()) - margin), min(rows, int(rr.max()) + margin + 1),
+            max(0, int(cc.min()) - margin), min(cols, int(cc.max()) + margin + 1))
+
+
+def frame_scale(rows: int, cols: int, max_px: int, min_px: int = 1) -> tuple[int, int]:
+    """(pixels per block, cells per block side): cells drawn min_px..16 pixels wide so the longer side
+    fits max_px; past that, blocks of f x f cells drawn min_px wide (`reduce_states`)."""
+    side = max(rows, cols)
+    if side * min_px <= max_px:
+        return max(min_px, min(16, max_px // side)), 1
+    return min_px, -(-side * min_px // max_px)
+
+
 def write_gif(path: Path, states: np.ndarray, seconds_per_frame: float = 0.5, max_px: int = 480) -> None:
-    """Write fire states [T, rows, cols] as an animated GIF (one frame per period, looping)."""
+    """Write fire states [T, rows, cols] as an animated GIF (one frame per period, looping); a
+    landscape of more than max_px cells a side is reduced (`reduce_states`) to fit."""
     import imageio.v3 as iio
 
     rows, cols = states.shape[1:]
-    px = max(1, min(16, max_px // max(rows, cols)))
-    frames = colour_frames(states, px)
+    px, factor = frame_scale(rows, cols, max_px)
+    frames = colour_frames(reduce_states(states, factor), px)
     iio.imwrite(path, frames, extension=".gif", duration=int(seconds_per_frame * 1000), loop=0)

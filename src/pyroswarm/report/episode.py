@@ -19,11 +19,11 @@ import numpy as np
 from pyroswarm.fire.engine import BURNING
 from pyroswarm.fire.io import staged_output
 from pyroswarm.mission.episode import SUMMARY_KEYS, Episode
-from pyroswarm.report.animation import colour_frames
+from pyroswarm.report.animation import colour_frames, fire_window, frame_scale, reduce_states
 
 SLOT_COLUMNS = ("slot", "burning", "predicted_next", "actual_next", "sorties_planned", "sorties_flown", "drops",
                 "drops_lost", "overrun", "quenched", "distance_m", "bases_active", "battery_min", "battery_mean",
-                "busy_drones", "swaps", "status", "solve_time_s")
+                "busy_drones", "swaps", "status", "solve_time_s", "gap")
 
 
 def slots_csv(ep: Episode) -> str:
@@ -41,15 +41,17 @@ def slots_csv(ep: Episode) -> str:
 
 def episode_frames(ep: Episode, max_px: int = 480) -> np.ndarray:
     """RGB frames [n, H, W, 3]: the fire at each slot's observation with the bases (white squares) and
-    that slot's sorties (yellow lines, red where the drop came too late), then the final state."""
+    that slot's sorties (yellow lines, red where the drop came too late), then the final state.
+    Framed on the fire and the bases (`fire_window`), not the whole landscape; a frame of more than
+    max_px / 2 cells a side shows blocks of cells per pixel (`reduce_states`)."""
     from PIL import Image, ImageDraw
 
-    rows, cols = ep.frames.shape[1:]
-    px = max(2, min(16, max_px // max(rows, cols)))
-    rgb = colour_frames(ep.frames, px)
+    r0, r1, c0, c1 = fire_window(ep.frames, ep.base_rc)
+    px, f = frame_scale(r1 - r0, c1 - c0, max_px, min_px=2)
+    rgb = colour_frames(reduce_states(ep.frames[:, r0:r1, c0:c1], f), px)
 
     def centre(r: int, c: int) -> tuple[int, int]:
-        return c * px + px // 2, r * px + px // 2
+        return ((c - c0) // f) * px + px // 2, ((r - r0) // f) * px + px // 2
 
     out = []
     for k in range(len(rgb)):
@@ -59,7 +61,7 @@ def episode_frames(ep: Episode, max_px: int = 480) -> np.ndarray:
             for br, bc, cr, cc, ok in ep.slots[k].paths:
                 dr.line([centre(br, bc), centre(cr, cc)], fill=(255, 230, 60) if ok else (255, 40, 40), width=1)
         for r, c in ep.base_rc:
-            x0, y0 = int(c) * px, int(r) * px
+            x0, y0 = ((int(c) - c0) // f) * px, ((int(r) - r0) // f) * px
             dr.rectangle([x0, y0, x0 + px - 1, y0 + px - 1], outline=(255, 255, 255), fill=(20, 20, 20))
         out.append(np.asarray(im))
     return np.stack(out)
