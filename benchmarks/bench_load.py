@@ -6,7 +6,7 @@ The folders are Sub40x40 tiled to N x N (its fuels, and its Data.csv rows with t
 fields). Peer, quoted (the Cell2Fire binary is not built by this script): 4.1-5.1 s and 2.2 GB for
 the 1000x1000 C-1 case on a 2-core machine like this one.
 
-    python benchmarks/bench_load.py [--sizes 200,1000]
+    python benchmarks/bench_load.py [--sizes 200,1000]   (--sizes 5000: the 24 GB question)
 """
 
 from __future__ import annotations
@@ -83,21 +83,25 @@ def timed_load(folder: Path, fast: bool) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--sizes", default="200,1000")
-    sizes = [int(s) for s in ap.parse_args().sizes.split(",")]
+    ap.add_argument("--slow-up-to", type=int, default=1000,
+                    help="time the line-by-line readers only up to this size (5000x5000 would take minutes)")
+    args = ap.parse_args()
+    sizes = [int(s) for s in args.sizes.split(",")]
     print("| landscape | load, line by line (before) | load, now | `simulate` 8 h, process wall | peak memory | peer |")
     print("|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as tmp:
         for n in sizes:
             folder = Path(tmp) / f"tiled{n}"
             make_folder(folder, n)
-            slow = timed_load(folder, fast=False)
-            fast = min(timed_load(folder, fast=True) for _ in range(2))
+            slow = f"{timed_load(folder, fast=False):.2f} s" if n <= args.slow_up_to else "–"
+            fast = min(timed_load(folder, fast=True) for _ in range(2 if n <= 1000 else 1))
             ign = (n // 2) * n + n // 2 + 1
-            runs = [run_cli(["simulate", "--instance", str(folder), "--hours", "8", "--ignition", str(ign),
-                             "--hold-weather", "--out", str(Path(tmp) / f"out{n}_{k}")]) for k in range(2)]
+            args_k = [["simulate", "--instance", str(folder), "--hours", "8", "--ignition", str(ign),
+                       "--hold-weather", "--out", str(Path(tmp) / f"out{n}_{k}")] for k in range(2 if n <= 1000 else 1)]
+            runs = [run_cli(a) for a in args_k]
             wall, mem = min(runs)
             peer = f"Cell2Fire {PEER_1000_S[0]}-{PEER_1000_S[1]} s (quoted)" if n == 1000 else ""
-            print(f"| {n}x{n} | {slow:.2f} s | {fast:.2f} s | {wall:.2f} s | {mem:.0f} MB | {peer} |", flush=True)
+            print(f"| {n}x{n} | {slow} | {fast:.2f} s | {wall:.2f} s | {mem:.0f} MB | {peer} |", flush=True)
 
 
 if __name__ == "__main__":
