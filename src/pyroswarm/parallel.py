@@ -81,7 +81,7 @@ def run_tasks(fn: Callable[[Any], Any], tasks: Sequence[Any], *, backend: str = 
         for k, t in enumerate(tasks):
             done(k, fn(t))
         return results
-    pool = ProcessPoolExecutor(max_workers=min(workers, len(tasks)))
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(tasks)), initializer=one_blas_thread)
     try:
         futs = {pool.submit(fn, t): k for k, t in enumerate(tasks)}
         for f in as_completed(futs):
@@ -91,6 +91,16 @@ def run_tasks(fn: Callable[[Any], Any], tasks: Sequence[Any], *, backend: str = 
         raise
     pool.shutdown()
     return results
+
+
+def one_blas_thread() -> None:
+    """A pool worker's start: numpy's BLAS on one thread. Workers already take every core; a BLAS
+    that also threads over all of them oversubscribes the machine, and on this project's 2-core
+    machine a 300x300 eigendecomposition (delivery times of a big fire) then took 0.56 s instead of
+    0.018 s. Ray's workers get the same from Ray (OMP_NUM_THREADS=1)."""
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(limits=1, user_api="blas")
 
 
 def _run_ray(fn, tasks, workers, address, done) -> None:

@@ -17,9 +17,10 @@ import numpy as np
 DISTRIBUTIONS = ("lognormal", "normal")
 
 
-def gaussian_correlation(mu: np.ndarray, sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(m, s, R): log-mean, log-sd [I] and the Gaussian copula correlation [I, I] for the lognormal
-    with mean mu and covariance sigma."""
+def gaussian_correlation(mu: np.ndarray, sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(m, s, R, root): log-mean, log-sd [I], the Gaussian copula correlation [I, I] for the lognormal
+    with mean mu and covariance sigma, and a root of R (root @ root.T = R, also when R is singular),
+    from the one eigendecomposition R needs when it is positive semi-definite as built."""
     sd = np.sqrt(np.clip(np.diag(sigma), 0.0, None))
     cv = sd / mu
     s = np.sqrt(np.log1p(cv**2))
@@ -34,7 +35,8 @@ def gaussian_correlation(mu: np.ndarray, sigma: np.ndarray) -> tuple[np.ndarray,
         r = (vecs * np.clip(vals, 0.0, None)) @ vecs.T
         d = np.sqrt(np.diag(r))
         r = r / np.outer(d, d)
-    return m, s, r
+        vals, vecs = np.linalg.eigh(r)
+    return m, s, r, vecs * np.sqrt(np.clip(vals, 0.0, None))
 
 
 def sample_tau(mu: np.ndarray, sigma: np.ndarray, rng: np.random.Generator, size: int | None = None,
@@ -49,9 +51,7 @@ def sample_tau(mu: np.ndarray, sigma: np.ndarray, rng: np.random.Generator, size
         chol = np.linalg.cholesky(sigma + 1e-12 * np.eye(n))
         out = np.maximum(0.0, mu + rng.standard_normal(shape) @ chol.T)
     elif distribution == "lognormal":
-        m, s, r = gaussian_correlation(mu, sigma)
-        vals, vecs = np.linalg.eigh(r)
-        root = vecs * np.sqrt(np.clip(vals, 0.0, None))  # root @ root.T = r (works when r is singular)
+        m, s, _, root = gaussian_correlation(mu, sigma)
         z = rng.standard_normal(shape) @ root.T
         out = np.exp(m + s * z)
     else:
