@@ -1,3 +1,49 @@
 """pyroswarm: plan drone swarms that put out wildfires (predict-then-optimize, Pan et al.)."""
 
+from __future__ import annotations
+
+import importlib.util
+import sys
+
 __version__ = "0.1.0"
+GYM_ENV_ID = "pyroswarm/FireSwarm-v0"
+
+
+def _gym_register() -> None:
+    from gymnasium.envs.registration import register, registry
+
+    if GYM_ENV_ID not in registry:
+        register(id=GYM_ENV_ID, entry_point="pyroswarm.mission.gym:FireSwarmEnv")
+
+
+def _register_gymnasium_env() -> None:
+    """Make `gymnasium.make("pyroswarm/FireSwarm-v0")` work after `import pyroswarm`, whichever of
+    the two is imported first, without importing Gymnasium here: it costs about 0.1 s, which every
+    `pyroswarm` command would pay. If Gymnasium is loaded, register now; otherwise register right
+    after Gymnasium's own module has run, from a one-shot import hook. Without Gymnasium installed
+    nothing happens."""
+    if "gymnasium" in sys.modules:
+        _gym_register()
+        return
+
+    class _Hook:  # a meta path finder (importlib.abc is not imported: it costs more than it saves)
+        def find_spec(self, fullname, path, target=None):
+            if fullname != "gymnasium":
+                return None
+            sys.meta_path.remove(self)
+            spec = importlib.util.find_spec(fullname)
+            if spec is None or spec.loader is None:
+                return spec
+            run = spec.loader.exec_module
+
+            def exec_module(module):
+                run(module)
+                _gym_register()
+
+            spec.loader.exec_module = exec_module
+            return spec
+
+    sys.meta_path.insert(0, _Hook())
+
+
+_register_gymnasium_env()
