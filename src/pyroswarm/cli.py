@@ -303,7 +303,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     from pyroswarm.report.episode import write_run
 
     ep = _episode(args.scenario, args.planner, args.seed, args.time_limit, args.gap, "run", args.lookahead)
-    out = Path(args.out or f"runs/{ep.summary['scenario']}-{args.planner}-{ep.summary['seed']}")
+    label = args.planner.replace(":", "-").replace("/", "-")  # a module:function planner names no subfolder
+    out = Path(args.out or f"runs/{ep.summary['scenario']}-{label}-{ep.summary['seed']}")
     write_run(out, ep)
     Console().print(_summary_table([ep], f"{ep.summary['scenario']}, seed {ep.summary['seed']}"))
     _log(f"wrote {out}/summary.json, slots.csv, episode.gif, report.html")
@@ -351,6 +352,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 # -- parser ---------------------------------------------------------------------------------------
+_PLANNER_HELP = ("mip, mip-ccro, benders, ga, greedy, none, rollout, a planner an installed package declares "
+                 "(entry points 'pyroswarm.planners'), or your own function as package.module:function")
+
+
 def _backend_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--backend", choices=["process", "ray"], default="process",
                    help="where tasks run: a process pool here, or Ray (pip install 'pyroswarm[ray]'); the "
@@ -437,8 +442,7 @@ def build_parser() -> argparse.ArgumentParser:
                         description="Build the first slot of a scenario (ignition, then the detection delay of "
                                     "free burn) and plan it with one planner.")
     pl.add_argument("--scenario", required=True, metavar="FILE_OR_NAME", help="scenario TOML or bundled name")
-    pl.add_argument("--planner", required=True, metavar="NAME",
-                    help="mip, mip-ccro, benders, ga, greedy or none")
+    pl.add_argument("--planner", required=True, metavar="NAME", help=_PLANNER_HELP)
     pl.add_argument("--time-limit", type=float, metavar="SECONDS", help="solver time limit (default 30)")
     pl.add_argument("--gap", type=float, default=1e-3, help="relative optimality gap to stop at (default 0.001)")
     pl.add_argument("--seed", type=int, default=0, help="seed (default 0)")
@@ -451,7 +455,7 @@ def build_parser() -> argparse.ArgumentParser:
                                    "spread slot by slot until nothing burns or the horizon ends. Writes "
                                    "summary.json, slots.csv, episode.gif and report.html into --out.")
     r.add_argument("--scenario", metavar="FILE_OR_NAME", help="scenario TOML or bundled name (see --list)")
-    r.add_argument("--planner", metavar="NAME", help="mip, mip-ccro, benders, ga, greedy, none or rollout")
+    r.add_argument("--planner", metavar="NAME", help=_PLANNER_HELP)
     r.add_argument("--lookahead", choices=["mission", "slot"],
                    help="override the scenario's objective.lookahead (slot: the paper's one-slot objective)")
     r.add_argument("--seed", type=int, help="episode seed (default: the scenario's seed)")
@@ -480,7 +484,8 @@ def build_parser() -> argparse.ArgumentParser:
     bn.add_argument("--lookahead", choices=["mission", "slot"],
                     help="override every scenario's objective.lookahead: slot = the paper's one-slot objective "
                          "(default: as each scenario says)")
-    bn.add_argument("--planners", metavar="A,B", help="comma-separated planners (default mip,mip-ccro,ga,greedy,none)")
+    bn.add_argument("--planners", metavar="A,B",
+                    help="comma-separated planners, as --planner of run (default mip,mip-ccro,ga,greedy,none)")
     bn.add_argument("--seeds", type=int, default=30, help="episodes per scenario and planner (default 30)")
     bn.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
     bn.add_argument("--workers", type=int, default=None, help="processes, or local Ray CPUs (default: CPU count)")

@@ -9,6 +9,7 @@ from __future__ import annotations
 import difflib
 import time
 from collections.abc import Callable
+from typing import Protocol
 
 import numpy as np
 
@@ -17,7 +18,14 @@ from pyroswarm.plan.instance import SlotInstance
 from pyroswarm.plan.local import fits, improve_plan
 from pyroswarm.plan.result import PlanResult, Status, order_sorties, score
 
-PlannerFn = Callable[..., PlanResult]
+
+class Planner(Protocol):
+    """What a planner is: a function of the slot instance, keyword-only limits, and a PlanResult."""
+
+    def __call__(self, instance: SlotInstance, *, time_limit: float, gap: float, seed: int) -> PlanResult: ...
+
+
+PlannerFn = Planner | Callable[..., PlanResult]
 
 
 def _empty(name: str, inst: SlotInstance, reason: str, t0: float) -> PlanResult | None:
@@ -159,11 +167,86 @@ def plan_benders(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3
 PLANNERS: dict[str, PlannerFn] = {"mip": plan_mip, "mip-ccro": plan_mip_ccro, "benders": plan_benders, "ga": plan_ga,
                                   "greedy": plan_greedy, "none": plan_none,
                                   "rollout": plan_rollout}
+_BUILTIN = frozenset(PLANNERS)
+
+
+ENTRY_POINT_GROUP = "pyroswarm.planners"
+
+
+def register_planner(name: str, fn: PlannerFn) -> None:
+    """Make `fn` a planner called `name` in this process (for `get_planner`, `solve`, episodes). A
+    built-in name cannot be taken. Planners for the command line come from a module path or an
+    installed entry point (`get_planner`)."""
+    if name in _BUILTIN:
+        raise InputError(f"planner name {name!r} is a built-in planner's")
+    if not callable(fn):
+        raise InputError(f"planner {name!r}: expected a function (instance, *, time_limit, gap, seed) -> "
+                         f"PlanResult, got {type(fn).__name__}")
+    PLANNERS[name] = fn
 
 
 def get_planner(name: str) -> PlannerFn:
-    if name not in PLANNERS:
-        close = difflib.get_close_matches(name, list(PLANNERS), n=1)
-        hint = f"; did you mean {close[0]!r}?" if close else ""
-        raise InputError(f"unknown planner {name!r} (known: {', '.join(PLANNERS)}){hint}")
-    return PLANNERS[name]
+    """The planner called `name`: a built-in (`PLANNERS`), one registered with `register_planner`, a
+    function given as "package.module:function" (imported now), or one an installed package declares
+    in the entry-point group "pyroswarm.planners" (docs/plan.md, "Your own planner")."""
+    if name in PLANNERS:
+        return PLANNERS[name]
+    if ":" in name:
+        return _from_path(name)
+    found = _entry_points().get(name)
+    if found is not None:
+        try:
+            fn = found.load()
+        except Exception as exc:  # a broken plug-in: say which and why, in one line
+            raise InputError(f"planner {name!r} (entry point {found.value}): cannot load it "
+                             f"({type(exc).__name__}: {exc})") from None
+        return _checked(name, fn)
+    known = list(PLANNERS) + sorted(_entry_points())
+    close = difflib.get_close_matches(name, known, n=1)
+    hint = f"; did you mean {close[0]!r}?" if close else ""
+    raise InputError(f"unknown planner {name!r} (known: {', '.join(known)}; or give package.module:function)"
+                     f"{hint}")
+
+
+def _from_path(spec: str) -> PlannerFn:
+    import importlib
+
+    module, _, attr = spec.partition(":")
+    if not module or not attr:
+        raise InputError(f"planner {spec!r}: expected package.module:function")
+    try:
+        mod = importlib.import_module(module)
+    except Exception as exc:
+        raise InputError(f"planner {spec!r}: cannot import {module} ({type(exc).__name__}: {exc})") from None
+    fn = mod
+    for part in attr.split("."):
+        if not hasattr(fn, part):
+            raise InputError(f"planner {spec!r}: {module} has no {attr!r}")
+        fn = getattr(fn, part)
+    return _checked(spec, fn)
+
+
+def _checked(name: str, fn) -> PlannerFn:
+    if not callable(fn):
+        raise InputError(f"planner {name!r}: expected a function (instance, *, time_limit, gap, seed) -> "
+                         f"PlanResult, got {type(fn).__name__}")
+    return fn
+
+
+def _entry_points() -> dict:
+    from importlib.metadata import entry_points
+
+    return {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP) if ep.name not in _BUILTIN}
+
+
+def solve(instance: SlotInstance, planner: str | PlannerFn = "mip-ccro", *, time_limit: float = 30.0,
+          gap: float = 1e-3, seed: int = 0) -> PlanResult:
+    """Plan one slot with a planner given by name (`get_planner`) or as a function; the result must
+    be a PlanResult (anything else is an InputError naming the planner)."""
+    fn = get_planner(planner) if isinstance(planner, str) else _checked(getattr(planner, "__name__", "planner"),
+                                                                            planner)
+    out = fn(instance, time_limit=time_limit, gap=gap, seed=seed)
+    if not isinstance(out, PlanResult):
+        raise InputError(f"planner {planner if isinstance(planner, str) else fn.__name__!r} returned "
+                         f"{type(out).__name__}, expected a pyroswarm.plan.PlanResult")
+    return out
