@@ -118,3 +118,9 @@ def test_entry_point_planner_is_found_by_name(plugin, tmp_path, monkeypatch, cap
         get_planner("broken")
     assert main(["plan", "--scenario", "forest20-c", "--planner", "nearest", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["planner"] == "nearest-only"
+
+
+def test_run_refuses_a_planner_that_returns_no_plan(plugin, tmp_path, capsys):
+    code = main(["run", "--scenario", "forest20-c", "--planner", f"{plugin}:not_a_plan", "--out", str(tmp_path / "r")])
+    err = capsys.readouterr().err
+    assert code == 2 and "returned dict in slot 0" in err and not (tmp_path / "r").exists()

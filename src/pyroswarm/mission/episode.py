@@ -8,9 +8,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from pyroswarm.config import Scenario, load_scenario
+from pyroswarm.errors import InputError
 from pyroswarm.fire.engine import BURNING
 from pyroswarm.mission.env import MissionEnv, SlotOutcome
 from pyroswarm.plan.planners import get_planner
+from pyroswarm.plan.result import PlanResult
 from pyroswarm.predict.export import ConvexSurrogate
 
 SUMMARY_KEYS = ("scenario", "planner", "seed", "extinguished", "rounds", "burned_cells", "burn_cost", "moves",
@@ -55,6 +57,9 @@ def run_episode(scenario: Scenario | str | MissionEnv, planner: str, seed: int |
     cost = 0.0
     while not done:
         res = plan_fn(obs.instance, time_limit=time_limit, gap=gap, seed=env.seed + obs.slot)
+        if not isinstance(res, PlanResult):
+            raise InputError(f"planner {planner!r} returned {type(res).__name__} in slot {obs.slot}, expected a "
+                             "pyroswarm.plan.PlanResult")
         obs, reward, terminated, truncated, info = env.step(res)
         cost -= reward
         slots.append(info["outcome"])
