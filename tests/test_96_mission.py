@@ -81,18 +81,27 @@ def test_fly_times_drops_and_overrun_exactly(tmp_path):
     tau = np.full(inst.n_cells, 2.0)
     sorties = [Sortie(l, j, int(c), k) for k, c in enumerate(cells)]
     # ample time: all three drops land, the drone is back at sum(2 d / alpha + tau)
-    drops, flown, zeta, over, done = fly(inst, sorties, tau, np.zeros(inst.n_drones))
+    f = fly(inst, sorties, tau, np.zeros(inst.n_drones))
+    drops, flown, zeta, over = f.drops, f.flown, f.zeta, f.overrun
     assert drops[cells].tolist() == [1, 1, 1] and over == 0 and zeta[l] == 0.0
     assert flown[l] == pytest.approx(2 * d.sum())
+    # each leg's minutes: out d / alpha, tau over the target, back d / alpha, the next one leaves then
+    t = 0.0
+    for g, dk in zip(f.legs, d, strict=True):
+        assert (g.depart, g.drop, g.back) == pytest.approx((t, t + dk / alpha + 2.0, t + 2 * dk / alpha + 2.0))
+        t = g.back
     # start 59 minutes late: the first drop comes after the slot (lost), the rest never start
     busy = np.zeros(inst.n_drones)
     busy[l] = inst.slot_minutes - 1.0
-    drops, flown, zeta, over, done = fly(inst, sorties, tau, busy)
+    f = fly(inst, sorties, tau, busy)
+    drops, zeta, over, done = f.drops, f.zeta, f.overrun, f.done
     assert drops.sum() == 0 and over == 3 and len(done) == 1 and not done[0][1]
+    assert [g.flown for g in f.legs] == [True, False, False] and f.legs[1].depart is None
     assert zeta[l] == pytest.approx(busy[l] + 2 * d[0] / alpha + 2.0 - inst.slot_minutes)
     # the first drop lands just inside the slot, the return runs over: drop counts, overrun carried
     busy[l] = inst.slot_minutes - d[0] / alpha - 2.0
-    drops, flown, zeta, over, done = fly(inst, sorties[:1], tau, busy)
+    f = fly(inst, sorties[:1], tau, busy)
+    drops, zeta, over = f.drops, f.zeta, f.overrun
     assert drops[cells[0]] == 1 and over == 0 and zeta[l] == pytest.approx(d[0] / alpha)
 
 

@@ -307,7 +307,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     out = Path(args.out or f"runs/{ep.summary['scenario']}-{label}-{ep.summary['seed']}")
     write_run(out, ep)
     Console().print(_summary_table([ep], f"{ep.summary['scenario']}, seed {ep.summary['seed']}"))
-    _log(f"wrote {out}/summary.json, slots.csv, episode.gif, report.html")
+    _log(f"wrote {out}/summary.json, slots.csv, sorties.csv, scenario.toml, episode.geojson, episode.gif, report.html")
     return 0
 
 
@@ -327,7 +327,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
     saved = b["burned_cells"] - s["burned_cells"]
     print(f"mip-ccro: {s['burned_cells']} cells burned vs {b['burned_cells']} with no drones ({saved:+d} saved), "
           f"{s['moves']:.1f} cells flown; {time.perf_counter() - t0:.1f} s")
-    print(f"run folder: {out} (summary.json, slots.csv, episode.gif, report.html)")
+    print(f"run folder: {out} (summary.json, slots.csv, sorties.csv, scenario.toml, episode.geojson, episode.gif, "
+          "report.html)")
     return 0
 
 
@@ -453,7 +454,8 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("run", help="run a closed-loop mission (slot by slot) and write its report",
                        description="Ignite, let the fire burn for the detection delay, then plan, fly, quench and "
                                    "spread slot by slot until nothing burns or the horizon ends. Writes "
-                                   "summary.json, slots.csv, episode.gif and report.html into --out.")
+                                   "summary.json, slots.csv, sorties.csv, scenario.toml, episode.geojson, "
+                                   "episode.gif and report.html into --out.")
     r.add_argument("--scenario", metavar="FILE_OR_NAME", help="scenario TOML or bundled name (see --list)")
     r.add_argument("--planner", metavar="NAME", help=_PLANNER_HELP)
     r.add_argument("--lookahead", choices=["mission", "slot"],

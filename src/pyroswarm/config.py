@@ -188,3 +188,46 @@ def _check_values(path: Path, v: dict[str, dict[str, Any]]) -> None:
     ig = v["ignition"]
     if (ig["cells"] is None) == (ig["rc"] is None):
         raise InputError(f"{path}: ignition: give exactly one of cells or rc")
+
+
+def _toml_value(v, digits: int | None = None) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x, digits) for x in v) + "]"
+    if isinstance(v, float):
+        return repr(v if digits is None else round(v, digits))
+    return str(v)
+
+
+def toml_text(values: dict[str, dict[str, Any]], bases: list[dict], comment: str, digits: int | None = None) -> str:
+    """A scenario file: `values[section][key]` (None values left out: they are the unset defaults)
+    and the bases as [[fleet.bases]] tables. Floats are written in full (repr), so a file written
+    and read back gives the same values, or rounded to `digits` places."""
+    lines = [f"# {line}" for line in comment.splitlines()]
+    lines += [f"{k} = {_toml_value(v, digits)}" for k, v in values[""].items() if v is not None]
+    for section, keys in values.items():
+        if section == "":
+            continue
+        lines += ["", f"[{section}]"] + [f"{k} = {_toml_value(v, digits)}" for k, v in keys.items()
+                                          if v is not None and k != "bases"]
+        if section == "fleet":
+            for b in bases:
+                lines += ["[[fleet.bases]]"] + [f"{k} = {_toml_value(v, digits)}" for k, v in b.items()]
+    return "\n".join(lines) + "\n"
+
+
+def scenario_toml(scn: Scenario, comment: str = "") -> str:
+    """The resolved scenario as a file that loads back to the same values: every key, defaults
+    included; a landscape folder given by path is written as an absolute path (a bundled instance
+    keeps its name), so the file works from any folder."""
+    values = {sec: dict(keys) for sec, keys in scn.values.items()}
+    inst = values["landscape"].get("instance")
+    if inst is not None and Path(inst).exists():
+        values["landscape"]["instance"] = str(Path(inst).resolve())
+    bases = [{"name": b.name, "row": b.row, "col": b.col, "drones": b.drones} for b in scn.bases]
+    where = Path(scn.path).name
+    return toml_text(values, bases, comment or f"scenario {scn['']['name']} ({where}) as resolved, every default "
+                                               f"written out")

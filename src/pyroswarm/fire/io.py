@@ -35,6 +35,7 @@ class AsciiGrid:
     xll: float
     yll: float
     nodata: float | None
+    crs_text: str | None = None  # a GeoTIFF's coordinate system (WKT); an .asc's is in its .prj
 
 
 def read_ascii_grid(path: str | Path) -> AsciiGrid:
@@ -124,11 +125,12 @@ def read_geotiff_grid(path: str | Path) -> AsciiGrid:
             data = src.read(1).astype(np.float64)
             nodata = None if src.nodata is None else float(src.nodata)
             xll, yll = float(t.c), float(t.f + t.e * src.height)
+            crs = src.crs.to_wkt() if src.crs is not None else None
     except RasterioError as exc:
         raise InputError(f"{path}: cannot read GeoTIFF ({str(exc).splitlines()[0] if str(exc) else exc})") from None
     except OSError as exc:
         raise InputError(f"{path}: cannot read GeoTIFF ({exc.strerror or exc})") from None
-    return AsciiGrid(data, float(t.a), xll, yll, nodata)
+    return AsciiGrid(data, float(t.a), xll, yll, nodata, crs)
 
 
 def read_grid(folder: Path, stem: str) -> tuple[Path, AsciiGrid] | None:

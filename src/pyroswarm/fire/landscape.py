@@ -92,6 +92,12 @@ class Landscape:
     lat: float = DEFAULT_LAT
     lon: float = DEFAULT_LON
     folder: Path | None = None
+    # where the grid lies: its lower-left corner in map units (ESRI ASCII xllcorner/yllcorner, or a
+    # GeoTIFF's transform) and its coordinate system as the folder gives it (Forest.prj's text, or a
+    # GeoTIFF's WKT); generated landscapes lie at (0, 0) with no coordinate system
+    xll: float = 0.0
+    yll: float = 0.0
+    crs_text: str | None = None
     _classes: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self):
@@ -265,10 +271,18 @@ def load_instance(name_or_dir: str | Path) -> Landscape:
                 if g.nodata is not None:
                     vals = np.where(vals == g.nodata, 0.0, vals)
                 arr[:] = vals
+    crs = forest.crs_text
+    prj = forest_path.with_suffix(".prj")
+    if crs is None and prj.exists():
+        try:
+            crs = prj.read_text(errors="replace")
+        except OSError:
+            crs = None
     return Landscape(name=folder.name if text not in BUNDLED else text, rows=rows, cols=cols,
                      cell_size_m=float(forest.cellsize), fuel=fuel, pc_pct=pc, pdf_pct=pdf,
                      gfl_kg_m2=gfl, curing_pct=cur, slope_pct=slope, aspect_deg=aspect, elev_m=elev,
-                     value=np.ones(n), lat=lat, lon=lon, folder=folder)
+                     value=np.ones(n), lat=lat, lon=lon, folder=folder, xll=float(forest.xll),
+                     yll=float(forest.yll), crs_text=crs)
 
 
 _DATA_KEYS = ("gfl", "cur", "ps", "saz", "elev", "lat", "lon")

@@ -65,6 +65,48 @@ class Observation:
     instance: SlotInstance
 
 
+@dataclass(frozen=True)
+class SortieRecord:
+    """One planned sortie and what became of it (a row of sorties.csv). Minutes from the slot's start;
+    None where the sortie was not flown. `cell` is the 1-based Cell2Fire cell id."""
+
+    slot: int
+    drone: int
+    base: str
+    cell: int
+    row: int
+    col: int
+    order: int
+    depart_min: float | None
+    drop_min: float | None
+    return_min: float | None
+    delivered: bool
+    cell_put_out: bool
+    reason: str
+
+
+def sortie_records(slot: int, inst: SlotInstance, legs: list[Leg], drops: np.ndarray, cols: int,
+                   base_names: tuple[str, ...]) -> list[SortieRecord]:
+    """The legs of a slot as records, each with the reason it did or did not help."""
+    out = []
+    for g in legs:
+        x = g.sortie
+        flat = int(inst.cells[x.cell])
+        need, got = int(inst.drops_needed[x.cell]), int(drops[x.cell])
+        put_out = got >= need
+        if not g.flown:
+            why = "not flown: the drone was busy past the slot's end"
+        elif not g.delivered:
+            why = f"lost: the drop came at minute {g.drop:.1f}, after the slot's end"
+        elif put_out:
+            why = "put out"
+        else:
+            why = f"wasted: the cell got {got} of the {need} drops it needs"
+        out.append(SortieRecord(slot, x.drone, base_names[x.base], flat + 1, flat // cols, flat % cols, x.order,
+                                g.depart, g.drop, g.back, g.delivered, put_out, why))
+    return out
+
+
 @dataclass
 class SlotOutcome:
     """What happened in one slot (a row of slots.csv)."""
@@ -88,26 +130,60 @@ class SlotOutcome:
     status: str
     solve_time_s: float
     gap: float | None = None  # the plan's proven relative gap (None: no bound, e.g. greedy)
+    sorties: list[SortieRecord] = field(default_factory=list)  # every planned sortie (sorties.csv)
     paths: list[tuple[int, int, int, int, bool]] = field(default_factory=list)  # base r, c, cell r, c, dropped
 
 
-def fly(inst: SlotInstance, sorties: list[Sortie], tau: np.ndarray, busy: np.ndarray):
-    """Execute the sorties with delivery times tau [I]. Returns (drops [I] delivered in the slot,
-    flown [L] metres, zeta [L] overrun into the next slot, overrun count, flown sortie list with a
-    delivered flag)."""
+@dataclass(frozen=True)
+class Leg:
+    """One planned sortie, as flown: minutes from the slot's start (None where it was not flown)."""
+
+    sortie: Sortie
+    depart: float | None  # leaves its base
+    drop: float | None  # its drop is delivered (or would have been)
+    back: float | None  # is back at its base (may be past the slot's end)
+    delivered: bool  # the drop came within the slot
+
+    @property
+    def flown(self) -> bool:
+        return self.depart is not None
+
+
+@dataclass
+class Flight:
+    """What `fly` did: drops [I] delivered in the slot, metres flown [L], overrun zeta [L] carried
+    into the next slot, the overrun count (drops lost late plus sorties not flown), and every
+    planned sortie's leg, in the order flown."""
+
+    drops: np.ndarray
+    flown: np.ndarray
+    zeta: np.ndarray
+    overrun: int
+    legs: list[Leg]
+
+    @property
+    def done(self) -> list[tuple[Sortie, bool]]:
+        """The sorties flown, each with its delivered flag."""
+        return [(g.sortie, g.delivered) for g in self.legs if g.flown]
+
+
+def fly(inst: SlotInstance, sorties: list[Sortie], tau: np.ndarray, busy: np.ndarray) -> Flight:
+    """Execute the sorties with delivery times tau [I] (module docstring, step 3)."""
     alpha = inst.speed_m_per_min
     slot = inst.slot_minutes
     drops = np.zeros(inst.n_cells, dtype=np.int64)
     flown = np.zeros(inst.n_drones)
     clock = np.asarray(busy, dtype=np.float64).copy()
     overrun = 0
-    done: list[tuple[Sortie, bool]] = []
+    legs: list[Leg] = []
     for s in sorted(sorties, key=lambda s: (s.drone, s.order)):
         if clock[s.drone] >= slot:
             overrun += 1  # would start after the slot: not flown
+            legs.append(Leg(s, None, None, None, False))
             continue
         d = float(inst.dist_m[s.cell, s.base])
-        delivered = clock[s.drone] + d / alpha + float(tau[s.cell])
+        depart = float(clock[s.drone])
+        delivered = depart + d / alpha + float(tau[s.cell])
         ok = delivered <= slot
         if ok:
             drops[s.cell] += 1
@@ -115,23 +191,22 @@ def fly(inst: SlotInstance, sorties: list[Sortie], tau: np.ndarray, busy: np.nda
             overrun += 1
         clock[s.drone] = delivered + d / alpha
         flown[s.drone] += 2.0 * d
-        done.append((s, ok))
-    zeta = np.maximum(0.0, clock - slot)
-    return drops, flown, zeta, overrun, done
+        legs.append(Leg(s, depart, delivered, float(clock[s.drone]), ok))
+    return Flight(drops, flown, np.maximum(0.0, clock - slot), overrun, legs)
 
 
 @dataclass
 class SlotResult:
     """What `advance` did: drops [I] delivered, flown [L] metres, the fleet's new battery [L] and busy
-    minutes [L], the overrun count, the flown sorties with a delivered flag, cells quenched, and which
-    drones got a fresh battery [L]."""
+    minutes [L], the overrun count, every planned sortie's leg, cells quenched, and which drones got a
+    fresh battery [L]."""
 
     drops: np.ndarray
     flown: np.ndarray
     battery: np.ndarray
     busy: np.ndarray
     overrun: int
-    done: list
+    legs: list[Leg]
     quenched: int
     swapped: np.ndarray
 
@@ -142,7 +217,8 @@ def advance(world: World, state: FireState, battery: np.ndarray, inst: SlotInsta
     tau, quench the cells that got all their drops, spread one period, update batteries (batt1, batt2)
     and overruns (fly1). `MissionEnv.step` and the `rollout` planner's simulations both use it."""
     s = world.scenario
-    drops, flown, zeta, overrun, done = fly(inst, sorties, tau, busy)
+    f = fly(inst, sorties, tau, busy)
+    drops, flown = f.drops, f.flown
     lsc = world.landscape
     out = np.zeros((state.batch, lsc.rows * lsc.cols), dtype=bool)
     out[0, inst.cells[drops >= inst.drops_needed]] = True
@@ -152,7 +228,7 @@ def advance(world: World, state: FireState, battery: np.ndarray, inst: SlotInsta
     low = battery < s["fleet"]["battery_swap_below"]
     battery[low] = 1.0
     # fly() started each drone at its carried overrun, so zeta is fly1
-    return SlotResult(drops, flown, battery, zeta, overrun, done, quenched, low)
+    return SlotResult(drops, flown, battery, f.zeta, f.overrun, f.legs, quenched, low)
 
 
 class MissionEnv:
@@ -238,7 +314,8 @@ class MissionEnv:
         burning = inst.n_cells
         tau = sample_tau(inst.mu, inst.sigma, self.rng, distribution=self.distribution)
         r = advance(self.world, self.state, self.battery, inst, sorties, tau, self.busy)
-        drops, flown, overrun, done, quenched, low = r.drops, r.flown, r.overrun, r.done, r.quenched, r.swapped
+        drops, flown, overrun, quenched, low = r.drops, r.flown, r.overrun, r.quenched, r.swapped
+        done = [(g.sortie, g.delivered) for g in r.legs if g.flown]
         lsc = self.world.landscape
         self.battery, self.busy = r.battery, r.busy
         self.slot += 1
@@ -263,6 +340,7 @@ class MissionEnv:
             busy_drones=int((self.busy > 0).sum()), swaps=int(low.sum()), status=status,
             solve_time_s=float(plan.runtime_s) if isinstance(plan, PlanResult) else 0.0,
             gap=plan.gap if isinstance(plan, PlanResult) else None,
+            sorties=sortie_records(self.slot - 1, inst, r.legs, drops, cols, inst.base_names),
             paths=[(int(brc[x.base][0]), int(brc[x.base][1]), int(inst.cells[x.cell]) // cols,
                     int(inst.cells[x.cell]) % cols, ok) for x, ok in done])
         terminated = self.burning_now == 0

@@ -10,6 +10,7 @@ import numpy as np
 from pyroswarm.config import Scenario, load_scenario
 from pyroswarm.errors import InputError
 from pyroswarm.fire.engine import BURNING
+from pyroswarm.fire.landscape import Landscape
 from pyroswarm.mission.env import MissionEnv, SlotOutcome
 from pyroswarm.plan.planners import get_planner
 from pyroswarm.plan.result import PlanResult
@@ -27,6 +28,8 @@ class Episode:
     slots: list[SlotOutcome]
     frames: np.ndarray  # uint8 [n_slots + 1, rows, cols]: the fire at each observation, then at the end
     base_rc: np.ndarray
+    scenario: Scenario | None = None  # as resolved (scenario.toml of the run folder)
+    landscape: Landscape | None = None  # its grid's size and place (episode.geojson)
 
 
 def run_episode(scenario: Scenario | str | MissionEnv, planner: str, seed: int | None = None, *,
@@ -98,4 +101,4 @@ def run_episode(scenario: Scenario | str | MissionEnv, planner: str, seed: int |
         "mission_cost": cost,
         "wall_time_s": time.perf_counter() - t0,
     }
-    return Episode(summary, slots, np.stack(frames), env.world.base_rc.copy())
+    return Episode(summary, slots, np.stack(frames), env.world.base_rc.copy(), scn, env.world.landscape)

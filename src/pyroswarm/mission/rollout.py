@@ -67,7 +67,7 @@ def simulate(ctx, inst: SlotInstance, sorties: list[Sortie], rng: np.random.Gene
         tau = sample_tau(cur.mu, cur.sigma, rng)
         r = advance(world, state, battery, cur, plan, tau, busy)
         battery, busy = r.battery, r.busy
-        cost += w["base"] * len({x.base for x, _ in r.done}) + w["move"] * float(r.flown.sum())
+        cost += w["base"] * len({g.sortie.base for g in r.legs if g.flown}) + w["move"] * float(r.flown.sum())
         slot += 1
         if slot >= s[""]["horizon_slots"] or not state.any_burning()[0]:
             break

@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pyroswarm.config import toml_text
 from pyroswarm.errors import InputError
 
 FUELS = ("C-1", "C-2", "C-3", "C-4", "C-6", "D-1", "M-1 (50 PC)", "O-1a", "O-1b", "S-1")
@@ -48,32 +49,6 @@ def parse_suite(spec: str) -> tuple[int, int]:
     if not m or int(m.group(1)) < 1:
         raise InputError(f"--suite: expected random:N or random:N:SEED with N >= 1, got {spec!r}")
     return int(m.group(1)), int(m.group(2) or 0)
-
-
-def _toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    if isinstance(v, float):
-        return repr(round(v, 6))
-    return str(v)
-
-
-def _toml(values: dict, bases: list[dict], comment: str) -> str:
-    lines = [f"# {comment}"]
-    for k, v in values[""].items():
-        lines.append(f"{k} = {_toml_value(v)}")
-    for section, keys in values.items():
-        if section == "":
-            continue
-        lines += ["", f"[{section}]"] + [f"{k} = {_toml_value(v)}" for k, v in keys.items()]
-        if section == "fleet":
-            for b in bases:
-                lines += ["[[fleet.bases]]"] + [f"{k} = {_toml_value(v)}" for k, v in b.items()]
-    return "\n".join(lines) + "\n"
 
 
 def draw_scenario(seed: int, k: int) -> SuiteScenario:
@@ -158,7 +133,7 @@ def draw_scenario(seed: int, k: int) -> SuiteScenario:
         values["spread"] = {"ros_cv": float(rng.choice([0.0, 0.2]))}
         comment = (f"random suite {seed}, scenario {k}: {desc}; {len(ign)} ignition(s), found after {delay} h; "
                    f"{n_bases} base(s), {n_drones} drones")
-        return SuiteScenario(name, _toml(values, bases, comment))
+        return SuiteScenario(name, toml_text(values, bases, comment, digits=6))
     raise InputError(f"suite {seed}: scenario {k} could not be drawn in 50 tries")
 
 

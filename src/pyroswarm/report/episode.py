@@ -151,11 +151,39 @@ yellow lines the slot's sorties (red: the drop came after the slot ended).</p>
 """
 
 
+SORTIE_COLUMNS = ("slot", "drone", "base", "cell", "row", "col", "order", "depart_min", "drop_min", "return_min",
+                  "delivered", "cell_put_out", "reason")
+
+
+def sorties_csv(ep: Episode) -> str:
+    """Every planned sortie of the episode and what became of it (`pyroswarm.mission.env.SortieRecord`)."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(SORTIE_COLUMNS)
+    for s in ep.slots:
+        for r in s.sorties:
+            row = []
+            for c in SORTIE_COLUMNS:
+                v = getattr(r, c)
+                row.append("" if v is None else ("true" if v is True else "false" if v is False
+                                                 else f"{v:.2f}" if isinstance(v, float) else v))
+            w.writerow(row)
+    return buf.getvalue()
+
+
 def write_run(out: Path, ep: Episode) -> None:
     """Write the run folder `out` whole (staged, then swapped in)."""
     gif = gif_bytes(ep)
     with staged_output(Path(out)) as tmp:
         (tmp / "summary.json").write_text(json.dumps(ep.summary, indent=2) + "\n")
         (tmp / "slots.csv").write_text(slots_csv(ep))
+        (tmp / "sorties.csv").write_text(sorties_csv(ep))
+        from pyroswarm.report.geo import episode_geojson
+
+        (tmp / "episode.geojson").write_text(json.dumps(episode_geojson(ep)) + "\n")
+        if ep.scenario is not None:
+            from pyroswarm.config import scenario_toml
+
+            (tmp / "scenario.toml").write_text(scenario_toml(ep.scenario))
         (tmp / "episode.gif").write_bytes(gif)
         (tmp / "report.html").write_text(report_html(ep, gif))

@@ -1,0 +1,146 @@
+"""episode.geojson: the bases, every sortie's flight line and the fire at each slot, in map coordinates.
+
+Where the landscape's coordinate system is known (Forest.prj next to Forest.asc, or a GeoTIFF's
+own), the coordinates are WGS84 longitude and latitude, as RFC 7946 asks, through pyproj (an
+optional extra: `pip install 'pyroswarm[geotiff]'`). Otherwise (a generated landscape, no .prj, or
+no pyproj) they are the grid's own map units, metres east and north of the grid's lower-left corner
+when it has no georeference; the file says which in its top-level "pyroswarm" member.
+
+A .prj is either WKT (what GIS software writes today; pyproj reads it) or the older ArcInfo
+"Projection TRANSVERSE / UTM" block that Cell2Fire's sample instances ship. pyproj does not read the
+latter, so its few lines (projection, datum, zone or the transverse Mercator parameters) are turned
+into a PROJ string here.
+"""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+
+from pyroswarm.fire.engine import BURNED, BURNING, QUENCHED
+
+_DATUMS = {"NAD83": "+datum=NAD83", "NAD27": "+datum=NAD27", "WGS84": "+datum=WGS84"}
+
+
+def _arcinfo_proj(text: str) -> str | None:
+    """A PROJ string for an ArcInfo .prj block (TRANSVERSE or UTM), None if it is not one."""
+    lines = [l.split("/*")[0].strip() for l in text.splitlines()]
+    head = {}
+    for l in lines:
+        parts = l.split(None, 1)
+        if len(parts) == 2 and parts[0].isalpha():
+            head[parts[0].lower()] = parts[1].strip()
+    proj = head.get("projection", "").upper()
+    datum = _DATUMS.get(head.get("datum", "").upper(), "+ellps=GRS80")
+    if proj == "UTM" and head.get("zone", "").lstrip("-").isdigit():
+        zone = int(head["zone"])
+        return f"+proj=utm +zone={abs(zone)}{' +south' if zone < 0 else ''} {datum} +units=m +no_defs"
+    if proj != "TRANSVERSE":
+        return None
+    try:
+        start = [l.lower() for l in lines].index("parameters") + 1
+    except ValueError:
+        start = next((k + 1 for k, l in enumerate(lines) if l.lower().startswith("parameters")), None)
+    if start is None:
+        return None
+    nums = [l for l in lines[start:] if l]
+    if len(nums) < 5:
+        return None
+
+    def dms(s: str) -> float:
+        d = [float(x) for x in re.split(r"\s+", s.strip())]
+        sign = -1.0 if d[0] < 0 or s.strip().startswith("-") else 1.0
+        return sign * (abs(d[0]) + (d[1] if len(d) > 1 else 0) / 60 + (d[2] if len(d) > 2 else 0) / 3600)
+
+    try:
+        k0, lon0, lat0, x0, y0 = float(nums[0]), dms(nums[1]), dms(nums[2]), float(nums[3]), float(nums[4])
+    except ValueError:
+        return None
+    return f"+proj=tmerc +lat_0={lat0} +lon_0={lon0} +k={k0} +x_0={x0} +y_0={y0} {datum} +units=m +no_defs"
+
+
+def lonlat_transform(crs_text: str | None):
+    """(function x, y -> lon, lat, note) for the landscape's coordinate system, or (None, why not)."""
+    if not crs_text:
+        return None, "the landscape has no coordinate system (no .prj): grid map units"
+    try:
+        import pyproj
+    except ImportError:
+        return None, ("the landscape's coordinate system is known but pyproj is not installed "
+                      "(pip install 'pyroswarm[geotiff]'): grid map units")
+    try:
+        try:
+            crs = pyproj.CRS.from_user_input(crs_text)
+        except pyproj.exceptions.CRSError:
+            proj = _arcinfo_proj(crs_text)
+            if proj is None:
+                raise
+            crs = pyproj.CRS.from_proj4(proj)
+        t = pyproj.Transformer.from_crs(crs, "EPSG:4326", always_xy=True)
+    except pyproj.exceptions.CRSError as exc:
+        return None, f"the landscape's .prj could not be read ({str(exc).splitlines()[0]}): grid map units"
+    return t.transform, "WGS84 longitude, latitude (from the landscape's coordinate system)"
+
+
+def episode_geojson(ep) -> dict:
+    """The run's FeatureCollection (module docstring): a Point per base, a LineString per flown sortie
+    (base to cell centre), and per slot a MultiPolygon of the burning cells at its observation (cells
+    as rectangles merged along rows), plus the fire's footprint at the end (cells burned, burning or
+    put out)."""
+    lsc = ep.landscape
+    rows, cols = ep.frames.shape[1:]
+    cs = lsc.cell_size_m if lsc is not None else 100.0
+    xll, yll = (lsc.xll, lsc.yll) if lsc is not None else (0.0, 0.0)
+    transform, note = lonlat_transform(lsc.crs_text if lsc is not None else None)
+
+    def xy(r: float, c: float) -> tuple[float, float]:
+        """The map point at fractional grid position (row r from the top edge, column c from the left)."""
+        return xll + c * cs, yll + (rows - r) * cs
+
+    def point(r: float, c: float) -> list[float]:
+        x, y = xy(r, c)
+        if transform is not None:
+            x, y = transform(x, y)
+        return [round(float(x), 7 if transform is not None else 2), round(float(y), 7 if transform is not None else 2)]
+
+    def area(mask: np.ndarray) -> list:
+        polys = []
+        for r in range(rows):
+            run = np.flatnonzero(np.diff(np.concatenate([[0], mask[r].astype(np.int8), [0]])))
+            for c0, c1 in zip(run[::2], run[1::2], strict=True):
+                ring = [point(r, c0), point(r, c1), point(r + 1, c1), point(r + 1, c0), point(r, c0)]
+                polys.append([ring[::-1]])  # counter-clockwise exterior (north up)
+        return polys
+
+    feats = []
+    names = ep.scenario.bases if ep.scenario is not None else ()
+    for k, (r, c) in enumerate(ep.base_rc):
+        props = {"kind": "base", "row": int(r), "col": int(c)}
+        if k < len(names):
+            props.update(name=names[k].name, drones=names[k].drones)
+        feats.append({"type": "Feature", "geometry": {"type": "Point", "coordinates": point(r + 0.5, c + 0.5)},
+                      "properties": props})
+    for s in ep.slots:
+        feats.append({"type": "Feature", "geometry": {"type": "MultiPolygon",
+                                                      "coordinates": area(ep.frames[s.slot] == BURNING)},
+                      "properties": {"kind": "fire", "slot": s.slot, "burning_cells": int(s.burning)}})
+        brc = {x.name: (r, c) for x, (r, c) in zip(names, ep.base_rc, strict=False)}
+        for x in s.sorties:
+            if x.depart_min is None or x.base not in brc:
+                continue
+            br, bc = brc[x.base]
+            feats.append({"type": "Feature",
+                          "geometry": {"type": "LineString",
+                                       "coordinates": [point(br + 0.5, bc + 0.5), point(x.row + 0.5, x.col + 0.5)]},
+                          "properties": {"kind": "sortie", "slot": x.slot, "drone": x.drone, "base": x.base,
+                                         "cell": x.cell, "order": x.order, "delivered": x.delivered,
+                                         "cell_put_out": x.cell_put_out, "reason": x.reason}})
+    final = ep.frames[-1]
+    feats.append({"type": "Feature",
+                  "geometry": {"type": "MultiPolygon", "coordinates": area((final == BURNED) | (final == BURNING)
+                                                                           | (final == QUENCHED))},
+                  "properties": {"kind": "footprint", "slot": len(ep.slots)}})
+    return {"type": "FeatureCollection", "features": feats,
+            "pyroswarm": {"coordinates": note, "cell_size_m": cs, "grid_lower_left": [xll, yll],
+                          "crs": lsc.crs_text if lsc is not None else None}}

@@ -1,0 +1,89 @@
+"""The run folder's analyst outputs: sorties.csv, scenario.toml (reruns the same episode) and
+episode.geojson (map coordinates; WGS84 where the landscape has a .prj)."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import pytest
+
+from pyroswarm.cli import main
+from pyroswarm.config import bundled_scenarios, load_scenario
+from pyroswarm.mission.episode import TIMING_KEYS
+
+
+def _run(tmp_path, scenario, planner="mip-ccro", name="run", seed="2"):
+    out = tmp_path / name
+    assert main(["run", "--scenario", str(scenario), "--planner", planner, "--seed", seed, "--out", str(out)]) == 0
+    return out
+
+
+def test_sorties_csv_accounts_for_every_planned_sortie(tmp_path):
+    out = _run(tmp_path, "forest20-d")
+    slots = list(csv.DictReader((out / "slots.csv").open()))
+    rows = list(csv.DictReader((out / "sorties.csv").open()))
+    assert len(rows) == sum(int(s["sorties_planned"]) for s in slots) > 0
+    assert sum(r["delivered"] == "true" for r in rows) == sum(int(s["drops"]) for s in slots)
+    scn = load_scenario("forest20-d")
+    cols = 20
+    for r in rows:
+        assert int(r["cell"]) - 1 == int(r["row"]) * cols + int(r["col"])  # 1-based Cell2Fire ids
+        assert r["base"] in {b.name for b in scn.bases}
+        if r["depart_min"]:
+            assert float(r["depart_min"]) <= float(r["drop_min"]) <= float(r["return_min"])
+        reason = r["reason"]
+        if r["delivered"] == "true":
+            assert reason == "put out" if r["cell_put_out"] == "true" else reason.startswith("wasted")
+        else:
+            assert reason.startswith(("lost", "not flown"))
+    # a cell is put out in a slot exactly when it got all its drops: the put-out rows per slot match
+    for s in slots:
+        put = {r["cell"] for r in rows if r["slot"] == s["slot"] and r["cell_put_out"] == "true"}
+        assert len(put) == int(s["quenched"])
+
+
+def test_scenario_toml_reruns_the_same_episode(tmp_path):
+    for name in bundled_scenarios():
+        scn = load_scenario(name)
+        from pyroswarm.config import scenario_toml
+
+        (tmp_path / f"{name}.toml").write_text(scenario_toml(scn))
+        back = load_scenario(tmp_path / f"{name}.toml")
+        assert back.values == scn.values and back.bases == scn.bases, name
+    first = _run(tmp_path, "forest20-c", name="a")
+    again = _run(tmp_path, first / "scenario.toml", name="b")
+    a, b = (json.loads((p / "summary.json").read_text()) for p in (first, again))
+    for k in set(a) - set(TIMING_KEYS) - {"scenario"}:
+        assert a[k] == b[k], k
+    assert (first / "sorties.csv").read_text() == (again / "sorties.csv").read_text()
+
+
+def test_geojson_has_bases_sorties_and_fire_in_grid_units_without_a_prj(tmp_path):
+    out = _run(tmp_path, "forest20-c")
+    gj = json.loads((out / "episode.geojson").read_text())
+    kinds = [f["properties"]["kind"] for f in gj["features"]]
+    rows = list(csv.DictReader((out / "sorties.csv").open()))
+    assert kinds.count("base") == 3 and kinds.count("sortie") == sum(bool(r["depart_min"]) for r in rows)
+    slots = list(csv.DictReader((out / "slots.csv").open()))
+    fires = [f for f in gj["features"] if f["properties"]["kind"] == "fire"]
+    assert [f["properties"]["burning_cells"] for f in fires] == [int(s["burning"]) for s in slots]
+    assert len(fires[0]["geometry"]["coordinates"]) >= 1
+    assert "grid map units" in gj["pyroswarm"]["coordinates"]
+    # Sub20x20's Forest.asc lies at xllcorner 457900, yllcorner 5716800 (100 m cells, 20 x 20)
+    xs = [p[0] for f in fires for poly in f["geometry"]["coordinates"] for p in poly[0]]
+    ys = [p[1] for f in fires for poly in f["geometry"]["coordinates"] for p in poly[0]]
+    assert 457900 <= min(xs) and max(xs) <= 459900 and 5716800 <= min(ys) and max(ys) <= 5718800
+
+
+def test_geojson_is_wgs84_where_the_landscape_has_a_prj(tmp_path):
+    pytest.importorskip("pyproj")
+    text = bundled_scenarios()["forest20-c"].read_text().replace('instance = "Sub20x20"', 'instance = "400cellsC1"')
+    (tmp_path / "c1.toml").write_text(text)
+    out = _run(tmp_path, tmp_path / "c1.toml", planner="greedy")
+    gj = json.loads((out / "episode.geojson").read_text())
+    assert gj["pyroswarm"]["coordinates"].startswith("WGS84")
+    pts = [f["geometry"]["coordinates"] for f in gj["features"] if f["properties"]["kind"] == "base"]
+    # 400cellsC1's Forest.prj: NAD83, transverse Mercator on 117 W (Alberta), grid near 51.6 N, 117.6 W
+    for lon, lat in pts:
+        assert -117.7 < lon < -117.5 and 51.6 < lat < 51.7
