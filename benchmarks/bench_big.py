@@ -1,6 +1,7 @@
 """Big missions: the stages of one slot on the bundled 100x100 fire (`patchy100-eight-fires`, 5 bases,
 50 drones) and on the same fire moved into a 500x500 landscape with 100 drones, timed one by one:
-the engine features, the predictor's LP epigraph, the value of the future (engine runs), the slot
+the engine features, the predictor's LP epigraph (on the fire's window, as missions build it, and on
+the whole grid), the value of the future (engine runs), the slot
 instance, `mip-ccro` to a 1 % gap within 30 s (its proven gap beside it), and the report's GIF frames
 of an episode of that size.
 
@@ -58,7 +59,8 @@ def measure(size: int, folder: Path, sur, time_limit: float) -> str:
     burning = np.flatnonzero(state.burning()[0].reshape(-1))
     n = len(world.drone_base)
     x, t_feat = timed(lambda: features(world.sim, state.take([0]))[0])
-    _, t_epi = timed(lambda: sur.epigraph(x, burning, world.landscape.value))
+    _, t_full = timed(lambda: sur.epigraph(x, burning, world.landscape.value))
+    _, t_epi = timed(lambda: sur.epigraph_near(x, burning, world.landscape.value, state.ever_ignited()[0]))
     _, t_fut = timed(lambda: future_damage(world.sim, state.take([0]), world.landscape.value,
                                            int(scn[""]["horizon_slots"]) - 1,
                                            samples=scn["objective"]["future_samples"]))
@@ -67,7 +69,7 @@ def measure(size: int, folder: Path, sur, time_limit: float) -> str:
     ep = SimpleNamespace(frames=np.repeat(state.cells()[0][None], 13, axis=0), base_rc=world.base_rc, slots=[])
     _, t_gif = timed(lambda: episode_frames(ep))
     gap = "–" if res.gap is None else f"{100 * res.gap:.2f} %"
-    return (f"| {size}x{size} | {n} | {len(burning)} | {t_feat:.2f} s | {t_epi:.2f} s | {t_fut:.2f} s | "
+    return (f"| {size}x{size} | {n} | {len(burning)} | {t_feat:.2f} s | {t_epi:.2f} s ({t_full:.2f} s) | {t_fut:.2f} s | "
             f"{t_inst:.2f} s | {t_plan:.1f} s ({res.status.value}) | {gap} | {t_gif:.2f} s |")
 
 
@@ -77,7 +79,8 @@ def main() -> None:
     ap.add_argument("--sizes", default="100,500")
     args = ap.parse_args()
     sur = default_surrogate()
-    print("| landscape | drones | burning cells | features | epigraph | value of the future | instance (all) | "
+    print("| landscape | drones | burning cells | features | epigraph: fire's window (whole grid) | value of the future | "
+          "instance (all) | "
           "mip-ccro | gap | GIF frames (13 slots) |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as tmp:

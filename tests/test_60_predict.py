@@ -125,3 +125,32 @@ def test_same_seed_same_weights(tiny_data):
     sa, sb, sc = (m.net.state_dict() for m in (a, b, c))
     assert all(torch.allclose(sa[k], sb[k], atol=1e-6) for k in sa)  # stated tolerance: 1e-6 per weight
     assert not all(torch.allclose(sa[k], sc[k], atol=1e-6) for k in sa)
+
+
+def test_epigraph_on_the_window_around_the_fire_equals_the_whole_grids():
+    """On a big landscape the epigraph is built on the fire's window: the same burn cost C(q) for any
+    quench vector, the same variables, at a fraction of the work."""
+    from pyroswarm.data.features import features
+    from pyroswarm.fire import FireSimulator, constant_weather, generate_patchy
+    from pyroswarm.mission.world import default_surrogate
+
+    lsc = generate_patchy(240, 240, np.random.default_rng(4), nonfuel_fraction=0.05)
+    sim = FireSimulator(lsc)
+    idx = np.flatnonzero(lsc.burnable.reshape(-1))
+    r, c = np.divmod(idx, 240)
+    ign = [int(i) + 1 for i in idx[(r >= 110) & (r < 115) & (c >= 110) & (c < 115)][:3]]  # 1-based ids
+    st = sim.start([ign], constant_weather(30, 270, 92, 80))
+    for _ in range(4):
+        sim.step(st)
+    sur = default_surrogate()
+    x = features(sim, st)[0]
+    q = np.flatnonzero(st.burning()[0].reshape(-1))
+    full = sur.epigraph(x, q, lsc.value)
+    rr, cc = np.nonzero(st.ever_ignited()[0])
+    m = sur.window_margin()
+    assert (np.ptp(rr) + 2 * m + 1) * (np.ptp(cc) + 2 * m + 1) * 4 < 240 * 240  # the window, not the grid
+    near = sur.epigraph_near(x, q, lsc.value, st.ever_ignited()[0])
+    assert near.n_z == full.n_z and np.array_equal(np.sort(near.z_cell), np.sort(full.z_cell))
+    qs = np.random.default_rng(0).integers(0, 2, (len(q), 6)).astype(float)
+    assert np.allclose(full.const + full.obj @ full.forward(qs), near.const + near.obj @ near.forward(qs),
+                       rtol=0, atol=1e-9)

@@ -174,6 +174,10 @@ class FireState:
     hfi: np.ndarray
     ignited_at: np.ndarray
     period: int = 0
+    # (r0, r1, c0, c1), padded coordinates: every burning cell of the batch lies in rows r0..r1-1 and
+    # columns c0..c1-1 (it only grows; None: unknown, scan the grid). `step` scans this box, not the
+    # grid: on a 500x500 landscape the scan was half of the value of the future's engine time.
+    box: tuple[int, int, int, int] | None = None
 
     def take(self, index: Sequence[int] | np.ndarray) -> FireState:
         """A new state holding copies of simulations `index` (repeats allowed), e.g. to try several
@@ -182,7 +186,8 @@ class FireState:
         return FireState(status=self.status[idx].copy(), progress=self.progress[idx].copy(),
                          weather=[self.weather[i] for i in idx],
                          noise=None if self.noise is None else self.noise[idx].copy(),
-                         hfi=self.hfi[idx].copy(), ignited_at=self.ignited_at[idx].copy(), period=self.period)
+                         hfi=self.hfi[idx].copy(), ignited_at=self.ignited_at[idx].copy(), period=self.period,
+                         box=self.box)
 
     def age_hours(self, period_minutes: float = 60.0) -> np.ndarray:
         """float [B, rows, cols]: hours since each burning cell ignited (0 elsewhere)."""
@@ -214,13 +219,25 @@ class FireState:
         """bool [B, rows, cols]: cells that ever ignited (burning, burned out or quenched)."""
         return self.ignited_at[:, 1:-1, 1:-1] >= 0
 
+    def _inner_box(self) -> tuple[slice, slice]:
+        """Rows and columns (of the unpadded grid) that hold every cell that ever burned: the box."""
+        if self.box is None:
+            return slice(None), slice(None)
+        r0, r1, c0, c1 = self.box
+        h, w = self.status.shape[1] - 2, self.status.shape[2] - 2
+        return slice(max(r0 - 1, 0), min(r1 - 1, h)), slice(max(c0 - 1, 0), min(c1 - 1, w))
+
     def burned_value(self, value: np.ndarray) -> np.ndarray:
         """float [B]: the value (value [rows * cols]) of the cells each simulation ever ignited."""
-        return self.ever_ignited().reshape(self.batch, -1) @ np.asarray(value, dtype=np.float64).reshape(-1)
+        rs, cs = self._inner_box()
+        v = np.asarray(value, dtype=np.float64).reshape(self.status.shape[1] - 2, -1)[rs, cs]
+        ever = self.ignited_at[:, 1:-1, 1:-1][:, rs, cs] >= 0
+        return ever.reshape(self.batch, -1) @ v.reshape(-1)
 
     def any_burning(self) -> np.ndarray:
         """bool [B]."""
-        return self.burning().reshape(self.batch, -1).any(axis=1)
+        rs, cs = self._inner_box()
+        return (self.cells()[:, rs, cs] == BURNING).reshape(self.batch, -1).any(axis=1)
 
 
 class FireSimulator:
@@ -343,8 +360,10 @@ class FireSimulator:
             z = np.abs([np.random.default_rng(int(s)).standard_normal() for s in seed_list])
             noise = (1.0 + self.settings.ros_cv * z).astype(np.float32)
         progress = np.zeros((b, lsc.rows + 2, lsc.cols + 2, 8), dtype=np.float32)
+        w = lsc.cols + 2
+        box = (int(ign_i.min() // w), int(ign_i.max() // w) + 1, int((ign_i % w).min()), int((ign_i % w).max()) + 1)
         return FireState(status=status, progress=progress, weather=weathers, noise=noise, hfi=hfi,
-                         ignited_at=ignited)
+                         ignited_at=ignited, box=box)
 
     def step(self, state: FireState) -> None:
         """Advance every simulation of `state` by one fire period (in place).
@@ -356,7 +375,13 @@ class FireSimulator:
         state.period += 1
         st = state.status.reshape(state.batch, -1)  # views of the padded arrays
         prog = state.progress.reshape(state.batch, -1, 8)
-        sb, sc = np.nonzero(st == BURNING)
+        if state.box is None:
+            sb, sc = np.nonzero(st == BURNING)
+        else:  # the same cells in the same order (batch, then flat index), from the box only
+            r0, r1, c0, c1 = state.box
+            w = state.status.shape[2]
+            sb, rr, cc = np.nonzero(state.status[:, r0:r1, c0:c1] == BURNING)
+            sc = (rr + r0) * w + (cc + c0)
         if sb.size == 0:
             return
         cls_flat = self._class_pad.reshape(-1)
@@ -383,6 +408,12 @@ class FireSimulator:
         ok = self._hros[uh, ch] > self.settings.ros_threshold_m_min
         st[hb[ok], ht[ok]] = BURNING
         state.ignited_at.reshape(state.batch, -1)[hb[ok], ht[ok]] = state.period
+        if state.box is not None and ok.any():
+            w = state.status.shape[2]
+            r, c = ht[ok] // w, ht[ok] % w
+            r0, r1, c0, c1 = state.box
+            state.box = (min(r0, int(r.min())), max(r1, int(r.max()) + 1), min(c0, int(c.min())),
+                         max(c1, int(c.max()) + 1))
         # burn-out: no unburned neighbour left
         done = ~(st[sb[:, None], tgt] == UNBURNED).any(axis=1)
         st[sb[done], sc[done]] = BURNED

@@ -128,7 +128,8 @@ def slot_instance(world: World, state: FireState, battery: np.ndarray, available
     epigraph = None
     if surrogate is not None:
         x = features(world.sim, state.take([0]))[0]
-        epigraph = surrogate.epigraph(x, np.flatnonzero(burning.reshape(-1)), world.landscape.value)
+        epigraph = surrogate.epigraph_near(x, np.flatnonzero(burning.reshape(-1)), world.landscape.value,
+                                           state.ever_ignited()[0])
     d = s["delivery"]
     o = s["objective"]
     return build_instance(burning, state.intensity()[0], world.landscape.cell_size_m, world.base_rc,

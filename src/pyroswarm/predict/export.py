@@ -17,7 +17,7 @@ multi-channel images; the epigraph's own forward pass uses scipy's sparse matric
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from pathlib import Path
 
@@ -198,6 +198,38 @@ class ConvexSurrogate:
         """Predicted probability map [H, W]; y is the quench map [H, W] (or [in_y, H, W])."""
         y = np.asarray(y, dtype=np.float64)
         return self.forward(x, y[None] if y.ndim == 2 else y)[-1][0]
+
+    def window_margin(self) -> int:
+        """Cells around the fire that the network's outputs near it depend on: each 3x3 convolution
+        reaches one cell further (the fixed parts' `layers` convolutions, the z path's `layers`),
+        plus one for the LP's neighbour terms."""
+        return 2 * self.layers + 2
+
+    def epigraph_near(self, x: np.ndarray, q_cells: np.ndarray, value: np.ndarray | None,
+                      footprint: np.ndarray) -> Epigraph:
+        """`epigraph` on the window of the grid around `footprint` (bool [H, W]: every cell that burns or
+        ever burned), `window_margin` cells wider; the whole grid when that window holds more than a
+        quarter of it. Inside the window every coefficient is the whole grid's (the margin covers
+        the network's reach); outside it the constant's cells are taken as not burning at the next
+        period: the network cannot see the fire from there, and the shipped predictor's output
+        there is exactly 0 (a test compares the two on a 500x500 fire). On a 500x500 landscape this
+        made the epigraph of a 280-cell fire 3.0 -> 0.1 s (docs/plan.md)."""
+        h, w = x.shape[-2:]
+        rr, cc = np.nonzero(footprint)
+        m = self.window_margin()
+        if rr.size == 0:
+            return self.epigraph(x, q_cells, value)
+        r0, r1 = max(0, int(rr.min()) - m), min(h, int(rr.max()) + m + 1)
+        c0, c1 = max(0, int(cc.min()) - m), min(w, int(cc.max()) + m + 1)
+        if (r1 - r0) * (c1 - c0) * 4 > h * w:
+            return self.epigraph(x, q_cells, value)
+        value = np.ones(h * w) if value is None else np.asarray(value, dtype=np.float64).reshape(-1)
+        q_cells = np.asarray(q_cells, dtype=np.int64)
+        qr, qc = np.divmod(q_cells, w)
+        sub = self.epigraph(x[..., r0:r1, c0:c1], (qr - r0) * (c1 - c0) + (qc - c0),
+                            value.reshape(h, w)[r0:r1, c0:c1].reshape(-1))
+        zr, zc = np.divmod(sub.z_cell, c1 - c0)
+        return replace(sub, q_cells=q_cells, z_cell=(zr + r0) * w + (zc + c0))
 
     def epigraph(self, x: np.ndarray, q_cells: np.ndarray, value: np.ndarray | None = None) -> Epigraph:
         """The exact LP epigraph of the burn cost as a function of q at `q_cells` (flat indices of the
