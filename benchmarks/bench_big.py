@@ -69,8 +69,8 @@ def measure(size: int, folder: Path, sur, time_limit: float) -> str:
     ep = SimpleNamespace(frames=np.repeat(state.cells()[0][None], 13, axis=0), base_rc=world.base_rc, slots=[])
     _, t_gif = timed(lambda: episode_frames(ep))
     gap = "–" if res.gap is None else f"{100 * res.gap:.2f} %"
-    return (f"| {size}x{size} | {n} | {len(burning)} | {t_feat:.2f} s | {t_epi:.2f} s ({t_full:.2f} s) | {t_fut:.2f} s | "
-            f"{t_inst:.2f} s | {t_plan:.1f} s ({res.status.value}) | {gap} | {t_gif:.2f} s |")
+    return (f"| {size}x{size} | {n} | {len(burning)} | {t_feat:.2f} s | {t_epi:.2f} s ({t_full:.2f} s) | "
+            f"{t_fut:.2f} s | {t_inst:.2f} s | {t_plan:.1f} s ({res.status.value}) | {gap} | {t_gif:.2f} s |")
 
 
 def main() -> None:
@@ -79,9 +79,8 @@ def main() -> None:
     ap.add_argument("--sizes", default="100,500")
     args = ap.parse_args()
     sur = default_surrogate()
-    print("| landscape | drones | burning cells | features | epigraph: fire's window (whole grid) | value of the future | "
-          "instance (all) | "
-          "mip-ccro | gap | GIF frames (13 slots) |")
+    print("| landscape | drones | burning cells | features | epigraph: fire's window (whole grid) | "
+          "value of the future | instance (all) | mip-ccro | gap | GIF frames (13 slots) |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as tmp:
         for size in (int(s) for s in args.sizes.split(",")):
