@@ -23,6 +23,7 @@ from pyroswarm.fire.runs import RunSpec, load_weathers, write_run_outputs
 PEER_PER_S = 1000.0
 PEER_GRIDS_PER_S = 250.0
 PEER_200_S = 0.9
+PEER_100_S = 0.16  # 100 Sub40x40 8-h runs, random weathers, no output: the binary on this machine kind
 
 
 def best_of(fn, repeat=3):
@@ -69,6 +70,12 @@ def main() -> None:
         FireSimulator(lsc).run(ign, weathers, 8)
     t = best_of(batch_cold)
     print(f"{'batched, all runs in one call, FBP included':58s} {n / t:9.0f}   {PEER_PER_S:.0f}/s")
+
+    def hundred():
+        FireSimulator(lsc).run(ign[:100], weathers[:100], 8)
+    t = best_of(hundred)
+    print(f"{'100 runs in one call, FBP included, no output (seconds)':58s} {t:9.3f}   "
+          f"{PEER_100_S} s (the binary, same case)")
 
     with tempfile.TemporaryDirectory() as tmp:
         def batch_grids():
