@@ -265,12 +265,13 @@ def test_run_cli_writes_the_run_folder_and_the_report_reads_back(tmp_path, capsy
                              capture_output=True, text=True, timeout=120).stdout
     t = _Table()
     t.feed(dom)
-    table = dict(r for r in t.rows if len(r) == 2)
+    table = {r[0]: r[1] for r in t.rows if len(r) == 3}  # key, value, what it means (with its unit)
     assert table["scenario"] == "forest20-c" and table["planner"] == "mip-ccro" and table["seed"] == "2"
     assert table["burned_cells"] == str(summary["burned_cells"]) and table["drops"] == str(summary["drops"])
     assert table["extinguished"] == str(summary["extinguished"])
     assert float(table["moves"]) == pytest.approx(summary["moves"], abs=0.01)
     assert int(t.img.get("data-decoded-width", 0)) > 0  # the browser decoded the embedded animation
+    assert dom.count("<svg") >= 3 and 'id="decisions"' in dom  # the charts and the per-slot decisions
 
 
 def test_run_list_shows_every_bundled_scenario(capsys):
@@ -371,13 +372,14 @@ def test_episode_frames_frame_the_fire_on_a_big_landscape():
     frames = np.full((2, 2000, 2000), UNBURNED, dtype=np.uint8)
     frames[:, 1000:1010, 1200:1230] = BURNED
     frames[1, 1005, 1215] = BURNING
-    ep = SimpleNamespace(frames=frames, base_rc=np.array([[990, 1190]]), slots=[])
+    ep = SimpleNamespace(frames=frames, base_rc=np.array([[990, 1190]]), slots=[], scenario=None)
     out = episode_frames(ep, max_px=480)
-    assert out.shape[0] == 2 and max(out.shape[1:3]) <= 480
+    assert out.shape[0] == 2 and max(out.shape[1:3]) <= 480 + 46  # the frame, its stamp and its colour key
     assert out.shape[1] < out.shape[2]  # the fire's window is wider than tall, as the fire is
     assert (out[1] == STATE_COLOURS[BURNING]).all(axis=-1).any()
     big = np.full((2, 3000, 3000), UNBURNED, dtype=np.uint8)
     big[:, 0, 0] = BURNED
     big[:, 2999, 2999] = BURNING  # a fire spanning the grid: reduced, not cropped
-    out = episode_frames(SimpleNamespace(frames=big, base_rc=np.zeros((0, 2), int), slots=[]), max_px=480)
-    assert max(out.shape[1:3]) <= 480 and (out[1] == STATE_COLOURS[BURNING]).all(axis=-1).any()
+    out = episode_frames(SimpleNamespace(frames=big, base_rc=np.zeros((0, 2), int), slots=[], scenario=None),
+                         max_px=480)
+    assert max(out.shape[1:3]) <= 480 + 46 and (out[1] == STATE_COLOURS[BURNING]).all(axis=-1).any()

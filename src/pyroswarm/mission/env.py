@@ -131,6 +131,7 @@ class SlotOutcome:
     solve_time_s: float
     gap: float | None = None  # the plan's proven relative gap (None: no bound, e.g. greedy)
     sorties: list[SortieRecord] = field(default_factory=list)  # every planned sortie (sorties.csv)
+    bases_unsafe: list[str] = field(default_factory=list)  # closed this slot: fire within the safe distance
     paths: list[tuple[int, int, int, int, bool]] = field(default_factory=list)  # base r, c, cell r, c, dropped
 
 
@@ -341,6 +342,7 @@ class MissionEnv:
             solve_time_s=float(plan.runtime_s) if isinstance(plan, PlanResult) else 0.0,
             gap=plan.gap if isinstance(plan, PlanResult) else None,
             sorties=sortie_records(self.slot - 1, inst, r.legs, drops, cols, inst.base_names),
+            bases_unsafe=[inst.base_names[j] for j in np.flatnonzero(~inst.base_safe)],
             paths=[(int(brc[x.base][0]), int(brc[x.base][1]), int(inst.cells[x.cell]) // cols,
                     int(inst.cells[x.cell]) % cols, ok) for x, ok in done])
         terminated = self.burning_now == 0

@@ -12,7 +12,7 @@ from pyroswarm.fire.engine import BURNED, BURNING, NONFUEL, QUENCHED, UNBURNED
 STATE_COLOURS = {
     UNBURNED: (120, 170, 90),
     BURNING: (235, 70, 20),
-    BURNED: (60, 45, 40),
+    BURNED: (110, 70, 40),  # brown: apart from the white bases and the black text
     QUENCHED: (70, 130, 220),
     NONFUEL: (200, 200, 200),
 }

@@ -16,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
-from pyroswarm.fire.engine import BURNING
+from pyroswarm.fire.engine import BURNED, BURNING, NONFUEL, QUENCHED, UNBURNED
 from pyroswarm.fire.io import staged_output
 from pyroswarm.mission.episode import SUMMARY_KEYS, Episode
-from pyroswarm.report.animation import colour_frames, fire_window, frame_scale, reduce_states
+from pyroswarm.report.animation import STATE_COLOURS, colour_frames, fire_window, frame_scale, reduce_states
 
 SLOT_COLUMNS = ("slot", "burning", "predicted_next", "actual_next", "sorties_planned", "sorties_flown", "drops",
                 "drops_lost", "overrun", "quenched", "distance_m", "bases_active", "battery_min", "battery_mean",
@@ -39,30 +39,57 @@ def slots_csv(ep: Episode) -> str:
     return buf.getvalue()
 
 
+LATE = (230, 40, 230)  # magenta: a sortie whose drop came after the slot (not the burning red)
+FLOWN = (255, 230, 60)
+KEY = (("unburned", UNBURNED), ("burning", BURNING), ("burned out", BURNED), ("put out", QUENCHED),
+       ("non-fuel", NONFUEL))
+
+
 def episode_frames(ep: Episode, max_px: int = 480) -> np.ndarray:
     """RGB frames [n, H, W, 3]: the fire at each slot's observation with the bases (white squares) and
-    that slot's sorties (yellow lines, red where the drop came too late), then the final state.
-    Framed on the fire and the bases (`fire_window`), not the whole landscape; a frame of more than
-    max_px / 2 cells a side shows blocks of cells per pixel (`reduce_states`)."""
+    that slot's sorties (yellow lines, magenta where the drop came too late), then the final state;
+    each stamped with its slot and hours since detection, over a colour key. Framed on the fire and
+    the bases (`fire_window`), not the whole landscape; a frame of more than max_px / 2 cells a side
+    shows blocks of cells per pixel (`reduce_states`)."""
     from PIL import Image, ImageDraw
 
     r0, r1, c0, c1 = fire_window(ep.frames, ep.base_rc)
     px, f = frame_scale(r1 - r0, c1 - c0, max_px, min_px=2)
     rgb = colour_frames(reduce_states(ep.frames[:, r0:r1, c0:c1], f), px)
+    hours = (ep.scenario[""]["slot_minutes"] / 60.0) if ep.scenario is not None else 1.0
+    width = max(rgb.shape[2], 360)  # room for the key
+    top, bottom = 16, 30
 
     def centre(r: int, c: int) -> tuple[int, int]:
-        return ((c - c0) // f) * px + px // 2, ((r - r0) // f) * px + px // 2
+        return ((c - c0) // f) * px + px // 2, top + ((r - r0) // f) * px + px // 2
 
     out = []
     for k in range(len(rgb)):
-        im = Image.fromarray(rgb[k])
+        im = Image.new("RGB", (width, rgb.shape[1] + top + bottom), (255, 255, 255))
+        im.paste(Image.fromarray(rgb[k]), (0, top))
         dr = ImageDraw.Draw(im)
-        if k < len(ep.slots):
+        end = k >= len(ep.slots)
+        dr.text((2, 2), f"{'end' if end else f'slot {k}'}, {k * hours:g} h after detection", fill=(0, 0, 0))
+        if not end:
             for br, bc, cr, cc, ok in ep.slots[k].paths:
-                dr.line([centre(br, bc), centre(cr, cc)], fill=(255, 230, 60) if ok else (255, 40, 40), width=1)
+                dr.line([centre(br, bc), centre(cr, cc)], fill=FLOWN if ok else LATE, width=1)
         for r, c in ep.base_rc:
-            x0, y0 = ((int(c) - c0) // f) * px, ((int(r) - r0) // f) * px
-            dr.rectangle([x0, y0, x0 + px - 1, y0 + px - 1], outline=(255, 255, 255), fill=(20, 20, 20))
+            x0, y0 = ((int(c) - c0) // f) * px, top + ((int(r) - r0) // f) * px
+            side = max(px, 4)
+            dr.rectangle([x0, y0, x0 + side - 1, y0 + side - 1], outline=(0, 0, 0), fill=(255, 255, 255))
+        y = top + rgb.shape[1] + 4
+        x = 2
+        for name, state in KEY:
+            dr.rectangle([x, y, x + 9, y + 9], fill=STATE_COLOURS[state], outline=(0, 0, 0))
+            dr.text((x + 12, y - 1), name, fill=(0, 0, 0))
+            x += 14 + int(dr.textlength(name)) + 8
+        y += 13
+        dr.rectangle([2, y, 11, y + 9], fill=(255, 255, 255), outline=(0, 0, 0))
+        dr.text((14, y - 1), "base", fill=(0, 0, 0))
+        dr.line([(50, y + 5), (62, y + 5)], fill=FLOWN, width=2)
+        dr.text((65, y - 1), "sortie", fill=(0, 0, 0))
+        dr.line([(110, y + 5), (122, y + 5)], fill=LATE, width=2)
+        dr.text((125, y - 1), "drop too late", fill=(0, 0, 0))
         out.append(np.asarray(im))
     return np.stack(out)
 
@@ -73,38 +100,84 @@ def gif_bytes(ep: Episode) -> bytes:
     return iio.imwrite("<bytes>", episode_frames(ep), extension=".gif", duration=800, loop=0)
 
 
-def _svg_lines(series: dict[str, list[float]], title: str, ylabel: str, width: int = 560, height: int = 220) -> str:
-    """A small inline SVG line chart (no plotting library needed in the page)."""
-    colours = ("#d9480f", "#1c7ed6", "#2b8a3e", "#862e9c")
-    n = max((len(v) for v in series.values()), default=0)
-    top = max((max(v) for v in series.values() if v), default=1.0) or 1.0
-    left, bottom, right, up = 50, 30, 10, 25
-    w, h = width - left - right, height - bottom - up
+# what each summary.json key means, with its unit (report.html's summary table)
+SUMMARY_MEANING = {
+    "scenario": "scenario name", "planner": "planner", "seed": "episode seed",
+    "extinguished": "no cell burning at the end", "rounds": "slots until extinguished (empty if never)",
+    "burned_cells": "cells that ever burned (put-out cells included)",
+    "burn_cost": "value of those cells (= cells on the bundled landscapes)",
+    "moves": "distance flown, in cells (metres / cell size)", "moves_m": "distance flown, metres",
+    "drops": "drops delivered in time", "sorties_overrun": "sorties whose drop was lost or that were not flown",
+    "battery_swaps": "batteries swapped (below the swap level after a slot)",
+    "solve_time_s": "planner seconds per slot", "status": "planner status per slot",
+}
 
-    def xy(i, v):
-        x = left + (w * i / max(n - 1, 1))
-        y = up + h - h * (v / top)
-        return f"{x:.1f},{y:.1f}"
 
-    parts = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" role="img" '
-             f'aria-label="{html.escape(title)}">',
-             f'<text x="{left}" y="16" font-size="13">{html.escape(title)}</text>',
-             f'<line x1="{left}" y1="{up + h}" x2="{left + w}" y2="{up + h}" stroke="#555"/>',
-             f'<line x1="{left}" y1="{up}" x2="{left}" y2="{up + h}" stroke="#555"/>',
-             f'<text x="4" y="{up + 10}" font-size="11">{top:.3g}</text>',
-             f'<text x="4" y="{up + h}" font-size="11">0</text>',
-             f'<text x="{left + w - 60}" y="{height - 6}" font-size="11">slot</text>',
-             f'<text x="{left + 4}" y="{height - 6}" font-size="11">{html.escape(ylabel)}</text>']
-    for k, (name, v) in enumerate(series.items()):
-        if not v:
-            continue
-        pts = " ".join(xy(i, val) for i, val in enumerate(v))
-        c = colours[k % len(colours)]
-        parts.append(f'<polyline fill="none" stroke="{c}" stroke-width="2" points="{pts}"/>')
-        parts.append(f'<text x="{left + w - 150}" y="{up + 14 + 14 * k}" font-size="11" fill="{c}">'
-                     f'{html.escape(name)}</text>')
-    parts.append("</svg>")
-    return "".join(parts)
+def _svg(fig) -> str:
+    buf = io.StringIO()
+    fig.savefig(buf, format="svg", bbox_inches="tight")
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+    text = buf.getvalue()
+    return text[text.index("<svg"):]  # inline: drop the XML prolog and doctype
+
+
+def _charts(ep: Episode) -> tuple[str, str, str]:
+    """Three inline SVG charts (matplotlib): the fire (cells burning, and burned so far) at each
+    observation; the predictor's next burn against what happened; planner time and gap per slot."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
+
+    n = len(ep.slots)
+    obs = np.arange(n + 1)
+    burning = [(f == BURNING).sum() for f in ep.frames]
+    footprint = [((f == BURNING) | (f == BURNED) | (f == QUENCHED)).sum() for f in ep.frames]
+
+    def axes(ylabel: str):
+        fig, ax = plt.subplots(figsize=(7.0, 2.8))
+        ax.set_xlabel("slot (0 = the fire's detection)")
+        ax.set_ylabel(ylabel)
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+        ax.grid(alpha=0.3)
+        return fig, ax
+
+    fig, ax = axes("cells")
+    ax.plot(obs, footprint, "-o", color="#5c3d2e", ms=3, label="burned so far (incl. burning, put out)")
+    ax.plot(obs, burning, "-o", color="#d9480f", ms=3, label="burning")
+    ax.set_ylim(bottom=0)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False, fontsize=8)
+    fire = _svg(fig)
+    fig, ax = axes("cells burning or burned")
+    slots = np.arange(n)
+    pred = [np.nan if x.predicted_next is None else x.predicted_next for x in ep.slots]
+    ax.plot(slots + 1, pred, "--s", color="#1c7ed6", ms=3, label="predicted for the next slot (Convex-NN-SQ)")
+    ax.plot(slots + 1, [x.actual_next for x in ep.slots], "-o", color="#2b8a3e", ms=3, label="what happened")
+    ax.set_ylim(bottom=0)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False, fontsize=8)
+    pred_svg = _svg(fig)
+    fig, ax = axes("seconds")
+    ax.bar(slots, [x.solve_time_s for x in ep.slots], color="#868e96", label="planner time")
+    for x in ep.slots:
+        if x.gap is not None:
+            ax.annotate(f"{100 * x.gap:.2f} %", (x.slot, x.solve_time_s), ha="center", va="bottom", fontsize=7)
+    ax.set_title("bar labels: the plan's proven gap", fontsize=8, loc="left")
+    times = _svg(fig)
+    return fire, pred_svg, times
+
+
+def _decision_rows(ep: Episode) -> list[str]:
+    out = []
+    for x in ep.slots:
+        closed = ", ".join(x.bases_unsafe) if x.bases_unsafe else ""
+        cells = [x.slot, x.burning, x.sorties_planned, x.sorties_flown, x.drops, x.drops_lost, x.quenched,
+                 x.bases_active, closed, x.status, "" if x.gap is None else f"{100 * x.gap:.2f} %",
+                 f"{x.solve_time_s:.2f}"]
+        out.append("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in cells) + "</tr>")
+    return out
 
 
 def report_html(ep: Episode, gif: bytes) -> str:
@@ -118,33 +191,47 @@ def report_html(ep: Episode, gif: bytes) -> str:
             v = ", ".join(f"{n}x {st}" for st, n in sorted({x: v.count(x) for x in v}.items()))
         elif isinstance(v, float):
             v = f"{v:.2f}"
-        rows.append(f'<tr><th scope="row">{html.escape(k)}</th><td>{html.escape(str(v))}</td></tr>')
-    burning = [float(x.burning) for x in ep.slots]
-    burning.append(float((ep.frames[-1] == BURNING).sum()))
-    chart1 = _svg_lines({"burning cells (observed)": burning,
-                         "predicted next burn": [x.predicted_next or 0.0 for x in ep.slots],
-                         "actual next burn": [x.actual_next for x in ep.slots]}, "Fire over the slots", "cells")
-    chart2 = _svg_lines({"solve time (s)": [x.solve_time_s for x in ep.slots]}, "Planner solve time per slot",
-                        "seconds")
+        rows.append(f'<tr data-key="{html.escape(k)}"><th scope="row">{html.escape(k)}</th>'
+                    f'<td>{html.escape(str(v))}</td><td>{html.escape(SUMMARY_MEANING.get(k, ""))}</td></tr>')
+    fire, pred, times = _charts(ep)
+    safe = ""
+    if ep.scenario is not None:
+        safe = (f" A base is closed for a slot when a burning cell is within "
+                f"{ep.scenario['safety']['safe_distance_m']:g} m of it (the safety rule).")
+    heads = ["slot", "burning", "sorties planned", "flown", "drops in time", "drops lost", "cells put out",
+             "bases used", "bases closed", "status", "gap", "seconds"]
     data = base64.b64encode(gif).decode("ascii")
     title = f"pyroswarm: {s['scenario']} with {s['planner']}, seed {s['seed']}"
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>{html.escape(title)}</title>
-<style>body{{font-family:sans-serif;max-width:900px;margin:2em auto;color:#222}}
-table{{border-collapse:collapse}}th,td{{border:1px solid #ccc;padding:4px 10px;text-align:left}}
-th{{background:#f4f4f4}}</style></head><body>
+<style>body{{font-family:sans-serif;max-width:960px;margin:2em auto;color:#222}}
+table{{border-collapse:collapse;margin-bottom:1em}}th,td{{border:1px solid #ccc;padding:3px 8px;text-align:left}}
+th{{background:#f4f4f4}}#summary td:nth-child(3){{color:#555}}svg{{max-width:100%;height:auto}}</style></head><body>
 <h1>{html.escape(title)}</h1>
 <h2>Summary</h2>
 <table id="summary"><tbody>
 {chr(10).join(rows)}
 </tbody></table>
-<h2>Burning cells over time</h2>
-{chart1}
-<h2>Solve time per slot</h2>
-{chart2}
+<h2>The fire</h2>
+<p>At each slot's observation: cells burning, and every cell the fire has reached so far (burning,
+burned out or put out by drones).</p>
+{fire}
+<h2>Predicted and actual next burn</h2>
+<p>What the predictor expected the plan to leave burning or burned after the slot, against what the
+engine then did (both count cells burning or burned out; cells put out are not counted).</p>
+{pred}
+<h2>Decisions per slot</h2>
+<p>Every sortie, with its minutes and what became of its drop, is in sorties.csv.{html.escape(safe)}</p>
+<table id="decisions"><thead><tr>{"".join(f"<th>{h}</th>" for h in heads)}</tr></thead><tbody>
+{chr(10).join(_decision_rows(ep))}
+</tbody></table>
+<h2>Planner time per slot</h2>
+{times}
 <h2>Animation</h2>
-<p>Green unburned, red burning, dark burned out, blue quenched, grey non-fuel; white squares are bases,
-yellow lines the slot's sorties (red: the drop came after the slot ended).</p>
+<p>Each frame is one slot's observation (stamped with its slot and hours since detection), then the
+end. The key is drawn under the frames: green unburned, red burning, brown burned out, blue put out,
+grey non-fuel; white squares are bases, yellow lines the slot's sorties, magenta lines those whose
+drop came after the slot ended.</p>
 <img id="animation" alt="episode animation" onload="this.dataset.decodedWidth = this.naturalWidth"
  src="data:image/gif;base64,{data}">
 </body></html>
