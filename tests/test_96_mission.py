@@ -112,6 +112,15 @@ def test_a_broken_plan_is_an_error_naming_the_sortie(tmp_path):
     j = int(inst.drone_base[0])
     with pytest.raises(InputError, match="its home is"):
         env.step([Sortie(0, 1 - j, 0, 0)])
+    i = int(np.flatnonzero(inst.usable()[:, 0])[0])
+    with pytest.raises(InputError, match="drone 0 has two sorties with order 0"):
+        env.step([Sortie(0, j, i, 0), Sortie(0, j, i, 0)])
+    blocked = np.flatnonzero(~inst.usable()[:, 0])
+    if blocked.size:  # errors name cells as the CLI and the files do: 1-based ids, with row and column
+        flat = int(inst.cells[blocked[0]])
+        cols = env.world.landscape.cols
+        with pytest.raises(InputError, match=rf"cell {flat + 1} \(row {flat // cols}, col {flat % cols}\)"):
+            env.step([Sortie(0, j, int(blocked[0]), 0)])
 
 
 # -- the loop -----------------------------------------------------------------------------------------

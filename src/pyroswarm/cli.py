@@ -216,7 +216,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from rich.console import Console
     from rich.table import Table
 
-    table = Table(title=f"{scn['']['name']}: first slot, {inst.n_cells} burning cells, planner {res.planner}")
+    print(f"{scn['']['name']}: first slot, {inst.n_cells} burning cells, planner {res.planner}")
+    table = Table()
     for col in ("drone", "base", "cell", "order", "distance m"):
         table.add_column(col, justify="right")
     for srt, row in zip(res.sorties, out["sorties"], strict=True):
@@ -287,7 +288,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
         table = Table(title="bundled scenarios (pyroswarm run --scenario NAME)")
         for col in ("name", "landscape", "fire", "bases / drones", "slot, horizon"):
-            table.add_column(col)
+            table.add_column(col, no_wrap=col == "name")
         for name in sorted(bundled_scenarios()):
             scn = load_scenario(name)
             lv, ig = scn["landscape"], scn["ignition"]
@@ -299,7 +300,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         Console().print(table)
         return 0
     if args.scenario is None or args.planner is None:
-        raise InputError("run: give --scenario and --planner (or --list)")
+        raise InputError("give --scenario and --planner (or --list)")
     from pyroswarm.report.episode import write_run
 
     ep = _episode(args.scenario, args.planner, args.seed, args.time_limit, args.gap, "run", args.lookahead)
@@ -477,7 +478,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     bn = sub.add_parser("bench", help="reproduce Table 1: scenarios x planners x seeds",
                         description="Run every scenario with every planner over N seeds in a process pool or on "
-                                    "Ray; write episodes.csv and table1.md (means with 95 %% confidence intervals).")
+                                    "Ray; write episodes.csv and table1.md (means with 95 % confidence intervals).")
     bn.add_argument("--scenarios", metavar="A,B",
                     help="comma-separated scenario names or files (default forest20-a..d; none with --suite)")
     bn.add_argument("--suite", metavar="random:N[:SEED]",

@@ -286,7 +286,18 @@ class MissionEnv:
         inst = self.obs.instance
         usable = inst.usable()
         per_drone: dict[int, float] = {}
+        cols = self.world.landscape.cols
+        seen: set[tuple[int, int]] = set()
+
+        def where(i: int) -> str:  # as the CLI and the files name cells: 1-based Cell2Fire ids
+            flat = int(inst.cells[i])
+            return f"cell {flat + 1} (row {flat // cols}, col {flat % cols})"
+
         for s in sorties:
+            if (s.drone, s.order) in seen:
+                raise InputError(f"plan: drone {s.drone} has two sorties with order {s.order} (each sortie of a "
+                                 "drone needs its own place in the drone's sequence)")
+            seen.add((s.drone, s.order))
             if not 0 <= s.drone < inst.n_drones:
                 raise InputError(f"plan: sortie by drone {s.drone}, the fleet has drones 0..{inst.n_drones - 1}")
             if not 0 <= s.cell < inst.n_cells:
@@ -296,8 +307,8 @@ class MissionEnv:
                 raise InputError(f"plan: drone {s.drone} flies from base {s.base}, its home is "
                                  f"{inst.drone_base[s.drone]}")
             if not usable[s.cell, s.drone]:
-                raise InputError(f"plan: drone {s.drone} cannot bomb cell {int(inst.cells[s.cell])} (busy, unsafe "
-                                 "base, or path over the fire)")
+                raise InputError(f"plan: drone {s.drone} cannot bomb {where(s.cell)} (busy, unsafe base, or path "
+                                 "over the fire)")
             per_drone[s.drone] = per_drone.get(s.drone, 0.0) + 2.0 * float(inst.dist_m[s.cell, s.base])
         for l, dist in per_drone.items():
             if dist > inst.battery_range_m * inst.battery[l] + 1e-6:
