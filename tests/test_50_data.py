@@ -117,3 +117,27 @@ def test_grids_folder_as_data(tmp_path):
         assert (rebuilt <= burned[:-1]).all()
         # the engine's burning cells are burning in the rebuilt state too, unless they burned out early
         assert (rebuilt | ~(states[k][:-1] == BURNING)).mean() > 0.99
+    # the same runs as the Cell2Fire binary numbers its files: ForestGrid00 the ignition, NN the state
+    # after NN + 1 periods, no file for 1 period: the pairs are those from hour 2 on
+    import shutil
+
+    c2f = tmp_path / "c2f" / "Grids"
+    for k in (1, 2):
+        (c2f / f"Grids{k}").mkdir(parents=True)
+        shutil.copy(tmp_path / "Grids" / f"Grids{k}" / "ForestGrid00.csv", c2f / f"Grids{k}" / "ForestGrid00.csv")
+        for h in range(2, 9):
+            shutil.copy(tmp_path / "Grids" / f"Grids{k}" / f"ForestGrid{h:02d}.csv",
+                        c2f / f"Grids{k}" / f"ForestGrid{h - 1:02d}.csv")
+    c = grids_dataset(lsc, runs, tmp_path / "c2f", numbering="cell2fire")
+    assert c.n_pairs == 12 and c.meta["numbering"] == "cell2fire"
+    for env, ref in zip(c.envs, ds.envs, strict=True):
+        assert env["period"].tolist() == list(range(2, 8))
+        for key in ("y", "y0", "weather"):
+            assert np.array_equal(env[key], ref[key][2:]), key
+        st, rs = env["state"].astype(np.float32), ref["state"][2:].astype(np.float32)
+        assert np.array_equal(st[:, [0, 1, 3]], rs[:, [0, 1, 3]])
+        # a burning cell's age: where it first burned in the unwritten hour 1, it looks an hour younger
+        assert np.all((st[:, 2] == rs[:, 2]) | np.isclose(rs[:, 2] - st[:, 2], 1 / 8, atol=1e-3))
+    # read as true hours, the same files would pair hour 0 with hour 2: a different, wrong dataset
+    wrong = grids_dataset(lsc, runs, tmp_path / "c2f")
+    assert wrong.n_pairs == 14 and not np.array_equal(wrong.envs[0]["y0"][1], ds.envs[0]["y0"][1])

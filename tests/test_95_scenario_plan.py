@@ -109,3 +109,13 @@ def test_predicted_burn_at_the_solution_equals_the_network(tmp_path):
     x = features(w.sim, state.take([0]))
     torch_burn = float(load_model("sq").predict(x, q.reshape(1, w.landscape.rows, w.landscape.cols)).sum())
     assert res.predicted_burn == pytest.approx(torch_burn, abs=1e-4)
+
+
+def test_plan_out_writes_the_json_plan(tmp_path, capsys):
+    out = tmp_path / "plan.json"
+    assert main(["plan", "--scenario", "forest20-c", "--planner", "greedy", "--json", "--out", str(out)]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert json.loads(out.read_text()) == printed and printed["sorties"]
+    bad = str(tmp_path / "no" / "p.json")
+    assert main(["plan", "--scenario", "forest20-c", "--planner", "greedy", "--out", bad]) == 2
+    assert "cannot write" in capsys.readouterr().err and not list(tmp_path.glob("**/.p.json.tmp"))

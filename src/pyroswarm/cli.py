@@ -148,7 +148,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         from pyroswarm.data.grids import grids_dataset
         from pyroswarm.fire import load_instance
 
-        ds = grids_dataset(load_instance(args.instance), args.runs, args.grids)
+        ds = grids_dataset(load_instance(args.instance), args.runs, args.grids, numbering=args.grids_numbering)
     _print_scores(evaluate(model, ds), args.json, title=f"Convex-NN-{model.kind.upper()} on {ds.n_pairs} pairs")
     return 0
 
@@ -208,8 +208,20 @@ def cmd_plan(args: argparse.Namespace) -> int:
     state = ignite(world, args.seed)
     n = len(world.drone_base)
     inst = slot_instance(world, state, np.ones(n), np.ones(n, dtype=bool), default_surrogate())
-    res = planner(inst, time_limit=args.time_limit or 30.0, gap=args.gap, seed=args.seed)
+    from pyroswarm.plan.planners import solve
+
+    res = solve(inst, planner, time_limit=args.time_limit or 30.0, gap=args.gap, seed=args.seed)
     out = res.to_json(inst)
+    if args.out:
+        path = Path(args.out)
+        tmp = path.with_name(f".{path.name}.tmp")
+        try:
+            tmp.write_text(json.dumps(out, indent=2) + "\n")
+            tmp.replace(path)
+        except OSError as exc:
+            tmp.unlink(missing_ok=True)
+            raise InputError(f"--out {path}: cannot write ({exc.strerror})") from None
+        _log(f"wrote {path}")
     if args.json:
         print(json.dumps(out))
         return 0
@@ -436,8 +448,13 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--instance", metavar="NAME_OR_DIR", help="instance of the grids")
     ev.add_argument("--runs", metavar="RUNS.csv", help="runs CSV (ignition,weather) of the grids")
     ev.add_argument("--grids", metavar="DIR", help="folder holding Grids/GridsK/ForestGridHH.csv")
+    ev.add_argument("--grids-numbering", choices=["hours", "cell2fire"], default="hours",
+                    help="hours: ForestGridHH is the state after HH hours (pyroswarm simulate); cell2fire: the "
+                         "Cell2Fire binary's numbering, ForestGrid00 the ignition and NN the state after NN+1 "
+                         "periods (default hours)")
     ev.add_argument("--json", action="store_true", help="print one JSON line")
-    ev.add_argument("--seed", type=int, default=0, help="unused; accepted like every command")
+    ev.add_argument("--seed", type=int, default=0,
+                    help="no effect (scoring draws nothing at random); accepted as every command takes --seed")
     ev.set_defaults(func=cmd_evaluate)
 
     pl = sub.add_parser("plan", help="plan the first slot of a scenario",
@@ -449,7 +466,7 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--gap", type=float, default=1e-3, help="relative optimality gap to stop at (default 0.001)")
     pl.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     pl.add_argument("--json", action="store_true", help="print one JSON line")
-    pl.add_argument("--out", metavar="DIR", help="unused for now; accepted like every command")
+    pl.add_argument("--out", metavar="FILE.json", help="also write the plan, as --json prints it, to this file")
     pl.set_defaults(func=cmd_plan)
 
     r = sub.add_parser("run", help="run a closed-loop mission (slot by slot) and write its report",

@@ -1,5 +1,6 @@
 """Cell2Fire-style grids folders as data: `Grids/GridsK/ForestGridHH.csv` plus the runs CSV that named
-each run's ignition and weather (as `pyroswarm simulate --runs` takes it).
+each run's ignition and weather (as `pyroswarm simulate --runs` takes it). pyroswarm writes true hours;
+the Cell2Fire binary numbers its files differently (`read_run_frames`), so say which with `numbering`.
 
 Cell2Fire's grids say only burned-or-burning (1) or not (0), so the rest of the state is rebuilt:
 a 1-cell is burning while it has a burnable neighbour that is still 0, else burned out (the engine's
@@ -34,7 +35,15 @@ def _burning(frames: np.ndarray, burnable: np.ndarray) -> np.ndarray:
     return frames & has
 
 
-def read_run_frames(grids_dir: Path, k: int, shape: tuple[int, int]) -> np.ndarray:
+NUMBERINGS = ("hours", "cell2fire")
+
+
+def read_run_frames(grids_dir: Path, k: int, shape: tuple[int, int],
+                    numbering: str = "hours") -> tuple[np.ndarray, np.ndarray]:
+    """The frames of run k and the hour of each. `hours`: ForestGridHH.csv is the state after HH
+    hours, as `pyroswarm simulate` writes. `cell2fire`: as the Cell2Fire binary numbers its --grids
+    output, ForestGrid00 is the ignition and ForestGridNN (NN >= 1) the state after NN + 1 periods;
+    the state after 1 period is never written."""
     folder = Path(grids_dir) / f"Grids{k}"
     files = sorted(folder.glob("ForestGrid*.csv"), key=lambda p: int(re.sub(r"\D", "", p.stem) or 0))
     if len(files) < 2:
@@ -43,11 +52,16 @@ def read_run_frames(grids_dir: Path, k: int, shape: tuple[int, int]) -> np.ndarr
     if frames.shape[1:] != shape:
         raise InputError(f"{files[0]}: grid is {frames.shape[1]}x{frames.shape[2]}, the instance is "
                          f"{shape[0]}x{shape[1]}")
-    return frames
+    nums = np.array([int(re.sub(r"\D", "", p.stem) or 0) for p in files])
+    hours = nums if numbering == "hours" else np.where(nums == 0, 0, nums + 1)
+    return frames, hours
 
 
-def grids_dataset(lsc: Landscape, runs_csv: str | Path, grids_dir: str | Path) -> Dataset:
-    """A `Dataset` (q = 0) from a Cell2Fire-style grids folder and its runs CSV."""
+def grids_dataset(lsc: Landscape, runs_csv: str | Path, grids_dir: str | Path, numbering: str = "hours") -> Dataset:
+    """A `Dataset` (q = 0) from a Cell2Fire-style grids folder and its runs CSV: one pair per two
+    frames one hour apart (`read_run_frames` says which hours the files are)."""
+    if numbering not in NUMBERINGS:
+        raise InputError(f"--grids-numbering: expected one of {', '.join(NUMBERINGS)}, got {numbering!r}")
     grids_dir = Path(grids_dir)
     if (grids_dir / "Grids").is_dir():
         grids_dir = grids_dir / "Grids"
@@ -58,21 +72,24 @@ def grids_dataset(lsc: Landscape, runs_csv: str | Path, grids_dir: str | Path) -
     burnable = lsc.burnable.reshape(lsc.rows, lsc.cols)
     envs = []
     for k, w in enumerate(weathers, start=1):
-        frames = read_run_frames(grids_dir, k, (lsc.rows, lsc.cols))
-        n = frames.shape[0] - 1
-        wch = np.stack([weather_channels(sim, w, t) for t in range(n)])
+        frames, hours = read_run_frames(grids_dir, k, (lsc.rows, lsc.cols), numbering)
+        pair = np.flatnonzero(np.diff(hours) == 1)  # frame i -> i + 1, one hour apart
+        if pair.size == 0:
+            raise InputError(f"{grids_dir / f'Grids{k}'}: no two grids one hour apart (hours {hours.tolist()})")
         burning = _burning(frames, burnable)
-        first = np.where(frames.any(axis=0), frames.argmax(axis=0), -1)
-        state = np.zeros((n, 4, lsc.rows, lsc.cols), dtype=np.float32)
-        for t in range(n):
-            state[t, 0] = burning[t]
-            state[t, 1] = frames[t] & ~burning[t]
-            state[t, 2] = np.where(burning[t], np.minimum((t - first) / 8.0, 1.0), 0.0)
-            state[t, 3] = np.where(burning[t], wch[t, 1], 0.0)  # log1p(hfi)/10 at the hour's weather
+        first = np.where(frames.any(axis=0), hours[frames.argmax(axis=0)], -1)
+        t_of = hours[pair]
+        wch = np.stack([weather_channels(sim, w, int(t)) for t in t_of])
+        state = np.zeros((pair.size, 4, lsc.rows, lsc.cols), dtype=np.float32)
+        for n, (i, t) in enumerate(zip(pair, t_of, strict=True)):
+            state[n, 0] = burning[i]
+            state[n, 1] = frames[i] & ~burning[i]
+            state[n, 2] = np.where(burning[i], np.minimum((t - first) / 8.0, 1.0), 0.0)
+            state[n, 3] = np.where(burning[i], wch[n, 1], 0.0)  # log1p(hfi)/10 at the hour's weather
         envs.append({"land": land, "value": lsc.value.reshape(lsc.rows, lsc.cols).astype(np.float32),
                      "weather": wch.astype(np.float16), "state": state.astype(np.float16),
-                     "period": np.arange(n, dtype=np.int8), "q": np.zeros((n, lsc.rows, lsc.cols), np.float16),
-                     "y": frames[1:], "y0": frames[:-1]})
-    meta = {"format": FORMAT, "source": "cell2fire-grids", "instance": lsc.name, "environments": len(envs),
-            "pairs": int(sum(len(e["period"]) for e in envs))}
+                     "period": t_of.astype(np.int8), "q": np.zeros((pair.size, lsc.rows, lsc.cols), np.float16),
+                     "y": frames[pair + 1], "y0": frames[pair]})
+    meta = {"format": FORMAT, "source": "cell2fire-grids", "numbering": numbering, "instance": lsc.name,
+            "environments": len(envs), "pairs": int(sum(len(e["period"]) for e in envs))}
     return Dataset(envs, meta)
