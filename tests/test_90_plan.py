@@ -71,7 +71,7 @@ def brute_force(inst):
         sorties = order_sorties(inst, pairs)
         if check_plan(inst, sorties, chance=True):
             continue
-        obj = score(inst, sorties)["objective"]
+        obj = score(inst, sorties).objective
         if best is None or obj < best - 1e-12:
             best = obj
     return best, len(usable)
@@ -315,7 +315,7 @@ def test_whole_cell_rule_in_validator_score_and_heuristics(surrogate):
             l = int(np.flatnonzero(usable[i])[0])
             one = [Sortie(l, int(inst.drone_base[l]), i, 0)]
             assert any("whole-cell" in e for e in check_plan(inst, one))
-            assert score(inst, one)["burn"] == pytest.approx(score(inst, [])["burn"])
+            assert score(inst, one).burn == pytest.approx(score(inst, []).burn)
             assert whole_cells(inst, [(l, i)]) == []
             partial += 1
     assert partial > 20
@@ -356,7 +356,7 @@ def test_local_search_never_worsens_and_stays_feasible(surrogate):
         assert pairs == improve_plan(inst, [(s.drone, s.cell) for s in start.sorties])  # deterministic
         sorties = order_sorties(inst, pairs)
         assert check_plan(inst, sorties, chance=True) == [], k
-        obj = score(inst, sorties)["objective"]
+        obj = score(inst, sorties).objective
         assert obj <= start.objective + 1e-9 * max(1.0, abs(start.objective)), k
         better += obj < start.objective - 1e-9
     assert better > 50  # it does move
@@ -374,7 +374,7 @@ def test_local_search_finds_the_brute_force_optimum(surrogate):
         start = plan_greedy(inst)
         obj = score(inst, order_sorties(inst, improve_plan(inst, [(s.drone, s.cell) for s in start.sorties])))
         tol = 1e-9 * max(1.0, abs(best))
-        hit += obj["objective"] <= best + tol
+        hit += obj.objective <= best + tol
         greedy_hit += start.objective <= best + tol
     assert hit >= 36 and greedy_hit < hit
 
@@ -470,7 +470,7 @@ def test_pattern_master_over_every_pattern_is_the_exact_optimum(surrogate):
         pairs = solve_columns(inst, cls, cols, [], time_limit=30.0) if cols else []
         sorties = order_sorties(inst, pairs)
         assert check_plan(inst, sorties, chance=True) == []
-        assert score(inst, sorties)["objective"] == pytest.approx(best, rel=1e-6, abs=1e-7)
+        assert score(inst, sorties).objective == pytest.approx(best, rel=1e-6, abs=1e-7)
         flying += bool(pairs)
     assert flying >= 5
 
@@ -517,8 +517,8 @@ def test_pattern_plan_is_feasible_and_never_worse_than_its_start(surrogate):
         assert check_plan(inst, sorties, chance=True) == [], k
         if fixed is not None:
             assert all(fixed[s.base] for s in sorties)
-        before = score(inst, order_sorties(inst, start))["objective"]
-        after = score(inst, sorties)["objective"]
+        before = score(inst, order_sorties(inst, start)).objective
+        after = score(inst, sorties).objective
         assert after <= before + 1e-9 * max(1.0, abs(before)), k
         better += after < before - 1e-6 * abs(before)
     assert better >= 3
@@ -567,7 +567,7 @@ def test_branch_and_price_optimum_agrees_with_the_per_drone_model(surrogate):
         start = [(s.drone, s.cell) for s in polished_start(inst)]
         pairs, info = pattern_plan(inst, start, time_limit=20.0, gap=1e-4)
         ref = solve_slot(inst, "mip-ccro", chance=True, time_limit=60.0, gap=1e-6, patterns=False)
-        obj = score(inst, order_sorties(inst, pairs))["objective"]
+        obj = score(inst, order_sorties(inst, pairs)).objective
         assert info["bound"] <= ref.objective + 1e-6 * max(1.0, abs(ref.objective))
         if info["proven"]:
             assert ref.objective * (1 - 2e-6) - 1e-6 <= obj <= ref.objective * (1 + 1e-4) + 1e-6

@@ -354,6 +354,11 @@ def test_bench_writes_csv_and_table(tmp_path, capsys):
     assert [(r["planner"], r["seed"]) for r in rows] == [("greedy", "0"), ("greedy", "1"), ("none", "0"), ("none", "1")]
     md = (out / "table1.md").read_text()
     assert "| forest20-c | greedy |" in md and "| forest20-c | none |" in md and "0% (0%–66%)" in md
+    summ = {r["planner"]: r for r in csv.DictReader((out / "summary.csv").open())}
+    assert set(summ) == {"greedy", "none"} and summ["none"]["contained"] == "0" and summ["none"]["episodes"] == "2"
+    burn = [float(r["burn_cost"]) for r in rows if r["planner"] == "greedy"]
+    assert float(summ["greedy"]["burn_cost_mean"]) == pytest.approx(sum(burn) / 2)
+    assert summ["greedy"]["rounds_n"] == "2" and summ["none"]["rounds_n"] == "0"  # never extinguished: no rounds
     assert md in capsys.readouterr().out
 
 

@@ -98,6 +98,35 @@ def table_markdown(rows: list[dict], scenarios: list[str], planners: list[str], 
     return "\n".join(out) + "\n"
 
 
+SUMMARY_COLUMNS = ("scenario", "planner", "episodes", "contained", "containment", "containment_low",
+                   "containment_high")
+SUMMARY_METRICS = ("burn_cost", "moves", "mission_cost", "rounds", "solve_time_per_slot_s")
+
+
+def summary_csv(rows: list[dict], scenarios: list[str], planners: list[str]) -> str:
+    """table1.md's per-scenario figures as CSV, for plotting: for each metric its mean, the 95 % t
+    interval's half-width (empty for one value) and how many episodes it is over."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(SUMMARY_COLUMNS + tuple(f"{m}_{x}" for m in SUMMARY_METRICS for x in ("mean", "ci95", "n")))
+    for scn in scenarios:
+        for pl in planners:
+            rs = [r for r in rows if r["scenario_arg"] == scn and r["planner"] == pl]
+            if not rs:
+                continue
+            k = sum(1 for r in rs if r["extinguished"])
+            share, lo, hi = wilson(k, len(rs))
+            vals = {m: [r.get(m) for r in rs] for m in SUMMARY_METRICS[:4]}
+            vals["solve_time_per_slot_s"] = [r["solve_time_total_s"] / max(r["slots"], 1) for r in rs]
+            line = [rs[0]["scenario"], pl, len(rs), k, f"{share:.4f}", f"{lo:.4f}", f"{hi:.4f}"]
+            for m in SUMMARY_METRICS:
+                ci = mean_ci(vals[m])
+                n = sum(v is not None for v in vals[m])
+                line += ["", "", n] if ci is None else [f"{ci[0]:.6g}", "" if ci[1] is None else f"{ci[1]:.6g}", n]
+            w.writerow(line)
+    return buf.getvalue()
+
+
 def _pct(ci) -> str:
     if ci is None:
         return "–"
@@ -247,6 +276,7 @@ def _run(out: Path, scenarios: list[str] | None, planners: list[str], seeds: int
     with staged_output(Path(out)) as tmp:
         (tmp / "episodes.csv").write_text(buf.getvalue())
         (tmp / "table1.md").write_text(md)
+        (tmp / "summary.csv").write_text(summary_csv(rows, scenarios, planners))
         if suite_dir is not None:
             shutil.copytree(suite_dir, tmp / "suite")
     return md

@@ -140,7 +140,7 @@ def plan_rollout(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3
     best = int(np.argmin(mean))
     sorties = cands[best][1]
     parts = score(inst, sorties)
-    return PlanResult("rollout", Status.HEURISTIC, sorties, parts["objective"], parts["burn"], parts["base"],
-                      parts["move"], parts["predicted_burn"], runtime_s=time.perf_counter() - t0,
+    return PlanResult("rollout", Status.HEURISTIC, sorties, parts.objective, parts.burn, parts.base,
+                      parts.move, parts.predicted_burn, runtime_s=time.perf_counter() - t0,
                       reason=f"{cands[best][0]} of {len(cands)} candidates, {costs.shape[0]} samples, mean cost "
                              f"{mean[best]:.1f}")

@@ -65,7 +65,7 @@ def plan_ga(inst: SlotInstance, time_limit: float = 5.0, gap: float = 0.0, seed:
     init[0] = 0  # the empty plan is always in the population
 
     def fitness(_ga, genome, _idx):
-        return -score(inst, order_sorties(inst, repair(inst, pairs, genome)))["objective"]
+        return -score(inst, order_sorties(inst, repair(inst, pairs, genome))).objective
 
     def on_generation(_ga):
         return "stop" if time.perf_counter() - t0 > time_limit else None
@@ -79,6 +79,6 @@ def plan_ga(inst: SlotInstance, time_limit: float = 5.0, gap: float = 0.0, seed:
     best, _, _ = ga.best_solution()
     sorties = order_sorties(inst, repair(inst, pairs, best))
     parts = score(inst, sorties)
-    return PlanResult("ga", Status.HEURISTIC, sorties, parts["objective"], parts["burn"], parts["base"],
-                      parts["move"], parts["predicted_burn"], runtime_s=time.perf_counter() - t0,
+    return PlanResult("ga", Status.HEURISTIC, sorties, parts.objective, parts.burn, parts.base,
+                      parts.move, parts.predicted_burn, runtime_s=time.perf_counter() - t0,
                       reason=f"{ga.generations_completed} generations")

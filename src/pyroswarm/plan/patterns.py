@@ -407,7 +407,7 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
     # the start's whole cells by the usable drones (what a valid start is; anything else is dropped)
     start = whole_cells(inst, [(int(l), int(i)) for l, i in start if usable[i, l]])
     best_pairs = list(start)
-    best = score(inst, order_sorties(inst, start))["objective"]
+    best = score(inst, order_sorties(inst, start)).objective
     master = _Master(inst, cls, cand, fixed_bases, penalty=10.0 * (abs(best) + 1.0))
     by: dict[int, list[int]] = {}
     for l, i in start:
@@ -433,7 +433,7 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
     if root["lp"] < best - gap * abs(best):
         pairs = solve_columns(inst, cls, master.cols, start, seed=seed, fixed_bases=fixed_bases,
                               time_limit=max(0.05, min(ROOT_IP * time_limit, deadline - time.perf_counter())))
-        obj = score(inst, order_sorties(inst, pairs))["objective"]
+        obj = score(inst, order_sorties(inst, pairs)).objective
         if obj < best:
             best, best_pairs = obj, pairs
     if not root["converged"]:
@@ -450,7 +450,7 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
         nonlocal best, best_pairs
         pairs = solve_columns(inst, cls, master.cols, [], seed=seed, fixed_bases=fixed_bases, fixed_y=np.round(y),
                               time_limit=max(0.05, min(0.1 * time_limit, deadline - time.perf_counter())))
-        obj = score(inst, order_sorties(inst, pairs))["objective"]
+        obj = score(inst, order_sorties(inst, pairs)).objective
         if obj < best:
             best, best_pairs = obj, pairs
         if rel_gap(obj, b) > gap:

@@ -41,8 +41,8 @@ def _empty(name: str, inst: SlotInstance, reason: str, t0: float) -> PlanResult 
     else:
         return None
     parts = score(inst, [])
-    return PlanResult(name, Status.NOTHING_TO_DO, [], parts["objective"], parts["burn"], 0.0, 0.0,
-                      parts["predicted_burn"], runtime_s=time.perf_counter() - t0, reason=reason or why)
+    return PlanResult(name, Status.NOTHING_TO_DO, [], parts.objective, parts.burn, 0.0, 0.0,
+                      parts.predicted_burn, runtime_s=time.perf_counter() - t0, reason=reason or why)
 
 
 def plan_none(inst: SlotInstance, time_limit: float = 0.0, gap: float = 0.0, seed: int = 0) -> PlanResult:
@@ -50,7 +50,7 @@ def plan_none(inst: SlotInstance, time_limit: float = 0.0, gap: float = 0.0, see
     t0 = time.perf_counter()
     parts = score(inst, [])
     return PlanResult("none", Status.NOTHING_TO_DO if inst.n_cells == 0 else Status.HEURISTIC, [],
-                      parts["objective"], parts["burn"], 0.0, 0.0, parts["predicted_burn"],
+                      parts.objective, parts.burn, 0.0, 0.0, parts.predicted_burn,
                       runtime_s=time.perf_counter() - t0, reason="no drones by design")
 
 
@@ -107,8 +107,8 @@ def plan_greedy(inst: SlotInstance, time_limit: float = 0.0, gap: float = 0.0, s
         return empty
     sorties = order_sorties(inst, greedy_pairs(inst))
     parts = score(inst, sorties)
-    return PlanResult("greedy", Status.HEURISTIC, sorties, parts["objective"], parts["burn"], parts["base"],
-                      parts["move"], parts["predicted_burn"], runtime_s=time.perf_counter() - t0)
+    return PlanResult("greedy", Status.HEURISTIC, sorties, parts.objective, parts.burn, parts.base,
+                      parts.move, parts.predicted_burn, runtime_s=time.perf_counter() - t0)
 
 
 def greedy_pairs(inst: SlotInstance, order: np.ndarray | None = None) -> list[tuple[int, int]]:

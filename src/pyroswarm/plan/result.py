@@ -82,7 +82,18 @@ def burn_value(inst: SlotInstance, y: np.ndarray) -> tuple[float, float]:
     return c + const + float(coef @ y), c
 
 
-def score(inst: SlotInstance, sorties: list[Sortie]) -> dict[str, float]:
+@dataclass(frozen=True)
+class Score:
+    """The objective (T1) of a plan and its parts: objective = burn + base + move."""
+
+    burn: float
+    base: float
+    move: float
+    objective: float
+    predicted_burn: float
+
+
+def score(inst: SlotInstance, sorties: list[Sortie]) -> Score:
     """Objective (T1) parts of a plan: burn = omega_1 (C_t+1(y) + the linear terms of
     `SlotInstance.linear_burn`), y_i = 1 for each cell that gets all ceil(g_i) drops (partial drops put
     nothing out and count for nothing), base = omega_2 x active bases, move = 2 omega_3 x total one-way
@@ -95,4 +106,4 @@ def score(inst: SlotInstance, sorties: list[Sortie]) -> dict[str, float]:
     bases = {s.base for s in sorties}
     dist = float(sum(inst.dist_m[s.cell, s.base] for s in sorties))
     burn, base, move = w.burn * total, w.base * len(bases), 2.0 * w.move * dist
-    return {"burn": burn, "base": base, "move": move, "objective": burn + base + move, "predicted_burn": c}
+    return Score(burn, base, move, burn + base + move, c)

@@ -105,16 +105,16 @@ def solve_slot(inst: SlotInstance, name: str, *, chance: bool = True, sortie_cap
     st = {"optimal": Status.OPTIMAL, "gaplimit": Status.OPTIMAL, "timelimit": Status.TIME_LIMIT}.get(status,
                                                                                                  Status.FEASIBLE)
     dual = max(float(m.getDualbound()), bound)
-    if st == Status.TIME_LIMIT and rel_gap(score(inst, sorties)["objective"], dual) <= gap:
+    if st == Status.TIME_LIMIT and rel_gap(score(inst, sorties).objective, dual) <= gap:
         st = Status.OPTIMAL  # the patterns' bound closes what SCIP's did not
     return _result(name, inst, sorties, st, dual, runtime)
 
 
 def _result(name: str, inst: SlotInstance, sorties: list, status: Status, dual: float, runtime: float) -> PlanResult:
     parts = score(inst, sorties)
-    g = rel_gap(parts["objective"], dual)
-    return PlanResult(name, status, sorties, parts["objective"], parts["burn"], parts["base"], parts["move"],
-                      parts["predicted_burn"], gap=g if np.isfinite(g) else None,
+    g = rel_gap(parts.objective, dual)
+    return PlanResult(name, status, sorties, parts.objective, parts.burn, parts.base, parts.move,
+                      parts.predicted_burn, gap=g if np.isfinite(g) else None,
                       dual_bound=dual if np.isfinite(dual) else None, runtime_s=runtime)
 
 
