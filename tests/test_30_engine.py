@@ -211,3 +211,37 @@ def test_closed_form_ellipse_fit_equals_general_fit():
     for k in range(300):
         a_g, b_g = _general_direct_fit(h[k], fl[k], b[k])
         assert a_cf[k] == pytest.approx(a_g, rel=1e-9) and b_cf[k] == pytest.approx(b_g, rel=1e-9)
+
+
+# -- real Cell2Fire --grids folders -------------------------------------------------------------------
+RAW = REFERENCE / "raw-grids"  # the binary's untouched --grids output for the first three Sub40x40 runs
+
+
+def test_a_real_cell2fire_grids_folder_reads_with_its_numbering(reference):
+    """Read with numbering="cell2fire", ForestGrid00 is hour 0 and ForestGridK hour K + 1: the frames
+    are the reference runs' hours 0, 2, ..., 8."""
+    from pyroswarm.data.grids import read_run_frames
+
+    grids = reference["Sub40x40"]["grids"].astype(bool)
+    for k in range(3):
+        frames, hours = read_run_frames(RAW / f"sim{k}" / "Grids", 1, (40, 40), "cell2fire")
+        assert hours.tolist() == [0, 2, 3, 4, 5, 6, 7, 8]
+        assert np.array_equal(frames, grids[k, hours])
+
+
+def test_simulate_writes_byte_identical_cell2fire_grids(tmp_path, reference):
+    """The engine's runs, written with --grid-numbering cell2fire, are the binary's files byte for byte."""
+    from pyroswarm.cli import main
+
+    ref = reference["Sub40x40"]
+    for k in range(3):
+        out = tmp_path / f"sim{k}"
+        code = main(["simulate", "--instance", "Sub40x40", "--hours", "8", "--ignition",
+                     str(int(ref["ignition_cell"][k])), "--weather", str(ref["weather_file"][k]),
+                     "--grid-numbering", "cell2fire", "--out", str(out)])
+        assert code == 0
+        ours = sorted((out / "Grids" / "Grids1").glob("*.csv"))
+        theirs = sorted((RAW / f"sim{k}" / "Grids" / "Grids1").glob("*.csv"))
+        assert [p.name for p in ours] == [p.name for p in theirs] and len(ours) == 8
+        for a, b in zip(ours, theirs, strict=True):
+            assert a.read_bytes() == b.read_bytes(), a.name

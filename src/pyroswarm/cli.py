@@ -61,11 +61,13 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     config = {
         "command": "simulate", "pyroswarm": __version__, "instance": str(args.instance), "hours": args.hours,
         "ros_cv": args.ros_cv, "hold_weather": args.hold_weather, "weather_override": args.weather,
+        "grid_numbering": args.grid_numbering,
         "runs": specs_config(specs),
     }
     with progress_bar() as bar:
         task = bar.add_task("writing grids", total=len(specs))
-        write_run_outputs(out, states, config, args.gif, on_run=lambda k: bar.advance(task))
+        write_run_outputs(out, states, config, args.gif, on_run=lambda k: bar.advance(task),
+                          numbering=args.grid_numbering)
     from pyroswarm.fire.engine import burned_mask
 
     burned = burned_mask(states[:, -1]).reshape(len(specs), -1).sum(1)
@@ -148,7 +150,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         from pyroswarm.data.grids import grids_dataset
         from pyroswarm.fire import load_instance
 
-        ds = grids_dataset(load_instance(args.instance), args.runs, args.grids, numbering=args.grids_numbering)
+        ds = grids_dataset(load_instance(args.instance), args.runs, args.grids, numbering=args.grid_numbering)
     _print_scores(evaluate(model, ds), args.json, title=f"Convex-NN-{model.kind.upper()} on {ds.n_pairs} pairs")
     return 0
 
@@ -402,6 +404,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--hold-weather", action="store_true",
                    help="repeat the last weather row when the hours outlast the file (default: error)")
     s.add_argument("--gif", action="store_true", help="also write DIR/Animations/AnimationK.gif")
+    s.add_argument("--grid-numbering", choices=["hours", "cell2fire"], default="hours",
+                   help="hours: ForestGridHH is the state after HH hours; cell2fire: as the Cell2Fire binary numbers "
+                        "them, ForestGrid00 the ignition and NN the state after NN+1 periods, no file for 1 period "
+                        "(default hours)")
     s.add_argument("--out", required=True, metavar="DIR", help="output folder")
     s.set_defaults(func=cmd_simulate)
 
@@ -448,7 +454,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--instance", metavar="NAME_OR_DIR", help="instance of the grids")
     ev.add_argument("--runs", metavar="RUNS.csv", help="runs CSV (ignition,weather) of the grids")
     ev.add_argument("--grids", metavar="DIR", help="folder holding Grids/GridsK/ForestGridHH.csv")
-    ev.add_argument("--grids-numbering", choices=["hours", "cell2fire"], default="hours",
+    ev.add_argument("--grid-numbering", choices=["hours", "cell2fire"], default="hours",
                     help="hours: ForestGridHH is the state after HH hours (pyroswarm simulate); cell2fire: the "
                          "Cell2Fire binary's numbering, ForestGrid00 the ignition and NN the state after NN+1 "
                          "periods (default hours)")

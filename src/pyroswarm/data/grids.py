@@ -35,9 +35,6 @@ def _burning(frames: np.ndarray, burnable: np.ndarray) -> np.ndarray:
     return frames & has
 
 
-NUMBERINGS = ("hours", "cell2fire")
-
-
 def read_run_frames(grids_dir: Path, k: int, shape: tuple[int, int],
                     numbering: str = "hours") -> tuple[np.ndarray, np.ndarray]:
     """The frames of run k and the hour of each. `hours`: ForestGridHH.csv is the state after HH
@@ -53,15 +50,15 @@ def read_run_frames(grids_dir: Path, k: int, shape: tuple[int, int],
         raise InputError(f"{files[0]}: grid is {frames.shape[1]}x{frames.shape[2]}, the instance is "
                          f"{shape[0]}x{shape[1]}")
     nums = np.array([int(re.sub(r"\D", "", p.stem) or 0) for p in files])
-    hours = nums if numbering == "hours" else np.where(nums == 0, 0, nums + 1)
-    return frames, hours
+    hour_of = {nn: t for nn, t in io.grid_file_numbers(int(nums.max()) + 1, numbering)}
+    return frames, np.array([hour_of[int(n)] for n in nums])
 
 
 def grids_dataset(lsc: Landscape, runs_csv: str | Path, grids_dir: str | Path, numbering: str = "hours") -> Dataset:
     """A `Dataset` (q = 0) from a Cell2Fire-style grids folder and its runs CSV: one pair per two
     frames one hour apart (`read_run_frames` says which hours the files are)."""
-    if numbering not in NUMBERINGS:
-        raise InputError(f"--grids-numbering: expected one of {', '.join(NUMBERINGS)}, got {numbering!r}")
+    if numbering not in io.GRID_NUMBERINGS:
+        raise InputError(f"--grid-numbering: expected one of {', '.join(io.GRID_NUMBERINGS)}, got {numbering!r}")
     grids_dir = Path(grids_dir)
     if (grids_dir / "Grids").is_dir():
         grids_dir = grids_dir / "Grids"

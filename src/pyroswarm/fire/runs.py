@@ -114,15 +114,16 @@ def simulate_runs(landscape: Landscape, specs: Sequence[RunSpec], weathers: Sequ
 
 
 def write_run_outputs(out_dir: Path, states: np.ndarray, config: dict, gif: bool,
-                      on_run: Callable[[int], None] | None = None) -> None:
-    """Write `Grids/GridsK/ForestGridHH.csv` (K from 1), `simulate.json` and, with `gif`,
+                      on_run: Callable[[int], None] | None = None, numbering: str = "hours") -> None:
+    """Write `Grids/GridsK/ForestGridNN.csv` (K from 1; NN the hour, or Cell2Fire's own numbering with
+    numbering="cell2fire", `io.grid_file_numbers`), `simulate.json` and, with `gif`,
     `Animations/AnimationK.gif` into `out_dir`, each staged so a failure leaves old outputs whole."""
     from pyroswarm.fire.engine import burned_mask
 
     burned = burned_mask(states)
     with io.staged_output(out_dir / "Grids") as grids:
         for k in range(burned.shape[0]):
-            io.write_grids(grids / f"Grids{k + 1}", burned[k])
+            io.write_grids(grids / f"Grids{k + 1}", burned[k], numbering)
             if on_run is not None:
                 on_run(k)
     if gif:
