@@ -255,7 +255,8 @@ class _Table(HTMLParser):
 
 def test_run_cli_writes_the_run_folder_and_the_report_reads_back(tmp_path, capsys):
     out = tmp_path / "run"
-    assert main(["run", "--scenario", "forest20-c", "--planner", "mip-ccro", "--seed", "2", "--out", str(out)]) == 0
+    assert main(["run", "--scenario", "forest20-c", "--planner", "mip-ccro", "--seed", "2", "--grids",
+                 "--out", str(out)]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert set(SUMMARY_KEYS) <= set(summary) and summary["seed"] == 2 and summary["planner"] == "mip-ccro"
     rows = list(csv.DictReader((out / "slots.csv").open()))
@@ -263,6 +264,11 @@ def test_run_cli_writes_the_run_folder_and_the_report_reads_back(tmp_path, capsy
     assert sum(int(r["drops"]) for r in rows) == summary["drops"]
     assert all(r["gap"] == "" or 0 <= float(r["gap"]) <= 1e-3 + 1e-9 for r in rows if r["status"] == "optimal")
     assert (out / "episode.gif").read_bytes()[:6] == b"GIF89a"
+    from pyroswarm.fire.io import read_forest_grid
+
+    grids = sorted((out / "Grids" / "Grids1").glob("ForestGrid*.csv"))
+    assert len(grids) == summary["slots"] + 1  # each observation, then the end
+    assert read_forest_grid(grids[-1]).sum() == summary["burned_cells"]
     browser = _chromium()
     if browser is None:
         pytest.skip("no Chromium on this machine (.ci/run installs Debian's chromium)")
@@ -272,6 +278,17 @@ def test_run_cli_writes_the_run_folder_and_the_report_reads_back(tmp_path, capsy
                               "--disable-sync",
                               f"--user-data-dir={profile}", "--dump-dom", (out / "report.html").as_uri()],
                              capture_output=True, text=True, timeout=120).stdout
+        shot = tmp_path / "report.png"
+        subprocess.run([browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                        "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                        f"--user-data-dir={profile}", "--window-size=1000,2600", f"--screenshot={shot}",
+                        (out / "report.html").as_uri()], capture_output=True, timeout=120)
+    from PIL import Image
+
+    with Image.open(shot) as im:  # the page rendered: a full-size screenshot, not a blank one
+        assert im.size == (1000, 2600)
+        colours = im.convert("RGB").resize((100, 260)).getcolors(maxcolors=100_000)
+        assert colours is not None and len(colours) > 50
     t = _Table()
     t.feed(dom)
     table = {r[0]: r[1] for r in t.rows if len(r) == 3}  # key, value, what it means (with its unit)

@@ -320,7 +320,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     ep = _episode(args.scenario, args.planner, args.seed, args.time_limit, args.gap, "run", args.lookahead)
     label = args.planner.replace(":", "-").replace("/", "-")  # a module:function planner names no subfolder
     out = Path(args.out or f"runs/{ep.summary['scenario']}-{label}-{ep.summary['seed']}")
-    write_run(out, ep)
+    write_run(out, ep, grids=args.grids)
     Console().print(_summary_table([ep], f"{ep.summary['scenario']}, seed {ep.summary['seed']}"))
     _log(f"wrote {out}/summary.json, slots.csv, sorties.csv, scenario.toml, episode.geojson, episode.gif, report.html")
     return 0
@@ -489,6 +489,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--time-limit", type=float, default=30.0, metavar="SECONDS",
                    help="per-slot solver limit (default 30)")
     r.add_argument("--gap", type=float, default=1e-3, help="relative optimality gap (default 0.001)")
+    r.add_argument("--grids", action="store_true",
+                   help="also write Grids/Grids1/ForestGridNN.csv, Cell2Fire-style: the fire at each slot's "
+                        "observation (NN = slot), then at the end")
     r.add_argument("--list", action="store_true", help="list the bundled scenarios and stop")
     r.set_defaults(func=cmd_run)
 

@@ -258,8 +258,9 @@ def sorties_csv(ep: Episode) -> str:
     return buf.getvalue()
 
 
-def write_run(out: Path, ep: Episode) -> None:
-    """Write the run folder `out` whole (staged, then swapped in)."""
+def write_run(out: Path, ep: Episode, grids: bool = False) -> None:
+    """Write the run folder `out` whole (staged, then swapped in); with `grids`, also the fire at each
+    observation as Cell2Fire-style `Grids/Grids1/ForestGridNN.csv` (1 = burning, burned or put out)."""
     gif = gif_bytes(ep)
     with staged_output(Path(out)) as tmp:
         (tmp / "summary.json").write_text(json.dumps(ep.summary, indent=2) + "\n")
@@ -273,4 +274,9 @@ def write_run(out: Path, ep: Episode) -> None:
 
             (tmp / "scenario.toml").write_text(scenario_toml(ep.scenario))
         (tmp / "episode.gif").write_bytes(gif)
+        if grids:
+            from pyroswarm.fire.engine import burned_mask
+            from pyroswarm.fire.io import write_grids
+
+            write_grids(tmp / "Grids" / "Grids1", burned_mask(ep.frames))
         (tmp / "report.html").write_text(report_html(ep, gif))
