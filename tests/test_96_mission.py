@@ -376,6 +376,8 @@ def test_bench_writes_csv_and_table(tmp_path, capsys):
     burn = [float(r["burn_cost"]) for r in rows if r["planner"] == "greedy"]
     assert float(summ["greedy"]["burn_cost_mean"]) == pytest.approx(sum(burn) / 2)
     assert summ["greedy"]["rounds_n"] == "2" and summ["none"]["rounds_n"] == "0"  # never extinguished: no rounds
+    page = (out / "report.html").read_text()
+    assert page.count("<svg") == 5 and "pyroswarm bench --scenarios forest20-c" in page and "--time-limit" in page
     assert md in capsys.readouterr().out
 
 

@@ -363,7 +363,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
                    time_limit=args.time_limit, gap=args.gap, suite=args.suite, lookahead=args.lookahead,
                    backend=args.backend, address=args.address)
     print(md)
-    _log(f"wrote {out}/episodes.csv, {out}/summary.csv and {out}/table1.md")
+    _log(f"wrote {out}/episodes.csv, summary.csv, table1.md and report.html")
     return 0
 
 

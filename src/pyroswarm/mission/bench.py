@@ -277,6 +277,9 @@ def _run(out: Path, scenarios: list[str] | None, planners: list[str], seeds: int
         (tmp / "episodes.csv").write_text(buf.getvalue())
         (tmp / "table1.md").write_text(md)
         (tmp / "summary.csv").write_text(summary_csv(rows, scenarios, planners))
+        from pyroswarm.report.bench import bench_html
+
+        (tmp / "report.html").write_text(bench_html(rows, scenarios, planners, command, md))
         if suite_dir is not None:
             shutil.copytree(suite_dir, tmp / "suite")
     return md

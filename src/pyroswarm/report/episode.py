@@ -113,24 +113,15 @@ SUMMARY_MEANING = {
 }
 
 
-def _svg(fig) -> str:
-    buf = io.StringIO()
-    fig.savefig(buf, format="svg", bbox_inches="tight")
-    import matplotlib.pyplot as plt
-
-    plt.close(fig)
-    text = buf.getvalue()
-    return text[text.index("<svg"):]  # inline: drop the XML prolog and doctype
-
-
 def _charts(ep: Episode) -> tuple[str, str, str]:
     """Three inline SVG charts (matplotlib): the fire (cells burning, and burned so far) at each
     observation; the predictor's next burn against what happened; planner time and gap per slot."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from matplotlib.ticker import MaxNLocator
+
+    from pyroswarm.report.charts import pyplot
+    from pyroswarm.report.charts import to_svg as _svg
+
+    plt = pyplot()
 
     n = len(ep.slots)
     obs = np.arange(n + 1)
