@@ -75,6 +75,17 @@ def _fmt(ci, digits=1) -> str:
     return f"{m:.{digits}f} (n = 1)" if h is None else f"{m:.{digits}f} ± {h:.{digits}f}"
 
 
+def groups(rows: list[dict], scenarios: list[str], planners: list[str]):
+    """For every (scenario, planner) that ran, in that order: (scenario as given, planner, its episode rows,
+    (episodes extinguished, share, Wilson low, high), planner seconds per slot of each episode)."""
+    for scn in scenarios:
+        for pl in planners:
+            rs = [r for r in rows if r["scenario_arg"] == scn and r["planner"] == pl]
+            if rs:
+                k = sum(1 for r in rs if r["extinguished"])
+                yield scn, pl, rs, (k, *wilson(k, len(rs))), [r["solve_time_total_s"] / max(r["slots"], 1) for r in rs]
+
+
 def table_markdown(rows: list[dict], scenarios: list[str], planners: list[str], seeds: int, command: str) -> str:
     out = [f"Produced by `{command}` ({seeds} seeds per cell; mean ± 95 % CI half-width, none for one value; "
            "rounds over the extinguished episodes only; mission cost = the scenario's weights times what "
@@ -83,18 +94,11 @@ def table_markdown(rows: list[dict], scenarios: list[str], planners: list[str], 
     out.append("| scenario | planner | moves (cells) | rounds | burn cost | mission cost | solve time / slot (s) | "
                "containment |")
     out.append("|---|---|---|---|---|---|---|---|")
-    for scn in scenarios:
-        for pl in planners:
-            rs = [r for r in rows if r["scenario_arg"] == scn and r["planner"] == pl]
-            if not rs:
-                continue
-            k = sum(1 for r in rs if r["extinguished"])
-            share, lo, hi = wilson(k, len(rs))
-            per_slot = [r["solve_time_total_s"] / max(r["slots"], 1) for r in rs]
-            out.append(f"| {rs[0]['scenario']} | {pl} | {_fmt(mean_ci(r['moves'] for r in rs))} | "
-                       f"{_fmt(mean_ci(r['rounds'] for r in rs), 2)} | {_fmt(mean_ci(r['burn_cost'] for r in rs))} | "
-                       f"{_fmt(mean_ci(r['mission_cost'] for r in rs))} | "
-                       f"{_fmt(mean_ci(per_slot), 3)} | {share:.0%} ({lo:.0%}–{hi:.0%}) |")
+    for _, pl, rs, (_, share, lo, hi), per_slot in groups(rows, scenarios, planners):
+        out.append(f"| {rs[0]['scenario']} | {pl} | {_fmt(mean_ci(r['moves'] for r in rs))} | "
+                   f"{_fmt(mean_ci(r['rounds'] for r in rs), 2)} | {_fmt(mean_ci(r['burn_cost'] for r in rs))} | "
+                   f"{_fmt(mean_ci(r['mission_cost'] for r in rs))} | "
+                   f"{_fmt(mean_ci(per_slot), 3)} | {share:.0%} ({lo:.0%}–{hi:.0%}) |")
     return "\n".join(out) + "\n"
 
 
@@ -109,21 +113,15 @@ def summary_csv(rows: list[dict], scenarios: list[str], planners: list[str]) -> 
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(SUMMARY_COLUMNS + tuple(f"{m}_{x}" for m in SUMMARY_METRICS for x in ("mean", "ci95", "n")))
-    for scn in scenarios:
-        for pl in planners:
-            rs = [r for r in rows if r["scenario_arg"] == scn and r["planner"] == pl]
-            if not rs:
-                continue
-            k = sum(1 for r in rs if r["extinguished"])
-            share, lo, hi = wilson(k, len(rs))
-            vals = {m: [r.get(m) for r in rs] for m in SUMMARY_METRICS[:4]}
-            vals["solve_time_per_slot_s"] = [r["solve_time_total_s"] / max(r["slots"], 1) for r in rs]
-            line = [rs[0]["scenario"], pl, len(rs), k, f"{share:.4f}", f"{lo:.4f}", f"{hi:.4f}"]
-            for m in SUMMARY_METRICS:
-                ci = mean_ci(vals[m])
-                n = sum(v is not None for v in vals[m])
-                line += ["", "", n] if ci is None else [f"{ci[0]:.6g}", "" if ci[1] is None else f"{ci[1]:.6g}", n]
-            w.writerow(line)
+    for _, pl, rs, (k, share, lo, hi), per_slot in groups(rows, scenarios, planners):
+        vals = {m: [r.get(m) for r in rs] for m in SUMMARY_METRICS[:4]}
+        vals["solve_time_per_slot_s"] = per_slot
+        line = [rs[0]["scenario"], pl, len(rs), k, f"{share:.4f}", f"{lo:.4f}", f"{hi:.4f}"]
+        for m in SUMMARY_METRICS:
+            ci = mean_ci(vals[m])
+            n = sum(v is not None for v in vals[m])
+            line += ["", "", n] if ci is None else [f"{ci[0]:.6g}", "" if ci[1] is None else f"{ci[1]:.6g}", n]
+        w.writerow(line)
     return buf.getvalue()
 
 

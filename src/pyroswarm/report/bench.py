@@ -37,35 +37,24 @@ def _grouped(scenarios: list[str], planners: list[str], values: dict, ylabel: st
 
 def bench_html(rows: list[dict], scenarios: list[str], planners: list[str], command: str, table_md: str) -> str:
     """The comparison report: containment and each metric per scenario and planner, then table1.md."""
-    from pyroswarm.mission.bench import mean_ci, wilson
+    from pyroswarm.mission.bench import groups, mean_ci
 
     names = {s: next((r["scenario"] for r in rows if r["scenario_arg"] == s), s) for s in scenarios}
     labels = [names[s] for s in scenarios]
-    charts = []
-    contain = {}
-    for s in scenarios:
-        for pl in planners:
-            rs = [r for r in rows if r["scenario_arg"] == s and r["planner"] == pl]
-            if rs:
-                share, lo, hi = wilson(sum(1 for r in rs if r["extinguished"]), len(rs))
-                contain[(names[s], pl)] = (100 * share, 100 * lo, 100 * hi)
-    charts.append(("Containment", _grouped(labels, planners, contain, "episodes extinguished (%)",
-                                           "Wilson 95 % interval")))
-    for key, label in METRICS:
-        vals = {}
-        for s in scenarios:
-            for pl in planners:
-                rs = [r for r in rows if r["scenario_arg"] == s and r["planner"] == pl]
-                if key == "solve_time_per_slot_s":
-                    v = [r["solve_time_total_s"] / max(r["slots"], 1) for r in rs]
-                else:
-                    v = [r.get(key) for r in rs]
-                ci = mean_ci(v)
-                if ci is not None:
-                    m, h = ci
-                    vals[(names[s], pl)] = (m, None if h is None else m - h, None if h is None else m + h)
-        charts.append((label[0].upper() + label[1:], _grouped(labels, planners, vals, label,
-                                                             "95 % t interval over episodes (none for one)")))
+    contain: dict = {}
+    vals: dict[str, dict] = {key: {} for key, _ in METRICS}
+    for s, pl, rs, (_, share, lo, hi), per_slot in groups(rows, scenarios, planners):
+        contain[(names[s], pl)] = (100 * share, 100 * lo, 100 * hi)
+        for key, _ in METRICS:
+            ci = mean_ci(per_slot if key == "solve_time_per_slot_s" else [r.get(key) for r in rs])
+            if ci is not None:
+                m, h = ci
+                vals[key][(names[s], pl)] = (m, None if h is None else m - h, None if h is None else m + h)
+    charts = [("Containment", _grouped(labels, planners, contain, "episodes extinguished (%)",
+                                       "Wilson 95 % interval"))]
+    charts += [(label[0].upper() + label[1:], _grouped(labels, planners, vals[key], label,
+                                                     "95 % t interval over episodes (none for one)"))
+               for key, label in METRICS]
     body = "\n".join(f"<h2>{html.escape(t)}</h2>\n{svg}" for t, svg in charts)
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>pyroswarm bench</title>
