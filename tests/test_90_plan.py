@@ -512,7 +512,7 @@ def test_pattern_plan_is_feasible_and_never_worse_than_its_start(surrogate):
             fixed = np.zeros(inst.n_bases, dtype=bool)
             fixed[0] = True
             start = whole_cells(inst, [(l, i) for l, i in start if fixed[inst.drone_base[l]]])
-        pairs, info = pattern_plan(inst, start, time_limit=5.0, fixed_bases=fixed)
+        pairs = pattern_plan(inst, start, time_limit=5.0, fixed_bases=fixed).pairs
         sorties = order_sorties(inst, pairs)
         assert check_plan(inst, sorties, chance=True) == [], k
         if fixed is not None:
@@ -538,9 +538,9 @@ def test_pattern_bound_is_valid_and_mip_ccro_reports_it(surrogate):
         for k, inst, best in tiny_cases(rng, surrogate, 24, burns=(30.0, 300.0), future=True):
             patterns.ENUMERATE_CAP = cap if k % 2 == 0 else 0  # odd cases: greedy pricing, knapsack bound
             start = [(s.drone, s.cell) for s in polished_start(inst)]
-            _, info = pattern_plan(inst, start, time_limit=10.0, gap=0.0)
-            assert info["bound"] <= best + 1e-6 * max(1.0, abs(best)), (info, best)
-            finite += bool(np.isfinite(info["bound"]))
+            info = pattern_plan(inst, start, time_limit=10.0, gap=0.0)
+            assert info.bound <= best + 1e-6 * max(1.0, abs(best)), (info, best)
+            finite += bool(np.isfinite(info.bound))
             res = get_planner("mip-ccro")(inst, time_limit=10, gap=1e-3)
             assert res.dual_bound is None or res.dual_bound <= res.objective + 1e-6 * max(1.0, abs(res.objective))
     finally:
@@ -565,12 +565,13 @@ def test_branch_and_price_optimum_agrees_with_the_per_drone_model(surrogate):
                                future=True, slot=20.0)
         inst.battery[:] = 1.0
         start = [(s.drone, s.cell) for s in polished_start(inst)]
-        pairs, info = pattern_plan(inst, start, time_limit=20.0, gap=1e-4)
+        info = pattern_plan(inst, start, time_limit=20.0, gap=1e-4)
+        pairs = info.pairs
         ref = solve_slot(inst, "mip-ccro", chance=True, time_limit=60.0, gap=1e-6, patterns=False)
         obj = score(inst, order_sorties(inst, pairs)).objective
-        assert info["bound"] <= ref.objective + 1e-6 * max(1.0, abs(ref.objective))
-        if info["proven"]:
+        assert info.bound <= ref.objective + 1e-6 * max(1.0, abs(ref.objective))
+        if info.proven:
             assert ref.objective * (1 - 2e-6) - 1e-6 <= obj <= ref.objective * (1 + 1e-4) + 1e-6
             proven += 1
-            nodes += info["nodes"]
+            nodes += info.nodes
     assert proven >= 8 and nodes >= 1  # most are proven, and some needed branching

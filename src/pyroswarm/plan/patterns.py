@@ -37,6 +37,7 @@ import heapq
 import os
 import sys
 import time
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy import sparse
@@ -371,13 +372,28 @@ class _Master:
         return out
 
 
+@dataclass
+class PatternPlan:
+    """What `pattern_plan` found: the plan as (drone, cell) pairs, a lower bound on the slot's optimum,
+    whether it proves the plan within the gap asked for, and the work done (LPs solved, branch-and-price
+    nodes, columns, the root LP's value, seconds)."""
+
+    pairs: list[tuple[int, int]] = field(default_factory=list)
+    bound: float = -np.inf
+    proven: bool = False
+    rounds: int = 0
+    nodes: int = 0
+    columns: int = 0
+    lp: float = float("nan")
+    seconds: float = 0.0
+
+
 def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit: float = 5.0,
                  max_rounds: int = 200, seed: int = 0, fixed_bases: np.ndarray | None = None,
-                 gap: float = 1e-3) -> tuple[list[tuple[int, int]], dict]:
+                 gap: float = 1e-3) -> PatternPlan:
     """A whole-cell plan (list of (drone, cell) pairs) from drone patterns, never worse than the plan
-    `start`, and a lower bound on the slot's optimum. Returns (pairs, info): info has bound, proven
-    (the plan is within gap of the bound), rounds (LPs solved), nodes, columns, lp (the root LP),
-    seconds. fixed_bases (bool [J]): bases open or shut as given (Benders' subproblem).
+    `start`, and a lower bound on the slot's optimum (`PatternPlan`). fixed_bases (bool [J]): bases
+    open or shut as given (Benders' subproblem).
 
     Column generation at the root; SCIP over the root's columns for a plan; then branch and price:
     best-first branching on the most fractional y (weighted by its drops), columns generated at every
@@ -393,10 +409,10 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
     need = inst.drops_needed.astype(np.int64)
     usable = usable & (usable.sum(axis=1) >= need)[:, None]
     classes = drone_classes(inst, usable)
-    info = {"rounds": 0, "nodes": 0, "columns": 0, "lp": float("nan"), "seconds": 0.0, "bound": -np.inf,
-            "proven": False}
+    info = PatternPlan()
     if not classes:
-        return list(start), info
+        info.pairs = list(start)
+        return info
     cand = np.flatnonzero(usable.any(axis=1))
     cls = [_Class(inst, ls, np.flatnonzero(usable[:, ls[0]])) for ls in classes]
     room = TOTAL_CAP  # patterns enumerated over all classes, at most (memory: about 100 bytes each)
@@ -420,14 +436,14 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
             if fits(inst, c.drones[0], [int(i)]):
                 master.add(k, (int(i),))
 
-    def done(bound: float) -> tuple[list[tuple[int, int]], dict]:
-        info.update(bound=bound, proven=rel_gap(best, bound) <= gap, rounds=master.rounds,
-                    columns=len(master.cols), seconds=time.perf_counter() - t0)
-        return best_pairs, info
+    def done(bound: float) -> PatternPlan:
+        info.pairs, info.bound, info.proven = best_pairs, float(bound), bool(rel_gap(best, bound) <= gap)
+        info.rounds, info.columns, info.seconds = master.rounds, len(master.cols), time.perf_counter() - t0
+        return info
 
     lo, hi = np.zeros(len(cand)), np.ones(len(cand))
     root = master.generate(lo, hi, t0 + 0.4 * time_limit, max_rounds, stop=(best, gap))
-    info["lp"] = root["lp"]
+    info.lp = root["lp"]
     if root["y"] is None or rel_gap(best, root["bound"]) <= gap:
         return done(root["bound"])
     if root["lp"] < best - gap * abs(best):
@@ -473,7 +489,7 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
             lo2, hi2 = lo.copy(), hi.copy()
             lo2[q] = hi2[q] = v
             node = master.generate(lo2, hi2, deadline, max_rounds, stop=(best, gap))
-            info["nodes"] += 1
+            info.nodes += 1
             if node["y"] is None:  # the LP failed: the child keeps its parent's bound
                 kept.append(bound)
                 continue

@@ -66,11 +66,11 @@ def solve_slot(inst: SlotInstance, name: str, *, chance: bool = True, sortie_cap
     if start and chance and patterns and aux["y"]:
         # A better start from drone patterns, and their Lagrangian bound: if it proves the start within
         # the gap, SCIP is not needed; otherwise it enters as a row on the objective.
-        pairs, info = pattern_plan(inst, [(s.drone, s.cell) for s in start], seed=seed, fixed_bases=fixed_bases,
-                                   time_limit=PATTERN_SHARE * time_limit, gap=gap)
-        start = order_sorties(inst, pairs)
-        bound = info["bound"]
-        if info["proven"]:
+        found = pattern_plan(inst, [(s.drone, s.cell) for s in start], seed=seed, fixed_bases=fixed_bases,
+                             time_limit=PATTERN_SHARE * time_limit, gap=gap)
+        start = order_sorties(inst, found.pairs)
+        bound = found.bound
+        if found.proven:
             return _result(name, inst, start, Status.OPTIMAL, bound, time.perf_counter() - t0)
         if np.isfinite(bound):
             m.addCons(aux["objective"] >= bound - aux["offset"])
