@@ -512,7 +512,7 @@ def solve_columns(inst: SlotInstance, cls: list[_Class], cols: list[tuple[int, t
     y binary, pattern counts integer, in SCIP, started from `start`'s patterns (which must be among
     the columns). The solution's patterns are dealt to the class's drones and surplus drops removed
     (each cell keeps its ceil(g) nearest drones). Returns (drone, cell) pairs."""
-    from pyroswarm.plan.scip import _scip
+    from pyroswarm.plan.scip import _scip, optimize
 
     cand = sorted({i for _, pat in cols for i in pat})
     class_of = {l: k for k, c in enumerate(cls) for l in c.drones}
@@ -593,7 +593,7 @@ def solve_columns(inst: SlotInstance, cls: list[_Class], cols: list[tuple[int, t
         for zq, val in zip(z, ep.forward(yv), strict=True):
             m.setSolVal(sol, zq, float(val))
     m.addSol(sol)
-    m.optimize()
+    optimize(m)
     if m.getNSols() == 0:
         return list(start)
     best = m.getBestSol()

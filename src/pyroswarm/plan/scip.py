@@ -37,6 +37,52 @@ PATTERN_SHARE = 0.5  # of the time limit, at most, for the drone-pattern start b
 Y_PRIORITY = 10  # y is branched on before x
 
 
+def optimize(model) -> None:
+    """model.optimize(), with Ctrl-C that stops the whole command, at once.
+
+    SCIP catches SIGINT itself and only ends the solve, and when the solve ends for another reason
+    first (a node limit) it loses the signal: the run went on as if nothing had happened. Here SCIP
+    does not catch it (misc/catchctrlc off): Python's own handler records it, and a watcher thread
+    woken by Python's signal wake-up file descriptor asks SCIP to stop (`interruptSolve`; the solve
+    runs without the GIL). When the solve returns, Python raises KeyboardInterrupt as usual."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread() or \
+            signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        model.optimize()  # not ours to manage (a worker thread, or the caller handles SIGINT)
+        if model.getStatus() == "userinterrupt":
+            raise KeyboardInterrupt
+        return
+    import os
+    import select
+
+    model.setParam("misc/catchctrlc", False)
+    r, w = os.pipe()
+    os.set_blocking(w, False)
+    old = signal.set_wakeup_fd(w, warn_on_full_buffer=False)
+    done = threading.Event()
+
+    def watch() -> None:
+        while not done.is_set():
+            if select.select([r], [], [], 0.1)[0] and signal.SIGINT in os.read(r, 64):
+                model.interruptSolve()
+                return
+
+    watcher = threading.Thread(target=watch, daemon=True)
+    watcher.start()
+    try:
+        model.optimizeNogil()
+    finally:
+        done.set()
+        watcher.join()
+        signal.set_wakeup_fd(old)
+        os.close(r)
+        os.close(w)
+    if model.getStatus() == "userinterrupt":
+        raise KeyboardInterrupt
+
+
 def _scip():
     try:
         import pyscipopt
@@ -80,7 +126,7 @@ def solve_slot(inst: SlotInstance, name: str, *, chance: bool = True, sortie_cap
     if dive and aux["y"]:
         # Stop after the root, dive on its LP's y, hand SCIP the plan found, then go on.
         m.setParam("limits/nodes", 1)
-        m.optimize()
+        optimize(m)
         if m.getStatus() == "nodelimit" and m.getGap() > gap:
             plan = _y_dive(scip, inst, aux, chance=chance, sortie_cap=sortie_cap, fixed_bases=fixed_bases,
                            time_limit=min(DIVE_SHARE * time_limit, time_limit - (time.perf_counter() - t0)),
@@ -92,7 +138,7 @@ def solve_slot(inst: SlotInstance, name: str, *, chance: bool = True, sortie_cap
         m.setParam("limits/nodes", -1)
         # SCIP's clock does not count the dive: give it what is left of the wall-clock limit
         m.setParam("limits/time", max(0.01, m.getSolvingTime() + time_limit - (time.perf_counter() - t0)))
-    m.optimize()
+    optimize(m)
     status = m.getStatus()
     runtime = time.perf_counter() - t0
     if m.getNSols() == 0:
@@ -164,7 +210,7 @@ def _y_dive(scip, inst: SlotInstance, aux: dict, *, chance: bool, sortie_cap: in
             sub.fixVar(v, 1.0)
         elif yv[i] < 1e-6:
             sub.fixVar(v, 0.0)
-    sub.optimize()
+    optimize(sub)
     if sub.getNSols() == 0:
         return None
     sol = sub.getBestSol()
@@ -369,7 +415,7 @@ def relaxation_cut(inst: SlotInstance, b_bar: np.ndarray) -> tuple[float, np.nda
     m.disablePropagation()
     _, _, rows, aux = _build(scip, m, inst, chance=True, sortie_cap=None, fixed_bases=None,
                         relax=np.asarray(b_bar, dtype=np.float64))
-    m.optimize()
+    optimize(m)
     if m.getStatus() != "optimal":
         raise SolverError(f"the Benders relaxation did not solve (status {m.getStatus()})")
     g = np.zeros(inst.n_bases)
@@ -391,7 +437,7 @@ def solve_master(base_cost: float, safe: np.ndarray, lower: float, cuts: list[tu
     for a0, a in cuts:
         m.addCons(eta >= float(a0) + scip.quicksum(float(a[j]) * b[j] for j in range(len(safe)) if a[j] != 0.0))
     m.setObjective(base_cost * scip.quicksum(b) + eta, "minimize")
-    m.optimize()
+    optimize(m)
     if m.getNSols() == 0:
         raise SolverError(f"Benders master found no solution (status {m.getStatus()})")
     sol = m.getBestSol()
