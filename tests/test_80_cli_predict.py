@@ -63,7 +63,7 @@ def test_predict_bad_input(tmp_path, capsys):
     err = _one_line_error(capsys, "train", "--model", "s", "--data", tmp_path / "junk.npz", "--out", tmp_path / "m.pt")
     assert "junk.npz: cannot read dataset" in err and not (tmp_path / "m.pt").exists()
     err = _one_line_error(capsys, "dataset", "--environments", 0, "--out", tmp_path / "d.npz")
-    assert "environments and fires must be >= 1" in err and not (tmp_path / "d.npz").exists()
+    assert "--environments must be in 1.." in err and not (tmp_path / "d.npz").exists()
     np.savez(tmp_path / "other.npz", meta=np.array(json.dumps({"format": "something"})))
     err = _one_line_error(capsys, "train", "--model", "s", "--data", tmp_path / "other.npz", "--out", tmp_path / "m.pt")
     assert "not a pyroswarm dataset" in err

@@ -88,8 +88,6 @@ def cmd_dataset(args: argparse.Namespace) -> int:
 
     settings = DataSettings(environments=args.environments, fires=args.fires, quench_variants=args.quench_variants,
                             kw_per_drop=args.kw_per_drop, quench=args.quench)
-    if args.workers < 1:
-        raise InputError(f"--workers must be >= 1, got {args.workers}")
     from pyroswarm.parallel import check_backend
 
     check_backend(args.backend, args.address)
@@ -109,8 +107,6 @@ def cmd_train(args: argparse.Namespace) -> int:
 
     _torch_threads()
     ds = load_dataset(args.data)
-    if args.epochs < 1:
-        raise InputError(f"--epochs must be >= 1, got {args.epochs}")
     with progress_bar() as bar:
         task = bar.add_task(f"training Convex-NN-{args.model.upper()}", total=args.epochs)
 
@@ -203,8 +199,6 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from pyroswarm.plan.planners import get_planner
 
     planner = get_planner(args.planner)
-    if args.time_limit is not None and not args.time_limit > 0:
-        raise InputError(f"--time-limit must be positive, got {args.time_limit}")
     scn = load_scenario(args.scenario)
     world = build_world(scn)
     state = ignite(world, args.seed)
@@ -352,12 +346,6 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
     names = args.scenarios.split(",") if args.scenarios else None
     planners = args.planners.split(",") if args.planners else list(TABLE1_PLANNERS)
-    if args.seeds < 1:
-        raise InputError(f"--seeds must be >= 1, got {args.seeds}")
-    if args.workers is not None and args.workers < 1:
-        raise InputError(f"--workers must be >= 1, got {args.workers}")
-    if not args.time_limit > 0:
-        raise InputError(f"--time-limit must be positive, got {args.time_limit}")
     out = Path(args.out)
     md = run_bench(out, names, planners, args.seeds, seed0=args.seed, workers=args.workers,
                    time_limit=args.time_limit, gap=args.gap, suite=args.suite, lookahead=args.lookahead,
@@ -526,10 +514,47 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+SEED_MAX = 2**32 - 1
+MAX_HOURS = 10_000  # simulate --hours: 10,000 hourly grids per run is already more than anyone reads
+# option -> (lowest, highest, whether the lowest itself is allowed): what every subcommand checks first
+_BOUNDS = {
+    "seed": (0, SEED_MAX, True), "time_limit": (0.0, 1e7, False), "gap": (0.0, 1.0, True),
+    "hours": (0, MAX_HOURS, True), "ros_cv": (0.0, 10.0, True), "seeds": (1, 1_000_000, True),
+    "workers": (1, 4096, True), "environments": (1, 1_000_000, True), "fires": (1, 10_000, True),
+    "quench_variants": (0, 1000, True), "kw_per_drop": (0.0, 1e7, False), "epochs": (1, 100_000, True),
+    "patience": (1, 100_000, True), "time_budget": (0.0, 1e7, False), "hidden_u": (1, 4096, True),
+    "hidden_z": (1, 4096, True), "layers": (1, 64, True),
+}
+
+
+def check_numbers(args: argparse.Namespace) -> None:
+    """Every numeric option within its range, finite, before any work: one InputError naming it."""
+    import math
+
+    for key, (lo, hi, lo_ok) in _BOUNDS.items():
+        v = getattr(args, key, None)
+        if v is None:
+            continue
+        flag = "--" + key.replace("_", "-")
+        if isinstance(v, float) and not math.isfinite(v):
+            raise InputError(f"{flag} must be a finite number, got {v}")
+        below = v < lo if lo_ok else v <= lo
+        upper_open = key == "gap"  # a relative gap of 1 or more proves nothing
+        above = v >= hi if upper_open else v > hi
+        if below or above:
+            def num(x) -> str:
+                return str(x) if isinstance(x, int) else f"{x:g}"
+
+            rng = (f"in [{num(lo)}, {num(hi)})" if upper_open else
+                   f"in {num(lo)}..{num(hi)}" if lo_ok else f"> {num(lo)} and at most {num(hi)}")
+            raise InputError(f"{flag} must be {rng}, got {num(v)}")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        check_numbers(args)
         return args.func(args)
     except PyroswarmError as exc:
         print(f"pyroswarm {args.command}: error: {exc}", file=sys.stderr)

@@ -1,0 +1,41 @@
+"""Bad numbers on the command line: each a one-line error naming the option, exit 2, before any work
+(nothing written)."""
+
+from __future__ import annotations
+
+import pytest
+
+from pyroswarm.cli import main
+
+PROBES = [
+    (["simulate", "--instance", "Sub20x20", "--hours", "2", "--seed", "-1"], "--seed must be in 0..4294967295"),
+    (["simulate", "--instance", "Sub20x20", "--hours", "2", "--seed", str(2**32)], "--seed must be in 0..4294967295"),
+    (["simulate", "--instance", "Sub20x20", "--hours", "-3"], "--hours must be in 0..10000"),
+    (["simulate", "--instance", "Sub20x20", "--hours", "1000000"], "--hours must be in 0..10000"),
+    (["simulate", "--instance", "Sub20x20", "--hours", "2", "--ros-cv", "nan"], "--ros-cv must be a finite number"),
+    (["plan", "--scenario", "forest20-c", "--planner", "greedy", "--time-limit", "inf"],
+     "--time-limit must be a finite number"),
+    (["plan", "--scenario", "forest20-c", "--planner", "greedy", "--time-limit", "0"], "--time-limit must be > 0"),
+    (["plan", "--scenario", "forest20-c", "--planner", "greedy", "--gap", "-0.1"], "--gap must be in [0, 1)"),
+    (["plan", "--scenario", "forest20-c", "--planner", "greedy", "--gap", "2"], "--gap must be in [0, 1)"),
+    (["plan", "--scenario", "forest20-c", "--planner", "greedy", "--gap", "nan"], "--gap must be a finite number"),
+    (["run", "--scenario", "forest20-c", "--planner", "greedy", "--seed", "-5"], "--seed must be in"),
+    (["bench", "--scenarios", "forest20-c", "--planners", "none", "--seeds", "0"], "--seeds must be in 1.."),
+    (["bench", "--scenarios", "forest20-c", "--planners", "none", "--workers", "0"], "--workers must be in 1.."),
+    (["dataset", "--environments", "0", "--out", "d.npz"], "--environments must be in 1.."),
+    (["dataset", "--kw-per-drop", "-4000", "--out", "d.npz"], "--kw-per-drop must be > 0"),
+    (["train", "--model", "s", "--data", "d.npz", "--layers", "0", "--out", "m.pt"], "--layers must be in 1.."),
+    (["train", "--model", "s", "--data", "d.npz", "--hidden-u", "0", "--out", "m.pt"], "--hidden-u must be in 1.."),
+    (["train", "--model", "s", "--data", "d.npz", "--time-budget", "inf", "--out", "m.pt"],
+     "--time-budget must be a finite number"),
+]
+
+
+@pytest.mark.parametrize(("argv", "fragment"), PROBES, ids=[" ".join(a[:1] + a[-2:]) for a, _ in PROBES])
+def test_bad_numbers_are_one_line_errors_before_any_work(argv, fragment, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    code = main(argv + (["--out", str(tmp_path / "out")] if argv[0] in ("simulate", "run", "bench") else []))
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert fragment in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert list(tmp_path.iterdir()) == []  # nothing written
