@@ -39,3 +39,30 @@ def test_bad_numbers_are_one_line_errors_before_any_work(argv, fragment, tmp_pat
     assert code == 2, err
     assert fragment in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
     assert list(tmp_path.iterdir()) == []  # nothing written
+
+
+BINARY = bytes(range(256)) * 4  # not UTF-8 text
+
+
+@pytest.mark.parametrize("victim", ["Forest.asc", "Data.csv", "fbp_lookup_table.csv", "Weather.csv"])
+def test_binary_instance_files_are_one_line_errors(victim, instance_copy, tmp_path, capsys):
+    folder = instance_copy("Sub20x20")
+    (folder / victim).write_bytes(BINARY)
+    code = main(["simulate", "--instance", str(folder), "--hours", "2", "--ignition", "95",
+                 "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 2 and victim in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    assert not (tmp_path / "out").exists()
+
+
+def test_binary_scenario_and_runs_files_are_one_line_errors(tmp_path, capsys):
+    (tmp_path / "s.toml").write_bytes(BINARY)
+    out = str(tmp_path / "o")
+    assert main(["run", "--scenario", str(tmp_path / "s.toml"), "--planner", "greedy", "--out", out]) == 2
+    err = capsys.readouterr().err
+    assert "s.toml: not a UTF-8 text file" in err and len(err.strip().splitlines()) == 1
+    (tmp_path / "runs.csv").write_bytes(BINARY)
+    assert main(["simulate", "--instance", "Sub20x20", "--hours", "2", "--runs", str(tmp_path / "runs.csv"),
+                 "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "runs.csv" in err and len(err.strip().splitlines()) == 1 and not (tmp_path / "o").exists()

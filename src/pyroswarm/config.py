@@ -108,6 +108,10 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         raise InputError(f"{path}: not valid TOML ({exc})") from None
     except OSError as exc:
         raise InputError(f"{path}: cannot read ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        from pyroswarm.fire.io import not_text
+
+        raise not_text(path, exc) from None
     values: dict[str, dict[str, Any]] = {}
     for section, keys in SCHEMA.items():
         src = raw if section == "" else raw.get(section, {})

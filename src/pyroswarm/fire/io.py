@@ -38,6 +38,12 @@ class AsciiGrid:
     crs_text: str | None = None  # a GeoTIFF's coordinate system (WKT); an .asc's is in its .prj
 
 
+def not_text(path: Path, exc: UnicodeDecodeError) -> InputError:
+    """The one-line error for a file that should be text and is not (binary, or not UTF-8)."""
+    return InputError(f"{path}: not a UTF-8 text file (byte 0x{exc.object[exc.start]:02x} at offset {exc.start}); "
+                      "expected a text file")
+
+
 def read_ascii_grid(path: str | Path) -> AsciiGrid:
     """Read an ESRI ASCII grid; rows run from the top (north) as in the file."""
     path = Path(path)
@@ -45,6 +51,8 @@ def read_ascii_grid(path: str | Path) -> AsciiGrid:
         text = path.read_text()
     except OSError as exc:
         raise InputError(f"{path}: cannot read ASCII grid ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise not_text(path, exc) from None
     # the header is in the first lines: split only those, the body is parsed in one piece
     lines = text.split("\n", 12)[:12]
     header: dict[str, float] = {}
@@ -176,6 +184,10 @@ def read_csv_rows(path: str | Path) -> tuple[list[str], list[tuple[int, list[str
             rows = [(reader.line_num, [c.strip() for c in r]) for r in reader if any(c.strip() for c in r)]
     except OSError as exc:
         raise InputError(f"{path}: cannot read ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise not_text(path, exc) from None
+    except csv.Error as exc:
+        raise InputError(f"{path}: not a readable CSV file ({exc})") from None
     return header, rows
 
 
