@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import ast
 import copy
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -86,11 +84,26 @@ def test_epigraph_feasible_points_bound_the_value(net_and_surrogate):
 
 
 def test_planner_side_does_not_import_torch():
-    src = Path(__file__).parents[1] / "src" / "pyroswarm" / "predict" / "export.py"
-    mods = {n.names[0].name.split(".")[0] for n in ast.walk(ast.parse(src.read_text())) if isinstance(n, ast.Import)}
-    mods |= {n.module.split(".")[0] for n in ast.walk(ast.parse(src.read_text()))
-             if isinstance(n, ast.ImportFrom) and n.module}
-    assert "torch" not in mods
+    """Planning and missions run on the numpy surrogate: a whole episode with mip-ccro, the Gymnasium
+    environment and the simulator, in a fresh interpreter, never load torch (nor `simulate` SCIP)."""
+    import subprocess
+    import sys
+
+    code = ("import sys\n"
+            "import pyroswarm.plan, pyroswarm.mission.env, pyroswarm.mission.gym\n"
+            "from pyroswarm.mission.episode import run_episode\n"
+            "run_episode('forest20-c', 'mip-ccro', 1)\n"
+            "print(sorted(m for m in ('torch', 'pygad') if m in sys.modules))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
+    code = ("import sys\nfrom pyroswarm.cli import main\n"
+            "main(['simulate', '--instance', 'Sub20x20', '--hours', '2', '--ignition', '95', '--out', sys.argv[1]])\n"
+            "print(sorted(m for m in ('torch', 'pyscipopt', 'pygad', 'gymnasium', 'ray') if m in sys.modules))\n")
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        out = subprocess.run([sys.executable, "-c", code, tmp], capture_output=True, text=True, check=True).stdout
+    assert out.strip().splitlines()[-1] == "[]"
 
 
 def test_shipped_sq_model_surrogate_matches_torch_float32():

@@ -208,8 +208,13 @@ def test_user_policy_through_the_env(tmp_path):
                     sorties.append(Sortie(int(l), int(inst.drone_base[l]), i, 0))
                     used.add(l)
                     break
+        before = env.burn_cost()
         obs, reward, term, trunc, info = env.step(sorties)
-        assert reward <= 0 and info["outcome"].status == "external"
+        o, w = info["outcome"], env.scenario["objective"]
+        # the reward is minus the slot's realised cost, from what the outcome says happened
+        cost = w["burn"] * (info["burn_cost"] - before) + w["base"] * o.bases_active + w["move"] * o.distance_m
+        assert reward == pytest.approx(-cost) and o.status == "external"
+        assert o.sorties_planned == len(sorties) and o.distance_m > 0
         total += reward
         if term or trunc:
             break
@@ -350,9 +355,13 @@ def test_demo_prints_the_table_against_none(tmp_path):
 
 # -- bench --------------------------------------------------------------------------------------------
 def test_confidence_intervals_against_textbook_values():
+    from scipy import stats
+
     from pyroswarm.mission.bench import mean_ci, t975, wilson
 
-    assert t975(9) == 2.262 and t975(100) == 1.96
+    for df in range(1, 31):  # the table against an outside reference, to its 3 decimals
+        assert t975(df) == pytest.approx(stats.t.ppf(0.975, df), abs=6e-4), df
+    assert abs(t975(100) - stats.t.ppf(0.975, 100)) < 0.03  # the normal's 1.96 past 30: within 2 %
     m, h = mean_ci([1.0, 2.0, 3.0, 4.0])  # sd 1.291, n 4: 3.182 * 1.291 / 2
     assert m == 2.5 and h == pytest.approx(3.182 * np.std([1, 2, 3, 4], ddof=1) / 2)
     assert mean_ci([None, None]) is None and mean_ci([5.0]) == (5.0, None)
