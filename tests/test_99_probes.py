@@ -66,3 +66,29 @@ def test_binary_scenario_and_runs_files_are_one_line_errors(tmp_path, capsys):
                  "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert "runs.csv" in err and len(err.strip().splitlines()) == 1 and not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("command", [
+    ["simulate", "--instance", "Sub20x20", "--hours", "2", "--ignition", "95"],
+    ["run", "--scenario", "forest20-c", "--planner", "greedy"],
+    ["bench", "--scenarios", "forest20-c", "--planners", "none", "--seeds", "1", "--workers", "1"],
+    ["demo"],
+])
+def test_out_that_is_a_file_or_unwritable_is_refused_before_any_work(command, tmp_path, capsys):
+    victim = tmp_path / "results"
+    victim.write_text("keep me\n")
+    assert main(command + ["--out", str(victim)]) == 2
+    err = capsys.readouterr().err
+    assert "exists and is not a folder" in err and len(err.strip().splitlines()) == 1
+    assert victim.read_text() == "keep me\n" and sorted(p.name for p in tmp_path.iterdir()) == ["results"]
+    assert main(command + ["--out", str(victim / "below")]) == 2  # under a file
+    assert "is a file" in capsys.readouterr().err
+    assert main(command + ["--out", ""]) == 2
+    assert "empty string" in capsys.readouterr().err
+
+
+def test_dataset_and_train_refuse_a_folder_as_their_file(tmp_path, capsys):
+    assert main(["dataset", "--environments", "1", "--out", str(tmp_path)]) == 2
+    assert "is a folder, expected a file path" in capsys.readouterr().err
+    assert main(["train", "--model", "s", "--data", "x.npz", "--out", str(tmp_path)]) == 2
+    assert "is a folder, expected a file path" in capsys.readouterr().err

@@ -36,6 +36,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
     if args.hours < 0:
         raise InputError(f"--hours must be >= 0, got {args.hours}")
+    from pyroswarm.fire.io import check_output_folder
+
+    check_output_folder(args.out)
     if args.runs and args.ignition is not None:
         raise InputError("--ignition and --runs exclude each other (give ignitions in the runs file)")
     settings = EngineSettings(ros_cv=args.ros_cv)
@@ -88,8 +91,10 @@ def cmd_dataset(args: argparse.Namespace) -> int:
 
     settings = DataSettings(environments=args.environments, fires=args.fires, quench_variants=args.quench_variants,
                             kw_per_drop=args.kw_per_drop, quench=args.quench)
+    from pyroswarm.fire.io import check_output_file
     from pyroswarm.parallel import check_backend
 
+    check_output_file(args.out)
     check_backend(args.backend, args.address)
     t0 = time.perf_counter()
     with progress_bar() as bar:
@@ -103,8 +108,10 @@ def cmd_dataset(args: argparse.Namespace) -> int:
 
 def cmd_train(args: argparse.Namespace) -> int:
     from pyroswarm.data.dataset import load_dataset
+    from pyroswarm.fire.io import check_output_file
     from pyroswarm.predict.train import train_model
 
+    check_output_file(args.out)
     _torch_threads()
     ds = load_dataset(args.data)
     with progress_bar() as bar:
@@ -311,6 +318,10 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise InputError("give --scenario and --planner (or --list)")
     from pyroswarm.report.episode import write_run
 
+    if args.out is not None:
+        from pyroswarm.fire.io import check_output_folder
+
+        check_output_folder(args.out)
     ep = _episode(args.scenario, args.planner, args.seed, args.time_limit, args.gap, "run", args.lookahead)
     label = args.planner.replace(":", "-").replace("/", "-")  # a module:function planner names no subfolder
     out = Path(args.out or f"runs/{ep.summary['scenario']}-{label}-{ep.summary['seed']}")
@@ -324,12 +335,13 @@ def cmd_demo(args: argparse.Namespace) -> int:
     """The bundled default scenario with mip-ccro and the shipped predictor, against doing nothing."""
     from rich.console import Console
 
+    from pyroswarm.fire.io import check_output_folder
     from pyroswarm.report.episode import write_run
 
+    out = check_output_folder(args.out)
     t0 = time.perf_counter()
     ep = _episode(DEMO_SCENARIO, "mip-ccro", args.seed, 30.0, 1e-3, "demo")
     base = _episode(DEMO_SCENARIO, "none", args.seed, 30.0, 1e-3, "counterfactual")
-    out = Path(args.out)
     write_run(out, ep)
     s, b = ep.summary, base.summary
     Console().print(_summary_table([ep, base], f"{s['scenario']}, seed {s['seed']}: drones (mip-ccro) vs none"))
@@ -346,7 +358,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
     names = args.scenarios.split(",") if args.scenarios else None
     planners = args.planners.split(",") if args.planners else list(TABLE1_PLANNERS)
-    out = Path(args.out)
+    from pyroswarm.fire.io import check_output_folder
+
+    out = check_output_folder(args.out)
     md = run_bench(out, names, planners, args.seeds, seed0=args.seed, workers=args.workers,
                    time_limit=args.time_limit, gap=args.gap, suite=args.suite, lookahead=args.lookahead,
                    backend=args.backend, address=args.address)

@@ -321,15 +321,45 @@ def read_forest_grid(path: str | Path) -> np.ndarray:
     return arr.astype(bool)
 
 
+def check_output_folder(path: str | Path, option: str = "--out") -> Path:
+    """An output folder a command may write, checked before any work: not empty, not an existing
+    file, and under a folder that exists or can be made and is writable. One InputError otherwise."""
+    text = str(path)
+    if not text.strip():
+        raise InputError(f"{option}: expected a folder path, got an empty string")
+    p = Path(text)
+    if p.exists() and not p.is_dir():
+        raise InputError(f"{option} {p}: exists and is not a folder (give a new or existing folder)")
+    anc = p.parent if not p.exists() else p
+    while not anc.exists():
+        anc = anc.parent
+    if not anc.is_dir():
+        raise InputError(f"{option} {p}: {anc} is a file, so the folder cannot be made")
+    if not os.access(anc, os.W_OK | os.X_OK):
+        raise InputError(f"{option} {p}: {anc} is not writable")
+    return p
+
+
+def check_output_file(path: str | Path, option: str = "--out") -> Path:
+    """An output file a command may write, checked before any work: not a folder, and under a
+    folder that exists or can be made and is writable."""
+    p = Path(str(path))
+    if not str(path).strip():
+        raise InputError(f"{option}: expected a file path, got an empty string")
+    if p.is_dir():
+        raise InputError(f"{option} {p}: is a folder, expected a file path")
+    check_output_folder(p.parent if str(p.parent) else Path("."), option)
+    return p
+
+
 @contextmanager
 def staged_output(final: Path) -> Iterator[Path]:
     """Yield a fresh temporary folder next to `final`; on success it replaces `final` whole.
 
     On any error the temporary folder is removed and `final` is left as it was, so a failed run
-    never leaves a half-written result behind.
+    never leaves a half-written result behind. `final` must not be an existing file.
     """
-    final = Path(final)
-    final.parent.mkdir(parents=True, exist_ok=True)
+    final = check_output_folder(final, "output")
     tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.", dir=final.parent))
     try:
         yield tmp
