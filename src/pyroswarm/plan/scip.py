@@ -37,6 +37,35 @@ PATTERN_SHARE = 0.5  # of the time limit, at most, for the drone-pattern start b
 Y_PRIORITY = 10  # y is branched on before x
 
 
+_INTERRUPT: tuple | None = None  # (wake-up pipe's write end, lock, {"model": the solve running}) once made
+
+
+def _interrupt_watcher() -> tuple:
+    """One daemon thread for the process, blocked on a pipe that Python's signal wake-up writes to;
+    on SIGINT it asks the running SCIP solve to stop. (A thread per solve, joined after it, hung:
+    a join now and then never returned.)"""
+    global _INTERRUPT
+    if _INTERRUPT is None:
+        import os
+        import signal
+        import threading
+
+        r, w = os.pipe()
+        os.set_blocking(w, False)
+        lock, running = threading.Lock(), {"model": None}
+
+        def watch() -> None:
+            while True:
+                if signal.SIGINT in os.read(r, 64):
+                    with lock:
+                        if running["model"] is not None:
+                            running["model"].interruptSolve()
+
+        threading.Thread(target=watch, daemon=True, name="pyroswarm-scip-interrupt").start()
+        _INTERRUPT = (w, lock, running)
+    return _INTERRUPT
+
+
 def optimize(model) -> None:
     """model.optimize(), with Ctrl-C that stops the whole command, at once.
 
@@ -54,31 +83,17 @@ def optimize(model) -> None:
         if model.getStatus() == "userinterrupt":
             raise KeyboardInterrupt
         return
-    import os
-    import select
-
+    w, lock, running = _interrupt_watcher()
     model.setParam("misc/catchctrlc", False)
-    r, w = os.pipe()
-    os.set_blocking(w, False)
+    with lock:
+        running["model"] = model
     old = signal.set_wakeup_fd(w, warn_on_full_buffer=False)
-    done = threading.Event()
-
-    def watch() -> None:
-        while not done.is_set():
-            if select.select([r], [], [], 0.1)[0] and signal.SIGINT in os.read(r, 64):
-                model.interruptSolve()
-                return
-
-    watcher = threading.Thread(target=watch, daemon=True)
-    watcher.start()
     try:
         model.optimizeNogil()
     finally:
-        done.set()
-        watcher.join()
         signal.set_wakeup_fd(old)
-        os.close(r)
-        os.close(w)
+        with lock:
+            running["model"] = None
     if model.getStatus() == "userinterrupt":
         raise KeyboardInterrupt
 
