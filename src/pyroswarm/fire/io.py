@@ -360,6 +360,10 @@ def staged_output(final: Path) -> Iterator[Path]:
     never leaves a half-written result behind. `final` must not be an existing file.
     """
     final = check_output_folder(final, "output")
+    try:
+        final.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"{final}: cannot make its folder ({exc.strerror})") from None
     tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.", dir=final.parent))
     try:
         yield tmp
