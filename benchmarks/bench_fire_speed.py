@@ -80,7 +80,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         def batch_grids():
             states = FireSimulator(lsc).run_states(ign, weathers, 8)
-            write_run_outputs(Path(tmp), states, {"runs": n}, gif=False)
+            write_run_outputs(Path(tmp), states, {"runs": n})
         t = best_of(batch_grids, 2)
     print(f"{'batched, FBP included, writing 9 hourly CSV grids per run':58s} {n / t:9.0f}   "
           f"{PEER_GRIDS_PER_S:.0f}/s")

@@ -105,7 +105,7 @@ def test_grids_folder_as_data(tmp_path):
     ws = [read_weather(lsc.resolve(s.weather)) for s in specs]
     sim = FireSimulator(lsc)
     states = sim.run_states([s.ignition for s in specs], ws, 8)
-    write_run_outputs(tmp_path, states, {}, gif=False)
+    write_run_outputs(tmp_path, states, {})
     runs = tmp_path / "runs.csv"
     runs.write_text("ignition,weather\n" + "".join(f"{s.ignition},{s.weather}\n" for s in specs))
     ds = grids_dataset(lsc, runs, tmp_path)

@@ -69,8 +69,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     }
     with progress_bar() as bar:
         task = bar.add_task("writing grids", total=len(specs))
-        write_run_outputs(out, states, config, args.gif, on_run=lambda k: bar.advance(task),
-                          numbering=args.grid_numbering)
+        write_run_outputs(out, states, config, on_run=lambda k: bar.advance(task), numbering=args.grid_numbering)
+    if args.gif:
+        from pyroswarm.report.animation import write_gifs
+
+        write_gifs(out, states)
     from pyroswarm.fire.engine import burned_mask
 
     burned = burned_mask(states[:, -1]).reshape(len(specs), -1).sum(1)

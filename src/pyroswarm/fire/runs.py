@@ -113,11 +113,12 @@ def simulate_runs(landscape: Landscape, specs: Sequence[RunSpec], weathers: Sequ
     return np.concatenate(parts)
 
 
-def write_run_outputs(out_dir: Path, states: np.ndarray, config: dict, gif: bool,
+def write_run_outputs(out_dir: Path, states: np.ndarray, config: dict,
                       on_run: Callable[[int], None] | None = None, numbering: str = "hours") -> None:
     """Write `Grids/GridsK/ForestGridNN.csv` (K from 1; NN the hour, or Cell2Fire's own numbering with
-    numbering="cell2fire", `io.grid_file_numbers`), `simulate.json` and, with `gif`,
-    `Animations/AnimationK.gif` into `out_dir`, each staged so a failure leaves old outputs whole."""
+    numbering="cell2fire", `io.grid_file_numbers`) and `simulate.json` into `out_dir`, the grids
+    staged so a failure leaves old outputs whole. (Animations are the report layer's:
+    `pyroswarm.report.animation.write_gifs`.)"""
     from pyroswarm.fire.engine import burned_mask
 
     burned = burned_mask(states)
@@ -126,12 +127,6 @@ def write_run_outputs(out_dir: Path, states: np.ndarray, config: dict, gif: bool
             io.write_grids(grids / f"Grids{k + 1}", burned[k], numbering)
             if on_run is not None:
                 on_run(k)
-    if gif:
-        from pyroswarm.report.animation import write_gif
-
-        with io.staged_output(out_dir / "Animations") as anim:
-            for k in range(states.shape[0]):
-                write_gif(anim / f"Animation{k + 1}.gif", states[k])
     tmp = out_dir / ".simulate.json.tmp"
     tmp.write_text(json.dumps(config, indent=2) + "\n")
     tmp.replace(out_dir / "simulate.json")

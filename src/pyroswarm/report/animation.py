@@ -78,3 +78,12 @@ def write_gif(path: Path, states: np.ndarray, seconds_per_frame: float = 0.5, ma
     px, factor = frame_scale(rows, cols, max_px)
     frames = colour_frames(reduce_states(states, factor), px)
     iio.imwrite(path, frames, extension=".gif", duration=int(seconds_per_frame * 1000), loop=0)
+
+
+def write_gifs(out_dir: Path, states: np.ndarray) -> None:
+    """`Animations/AnimationK.gif` (K from 1) for runs states [B, T, rows, cols], staged (`simulate --gif`)."""
+    from pyroswarm.fire.io import staged_output
+
+    with staged_output(Path(out_dir) / "Animations") as anim:
+        for k in range(states.shape[0]):
+            write_gif(anim / f"Animation{k + 1}.gif", states[k])
