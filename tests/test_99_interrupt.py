@@ -26,3 +26,30 @@ def test_ctrl_c_during_planning_exits_130_at_once(after):
     assert time.perf_counter() - sent < 3.0
     assert err.strip().splitlines()[-1] == "pyroswarm: interrupted" and "Traceback" not in err
     assert out == ""  # no plan printed
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_bench_stops_on_a_signal_and_leaves_no_worker(sig, tmp_path):
+    """bench on 2 worker processes: the signal to the parent alone ends it (exit 130), its workers
+    are gone, and the output folder was never written."""
+    out = tmp_path / "bench"
+    cmd = [sys.executable, "-m", "pyroswarm", "bench", "--scenarios", "forest20-a", "--planners", "mip-ccro",
+           "--seeds", "40", "--workers", "2", "--out", str(out)]
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    deadline = time.time() + 30
+    workers: list[str] = []
+    while time.time() < deadline and len(workers) < 2:
+        time.sleep(0.5)
+        workers = subprocess.run(["pgrep", "-P", str(p.pid)], capture_output=True, text=True).stdout.split()
+    assert len(workers) >= 2, "no worker processes seen"
+    time.sleep(1.0)
+    sent = time.perf_counter()
+    p.send_signal(sig)
+    _, err = p.communicate(timeout=30)
+    assert p.returncode == 130 and time.perf_counter() - sent < 5.0, err
+    assert err.strip().splitlines()[-1] == "pyroswarm: interrupted" and "Traceback" not in err
+    time.sleep(0.5)
+    alive = [w for w in workers if subprocess.run(["kill", "-0", w], capture_output=True).returncode == 0]
+    assert alive == []
+    assert not out.exists()

@@ -81,16 +81,34 @@ def run_tasks(fn: Callable[[Any], Any], tasks: Sequence[Any], *, backend: str = 
         for k, t in enumerate(tasks):
             done(k, fn(t))
         return results
-    pool = ProcessPoolExecutor(max_workers=min(workers, len(tasks)), initializer=one_blas_thread)
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(tasks)), initializer=_worker_start)
     try:
         futs = {pool.submit(fn, t): k for k, t in enumerate(tasks)}
         for f in as_completed(futs):
             done(futs[f], f.result())
     except BaseException:
+        # Ctrl-C, SIGTERM or a task's error: drop the queued tasks and end the running ones now.
+        # The executor has no public way to stop a running task, so its worker processes are
+        # terminated from its process table (a private attribute, read defensively).
+        procs = list(getattr(pool, "_processes", {}).values())
         pool.shutdown(wait=False, cancel_futures=True)
+        for p in procs:
+            if p.is_alive():
+                p.terminate()
+        for p in procs:
+            p.join(timeout=5)
         raise
     pool.shutdown()
     return results
+
+
+def _worker_start() -> None:
+    """A pool worker's start: Ctrl-C is the parent's to handle (it ends the workers), so a worker
+    ignores SIGINT and prints no traceback of its own; numpy's BLAS on one thread."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    one_blas_thread()
 
 
 def one_blas_thread() -> None:
