@@ -67,3 +67,27 @@ def test_predict_bad_input(tmp_path, capsys):
     np.savez(tmp_path / "other.npz", meta=np.array(json.dumps({"format": "something"})))
     err = _one_line_error(capsys, "train", "--model", "s", "--data", tmp_path / "other.npz", "--out", tmp_path / "m.pt")
     assert "not a pyroswarm dataset" in err
+
+
+def test_train_writes_model_and_surrogate_as_a_pair_or_not_at_all(tmp_path, capsys, monkeypatch):
+    data = tmp_path / "d.npz"
+    code, _, err = run(capsys, "dataset", "--environments", 2, "--fires", 1, "--quench-variants", 1,
+                       "--workers", 1, "--seed", 2, "--out", data)
+    assert code == 0, err
+    model = tmp_path / "m.pt"
+    args = ("train", "--model", "sq", "--data", data, "--epochs", 1, "--hidden-u", 4, "--hidden-z", 2,
+            "--out", model)
+    code, _, err = run(capsys, *args)
+    assert code == 0, err
+    pair = {p.name: p.read_bytes() for p in (model, tmp_path / "m.surrogate.npz")}
+    from pyroswarm.predict.export import ConvexSurrogate
+
+    def disk_full(self, path):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(ConvexSurrogate, "save", disk_full)
+    # another seed (other weights), and the surrogate fails to write: the old pair stays, no temp file
+    code, _, err = run(capsys, *args[:-2], "--seed", 7, "--out", model)
+    assert code == 2 and "cannot write the model (No space left on device)" in err
+    assert {p.name: p.read_bytes() for p in (model, tmp_path / "m.surrogate.npz")} == pair
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["d.npz", "m.pt", "m.surrogate.npz"]

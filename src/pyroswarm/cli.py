@@ -128,15 +128,35 @@ def cmd_train(args: argparse.Namespace) -> int:
         model = train_model(ds, args.model, args.seed, max_epochs=args.epochs, patience=args.patience,
                             time_budget_s=args.time_budget, hidden_u=args.hidden_u, hidden_z=args.hidden_z,
                             layers=args.layers, on_epoch=on_epoch)
-    model.save(args.out)
-    if model.kind == "sq":  # the planner reads this numpy copy, never torch
-        from pyroswarm.predict.export import ConvexSurrogate
-
-        ConvexSurrogate.from_model(model).save(surrogate_path(args.out))
+    _save_model_pair(model, Path(args.out))
     _print_scores(model.meta["validation"], args.json, title=f"validation ({model.meta['epochs']} epochs, "
                                                              f"{model.meta['train_seconds']} s)")
     _log(f"wrote {args.out}")
     return 0
+
+
+def _save_model_pair(model, out: Path) -> None:
+    """The model and, for SQ, the numpy surrogate the planner reads (never torch), written as a pair
+    or not at all: both to hidden temporary files first, renamed into place only when both are
+    written; on any failure the temporary files go and the old pair stays."""
+    pairs = [(out.with_name(f".{out.name}.tmp"), out)]
+    if model.kind == "sq":
+        sur = surrogate_path(out)
+        pairs.append((sur.with_name(f".{sur.name}.tmp"), sur))
+    try:
+        model.save(pairs[0][0])
+        if model.kind == "sq":
+            from pyroswarm.predict.export import ConvexSurrogate
+
+            ConvexSurrogate.from_model(model).save(pairs[1][0])
+        for tmp, final in pairs:
+            tmp.replace(final)
+    except BaseException as exc:
+        for tmp, _ in pairs:
+            tmp.unlink(missing_ok=True)
+        if isinstance(exc, OSError):
+            raise InputError(f"--out {out}: cannot write the model ({exc.strerror or exc})") from None
+        raise
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:

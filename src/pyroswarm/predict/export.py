@@ -152,7 +152,8 @@ class ConvexSurrogate:
         return cls(model.kind, model.net.layers, state)
 
     def save(self, path: str | Path) -> None:
-        np.savez(path, kind=np.array(self.kind), layers=np.array(self.layers), **self.weights)
+        with open(path, "wb") as fh:  # a file object: numpy would add ".npz" to a name without it
+            np.savez(fh, kind=np.array(self.kind), layers=np.array(self.layers), **self.weights)
 
     @classmethod
     def load(cls, path: str | Path) -> ConvexSurrogate:
