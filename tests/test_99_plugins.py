@@ -124,3 +124,20 @@ def test_run_refuses_a_planner_that_returns_no_plan(plugin, tmp_path, capsys):
     code = main(["run", "--scenario", "forest20-c", "--planner", f"{plugin}:not_a_plan", "--out", str(tmp_path / "r")])
     err = capsys.readouterr().err
     assert code == 2 and "returned dict in slot 0" in err and not (tmp_path / "r").exists()
+
+
+def test_a_solver_failure_is_exit_3_naming_the_slot(tmp_path, capsys):
+    from pyroswarm.errors import SolverError
+    from pyroswarm.plan.planners import PLANNERS
+
+    def broken(instance, *, time_limit, gap, seed):
+        raise SolverError("SCIP returned no solution (status infeasible)")
+
+    register_planner("broken-solver", broken)
+    try:
+        code = main(["run", "--scenario", "forest20-c", "--planner", "broken-solver", "--out", str(tmp_path / "r")])
+    finally:
+        PLANNERS.pop("broken-solver", None)
+    err = capsys.readouterr().err
+    assert code == 3 and "planner 'broken-solver', slot 0 of forest20-c: SCIP returned no solution" in err
+    assert len(err.strip().splitlines()) == 1 and not (tmp_path / "r").exists()

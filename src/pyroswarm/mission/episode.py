@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pyroswarm.config import Scenario, load_scenario
-from pyroswarm.errors import InputError
+from pyroswarm.errors import InputError, SolverError
 from pyroswarm.fire.engine import BURNING
 from pyroswarm.fire.landscape import Landscape
 from pyroswarm.mission.env import MissionEnv, SlotOutcome
@@ -59,7 +59,10 @@ def run_episode(scenario: Scenario | str | MissionEnv, planner: str, seed: int |
     done = env.done
     cost = 0.0
     while not done:
-        res = plan_fn(obs.instance, time_limit=time_limit, gap=gap, seed=env.seed + obs.slot)
+        try:
+            res = plan_fn(obs.instance, time_limit=time_limit, gap=gap, seed=env.seed + obs.slot)
+        except SolverError as exc:  # exit 3, with the slot it happened in
+            raise SolverError(f"planner {planner!r}, slot {obs.slot} of {scn['']['name']}: {exc}") from None
         if not isinstance(res, PlanResult):
             raise InputError(f"planner {planner!r} returned {type(res).__name__} in slot {obs.slot}, expected a "
                              "pyroswarm.plan.PlanResult")
