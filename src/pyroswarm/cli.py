@@ -137,26 +137,19 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 def _save_model_pair(model, out: Path) -> None:
     """The model and, for SQ, the numpy surrogate the planner reads (never torch), written as a pair
-    or not at all: both to hidden temporary files first, renamed into place only when both are
-    written; on any failure the temporary files go and the old pair stays."""
-    pairs = [(out.with_name(f".{out.name}.tmp"), out)]
-    if model.kind == "sq":
-        sur = surrogate_path(out)
-        pairs.append((sur.with_name(f".{sur.name}.tmp"), sur))
-    try:
-        model.save(pairs[0][0])
-        if model.kind == "sq":
-            from pyroswarm.predict.export import ConvexSurrogate
+    or not at all (`staged_files`): on any failure the old pair stays."""
+    from pyroswarm.fire.io import staged_files
 
-            ConvexSurrogate.from_model(model).save(pairs[1][0])
-        for tmp, final in pairs:
-            tmp.replace(final)
-    except BaseException as exc:
-        for tmp, _ in pairs:
-            tmp.unlink(missing_ok=True)
-        if isinstance(exc, OSError):
-            raise InputError(f"--out {out}: cannot write the model ({exc.strerror or exc})") from None
-        raise
+    finals = [out] + ([surrogate_path(out)] if model.kind == "sq" else [])
+    try:
+        with staged_files(*finals) as tmps:
+            model.save(tmps[0])
+            if model.kind == "sq":
+                from pyroswarm.predict.export import ConvexSurrogate
+
+                ConvexSurrogate.from_model(model).save(tmps[1])
+    except OSError as exc:
+        raise InputError(f"--out {out}: cannot write the model ({exc.strerror or exc})") from None
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
@@ -239,13 +232,13 @@ def cmd_plan(args: argparse.Namespace) -> int:
     res = solve(inst, planner, time_limit=args.time_limit or 30.0, gap=args.gap, seed=args.seed)
     out = res.to_json(inst)
     if args.out:
+        from pyroswarm.fire.io import staged_files
+
         path = Path(args.out)
-        tmp = path.with_name(f".{path.name}.tmp")
         try:
-            tmp.write_text(json.dumps(out, indent=2) + "\n")
-            tmp.replace(path)
+            with staged_files(path) as (tmp,):
+                tmp.write_text(json.dumps(out, indent=2) + "\n")
         except OSError as exc:
-            tmp.unlink(missing_ok=True)
             raise InputError(f"--out {path}: cannot write ({exc.strerror})") from None
         _log(f"wrote {path}")
     if args.json:

@@ -9,7 +9,6 @@ drawn, so a file stays small.
 from __future__ import annotations
 
 import json
-import os
 from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -49,13 +48,10 @@ class Dataset:
         for e, env in enumerate(self.envs):
             for k in ARRAYS:
                 arrays[f"e{e}/{k}"] = env[k]
-        tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-        try:
-            with tmp.open("wb") as fh:
-                np.savez_compressed(fh, **arrays)
-            tmp.replace(path)
-        finally:
-            tmp.unlink(missing_ok=True)
+        from pyroswarm.fire.io import staged_files
+
+        with staged_files(path) as (tmp,), tmp.open("wb") as fh:
+            np.savez_compressed(fh, **arrays)
 
 
 def load_dataset(path: str | Path) -> Dataset:

@@ -353,6 +353,22 @@ def check_output_file(path: str | Path, option: str = "--out") -> Path:
 
 
 @contextmanager
+def staged_files(*finals: Path) -> Iterator[list[Path]]:
+    """Yield a hidden temporary path next to each of `finals`; when the block succeeds every one is
+    renamed onto its final path, so the files appear together; on any error the temporary files go
+    and the finals are left as they were."""
+    finals = tuple(Path(f) for f in finals)
+    tmps = [f.with_name(f".{f.name}.tmp{os.getpid()}") for f in finals]
+    try:
+        yield tmps
+        for tmp, final in zip(tmps, finals, strict=True):
+            tmp.replace(final)
+    finally:
+        for tmp in tmps:
+            tmp.unlink(missing_ok=True)
+
+
+@contextmanager
 def staged_output(final: Path) -> Iterator[Path]:
     """Yield a fresh temporary folder next to `final`; on success it replaces `final` whole.
 

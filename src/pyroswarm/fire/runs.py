@@ -127,9 +127,8 @@ def write_run_outputs(out_dir: Path, states: np.ndarray, config: dict,
             io.write_grids(grids / f"Grids{k + 1}", burned[k], numbering)
             if on_run is not None:
                 on_run(k)
-    tmp = out_dir / ".simulate.json.tmp"
-    tmp.write_text(json.dumps(config, indent=2) + "\n")
-    tmp.replace(out_dir / "simulate.json")
+    with io.staged_files(out_dir / "simulate.json") as (tmp,):
+        tmp.write_text(json.dumps(config, indent=2) + "\n")
 
 
 def specs_config(specs: Sequence[RunSpec]) -> list[dict]:

@@ -77,6 +77,7 @@ class FireSwarmEnv(gym.Env):
         self.action_space = spaces.MultiDiscrete(np.full((n, self.s), self.k + 1, dtype=np.int64))
         self._obs: Observation | None = None
         self._listed = np.zeros(0, dtype=np.int64)  # instance cell indices of the listed targets
+        self._action_mask = np.zeros((len(self.mission.world.drone_base), self.k + 1), dtype=np.int8)
 
     # -- Gymnasium API --------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -114,7 +115,7 @@ class FireSwarmEnv(gym.Env):
         if action.shape != (self.n_drones, self.s):
             raise InputError(f"FireSwarm-v0: action shape must be {(self.n_drones, self.s)}, got {action.shape}")
         inst = self._obs.instance
-        mask = self._mask()
+        mask = self._action_mask  # the observation's, as the agent saw it
         out: list[Sortie] = []
         dropped = 0
         for l in range(self.n_drones):
@@ -179,8 +180,9 @@ class FireSwarmEnv(gym.Env):
         drones = np.stack([inst.drone_base, obs.battery, obs.busy_minutes,
                            inst.base_safe[inst.drone_base]], axis=1).astype(np.float32)
         fire = obs.state.cells()[0].astype(np.uint8)
+        self._action_mask = self._mask()
         return {"fire": fire, "targets": targets, "target_mask": tmask, "drones": drones,
-                "action_mask": self._mask(), "slot": int(obs.slot)}
+                "action_mask": self._action_mask.copy(), "slot": int(obs.slot)}
 
 
 class PlannerPolicy:

@@ -26,17 +26,23 @@ SLOT_COLUMNS = ("slot", "burning", "predicted_next", "actual_next", "sorties_pla
                 "busy_drones", "swaps", "status", "solve_time_s", "gap")
 
 
-def slots_csv(ep: Episode) -> str:
+def _records_csv(columns: tuple[str, ...], records, floats: str) -> str:
+    """CSV of the named attributes of each record: None empty, booleans true/false, floats as `floats`."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(SLOT_COLUMNS)
-    for s in ep.slots:
+    w.writerow(columns)
+    for r in records:
         row = []
-        for c in SLOT_COLUMNS:
-            v = getattr(s, c)
-            row.append("" if v is None else (f"{v:.6g}" if isinstance(v, float) else v))
+        for c in columns:
+            v = getattr(r, c)
+            row.append("" if v is None else "true" if v is True else "false" if v is False
+                       else format(v, floats) if isinstance(v, float) else v)
         w.writerow(row)
     return buf.getvalue()
+
+
+def slots_csv(ep: Episode) -> str:
+    return _records_csv(SLOT_COLUMNS, ep.slots, ".6g")
 
 
 LATE = (230, 40, 230)  # magenta: a sortie whose drop came after the slot (not the burning red)
@@ -235,18 +241,7 @@ SORTIE_COLUMNS = ("slot", "drone", "base", "cell", "row", "col", "order", "depar
 
 def sorties_csv(ep: Episode) -> str:
     """Every planned sortie of the episode and what became of it (`pyroswarm.mission.env.SortieRecord`)."""
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(SORTIE_COLUMNS)
-    for s in ep.slots:
-        for r in s.sorties:
-            row = []
-            for c in SORTIE_COLUMNS:
-                v = getattr(r, c)
-                row.append("" if v is None else ("true" if v is True else "false" if v is False
-                                                 else f"{v:.2f}" if isinstance(v, float) else v))
-            w.writerow(row)
-    return buf.getvalue()
+    return _records_csv(SORTIE_COLUMNS, [r for s in ep.slots for r in s.sorties], ".2f")
 
 
 def write_run(out: Path, ep: Episode, grids: bool = False) -> None:

@@ -14,8 +14,6 @@ into a PROJ string here.
 
 from __future__ import annotations
 
-import re
-
 import numpy as np
 
 from pyroswarm.fire.engine import BURNED, BURNING, QUENCHED
@@ -36,26 +34,18 @@ def _arcinfo_proj(text: str) -> str | None:
     if proj == "UTM" and head.get("zone", "").lstrip("-").isdigit():
         zone = int(head["zone"])
         return f"+proj=utm +zone={abs(zone)}{' +south' if zone < 0 else ''} {datum} +units=m +no_defs"
-    if proj != "TRANSVERSE":
-        return None
-    try:
-        start = [l.lower() for l in lines].index("parameters") + 1
-    except ValueError:
-        start = next((k + 1 for k, l in enumerate(lines) if l.lower().startswith("parameters")), None)
-    if start is None:
-        return None
-    nums = [l for l in lines[start:] if l]
+    start = next((k + 1 for k, l in enumerate(lines) if l.lower().startswith("parameters")), None)
+    nums = [l for l in lines[start:] if l] if proj == "TRANSVERSE" and start is not None else []
     if len(nums) < 5:
         return None
 
-    def dms(s: str) -> float:
-        d = [float(x) for x in re.split(r"\s+", s.strip())]
-        sign = -1.0 if d[0] < 0 or s.strip().startswith("-") else 1.0
-        return sign * (abs(d[0]) + (d[1] if len(d) > 1 else 0) / 60 + (d[2] if len(d) > 2 else 0) / 3600)
+    def dms(s: str) -> float:  # "-117  0  0.0": degrees, minutes, seconds; the sign is the degrees'
+        d = [float(x) for x in s.split()]
+        return (-1.0 if s.startswith("-") else 1.0) * (abs(d[0]) + sum(v / 60**k for k, v in enumerate(d[1:3], 1)))
 
     try:
         k0, lon0, lat0, x0, y0 = float(nums[0]), dms(nums[1]), dms(nums[2]), float(nums[3]), float(nums[4])
-    except ValueError:
+    except (ValueError, IndexError):
         return None
     return f"+proj=tmerc +lat_0={lat0} +lon_0={lon0} +k={k0} +x_0={x0} +y_0={y0} {datum} +units=m +no_defs"
 
