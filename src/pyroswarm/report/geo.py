@@ -111,11 +111,11 @@ def episode_geojson(ep) -> dict:
             props.update(name=names[k].name, drones=names[k].drones)
         feats.append({"type": "Feature", "geometry": {"type": "Point", "coordinates": point(r + 0.5, c + 0.5)},
                       "properties": props})
+    brc = {x.name: (r, c) for x, (r, c) in zip(names, ep.base_rc, strict=False)}  # base name -> row, col
     for s in ep.slots:
         feats.append({"type": "Feature", "geometry": {"type": "MultiPolygon",
                                                       "coordinates": area(ep.frames[s.slot] == BURNING)},
                       "properties": {"kind": "fire", "slot": s.slot, "burning_cells": int(s.burning)}})
-        brc = {x.name: (r, c) for x, (r, c) in zip(names, ep.base_rc, strict=False)}
         for x in s.sorties:
             if x.depart_min is None or x.base not in brc:
                 continue
