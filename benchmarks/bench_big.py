@@ -62,8 +62,8 @@ def measure(size: int, folder: Path, sur, time_limit: float) -> str:
     _, t_full = timed(lambda: sur.epigraph(x, burning, world.landscape.value))
     _, t_epi = timed(lambda: sur.epigraph_near(x, burning, world.landscape.value, state.ever_ignited()[0]))
     _, t_fut = timed(lambda: future_damage(world.sim, state.take([0]), world.landscape.value,
-                                           int(scn[""]["horizon_slots"]) - 1,
-                                           samples=scn["objective"]["future_samples"]))
+                                           int(scn.general.horizon_slots) - 1,
+                                           samples=scn.objective.future_samples))
     inst, t_inst = timed(lambda: slot_instance(world, state, np.ones(n), np.ones(n, dtype=bool), sur))
     res, t_plan = timed(lambda: PLANNERS["mip-ccro"](inst, time_limit=time_limit, gap=0.01))
     ep = SimpleNamespace(frames=np.repeat(state.cells()[0][None], 13, axis=0), base_rc=world.base_rc, slots=[])

@@ -21,7 +21,7 @@ def scenario_text():
 
 def test_bundled_scenario_loads_with_every_section(scenario_text):
     s = load_scenario("sub40-east-wind")
-    assert s[""]["slot_minutes"] == 60.0 and s["safety"]["risk"] == 0.05 and len(s.bases) == 2
+    assert s.general.slot_minutes == 60.0 and s.safety.risk == 0.05 and len(s.bases) == 2
     w = build_world(s)
     assert w.ignitions == (820,) and len(w.drone_base) == 12
 
@@ -29,8 +29,8 @@ def test_bundled_scenario_loads_with_every_section(scenario_text):
 @pytest.mark.parametrize(("edit", "fragment"), [
     (lambda t: t.replace("horizon_slots = 12", "horizon_slot = 12"),
      "unknown key horizon_slot (did you mean 'horizon_slots'?)"),
-    (lambda t: t.replace("risk = 0.05", "risk = \"low\""), "safety.risk: expected int or float, got str"),
-    (lambda t: t.replace("risk = 0.05", "risk = 1.5"), "safety.risk must be in (0, 1), got 1.5"),
+    (lambda t: t.replace("risk = 0.05", "risk = \"low\""), "safety.risk: expected a number, got str 'low'"),
+    (lambda t: t.replace("risk = 0.05", "risk = 1.5"), "safety.risk: expected a number in (0, 1), got 1.5"),
     (lambda t: t.replace("[delivery]", "[delivry]"), "unknown key delivry (did you mean 'delivery'?)"),
     (lambda t: t.replace("row = 39", "row = 45"), "fleet.bases[1] (B) at row 45, col 39 is off the 40x40 grid"),
     (lambda t: t.replace("cells = [820]", "cells = [1]"), "cell 1 (row 0, col 0) of Sub40x40 is non-fuel"),

@@ -155,7 +155,7 @@ def test_loop_invariants(tmp_path, planner):
         prev = now.copy()
         if term or trunc:
             break
-    assert steps <= env.scenario[""]["horizon_slots"]
+    assert steps <= env.scenario.general.horizon_slots
 
 
 def test_enough_drones_put_the_fire_out_in_one_slot(tmp_path):
@@ -210,9 +210,9 @@ def test_user_policy_through_the_env(tmp_path):
                     break
         before = env.burn_cost()
         obs, reward, term, trunc, info = env.step(sorties)
-        o, w = info["outcome"], env.scenario["objective"]
+        o, w = info["outcome"], env.scenario.objective
         # the reward is minus the slot's realised cost, from what the outcome says happened
-        cost = w["burn"] * (info["burn_cost"] - before) + w["base"] * o.bases_active + w["move"] * o.distance_m
+        cost = w.burn * (info["burn_cost"] - before) + w.base * o.bases_active + w.move * o.distance_m
         assert reward == pytest.approx(-cost) and o.status == "external"
         assert o.sorties_planned == len(sorties) and o.distance_m > 0
         total += reward
@@ -315,8 +315,8 @@ def test_run_list_shows_every_bundled_scenario(capsys):
 
 @pytest.mark.parametrize(("edit", "fragment"), [
     (dict(horizon_slots=None), None),
-    (dict(risk="\"low\""), "safety.risk: expected int or float, got str"),
-    (dict(ros_cv=-1), "spread.ros_cv must be >= 0"),
+    (dict(risk="\"low\""), "safety.risk: expected a number, got str 'low'"),
+    (dict(ros_cv=-1), "spread.ros_cv: expected a number in [0, 5], got -1"),
 ])
 def test_run_cli_bad_scenarios_exit_2_with_one_line(tmp_path, capsys, edit, fragment):
     if fragment is None:  # unknown key with a did-you-mean

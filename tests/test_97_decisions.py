@@ -115,20 +115,20 @@ def test_suite_scenarios_are_valid_and_within_the_drawn_ranges(tmp_path):
         scn = load_scenario(p)
         assert 1 <= len(scn.bases) <= 4 and 4 <= sum(b.drones for b in scn.bases) <= 50
         assert all(b.drones >= 1 for b in scn.bases)
-        assert 1.0 <= scn["objective"]["burn"] <= 10.0
-        assert 3000 <= scn["drops"]["intensity_kw_per_m_per_drop"] <= 10000
-        assert 1 <= len(scn["ignition"]["cells"]) <= 3
-        assert 60 <= scn[""]["detection_delay_minutes"] <= 240
-        lsc = scn["landscape"]
-        if lsc["generator"]:
+        assert 1.0 <= scn.objective.burn <= 10.0
+        assert 3000 <= scn.drops.intensity_kw_per_m_per_drop <= 10000
+        assert 1 <= len(scn.ignition.cells) <= 3
+        assert 60 <= scn.general.detection_delay_minutes <= 240
+        lsc = scn.landscape
+        if lsc.generator:
             generated += 1
-            assert 20 <= lsc["rows"] <= 100 and lsc["rows"] == lsc["cols"]
+            assert 20 <= lsc.rows <= 100 and lsc.rows == lsc.cols
         else:
             bundled += 1
-        if scn["weather"]["file"] is None:
-            assert 0.0 <= scn["weather"]["ws_kmh"] <= 40.0
+        if scn.weather.file is None:
+            assert 0.0 <= scn.weather.ws_kmh <= 40.0
         world = build_world(scn)
-        state = ignite(world, scn[""]["seed"])
+        state = ignite(world, scn.general.seed)
         if world.sim.settings.ros_cv == 0:
             n = len(world.drone_base)
             inst = slot_instance(world, state, np.ones(n), np.ones(n, dtype=bool), None, lookahead="slot")
@@ -204,11 +204,11 @@ def test_mission_cost_is_the_weighted_outcome():
     from pyroswarm.config import load_scenario
 
     ep = run_episode("forest20-b", "greedy", 3)
-    w = load_scenario("forest20-b")["objective"]
+    w = load_scenario("forest20-b").objective
     env = MissionEnv("forest20-b")
     _, info = env.reset(seed=3)
-    want = (w["burn"] * (ep.summary["burn_cost"] - info["burn_cost"])
-            + w["base"] * sum(s.bases_active for s in ep.slots) + w["move"] * sum(s.distance_m for s in ep.slots))
+    want = (w.burn * (ep.summary["burn_cost"] - info["burn_cost"])
+            + w.base * sum(s.bases_active for s in ep.slots) + w.move * sum(s.distance_m for s in ep.slots))
     assert ep.summary["mission_cost"] == pytest.approx(want)
 
 
@@ -219,8 +219,8 @@ def test_bench_lookahead_override_reproduces_the_paper_objective(tmp_path, capsy
     from pyroswarm.config import with_lookahead
 
     scn = with_lookahead(load_scenario("forest20-b"), "slot")
-    assert scn["objective"]["lookahead"] == "slot"
-    assert load_scenario("forest20-b")["objective"]["lookahead"] == "mission"
+    assert scn.objective.lookahead == "slot"
+    assert load_scenario("forest20-b").objective.lookahead == "mission"
     with pytest.raises(InputError, match="--lookahead"):
         with_lookahead(scn, "day")
     path = scenario_with(tmp_path, "forest20-b", "objective", "")

@@ -50,7 +50,7 @@ def test_scenario_toml_reruns_the_same_episode(tmp_path):
 
         (tmp_path / f"{name}.toml").write_text(scenario_toml(scn))
         back = load_scenario(tmp_path / f"{name}.toml")
-        assert back.values == scn.values and back.bases == scn.bases, name
+        assert back == scn and back.values() == scn.values(), name
     first = _run(tmp_path, "forest20-c", name="a")
     again = _run(tmp_path, first / "scenario.toml", name="b")
     a, b = (json.loads((p / "summary.json").read_text()) for p in (first, again))

@@ -247,7 +247,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from rich.console import Console
     from rich.table import Table
 
-    print(f"{scn['']['name']}: first slot, {inst.n_cells} burning cells, planner {res.planner}")
+    print(f"{scn.general.name}: first slot, {inst.n_cells} burning cells, planner {res.planner}")
     table = Table()
     for col in ("drone", "base", "cell", "order", "distance m"):
         table.add_column(col, justify="right")
@@ -280,10 +280,10 @@ def _episode(scenario: str, planner: str, seed, time_limit: float, gap: float, l
     scn = with_lookahead(load_scenario(scenario), lookahead)
     env = MissionEnv(scn)  # landscape, fleet and ignition errors surface before any progress output
     with progress_bar() as prog:
-        task = prog.add_task(f"{label} {scn['']['name']} / {planner}", total=scn[""]["horizon_slots"])
+        task = prog.add_task(f"{label} {scn.general.name} / {planner}", total=scn.general.horizon_slots)
 
         def tick(o):
-            line = (f"{label} {scn['']['name']} / {planner}: slot {o.slot}, {o.burning} burning, {o.drops} drops, "
+            line = (f"{label} {scn.general.name} / {planner}: slot {o.slot}, {o.burning} burning, {o.drops} drops, "
                     f"{o.status}, {o.solve_time_s:.2f} s")
             prog.update(task, advance=1, description=line)
             if not prog.console.is_terminal:
@@ -322,12 +322,12 @@ def cmd_run(args: argparse.Namespace) -> int:
             table.add_column(col, no_wrap=col == "name")
         for name in sorted(bundled_scenarios()):
             scn = load_scenario(name)
-            lv, ig = scn["landscape"], scn["ignition"]
-            fire = f"cells {ig['cells']}" if ig["cells"] is not None else f"rc {ig['rc']}"
-            table.add_row(name, lv["instance"] or f"patchy {lv['rows']}x{lv['cols']}",
-                          f"{fire}, found after {scn['']['detection_delay_minutes']:g} min",
+            lv, ig = scn.landscape, scn.ignition
+            fire = f"cells {list(ig.cells)}" if ig.cells is not None else f"rc {[list(p) for p in ig.rc]}"
+            table.add_row(name, lv.instance or f"patchy {lv.rows}x{lv.cols}",
+                          f"{fire}, found after {scn.general.detection_delay_minutes:g} min",
                           f"{len(scn.bases)} / {sum(b.drones for b in scn.bases)}",
-                          f"{scn['']['slot_minutes']:g} min x {scn['']['horizon_slots']}")
+                          f"{scn.general.slot_minutes:g} min x {scn.general.horizon_slots}")
         Console().print(table)
         return 0
     if args.scenario is None or args.planner is None:

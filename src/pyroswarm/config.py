@@ -1,4 +1,11 @@
-"""Scenario files (TOML): the keys of docs/scenarios.md, validated with errors that name the key.
+"""Scenario files (TOML): one typed, validated model of the keys of docs/scenarios.md.
+
+`load_scenario` reads a file once and returns a frozen `Scenario`: one dataclass per section, every
+value checked (type, finite, range, uniqueness, consistency between sections) with an error that
+names the file, the key, what was expected and what was found. Every later stage receives this
+object and reads attributes (`scn.fleet.speed_m_per_min`), never strings. Checks that need the
+landscape (a base off the grid, an ignition on non-fuel) are made when the world is built
+(`pyroswarm.mission.world.build_world`).
 
 Units are in the key names. Every unknown key is an error with a "did you mean" when one is close.
 """
@@ -6,39 +13,65 @@ Units are in the key names. Every unknown key is an error with a "did you mean" 
 from __future__ import annotations
 
 import difflib
+import math
+import re
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 from pyroswarm.errors import InputError
 
-# section -> key -> (type, default); a default of ... means required
-SCHEMA: dict[str, dict[str, tuple[type | tuple, Any]]] = {
-    "": {"name": (str, "scenario"), "seed": (int, 0), "slot_minutes": ((int, float), 60.0),
-         "horizon_slots": (int, 12), "detection_delay_minutes": ((int, float), 120.0)},
-    "landscape": {"instance": (str, None), "generator": (str, None), "rows": (int, 40), "cols": (int, 40),
-                  "cell_size_m": ((int, float), 100.0), "fuel_types": (list, ["C-2", "C-3", "O-1a"]),
-                  "nonfuel_fraction": ((int, float), 0.1), "relief_m": ((int, float), 0.0),
-                  "seed": (int, 0)},
-    "weather": {"file": (str, None), "ws_kmh": ((int, float), None), "wd_deg": ((int, float), None),
-                "ffmc": ((int, float), 90.0), "bui": ((int, float), 60.0)},
-    "ignition": {"cells": (list, None), "rc": (list, None)},
-    "fleet": {"speed_m_per_min": ((int, float), 900.0), "battery_range_m": ((int, float), 30000.0),
-              "battery_swap_below": ((int, float), 0.2), "bases": (list, ...)},
-    "drops": {"intensity_kw_per_m_per_drop": ((int, float), 4000.0)},
-    "delivery": {"mean_minutes": ((int, float), 3.0), "cv": ((int, float), 0.4),
-                 "correlation_length_m": ((int, float), 300.0)},
-    "objective": {"burn": ((int, float), 1.0), "base": ((int, float), 2.0), "move": ((int, float), 0.0005),
-                  "lookahead": (str, "mission"), "future_slots": (int, 0), "future_samples": (int, 4)},
-    "safety": {"safe_distance_m": ((int, float), 300.0), "risk": ((int, float), 0.05)},
-    "spread": {"ros_cv": ((int, float), 0.0)},
-}
-# objective.lookahead: "mission" weighs the burn a plan leaves until the horizon (the default);
-# "slot" is the paper's one-slot objective C_t+1
-LOOKAHEADS = ("mission", "slot")
-BASE_KEYS = {"name": str, "row": int, "col": int, "drones": int}
+SEED_MAX = 2**32 - 1
+LOOKAHEADS = ("mission", "slot")  # "mission": the burn a plan leaves until the horizon; "slot": the paper's C_t+1
+NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")  # a name is part of default output paths (runs/NAME-...)
+
+
+def _key(default: Any, kind: str, lo: float | None = None, hi: float | None = None, *,
+         open_lo: bool = False, hint: str = "") -> Any:
+    """A key's field: its default, its kind and its range. Kinds: int, float (ints accepted), str,
+    str? / float? (no default), strs (a list of strings), cells, rc, bases."""
+    return field(default=default, metadata={"kind": kind, "lo": lo, "hi": hi, "open_lo": open_lo, "hint": hint})
+
+
+@dataclass(frozen=True)
+class General:
+    """The top level of the file."""
+
+    name: str = _key("scenario", "str")
+    seed: int = _key(0, "int", 0, SEED_MAX)
+    slot_minutes: float = _key(60.0, "float", 1.0, 1440.0)
+    horizon_slots: int = _key(12, "int", 1, 1000)
+    detection_delay_minutes: float = _key(120.0, "float", 0.0, 7 * 1440.0)
+
+
+@dataclass(frozen=True)
+class LandscapeSpec:
+    instance: str | None = _key(None, "str?")
+    generator: str | None = _key(None, "str?")
+    rows: int = _key(40, "int", 1, 5000)
+    cols: int = _key(40, "int", 1, 5000)
+    cell_size_m: float = _key(100.0, "float", 0.0, 10000.0, open_lo=True)
+    fuel_types: tuple[str, ...] = _key(("C-2", "C-3", "O-1a"), "strs")
+    nonfuel_fraction: float = _key(0.1, "float", 0.0, 1.0, hint="below 1")
+    relief_m: float = _key(0.0, "float", 0.0, 9000.0)
+    seed: int = _key(0, "int", 0, SEED_MAX)
+
+
+@dataclass(frozen=True)
+class WeatherSpec:
+    file: str | None = _key(None, "str?")
+    ws_kmh: float | None = _key(None, "float?", 0.0, 300.0)
+    wd_deg: float | None = _key(None, "float?", 0.0, 360.0)
+    ffmc: float = _key(90.0, "float", 0.0, 101.0)
+    bui: float = _key(60.0, "float", 0.0, 1000.0)
+
+
+@dataclass(frozen=True)
+class IgnitionSpec:
+    cells: tuple[int, ...] | None = _key(None, "cells")
+    rc: tuple[tuple[int, int], ...] | None = _key(None, "rc")
 
 
 @dataclass(frozen=True)
@@ -50,15 +83,99 @@ class Base:
 
 
 @dataclass(frozen=True)
+class FleetSpec:
+    speed_m_per_min: float = _key(900.0, "float", 0.0, 20000.0, open_lo=True)
+    battery_range_m: float = _key(30000.0, "float", 0.0, 1e7, open_lo=True)
+    battery_swap_below: float = _key(0.2, "float", 0.0, 1.0, hint="below 1")
+    bases: tuple[Base, ...] = _key((), "bases")
+
+
+@dataclass(frozen=True)
+class DropsSpec:
+    intensity_kw_per_m_per_drop: float = _key(4000.0, "float", 0.0, 1e6, open_lo=True)
+
+
+@dataclass(frozen=True)
+class DeliverySpec:
+    mean_minutes: float = _key(3.0, "float", 0.0, 1440.0, open_lo=True)
+    cv: float = _key(0.4, "float", 0.0, 10.0)
+    correlation_length_m: float = _key(300.0, "float", 0.0, 1e7, open_lo=True)
+
+
+@dataclass(frozen=True)
+class ObjectiveSpec:
+    burn: float = _key(1.0, "float", 0.0, 1e9)
+    base: float = _key(2.0, "float", 0.0, 1e9)
+    move: float = _key(0.0005, "float", 0.0, 1e9)
+    lookahead: str = _key("mission", "str")
+    future_slots: int = _key(0, "int", 0, 1000, hint="0: horizon_slots - 1")
+    future_samples: int = _key(4, "int", 1, 1000)
+
+
+@dataclass(frozen=True)
+class SafetySpec:
+    safe_distance_m: float = _key(300.0, "float", 0.0, 1e5)
+    risk: float = _key(0.05, "float", 0.0, 1.0, open_lo=True, hint="below 1")
+
+
+@dataclass(frozen=True)
+class SpreadSpec:
+    ros_cv: float = _key(0.0, "float", 0.0, 5.0)
+
+
+SECTIONS: dict[str, type] = {"": General, "landscape": LandscapeSpec, "weather": WeatherSpec,
+                             "ignition": IgnitionSpec, "fleet": FleetSpec, "drops": DropsSpec,
+                             "delivery": DeliverySpec, "objective": ObjectiveSpec, "safety": SafetySpec,
+                             "spread": SpreadSpec}
+ATTR = {"": "general"}  # the Scenario attribute of a section: its name, but "general" for the top level
+BASE_KEYS = {"name": str, "row": int, "col": int, "drones": int}
+# keys whose value must be below their upper bound (a fraction of 1, the risk)
+_BELOW_HI = {("landscape", "nonfuel_fraction"), ("fleet", "battery_swap_below"), ("safety", "risk")}
+
+
+@dataclass(frozen=True)
 class Scenario:
-    """A resolved scenario: `values[section][key]` for every key of SCHEMA, plus the bases."""
+    """A resolved, validated scenario: one frozen section each, every default filled in."""
 
-    path: str
-    values: dict[str, dict[str, Any]]
-    bases: tuple[Base, ...] = field(default=())
+    path: str = field(compare=False)
+    general: General
+    landscape: LandscapeSpec
+    weather: WeatherSpec
+    ignition: IgnitionSpec
+    fleet: FleetSpec
+    drops: DropsSpec
+    delivery: DeliverySpec
+    objective: ObjectiveSpec
+    safety: SafetySpec
+    spread: SpreadSpec
 
-    def __getitem__(self, section: str) -> dict[str, Any]:
-        return self.values[section]
+    @property
+    def name(self) -> str:
+        return self.general.name
+
+    @property
+    def bases(self) -> tuple[Base, ...]:
+        return self.fleet.bases
+
+    def section(self, section: str):
+        return getattr(self, ATTR.get(section, section))
+
+    def values(self) -> dict[str, dict[str, Any]]:
+        """{section: {key: value}} for every key (the bases as tables), as a TOML file writes them."""
+        out: dict[str, dict[str, Any]] = {}
+        for section in SECTIONS:
+            sec = self.section(section)
+            out[section] = {f.name: _plain(getattr(sec, f.name)) for f in fields(sec)}
+        return out
+
+
+def _plain(v: Any) -> Any:
+    """A value as TOML holds it: tuples as lists, bases as tables."""
+    if isinstance(v, Base):
+        return {"name": v.name, "row": v.row, "col": v.col, "drones": v.drones}
+    if isinstance(v, tuple):
+        return [_plain(x) for x in v]
+    return v
 
 
 def with_lookahead(scn: Scenario, lookahead: str | None) -> Scenario:
@@ -67,9 +184,7 @@ def with_lookahead(scn: Scenario, lookahead: str | None) -> Scenario:
         return scn
     if lookahead not in LOOKAHEADS:
         raise InputError(f"--lookahead: expected one of {', '.join(LOOKAHEADS)}, got {lookahead!r}")
-    values = {k: dict(v) for k, v in scn.values.items()}
-    values["objective"]["lookahead"] = lookahead
-    return Scenario(scn.path, values, scn.bases)
+    return replace(scn, objective=replace(scn.objective, lookahead=lookahead))
 
 
 def _did_you_mean(word: str, options) -> str:
@@ -77,14 +192,81 @@ def _did_you_mean(word: str, options) -> str:
     return f" (did you mean {close[0]!r}?)" if close else ""
 
 
-def _check_type(where: str, value: Any, kind) -> Any:
-    kinds = kind if isinstance(kind, tuple) else (kind,)
-    if isinstance(value, bool) and bool not in kinds:
-        raise InputError(f"{where}: expected {' or '.join(k.__name__ for k in kinds)}, got {value!r}")
-    if not isinstance(value, kinds):
-        raise InputError(f"{where}: expected {' or '.join(k.__name__ for k in kinds)}, got "
-                         f"{type(value).__name__} {value!r}")
-    return float(value) if float in kinds and not isinstance(value, bool) else value
+def _found(value: Any) -> str:
+    return f"{type(value).__name__} {value!r}" if not isinstance(value, (int, float)) or isinstance(value, bool) \
+        else repr(value)
+
+
+def _range_text(meta: dict, integer: bool) -> str:
+    lo, hi = meta["lo"], meta["hi"]
+    if lo is None:
+        return "an integer" if integer else "a finite number"
+    if integer:
+        return f"an integer in {lo}..{hi}"
+    left = "(" if meta["open_lo"] else "["
+    right = ")" if meta["hint"] == "below 1" else "]"
+    return f"a number in {left}{lo:g}, {hi:g}{right}"
+
+
+def _int(where: str, value: Any, what: str = "an integer") -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise InputError(f"{where}: expected {what}, got {_found(value)}")
+    return value
+
+
+def _parse(where: str, value: Any, meta: dict) -> Any:
+    """One key's value, checked against its kind and range."""
+    kind = meta["kind"]
+    hint = f" ({meta['hint']})" if meta["hint"] and meta["hint"] != "below 1" else ""
+    if kind in ("str", "str?"):
+        if not isinstance(value, str):
+            raise InputError(f"{where}: expected a string, got {_found(value)}")
+        return value
+    if kind == "strs":
+        if not isinstance(value, list) or not value or not all(isinstance(x, str) for x in value):
+            raise InputError(f"{where}: expected a non-empty list of strings, got {_found(value)}")
+        return tuple(value)
+    if kind == "cells":
+        if not isinstance(value, list) or not value:
+            raise InputError(f"{where}: expected a non-empty list of cell ids, got {_found(value)}")
+        ids = tuple(_int(where, c, "integer cell ids (1-based)") for c in value)
+        if min(ids) < 1:
+            raise InputError(f"{where}: cell ids are 1-based, got {min(ids)}")
+        dup = sorted({c for c in ids if ids.count(c) > 1})
+        if dup:
+            raise InputError(f"{where}: cell {dup[0]} is given twice")
+        return ids
+    if kind == "rc":
+        if not isinstance(value, list) or not value:
+            raise InputError(f"{where}: expected a non-empty list of [row, col] pairs, got {_found(value)}")
+        pairs = []
+        for pair in value:
+            if not (isinstance(pair, list) and len(pair) == 2 and all(isinstance(v, int) and not isinstance(v, bool)
+                                                                      for v in pair)):
+                raise InputError(f"{where}: expected [[row, col], ...] of integers, got {pair!r}")
+            if min(pair) < 0:
+                raise InputError(f"{where}: rows and columns count from 0, got {pair!r}")
+            pairs.append((pair[0], pair[1]))
+        dup = [p for p in pairs if pairs.count(p) > 1]
+        if dup:
+            raise InputError(f"{where}: cell {list(dup[0])} is given twice")
+        return tuple(pairs)
+    integer = kind == "int"
+    if integer:
+        v: Any = _int(where, value)
+    else:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise InputError(f"{where}: expected a number, got {_found(value)}")
+        v = float(value)
+        if not math.isfinite(v):
+            raise InputError(f"{where}: expected {_range_text(meta, False)}{hint}, got {value!r}")
+    lo, hi = meta["lo"], meta["hi"]
+    if lo is not None:
+        below = v <= lo if meta["open_lo"] else v < lo
+        above = v >= hi if meta["hint"] == "below 1" else v > hi
+        if below or above:
+            raise InputError(f"{where}: expected {_range_text(meta, integer)}{hint}, got {value!r}")
+    return v
 
 
 def bundled_scenarios() -> dict[str, Path]:
@@ -92,9 +274,10 @@ def bundled_scenarios() -> dict[str, Path]:
     return {p.stem: p for p in sorted(root.glob("*.toml"))} if root.is_dir() else {}
 
 
-def load_scenario(name_or_path: str | Path) -> Scenario:
-    """Read and validate a scenario TOML file, or a bundled scenario by name."""
+def _read(name_or_path: str | Path) -> tuple[Path, dict]:
     text = str(name_or_path)
+    if not text.strip():
+        raise InputError("scenario: expected a file path or a bundled scenario name, got an empty string")
     path = Path(text)
     if not path.exists():
         bundled = bundled_scenarios()
@@ -102,8 +285,10 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
             raise InputError(f"scenario {text!r}: no such file and no bundled scenario of that name"
                              f"{_did_you_mean(text, bundled)}")
         path = bundled[text]
+    if path.is_dir():
+        raise InputError(f"{path}: expected a scenario TOML file, found a folder")
     try:
-        raw = tomllib.loads(path.read_text())
+        return path, tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{path}: not valid TOML ({exc})") from None
     except OSError as exc:
@@ -112,86 +297,125 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         from pyroswarm.fire.io import not_text
 
         raise not_text(path, exc) from None
-    values: dict[str, dict[str, Any]] = {}
-    for section, keys in SCHEMA.items():
+
+
+def _bases(path: Path, value: Any) -> tuple[Base, ...]:
+    where = f"{path}: fleet.bases"
+    if not isinstance(value, list) or not value:
+        got = "none" if value == () else _found(value)
+        raise InputError(f"{where}: expected at least one [[fleet.bases]] table, got {got}")
+    out: list[Base] = []
+    for k, b in enumerate(value):
+        at = f"{where}[{k}]"
+        if not isinstance(b, dict):
+            raise InputError(f"{at}: expected a table with name, row, col, drones, got {_found(b)}")
+        for key in b:
+            if key not in BASE_KEYS:
+                raise InputError(f"{at}: unknown key {key}{_did_you_mean(key, BASE_KEYS)}")
+        for key in BASE_KEYS:
+            if key not in b:
+                raise InputError(f"{at}.{key}: required key is missing")
+        if not isinstance(b["name"], str) or not b["name"].strip():
+            raise InputError(f"{at}.name: expected a non-empty string, got {_found(b['name'])}")
+        row, col, drones = (_int(f"{at}.{key}", b[key]) for key in ("row", "col", "drones"))
+        if row < 0 or col < 0:
+            raise InputError(f"{at}: rows and columns count from 0, got row {row}, col {col}")
+        if not 0 <= drones <= 10000:
+            raise InputError(f"{at}.drones: expected an integer in 0..10000, got {drones}")
+        for other in out:
+            if other.name == b["name"]:
+                raise InputError(f"{at}.name: base {b['name']!r} is named twice (names must be unique)")
+            if (other.row, other.col) == (row, col):
+                raise InputError(f"{at}: bases {other.name!r} and {b['name']!r} are both at row {row}, col {col} "
+                                 f"(merge them into one base)")
+        out.append(Base(b["name"], row, col, drones))
+    return tuple(out)
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Read and validate a scenario TOML file, or a bundled scenario by name."""
+    path, raw = _read(name_or_path)
+    sections: dict[str, Any] = {}
+    for section, cls in SECTIONS.items():
         src = raw if section == "" else raw.get(section, {})
         if section and not isinstance(src, dict):
-            raise InputError(f"{path}: [{section}] must be a table")
-        out = {}
-        for key, (kind, default) in keys.items():
-            where = f"{path}: {section + '.' if section else ''}{key}"
-            if key in src:
-                out[key] = _check_type(where, src[key], kind)
-            elif default is ...:
-                raise InputError(f"{where}: required key is missing")
-            else:
-                out[key] = default
-        allowed = set(keys) | (set(SCHEMA) - {""} if section == "" else set())
+            raise InputError(f"{path}: [{section}] must be a table, got {_found(src)}")
+        names = {f.name for f in fields(cls)}
+        allowed = names | (set(SECTIONS) - {""} if section == "" else set())
         for key in src:
             if key not in allowed:
                 raise InputError(f"{path}: unknown key {(section + '.') if section else ''}{key}"
                                  f"{_did_you_mean(key, allowed)}")
-        values[section] = out
-    bases = []
-    for k, b in enumerate(values["fleet"]["bases"]):
-        where = f"{path}: fleet.bases[{k}]"
-        if not isinstance(b, dict):
-            raise InputError(f"{where}: expected a table with name, row, col, drones")
-        for key in b:
-            if key not in BASE_KEYS:
-                raise InputError(f"{where}: unknown key {key}{_did_you_mean(key, BASE_KEYS)}")
-        for key, kind in BASE_KEYS.items():
-            if key not in b:
-                raise InputError(f"{where}.{key}: required key is missing")
-            _check_type(f"{where}.{key}", b[key], kind)
-        if b["drones"] < 0:
-            raise InputError(f"{where}.drones: must be >= 0, got {b['drones']}")
-        bases.append(Base(b["name"], b["row"], b["col"], b["drones"]))
-    if not bases:
-        raise InputError(f"{path}: fleet.bases: expected at least one base")
-    _check_values(path, values)
-    return Scenario(str(path), values, tuple(bases))
+        kw = {}
+        for f in fields(cls):
+            if f.name not in src:
+                continue
+            where = f"{path}: {section + '.' if section else ''}{f.name}"
+            kw[f.name] = (_bases(path, src[f.name]) if f.metadata["kind"] == "bases"
+                          else _parse(where, src[f.name], f.metadata))
+        if section == "fleet" and "bases" not in kw:
+            kw["bases"] = _bases(path, ())
+        sections[ATTR.get(section, section)] = cls(**kw)
+    scn = Scenario(path=str(path), **sections)
+    _check_consistency(path, scn, {sec: set(raw.get(sec, {})) if isinstance(raw.get(sec), dict) else set()
+                                   for sec in SECTIONS if sec})
+    return scn
 
 
-def _check_values(path: Path, v: dict[str, dict[str, Any]]) -> None:
-    def positive(section, key):
-        if not v[section][key] > 0:
-            raise InputError(f"{path}: {section + '.' if section else ''}{key} must be positive, got {v[section][key]}")
+GENERATOR_KEYS = ("rows", "cols", "cell_size_m", "fuel_types", "nonfuel_fraction", "relief_m", "seed")
+CONSTANT_WEATHER_KEYS = ("ffmc", "bui")
 
-    for section, key in (("", "slot_minutes"), ("", "horizon_slots"), ("fleet", "speed_m_per_min"),
-                         ("fleet", "battery_range_m"), ("drops", "intensity_kw_per_m_per_drop"),
-                         ("delivery", "mean_minutes"), ("delivery", "correlation_length_m")):
-        positive(section, key)
-    if v[""]["detection_delay_minutes"] < 0:
-        raise InputError(f"{path}: detection_delay_minutes must be >= 0, got {v['']['detection_delay_minutes']}")
-    if v["spread"]["ros_cv"] < 0:
-        raise InputError(f"{path}: spread.ros_cv must be >= 0, got {v['spread']['ros_cv']}")
-    if not 0 < v["safety"]["risk"] < 1:
-        raise InputError(f"{path}: safety.risk must be in (0, 1), got {v['safety']['risk']}")
-    if not 0 <= v["fleet"]["battery_swap_below"] < 1:
-        raise InputError(f"{path}: fleet.battery_swap_below must be in [0, 1), got {v['fleet']['battery_swap_below']}")
-    o = v["objective"]
-    if o["lookahead"] not in LOOKAHEADS:
-        raise InputError(f"{path}: objective.lookahead: expected one of {', '.join(map(repr, LOOKAHEADS))}, got "
-                         f"{o['lookahead']!r}")
-    if o["future_slots"] < 0:
-        raise InputError(f"{path}: objective.future_slots must be >= 0 (0: horizon_slots - 1), got {o['future_slots']}")
-    if o["future_samples"] < 1:
-        raise InputError(f"{path}: objective.future_samples must be >= 1, got {o['future_samples']}")
-    for key in ("burn", "base", "move"):
-        if o[key] < 0:
-            raise InputError(f"{path}: objective.{key} must be >= 0, got {o[key]}")
-    lsc = v["landscape"]
-    if (lsc["instance"] is None) == (lsc["generator"] is None):
+
+def _check_consistency(path: Path, s: Scenario, given: dict[str, set[str]]) -> None:
+    """Rules between keys and sections. `given`: the keys the file sets, per section (a key that
+    would be ignored is an error, not a silent no-op)."""
+    g = s.general
+    if not NAME_RE.match(g.name):
+        raise InputError(f"{path}: name: expected letters, digits, '.', '_' or '-' (it names output folders), "
+                         f"got {g.name!r}")
+    steps = g.detection_delay_minutes / g.slot_minutes
+    if abs(steps - round(steps)) > 1e-9:
+        raise InputError(f"{path}: detection_delay_minutes ({g.detection_delay_minutes:g}) must be a multiple of "
+                         f"slot_minutes ({g.slot_minutes:g})")
+    lv = s.landscape
+    if (lv.instance is None) == (lv.generator is None):
         raise InputError(f"{path}: landscape: give exactly one of instance or generator")
-    if lsc["generator"] is not None and lsc["generator"] != "patchy":
-        raise InputError(f"{path}: landscape.generator: expected 'patchy', got {lsc['generator']!r}")
-    w = v["weather"]
-    if w["file"] is None and (w["ws_kmh"] is None or w["wd_deg"] is None):
+    if lv.instance is not None:
+        for key in GENERATOR_KEYS:
+            if key in given["landscape"]:
+                raise InputError(f"{path}: landscape.{key} applies to a generated landscape only, and instance is "
+                                 f"set (its files give the grid)")
+    if lv.generator is not None:
+        if lv.generator != "patchy":
+            raise InputError(f"{path}: landscape.generator: expected 'patchy', got {lv.generator!r}")
+        from pyroswarm.fire.landscape import parse_fuel_name
+
+        for ft in lv.fuel_types:
+            try:
+                parse_fuel_name(ft)
+            except KeyError:
+                raise InputError(f"{path}: landscape.fuel_types: unknown FBP fuel type {ft!r} (expected names like "
+                                 f"C-2, O-1a, M-1 (50 PC))") from None
+    w = s.weather
+    if w.file is not None and (w.ws_kmh is not None or w.wd_deg is not None):
+        raise InputError(f"{path}: weather: give file, or ws_kmh and wd_deg for constant weather, not both "
+                         f"(the file would override the wind)")
+    for key in CONSTANT_WEATHER_KEYS:
+        if w.file is not None and key in given["weather"]:
+            raise InputError(f"{path}: weather.{key} applies to constant weather only, and file is set (its rows "
+                             f"give {key.upper()})")
+    if w.file is None and (w.ws_kmh is None or w.wd_deg is None):
         raise InputError(f"{path}: weather: give file, or ws_kmh and wd_deg for constant weather")
-    ig = v["ignition"]
-    if (ig["cells"] is None) == (ig["rc"] is None):
+    ig = s.ignition
+    if (ig.cells is None) == (ig.rc is None):
         raise InputError(f"{path}: ignition: give exactly one of cells or rc")
+    o = s.objective
+    if o.lookahead not in LOOKAHEADS:
+        raise InputError(f"{path}: objective.lookahead: expected one of {', '.join(map(repr, LOOKAHEADS))}, got "
+                         f"{o.lookahead!r}")
+    if s.delivery.mean_minutes >= g.slot_minutes:
+        raise InputError(f"{path}: delivery.mean_minutes ({s.delivery.mean_minutes:g}) must be below slot_minutes "
+                         f"({g.slot_minutes:g}): no drop would fit in a slot")
 
 
 def _toml_value(v, digits: int | None = None) -> str:
@@ -227,11 +451,12 @@ def scenario_toml(scn: Scenario, comment: str = "") -> str:
     """The resolved scenario as a file that loads back to the same values: every key, defaults
     included; a landscape folder given by path is written as an absolute path (a bundled instance
     keeps its name), so the file works from any folder."""
-    values = {sec: dict(keys) for sec, keys in scn.values.items()}
+    values = scn.values()
     inst = values["landscape"].get("instance")
-    if inst is not None and Path(inst).exists():
-        values["landscape"]["instance"] = str(Path(inst).resolve())
-    bases = [{"name": b.name, "row": b.row, "col": b.col, "drones": b.drones} for b in scn.bases]
+    if inst is not None:  # keys that do not apply are left out (the file would not load back otherwise)
+        values["landscape"] = {"instance": str(Path(inst).resolve()) if Path(inst).exists() else inst}
+    if values["weather"]["file"] is not None:
+        values["weather"] = {"file": values["weather"]["file"]}
     where = Path(scn.path).name
-    return toml_text(values, bases, comment or f"scenario {scn['']['name']} ({where}) as resolved, every default "
-                                               f"written out")
+    return toml_text(values, values["fleet"]["bases"], comment or f"scenario {scn.name} ({where}) as resolved, "
+                                                                 f"every default written out")

@@ -225,8 +225,8 @@ def advance(world: World, state: FireState, battery: np.ndarray, inst: SlotInsta
     out[0, inst.cells[drops >= inst.drops_needed]] = True
     quenched = world.sim.quench(state, out.reshape(state.batch, lsc.rows, lsc.cols))
     world.sim.step(state)
-    battery = battery - flown / s["fleet"]["battery_range_m"]
-    low = battery < s["fleet"]["battery_swap_below"]
+    battery = battery - flown / s.fleet.battery_range_m
+    low = battery < s.fleet.battery_swap_below
     battery[low] = 1.0
     # fly() started each drone at its carried overrun, so zeta is fly1
     return SlotResult(drops, flown, battery, f.zeta, f.overrun, f.legs, quenched, low)
@@ -271,7 +271,7 @@ class MissionEnv:
 
     # -- the Gymnasium-style API ----------------------------------------------------------------------
     def reset(self, seed: int | None = None) -> tuple[Observation, dict]:
-        self.seed = self.scenario[""]["seed"] if seed is None else int(seed)
+        self.seed = self.scenario.general.seed if seed is None else int(seed)
         self.rng = np.random.default_rng(self.seed)
         self.state = ignite(self.world, self.seed)
         n = len(self.world.drone_base)
@@ -333,9 +333,9 @@ class MissionEnv:
         self.slot += 1
         dist = float(flown.sum())
         bases_used = len({x.base for x, _ in done})
-        w = s["objective"]
+        w = s.objective
         after_cost = self.burn_cost()
-        reward = -(w["burn"] * (after_cost - before_cost) + w["base"] * bases_used + w["move"] * dist)
+        reward = -(w.burn * (after_cost - before_cost) + w.base * bases_used + w.move * dist)
         status = plan.status.value if isinstance(plan, PlanResult) else "external"
         nxt = target(self.state)[0]  # what the predictor predicts: burning or burned out, not quenched
         actual_next = float(lsc.value.reshape(nxt.shape)[nxt].sum())
@@ -357,7 +357,7 @@ class MissionEnv:
             paths=[(int(brc[x.base][0]), int(brc[x.base][1]), int(inst.cells[x.cell]) // cols,
                     int(inst.cells[x.cell]) % cols, ok) for x, ok in done])
         terminated = self.burning_now == 0
-        truncated = not terminated and self.slot >= s[""]["horizon_slots"]
+        truncated = not terminated and self.slot >= s.general.horizon_slots
         self.done = terminated or truncated
         obs = self._observe()
         return obs, reward, terminated, truncated, {"outcome": outcome, "burn_cost": after_cost}

@@ -62,7 +62,7 @@ def run_episode(scenario: Scenario | str | MissionEnv, planner: str, seed: int |
         try:
             res = plan_fn(obs.instance, time_limit=time_limit, gap=gap, seed=env.seed + obs.slot)
         except SolverError as exc:  # exit 3, with the slot it happened in
-            raise SolverError(f"planner {planner!r}, slot {obs.slot} of {scn['']['name']}: {exc}") from None
+            raise SolverError(f"planner {planner!r}, slot {obs.slot} of {scn.general.name}: {exc}") from None
         if not isinstance(res, PlanResult):
             raise InputError(f"planner {planner!r} returned {type(res).__name__} in slot {obs.slot}, expected a "
                              "pyroswarm.plan.PlanResult")
@@ -78,7 +78,7 @@ def run_episode(scenario: Scenario | str | MissionEnv, planner: str, seed: int |
     cell = env.world.landscape.cell_size_m
     moves_m = float(sum(s.distance_m for s in slots))
     summary = {
-        "scenario": scn[""]["name"],
+        "scenario": scn.general.name,
         "planner": planner,
         "seed": env.seed,
         "extinguished": bool(extinguished),
@@ -94,7 +94,7 @@ def run_episode(scenario: Scenario | str | MissionEnv, planner: str, seed: int |
         "status": [s.status for s in slots],
         # more than the documented core keys
         "slots": len(slots),
-        "horizon_slots": int(scn[""]["horizon_slots"]),
+        "horizon_slots": int(scn.general.horizon_slots),
         "burning_at_detection": int((frames[0] == BURNING).sum()),
         "quenched_cells": int(sum(s.quenched for s in slots)),
         "sorties": int(sum(s.sorties_flown for s in slots)),

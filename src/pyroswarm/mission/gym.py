@@ -60,7 +60,7 @@ class FireSwarmEnv(gym.Env):
         self.k, self.s = int(max_targets), int(sorties_per_drone)
         lsc = self.mission.world.landscape
         n = len(self.mission.world.drone_base)
-        horizon = int(self.mission.scenario[""]["horizon_slots"])
+        horizon = int(self.mission.scenario.general.horizon_slots)
         self.n_drones = n
         f32 = np.float32
         self.observation_space = spaces.Dict({

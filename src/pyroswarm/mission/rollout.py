@@ -52,7 +52,7 @@ def simulate(ctx, inst: SlotInstance, sorties: list[Sortie], rng: np.random.Gene
 
     world = ctx.world
     s = world.scenario
-    w = s["objective"]
+    w = s.objective
     value = world.landscape.value
     state = ctx.state.take([0])
     if noise is not None:
@@ -67,13 +67,13 @@ def simulate(ctx, inst: SlotInstance, sorties: list[Sortie], rng: np.random.Gene
         tau = sample_tau(cur.mu, cur.sigma, rng)
         r = advance(world, state, battery, cur, plan, tau, busy)
         battery, busy = r.battery, r.busy
-        cost += w["base"] * len({g.sortie.base for g in r.legs if g.flown}) + w["move"] * float(r.flown.sum())
+        cost += w.base * len({g.sortie.base for g in r.legs if g.flown}) + w.move * float(r.flown.sum())
         slot += 1
-        if slot >= s[""]["horizon_slots"] or not state.any_burning()[0]:
+        if slot >= s.general.horizon_slots or not state.any_burning()[0]:
             break
         cur = _base_instance(world, state, battery, busy)
         plan = plan_greedy(cur).sorties
-    return cost + w["burn"] * (float(state.burned_value(value)[0]) - start)
+    return cost + w.burn * (float(state.burned_value(value)[0]) - start)
 
 
 def _by_value(inst: SlotInstance) -> list[Sortie]:

@@ -42,64 +42,56 @@ def default_surrogate() -> ConvexSurrogate:
 
 
 def build_world(scn: Scenario) -> World:
+    """The scenario's landscape, weather, ignitions and bases, with the checks that need the grid:
+    ignitions on burnable cells of the grid, bases on the grid and not on an ignition cell."""
     where = scn.path
-    lv = scn["landscape"]
-    if lv["instance"] is not None:
-        lsc = load_instance(lv["instance"])
+    lv = scn.landscape
+    if lv.instance is not None:
+        lsc = load_instance(lv.instance)
     else:
-        lsc = generate_patchy(lv["rows"], lv["cols"], np.random.default_rng(lv["seed"]),
-                              fuel_types=tuple(lv["fuel_types"]), nonfuel_fraction=lv["nonfuel_fraction"],
-                              relief_m=lv["relief_m"], cell_size_m=lv["cell_size_m"], name=scn[""]["name"])
-    wv = scn["weather"]
-    if wv["file"] is not None:
-        p = lsc.resolve(wv["file"])
+        lsc = generate_patchy(lv.rows, lv.cols, np.random.default_rng(lv.seed), fuel_types=lv.fuel_types,
+                              nonfuel_fraction=lv.nonfuel_fraction, relief_m=lv.relief_m,
+                              cell_size_m=lv.cell_size_m, name=scn.name)
+    wv = scn.weather
+    if wv.file is not None:
+        p = lsc.resolve(wv.file)
         if not p.exists():
-            raise InputError(f"{where}: weather.file {wv['file']!r} not found")
-        weather = replace(read_weather(p, label=wv["file"]), hold_last=True)
+            raise InputError(f"{where}: weather.file {wv.file!r} not found")
+        weather = replace(read_weather(p, label=wv.file), hold_last=True)
     else:
-        weather = constant_weather(wv["ws_kmh"], wv["wd_deg"], wv["ffmc"], wv["bui"])
-    ig = scn["ignition"]
-    if ig["cells"] is not None:
-        ids = []
-        for c in ig["cells"]:
-            if not isinstance(c, int) or isinstance(c, bool):
-                raise InputError(f"{where}: ignition.cells: expected integer cell ids, got {c!r}")
-            ids.append(c)
+        weather = constant_weather(wv.ws_kmh, wv.wd_deg, wv.ffmc, wv.bui)
+    ig = scn.ignition
+    if ig.cells is not None:
+        ids = list(ig.cells)
     else:
         ids = []
-        for pair in ig["rc"]:
-            if not (isinstance(pair, list) and len(pair) == 2 and all(isinstance(v, int) for v in pair)):
-                raise InputError(f"{where}: ignition.rc: expected [[row, col], ...], got {pair!r}")
-            r, c = pair
-            if not (0 <= r < lsc.rows and 0 <= c < lsc.cols):
-                raise InputError(f"{where}: ignition.rc {pair} is off the {lsc.rows}x{lsc.cols} grid")
+        for r, c in ig.rc:
+            if not (r < lsc.rows and c < lsc.cols):
+                raise InputError(f"{where}: ignition.rc [{r}, {c}] is off the {lsc.rows}x{lsc.cols} grid")
             ids.append(lsc.cell_id(r, c))
-    if not ids:
-        raise InputError(f"{where}: ignition: no cells given")
     for cid in ids:
         lsc.check_ignition(cid, where=f"{where}: ignition")
     base_rc = []
     drone_base = []
     for j, b in enumerate(scn.bases):
-        if not (0 <= b.row < lsc.rows and 0 <= b.col < lsc.cols):
+        if not (b.row < lsc.rows and b.col < lsc.cols):
             raise InputError(f"{where}: fleet.bases[{j}] ({b.name}) at row {b.row}, col {b.col} is off the "
                              f"{lsc.rows}x{lsc.cols} grid")
+        if lsc.cell_id(b.row, b.col) in ids:
+            raise InputError(f"{where}: fleet.bases[{j}] ({b.name}) at row {b.row}, col {b.col} is on an ignition "
+                             f"cell (a base must be outside the fire)")
         base_rc.append((b.row, b.col))
         drone_base += [j] * b.drones
-    slot = scn[""]["slot_minutes"]
-    delay = scn[""]["detection_delay_minutes"]
-    if abs(delay / slot - round(delay / slot)) > 1e-9:
-        raise InputError(f"{where}: detection_delay_minutes ({delay:g}) must be a multiple of slot_minutes ({slot:g})")
-    sim = FireSimulator(lsc, EngineSettings(period_minutes=slot, ros_cv=float(scn["spread"]["ros_cv"])))
+    sim = FireSimulator(lsc, EngineSettings(period_minutes=scn.general.slot_minutes, ros_cv=scn.spread.ros_cv))
     return World(scn, lsc, weather, tuple(ids), np.array(base_rc), np.array(drone_base, dtype=np.int64), sim)
 
 
 def ignite(world: World, seed: int | None = None) -> FireState:
     """Ignite and let the fire burn free for the detection delay. `seed` drives the engine's ROS noise
     (scenario key spread.ros_cv; none when it is 0); default: the scenario's seed."""
-    seed = world.scenario[""]["seed"] if seed is None else int(seed)
+    seed = world.scenario.general.seed if seed is None else int(seed)
     state = world.sim.start([list(world.ignitions)], world.weather, seeds=[seed])
-    for _ in range(round(world.scenario[""]["detection_delay_minutes"] / world.scenario[""]["slot_minutes"])):
+    for _ in range(round(world.scenario.general.detection_delay_minutes / world.scenario.general.slot_minutes)):
         world.sim.step(state)
     return state
 
@@ -116,28 +108,28 @@ def slot_instance(world: World, state: FireState, battery: np.ndarray, available
     s = world.scenario
     burning = state.burning()[0]
     future = quenched_value = None
-    if (lookahead or s["objective"]["lookahead"]) == "mission":
+    if (lookahead or s.objective.lookahead) == "mission":
         from pyroswarm.mission.future import future_damage
 
         # a receding window: the fire does not stop at the mission's horizon, so every slot values the
         # same number of slots ahead (default horizon_slots - 1, what the first slot sees)
-        left = s["objective"]["future_slots"] or int(s[""]["horizon_slots"]) - 1
+        left = s.objective.future_slots or int(s.general.horizon_slots) - 1
         future = future_damage(world.sim, state.take([0]), world.landscape.value, left,
-                               samples=s["objective"]["future_samples"], seed=seed)
+                               samples=s.objective.future_samples, seed=seed)
         quenched_value = world.landscape.value[np.flatnonzero(burning.reshape(-1))]
     epigraph = None
     if surrogate is not None:
         x = features(world.sim, state.take([0]))[0]
         epigraph = surrogate.epigraph_near(x, np.flatnonzero(burning.reshape(-1)), world.landscape.value,
                                            state.ever_ignited()[0])
-    d = s["delivery"]
-    o = s["objective"]
+    d = s.delivery
+    o = s.objective
     return build_instance(burning, state.intensity()[0], world.landscape.cell_size_m, world.base_rc,
                           tuple(b.name for b in s.bases), world.drone_base, battery, available,
-                          slot_minutes=s[""]["slot_minutes"], speed_m_per_min=s["fleet"]["speed_m_per_min"],
-                          battery_range_m=s["fleet"]["battery_range_m"],
-                          kw_per_drop=s["drops"]["intensity_kw_per_m_per_drop"],
-                          safe_distance_m=s["safety"]["safe_distance_m"], risk=s["safety"]["risk"],
-                          delivery=DeliveryModel(d["mean_minutes"], d["cv"], d["correlation_length_m"]),
-                          weights=Weights(o["burn"], o["base"], o["move"]), epigraph=epigraph,
+                          slot_minutes=s.general.slot_minutes, speed_m_per_min=s.fleet.speed_m_per_min,
+                          battery_range_m=s.fleet.battery_range_m,
+                          kw_per_drop=s.drops.intensity_kw_per_m_per_drop,
+                          safe_distance_m=s.safety.safe_distance_m, risk=s.safety.risk,
+                          delivery=DeliveryModel(d.mean_minutes, d.cv, d.correlation_length_m),
+                          weights=Weights(o.burn, o.base, o.move), epigraph=epigraph,
                           busy_minutes=busy_minutes, future=future, quenched_value=quenched_value)

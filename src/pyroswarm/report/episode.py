@@ -62,7 +62,7 @@ def episode_frames(ep: Episode, max_px: int = 480) -> np.ndarray:
     r0, r1, c0, c1 = fire_window(ep.frames, ep.base_rc)
     px, f = frame_scale(r1 - r0, c1 - c0, max_px, min_px=2)
     rgb = colour_frames(reduce_states(ep.frames[:, r0:r1, c0:c1], f), px)
-    hours = (ep.scenario[""]["slot_minutes"] / 60.0) if ep.scenario is not None else 1.0
+    hours = (ep.scenario.general.slot_minutes / 60.0) if ep.scenario is not None else 1.0
     width = max(rgb.shape[2], 360)  # room for the key
     top, bottom = 16, 30
 
@@ -194,7 +194,7 @@ def report_html(ep: Episode, gif: bytes) -> str:
     safe = ""
     if ep.scenario is not None:
         safe = (f" A base is closed for a slot when a burning cell is within "
-                f"{ep.scenario['safety']['safe_distance_m']:g} m of it (the safety rule).")
+                f"{ep.scenario.safety.safe_distance_m:g} m of it (the safety rule).")
     heads = ["slot", "burning", "sorties planned", "flown", "drops in time", "drops lost", "cells put out",
              "bases used", "bases closed", "status", "gap", "seconds"]
     data = base64.b64encode(gif).decode("ascii")
