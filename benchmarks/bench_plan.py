@@ -20,8 +20,9 @@ import numpy as np
 from pyroswarm.data.features import features
 from pyroswarm.fire import FireSimulator, load_instance, read_weather
 from pyroswarm.mission.world import default_surrogate
+from pyroswarm.plan.feasibility import polished_start
 from pyroswarm.plan.instance import DeliveryModel, Weights, build_instance
-from pyroswarm.plan.planners import PLANNERS, plain_mip_cap, polished_start
+from pyroswarm.plan.planners import PLANNERS, plain_mip_cap
 from pyroswarm.plan.validate import check_plan
 
 

@@ -7,12 +7,12 @@ import pytest
 
 from pyroswarm.data import augment
 from pyroswarm.data.dataset import batches, load_dataset, make_dataset
-from pyroswarm.data.episodes import DataSettings, drops_needed, random_quench, target
-from pyroswarm.data.features import CHANNELS, N_CHANNELS, features
+from pyroswarm.data.episodes import DataSettings, random_quench
+from pyroswarm.data.features import CHANNELS, N_CHANNELS, features, target
 from pyroswarm.data.grids import grids_dataset
 from pyroswarm.errors import InputError
 from pyroswarm.fire import FireSimulator, constant_weather, generate_patchy, load_instance, read_weather
-from pyroswarm.fire.engine import BURNING, QUENCHED
+from pyroswarm.fire.engine import BURNING, QUENCHED, drops_needed
 from pyroswarm.fire.runs import RunSpec, write_run_outputs
 
 

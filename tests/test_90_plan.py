@@ -496,9 +496,9 @@ def test_pattern_plan_is_feasible_and_never_worse_than_its_start(surrogate):
     """On larger random slots (where the per-drone model's bound is weak), the pattern plan passes
     the validator, is whole-cell, respects fixed bases, and is never worse than the start; it does
     improve some."""
+    from pyroswarm.plan.feasibility import polished_start
     from pyroswarm.plan.local import whole_cells
     from pyroswarm.plan.patterns import pattern_plan
-    from pyroswarm.plan.planners import polished_start
 
     rng = np.random.default_rng(12)
     better = 0
@@ -528,8 +528,8 @@ def test_pattern_bound_is_valid_and_mip_ccro_reports_it(surrogate):
     """The drone patterns' Lagrangian bound never exceeds the brute-force optimum (exact pricing and
     the greedy classes' knapsack bound both), and mip-ccro's dual bound is at most its objective."""
     from pyroswarm.plan import patterns
+    from pyroswarm.plan.feasibility import polished_start
     from pyroswarm.plan.patterns import pattern_plan
-    from pyroswarm.plan.planners import polished_start
 
     rng = np.random.default_rng(23)
     finite = 0
@@ -554,8 +554,8 @@ def test_branch_and_price_optimum_agrees_with_the_per_drone_model(surrogate):
     its optimum. Mid-size slots, too big to enumerate by brute force. (Not 1e-6 for the patterns: with
     y integral, fractional pattern counts can still mix flights a little shorter than any whole
     assignment, about 0.1 units of move cost here, and there is no branching on patterns.)"""
+    from pyroswarm.plan.feasibility import polished_start
     from pyroswarm.plan.patterns import pattern_plan
-    from pyroswarm.plan.planners import polished_start
     from pyroswarm.plan.scip import solve_slot
 
     rng = np.random.default_rng(41)

@@ -24,8 +24,7 @@ def nearest_only(instance, *, time_limit, gap, seed):
     """greedy's plan, renamed: enough to see it run everywhere."""
     plan = plan_greedy(instance)
     pairs = [(s.drone, s.cell) for s in plan.sorties]
-    return PlanResult("nearest-only", Status.HEURISTIC, order_sorties(instance, pairs),
-                      objective=plan.objective, predicted_burn=plan.predicted_burn, runtime_s=0.0)
+    return PlanResult.from_plan("nearest-only", Status.HEURISTIC, instance, order_sorties(instance, pairs))
 
 
 def not_a_plan(instance, *, time_limit, gap, seed):

@@ -92,3 +92,95 @@ def test_dataset_and_train_refuse_a_folder_as_their_file(tmp_path, capsys):
     assert "is a folder, expected a file path" in capsys.readouterr().err
     assert main(["train", "--model", "s", "--data", "x.npz", "--out", str(tmp_path)]) == 2
     assert "is a folder, expected a file path" in capsys.readouterr().err
+
+
+def test_output_limits_and_the_flag_past_them(tmp_path, monkeypatch, capsys):
+    import pyroswarm.cli as cli
+
+    monkeypatch.setattr(cli, "MAX_GRID_FILES", 5)
+    argv = ["simulate", "--instance", "Sub20x20", "--hours", "5", "--ignition", "95", "--out", str(tmp_path / "o")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "would write 6 grid files" in err and "--no-limits" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "o").exists()
+    assert main(argv + ["--no-limits"]) == 0, capsys.readouterr().err
+    assert len(list((tmp_path / "o" / "Grids" / "Grids1").iterdir())) == 6
+    # the default limits refuse what would have written a million files
+    monkeypatch.undo()
+    assert main(["simulate", "--instance", "Sub20x20", "--hours", "10000", "--runs", str(many_runs(tmp_path)),
+                 "--out", str(tmp_path / "p")]) == 2
+    assert "would write 1,000,100 grid files" in capsys.readouterr().err
+
+
+def many_runs(tmp_path):
+    p = tmp_path / "runs.csv"
+    p.write_text("ignition,weather\n" + "95,\n" * 100)
+    return p
+
+
+def test_disk_full_and_out_of_memory_are_one_line_errors_and_keep_old_outputs(tmp_path, monkeypatch, capsys):
+    import errno
+
+    from pathlib import Path
+
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "keep.txt").write_text("earlier result")
+    real = Path.write_text
+
+    def full(self, *a, **k):  # the disk fills up when the run folder's CSVs are written
+        if self.suffix == ".csv":
+            raise OSError(errno.ENOSPC, "No space left on device", str(self))
+        return real(self, *a, **k)
+
+    monkeypatch.setattr(Path, "write_text", full)
+    code = main(["run", "--scenario", "forest20-c", "--planner", "greedy", "--out", str(out)])
+    err = capsys.readouterr().err
+    errors = [line for line in err.splitlines() if "error" in line]  # the other lines are the slots' progress
+    assert code == 2 and len(errors) == 1 and "No space left on device" in errors[0] and "Traceback" not in err, err
+    assert sorted(x.name for x in out.iterdir()) == ["keep.txt"]
+    assert sorted(x.name for x in tmp_path.iterdir()) == ["run"]  # no staging folder left
+    monkeypatch.setattr(Path, "write_text", real)
+
+    import pyroswarm.fire as fire
+
+    def huge(*a, **k):
+        raise MemoryError
+
+    monkeypatch.setattr(fire, "load_instance", huge)
+    code = main(["simulate", "--instance", "Sub20x20", "--hours", "2", "--out", str(tmp_path / "s")])
+    err = capsys.readouterr().err
+    assert code == 2 and "out of memory" in err and len(err.strip().splitlines()) == 1
+
+
+BLOCKED = """
+import sys
+for name in sys.argv[1].split(","):
+    sys.modules[name] = None  # as if the optional extra were not installed
+from pyroswarm.cli import main
+sys.exit(main(sys.argv[2:]))
+"""
+
+
+def without(modules: str, *argv: str, cwd=None):
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-c", BLOCKED, modules, *argv], capture_output=True, text=True, cwd=cwd,
+                          timeout=300)
+
+
+def test_planning_needs_neither_torch_nor_pygad(tmp_path):
+    """torch and PyGAD are extras: plan and run with the shipped surrogate work without them, and the
+    commands that need them say which extra to install, in one line."""
+    r = without("torch,pygad", "plan", "--scenario", "forest20-c", "--planner", "mip-ccro", "--time-limit", "10")
+    assert r.returncode == 0 and "status optimal" in r.stdout, r.stderr
+    r = without("torch,pygad", "run", "--scenario", "forest20-c", "--planner", "greedy", "--out", str(tmp_path / "r"))
+    assert r.returncode == 0, r.stderr
+    r = without("torch", "train", "--model", "sq", "--data", "d.npz", "--out", str(tmp_path / "m.pt"))
+    assert r.returncode == 2 and "pip install 'pyroswarm[train]'" in r.stderr and "Traceback" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+    r = without("torch", "evaluate", "--model", "sq", "--data", "d.npz")
+    assert r.returncode == 2 and "evaluate needs PyTorch" in r.stderr
+    r = without("pygad", "plan", "--scenario", "forest20-c", "--planner", "ga")
+    assert r.returncode == 2 and "pip install 'pyroswarm[ga]'" in r.stderr and len(r.stderr.strip().splitlines()) == 1

@@ -52,6 +52,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         else:
             landscape.check_ignition(ign, where="--ignition")
         specs = [RunSpec(ign, None, args.seed)]
+    files = len(specs) * (args.hours + 1)
+    size = files * landscape.rows * landscape.cols  # bytes of the cell states kept in memory
+    if not args.no_limits and (files > MAX_GRID_FILES or size > MAX_STATE_BYTES):
+        raise InputError(f"{len(specs)} run(s) x {args.hours + 1} hourly grids would write {files:,} grid files "
+                         f"and hold {size / 1e9:.1f} GB of cell states (limits {MAX_GRID_FILES:,} files, "
+                         f"{MAX_STATE_BYTES / 1e9:g} GB); fewer --hours or runs, or --no-limits to go past them")
     weathers = load_weathers(landscape, specs, args.weather, args.hold_weather)
     t0 = time.perf_counter()
     with progress_bar() as bar:
@@ -109,7 +115,18 @@ def cmd_dataset(args: argparse.Namespace) -> int:
     return 0
 
 
+def _need_torch(command: str) -> None:
+    """train and evaluate run the networks in PyTorch, an optional extra (planning reads the numpy
+    surrogate and needs no torch)."""
+    import importlib.util
+
+    if importlib.util.find_spec("torch") is None:
+        raise InputError(f"{command} needs PyTorch, which is not installed: pip install 'pyroswarm[train]' "
+                         f"(the CPU build: torch==2.13.0)")
+
+
 def cmd_train(args: argparse.Namespace) -> int:
+    _need_torch("train")
     from pyroswarm.data.dataset import load_dataset
     from pyroswarm.fire.io import check_output_file
     from pyroswarm.predict.train import train_model
@@ -153,6 +170,7 @@ def _save_model_pair(model, out: Path) -> None:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
+    _need_torch("evaluate")
     from pyroswarm.data.dataset import load_dataset
     from pyroswarm.predict.model import load_model
     from pyroswarm.predict.train import evaluate
@@ -426,6 +444,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="hours: ForestGridHH is the state after HH hours; cell2fire: as the Cell2Fire binary numbers "
                         "them, ForestGrid00 the ignition and NN the state after NN+1 periods, no file for 1 period "
                         "(default hours)")
+    s.add_argument("--no-limits", action="store_true",
+                   help=f"go past the limits of {MAX_GRID_FILES:,} grid files and {MAX_STATE_BYTES / 1e9:g} GB of "
+                        "cell states")
     s.add_argument("--out", required=True, metavar="DIR", help="output folder")
     s.set_defaults(func=cmd_simulate)
 
@@ -546,6 +567,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 SEED_MAX = 2**32 - 1
 MAX_HOURS = 10_000  # simulate --hours: 10,000 hourly grids per run is already more than anyone reads
+MAX_GRID_FILES = 100_000  # simulate: grid files written in all, unless --no-limits
+MAX_STATE_BYTES = 4e9  # simulate: cell states held in memory (one byte per cell and hour), unless --no-limits
 # option -> (lowest, highest, whether the lowest itself is allowed): what every subcommand checks first
 _BOUNDS = {
     "seed": (0, SEED_MAX, True), "time_limit": (0.0, 1e7, False), "gap": (0.0, 1.0, True),
@@ -602,9 +625,21 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("pyroswarm: interrupted", file=sys.stderr)
         return 130
+    except MemoryError:
+        print(f"pyroswarm {args.command}: error: out of memory (a smaller landscape, fewer runs or fewer hours)",
+              file=sys.stderr)
+        return 2
+    except OSError as exc:  # disk full, a folder made read-only mid-run: staged outputs were not swapped in
+        where = f": {exc.filename}" if exc.filename else ""
+        print(f"pyroswarm {args.command}: error: {exc.strerror or exc}{where} (earlier outputs are as they were)",
+              file=sys.stderr)
+        return 2
     finally:
         if old_term is not None:
             signal.signal(signal.SIGTERM, old_term)
+        io = sys.modules.get("pyroswarm.fire.io")
+        if io is not None:
+            io.release_outputs()
 
 
 if __name__ == "__main__":

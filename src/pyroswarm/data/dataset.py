@@ -58,16 +58,18 @@ def load_dataset(path: str | Path) -> Dataset:
     path = Path(path)
     if not path.exists():
         raise InputError(f"{path}: dataset file not found")
+    from pyroswarm.fire.io import NPZ_ERRORS, open_npz
+
     try:
-        with np.load(path, allow_pickle=False) as d:
+        with open_npz(path, "pyroswarm dataset") as d:
             meta = json.loads(str(d["meta"]))
             if meta.get("format") != FORMAT:
                 raise InputError(f"{path}: not a pyroswarm dataset (format {meta.get('format')!r}, "
                                  f"expected {FORMAT!r})")
             n = meta["environments"]
             envs = [{k: d[f"e{e}/{k}"] for k in ARRAYS} for e in range(n)]
-    except (OSError, ValueError, KeyError) as exc:
-        raise InputError(f"{path}: cannot read dataset ({exc})") from None
+    except (*NPZ_ERRORS, TypeError, AttributeError) as exc:  # TypeError/AttributeError: meta not a dict
+        raise InputError(f"{path}: cannot read dataset ({type(exc).__name__}: {exc})") from None
     return Dataset(envs, meta)
 
 

@@ -19,9 +19,9 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
-from pyroswarm.data.features import landscape_channels, state_channels, weather_channels
+from pyroswarm.data.features import landscape_channels, state_channels, target, weather_channels
 from pyroswarm.errors import InputError
-from pyroswarm.fire.engine import BURNED, BURNING, EngineSettings, FireSimulator, FireState
+from pyroswarm.fire.engine import EngineSettings, FireSimulator, FireState, drops_needed
 from pyroswarm.fire.landscape import BUNDLED, Landscape, generate_patchy, load_instance
 from pyroswarm.fire.weather import Weather, constant_weather, read_weather
 
@@ -117,17 +117,6 @@ def build_environment(spec: EnvSpec) -> tuple[Landscape, Weather]:
         return lsc, constant_weather(spec.ws_kmh, spec.wd_deg, spec.ffmc, spec.bui)
     lsc = load_instance(spec.landscape)
     return lsc, read_weather(lsc.resolve(spec.weather))
-
-
-def drops_needed(hfi_kw_m: np.ndarray, kw_per_drop: float) -> np.ndarray:
-    """ceil(g): drops a burning cell needs to be put out (at least 1)."""
-    return np.maximum(1, np.ceil(hfi_kw_m / kw_per_drop)).astype(np.int32)
-
-
-def target(state: FireState) -> np.ndarray:
-    """bool [B, rows, cols]: burning or burned out (quenched cells are 0)."""
-    c = state.cells()
-    return (c == BURNING) | (c == BURNED)
 
 
 def random_quench(state: FireState, kw_per_drop: float, rng: np.random.Generator,

@@ -120,3 +120,9 @@ def features(sim: FireSimulator, state: FireState) -> np.ndarray:
             wcs[id(w)] = weather_channels(sim, w, state.period)
     wc = np.stack([wcs[id(w)] for w in state.weather])
     return assemble(state_channels(state, sim.settings.period_minutes), lc, wc)
+
+
+def target(state: FireState) -> np.ndarray:
+    """The predictors' target: bool [B, rows, cols], burning or burned out (quenched cells are 0)."""
+    c = state.cells()
+    return (c == BURNING) | (c == BURNED)

@@ -460,6 +460,13 @@ class FireSimulator:
         return burned_mask(self.run_states(ignitions, weather, hours, seeds))
 
 
+def drops_needed(hfi_kw_m: np.ndarray, kw_per_drop: float) -> np.ndarray:
+    """ceil(g): the drops a burning cell of head fire intensity hfi_kw_m needs in one slot to go out
+    (at least 1), each drop handling kw_per_drop kW/m. `FireSimulator.quench` puts out a cell that got
+    them; fewer do nothing (whole-cell quenching)."""
+    return np.maximum(1, np.ceil(hfi_kw_m / kw_per_drop)).astype(np.int32)
+
+
 def burned_mask(states: np.ndarray) -> np.ndarray:
     """Cell2Fire's ForestGrid value: True for burning, burned out or quenched cells."""
     return (states == BURNING) | (states == BURNED) | (states == QUENCHED)

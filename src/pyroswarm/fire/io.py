@@ -14,6 +14,7 @@ import os
 import shutil
 import tempfile
 import warnings
+import zipfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -42,6 +43,22 @@ def not_text(path: Path, exc: UnicodeDecodeError) -> InputError:
     """The one-line error for a file that should be text and is not (binary, or not UTF-8)."""
     return InputError(f"{path}: not a UTF-8 text file (byte 0x{exc.object[exc.start]:02x} at offset {exc.start}); "
                       "expected a text file")
+
+
+# what numpy raises on a file that is not an .npz archive: cut, noise, a plain .npy, a pickle
+NPZ_ERRORS = (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile)
+
+
+def open_npz(path: str | Path, what: str):
+    """np.load of an .npz archive (no pickles), or a one-line InputError naming the file and `what`
+    it should have been."""
+    try:
+        d = np.load(path, allow_pickle=False)
+    except NPZ_ERRORS as exc:
+        raise InputError(f"{path}: not a {what} ({type(exc).__name__}: {exc})") from None
+    if not isinstance(d, np.lib.npyio.NpzFile):
+        raise InputError(f"{path}: not a {what} (a single numpy array, not an .npz archive)")
+    return d
 
 
 def read_ascii_grid(path: str | Path) -> AsciiGrid:
@@ -321,9 +338,59 @@ def read_forest_grid(path: str | Path) -> np.ndarray:
     return arr.astype(bool)
 
 
-def check_output_folder(path: str | Path, option: str = "--out") -> Path:
+_LOCKS: dict[str, tuple[int, Path]] = {}  # resolved output path -> (locked descriptor, lock file)
+
+
+def lock_output(path: Path, option: str = "--out") -> None:
+    """Take this process's write lock on an output path, or a one-line InputError when another
+    process holds it: two commands writing one --out would silently lose one result.
+
+    The lock is an flock on a file in the temporary folder named after the resolved path, so it
+    works before the output exists, writes nothing next to it, and dies with its process (a killed
+    run leaves no stale lock). Kept until `release_outputs` (the CLI calls it on exit). One machine
+    only: processes on other machines writing a shared file system are not seen."""
+    import fcntl
+    import hashlib
+
+    key = str(Path(path).resolve())
+    if key in _LOCKS:
+        return
+    folder = Path(tempfile.gettempdir()) / "pyroswarm-locks"
+    folder.mkdir(exist_ok=True)
+    lock = folder / f"{hashlib.sha1(key.encode()).hexdigest()[:24]}.lock"
+    while True:
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            pid = os.pread(fd, 20, 0).decode(errors="replace").strip()
+            os.close(fd)
+            raise InputError(f"{option} {path}: another pyroswarm process{f' (pid {pid})' if pid else ''} is "
+                             f"writing it; wait for it to end or give another {option}") from None
+        try:  # the holder may have removed the file between our open and our lock: then lock afresh
+            same = os.stat(lock).st_ino == os.fstat(fd).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(fd)
+    os.ftruncate(fd, 0)
+    os.pwrite(fd, str(os.getpid()).encode(), 0)
+    _LOCKS[key] = (fd, lock)
+
+
+def release_outputs() -> None:
+    """Drop every output lock this process holds."""
+    for fd, lock in _LOCKS.values():
+        lock.unlink(missing_ok=True)
+        os.close(fd)
+    _LOCKS.clear()
+
+
+def check_output_folder(path: str | Path, option: str = "--out", lock: bool = True) -> Path:
     """An output folder a command may write, checked before any work: not empty, not an existing
-    file, and under a folder that exists or can be made and is writable. One InputError otherwise."""
+    file, and under a folder that exists or can be made and is writable; with lock, no other
+    process writing it (`lock_output`). One InputError otherwise."""
     text = str(path)
     if not text.strip():
         raise InputError(f"{option}: expected a folder path, got an empty string")
@@ -337,6 +404,8 @@ def check_output_folder(path: str | Path, option: str = "--out") -> Path:
         raise InputError(f"{option} {p}: {anc} is a file, so the folder cannot be made")
     if not os.access(anc, os.W_OK | os.X_OK):
         raise InputError(f"{option} {p}: {anc} is not writable")
+    if lock:
+        lock_output(p, option)
     return p
 
 
@@ -348,7 +417,8 @@ def check_output_file(path: str | Path, option: str = "--out") -> Path:
         raise InputError(f"{option}: expected a file path, got an empty string")
     if p.is_dir():
         raise InputError(f"{option} {p}: is a folder, expected a file path")
-    check_output_folder(p.parent if str(p.parent) else Path("."), option)
+    check_output_folder(p.parent if str(p.parent) else Path("."), option, lock=False)
+    lock_output(p, option)
     return p
 
 

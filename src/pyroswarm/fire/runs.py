@@ -76,6 +76,8 @@ def read_runs_csv(path: str | Path, landscape: Landscape, base_seed: int) -> lis
                 seed = int(cell(si))
             except ValueError:
                 raise InputError(f"{path}:{line}: seed must be an integer, got {cell(si)!r}") from None
+            if not 0 <= seed < 2**32:
+                raise InputError(f"{path}:{line}: seed must be in 0..{2**32 - 1}, got {seed}")
         specs.append(RunSpec(ign, cell(wi) or None, seed))
     return specs
 

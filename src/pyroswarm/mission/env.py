@@ -29,7 +29,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from pyroswarm.config import Scenario, load_scenario
-from pyroswarm.data.episodes import target
+from pyroswarm.data.features import target
 from pyroswarm.errors import InputError
 from pyroswarm.fire.engine import FireState
 from pyroswarm.mission.delivery import sample_tau

@@ -18,7 +18,9 @@ from pyroswarm.predict.export import ConvexSurrogate
 
 SUMMARY_KEYS = ("scenario", "planner", "seed", "extinguished", "rounds", "burned_cells", "burn_cost", "moves",
                 "moves_m", "drops", "sorties_overrun", "battery_swaps", "solve_time_s", "status")
-GA_GENERATIONS = 60
+# Planner options a mission passes by default (`run_episode(options=...)` adds or overrides them): the
+# GA runs on a generation budget, its time limit only a cap, so that one seed gives one episode.
+MISSION_OPTIONS: dict[str, dict] = {"ga": {"generations": 60}}
 TIMING_KEYS = ("solve_time_s", "wall_time_s")  # differ between runs of the same seed
 
 
@@ -35,19 +37,15 @@ class Episode:
 def run_episode(scenario: Scenario | str | MissionEnv, planner: str, seed: int | None = None, *,
                 time_limit: float = 30.0, gap: float = 1e-3, surrogate: ConvexSurrogate | None | str = "default",
                 on_slot: Callable[[SlotOutcome], None] | None = None,
-                ga_generations: int = GA_GENERATIONS) -> Episode:
+                options: dict | None = None) -> Episode:
     """Run one episode of a scenario (a name, a file, a loaded Scenario, or a MissionEnv already built
-    from one); `on_slot` is called after every slot (progress). The GA runs on a generation budget
-    (time_limit stays its wall-clock cap), so that the same seed gives the same episode."""
+    from one); `on_slot` is called after every slot (progress). `options`: keyword arguments for the
+    planner each slot, on top of `MISSION_OPTIONS` (the GA's generation budget)."""
     import time
 
     t0 = time.perf_counter()
     plan_fn = get_planner(planner)
-    if planner == "ga":
-        from pyroswarm.plan.ga import plan_ga
-
-        def plan_fn(inst, time_limit, gap, seed):
-            return plan_ga(inst, time_limit=time_limit, seed=seed, generations=ga_generations)
+    options = {**MISSION_OPTIONS.get(planner, {}), **(options or {})}
     if isinstance(scenario, MissionEnv):
         env = scenario
     else:
@@ -60,7 +58,7 @@ def run_episode(scenario: Scenario | str | MissionEnv, planner: str, seed: int |
     cost = 0.0
     while not done:
         try:
-            res = plan_fn(obs.instance, time_limit=time_limit, gap=gap, seed=env.seed + obs.slot)
+            res = plan_fn(obs.instance, time_limit=time_limit, gap=gap, seed=env.seed + obs.slot, **options)
         except SolverError as exc:  # exit 3, with the slot it happened in
             raise SolverError(f"planner {planner!r}, slot {obs.slot} of {scn.general.name}: {exc}") from None
         if not isinstance(res, PlanResult):

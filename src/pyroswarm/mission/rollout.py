@@ -30,7 +30,7 @@ import numpy as np
 
 from pyroswarm.errors import InputError
 from pyroswarm.plan.instance import SlotInstance
-from pyroswarm.plan.result import PlanResult, Sortie, Status, order_sorties, score
+from pyroswarm.plan.result import PlanResult, Sortie, Status, order_sorties
 
 SAMPLES = 6
 
@@ -78,7 +78,7 @@ def simulate(ctx, inst: SlotInstance, sorties: list[Sortie], rng: np.random.Gene
 
 def _by_value(inst: SlotInstance) -> list[Sortie]:
     """Greedy's rule with cells taken by their value of the future (largest first) instead of distance."""
-    from pyroswarm.plan.planners import greedy_pairs
+    from pyroswarm.plan.feasibility import greedy_pairs
 
     if inst.future is None or not np.any(inst.future > 0):
         return []
@@ -116,10 +116,10 @@ def sample_draw(seed: int, slot: int, k: int, ros_cv: float) -> tuple[np.random.
 
 def plan_rollout(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3, seed: int = 0, *,
                  samples: int = SAMPLES) -> PlanResult:
-    from pyroswarm.plan.planners import _empty
+    from pyroswarm.plan.feasibility import nothing_to_do
 
     t0 = time.perf_counter()
-    empty = _empty("rollout", inst, "", t0)
+    empty = nothing_to_do("rollout", inst, "", t0)
     if empty is not None:
         return empty
     ctx = inst.context
@@ -138,9 +138,7 @@ def plan_rollout(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3
         costs = np.vstack([costs, row])
     mean = costs.mean(axis=0)
     best = int(np.argmin(mean))
-    sorties = cands[best][1]
-    parts = score(inst, sorties)
-    return PlanResult("rollout", Status.HEURISTIC, sorties, parts.objective, parts.burn, parts.base,
-                      parts.move, parts.predicted_burn, runtime_s=time.perf_counter() - t0,
-                      reason=f"{cands[best][0]} of {len(cands)} candidates, {costs.shape[0]} samples, mean cost "
-                             f"{mean[best]:.1f}")
+    return PlanResult.from_plan("rollout", Status.HEURISTIC, inst, cands[best][1],
+                                runtime_s=time.perf_counter() - t0,
+                                reason=f"{cands[best][0]} of {len(cands)} candidates, {costs.shape[0]} samples, "
+                                       f"mean cost {mean[best]:.1f}")

@@ -47,7 +47,10 @@ def build_world(scn: Scenario) -> World:
     where = scn.path
     lv = scn.landscape
     if lv.instance is not None:
-        lsc = load_instance(lv.instance)
+        try:
+            lsc = load_instance(lv.instance)
+        except InputError as exc:  # the instance's own file and line, after the key that named it
+            raise InputError(f"{where}: landscape.instance: {exc}") from None
     else:
         lsc = generate_patchy(lv.rows, lv.cols, np.random.default_rng(lv.seed), fuel_types=lv.fuel_types,
                               nonfuel_fraction=lv.nonfuel_fraction, relief_m=lv.relief_m,
@@ -57,7 +60,10 @@ def build_world(scn: Scenario) -> World:
         p = lsc.resolve(wv.file)
         if not p.exists():
             raise InputError(f"{where}: weather.file {wv.file!r} not found")
-        weather = replace(read_weather(p, label=wv.file), hold_last=True)
+        try:
+            weather = replace(read_weather(p, label=wv.file), hold_last=True)
+        except InputError as exc:
+            raise InputError(f"{where}: weather.file: {exc}") from None
     else:
         weather = constant_weather(wv.ws_kmh, wv.wd_deg, wv.ffmc, wv.bui)
     ig = scn.ignition

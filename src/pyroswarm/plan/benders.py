@@ -24,6 +24,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from pyroswarm.plan.feasibility import nothing_to_do, polished_start
 from pyroswarm.plan.instance import SlotInstance
 from pyroswarm.plan.result import PlanResult, Status
 from pyroswarm.plan.scip import relaxation_cut, solve_master, solve_slot
@@ -43,10 +44,9 @@ def lp_cut(inst: SlotInstance, b_bar: np.ndarray) -> tuple[float, np.ndarray]:
 
 
 def plan_benders(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3, seed: int = 0) -> PlanResult:
-    from pyroswarm.plan.planners import _empty, polished_start
 
     t0 = time.perf_counter()
-    empty = _empty("benders", inst, "", t0)
+    empty = nothing_to_do("benders", inst, "", t0)
     if empty is not None:
         return empty
     w_base = inst.weights.base
@@ -103,10 +103,9 @@ def plan_benders(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3
         cuts.append(lp_cut(inst, bset))
         if res.objective < best_total:
             best_total, best = res.objective, res
-    out = PlanResult("benders", status if best.status != Status.TIME_LIMIT else Status.TIME_LIMIT, best.sorties,
-                     best.objective, best.burn, best.base, best.move, best.predicted_burn,
-                     gap=max(0.0, (best_total - bound) / max(abs(best_total), 1e-9)) if np.isfinite(bound) else None,
-                     dual_bound=bound if np.isfinite(bound) else None, runtime_s=time.perf_counter() - t0,
-                     reason=f"{iterations} integer subproblems, {lp_rounds} relaxation rounds over "
-                            f"{int(safe.sum())} safe bases")
-    return out
+    gap = max(0.0, (best_total - bound) / max(abs(best_total), 1e-9)) if np.isfinite(bound) else None
+    return PlanResult.from_plan("benders", status if best.status != Status.TIME_LIMIT else Status.TIME_LIMIT, inst,
+                                best.sorties, gap=gap, dual_bound=bound if np.isfinite(bound) else None,
+                                runtime_s=time.perf_counter() - t0,
+                                reason=f"{iterations} integer subproblems, {lp_rounds} relaxation rounds over "
+                                       f"{int(safe.sum())} safe bases")

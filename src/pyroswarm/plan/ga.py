@@ -12,6 +12,7 @@ import time
 
 import numpy as np
 
+from pyroswarm.plan.feasibility import nothing_to_do
 from pyroswarm.plan.instance import SlotInstance
 from pyroswarm.plan.local import fits
 from pyroswarm.plan.result import PlanResult, Status, order_sorties, score
@@ -52,10 +53,8 @@ def plan_ga(inst: SlotInstance, time_limit: float = 5.0, gap: float = 0.0, seed:
     """GA with a wall-clock budget (`time_limit` seconds) or `generations`, whichever ends first."""
     import pygad
 
-    from pyroswarm.plan.planners import _empty
-
     t0 = time.perf_counter()
-    empty = _empty("ga", inst, "", t0)
+    empty = nothing_to_do("ga", inst, "", t0)
     if empty is not None:
         return empty
     pairs = np.argwhere(inst.usable())  # rows (cell, drone)
@@ -78,7 +77,5 @@ def plan_ga(inst: SlotInstance, time_limit: float = 5.0, gap: float = 0.0, seed:
     ga.run()
     best, _, _ = ga.best_solution()
     sorties = order_sorties(inst, repair(inst, pairs, best))
-    parts = score(inst, sorties)
-    return PlanResult("ga", Status.HEURISTIC, sorties, parts.objective, parts.burn, parts.base,
-                      parts.move, parts.predicted_burn, runtime_s=time.perf_counter() - t0,
-                      reason=f"{ga.generations_completed} generations")
+    return PlanResult.from_plan("ga", Status.HEURISTIC, inst, sorties, runtime_s=time.perf_counter() - t0,
+                                reason=f"{ga.generations_completed} generations")

@@ -11,8 +11,8 @@ from functools import cached_property
 
 import numpy as np
 
-from pyroswarm.data.episodes import drops_needed
 from pyroswarm.errors import InputError
+from pyroswarm.fire.engine import drops_needed
 from pyroswarm.predict.export import Epigraph
 
 

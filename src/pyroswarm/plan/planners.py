@@ -7,6 +7,7 @@ Every planner is a function (instance, time_limit, gap, seed) -> PlanResult.
 from __future__ import annotations
 
 import difflib
+import importlib.util
 import time
 from collections.abc import Callable
 from typing import Protocol
@@ -14,9 +15,9 @@ from typing import Protocol
 import numpy as np
 
 from pyroswarm.errors import InputError
+from pyroswarm.plan.feasibility import greedy_pairs, nothing_to_do, polished_start
 from pyroswarm.plan.instance import SlotInstance
-from pyroswarm.plan.local import fits, improve_plan
-from pyroswarm.plan.result import PlanResult, Status, order_sorties, score
+from pyroswarm.plan.result import PlanResult, Status, order_sorties
 
 
 class Planner(Protocol):
@@ -28,30 +29,11 @@ class Planner(Protocol):
 PlannerFn = Planner | Callable[..., PlanResult]
 
 
-def _empty(name: str, inst: SlotInstance, reason: str, t0: float) -> PlanResult | None:
-    """A valid empty plan when there is nothing a drone can do, else None."""
-    if inst.n_cells == 0:
-        why = "no burning cell"
-    elif not inst.available.any():
-        why = "no drone is available"
-    elif not inst.base_safe.any():
-        why = "no base is outside the safe distance of the fire"
-    elif not inst.usable().any():
-        why = "no burning cell is reachable from a safe base"
-    else:
-        return None
-    parts = score(inst, [])
-    return PlanResult(name, Status.NOTHING_TO_DO, [], parts.objective, parts.burn, 0.0, 0.0,
-                      parts.predicted_burn, runtime_s=time.perf_counter() - t0, reason=reason or why)
-
-
 def plan_none(inst: SlotInstance, time_limit: float = 0.0, gap: float = 0.0, seed: int = 0) -> PlanResult:
     """No drones fly (the counterfactual)."""
     t0 = time.perf_counter()
-    parts = score(inst, [])
-    return PlanResult("none", Status.NOTHING_TO_DO if inst.n_cells == 0 else Status.HEURISTIC, [],
-                      parts.objective, parts.burn, 0.0, 0.0, parts.predicted_burn,
-                      runtime_s=time.perf_counter() - t0, reason="no drones by design")
+    return PlanResult.from_plan("none", Status.NOTHING_TO_DO if inst.n_cells == 0 else Status.HEURISTIC, inst, [],
+                                runtime_s=time.perf_counter() - t0, reason="no drones by design")
 
 
 def plain_mip_cap(inst: SlotInstance) -> int:
@@ -71,7 +53,7 @@ def plan_mip_ccro(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-
     from pyroswarm.plan.scip import solve_slot
 
     t0 = time.perf_counter()
-    empty = _empty("mip-ccro", inst, "", t0)
+    empty = nothing_to_do("mip-ccro", inst, "", t0)
     if empty is not None:
         return empty
     start = polished_start(inst, time_limit=0.25 * time_limit)
@@ -81,19 +63,12 @@ def plan_mip_ccro(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-
     return res
 
 
-def polished_start(inst: SlotInstance, time_limit: float = 5.0) -> list:
-    """A feasible first incumbent for the SCIP planners: greedy's whole-cell plan (it respects C6)
-    improved by the whole-cell local search of `pyroswarm.plan.local`."""
-    greedy = plan_greedy(inst).sorties
-    return order_sorties(inst, improve_plan(inst, [(s.drone, s.cell) for s in greedy], time_limit=time_limit))
-
-
 def plan_mip(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3, seed: int = 0) -> PlanResult:
     """Plain MIP: C6 replaced by a uniform cap on sorties per drone (`plain_mip_cap`), SCIP."""
     from pyroswarm.plan.scip import solve_slot
 
     t0 = time.perf_counter()
-    return _empty("mip", inst, "", t0) or solve_slot(inst, "mip", chance=False, sortie_cap=plain_mip_cap(inst),
+    return nothing_to_do("mip", inst, "", t0) or solve_slot(inst, "mip", chance=False, sortie_cap=plain_mip_cap(inst),
                                                      time_limit=time_limit, gap=gap, seed=seed)
 
 
@@ -102,51 +77,20 @@ def plan_greedy(inst: SlotInstance, time_limit: float = 0.0, gap: float = 0.0, s
     nearest base that can reach them; each gets its ceil(g) drops from the nearest drones that can
     still fit one more sortie (battery and robust slot time), or, if too few can, none."""
     t0 = time.perf_counter()
-    empty = _empty("greedy", inst, "", t0)
+    empty = nothing_to_do("greedy", inst, "", t0)
     if empty is not None:
         return empty
-    sorties = order_sorties(inst, greedy_pairs(inst))
-    parts = score(inst, sorties)
-    return PlanResult("greedy", Status.HEURISTIC, sorties, parts.objective, parts.burn, parts.base,
-                      parts.move, parts.predicted_burn, runtime_s=time.perf_counter() - t0)
+    return PlanResult.from_plan("greedy", Status.HEURISTIC, inst, order_sorties(inst, greedy_pairs(inst)),
+                                runtime_s=time.perf_counter() - t0)
 
 
-def greedy_pairs(inst: SlotInstance, order: np.ndarray | None = None) -> list[tuple[int, int]]:
-    """Greedy's whole-cell (drone, cell) pairs, cells taken nearest first or in `order` (cell indices)."""
-    usable = inst.usable()
-    d_drone = inst.dist_m[:, inst.drone_base]  # [I, L]
-    near = np.where(usable, d_drone, np.inf).min(axis=1)
-    loads: dict[int, list[int]] = {}
-    pairs = []
-    for i in (np.argsort(near, kind="stable") if order is None else order):
-        i = int(i)
-        if not np.isfinite(near[i]):
-            if order is None:
-                break
-            continue
-        k = int(inst.drops_needed[i])
-        ls = np.flatnonzero(usable[i])
-        if ls.size < k:
-            continue
-        chosen = []
-        for l in sorted(ls.tolist(), key=lambda l: (d_drone[i, l], len(loads.get(l, [])), l)):
-            if fits(inst, l, [*loads.get(l, []), i]):
-                chosen.append(l)
-                if len(chosen) == k:
-                    break
-        if len(chosen) < k:
-            continue
-        for l in chosen:
-            loads.setdefault(l, []).append(i)
-            pairs.append((l, i))
-    return pairs
-
-
-def plan_ga(inst: SlotInstance, time_limit: float = 5.0, gap: float = 0.0, seed: int = 0) -> PlanResult:
-    """The genetic-algorithm baseline (`pyroswarm.plan.ga`)."""
+def plan_ga(inst: SlotInstance, time_limit: float = 5.0, gap: float = 0.0, seed: int = 0, *,
+            generations: int = 200, population: int = 40) -> PlanResult:
+    """The genetic-algorithm baseline (`pyroswarm.plan.ga`): a wall-clock budget or `generations`,
+    whichever ends first."""
     from pyroswarm.plan.ga import plan_ga as run
 
-    return run(inst, time_limit=time_limit, seed=seed)
+    return run(inst, time_limit=time_limit, seed=seed, generations=generations, population=population)
 
 
 def plan_rollout(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3, seed: int = 0) -> PlanResult:
@@ -170,6 +114,8 @@ PLANNERS: dict[str, PlannerFn] = {"mip": plan_mip, "mip-ccro": plan_mip_ccro, "b
 _BUILTIN = frozenset(PLANNERS)
 
 
+# built-in planners that need an optional extra: name -> (module, what it is, the extra)
+EXTRAS = {"ga": ("pygad", "PyGAD", "ga")}
 ENTRY_POINT_GROUP = "pyroswarm.planners"
 
 
@@ -190,6 +136,10 @@ def get_planner(name: str) -> PlannerFn:
     function given as "package.module:function" (imported now), or one an installed package declares
     in the entry-point group "pyroswarm.planners" (docs/plan.md, "Your own planner")."""
     if name in PLANNERS:
+        extra = EXTRAS.get(name)
+        if extra is not None and importlib.util.find_spec(extra[0]) is None:
+            raise InputError(f"planner {name!r} needs {extra[1]}, which is not installed: "
+                             f"pip install 'pyroswarm[{extra[2]}]'")
         return PLANNERS[name]
     if ":" in name:
         return _from_path(name)

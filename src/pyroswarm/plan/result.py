@@ -47,6 +47,16 @@ class PlanResult:
     runtime_s: float = 0.0
     reason: str = ""
 
+    @classmethod
+    def from_plan(cls, planner: str, status: Status, inst: SlotInstance, sorties: list[Sortie], *,
+                  runtime_s: float = 0.0, gap: float | None = None, dual_bound: float | None = None,
+                  reason: str = "") -> PlanResult:
+        """The result of a plan, its objective and parts from `score` (so they cannot disagree with
+        the plan): the one way the built-in planners build one."""
+        parts = score(inst, sorties)
+        return cls(planner, status, list(sorties), parts.objective, parts.burn, parts.base, parts.move,
+                   parts.predicted_burn, gap=gap, dual_bound=dual_bound, runtime_s=runtime_s, reason=reason)
+
     def to_json(self, inst: SlotInstance) -> dict:
         return {"planner": self.planner, "status": str(self.status), "objective": self.objective,
                 "objective_parts": {"burn": self.burn, "base": self.base, "move": self.move},

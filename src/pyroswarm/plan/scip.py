@@ -172,11 +172,9 @@ def solve_slot(inst: SlotInstance, name: str, *, chance: bool = True, sortie_cap
 
 
 def _result(name: str, inst: SlotInstance, sorties: list, status: Status, dual: float, runtime: float) -> PlanResult:
-    parts = score(inst, sorties)
-    g = rel_gap(parts.objective, dual)
-    return PlanResult(name, status, sorties, parts.objective, parts.burn, parts.base, parts.move,
-                      parts.predicted_burn, gap=g if np.isfinite(g) else None,
-                      dual_bound=dual if np.isfinite(dual) else None, runtime_s=runtime)
+    g = rel_gap(score(inst, sorties).objective, dual)
+    return PlanResult.from_plan(name, status, inst, sorties, gap=g if np.isfinite(g) else None,
+                                dual_bound=dual if np.isfinite(dual) else None, runtime_s=runtime)
 
 
 def _set_params(m, time_limit: float, gap: float, seed: int, params: dict | None) -> None:

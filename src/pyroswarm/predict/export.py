@@ -157,12 +157,14 @@ class ConvexSurrogate:
 
     @classmethod
     def load(cls, path: str | Path) -> ConvexSurrogate:
+        from pyroswarm.fire.io import NPZ_ERRORS, open_npz
+
         try:
-            with np.load(path) as d:
+            with open_npz(path, "pyroswarm surrogate") as d:
                 weights = {k: d[k] for k in d.files if k not in ("kind", "layers")}
                 return cls(str(d["kind"]), int(d["layers"]), weights)
-        except (OSError, ValueError, KeyError) as exc:
-            raise InputError(f"{path}: not a pyroswarm surrogate ({exc})") from None
+        except (*NPZ_ERRORS, TypeError) as exc:
+            raise InputError(f"{path}: not a pyroswarm surrogate ({type(exc).__name__}: {exc})") from None
 
     def _w(self, name: str, k: int) -> tuple[np.ndarray, np.ndarray | None]:
         return self.weights[f"{name}.{k}.weight"], self.weights.get(f"{name}.{k}.bias")

@@ -1,0 +1,77 @@
+"""One writer per output: a second command writing the same --out is refused at once, in one line,
+before any work; a killed writer leaves no stale lock."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+from pyroswarm.cli import main
+from pyroswarm.fire import io
+
+HOLD = """
+import sys, time
+from pathlib import Path
+from pyroswarm.fire.io import check_output_folder, check_output_file
+(check_output_file if sys.argv[2] == "file" else check_output_folder)(Path(sys.argv[1]))
+print("locked", flush=True)
+time.sleep(60)
+"""
+
+
+def holder(path, kind="folder"):
+    p = subprocess.Popen([sys.executable, "-c", HOLD, str(path), kind], stdout=subprocess.PIPE, text=True)
+    assert p.stdout.readline().strip() == "locked"
+    return p
+
+
+def test_a_second_writer_is_refused_and_the_first_keeps_its_folder(tmp_path, capsys):
+    out = tmp_path / "results"
+    out.mkdir()
+    (out / "keep.txt").write_text("earlier result")
+    p = holder(out)
+    try:
+        code = main(["run", "--scenario", "forest20-c", "--planner", "greedy", "--out", str(out)])
+        err = capsys.readouterr().err
+        assert code == 2 and f"another pyroswarm process (pid {p.pid}) is writing it" in err, err
+        assert len(err.strip().splitlines()) == 1
+        assert sorted(x.name for x in out.iterdir()) == ["keep.txt"]
+        # a different folder is not locked
+        code = main(["simulate", "--instance", "Sub20x20", "--hours", "1", "--ignition", "95",
+                     "--out", str(tmp_path / "other")])
+        assert code == 0, capsys.readouterr().err
+    finally:
+        p.kill()
+        p.wait()
+    # the holder was killed: its lock went with it
+    assert main(["simulate", "--instance", "Sub20x20", "--hours", "1", "--ignition", "95", "--out", str(out)]) == 0
+
+
+def test_file_outputs_are_locked_too(tmp_path, capsys):
+    target = tmp_path / "d.npz"
+    p = holder(target, "file")
+    try:
+        code = main(["dataset", "--environments", "1", "--fires", "1", "--out", str(target)])
+        err = capsys.readouterr().err
+        assert code == 2 and "is writing it" in err and not target.exists(), err
+    finally:
+        p.send_signal(signal.SIGTERM)
+        p.wait()
+
+
+def test_the_lock_is_released_on_exit_and_leaves_nothing_behind(tmp_path):
+    out = tmp_path / "o"
+    io.lock_output(out)
+    fd, lock = io._LOCKS[str(out.resolve())]
+    assert lock.exists() and lock.read_text() == str(os.getpid())
+    io.lock_output(out)  # the holder may take its own lock again
+    io.release_outputs()
+    assert not lock.exists() and not io._LOCKS
+    t0 = time.perf_counter()
+    io.lock_output(out)  # and it is free again at once
+    io.release_outputs()
+    assert time.perf_counter() - t0 < 1.0
+    assert list(tmp_path.iterdir()) == []  # nothing was written next to the output
