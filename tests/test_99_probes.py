@@ -120,7 +120,6 @@ def many_runs(tmp_path):
 
 def test_disk_full_and_out_of_memory_are_one_line_errors_and_keep_old_outputs(tmp_path, monkeypatch, capsys):
     import errno
-
     from pathlib import Path
 
     out = tmp_path / "run"
