@@ -28,10 +28,31 @@ def test_ctrl_c_during_planning_exits_130_at_once(after):
     assert out == ""  # no plan printed
 
 
+@pytest.mark.parametrize("after", [0.5, 2.0, 6.0])  # loading; the first slots; a 300-cell slot's solve
+def test_ctrl_c_during_a_run_exits_130_within_2_s_and_keeps_the_old_output(after, tmp_path):
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "keep.txt").write_text("earlier result")
+    cmd = [sys.executable, "-m", "pyroswarm", "run", "--scenario", "patchy100-eight-fires", "--planner", "mip-ccro",
+           "--time-limit", "5", "--out", str(out)]
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    time.sleep(after)
+    assert p.poll() is None, "the run ended before the interrupt: the test needs a longer one"
+    sent = time.perf_counter()
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=30)
+    assert p.returncode == 130 and time.perf_counter() - sent < 2.0, err
+    assert err.strip().splitlines()[-1] == "pyroswarm: interrupted" and "Traceback" not in err
+    assert sorted(x.name for x in tmp_path.iterdir()) == ["run"]  # no staging folder left
+    assert sorted(x.name for x in out.iterdir()) == ["keep.txt"]
+
+
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_bench_stops_on_a_signal_and_leaves_no_worker(sig, tmp_path):
-    """bench on 2 worker processes: the signal to the parent alone ends it (exit 130), its workers
-    are gone, and the output folder was never written."""
+    """bench on 2 worker processes: the signal to the parent alone ends it (exit 130) within 2 s,
+    its workers are gone (they die at once on the parent's SIGTERM, even inside a SCIP solve), and
+    the output folder was never written."""
     out = tmp_path / "bench"
     cmd = [sys.executable, "-m", "pyroswarm", "bench", "--scenarios", "forest20-a", "--planners", "mip-ccro",
            "--seeds", "40", "--workers", "2", "--out", str(out)]
@@ -47,7 +68,7 @@ def test_bench_stops_on_a_signal_and_leaves_no_worker(sig, tmp_path):
     sent = time.perf_counter()
     p.send_signal(sig)
     _, err = p.communicate(timeout=30)
-    assert p.returncode == 130 and time.perf_counter() - sent < 5.0, err
+    assert p.returncode == 130 and time.perf_counter() - sent < 2.0, err
     assert err.strip().splitlines()[-1] == "pyroswarm: interrupted" and "Traceback" not in err
     time.sleep(0.5)
     alive = [w for w in workers if subprocess.run(["kill", "-0", w], capture_output=True).returncode == 0]

@@ -6,6 +6,7 @@ from __future__ import annotations
 import pytest
 
 from pyroswarm.cli import main
+from pyroswarm.errors import InputError
 
 PROBES = [
     (["simulate", "--instance", "Sub20x20", "--hours", "2", "--seed", "-1"], "--seed must be in 0..4294967295"),
@@ -157,6 +158,7 @@ import sys
 for name in sys.argv[1].split(","):
     sys.modules[name] = None  # as if the optional extra were not installed
 from pyroswarm.cli import main
+from pyroswarm.errors import InputError
 sys.exit(main(sys.argv[2:]))
 """
 
@@ -183,3 +185,49 @@ def test_planning_needs_neither_torch_nor_pygad(tmp_path):
     assert r.returncode == 2 and "evaluate needs PyTorch" in r.stderr
     r = without("pygad", "plan", "--scenario", "forest20-c", "--planner", "ga")
     assert r.returncode == 2 and "pip install 'pyroswarm[ga]'" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_a_terrain_column_missing_from_data_csv_comes_from_its_grid(instance_copy):
+    """A Data.csv without the slope columns no longer means flat ground when slope.asc is there."""
+    import csv
+
+    import numpy as np
+
+    from pyroswarm.fire import load_instance
+    from pyroswarm.fire.io import read_ascii_grid
+
+    folder = instance_copy("Sub20x20")
+    rows = list(csv.reader((folder / "Data.csv").open()))
+    keep = [k for k, h in enumerate(rows[0]) if h not in ("ps", "saz")]
+    (folder / "Data.csv").write_text("\n".join(",".join(r[k] for k in keep if k < len(r)) for r in rows) + "\n")
+    lsc = load_instance(folder)
+    want = read_ascii_grid(folder / "slope.asc").data.reshape(-1)
+    assert np.array_equal(lsc.slope_pct, want) and lsc.slope_pct.any()
+    assert np.array_equal(lsc.aspect_deg, read_ascii_grid(folder / "saz.asc").data.reshape(-1))
+    # and a grid holding nan is an error naming it
+    text = (folder / "slope.asc").read_text().splitlines()
+    text[-1] = " ".join(["nan"] + text[-1].split()[1:])
+    (folder / "slope.asc").write_text("\n".join(text) + "\n")
+    with pytest.raises(InputError, match=r"slope.asc: values must be finite numbers, got nan \(first at row 19"):
+        load_instance(folder)
+
+
+@pytest.mark.parametrize(("argv", "fragment"), [
+    (["bench", "--scenarios", "forest20-a", "--planners", ""], "--planners: expected comma-separated names, got ''"),
+    (["bench", "--scenarios", "forest20-a,,", "--planners", "none"], "--scenarios: expected comma-separated names"),
+    (["bench", "--scenarios", "", "--planners", "none"], "--scenarios: expected comma-separated names"),
+    (["run", "--scenario", "", "--planner", "none"], "scenario: expected a file path or a bundled scenario name"),
+])
+def test_empty_names_are_errors_not_defaults(argv, fragment, tmp_path, capsys):
+    assert main(argv + ["--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert fragment in err and len(err.strip().splitlines()) == 1, err
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("content", [b"", b"x", bytes(range(256)), b"PK\x03\x04broken"])
+def test_a_garbage_model_file_is_one_line(content, tmp_path, capsys):
+    (tmp_path / "m.pt").write_bytes(content)
+    assert main(["evaluate", "--model", str(tmp_path / "m.pt"), "--data", str(tmp_path / "d.npz")]) == 2
+    err = capsys.readouterr().err
+    assert "m.pt: not a pyroswarm model" in err and len(err.strip().splitlines()) == 1, err

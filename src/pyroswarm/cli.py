@@ -387,11 +387,21 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _name_list(option: str, text: str | None) -> list[str] | None:
+    """A comma-separated option as names (None when not given); an empty name is an error."""
+    if text is None:
+        return None
+    names = [n.strip() for n in text.split(",")]
+    if not all(names):
+        raise InputError(f"{option}: expected comma-separated names, got {text!r}")
+    return names
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     from pyroswarm.mission.bench import TABLE1_PLANNERS, run_bench
 
-    names = args.scenarios.split(",") if args.scenarios else None
-    planners = args.planners.split(",") if args.planners else list(TABLE1_PLANNERS)
+    names = _name_list("--scenarios", args.scenarios)
+    planners = _name_list("--planners", args.planners) or list(TABLE1_PLANNERS)
     from pyroswarm.fire.io import check_output_folder
 
     out = check_output_folder(args.out)

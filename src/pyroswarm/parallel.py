@@ -104,10 +104,13 @@ def run_tasks(fn: Callable[[Any], Any], tasks: Sequence[Any], *, backend: str = 
 
 def _worker_start() -> None:
     """A pool worker's start: Ctrl-C is the parent's to handle (it ends the workers), so a worker
-    ignores SIGINT and prints no traceback of its own; numpy's BLAS on one thread."""
+    ignores SIGINT and prints no traceback of its own, and dies at once on the parent's SIGTERM (the
+    handler it inherits from the CLI would wait for Python code to run, which inside a SCIP solve
+    takes seconds); numpy's BLAS on one thread."""
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     one_blas_thread()
 
 

@@ -241,8 +241,11 @@ def load_instance(name_or_dir: str | Path) -> Landscape:
     elev = np.zeros(n)
     lat, lon = DEFAULT_LAT, DEFAULT_LON
     data_path = folder / "Data.csv"
+    terrain = ((elev, "elevation", "elev"), (slope, "slope", "ps"), (aspect, "saz", "saz"))
+    from_grids = terrain  # the terrain grids read: all without Data.csv, else those its columns lack
     if data_path.exists():
         cols_read = _read_data_csv(data_path, n)
+        from_grids = tuple(x for x in terrain if cols_read.get(x[2]) is None)
         for arr, key in ((gfl, "gfl"), (cur, "cur"), (slope, "ps"), (aspect, "saz"), (elev, "elev")):
             vals = cols_read.get(key)
             if vals is not None:
@@ -258,19 +261,23 @@ def load_instance(name_or_dir: str | Path) -> Landscape:
                     lat = float(vals[np.isfinite(vals)][0])
                 else:
                     lon = float(vals[np.isfinite(vals)][0])
-    else:
-        for arr, stem in ((elev, "elevation"), (slope, "slope"), (aspect, "saz")):
-            grid = io.read_grid(folder, stem)
-            if grid is not None:
-                p, g = grid
-                if g.data.shape != (rows, cols):
-                    print(f"warning: {p}: grid is {g.data.shape[0]}x{g.data.shape[1]}, {forest_path.name} is "
-                          f"{rows}x{cols}; ignoring it (flat ground)", file=sys.stderr)
-                    continue
-                vals = g.data.reshape(-1)
-                if g.nodata is not None:
-                    vals = np.where(vals == g.nodata, 0.0, vals)
-                arr[:] = vals
+    for arr, stem, _ in from_grids:
+        grid = io.read_grid(folder, stem)
+        if grid is not None:
+            p, g = grid
+            if g.data.shape != (rows, cols):
+                print(f"warning: {p}: grid is {g.data.shape[0]}x{g.data.shape[1]}, {forest_path.name} is "
+                      f"{rows}x{cols}; ignoring it (flat ground)", file=sys.stderr)
+                continue
+            vals = g.data.reshape(-1)
+            if g.nodata is not None:
+                vals = np.where(vals == g.nodata, 0.0, vals)
+            bad = ~np.isfinite(vals)
+            if bad.any():
+                r, c = divmod(int(np.flatnonzero(bad)[0]), cols)
+                raise InputError(f"{p}: values must be finite numbers, got {vals[r * cols + c]} (first at row {r}, "
+                                 f"col {c})")
+            arr[:] = vals
     crs = forest.crs_text
     prj = forest_path.with_suffix(".prj")
     if crs is None and prj.exists():

@@ -80,6 +80,9 @@ def load_model(name_or_path: str | Path) -> SpreadModel:
         net = ConvPICNN(**blob["config"])
         net.load_state_dict(blob["state"])
     except Exception as exc:  # noqa: BLE001 - any unreadable file is the same user error
-        raise InputError(f"{path}: not a pyroswarm model ({type(exc).__name__}: {exc})") from None
+        # torch's unpickling errors come with paragraphs of advice about weights_only: the type says enough
+        why = type(exc).__name__ if "Unpickl" in type(exc).__name__ else f"{type(exc).__name__}: {exc}"
+        raise InputError(f"{path}: not a pyroswarm model ({why.splitlines()[0]}; expected a file written by "
+                         f"pyroswarm train)") from None
     net.eval()
     return SpreadModel(blob["kind"], net, json.loads(blob["meta"]))
