@@ -53,11 +53,13 @@ def main() -> None:
         te = time.perf_counter()
         ep = sur.epigraph(x, np.flatnonzero(burning.reshape(-1)), lsc.value)
         te = time.perf_counter() - te
+        terms = objective_terms(sim, st, lsc.value, args.objective)
         inst = build_instance(burning, st.intensity()[0], lsc.cell_size_m, base_rc, ("A", "B", "C"), drone_base,
                               np.ones(args.drones), np.ones(args.drones, dtype=bool), slot_minutes=60,
                               speed_m_per_min=900, battery_range_m=30000, kw_per_drop=4000, safe_distance_m=300,
                               risk=0.05, delivery=DeliveryModel(3.0, 0.4, 300.0), weights=Weights(10.0, 2.0, 0.0005),
-                              epigraph=ep, **objective_terms(sim, st, lsc.value, args.objective))
+                              epigraph=ep, **{k: v for k, v in terms.items() if k != "alone"})
+        inst = with_future(inst, terms)
         cells = []
         for name in ("mip-ccro", "mip", "greedy"):
             t0 = time.perf_counter()
@@ -78,13 +80,24 @@ FUTURE_SLOTS = 11  # a 12-slot scenario's window
 
 
 def objective_terms(sim, st, value, objective: str) -> dict:
-    """The default objective's linear terms for the fire `st` (none for --objective slot)."""
+    """The default objective's linear terms for the fire `st` (none for --objective slot): the value
+    of the future d and its alone measure u, weighed by the fleet afterwards (`with_future`)."""
     if objective == "slot":
         return {}
     from pyroswarm.mission.future import future_damage
 
     cells = np.flatnonzero(st.burning()[0].reshape(-1))
-    return {"future": future_damage(sim, st, value, FUTURE_SLOTS), "quenched_value": value[cells]}
+    d, u = future_damage(sim, st, value, FUTURE_SLOTS, alone=True)
+    return {"future": d, "alone": u, "quenched_value": value[cells]}
+
+
+def with_future(inst, terms: dict):
+    """The instance as a mission's slot sees it: d and u weighed by what the fleet can do."""
+    if "alone" not in terms:
+        return inst
+    from pyroswarm.mission.future import weigh_by_fleet
+
+    return weigh_by_fleet(inst, terms["future"], terms["alone"])
 
 
 def synthetic_instance(rng, n_cells: int, n_drones: int, n_bases: int, sur, size: int = 40,
@@ -112,12 +125,14 @@ def synthetic_instance(rng, n_cells: int, n_drones: int, n_bases: int, sur, size
     far = np.argwhere(~st.burned_or_burning()[0])
     base_rc = far[rng.choice(len(far), size=n_bases, replace=False)]
     ep = sur.epigraph(features(sim, st)[0], np.flatnonzero(burning.reshape(-1)), lsc.value)
-    return build_instance(burning, st.intensity()[0], lsc.cell_size_m, base_rc, tuple(f"B{k}" for k in range(n_bases)),
+    terms = objective_terms(sim, st, lsc.value, objective)
+    inst = build_instance(burning, st.intensity()[0], lsc.cell_size_m, base_rc, tuple(f"B{k}" for k in range(n_bases)),
                           np.arange(n_drones) % n_bases, np.ones(n_drones), np.ones(n_drones, dtype=bool),
                           slot_minutes=60, speed_m_per_min=900, battery_range_m=30000, kw_per_drop=4000,
                           safe_distance_m=300, risk=0.05, delivery=DeliveryModel(3.0, 0.4, 300.0),
                           weights=Weights(10.0, 2.0, 0.0005), epigraph=ep,
-                          **objective_terms(sim, st, lsc.value, objective))
+                          **{k: v for k, v in terms.items() if k != "alone"})
+    return with_future(inst, terms)
 
 
 def sweep(time_limit: float, seeds: int, configs: list[tuple[int, int, int]], baselines: bool = True,

@@ -29,8 +29,20 @@ def scenario_with(tmp_path, base: str, section: str, line: str):
     return p
 
 
-def _ever(state, value):
-    return ((state.ignited_at[:, 1:-1, 1:-1] >= 0).reshape(state.batch, -1) * value.reshape(1, -1)).sum(axis=1)
+def _lone_cell_run(world, state, burning, cell, noise, left):
+    """One engine run written out: every burning cell but `cell` put out, one period, then `left`
+    more. Returns (cells ever ignited after the first period, after the last), flat bool."""
+    one = state.take([0])
+    if noise is not None:
+        one.noise = np.array([noise], dtype=np.float32)
+    mask = burning.copy()
+    mask[cell] = False
+    world.sim.quench(one, mask.reshape(1, world.landscape.rows, world.landscape.cols))
+    world.sim.step(one)
+    first = one.ever_ignited()[0].reshape(-1).copy()
+    for _ in range(left):
+        world.sim.step(one)
+    return first, one.ever_ignited()[0].reshape(-1)
 
 
 @pytest.mark.parametrize("scenario", ["forest20-a", "sub40-two-fronts"])
@@ -59,21 +71,68 @@ def test_future_damage_is_the_lone_cell_run_by_hand(scenario):
         draws = [1.0 + cv * abs(z) for z in np.random.default_rng(3).standard_normal(4)] if cv > 0 else [None]
         want = 0.0
         for noise in draws:
-            one = state.take([0])
-            if noise is not None:
-                one.noise = np.array([noise], dtype=np.float32)
-            mask = burning.copy()
-            mask[c] = False
-            world.sim.quench(one, mask.reshape(1, world.landscape.rows, world.landscape.cols))
-            world.sim.step(one)
-            first = _ever(one, value)[0]
-            for _ in range(left):
-                world.sim.step(one)
-            want += (_ever(one, value)[0] - first) / len(draws)
+            first, last = _lone_cell_run(world, state, burning, c, noise, left)
+            want += float(value.reshape(-1)[last].sum() - value.reshape(-1)[first].sum()) / len(draws)
         assert d[k] == pytest.approx(want)
     assert (d > 0).sum() >= 2
     assert np.all(future_damage(world.sim, state, value, 0) == 0.0)
     assert np.array_equal(d, future_damage(world.sim, state, value, left, seed=3))  # seeded
+
+
+@pytest.mark.parametrize("scenario", ["forest20-d", "patchy100-eight-fires"])
+def test_alone_value_is_the_unshared_footprint_by_hand(scenario):
+    """u_i against the same lone-cell runs written out here: the value of the cells cell i's runs burn
+    after the next period that no other front cell's runs burn. 0 <= u <= d."""
+    world = build_world(load_scenario(scenario))
+    state = ignite(world, 2)
+    value = world.landscape.value
+    left = 3
+    d, u = future_damage(world.sim, state, value, left, seed=5, alone=True)
+    assert np.array_equal(d, future_damage(world.sim, state, value, left, seed=5))  # d is as without u
+    assert (u >= 0).all() and (u <= d + 1e-9).all()
+    burning = state.burning()[0].reshape(-1)
+    cells = np.flatnonzero(burning)
+    front = np.flatnonzero(front_cells(state).reshape(-1))
+    cv = world.sim.settings.ros_cv
+    draws = [1.0 + cv * abs(z) for z in np.random.default_rng(5).standard_normal(4)] if cv > 0 else [None]
+    feet = {}  # (cell, draw) -> the cells its run burns after the next period
+    for c in front:
+        for k, noise in enumerate(draws):
+            first, last = _lone_cell_run(world, state, burning, c, noise, left)
+            feet[c, k] = set(np.flatnonzero(last & ~first).tolist())
+    for c in front:
+        others = set().union(*(f for (j, _), f in feet.items() if j != c))
+        want = sum(sum(value[x] for x in feet[c, k] - others) for k in range(len(draws))) / len(draws)
+        assert u[np.searchsorted(cells, c)] == pytest.approx(want)
+    assert (u[np.isin(cells, front, invert=True)] == 0).all()
+    if scenario == "patchy100-eight-fires":
+        assert u.sum() < 0.2 * d.sum()  # eight fires of neighbouring cells: most ground is shared
+
+
+@pytest.mark.parametrize(("scenario", "drones"), [("sub40-east-wind", None), ("forest20-d", None), ("forest20-d", 1),
+                                                 ("patchy100-eight-fires", None)])
+def test_the_value_of_the_future_is_weighed_by_what_the_fleet_can_do(scenario, drones):
+    """rho = greedy's drops / the drops the fire needs; a fleet that could put the fire out within
+    CONTAIN_SLOTS slots at that rate keeps d; below, the value is rho d + (1 - rho) u."""
+    from pyroswarm.mission.future import CONTAIN_SLOTS
+    from pyroswarm.plan.feasibility import greedy_pairs
+
+    world = build_world(load_scenario(scenario))
+    state = ignite(world, 0)
+    n = len(world.drone_base)
+    d, u = future_damage(world.sim, state.take([0]), world.landscape.value, world.scenario.general.horizon_slots - 1,
+                         samples=world.scenario.objective.future_samples, seed=0, alone=True)
+    available = np.arange(n) < (drones or n)
+    inst = slot_instance(world, state, np.ones(n), available, None, seed=0)
+    rho = min(1.0, len(greedy_pairs(inst)) / inst.drops_needed.sum())
+    if CONTAIN_SLOTS * rho >= 1.0:
+        assert np.array_equal(inst.future, d)
+    else:
+        assert np.allclose(inst.future, rho * d + (1 - rho) * u) and not np.allclose(inst.future, d)
+    if scenario == "sub40-east-wind":
+        assert rho == 1.0  # a fleet that can put it all out this slot
+    if scenario == "patchy100-eight-fires" or drones == 1:
+        assert CONTAIN_SLOTS * rho < 1.0  # these the fleet cannot: the blend
 
 
 def test_lookahead_key_selects_the_objective(tmp_path):

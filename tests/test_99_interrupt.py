@@ -11,12 +11,17 @@ import time
 import pytest
 
 
+def spawn(cmd):
+    """The command in a child that takes Ctrl-C as a terminal would (background jobs ignore SIGINT)."""
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+
+
 @pytest.mark.parametrize("after", [3.0, 9.0])  # in the drone-pattern phase; in SCIP's solves
 def test_ctrl_c_during_planning_exits_130_at_once(after):
     cmd = [sys.executable, "-m", "pyroswarm", "plan", "--scenario", "patchy100-eight-fires", "--planner", "mip-ccro",
            "--time-limit", "12"]
-    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    p = spawn(cmd)
     time.sleep(after)
     assert p.poll() is None, "the plan ended before the interrupt: the test needs a longer solve"
     sent = time.perf_counter()
@@ -35,8 +40,7 @@ def test_ctrl_c_during_a_run_exits_130_within_2_s_and_keeps_the_old_output(after
     (out / "keep.txt").write_text("earlier result")
     cmd = [sys.executable, "-m", "pyroswarm", "run", "--scenario", "patchy100-eight-fires", "--planner", "mip-ccro",
            "--time-limit", "5", "--out", str(out)]
-    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    p = spawn(cmd)
     time.sleep(after)
     assert p.poll() is None, "the run ended before the interrupt: the test needs a longer one"
     sent = time.perf_counter()
@@ -56,8 +60,7 @@ def test_bench_stops_on_a_signal_and_leaves_no_worker(sig, tmp_path):
     out = tmp_path / "bench"
     cmd = [sys.executable, "-m", "pyroswarm", "bench", "--scenarios", "forest20-a", "--planners", "mip-ccro",
            "--seeds", "40", "--workers", "2", "--out", str(out)]
-    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    p = spawn(cmd)
     deadline = time.time() + 30
     workers: list[str] = []
     while time.time() < deadline and len(workers) < 2:

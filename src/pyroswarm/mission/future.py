@@ -20,8 +20,16 @@ worthless and the planner lets fires grow (the failure of the one-slot objective
 first measures what a burning cell can still do if the fleet wins everywhere else, which is what
 containment needs: a fire is out only when its last cell is. Its error is the other way: two
 neighbouring cells left burning do less than the sum of their d_i, so quenching looks worth more than
-it is when most of the fire stays lit (docs/missions.md measures what this costs against the
-`rollout` reference).
+it is when most of the fire stays lit.
+
+So the planner blends in the value of the first as well, u_i, read off the same runs: the cells of
+i's footprint that no other front cell's run burns. `pyroswarm.mission.world.slot_instance` weighs
+them by what the fleet can do this slot, rho = the share of the fire's needed drops that greedy's
+plan delivers: rho d_i + (1 - rho) u_i. A fleet that could put out the whole fire within three
+slots at that rate sees d alone, as before; on the bundled 300-cell fire, which 50 drones cannot
+contain (rho about 0.05),
+the sum of d is 25,306 cells where the whole mission burns about 2,300, and u is what is left
+(docs/missions.md measures both against greedy and the `rollout` reference).
 """
 
 from __future__ import annotations
@@ -47,18 +55,20 @@ def front_cells(state: FireState) -> np.ndarray:
 
 
 def future_damage(sim: FireSimulator, state: FireState, value: np.ndarray, slots_left: int, *,
-                  samples: int = 4, seed: int = 0) -> np.ndarray:
+                  samples: int = 4, seed: int = 0, alone: bool = False):
     """d [I] for the burning cells of simulation 0 of `state` in flat (row-major) order, the order of
     `SlotInstance.cells` (see the module docstring). value [rows * cols]; slots_left: engine periods
-    K after the next one (0: d = 0)."""
+    K after the next one (0: d = 0). With `alone`, (d, u): u_i is the value of the cells of i's
+    footprint (what its run burns after the next period) that no other front cell's run burns, what
+    putting out i alone saves while the rest of the fire stays lit (from the same runs)."""
     burning = state.burning()[0]
     cells = np.flatnonzero(burning.reshape(-1))
     out = np.zeros(cells.size)
     if slots_left <= 0 or cells.size == 0:
-        return out
+        return (out, out.copy()) if alone else out
     front = np.flatnonzero(front_cells(state).reshape(-1))
     if front.size == 0:
-        return out
+        return (out, out.copy()) if alone else out
     cv = sim.settings.ros_cv
     draws = max(1, int(samples)) if cv > 0 else 1
     rng = np.random.default_rng(seed)
@@ -68,6 +78,7 @@ def future_damage(sim: FireSimulator, state: FireState, value: np.ndarray, slots
     per_run = (lsc.rows + 2) * (lsc.cols + 2) * 40  # status, progress, hfi, ignited_at
     chunk = max(1, int(MEMORY_PER_CHUNK // per_run))
     gain = np.zeros(front.size)
+    feet: list[np.ndarray] = []  # per run, the flat cells it burned after the next period (with `alone`)
     for a in range(0, runs.size, chunk):
         r = runs[a:a + chunk]
         st = state.take(np.zeros(r.size, dtype=np.int64))
@@ -78,11 +89,51 @@ def future_damage(sim: FireSimulator, state: FireState, value: np.ndarray, slots
         sim.quench(st, mask)
         sim.step(st)
         first = st.burned_value(value)
+        before = st.ever_ignited() if alone else None
         for _ in range(slots_left):
             if not st.any_burning().any():
                 break
             sim.step(st)
         # run a + n is front cell (a + n) // draws
         np.add.at(gain, np.arange(a, a + r.size) // draws, (st.burned_value(value) - first) / draws)
+        if alone:
+            new = (st.ever_ignited() & ~before).reshape(r.size, -1)
+            feet += [np.flatnonzero(row) for row in new]
     out[np.searchsorted(cells, front)] = gain
-    return out
+    if not alone:
+        return out
+    v = np.asarray(value, dtype=np.float64).reshape(-1)
+    cover = np.zeros(v.size)
+    for f in feet:
+        cover[f] += 1.0 / draws
+    u = np.zeros(front.size)
+    for k in range(front.size):  # the cells of k's footprint that no other front cell's runs burn
+        mine, count = np.unique(np.concatenate(feet[k * draws:(k + 1) * draws]), return_counts=True)
+        own = count / draws
+        only = cover[mine] - own < 1e-9
+        u[k] = float((own * v[mine])[only].sum())
+    s = np.zeros(cells.size)
+    s[np.searchsorted(cells, front)] = u
+    return out, s
+
+
+CONTAIN_SLOTS = 3  # a fleet that could put the fire out within this many slots at this slot's rate: d alone
+
+
+def weigh_by_fleet(inst, future: np.ndarray, alone: np.ndarray):
+    """The slot instance with its value of the future weighed by what the fleet can do: rho = the
+    share of the fire's needed drops that greedy's plan delivers this slot (milliseconds), and
+    future = rho d + (1 - rho) u (see the module docstring). A fleet that could put out the whole fire
+    within CONTAIN_SLOTS slots at that rate counts as winning (rho = 1: d as it is). On the tuning
+    suite, the blend applied to such fires too let small fires that take two or three slots to put
+    out burn on where the burn weight is low; the big fires it is for need ten slots and more."""
+    from dataclasses import replace
+
+    from pyroswarm.plan.feasibility import greedy_pairs
+
+    if inst.n_cells == 0:
+        return inst
+    rho = min(1.0, len(greedy_pairs(inst)) / float(inst.drops_needed.sum()))
+    if CONTAIN_SLOTS * rho >= 1.0:
+        return inst
+    return replace(inst, future=rho * np.asarray(future, dtype=np.float64) + (1.0 - rho) * np.asarray(alone))

@@ -120,8 +120,8 @@ def slot_instance(world: World, state: FireState, battery: np.ndarray, available
         # a receding window: the fire does not stop at the mission's horizon, so every slot values the
         # same number of slots ahead (default horizon_slots - 1, what the first slot sees)
         left = s.objective.future_slots or int(s.general.horizon_slots) - 1
-        future = future_damage(world.sim, state.take([0]), world.landscape.value, left,
-                               samples=s.objective.future_samples, seed=seed)
+        future, alone = future_damage(world.sim, state.take([0]), world.landscape.value, left,
+                                      samples=s.objective.future_samples, seed=seed, alone=True)
         quenched_value = world.landscape.value[np.flatnonzero(burning.reshape(-1))]
     epigraph = None
     if surrogate is not None:
@@ -130,7 +130,7 @@ def slot_instance(world: World, state: FireState, battery: np.ndarray, available
                                            state.ever_ignited()[0])
     d = s.delivery
     o = s.objective
-    return build_instance(burning, state.intensity()[0], world.landscape.cell_size_m, world.base_rc,
+    inst = build_instance(burning, state.intensity()[0], world.landscape.cell_size_m, world.base_rc,
                           tuple(b.name for b in s.bases), world.drone_base, battery, available,
                           slot_minutes=s.general.slot_minutes, speed_m_per_min=s.fleet.speed_m_per_min,
                           battery_range_m=s.fleet.battery_range_m,
@@ -139,3 +139,8 @@ def slot_instance(world: World, state: FireState, battery: np.ndarray, available
                           delivery=DeliveryModel(d.mean_minutes, d.cv, d.correlation_length_m),
                           weights=Weights(o.burn, o.base, o.move), epigraph=epigraph,
                           busy_minutes=busy_minutes, future=future, quenched_value=quenched_value)
+    if future is not None:  # where the fleet cannot put out the whole fire, d overstates a quench
+        from pyroswarm.mission.future import weigh_by_fleet
+
+        inst = weigh_by_fleet(inst, future, alone)
+    return inst
