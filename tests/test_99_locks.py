@@ -9,7 +9,10 @@ import subprocess
 import sys
 import time
 
+import pytest
+
 from pyroswarm.cli import main
+from pyroswarm.errors import InputError
 from pyroswarm.fire import io
 
 HOLD = """
@@ -75,3 +78,21 @@ def test_the_lock_is_released_on_exit_and_leaves_nothing_behind(tmp_path):
     io.release_outputs()
     assert time.perf_counter() - t0 < 1.0
     assert list(tmp_path.iterdir()) == []  # nothing was written next to the output
+
+
+def test_a_library_write_holds_its_lock_only_while_it_writes(tmp_path):
+    """write_run outside the CLI: the folder is locked while it is written, and free after."""
+    from pyroswarm.mission.episode import run_episode
+    from pyroswarm.report.episode import write_run
+
+    ep = run_episode("forest20-c", "greedy", 0)
+    out = tmp_path / "run"
+    write_run(out, ep)
+    assert (out / "summary.json").exists() and str(out.resolve()) not in io._LOCKS
+    p = holder(out)  # another process can take it now
+    try:
+        with pytest.raises(InputError, match="is writing it"):
+            write_run(out, ep)
+    finally:
+        p.kill()
+        p.wait()

@@ -379,12 +379,14 @@ def lock_output(path: Path, option: str = "--out") -> None:
     _LOCKS[key] = (fd, lock)
 
 
-def release_outputs() -> None:
-    """Drop every output lock this process holds."""
-    for fd, lock in _LOCKS.values():
-        lock.unlink(missing_ok=True)
-        os.close(fd)
-    _LOCKS.clear()
+def release_outputs(*paths: Path) -> None:
+    """Drop the output locks this process holds on `paths`, or every one (no paths)."""
+    keys = [str(Path(x).resolve()) for x in paths] if paths else list(_LOCKS)
+    for key in keys:
+        held = _LOCKS.pop(key, None)
+        if held is not None:
+            held[1].unlink(missing_ok=True)
+            os.close(held[0])
 
 
 def check_output_folder(path: str | Path, option: str = "--out", lock: bool = True) -> Path:
@@ -445,21 +447,26 @@ def staged_output(final: Path) -> Iterator[Path]:
     On any error the temporary folder is removed and `final` is left as it was, so a failed run
     never leaves a half-written result behind. `final` must not be an existing file.
     """
+    took = str(Path(final).resolve()) not in _LOCKS  # a lock taken here is dropped here (library use)
     final = check_output_folder(final, "output")
     try:
-        final.parent.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputError(f"{final}: cannot make its folder ({exc.strerror})") from None
-    tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.", dir=final.parent))
-    try:
-        yield tmp
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    old = None
-    if final.exists():
-        old = final.with_name(f".{final.name}.old-{os.getpid()}")
-        final.rename(old)
-    tmp.rename(final)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
+        try:
+            final.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise InputError(f"{final}: cannot make its folder ({exc.strerror})") from None
+        tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.", dir=final.parent))
+        try:
+            yield tmp
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+        old = None
+        if final.exists():
+            old = final.with_name(f".{final.name}.old-{os.getpid()}")
+            final.rename(old)
+        tmp.rename(final)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+    finally:
+        if took:
+            release_outputs(final)
