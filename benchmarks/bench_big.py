@@ -66,7 +66,8 @@ def measure(size: int, folder: Path, sur, time_limit: float) -> str:
                                            samples=scn.objective.future_samples))
     inst, t_inst = timed(lambda: slot_instance(world, state, np.ones(n), np.ones(n, dtype=bool), sur))
     res, t_plan = timed(lambda: PLANNERS["mip-ccro"](inst, time_limit=time_limit, gap=0.01))
-    ep = SimpleNamespace(frames=np.repeat(state.cells()[0][None], 13, axis=0), base_rc=world.base_rc, slots=[])
+    ep = SimpleNamespace(frames=np.repeat(state.cells()[0][None], 13, axis=0), base_rc=world.base_rc, slots=[],
+                         scenario=scn)
     _, t_gif = timed(lambda: episode_frames(ep))
     gap = "–" if res.gap is None else f"{100 * res.gap:.2f} %"
     return (f"| {size}x{size} | {n} | {len(burning)} | {t_feat:.2f} s | {t_epi:.2f} s ({t_full:.2f} s) | "

@@ -49,8 +49,13 @@ from pyroswarm.plan.result import order_sorties, score
 SEEDS = 6  # greedy pricing constructions started from each of the most profitable cells
 ENUMERATE_CAP = 1_500_000  # feasible patterns per class enumerated for exact pricing, at most
 TOTAL_CAP = 3_000_000  # and over all classes of a slot
-ROOT_IP = 0.1  # of pattern_plan's time, at most, for SCIP over the root's columns (the leaves find plans too:
-#               0.3 took seed 7 of docs/plan.md's goal row from 4.4 to 5.9 s, no seed got a better plan)
+# Of pattern_plan's time, at most, for SCIP over the root's columns; it stops sooner once its plan is
+# within the gap of the root's bound. For a tight gap (below LOOSE_GAP) the branch and price has to
+# run anyway and its leaves find plans too: 0.3 took seed 7 of docs/plan.md's goal row (0.1 %) from
+# 4.4 to 5.9 s and no seed got a better plan. For a loose one the root's bound often proves a good
+# plan at once: on the bundled 300-cell fire's first slot (1 %), 0.1 left five of six SCIP seeds at
+# the 30 s limit at 1.4 %, 0.3 proved 0.96 % in 5-6 s with each.
+ROOT_IP, ROOT_IP_LOOSE, LOOSE_GAP = 0.1, 0.3, 0.005
 COLUMNS = 5  # columns added per class and round (exact pricing)
 _TOL = 1e-9
 
@@ -447,8 +452,11 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
     if root["y"] is None or rel_gap(best, root["bound"]) <= gap:
         return done(root["bound"])
     if root["lp"] < best - gap * abs(best):
+        share = ROOT_IP_LOOSE if gap >= LOOSE_GAP else ROOT_IP
         pairs = solve_columns(inst, cls, master.cols, start, seed=seed, fixed_bases=fixed_bases,
-                              time_limit=max(0.05, min(ROOT_IP * time_limit, deadline - time.perf_counter())))
+                              time_limit=max(0.05, min(share * time_limit, deadline - time.perf_counter())),
+                              stop_at=root["bound"] * (1.0 + gap) if root["bound"] > 0 else None,
+                              offset=master.offset)
         obj = score(inst, order_sorties(inst, pairs)).objective
         if obj < best:
             best, best_pairs = obj, pairs
@@ -507,11 +515,14 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
 
 def solve_columns(inst: SlotInstance, cls: list[_Class], cols: list[tuple[int, tuple[int, ...]]],
                   start: list[tuple[int, int]], *, time_limit: float, seed: int = 0,
-                  fixed_bases: np.ndarray | None = None, fixed_y: np.ndarray | None = None) -> list[tuple[int, int]]:
+                  fixed_bases: np.ndarray | None = None, fixed_y: np.ndarray | None = None,
+                  stop_at: float | None = None, offset: float = 0.0) -> list[tuple[int, int]]:
     """The master as an integer program over the columns cols ((class index, sorted cells) pairs):
     y binary, pattern counts integer, in SCIP, started from `start`'s patterns (which must be among
     the columns). The solution's patterns are dealt to the class's drones and surplus drops removed
-    (each cell keeps its ceil(g) nearest drones). Returns (drone, cell) pairs."""
+    (each cell keeps its ceil(g) nearest drones). Returns (drone, cell) pairs. stop_at: stop once a
+    plan's objective (the slot's, which is SCIP's plus `offset`, the constant SCIP does not see) is
+    at most this."""
     from pyroswarm.plan.scip import _scip, optimize
 
     cand = sorted({i for _, pat in cols for i in pat})
@@ -533,6 +544,8 @@ def solve_columns(inst: SlotInstance, cls: list[_Class], cols: list[tuple[int, t
     m.setParam("separating/maxroundsroot", 5)
     m.setParam("propagating/probing/maxprerounds", 0)
     m.setParam("randomization/randomseedshift", int(seed) % 2**31)
+    if stop_at is not None:  # a plan this good is proven by a bound already known: stop there
+        m.setParam("limits/primal", float(stop_at - offset) - 1e-9 * abs(float(stop_at)))
     y = {int(i): m.addVar(f"y{i}", vtype="B") for i in cand}
     if fixed_y is not None:  # y as given (a node of the branching in `pattern_plan`)
         for i, v in y.items():
