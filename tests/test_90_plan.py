@@ -475,6 +475,30 @@ def test_pattern_master_over_every_pattern_is_the_exact_optimum(surrogate):
     assert flying >= 5
 
 
+def test_the_root_integer_program_stops_only_at_a_plan_as_good_as_asked(surrogate):
+    """solve_columns(stop_at=v) may stop early, but only at a plan whose slot objective is at most v
+    (SCIP sees the objective without the constant `offset`, added back here): asked for the optimum
+    it returns the optimum, asked for halfway between doing nothing and the optimum, at least that."""
+    from pyroswarm.plan.patterns import _Class, _Master, drone_classes, solve_columns
+
+    rng = np.random.default_rng(31)
+    checked = 0
+    for _, inst, best in tiny_cases(rng, surrogate, 15):
+        usable = inst.usable() & (inst.usable().sum(axis=1) >= inst.drops_needed)[:, None]
+        cls = [_Class(inst, ls, np.flatnonzero(usable[:, ls[0]])) for ls in drone_classes(inst, usable)]
+        cols = _all_patterns(inst, cls)
+        empty = score(inst, []).objective
+        if not cols or best >= empty - 1e-6:
+            continue  # nothing to fly, or flying does not pay
+        offset = _Master(inst, cls, np.flatnonzero(usable.any(axis=1)), None, penalty=1e6).offset
+        for ask in (best, 0.5 * (best + empty)):
+            pairs = solve_columns(inst, cls, cols, [], time_limit=30.0, stop_at=ask, offset=offset)
+            got = score(inst, order_sorties(inst, pairs)).objective
+            assert got <= ask + 1e-6 * abs(ask) and got >= best - 1e-6 * abs(best)
+        checked += 1
+    assert checked >= 3
+
+
 def test_drone_classes_group_only_interchangeable_drones(surrogate):
     from pyroswarm.plan.patterns import drone_classes
 
