@@ -455,18 +455,25 @@ def _all_patterns(inst, cls):
     return cols
 
 
+def _classes_and_patterns(inst):
+    """(usable, drone classes, every feasible pattern of each) as pattern_plan sees a tiny instance."""
+    from pyroswarm.plan.patterns import _Class, drone_classes
+
+    usable = inst.usable() & (inst.usable().sum(axis=1) >= inst.drops_needed)[:, None]
+    cls = [_Class(inst, ls, np.flatnonzero(usable[:, ls[0]])) for ls in drone_classes(inst, usable)]
+    return usable, cls, _all_patterns(inst, cls)
+
+
 def test_pattern_master_over_every_pattern_is_the_exact_optimum(surrogate):
     """The drone-pattern integer program (`plan.patterns.solve_columns`) over every feasible pattern
     of every class equals the brute-force optimum: the covering rows, the class rows and the trimming
     of surplus drops lose nothing and allow nothing infeasible."""
-    from pyroswarm.plan.patterns import _Class, drone_classes, solve_columns
+    from pyroswarm.plan.patterns import solve_columns
 
     rng = np.random.default_rng(31)
     flying = 0
     for _, inst, best in tiny_cases(rng, surrogate, 15):
-        usable = inst.usable() & (inst.usable().sum(axis=1) >= inst.drops_needed)[:, None]
-        cls = [_Class(inst, ls, np.flatnonzero(usable[:, ls[0]])) for ls in drone_classes(inst, usable)]
-        cols = _all_patterns(inst, cls)
+        usable, cls, cols = _classes_and_patterns(inst)
         pairs = solve_columns(inst, cls, cols, [], time_limit=30.0) if cols else []
         sorties = order_sorties(inst, pairs)
         assert check_plan(inst, sorties, chance=True) == []
@@ -479,14 +486,12 @@ def test_the_root_integer_program_stops_only_at_a_plan_as_good_as_asked(surrogat
     """solve_columns(stop_at=v) may stop early, but only at a plan whose slot objective is at most v
     (SCIP sees the objective without the constant `offset`, added back here): asked for the optimum
     it returns the optimum, asked for halfway between doing nothing and the optimum, at least that."""
-    from pyroswarm.plan.patterns import _Class, _Master, drone_classes, solve_columns
+    from pyroswarm.plan.patterns import _Master, solve_columns
 
     rng = np.random.default_rng(31)
     checked = 0
     for _, inst, best in tiny_cases(rng, surrogate, 15):
-        usable = inst.usable() & (inst.usable().sum(axis=1) >= inst.drops_needed)[:, None]
-        cls = [_Class(inst, ls, np.flatnonzero(usable[:, ls[0]])) for ls in drone_classes(inst, usable)]
-        cols = _all_patterns(inst, cls)
+        usable, cls, cols = _classes_and_patterns(inst)
         empty = score(inst, []).objective
         if not cols or best >= empty - 1e-6:
             continue  # nothing to fly, or flying does not pay

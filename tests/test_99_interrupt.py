@@ -17,18 +17,24 @@ def spawn(cmd):
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
+def interrupt_after(cmd, after: float):
+    """Start cmd, Ctrl-C it `after` seconds in; (exit code, seconds it took to stop, stdout, stderr)."""
+    p = spawn(cmd)
+    time.sleep(after)
+    assert p.poll() is None, "the command ended before the interrupt: the test needs a longer one"
+    sent = time.perf_counter()
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=30)
+    return p.returncode, time.perf_counter() - sent, out, err
+
+
 @pytest.mark.parametrize("after", [3.0, 9.0])  # in the drone-pattern phase; in SCIP's solves
 def test_ctrl_c_during_planning_exits_130_at_once(after):
     cmd = [sys.executable, "-m", "pyroswarm", "plan", "--scenario", "patchy100-eight-fires", "--planner", "mip-ccro",
            "--time-limit", "12"]
-    p = spawn(cmd)
-    time.sleep(after)
-    assert p.poll() is None, "the plan ended before the interrupt: the test needs a longer solve"
-    sent = time.perf_counter()
-    p.send_signal(signal.SIGINT)
-    out, err = p.communicate(timeout=30)
-    assert p.returncode == 130, (out, err)
-    assert time.perf_counter() - sent < 3.0
+    code, took, out, err = interrupt_after(cmd, after)
+    assert code == 130, (out, err)
+    assert took < 3.0
     assert err.strip().splitlines()[-1] == "pyroswarm: interrupted" and "Traceback" not in err
     assert out == ""  # no plan printed
 
@@ -40,13 +46,8 @@ def test_ctrl_c_during_a_run_exits_130_within_2_s_and_keeps_the_old_output(after
     (out / "keep.txt").write_text("earlier result")
     cmd = [sys.executable, "-m", "pyroswarm", "run", "--scenario", "patchy100-eight-fires", "--planner", "mip-ccro",
            "--time-limit", "5", "--out", str(out)]
-    p = spawn(cmd)
-    time.sleep(after)
-    assert p.poll() is None, "the run ended before the interrupt: the test needs a longer one"
-    sent = time.perf_counter()
-    p.send_signal(signal.SIGINT)
-    _, err = p.communicate(timeout=30)
-    assert p.returncode == 130 and time.perf_counter() - sent < 2.0, err
+    code, took, _, err = interrupt_after(cmd, after)
+    assert code == 130 and took < 2.0, err
     assert err.strip().splitlines()[-1] == "pyroswarm: interrupted" and "Traceback" not in err
     assert sorted(x.name for x in tmp_path.iterdir()) == ["run"]  # no staging folder left
     assert sorted(x.name for x in out.iterdir()) == ["keep.txt"]

@@ -39,7 +39,7 @@ def bad_numbers(meta: dict) -> list:
         if meta["open_lo"]:
             out.append(0 if kind == "int" else 0.0)
         out.append(hi * 2 + 1 if kind == "int" else hi * 2.0 + 1.0)
-        if meta["hint"] == "below 1":
+        if meta["open_hi"]:
             out.append(hi)
     if kind == "int":
         out.append(1.5)

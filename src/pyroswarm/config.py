@@ -29,10 +29,11 @@ NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")  # a name is part of defau
 
 
 def _key(default: Any, kind: str, lo: float | None = None, hi: float | None = None, *,
-         open_lo: bool = False, hint: str = "") -> Any:
+         open_lo: bool = False, open_hi: bool = False, hint: str = "") -> Any:
     """A key's field: its default, its kind and its range. Kinds: int, float (ints accepted), str,
     str? / float? (no default), strs (a list of strings), cells, rc, bases."""
-    return field(default=default, metadata={"kind": kind, "lo": lo, "hi": hi, "open_lo": open_lo, "hint": hint})
+    return field(default=default, metadata={"kind": kind, "lo": lo, "hi": hi, "open_lo": open_lo, "open_hi": open_hi,
+                                            "hint": hint})
 
 
 @dataclass(frozen=True)
@@ -54,7 +55,7 @@ class LandscapeSpec:
     cols: int = _key(40, "int", 1, 5000)
     cell_size_m: float = _key(100.0, "float", 0.0, 10000.0, open_lo=True)
     fuel_types: tuple[str, ...] = _key(("C-2", "C-3", "O-1a"), "strs")
-    nonfuel_fraction: float = _key(0.1, "float", 0.0, 1.0, hint="below 1")
+    nonfuel_fraction: float = _key(0.1, "float", 0.0, 1.0, open_hi=True)
     relief_m: float = _key(0.0, "float", 0.0, 9000.0)
     seed: int = _key(0, "int", 0, SEED_MAX)
 
@@ -86,7 +87,7 @@ class Base:
 class FleetSpec:
     speed_m_per_min: float = _key(900.0, "float", 0.0, 20000.0, open_lo=True)
     battery_range_m: float = _key(30000.0, "float", 0.0, 1e7, open_lo=True)
-    battery_swap_below: float = _key(0.2, "float", 0.0, 1.0, hint="below 1")
+    battery_swap_below: float = _key(0.2, "float", 0.0, 1.0, open_hi=True)
     bases: tuple[Base, ...] = _key((), "bases")
 
 
@@ -115,7 +116,7 @@ class ObjectiveSpec:
 @dataclass(frozen=True)
 class SafetySpec:
     safe_distance_m: float = _key(300.0, "float", 0.0, 1e5)
-    risk: float = _key(0.05, "float", 0.0, 1.0, open_lo=True, hint="below 1")
+    risk: float = _key(0.05, "float", 0.0, 1.0, open_lo=True, open_hi=True)
 
 
 @dataclass(frozen=True)
@@ -129,8 +130,6 @@ SECTIONS: dict[str, type] = {"": General, "landscape": LandscapeSpec, "weather":
                              "spread": SpreadSpec}
 ATTR = {"": "general"}  # the Scenario attribute of a section: its name, but "general" for the top level
 BASE_KEYS = {"name": str, "row": int, "col": int, "drones": int}
-# keys whose value must be below their upper bound (a fraction of 1, the risk)
-_BELOW_HI = {("landscape", "nonfuel_fraction"), ("fleet", "battery_swap_below"), ("safety", "risk")}
 
 
 @dataclass(frozen=True)
@@ -204,7 +203,7 @@ def _range_text(meta: dict, integer: bool) -> str:
     if integer:
         return f"an integer in {lo}..{hi}"
     left = "(" if meta["open_lo"] else "["
-    right = ")" if meta["hint"] == "below 1" else "]"
+    right = ")" if meta["open_hi"] else "]"
     return f"a number in {left}{lo:g}, {hi:g}{right}"
 
 
@@ -217,7 +216,7 @@ def _int(where: str, value: Any, what: str = "an integer") -> int:
 def _parse(where: str, value: Any, meta: dict) -> Any:
     """One key's value, checked against its kind and range."""
     kind = meta["kind"]
-    hint = f" ({meta['hint']})" if meta["hint"] and meta["hint"] != "below 1" else ""
+    hint = f" ({meta['hint']})" if meta["hint"] else ""
     if kind in ("str", "str?"):
         if not isinstance(value, str):
             raise InputError(f"{where}: expected a string, got {_found(value)}")
@@ -263,7 +262,7 @@ def _parse(where: str, value: Any, meta: dict) -> Any:
     lo, hi = meta["lo"], meta["hi"]
     if lo is not None:
         below = v <= lo if meta["open_lo"] else v < lo
-        above = v >= hi if meta["hint"] == "below 1" else v > hi
+        above = v >= hi if meta["open_hi"] else v > hi
         if below or above:
             raise InputError(f"{where}: expected {_range_text(meta, integer)}{hint}, got {value!r}")
     return v
