@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 import pytest
 
@@ -119,24 +121,31 @@ def test_ascii_grid_fast_path_equals_the_line_by_line_parse(tmp_path):
         io.read_ascii_grid(p)
 
 
-def test_numeric_columns_fast_path_equals_the_line_by_line_parse(tmp_path, monkeypatch):
+@pytest.mark.parametrize("parser, newline, last", [("numpy", "\n", "\n"), ("numpy", "\r\n", ""),
+                                                  ("pandas", "\n", "\n")])
+def test_numeric_columns_fast_path_equals_the_line_by_line_parse(tmp_path, monkeypatch, parser, newline, last):
     from pyroswarm.fire.landscape import _read_data_csv
 
     rng = np.random.default_rng(1)
     n = 300
-    lines = ["fueltype,mon,lat,lon,elev,ps,saz,gfl,cur,time"]
+    lines = ["fueltype,lat,mon,lon,elev,ps,saz,gfl,cur,time"]
     for k in range(n):
-        f = [("C1", "NF", "O1a")[k % 3], "", "51.6", "-115.6", f"{rng.uniform(1000, 2000):.1f}",
-             "" if k % 7 == 0 else f"{rng.uniform(0, 40):.0f}", f"{rng.uniform(0, 360):.0f}",
-             "" if k % 2 else "0.35", "" if k % 5 else "60", "20"]
+        f = [("C1", "NF", "O1a")[k % 3], "" if k % 13 == 0 else "51.6", "", "-115.6",
+             f"{rng.uniform(1000, 2000):.1f}", "" if k % 7 == 0 else f"{rng.uniform(0, 40):.0f}",
+             f"{rng.uniform(0, 360):.0f}", "" if k % 2 else "0.35", "" if k % 5 else "60", "20"]
+        if k % 17 == 0:
+            f[0] = ""  # an empty first field
         if k % 11 == 0:
             f = f[:-1]  # a short row, as some Cell2Fire Data.csv files have
         lines.append(",".join(f))
     p = tmp_path / "Data.csv"
-    p.write_text("\n".join(lines) + "\n")
+    p.write_bytes((newline.join(lines) + last).encode())
     monkeypatch.setattr(io, "FAST_CSV_BYTES", 1 << 40)
     slow = _read_data_csv(p, n)
     monkeypatch.setattr(io, "FAST_CSV_BYTES", 0)
+    monkeypatch.setattr(io, "PANDAS_CSV_BYTES", 0 if parser == "pandas" else 1 << 40)
+    if parser == "numpy":  # the numpy path runs, without pandas
+        monkeypatch.setitem(sys.modules, "pandas", None)
     assert io.read_numeric_columns(p, ("ps", "elev")) is not None  # the fast path does run
     fast = _read_data_csv(p, n)
     assert sorted(fast) == sorted(slow)

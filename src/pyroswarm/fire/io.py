@@ -208,19 +208,27 @@ def read_csv_rows(path: str | Path) -> tuple[list[str], list[tuple[int, list[str
     return header, rows
 
 
-FAST_CSV_BYTES = 1 << 21  # CSV files past 2 MB are parsed by pandas (its import costs 0.3 s)
+# Data.csv readers by size: below FAST_CSV_BYTES the csv module (as quick there, and the line at fault
+# is named anyway); up to PANDAS_CSV_BYTES numpy's C loadtxt; past it pandas' C reader, whose import
+# (0.2-0.3 s) pays for itself from about 10 MB (numpy: about 33 ms a MB with the empty fields filled,
+# pandas about 9 ms a MB; measured on Sub40x40 tiled to 200x200 and 1000x1000).
+FAST_CSV_BYTES = 1 << 16
+PANDAS_CSV_BYTES = 8 << 20
 
 
 def read_numeric_columns(path: str | Path, keys: tuple[str, ...]) -> tuple[int, dict[str, np.ndarray]] | None:
     """Rows and the named numeric columns (header names matched case- and space-insensitively; empty
-    fields are nan) of a big CSV file, parsed by pandas' C reader; None for a small file, or when
-    pandas fails or finds a value that is not a number: the caller then parses it line by line and
-    names the line at fault. On a 1000x1000 Data.csv: 0.3 s, against 8 s line by line
-    (benchmarks/bench_load.py)."""
+    fields are nan) of a CSV file past FAST_CSV_BYTES, parsed by numpy or pandas (above); None for a
+    small file, or when the fast parser fails or finds a value that is not a number: the caller then
+    parses it line by line and names the line at fault. On a 1000x1000 Data.csv: 0.3 s, against 8 s
+    line by line; on a 200x200 one 0.08 s without pandas' import (benchmarks/bench_load.py)."""
     path = Path(path)
     try:
-        if path.stat().st_size < FAST_CSV_BYTES:
+        size = path.stat().st_size
+        if size < FAST_CSV_BYTES:
             return None
+        if size < PANDAS_CSV_BYTES:
+            return _numpy_columns(path, keys)
         import pandas as pd
 
         want = set(keys)
@@ -229,6 +237,46 @@ def read_numeric_columns(path: str | Path, keys: tuple[str, ...]) -> tuple[int, 
     except (OSError, ValueError):  # pandas' ParserError is a ValueError
         return None
     return len(df), {c.strip().lower(): df[c].to_numpy(dtype=np.float64) for c in df.columns}
+
+
+def _numpy_columns(path: Path, keys: tuple[str, ...]) -> tuple[int, dict[str, np.ndarray]] | None:
+    """`read_numeric_columns` by numpy's loadtxt: the empty fields are filled with nan in the bytes
+    first (loadtxt has no missing values), and anything it cannot take (quotes, short rows that lack
+    a column wanted, text in a number column) raises ValueError, so the caller falls back."""
+    import io as _io
+
+    raw = path.read_bytes()
+    end = raw.find(b"\n")
+    if end < 0 or b'"' in raw:
+        return None
+    try:
+        names = [h.strip().lower() for h in raw[:end].decode("utf-8").split(",")]
+    except UnicodeDecodeError:
+        return None
+    cols = {}
+    for j, name in enumerate(names):
+        if name in keys and name not in cols:  # the first column of a name, as the line parser takes
+            cols[name] = j
+    body = raw[end:]  # from the header's newline, so a first empty field follows a newline
+    if b"\r" in body:
+        body = body.replace(b"\r\n", b"\n")
+    if not body.endswith(b"\n"):
+        body += b"\n"
+    # loadtxt converts only the columns wanted, so only their empty fields need filling; ",," twice,
+    # since the first pass fills every other field of a run of empty ones. An empty last field of a
+    # short row is left alone (and fails, falling back) unless the header's last column is wanted.
+    body = body.replace(b",,", b",nan,")
+    if b",," in body:
+        body = body.replace(b",,", b",nan,")
+    if len(names) - 1 in cols.values():
+        body = body.replace(b",\n", b",nan\n")
+    if 0 in cols.values():
+        body = body.replace(b"\n,", b"\nnan,")
+    if not cols:
+        return sum(1 for line in body.split(b"\n") if line.strip()), {}
+    data = np.loadtxt(_io.BytesIO(body), delimiter=",", usecols=list(cols.values()), dtype=np.float64,
+                      comments=None, ndmin=2)
+    return data.shape[0], {name: data[:, k].copy() for k, name in enumerate(cols)}
 
 
 def read_fbp_lookup(path: str | Path) -> dict[int, str]:
