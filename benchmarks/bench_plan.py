@@ -84,10 +84,11 @@ def objective_terms(sim, st, value, objective: str) -> dict:
     of the future d and its alone measure u, weighed by the fleet afterwards (`with_future`)."""
     if objective == "slot":
         return {}
+    from pyroswarm.config import ObjectiveSpec
     from pyroswarm.mission.future import future_damage
 
     cells = np.flatnonzero(st.burning()[0].reshape(-1))
-    d, u = future_damage(sim, st, value, FUTURE_SLOTS, alone=True)
+    d, u = future_damage(sim, st, value, FUTURE_SLOTS, alone=True, holdover=ObjectiveSpec().holdover)
     return {"future": d, "alone": u, "quenched_value": value[cells]}
 
 

@@ -109,6 +109,62 @@ def test_alone_value_is_the_unshared_footprint_by_hand(scenario):
         assert u.sum() < 0.2 * d.sum()  # eight fires of neighbouring cells: most ground is shared
 
 
+@pytest.mark.parametrize("scenario", ["forest20-b", "sub40-two-fronts"])
+def test_holdover_floors_the_front_cells_at_their_cheapest_open_neighbour(scenario):
+    """With a holdover h, d_i = max(d_i without it, h x the least value of i's unburned neighbours)
+    for front cells (neighbours read off the grid by hand, random cell values), and nothing changes
+    for the others. h is picked so that the floor binds for about half the front cells."""
+    world = build_world(load_scenario(scenario))
+    state = ignite(world, 4)
+    value = np.random.default_rng(7).uniform(0.5, 3.0, world.landscape.rows * world.landscape.cols)
+    d0 = future_damage(world.sim, state, value, 3, seed=2)
+    cells = np.flatnonzero(state.burning()[0].reshape(-1))
+    st = state.status[0]
+    cols = world.landscape.cols
+    least = np.full(cells.size, np.nan)
+    for k, c in enumerate(cells):
+        r, col = divmod(int(c), cols)
+        open_ = [value[(r + dr - 1) * cols + col + dc - 1] for dr in range(3) for dc in range(3)
+                 if (dr, dc) != (1, 1) and st[r + dr, col + dc] == UNBURNED]
+        if open_:
+            least[k] = min(open_)
+    front = np.isfinite(least)
+    h = float(np.median(d0[front] / least[front])) + 0.01
+    d = future_damage(world.sim, state, value, 3, seed=2, holdover=h)
+    assert np.all(d[~front] == 0.0) and np.all(d0[~front] == 0.0)
+    assert d[front] == pytest.approx(np.maximum(d0[front], h * least[front]))
+    raised = d[front] > d0[front] + 1e-12
+    assert raised.any() and not raised.all()
+    assert np.array_equal(d0, future_damage(world.sim, state, value, 3, seed=2, holdover=0.0))
+
+
+def test_a_lit_cell_that_cannot_spread_is_put_out_with_the_holdover(tmp_path):
+    """Scenario 11 of suite 1 leaves, after its first slot, a burning cell whose unburned neighbours
+    cannot ignite under its constant weather: its runs spread nowhere (d = 0). Without a holdover
+    mip-ccro never flies to it and the fire is never out; with the default it is put out (as greedy
+    does) and the mission costs less."""
+    p = tmp_path / "s.toml"
+    p.write_text(draw_scenario(1, 11).toml)
+    off = scenario_with_text(p, "objective", "holdover = 0.0", tmp_path)
+    on = run_episode(str(p), "mip-ccro", 2).summary
+    without = run_episode(str(off), "mip-ccro", 2).summary
+    greedy = run_episode(str(p), "greedy", 2).summary
+    assert on["extinguished"] and greedy["extinguished"] and not without["extinguished"]
+    assert on["mission_cost"] < without["mission_cost"]
+
+
+def scenario_with_text(path, section: str, line: str, tmp_path):
+    """The scenario file `path` with `line` added to its [section] (appended if it has none)."""
+    text = path.read_text()
+    if f"[{section}]\n" in text:
+        text = text.replace(f"[{section}]\n", f"[{section}]\n{line}\n", 1)
+    else:
+        text += f"\n[{section}]\n{line}\n"
+    out = tmp_path / f"{path.stem}-edited.toml"
+    out.write_text(text)
+    return out
+
+
 @pytest.mark.parametrize(("scenario", "drones"), [("sub40-east-wind", None), ("forest20-d", None), ("forest20-d", 1),
                                                  ("patchy100-eight-fires", None)])
 def test_the_value_of_the_future_is_weighed_by_what_the_fleet_can_do(scenario, drones):

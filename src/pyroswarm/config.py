@@ -111,6 +111,7 @@ class ObjectiveSpec:
     lookahead: str = _key("mission", "str")
     future_slots: int = _key(0, "int", 0, 1000, hint="0: horizon_slots - 1")
     future_samples: int = _key(4, "int", 1, 1000)
+    holdover: float = _key(1.0, "float", 0.0, 1e9)
 
 
 @dataclass(frozen=True)

@@ -54,13 +54,35 @@ def front_cells(state: FireState) -> np.ndarray:
     return burning & open_
 
 
+def least_open_value(state: FireState, value: np.ndarray) -> np.ndarray:
+    """float [rows, cols]: the least value among each cell's unburned neighbours in simulation 0
+    (inf where it has none)."""
+    st = state.status[0]
+    rows, cols = st.shape[0] - 2, st.shape[1] - 2
+    v = np.full(st.shape, np.inf)
+    v[1:-1, 1:-1] = np.asarray(value, dtype=np.float64).reshape(rows, cols)
+    v[st != UNBURNED] = np.inf
+    out = np.full((rows, cols), np.inf)
+    for dr in (-1, 0, 1):
+        for dc in (-1, 0, 1):
+            if dr or dc:
+                np.minimum(out, v[1 + dr:1 + dr + rows, 1 + dc:1 + dc + cols], out=out)
+    return out
+
+
 def future_damage(sim: FireSimulator, state: FireState, value: np.ndarray, slots_left: int, *,
-                  samples: int = 4, seed: int = 0, alone: bool = False):
+                  samples: int = 4, seed: int = 0, alone: bool = False, holdover: float = 0.0):
     """d [I] for the burning cells of simulation 0 of `state` in flat (row-major) order, the order of
     `SlotInstance.cells` (see the module docstring). value [rows * cols]; slots_left: engine periods
     K after the next one (0: d = 0). With `alone`, (d, u): u_i is the value of the cells of i's
     footprint (what its run burns after the next period) that no other front cell's run burns, what
-    putting out i alone saves while the rest of the fire stays lit (from the same runs)."""
+    putting out i alone saves while the rest of the fire stays lit (from the same runs).
+
+    holdover: a floor on d for front cells, in units of the value of their cheapest unburned
+    neighbour. A cell that burns next to fuel it cannot ignite under the forecast (its runs spread
+    nowhere) stays lit for the whole mission, and a lit cell is a holdover fire: it takes fuel as soon
+    as the weather lets it. Without the floor such a cell costs nothing and the fire is never put
+    out (docs/missions.md)."""
     burning = state.burning()[0]
     cells = np.flatnonzero(burning.reshape(-1))
     out = np.zeros(cells.size)
@@ -99,6 +121,9 @@ def future_damage(sim: FireSimulator, state: FireState, value: np.ndarray, slots
         if alone:
             new = (st.ever_ignited() & ~before).reshape(r.size, -1)
             feet += [np.flatnonzero(row) for row in new]
+    if holdover > 0:
+        least = least_open_value(state, value).reshape(-1)[front]
+        gain = np.maximum(gain, holdover * least)
     out[np.searchsorted(cells, front)] = gain
     if not alone:
         return out

@@ -121,7 +121,8 @@ def slot_instance(world: World, state: FireState, battery: np.ndarray, available
         # same number of slots ahead (default horizon_slots - 1, what the first slot sees)
         left = s.objective.future_slots or int(s.general.horizon_slots) - 1
         future, alone = future_damage(world.sim, state.take([0]), world.landscape.value, left,
-                                      samples=s.objective.future_samples, seed=seed, alone=True)
+                                      samples=s.objective.future_samples, seed=seed, alone=True,
+                                      holdover=s.objective.holdover)
         quenched_value = world.landscape.value[np.flatnonzero(burning.reshape(-1))]
     epigraph = None
     if surrogate is not None:
