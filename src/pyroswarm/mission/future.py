@@ -30,6 +30,11 @@ slots at that rate sees d alone, as before; on the bundled 300-cell fire, which 
 contain (rho about 0.05),
 the sum of d is 25,306 cells where the whole mission burns about 2,300, and u is what is left
 (docs/missions.md measures both against greedy and the `rollout` reference).
+
+A front cell's d has a floor, `objective.holdover` times the value of its cheapest unburned
+neighbour: a cell beside fuel it cannot ignite under the forecast spreads in none of its runs, yet
+never burns out (a cell burns out only when no unburned neighbour is left), so without the floor
+the planner leaves it lit to the horizon and the fire is never out.
 """
 
 from __future__ import annotations
