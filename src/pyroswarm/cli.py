@@ -618,6 +618,22 @@ def _terminated(signum, frame):
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The `pyroswarm` command: its exit code (130 after Ctrl-C or SIGTERM)."""
+    code = _main(argv)
+    if code == 130 and argv is None:
+        # CPython marks a KeyboardInterrupt that passed through exec() or eval() of a string (numpy's,
+        # re's and dataclasses' imports run such code) as unhandled even when it was caught, and then
+        # ends the process by SIGINT at exit: status -2 to a parent, not 130. The clean-up is done by
+        # now (staged outputs dropped, locks released, pools and Ray stopped), so exit 130 directly.
+        import os
+
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(130)
+    return code
+
+
+def _main(argv: list[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     import signal
