@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,13 +20,13 @@ from pyroswarm.mission.world import build_world, ignite, slot_instance
 from pyroswarm.plan.validate import check_plan
 
 
-def scenario_with(tmp_path, base: str, section: str, line: str):
-    """A bundled scenario with `line` added to its [section]."""
+def scenario_with(tmp_path, base, section: str, line: str):
+    """A bundled scenario (by name) or a scenario file (a Path) with `line` added to its [section]."""
     from pyroswarm.config import bundled_scenarios
 
-    text = bundled_scenarios()[base].read_text().replace(f"[{section}]\n", f"[{section}]\n{line}\n", 1)
-    p = tmp_path / f"{base}-{abs(hash(line))}.toml"
-    p.write_text(text)
+    src = base if isinstance(base, Path) else bundled_scenarios()[base]
+    p = tmp_path / f"{src.stem}-{abs(hash(line))}.toml"
+    p.write_text(src.read_text().replace(f"[{section}]\n", f"[{section}]\n{line}\n", 1))
     return p
 
 
@@ -145,24 +146,12 @@ def test_a_lit_cell_that_cannot_spread_is_put_out_with_the_holdover(tmp_path):
     does) and the mission costs less."""
     p = tmp_path / "s.toml"
     p.write_text(draw_scenario(1, 11).toml)
-    off = scenario_with_text(p, "objective", "holdover = 0.0", tmp_path)
+    off = scenario_with(tmp_path, p, "objective", "holdover = 0.0")
     on = run_episode(str(p), "mip-ccro", 2).summary
     without = run_episode(str(off), "mip-ccro", 2).summary
     greedy = run_episode(str(p), "greedy", 2).summary
     assert on["extinguished"] and greedy["extinguished"] and not without["extinguished"]
     assert on["mission_cost"] < without["mission_cost"]
-
-
-def scenario_with_text(path, section: str, line: str, tmp_path):
-    """The scenario file `path` with `line` added to its [section] (appended if it has none)."""
-    text = path.read_text()
-    if f"[{section}]\n" in text:
-        text = text.replace(f"[{section}]\n", f"[{section}]\n{line}\n", 1)
-    else:
-        text += f"\n[{section}]\n{line}\n"
-    out = tmp_path / f"{path.stem}-edited.toml"
-    out.write_text(text)
-    return out
 
 
 @pytest.mark.parametrize(("scenario", "drones"), [("sub40-east-wind", None), ("forest20-d", None), ("forest20-d", 1),

@@ -65,6 +65,8 @@ EDITS = [
     ("name-hidden", lambda v, b: v[""].update(name=".hidden"), "name: expected letters"),
     ("instance-number", lambda v, b: v["landscape"].update(instance=5), "landscape.instance: expected a string"),
     ("instance-missing", lambda v, b: v["landscape"].update(instance="NoSuchForest"), "NoSuchForest"),
+    ("instance-empty", lambda v, b: v["landscape"].update(instance=""),  # "" would name the working folder
+     "landscape.instance: expected a non-empty string, got ''"),
     ("instance-and-generator", lambda v, b: v["landscape"].update(generator="patchy"),
      "landscape: give exactly one of instance or generator"),
     ("no-landscape", lambda v, b: v.update(landscape={}), "landscape: give exactly one of instance or generator"),
@@ -78,6 +80,7 @@ EDITS = [
     ("weather-no-direction", lambda v, b: v["weather"].pop("wd_deg"), "weather: give file, or ws_kmh and wd_deg"),
     ("weather-nothing", lambda v, b: v.update(weather={}), "weather: give file, or ws_kmh and wd_deg"),
     ("weather-file-number", lambda v, b: v.update(weather={"file": 5}), "weather.file: expected a string"),
+    ("weather-file-empty", lambda v, b: v.update(weather={"file": " "}), "weather.file: expected a non-empty string"),
     ("weather-file-missing", lambda v, b: v.update(weather={"file": "Weathers/none.csv"}),
      "weather.file 'Weathers/none.csv' not found"),
     ("weather-file-and-ffmc", lambda v, b: v.update(weather={"file": "Weathers/Weather1.csv", "ffmc": 80.0}),

@@ -221,6 +221,8 @@ def _parse(where: str, value: Any, meta: dict) -> Any:
     if kind in ("str", "str?"):
         if not isinstance(value, str):
             raise InputError(f"{where}: expected a string, got {_found(value)}")
+        if kind == "str?" and not value.strip():  # an empty instance or file path names the working folder
+            raise InputError(f"{where}: expected a non-empty string, got {value!r}")
         return value
     if kind == "strs":
         if not isinstance(value, list) or not value or not all(isinstance(x, str) for x in value):
