@@ -59,20 +59,17 @@ def front_cells(state: FireState) -> np.ndarray:
     return burning & open_
 
 
-def least_open_value(state: FireState, value: np.ndarray) -> np.ndarray:
-    """float [rows, cols]: the least value among each cell's unburned neighbours in simulation 0
-    (inf where it has none)."""
+def least_open_value(state: FireState, value: np.ndarray, cells: np.ndarray) -> np.ndarray:
+    """float [len(cells)]: for each flat (row-major) cell of simulation 0, the least value among its
+    unburned neighbours (inf where it has none). Only the cells asked are looked at, not the grid."""
     st = state.status[0]
-    rows, cols = st.shape[0] - 2, st.shape[1] - 2
-    v = np.full(st.shape, np.inf)
-    v[1:-1, 1:-1] = np.asarray(value, dtype=np.float64).reshape(rows, cols)
-    v[st != UNBURNED] = np.inf
-    out = np.full((rows, cols), np.inf)
-    for dr in (-1, 0, 1):
-        for dc in (-1, 0, 1):
-            if dr or dc:
-                np.minimum(out, v[1 + dr:1 + dr + rows, 1 + dc:1 + dc + cols], out=out)
-    return out
+    w = st.shape[1]  # padded width: the border is never UNBURNED
+    cells = np.asarray(cells, dtype=np.int64)
+    padded = (cells // (w - 2) + 1) * w + cells % (w - 2) + 1
+    around = padded[:, None] + np.array([dr * w + dc for dr in (-1, 0, 1) for dc in (-1, 0, 1) if dr or dc])
+    v = np.asarray(value, dtype=np.float64).reshape(st.shape[0] - 2, w - 2)
+    inner = np.pad(v, 1, constant_values=np.inf).reshape(-1)[around]
+    return np.where(st.reshape(-1)[around] == UNBURNED, inner, np.inf).min(axis=1)
 
 
 def future_damage(sim: FireSimulator, state: FireState, value: np.ndarray, slots_left: int, *,
@@ -127,7 +124,7 @@ def future_damage(sim: FireSimulator, state: FireState, value: np.ndarray, slots
             new = (st.ever_ignited() & ~before).reshape(r.size, -1)
             feet += [np.flatnonzero(row) for row in new]
     if holdover > 0:
-        least = least_open_value(state, value).reshape(-1)[front]
+        least = least_open_value(state, value, front)
         gain = np.maximum(gain, holdover * least)
     out[np.searchsorted(cells, front)] = gain
     if not alone:
