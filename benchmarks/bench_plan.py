@@ -53,13 +53,12 @@ def main() -> None:
         te = time.perf_counter()
         ep = sur.epigraph(x, np.flatnonzero(burning.reshape(-1)), lsc.value)
         te = time.perf_counter() - te
-        terms, alone = objective_terms(sim, st, lsc.value, args.objective)
         inst = build_instance(burning, st.intensity()[0], lsc.cell_size_m, base_rc, ("A", "B", "C"), drone_base,
                               np.ones(args.drones), np.ones(args.drones, dtype=bool), slot_minutes=60,
-                              speed_m_per_min=900, battery_range_m=30000, kw_per_drop=4000, safe_distance_m=300,
+                              speed_m_per_min=900, battery_range_m=30000, kw_per_drop=KW_PER_DROP, safe_distance_m=300,
                               risk=0.05, delivery=DeliveryModel(3.0, 0.4, 300.0), weights=Weights(10.0, 2.0, 0.0005),
-                              epigraph=ep, **terms)
-        inst = with_future(inst, terms, alone)
+                              epigraph=ep)
+        inst = with_future(inst, sim, st, lsc.value, base_rc, args.objective)
         cells = []
         for name in ("mip-ccro", "mip", "greedy"):
             t0 = time.perf_counter()
@@ -77,28 +76,22 @@ def main() -> None:
 
 
 FUTURE_SLOTS = 11  # a 12-slot scenario's window
+KW_PER_DROP = 4000.0
 
 
-def objective_terms(sim, st, value, objective: str) -> tuple[dict, np.ndarray | None]:
-    """The default objective's linear terms for the fire `st` as build_instance keywords (none for
-    --objective slot), and the alone measure u that `with_future` weighs them by."""
+def with_future(inst, sim, st, value, base_rc, objective: str):
+    """The instance as a mission's slot sees it under the default objective: the quenched cells'
+    value and the value of the future (`mission.future.slot_future`); as it is for --objective slot."""
     if objective == "slot":
-        return {}, None
+        return inst
+    from dataclasses import replace
+
     from pyroswarm.config import ObjectiveSpec
-    from pyroswarm.mission.future import future_damage
+    from pyroswarm.mission.future import slot_future
 
     cells = np.flatnonzero(st.burning()[0].reshape(-1))
-    d, u = future_damage(sim, st, value, FUTURE_SLOTS, alone=True, holdover=ObjectiveSpec().holdover)
-    return {"future": d, "quenched_value": value[cells]}, u
-
-
-def with_future(inst, terms: dict, alone: np.ndarray | None):
-    """The instance as a mission's slot sees it: d and u weighed by what the fleet can do."""
-    if alone is None:
-        return inst
-    from pyroswarm.mission.future import weigh_by_fleet
-
-    return weigh_by_fleet(inst, terms["future"], alone)
+    future = slot_future(sim, st, value, FUTURE_SLOTS, inst, base_rc, KW_PER_DROP, holdover=ObjectiveSpec().holdover)
+    return replace(inst, future=future, quenched_value=value[cells])
 
 
 def synthetic_instance(rng, n_cells: int, n_drones: int, n_bases: int, sur, size: int = 40,
@@ -126,14 +119,12 @@ def synthetic_instance(rng, n_cells: int, n_drones: int, n_bases: int, sur, size
     far = np.argwhere(~st.burned_or_burning()[0])
     base_rc = far[rng.choice(len(far), size=n_bases, replace=False)]
     ep = sur.epigraph(features(sim, st)[0], np.flatnonzero(burning.reshape(-1)), lsc.value)
-    terms, alone = objective_terms(sim, st, lsc.value, objective)
     inst = build_instance(burning, st.intensity()[0], lsc.cell_size_m, base_rc, tuple(f"B{k}" for k in range(n_bases)),
                           np.arange(n_drones) % n_bases, np.ones(n_drones), np.ones(n_drones, dtype=bool),
-                          slot_minutes=60, speed_m_per_min=900, battery_range_m=30000, kw_per_drop=4000,
+                          slot_minutes=60, speed_m_per_min=900, battery_range_m=30000, kw_per_drop=KW_PER_DROP,
                           safe_distance_m=300, risk=0.05, delivery=DeliveryModel(3.0, 0.4, 300.0),
-                          weights=Weights(10.0, 2.0, 0.0005), epigraph=ep,
-                          **terms)
-    return with_future(inst, terms, alone)
+                          weights=Weights(10.0, 2.0, 0.0005), epigraph=ep)
+    return with_future(inst, sim, st, lsc.value, base_rc, objective)
 
 
 def sweep(time_limit: float, seeds: int, configs: list[tuple[int, int, int]], baselines: bool = True,

@@ -154,30 +154,217 @@ def test_a_lit_cell_that_cannot_spread_is_put_out_with_the_holdover(tmp_path):
     assert on["mission_cost"] < without["mission_cost"]
 
 
-@pytest.mark.parametrize(("scenario", "drones"), [("sub40-east-wind", None), ("forest20-d", None), ("forest20-d", 1),
-                                                 ("patchy100-eight-fires", None)])
-def test_the_value_of_the_future_is_weighed_by_what_the_fleet_can_do(scenario, drones):
-    """rho = greedy's drops / the drops the fire needs; a fleet that could put the fire out within
-    CONTAIN_SLOTS slots at that rate keeps d; below, the value is rho d + (1 - rho) u."""
-    from pyroswarm.mission.future import CONTAIN_SLOTS
+def _suite_world(tmp_path, seed: int, k: int):
+    p = tmp_path / f"suite{seed}-{k}.toml"
+    p.write_text(draw_scenario(seed, k).toml)
+    return build_world(load_scenario(p))
+
+
+def _fleet_by_hand(world, st, capacity: int):
+    """FleetModel.take for simulation 0 written out: front cells (burning, an unburned neighbour)
+    within the battery's round trip, nearest base first (ties by cell id), taken until the next one's
+    drops would pass `capacity`. Returns (cells put out, metres flown, bases used)."""
+    import math
+
+    from pyroswarm.fire.engine import drops_needed
+
+    s = world.scenario
+    rows, cols = world.landscape.rows, world.landscape.cols
+    status, hfi = st.cells()[0], st.intensity()[0]
+    cand = []
+    for r in range(rows):
+        for c in range(cols):
+            if status[r, c] != BURNING:
+                continue
+            if not any(0 <= r + a < rows and 0 <= c + b < cols and status[r + a, c + b] == UNBURNED
+                       for a in (-1, 0, 1) for b in (-1, 0, 1) if a or b):
+                continue
+            dist = [math.hypot(r - br, c - bc) * world.landscape.cell_size_m for br, bc in world.base_rc]
+            if 2 * min(dist) <= s.fleet.battery_range_m:
+                cand.append((min(dist), r * cols + c, int(np.argmin(dist)), r, c))
+    taken, flown, bases, total = [], 0.0, set(), 0
+    for dist, cell, base, r, c in sorted(cand):
+        need = int(drops_needed(np.array([hfi[r, c]]), s.drops.intensity_kw_per_m_per_drop)[0])
+        if total + need > capacity:
+            break
+        total += need
+        taken.append(cell)
+        flown += need * 2 * dist
+        bases.add(base)
+    return taken, flown, len(bases)
+
+
+def _fleet_of(world, state, inst):
+    from pyroswarm.mission.future import FleetModel
     from pyroswarm.plan.feasibility import greedy_pairs
 
-    world = build_world(load_scenario(scenario))
+    s = world.scenario
+    return FleetModel((world.landscape.rows, world.landscape.cols), world.landscape.cell_size_m, world.base_rc,
+                      s.fleet.battery_range_m, s.drops.intensity_kw_per_m_per_drop, len(greedy_pairs(inst)))
+
+
+@pytest.mark.parametrize(("suite", "k", "slots"), [(3, 4, 0), (3, 4, 3), (1, 5, 0), (0, 2, 1)])
+def test_fleet_model_takes_the_nearest_front_cells_by_hand(tmp_path, suite, k, slots):
+    world = _suite_world(tmp_path, suite, k)
+    state = ignite(world, 0)
+    for _ in range(slots):
+        world.sim.step(state)
+    n = len(world.drone_base)
+    inst = slot_instance(world, state, np.ones(n), np.ones(n, dtype=bool), None, lookahead="slot")
+    fleet = _fleet_of(world, state, inst)
+    mask, flown, used = fleet.take(state.take([0, 0]))  # a batch of two copies: both the same
+    cells, metres, bases = _fleet_by_hand(world, state, fleet.capacity)
+    assert np.flatnonzero(mask[0]).tolist() == sorted(cells) and np.array_equal(mask[0], mask[1])
+    assert flown[0] == pytest.approx(metres) and used[0] == bases and cells
+
+
+def _fought_by_hand(world, state, fleet, value, left):
+    """fought_damage written out, one engine run at a time (no ROS noise in these scenarios)."""
+    shape = (world.landscape.rows, world.landscape.cols)
+    taken0 = set(_fleet_by_hand(world, state, fleet.capacity)[0])
+
+    def future(flip):
+        one = state.take([0])
+        now = taken0 ^ {flip} if flip is not None else taken0
+        mask = np.zeros(shape[0] * shape[1], dtype=bool)
+        mask[list(now)] = True
+        world.sim.quench(one, mask.reshape(1, *shape))
+        world.sim.step(one)
+        first = float(one.burned_value(value)[0])
+        for _ in range(left):
+            cells = _fleet_by_hand(world, one, fleet.capacity)[0]
+            mask = np.zeros(shape[0] * shape[1], dtype=bool)
+            mask[cells] = True
+            world.sim.quench(one, mask.reshape(1, *shape))
+            world.sim.step(one)
+        return float(one.burned_value(value)[0]) - first
+
+    base = future(None)
+    burning = np.flatnonzero(state.burning()[0].reshape(-1))
+    front = set(np.flatnonzero(front_cells(state).reshape(-1)).tolist())
+    out = []
+    for cell in burning.tolist():
+        if cell not in front:
+            out.append(0.0)
+            continue
+        f = future(cell)
+        out.append(max(0.0, f - base if cell in taken0 else base - f))
+    return np.array(out)
+
+
+@pytest.mark.parametrize("chunk", [None, 1])
+def test_fought_damage_is_the_flipped_run_by_hand(tmp_path, monkeypatch, chunk):
+    """Per front cell: the future burn with the fleet model fighting on, with and without that cell's
+    decision of this slot flipped, against runs written out here (and in chunks of one run)."""
+    import pyroswarm.mission.future as fut
+
+    world = _suite_world(tmp_path, 3, 4)
+    assert world.scenario.spread.ros_cv == 0.0
     state = ignite(world, 0)
     n = len(world.drone_base)
-    d, u = future_damage(world.sim, state.take([0]), world.landscape.value, world.scenario.general.horizon_slots - 1,
-                         samples=world.scenario.objective.future_samples, seed=0, alone=True)
+    inst = slot_instance(world, state, np.ones(n), np.ones(n, dtype=bool), None, lookahead="slot")
+    fleet = _fleet_of(world, state, inst)
+    if chunk:
+        monkeypatch.setattr(fut, "MEMORY_PER_CHUNK", 1.0)
+    value = world.landscape.value
+    got = fut.fought_damage(world.sim, state.take([0]), value, 3, fleet)
+    want = _fought_by_hand(world, state, fleet, value, 3)
+    assert np.allclose(got, want) and (got > 0).any() and (got == 0).any()
+    assert np.all(fut.fought_damage(world.sim, state.take([0]), value, 0, fleet) == 0.0)
+
+
+@pytest.mark.parametrize(("suite", "k", "pays"), [(3, 4, False), (3, 21, False), (1, 5, True)])
+def test_fight_pays_compares_the_weighted_costs_by_hand(tmp_path, suite, k, pays):
+    """The fleet model fighting to the window's end against nothing flying, each run written out:
+    burn weight x burn added + base weight x bases a slot + move weight x metres."""
+    from pyroswarm.mission.future import fight_pays
+
+    world = _suite_world(tmp_path, suite, k)
+    state = ignite(world, 0)
+    n = len(world.drone_base)
+    inst = slot_instance(world, state, np.ones(n), np.ones(n, dtype=bool), None, lookahead="slot")
+    fleet = _fleet_of(world, state, inst)
+    value, w, left = world.landscape.value, inst.weights, world.scenario.general.horizon_slots - 1
+    shape = (world.landscape.rows, world.landscape.cols)
+    cv, samples = world.scenario.spread.ros_cv, 3
+    noise = 1.0 + cv * np.abs(np.random.default_rng(7).standard_normal(samples)) if cv > 0 else [None]
+    cost = []
+    for fight in (True, False):
+        total = 0.0
+        for z in noise:  # the mean over the ROS noise draws (one run without noise)
+            one = state.take([0])
+            if z is not None:
+                one.noise = np.array([z], dtype=np.float32)
+            start, spent = float(one.burned_value(value)[0]), 0.0
+            for _ in range(left + 1):
+                if not one.any_burning()[0]:
+                    break
+                if fight:
+                    cells, metres, bases = _fleet_by_hand(world, one, fleet.capacity)
+                    mask = np.zeros(shape[0] * shape[1], dtype=bool)
+                    mask[cells] = True
+                    world.sim.quench(one, mask.reshape(1, *shape))
+                    spent += w.move * metres + w.base * bases
+                world.sim.step(one)
+            total += w.burn * (float(one.burned_value(value)[0]) - start) + spent
+        cost.append(total / len(noise))
+    got = fight_pays(world.sim, state.take([0]), value, left, fleet, w, samples=samples, seed=7)
+    assert got[1] == pytest.approx(cost[0]) and got[2] == pytest.approx(cost[1])
+    assert got[0] is pays and (cost[0] < cost[1]) is pays
+
+
+@pytest.mark.parametrize(("scenario", "drones"), [("sub40-east-wind", None), ("forest20-d", None), ("forest20-d", 1),
+                                                 ("patchy100-eight-fires", None), ((3, 4), None), ((1, 5), None)])
+def test_the_value_of_the_future_is_weighed_by_what_the_fleet_can_do(tmp_path, scenario, drones):
+    """rho = greedy's drops / the drops the fire needs. A fleet that could put the fire out within
+    CONTAIN_SLOTS slots at that rate keeps d. Below, where fighting on pays by the weights, the value
+    is rho d + (1 - rho) u; where it does not, the fought value, with the holdover's floor."""
+    from pyroswarm.mission.future import CONTAIN_SLOTS, fight_pays, fought_damage, least_open_value
+    from pyroswarm.plan.feasibility import greedy_pairs
+
+    world = (_suite_world(tmp_path, *scenario) if isinstance(scenario, tuple)
+             else build_world(load_scenario(scenario)))
+    state = ignite(world, 0)
+    n = len(world.drone_base)
+    o, left, value = world.scenario.objective, world.scenario.general.horizon_slots - 1, world.landscape.value
+    d, u = future_damage(world.sim, state.take([0]), value, left, samples=o.future_samples, seed=0, alone=True,
+                         holdover=o.holdover)
     available = np.arange(n) < (drones or n)
     inst = slot_instance(world, state, np.ones(n), available, None, seed=0)
     rho = min(1.0, len(greedy_pairs(inst)) / inst.drops_needed.sum())
+    branch = "winning"
     if CONTAIN_SLOTS * rho >= 1.0:
         assert np.array_equal(inst.future, d)
     else:
-        assert np.allclose(inst.future, rho * d + (1 - rho) * u) and not np.allclose(inst.future, d)
-    if scenario == "sub40-east-wind":
-        assert rho == 1.0  # a fleet that can put it all out this slot
+        fleet = _fleet_of(world, state, inst)
+        if fight_pays(world.sim, state.take([0]), value, left, fleet, inst.weights, samples=o.future_samples)[0]:
+            branch = "fight"
+            assert np.allclose(inst.future, rho * d + (1 - rho) * u) and not np.allclose(inst.future, d)
+        else:
+            branch = "economize"
+            f = fought_damage(world.sim, state.take([0]), value, left, fleet, samples=o.future_samples)
+            cells = np.flatnonzero(state.burning()[0].reshape(-1))
+            front = np.flatnonzero(front_cells(state).reshape(-1))
+            f[np.searchsorted(cells, front)] = np.maximum(f[np.searchsorted(cells, front)],
+                                                          o.holdover * least_open_value(state, value, front))
+            assert np.allclose(inst.future, f) and inst.future.sum() < (rho * d + (1 - rho) * u).sum()
+    expect = {"sub40-east-wind": "winning", (3, 4): "economize", (1, 5): "fight"}
+    if drones is None and scenario in expect:
+        assert branch == expect[scenario]
     if scenario == "patchy100-eight-fires" or drones == 1:
-        assert CONTAIN_SLOTS * rho < 1.0  # these the fleet cannot: the blend
+        assert branch != "winning"  # these the fleet cannot put out within CONTAIN_SLOTS slots
+
+
+def test_a_fire_not_worth_its_flights_flies_less_than_greedy(tmp_path):
+    """Scenario 4 of suite 3: one base, a 100x100 fire the 17 drones cannot stop, where flying
+    nothing costs less than greedy's fight. mip-ccro burns no more than greedy and flies less, at a
+    lower mission cost."""
+    p = tmp_path / "s.toml"
+    p.write_text(draw_scenario(3, 4).toml)
+    mip = run_episode(str(p), "mip-ccro", 0).summary
+    greedy = run_episode(str(p), "greedy", 0).summary
+    assert mip["burn_cost"] <= greedy["burn_cost"] * 1.05 + 1
+    assert mip["moves"] < greedy["moves"] and mip["mission_cost"] < greedy["mission_cost"]
 
 
 def test_lookahead_key_selects_the_objective(tmp_path):

@@ -22,16 +22,28 @@ containment needs: a fire is out only when its last cell is. Its error is the ot
 neighbouring cells left burning do less than the sum of their d_i, so quenching looks worth more than
 it is when most of the fire stays lit.
 
-So the planner blends in the value of the first as well, u_i, read off the same runs: the cells of
-i's footprint that no other front cell's run burns. `pyroswarm.mission.world.slot_instance` weighs
-them by what the fleet can do this slot, rho = the share of the fire's needed drops that greedy's
-plan delivers: rho d_i + (1 - rho) u_i. A fleet that could put out the whole fire within three
-slots at that rate sees d alone, as before; on the bundled 300-cell fire, which 50 drones cannot
-contain (rho about 0.05),
-the sum of d is 25,306 cells where the whole mission burns about 2,300, and u is what is left
-(docs/missions.md measures both against greedy and the `rollout` reference).
+So the planner also uses the value of the first, u_i, read off the same runs: the cells of i's
+footprint that no other front cell's run burns. `slot_future` decides between them by what the fleet
+can do this slot, rho = the share of the fire's needed drops that greedy's plan delivers. A fleet that
+could put out the whole fire within three slots at that rate sees d alone. Below that there are two
+cases, told apart by two cheap engine runs (`fight_pays`): a model of the fleet (`FleetModel`: every
+slot the front cells nearest a base, up to this slot's drop count) fighting to the window's end,
+against nothing flying, each priced by the scenario's weights.
 
-A front cell's d has a floor, `objective.holdover` times the value of its cheapest unburned
+- Fighting pays: rho d_i + (1 - rho) u_i. On the bundled 300-cell fire, which 50 drones cannot
+  contain (rho about 0.05), the sum of d is 25,306 cells where the whole mission burns about 2,300,
+  and u is what is left.
+- Fighting does not pay (a fire that outgrows the fleet and whose burn is worth less than the
+  flights): the fought value, the future burn that flipping cell i's decision of this slot changes
+  while the modelled fleet fights on (`fought_damage`). It is far below the blend, so the planner
+  flies only the quenches that pay for themselves. The blend there flew up to 60 % more than greedy
+  for a few cells less burn (docs/missions.md).
+
+The fought value is not used where fighting pays: around a fleet that wins anyway each single quench
+only delays the end, so its value is small, the planner then does not fly the fight the value
+assumed, and the fire escapes (on the tuning suite one fire the blend put out was then lost).
+
+A front cell's d, and its fought value, have a floor: `objective.holdover` times the value of its cheapest unburned
 neighbour: a cell beside fuel it cannot ignite under the forecast spreads in none of its runs, yet
 never burns out (a cell burns out only when no unburned neighbour is left), so without the floor
 the planner leaves it lit to the horizon and the fire is never out.
@@ -46,17 +58,21 @@ from pyroswarm.fire.engine import BURNING, UNBURNED, FireSimulator, FireState
 MEMORY_PER_CHUNK = 2e8  # bytes of engine state per batch of runs
 
 
-def front_cells(state: FireState) -> np.ndarray:
-    """bool [rows, cols]: burning cells of simulation 0 with at least one unburned neighbour."""
-    st = state.status[0]
-    burning = st[1:-1, 1:-1] == BURNING
-    h, w = burning.shape
-    open_ = np.zeros_like(burning)
+def _open_burning(status: np.ndarray) -> np.ndarray:
+    """bool [B, rows * cols]: burning cells with at least one unburned neighbour, for padded cell
+    states status [B, rows + 2, cols + 2] (the border is never UNBURNED)."""
+    h, w = status.shape[1] - 2, status.shape[2] - 2
+    open_ = np.zeros((status.shape[0], h, w), dtype=bool)
     for dr in (-1, 0, 1):
         for dc in (-1, 0, 1):
             if dr or dc:
-                open_ |= st[1 + dr:1 + dr + h, 1 + dc:1 + dc + w] == UNBURNED
-    return burning & open_
+                open_ |= status[:, 1 + dr:1 + dr + h, 1 + dc:1 + dc + w] == UNBURNED
+    return (open_ & (status[:, 1:-1, 1:-1] == BURNING)).reshape(status.shape[0], -1)
+
+
+def front_cells(state: FireState) -> np.ndarray:
+    """bool [rows, cols]: burning cells of simulation 0 with at least one unburned neighbour."""
+    return _open_burning(state.status[:1])[0].reshape(state.status.shape[1] - 2, -1)
 
 
 def least_open_value(state: FireState, value: np.ndarray, cells: np.ndarray) -> np.ndarray:
@@ -70,6 +86,16 @@ def least_open_value(state: FireState, value: np.ndarray, cells: np.ndarray) -> 
     v = np.asarray(value, dtype=np.float64).reshape(st.shape[0] - 2, w - 2)
     inner = np.pad(v, 1, constant_values=np.inf).reshape(-1)[around]
     return np.where(st.reshape(-1)[around] == UNBURNED, inner, np.inf).min(axis=1)
+
+
+def _noise(sim: FireSimulator, samples: int, seed: int) -> tuple[int, np.ndarray | None]:
+    """(draws, ROS noise factors float32 [draws] or None without ROS noise) for the runs of a slot."""
+    cv = sim.settings.ros_cv
+    if cv <= 0:
+        return 1, None
+    draws = max(1, int(samples))
+    rng = np.random.default_rng(seed)
+    return draws, (1.0 + cv * np.abs(rng.standard_normal(draws))).astype(np.float32)
 
 
 def future_damage(sim: FireSimulator, state: FireState, value: np.ndarray, slots_left: int, *,
@@ -93,10 +119,7 @@ def future_damage(sim: FireSimulator, state: FireState, value: np.ndarray, slots
     front = np.flatnonzero(front_cells(state).reshape(-1))
     if front.size == 0:
         return (out, out.copy()) if alone else out
-    cv = sim.settings.ros_cv
-    draws = max(1, int(samples)) if cv > 0 else 1
-    rng = np.random.default_rng(seed)
-    noise = (1.0 + cv * np.abs(rng.standard_normal(draws))).astype(np.float32) if cv > 0 else None
+    draws, noise = _noise(sim, samples, seed)
     runs = np.repeat(front, draws)  # run n leaves cell runs[n] burning, with noise draw n % draws
     lsc = sim.landscape
     per_run = (lsc.rows + 2) * (lsc.cols + 2) * 40  # status, progress, hfi, ignited_at
@@ -147,20 +170,134 @@ def future_damage(sim: FireSimulator, state: FireState, value: np.ndarray, slots
 CONTAIN_SLOTS = 3  # a fleet that could put the fire out within this many slots at this slot's rate: d alone
 
 
-def weigh_by_fleet(inst, future: np.ndarray, alone: np.ndarray):
-    """The slot instance with its value of the future weighed by what the fleet can do: rho = the
-    share of the fire's needed drops that greedy's plan delivers this slot (milliseconds), and
-    future = rho d + (1 - rho) u (see the module docstring). A fleet that could put out the whole fire
-    within CONTAIN_SLOTS slots at that rate counts as winning (rho = 1: d as it is). On the tuning
-    suite, the blend applied to such fires too let small fires that take two or three slots to put
-    out burn on where the burn weight is low; the big fires it is for need ten slots and more."""
-    from dataclasses import replace
+class FleetModel:
+    """What the fleet does in the engine runs of a fire it cannot win: every slot it puts out the
+    front cells (burning, with an unburned neighbour) nearest a base, within its battery's round trip,
+    taken in that order until this slot's drop count `capacity` (what greedy's plan delivers now) is
+    spent. Each drop flies to the nearest base's cell and back. A model, not the planner: no safe
+    distance, delivery times or per-drone flight time (the capacity carries those)."""
 
+    def __init__(self, shape: tuple[int, int], cell_size_m: float, base_rc: np.ndarray, battery_range_m: float,
+                 kw_per_drop: float, capacity: int):
+        rows, cols = shape
+        r, c = np.divmod(np.arange(rows * cols), cols)
+        br = np.asarray(base_rc, dtype=np.float64).reshape(-1, 2)
+        dist = np.hypot(r[:, None] - br[None, :, 0], c[:, None] - br[None, :, 1]) * cell_size_m
+        self.dist_m = dist.min(axis=1)
+        self.base = dist.argmin(axis=1)
+        reach = np.flatnonzero(2.0 * self.dist_m <= battery_range_m)
+        self.order = reach[np.argsort(self.dist_m[reach], kind="stable")]
+        self.kw_per_drop = float(kw_per_drop)
+        self.capacity = int(capacity)
+        self.n_bases = br.shape[0]
+
+    def take(self, st: FireState) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(cells bool [B, rows * cols] to put out, metres flown [B], bases used [B]) for a batch."""
+        from pyroswarm.fire.engine import drops_needed
+
+        n, o = st.batch, self.order
+        want = _open_burning(st.status)[:, o]
+        need = np.where(want, drops_needed(st.intensity().reshape(n, -1)[:, o], self.kw_per_drop), 0)
+        got = want & (np.cumsum(need, axis=1) <= self.capacity)
+        mask = np.zeros((n, self.dist_m.size), dtype=bool)
+        mask[:, o] = got
+        flown = (np.where(got, need, 0) * (2.0 * self.dist_m[o])).sum(axis=1)
+        used = np.zeros((n, self.n_bases), dtype=bool)
+        b, k = np.nonzero(got)
+        used[b, self.base[o][k]] = True
+        return mask, flown, used.sum(axis=1)
+
+
+def fight_pays(sim: FireSimulator, state: FireState, value: np.ndarray, slots_left: int, fleet: FleetModel,
+               weights, *, samples: int = 4, seed: int = 0) -> tuple[bool, float, float]:
+    """(fighting pays, cost fighting, cost not flying): the weighted cost (burn weight x burn added,
+    base weight x bases used per slot, move weight x metres) of this slot and `slots_left` more, in
+    engine runs where `fleet` fights every slot, against runs where nothing flies."""
+    draws, noise = _noise(sim, samples, seed)
+    shape = state.status[0, 1:-1, 1:-1].shape
+    cost = np.zeros(2)
+    for k, fight in enumerate((True, False)):
+        st = state.take(np.zeros(draws, dtype=np.int64))
+        if noise is not None:
+            st.noise = noise
+        start = st.burned_value(value)
+        spent = np.zeros(draws)
+        for _ in range(slots_left + 1):
+            if not st.any_burning().any():
+                break
+            if fight:
+                mask, flown, used = fleet.take(st)
+                spent += weights.move * flown + weights.base * used
+                sim.quench(st, mask.reshape(draws, *shape))
+            sim.step(st)
+        cost[k] = float(np.mean(weights.burn * (st.burned_value(value) - start) + spent))
+    return bool(cost[0] < cost[1]), float(cost[0]), float(cost[1])
+
+
+def fought_damage(sim: FireSimulator, state: FireState, value: np.ndarray, slots_left: int, fleet: FleetModel, *,
+                  samples: int = 4, seed: int = 0) -> np.ndarray:
+    """d [I] for the burning cells of simulation 0 (the order of `SlotInstance.cells`) with the fleet
+    fighting on: the burn after the next period when `fleet` fights this slot and `slots_left` more,
+    against the same runs with front cell i's decision of this slot flipped (put out if the fleet
+    model leaves it, left if it takes it). Floored at 0; 0 for cells that cannot spread."""
+    burning = state.burning()[0]
+    cells = np.flatnonzero(burning.reshape(-1))
+    out = np.zeros(cells.size)
+    front = np.flatnonzero(front_cells(state).reshape(-1))
+    if slots_left <= 0 or front.size == 0:
+        return out
+    draws, noise = _noise(sim, samples, seed)
+    shape = burning.shape
+    flips = np.concatenate([[-1], front])  # run 0: the fleet as modelled; run 1 + k: front cell k flipped now
+    runs = np.repeat(flips, draws)
+    chunk = max(1, int(MEMORY_PER_CHUNK // ((shape[0] + 2) * (shape[1] + 2) * 40)))
+    fut = np.zeros(flips.size)
+    taken = fleet.take(state.take([0]))[0][0]  # what the fleet model puts out this slot, unflipped
+    for a in range(0, runs.size, chunk):
+        r = runs[a:a + chunk]
+        st = state.take(np.zeros(r.size, dtype=np.int64))
+        if noise is not None:
+            st.noise = noise[np.arange(a, a + r.size) % draws]
+        mask = np.repeat(taken[None], r.size, axis=0)
+        k = np.flatnonzero(r >= 0)
+        mask[k, r[k]] = ~mask[k, r[k]]
+        sim.quench(st, mask.reshape(r.size, *shape))
+        sim.step(st)
+        first = st.burned_value(value)
+        for _ in range(slots_left):
+            if not st.any_burning().any():
+                break
+            sim.quench(st, fleet.take(st)[0].reshape(r.size, *shape))
+            sim.step(st)
+        np.add.at(fut, np.arange(a, a + r.size) // draws, (st.burned_value(value) - first) / draws)
+    gain = np.where(taken[front], fut[1:] - fut[0], fut[0] - fut[1:])
+    out[np.searchsorted(cells, front)] = np.maximum(gain, 0.0)
+    return out
+
+
+def slot_future(sim: FireSimulator, state: FireState, value: np.ndarray, slots_left: int, inst, base_rc: np.ndarray,
+                kw_per_drop: float, *, samples: int = 4, seed: int = 0, holdover: float = 0.0) -> np.ndarray:
+    """The value of the future of the slot instance `inst` (built from `state`, simulation 0), as the
+    default objective uses it (see the module docstring): d where the fleet is winning (3 rho >= 1);
+    else rho d + (1 - rho) u where fighting on pays by the weights; else the fought value."""
+    if inst.n_cells == 0 or slots_left <= 0:
+        return np.zeros(inst.n_cells)
     from pyroswarm.plan.feasibility import greedy_pairs
 
-    if inst.n_cells == 0:
-        return inst
-    rho = min(1.0, len(greedy_pairs(inst)) / float(inst.drops_needed.sum()))
+    drops = len(greedy_pairs(inst))  # rho = drops / needed: the share greedy's plan delivers this slot
+    rho = min(1.0, drops / float(inst.drops_needed.sum()))
     if CONTAIN_SLOTS * rho >= 1.0:
-        return inst
-    return replace(inst, future=rho * np.asarray(future, dtype=np.float64) + (1.0 - rho) * np.asarray(alone))
+        return future_damage(sim, state, value, slots_left, samples=samples, seed=seed, holdover=holdover)
+    fleet = FleetModel((sim.landscape.rows, sim.landscape.cols), sim.landscape.cell_size_m, base_rc,
+                       inst.battery_range_m, kw_per_drop, drops)
+    if fight_pays(sim, state, value, slots_left, fleet, inst.weights, samples=samples, seed=seed)[0]:
+        d, u = future_damage(sim, state, value, slots_left, samples=samples, seed=seed, alone=True, holdover=holdover)
+        return rho * d + (1.0 - rho) * u
+    f = fought_damage(sim, state, value, slots_left, fleet, samples=samples, seed=seed)
+    if holdover > 0:
+        cells = np.flatnonzero(state.burning()[0].reshape(-1))
+        front = np.flatnonzero(front_cells(state).reshape(-1))
+        if front.size:
+            k = np.searchsorted(cells, front)
+            f[k] = np.maximum(f[k], holdover * least_open_value(state, value, front))
+    return f

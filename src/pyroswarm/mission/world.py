@@ -113,17 +113,8 @@ def slot_instance(world: World, state: FireState, battery: np.ndarray, available
 
     s = world.scenario
     burning = state.burning()[0]
-    future = quenched_value = None
-    if (lookahead or s.objective.lookahead) == "mission":
-        from pyroswarm.mission.future import future_damage
-
-        # a receding window: the fire does not stop at the mission's horizon, so every slot values the
-        # same number of slots ahead (default horizon_slots - 1, what the first slot sees)
-        left = s.objective.future_slots or int(s.general.horizon_slots) - 1
-        future, alone = future_damage(world.sim, state.take([0]), world.landscape.value, left,
-                                      samples=s.objective.future_samples, seed=seed, alone=True,
-                                      holdover=s.objective.holdover)
-        quenched_value = world.landscape.value[np.flatnonzero(burning.reshape(-1))]
+    mission = (lookahead or s.objective.lookahead) == "mission"
+    quenched_value = world.landscape.value[np.flatnonzero(burning.reshape(-1))] if mission else None
     epigraph = None
     if surrogate is not None:
         x = features(world.sim, state.take([0]))[0]
@@ -139,9 +130,15 @@ def slot_instance(world: World, state: FireState, battery: np.ndarray, available
                           safe_distance_m=s.safety.safe_distance_m, risk=s.safety.risk,
                           delivery=DeliveryModel(d.mean_minutes, d.cv, d.correlation_length_m),
                           weights=Weights(o.burn, o.base, o.move), epigraph=epigraph,
-                          busy_minutes=busy_minutes, future=future, quenched_value=quenched_value)
-    if future is not None:  # where the fleet cannot put out the whole fire, d overstates a quench
-        from pyroswarm.mission.future import weigh_by_fleet
+                          busy_minutes=busy_minutes, quenched_value=quenched_value)
+    if not mission:
+        return inst
+    from pyroswarm.mission.future import slot_future
 
-        inst = weigh_by_fleet(inst, future, alone)
-    return inst
+    # a receding window: the fire does not stop at the mission's horizon, so every slot values the
+    # same number of slots ahead (default horizon_slots - 1, what the first slot sees)
+    left = s.objective.future_slots or int(s.general.horizon_slots) - 1
+    future = slot_future(world.sim, state.take([0]), world.landscape.value, left, inst, world.base_rc,
+                         s.drops.intensity_kw_per_m_per_drop, samples=o.future_samples, seed=seed,
+                         holdover=o.holdover)
+    return replace(inst, future=future)
