@@ -36,7 +36,7 @@ against nothing flying, each priced by the scenario's weights.
 - Fighting does not pay (a fire that outgrows the fleet and whose burn is worth less than the
   flights): the fought value, the future burn that flipping cell i's decision of this slot changes
   while the modelled fleet fights on (`fought_damage`). It is far below the blend, so the planner
-  flies only the quenches that pay for themselves. The blend there flew up to 60 % more than greedy
+  flies only the quenches that pay for themselves. The blend there flew 50–61 % more than greedy
   for a few cells less burn (docs/missions.md).
 
 The fought value is not used where fighting pays: around a fleet that wins anyway each single quench
@@ -181,25 +181,39 @@ class FleetModel:
                  kw_per_drop: float, capacity: int):
         rows, cols = shape
         r, c = np.divmod(np.arange(rows * cols), cols)
-        br = np.asarray(base_rc, dtype=np.float64).reshape(-1, 2)
-        dist = np.hypot(r[:, None] - br[None, :, 0], c[:, None] - br[None, :, 1]) * cell_size_m
-        self.dist_m = dist.min(axis=1)
-        self.base = dist.argmin(axis=1)
+        self.dist_m = np.full(rows * cols, np.inf)
+        self.base = np.zeros(rows * cols, dtype=np.int64)
+        bases = np.asarray(base_rc, dtype=np.float64).reshape(-1, 2)
+        for j, (br, bc) in enumerate(bases):  # one base at a time: a [cells, bases] array is big on big grids
+            d = np.hypot(r - br, c - bc) * cell_size_m
+            closer = d < self.dist_m
+            self.dist_m[closer] = d[closer]
+            self.base[closer] = j
         reach = np.flatnonzero(2.0 * self.dist_m <= battery_range_m)
-        self.order = reach[np.argsort(self.dist_m[reach], kind="stable")]
+        self.order = reach[np.argsort(self.dist_m[reach], kind="stable")]  # nearest first, ties by cell id
+        self.order_rc = np.divmod(self.order, cols)
+        self.shape = (rows, cols)
         self.kw_per_drop = float(kw_per_drop)
         self.capacity = int(capacity)
-        self.n_bases = br.shape[0]
+        self.n_bases = bases.shape[0]
 
     def take(self, st: FireState) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(cells bool [B, rows * cols] to put out, metres flown [B], bases used [B]) for a batch."""
+        """(cells bool [B, rows * cols] to put out, metres flown [B], bases used [B]) for a batch.
+        Only the box of cells that ever burned is scanned."""
         from pyroswarm.fire.engine import drops_needed
 
-        n, o = st.batch, self.order
-        want = _open_burning(st.status)[:, o]
-        need = np.where(want, drops_needed(st.intensity().reshape(n, -1)[:, o], self.kw_per_drop), 0)
+        rows, cols = self.shape
+        rs, cs = st._inner_box()
+        r0, r1 = rs.start or 0, rows if rs.stop is None else rs.stop
+        c0, c1 = cs.start or 0, cols if cs.stop is None else cs.stop
+        rr, cc = self.order_rc
+        inside = (rr >= r0) & (rr < r1) & (cc >= c0) & (cc < c1)
+        o, ro, co = self.order[inside], rr[inside], cc[inside]
+        n = st.batch
+        want = _open_burning(st.status[:, r0:r1 + 2, c0:c1 + 2])[:, (ro - r0) * (c1 - c0) + (co - c0)]
+        need = np.where(want, drops_needed(st.hfi[:, ro + 1, co + 1], self.kw_per_drop), 0)
         got = want & (np.cumsum(need, axis=1) <= self.capacity)
-        mask = np.zeros((n, self.dist_m.size), dtype=bool)
+        mask = np.zeros((n, rows * cols), dtype=bool)
         mask[:, o] = got
         flown = (np.where(got, need, 0) * (2.0 * self.dist_m[o])).sum(axis=1)
         used = np.zeros((n, self.n_bases), dtype=bool)
