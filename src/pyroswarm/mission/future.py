@@ -98,6 +98,19 @@ def _noise(sim: FireSimulator, samples: int, seed: int) -> tuple[int, np.ndarray
     return draws, (1.0 + cv * np.abs(rng.standard_normal(draws))).astype(np.float32)
 
 
+def _batches(state: FireState, runs: np.ndarray, draws: int, noise: np.ndarray | None):
+    """(index of the first run, the runs' labels, a batch of copies of simulation 0) per chunk of
+    `runs` that fits MEMORY_PER_CHUNK; run n gets noise draw n % draws."""
+    h, w = state.status.shape[1:]
+    chunk = max(1, int(MEMORY_PER_CHUNK // (h * w * 40)))  # status, progress, hfi, ignited_at
+    for a in range(0, runs.size, chunk):
+        r = runs[a:a + chunk]
+        st = state.take(np.zeros(r.size, dtype=np.int64))
+        if noise is not None:
+            st.noise = noise[np.arange(a, a + r.size) % draws]
+        yield a, r, st
+
+
 def future_damage(sim: FireSimulator, state: FireState, value: np.ndarray, slots_left: int, *,
                   samples: int = 4, seed: int = 0, alone: bool = False, holdover: float = 0.0):
     """d [I] for the burning cells of simulation 0 of `state` in flat (row-major) order, the order of
@@ -121,16 +134,9 @@ def future_damage(sim: FireSimulator, state: FireState, value: np.ndarray, slots
         return (out, out.copy()) if alone else out
     draws, noise = _noise(sim, samples, seed)
     runs = np.repeat(front, draws)  # run n leaves cell runs[n] burning, with noise draw n % draws
-    lsc = sim.landscape
-    per_run = (lsc.rows + 2) * (lsc.cols + 2) * 40  # status, progress, hfi, ignited_at
-    chunk = max(1, int(MEMORY_PER_CHUNK // per_run))
     gain = np.zeros(front.size)
     feet: list[np.ndarray] = []  # per run, the flat cells it burned after the next period (with `alone`)
-    for a in range(0, runs.size, chunk):
-        r = runs[a:a + chunk]
-        st = state.take(np.zeros(r.size, dtype=np.int64))
-        if noise is not None:
-            st.noise = noise[np.arange(a, a + r.size) % draws]
+    for a, r, st in _batches(state, runs, draws, noise):
         mask = np.repeat(burning[None], r.size, axis=0)
         mask.reshape(r.size, -1)[np.arange(r.size), r] = False
         sim.quench(st, mask)
@@ -264,14 +270,9 @@ def fought_damage(sim: FireSimulator, state: FireState, value: np.ndarray, slots
     shape = burning.shape
     flips = np.concatenate([[-1], front])  # run 0: the fleet as modelled; run 1 + k: front cell k flipped now
     runs = np.repeat(flips, draws)
-    chunk = max(1, int(MEMORY_PER_CHUNK // ((shape[0] + 2) * (shape[1] + 2) * 40)))
     fut = np.zeros(flips.size)
     taken = fleet.take(state.take([0]))[0][0]  # what the fleet model puts out this slot, unflipped
-    for a in range(0, runs.size, chunk):
-        r = runs[a:a + chunk]
-        st = state.take(np.zeros(r.size, dtype=np.int64))
-        if noise is not None:
-            st.noise = noise[np.arange(a, a + r.size) % draws]
+    for a, r, st in _batches(state, runs, draws, noise):
         mask = np.repeat(taken[None], r.size, axis=0)
         k = np.flatnonzero(r >= 0)
         mask[k, r[k]] = ~mask[k, r[k]]
