@@ -318,7 +318,8 @@ def test_fight_pays_compares_the_weighted_costs_by_hand(tmp_path, suite, k, pays
 def test_the_value_of_the_future_is_weighed_by_what_the_fleet_can_do(tmp_path, scenario, drones):
     """rho = greedy's drops / the drops the fire needs. A fleet that could put the fire out within
     CONTAIN_SLOTS slots at that rate keeps d. Below, where fighting on pays by the weights, the value
-    is rho d + (1 - rho) u; where it does not, the fought value, with the holdover's floor."""
+    is the blend rho d + (1 - rho) u; where it does not, the fought value, at most the blend, with
+    the holdover's floor."""
     from pyroswarm.mission.future import CONTAIN_SLOTS, fight_pays, fought_damage, least_open_value
     from pyroswarm.plan.feasibility import greedy_pairs
 
@@ -342,7 +343,8 @@ def test_the_value_of_the_future_is_weighed_by_what_the_fleet_can_do(tmp_path, s
             assert np.allclose(inst.future, rho * d + (1 - rho) * u) and not np.allclose(inst.future, d)
         else:
             branch = "economize"
-            f = fought_damage(world.sim, state.take([0]), value, left, fleet, samples=o.future_samples)
+            f = np.minimum(fought_damage(world.sim, state.take([0]), value, left, fleet, samples=o.future_samples),
+                           rho * d + (1 - rho) * u)
             cells = np.flatnonzero(state.burning()[0].reshape(-1))
             front = np.flatnonzero(front_cells(state).reshape(-1))
             f[np.searchsorted(cells, front)] = np.maximum(f[np.searchsorted(cells, front)],

@@ -294,7 +294,8 @@ def slot_future(sim: FireSimulator, state: FireState, value: np.ndarray, slots_l
                 kw_per_drop: float, *, samples: int = 4, seed: int = 0, holdover: float = 0.0) -> np.ndarray:
     """The value of the future of the slot instance `inst` (built from `state`, simulation 0), as the
     default objective uses it (see the module docstring): d where the fleet is winning (3 rho >= 1);
-    else rho d + (1 - rho) u where fighting on pays by the weights; else the fought value."""
+    else the blend rho d + (1 - rho) u where fighting on pays by the weights; else the fought value,
+    at most the blend."""
     if inst.n_cells == 0 or slots_left <= 0:
         return np.zeros(inst.n_cells)
     from pyroswarm.plan.feasibility import greedy_pairs
@@ -303,12 +304,13 @@ def slot_future(sim: FireSimulator, state: FireState, value: np.ndarray, slots_l
     rho = min(1.0, drops / float(inst.drops_needed.sum()))
     if CONTAIN_SLOTS * rho >= 1.0:
         return future_damage(sim, state, value, slots_left, samples=samples, seed=seed, holdover=holdover)
+    d, u = future_damage(sim, state, value, slots_left, samples=samples, seed=seed, alone=True, holdover=holdover)
+    blend = rho * d + (1.0 - rho) * u
     fleet = FleetModel((sim.landscape.rows, sim.landscape.cols), sim.landscape.cell_size_m, base_rc,
                        inst.battery_range_m, kw_per_drop, drops)
     if fight_pays(sim, state, value, slots_left, fleet, inst.weights, samples=samples, seed=seed)[0]:
-        d, u = future_damage(sim, state, value, slots_left, samples=samples, seed=seed, alone=True, holdover=holdover)
-        return rho * d + (1.0 - rho) * u
-    f = fought_damage(sim, state, value, slots_left, fleet, samples=samples, seed=seed)
+        return blend
+    f = np.minimum(fought_damage(sim, state, value, slots_left, fleet, samples=samples, seed=seed), blend)
     if holdover > 0:
         cells = np.flatnonzero(state.burning()[0].reshape(-1))
         front = np.flatnonzero(front_cells(state).reshape(-1))
