@@ -317,7 +317,8 @@ def test_fight_pays_compares_the_weighted_costs_by_hand(tmp_path, suite, k, pays
                                                  ("patchy100-eight-fires", None), ((3, 4), None), ((1, 5), None)])
 def test_the_value_of_the_future_is_weighed_by_what_the_fleet_can_do(tmp_path, scenario, drones):
     """rho = greedy's drops / the drops the fire needs. A fleet that could put the fire out within
-    CONTAIN_SLOTS slots at that rate keeps d. Below, where fighting on pays by the weights, the value
+    CONTAIN_SLOTS slots at that rate keeps d (its holdover floor counted for every slot of the
+    window). Below, where fighting on pays by the weights, the value
     is the blend rho d + (1 - rho) u; where it does not, the fought value, at most the blend, with
     the holdover's floor."""
     from pyroswarm.mission.future import CONTAIN_SLOTS, fight_pays, fought_damage, least_open_value
@@ -334,8 +335,10 @@ def test_the_value_of_the_future_is_weighed_by_what_the_fleet_can_do(tmp_path, s
     inst = slot_instance(world, state, np.ones(n), available, None, seed=0)
     rho = min(1.0, len(greedy_pairs(inst)) / inst.drops_needed.sum())
     branch = "winning"
-    if CONTAIN_SLOTS * rho >= 1.0:
-        assert np.array_equal(inst.future, d)
+    if CONTAIN_SLOTS * rho >= 1.0:  # the holdover's floor once for every slot of the window
+        d_won = future_damage(world.sim, state.take([0]), value, left, samples=o.future_samples, seed=0,
+                              holdover=o.holdover * left)
+        assert np.array_equal(inst.future, d_won)
     else:
         fleet = _fleet_of(world, state, inst)
         if fight_pays(world.sim, state.take([0]), value, left, fleet, inst.weights, samples=o.future_samples)[0]:
@@ -355,6 +358,21 @@ def test_the_value_of_the_future_is_weighed_by_what_the_fleet_can_do(tmp_path, s
         assert branch == expect[scenario]
     if scenario == "patchy100-eight-fires" or drones == 1:
         assert branch != "winning"  # these the fleet cannot put out within CONTAIN_SLOTS slots
+
+
+def test_a_winning_fleet_puts_out_the_last_lit_cell(tmp_path):
+    """Scenario 18 of suite 5: after the first slot one cell stays lit beside fuel it cannot ignite
+    (burn weight 2.8, two bases). A sortie and a base cost more than one cell, so a floor counted
+    once left it lit to the horizon; counted for every slot of the window (the fleet is winning) it
+    is put out, as greedy does, at greedy's cost. Without the floor the fire is not out."""
+    p = tmp_path / "s.toml"
+    p.write_text(draw_scenario(5, 18).toml)
+    off = scenario_with(tmp_path, p, "objective", "holdover = 0.0")
+    on = run_episode(str(p), "mip-ccro", 0).summary
+    greedy = run_episode(str(p), "greedy", 0).summary
+    assert on["extinguished"] and greedy["extinguished"]
+    assert on["mission_cost"] <= greedy["mission_cost"] + 1e-9
+    assert not run_episode(str(off), "mip-ccro", 0).summary["extinguished"]
 
 
 def test_a_fire_not_worth_its_flights_flies_less_than_greedy(tmp_path):

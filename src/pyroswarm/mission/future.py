@@ -35,18 +35,23 @@ against nothing flying, each priced by the scenario's weights.
   and u is what is left.
 - Fighting does not pay (a fire that outgrows the fleet and whose burn is worth less than the
   flights): the fought value, the future burn that flipping cell i's decision of this slot changes
-  while the modelled fleet fights on (`fought_damage`). It is far below the blend, so the planner
-  flies only the quenches that pay for themselves. The blend there flew 50–61 % more than greedy
-  for a few cells less burn (docs/missions.md).
+  while the modelled fleet fights on (`fought_damage`), at most the cell's blend: a quench is
+  worth no more where fighting does not pay than where it does. Its sum is far below the blend's,
+  so the planner flies only the quenches that pay for themselves. The blend there flew 50–61 %
+  more than greedy for a few cells less burn (docs/missions.md).
 
 The fought value is not used where fighting pays: around a fleet that wins anyway each single quench
 only delays the end, so its value is small, the planner then does not fly the fight the value
 assumed, and the fire escapes (on the tuning suite one fire the blend put out was then lost).
 
-A front cell's d, and its fought value, have a floor: `objective.holdover` times the value of its cheapest unburned
+A front cell's value has a floor, `objective.holdover` times the value of its cheapest unburned
 neighbour: a cell beside fuel it cannot ignite under the forecast spreads in none of its runs, yet
 never burns out (a cell burns out only when no unburned neighbour is left), so without the floor
-the planner leaves it lit to the horizon and the fire is never out.
+the planner leaves it lit to the horizon and the fire is never out. Where the fleet is winning, the
+floor counts once for every slot of the window: a front cell left lit stays lit, and a holdover,
+until its unburned neighbours are gone (counted once, one lit cell was not worth a base and a
+sortie at low burn weights, and the last cell of a fire the fleet had beaten stayed lit).
+Elsewhere it counts once, so that a big fire's many front cells do not all look worth a sortie.
 """
 
 from __future__ import annotations
@@ -302,8 +307,9 @@ def slot_future(sim: FireSimulator, state: FireState, value: np.ndarray, slots_l
 
     drops = len(greedy_pairs(inst))  # rho = drops / needed: the share greedy's plan delivers this slot
     rho = min(1.0, drops / float(inst.drops_needed.sum()))
-    if CONTAIN_SLOTS * rho >= 1.0:
-        return future_damage(sim, state, value, slots_left, samples=samples, seed=seed, holdover=holdover)
+    if CONTAIN_SLOTS * rho >= 1.0:  # winning: a cell left lit stays a holdover for every slot of the window
+        return future_damage(sim, state, value, slots_left, samples=samples, seed=seed,
+                             holdover=holdover * slots_left)
     d, u = future_damage(sim, state, value, slots_left, samples=samples, seed=seed, alone=True, holdover=holdover)
     blend = rho * d + (1.0 - rho) * u
     fleet = FleetModel((sim.landscape.rows, sim.landscape.cols), sim.landscape.cell_size_m, base_rc,
