@@ -42,7 +42,7 @@ against nothing flying, each priced by the scenario's weights.
 
 The fought value is not used where fighting pays: around a fleet that wins anyway each single quench
 only delays the end, so its value is small, the planner then does not fly the fight the value
-assumed, and the fire escapes (on the tuning suite one fire the blend put out was then lost).
+assumed, and the fire escapes (tried on `random:50:1`: two fires the blend put out were lost).
 
 A front cell's value has a floor, `objective.holdover` times the value of its cheapest unburned
 neighbour: a cell beside fuel it cannot ignite under the forecast spreads in none of its runs, yet
@@ -178,7 +178,10 @@ def future_damage(sim: FireSimulator, state: FireState, value: np.ndarray, slots
     return out, s
 
 
-CONTAIN_SLOTS = 3  # a fleet that could put the fire out within this many slots at this slot's rate: d alone
+# A fleet that could put the fire out within this many slots at this slot's rate is winning: d alone.
+# On the tuning suite, the blend applied to such fires too let small fires that take two or three
+# slots to put out burn on where the burn weight is low; the big fires it is for need ten and more.
+CONTAIN_SLOTS = 3
 
 
 class FleetModel:
