@@ -198,9 +198,8 @@ def _fleet_of(world, state, inst):
     from pyroswarm.mission.future import FleetModel
     from pyroswarm.plan.feasibility import greedy_pairs
 
-    s = world.scenario
-    return FleetModel((world.landscape.rows, world.landscape.cols), world.landscape.cell_size_m, world.base_rc,
-                      s.fleet.battery_range_m, s.drops.intensity_kw_per_m_per_drop, len(greedy_pairs(inst)))
+    return FleetModel.for_slot(world.sim, inst, world.base_rc, world.scenario.drops.intensity_kw_per_m_per_drop,
+                               len(greedy_pairs(inst)))
 
 
 @pytest.mark.parametrize(("suite", "k", "slots"), [(3, 4, 0), (3, 4, 3), (1, 5, 0), (0, 2, 1)])

@@ -219,7 +219,7 @@ class FireState:
         """bool [B, rows, cols]: cells that ever ignited (burning, burned out or quenched)."""
         return self.ignited_at[:, 1:-1, 1:-1] >= 0
 
-    def _inner_box(self) -> tuple[slice, slice]:
+    def inner_box(self) -> tuple[slice, slice]:
         """Rows and columns (of the unpadded grid) that hold every cell that ever burned: the box."""
         if self.box is None:
             return slice(None), slice(None)
@@ -229,14 +229,14 @@ class FireState:
 
     def burned_value(self, value: np.ndarray) -> np.ndarray:
         """float [B]: the value (value [rows * cols]) of the cells each simulation ever ignited."""
-        rs, cs = self._inner_box()
+        rs, cs = self.inner_box()
         v = np.asarray(value, dtype=np.float64).reshape(self.status.shape[1] - 2, -1)[rs, cs]
         ever = self.ignited_at[:, 1:-1, 1:-1][:, rs, cs] >= 0
         return ever.reshape(self.batch, -1) @ v.reshape(-1)
 
     def any_burning(self) -> np.ndarray:
         """bool [B]."""
-        rs, cs = self._inner_box()
+        rs, cs = self.inner_box()
         return (self.cells()[:, rs, cs] == BURNING).reshape(self.batch, -1).any(axis=1)
 
 

@@ -221,7 +221,7 @@ def read_numeric_columns(path: str | Path, keys: tuple[str, ...]) -> tuple[int, 
     fields are nan) of a CSV file past FAST_CSV_BYTES, parsed by numpy or pandas (above); None for a
     small file, or when the fast parser fails or finds a value that is not a number: the caller then
     parses it line by line and names the line at fault. On a 1000x1000 Data.csv: 0.3 s, against 8 s
-    line by line; on a 200x200 one 0.08 s without pandas' import (benchmarks/bench_load.py)."""
+    line by line; a 200x200 landscape loads in about 0.05 s, without pandas' import (benchmarks/bench_load.py)."""
     path = Path(path)
     try:
         size = path.stat().st_size

@@ -116,6 +116,40 @@ def _batches(state: FireState, runs: np.ndarray, draws: int, noise: np.ndarray |
         yield a, r, st
 
 
+def _run_on(sim: FireSimulator, st: FireState, periods: int, fleet: FleetModel | None = None,
+            weights=None) -> np.ndarray:
+    """Step the batch `st` up to `periods` fire periods (fewer once nothing burns), `fleet` (if any)
+    putting out its cells before each. Returns what the fleet spent per run, base weight x bases used
+    + move weight x metres (with `weights`; else 0)."""
+    spent = np.zeros(st.batch)
+    shape = st.status.shape[1] - 2, st.status.shape[2] - 2
+    for _ in range(periods):
+        if not st.any_burning().any():
+            break
+        if fleet is not None:
+            mask, flown, used = fleet.take(st)
+            if weights is not None:
+                spent += weights.move * flown + weights.base * used
+            sim.quench(st, mask.reshape(st.batch, *shape))
+        sim.step(st)
+    return spent
+
+
+def with_holdover(d: np.ndarray, state: FireState, value: np.ndarray, holdover: float) -> np.ndarray:
+    """d [I] (burning cells of simulation 0, flat order) with each front cell's value floored at
+    `holdover` x the value of its cheapest unburned neighbour (see `future_damage`)."""
+    if holdover <= 0:
+        return d
+    cells = np.flatnonzero(state.burning()[0].reshape(-1))
+    front = np.flatnonzero(front_cells(state).reshape(-1))
+    if front.size == 0:
+        return d
+    out = np.array(d, dtype=np.float64)
+    k = np.searchsorted(cells, front)
+    out[k] = np.maximum(out[k], holdover * least_open_value(state, value, front))
+    return out
+
+
 def future_damage(sim: FireSimulator, state: FireState, value: np.ndarray, slots_left: int, *,
                   samples: int = 4, seed: int = 0, alone: bool = False, holdover: float = 0.0):
     """d [I] for the burning cells of simulation 0 of `state` in flat (row-major) order, the order of
@@ -148,19 +182,14 @@ def future_damage(sim: FireSimulator, state: FireState, value: np.ndarray, slots
         sim.step(st)
         first = st.burned_value(value)
         before = st.ever_ignited() if alone else None
-        for _ in range(slots_left):
-            if not st.any_burning().any():
-                break
-            sim.step(st)
+        _run_on(sim, st, slots_left)
         # run a + n is front cell (a + n) // draws
         np.add.at(gain, np.arange(a, a + r.size) // draws, (st.burned_value(value) - first) / draws)
         if alone:
             new = (st.ever_ignited() & ~before).reshape(r.size, -1)
             feet += [np.flatnonzero(row) for row in new]
-    if holdover > 0:
-        least = least_open_value(state, value, front)
-        gain = np.maximum(gain, holdover * least)
     out[np.searchsorted(cells, front)] = gain
+    out = with_holdover(out, state, value, holdover)
     if not alone:
         return out
     v = np.asarray(value, dtype=np.float64).reshape(-1)
@@ -211,13 +240,19 @@ class FleetModel:
         self.capacity = int(capacity)
         self.n_bases = bases.shape[0]
 
+    @classmethod
+    def for_slot(cls, sim: FireSimulator, inst, base_rc: np.ndarray, kw_per_drop: float, capacity: int) -> FleetModel:
+        """The fleet model of slot instance `inst` on `sim`'s landscape, `capacity` drops a slot."""
+        lsc = sim.landscape
+        return cls((lsc.rows, lsc.cols), lsc.cell_size_m, base_rc, inst.battery_range_m, kw_per_drop, capacity)
+
     def take(self, st: FireState) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(cells bool [B, rows * cols] to put out, metres flown [B], bases used [B]) for a batch.
         Only the box of cells that ever burned is scanned."""
         from pyroswarm.fire.engine import drops_needed
 
         rows, cols = self.shape
-        rs, cs = st._inner_box()
+        rs, cs = st.inner_box()
         r0, r1 = rs.start or 0, rows if rs.stop is None else rs.stop
         c0, c1 = cs.start or 0, cols if cs.stop is None else cs.stop
         rr, cc = self.order_rc
@@ -242,23 +277,12 @@ def fight_pays(sim: FireSimulator, state: FireState, value: np.ndarray, slots_le
     base weight x bases used per slot, move weight x metres) of this slot and `slots_left` more, in
     engine runs where `fleet` fights every slot, against runs where nothing flies."""
     draws, noise = _noise(sim, samples, seed)
-    shape = state.status[0, 1:-1, 1:-1].shape
     cost = np.zeros(2)
-    for k, fight in enumerate((True, False)):
-        st = state.take(np.zeros(draws, dtype=np.int64))
-        if noise is not None:
-            st.noise = noise
-        start = st.burned_value(value)
-        spent = np.zeros(draws)
-        for _ in range(slots_left + 1):
-            if not st.any_burning().any():
-                break
-            if fight:
-                mask, flown, used = fleet.take(st)
-                spent += weights.move * flown + weights.base * used
-                sim.quench(st, mask.reshape(draws, *shape))
-            sim.step(st)
-        cost[k] = float(np.mean(weights.burn * (st.burned_value(value) - start) + spent))
+    for k, model in enumerate((fleet, None)):
+        for _, _, st in _batches(state, np.zeros(draws, dtype=np.int64), draws, noise):
+            start = st.burned_value(value)
+            spent = _run_on(sim, st, slots_left + 1, model, weights)
+            cost[k] += float(np.sum(weights.burn * (st.burned_value(value) - start) + spent)) / draws
     return bool(cost[0] < cost[1]), float(cost[0]), float(cost[1])
 
 
@@ -287,11 +311,7 @@ def fought_damage(sim: FireSimulator, state: FireState, value: np.ndarray, slots
         sim.quench(st, mask.reshape(r.size, *shape))
         sim.step(st)
         first = st.burned_value(value)
-        for _ in range(slots_left):
-            if not st.any_burning().any():
-                break
-            sim.quench(st, fleet.take(st)[0].reshape(r.size, *shape))
-            sim.step(st)
+        _run_on(sim, st, slots_left, fleet)
         np.add.at(fut, np.arange(a, a + r.size) // draws, (st.burned_value(value) - first) / draws)
     gain = np.where(taken[front], fut[1:] - fut[0], fut[0] - fut[1:])
     out[np.searchsorted(cells, front)] = np.maximum(gain, 0.0)
@@ -315,15 +335,8 @@ def slot_future(sim: FireSimulator, state: FireState, value: np.ndarray, slots_l
                              holdover=holdover * slots_left)
     d, u = future_damage(sim, state, value, slots_left, samples=samples, seed=seed, alone=True, holdover=holdover)
     blend = rho * d + (1.0 - rho) * u
-    fleet = FleetModel((sim.landscape.rows, sim.landscape.cols), sim.landscape.cell_size_m, base_rc,
-                       inst.battery_range_m, kw_per_drop, drops)
+    fleet = FleetModel.for_slot(sim, inst, base_rc, kw_per_drop, drops)
     if fight_pays(sim, state, value, slots_left, fleet, inst.weights, samples=samples, seed=seed)[0]:
         return blend
-    f = np.minimum(fought_damage(sim, state, value, slots_left, fleet, samples=samples, seed=seed), blend)
-    if holdover > 0:
-        cells = np.flatnonzero(state.burning()[0].reshape(-1))
-        front = np.flatnonzero(front_cells(state).reshape(-1))
-        if front.size:
-            k = np.searchsorted(cells, front)
-            f[k] = np.maximum(f[k], holdover * least_open_value(state, value, front))
-    return f
+    return with_holdover(np.minimum(fought_damage(sim, state, value, slots_left, fleet, samples=samples, seed=seed),
+                                    blend), state, value, holdover)
