@@ -83,6 +83,48 @@ def test_epigraph_feasible_points_bound_the_value(net_and_surrogate):
     assert ep.const + ep.obj @ z >= ep.value(q) - 1e-12
 
 
+def _lp_minimum(ep, lin, cost, lo, hi):
+    """min over q in [lo, hi] of C(q) + (lin + cost) q, the epigraph as an LP (scipy's HiGHS)."""
+    from scipy.optimize import linprog
+    from scipy.sparse import coo_matrix, hstack
+
+    nq, nz = len(lo), ep.n_z
+    # z - A z - B q >= c, written as -(..) <= -c
+    a = coo_matrix((ep.a_vals, (ep.a_rows, ep.a_cols)), shape=(nz, nz)).toarray()
+    b = coo_matrix((ep.b_vals, (ep.b_rows, ep.b_cols)), shape=(nz, nq)).toarray()
+    a_ub = hstack([coo_matrix(b), coo_matrix(a - np.eye(nz))]) if nz else np.zeros((0, nq))
+    res = linprog(np.concatenate([lin + cost, ep.obj]), A_ub=a_ub, b_ub=-ep.c,
+                  bounds=list(zip(lo, hi, strict=True)) + [(0, None)] * nz, method="highs")
+    assert res.status == 0
+    return res.fun + ep.const
+
+
+def test_reduced_epigraph_is_the_same_function_and_the_same_lp(net_and_surrogate):
+    """`Epigraph.reduced` over a box: the same burn cost at every point of it (corners and inside),
+    fewer units, still an exact epigraph (A >= 0, obj >= 0), and the same LP minimum with a linear
+    cost added; at a fixed q it is a constant."""
+    _, sur = net_and_surrogate
+    rng = np.random.default_rng(4)
+    x = rng.normal(size=(24, 16, 16))
+    cells = rng.choice(256, size=14, replace=False)
+    ep = sur.epigraph(x, cells, rng.uniform(0.5, 2.0, 256))
+    for trial in range(4):
+        hi = (rng.random(14) < 0.7).astype(float)
+        lo = np.where(rng.random(14) < 0.2, hi, 0.0)  # some cells fixed at their upper bound
+        red, lin = ep.reduced(lo, hi)
+        assert red.n_z < ep.n_z
+        assert (red.a_vals >= 0).all() and (red.obj >= -1e-12).all()
+        for _ in range(10):
+            q = lo + (hi - lo) * np.where(rng.random(14) < 0.5, rng.random(14), rng.random(14) < 0.5)
+            assert red.value(q) + lin @ q == pytest.approx(ep.value(q), rel=1e-10, abs=1e-10)
+        cost = rng.normal(0, 2.0, 14)
+        assert _lp_minimum(red, lin, cost, lo, hi) == pytest.approx(_lp_minimum(ep, np.zeros(14), cost, lo, hi),
+                                                                    rel=1e-7, abs=1e-7)
+    fixed = (rng.random(14) < 0.5).astype(float)
+    red, lin = ep.reduced(fixed, fixed)
+    assert red.n_z == 0 and red.const + lin @ fixed == pytest.approx(ep.value(fixed), rel=1e-10)
+
+
 def test_planner_side_does_not_import_torch():
     """Planning and missions run on the numpy surrogate: a whole episode with mip-ccro, the Gymnasium
     environment and the simulator, in a fresh interpreter, never load torch (nor `simulate` SCIP)."""

@@ -484,9 +484,9 @@ def test_pattern_master_over_every_pattern_is_the_exact_optimum(surrogate):
 
 def test_the_root_integer_program_stops_only_at_a_plan_as_good_as_asked(surrogate):
     """solve_columns(stop_at=v) may stop early, but only at a plan whose slot objective is at most v
-    (SCIP sees the objective without the constant `offset`, added back here): asked for the optimum
+    (SCIP sees the objective without its constant): asked for the optimum
     it returns the optimum, asked for halfway between doing nothing and the optimum, at least that."""
-    from pyroswarm.plan.patterns import _Master, solve_columns
+    from pyroswarm.plan.patterns import solve_columns
 
     rng = np.random.default_rng(31)
     checked = 0
@@ -495,9 +495,8 @@ def test_the_root_integer_program_stops_only_at_a_plan_as_good_as_asked(surrogat
         empty = score(inst, []).objective
         if not cols or best >= empty - 1e-6:
             continue  # nothing to fly, or flying does not pay
-        offset = _Master(inst, cls, np.flatnonzero(usable.any(axis=1)), None, penalty=1e6).offset
         for ask in (best, 0.5 * (best + empty)):
-            pairs = solve_columns(inst, cls, cols, [], time_limit=30.0, stop_at=ask, offset=offset)
+            pairs = solve_columns(inst, cls, cols, [], time_limit=30.0, stop_at=ask)
             got = score(inst, order_sorties(inst, pairs)).objective
             assert got <= ask + 1e-6 * abs(ask) and got >= best - 1e-6 * abs(best)
         checked += 1

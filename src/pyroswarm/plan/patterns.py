@@ -269,10 +269,11 @@ class _Master:
         need = inst.drops_needed
         self.row_of = np.full(inst.n_cells, -1)
         self.row_of[cand] = np.arange(len(cand))
-        ep = inst.epigraph
+        const, coef = inst.linear_burn()
+        # the predictor reduced to the units that may switch when only the candidate cells are quenched
+        ep, coef = _reduced_epigraph(inst, cand, coef)
         self.nz = nz = ep.n_z if ep is not None else 0
         self.ny, self.nb, self.nk = ny, nb, nk = len(cand), inst.n_bases, len(cls)
-        const, coef = inst.linear_burn()
         self.offset = w.burn * (const + (ep.const if ep is not None else 0.0))
         rows, cols, vals = [], [], []
         rows += list(range(ny))  # cell rows: g_i y_i - s_i - sum lambda <= 0
@@ -455,8 +456,7 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
         share = ROOT_IP_LOOSE if gap >= LOOSE_GAP else ROOT_IP
         pairs = solve_columns(inst, cls, master.cols, start, seed=seed, fixed_bases=fixed_bases,
                               time_limit=max(0.05, min(share * time_limit, deadline - time.perf_counter())),
-                              stop_at=root["bound"] * (1.0 + gap) if root["bound"] > 0 else None,
-                              offset=master.offset)
+                              stop_at=root["bound"] * (1.0 + gap) if root["bound"] > 0 else None)
         obj = score(inst, order_sorties(inst, pairs)).objective
         if obj < best:
             best, best_pairs = obj, pairs
@@ -513,16 +513,31 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
     return done(min([h[0] for h in heap] + kept + [pruned, best]))
 
 
+def _reduced_epigraph(inst: SlotInstance, cand: np.ndarray, coef: np.ndarray, fixed_y: np.ndarray | None = None):
+    """The instance's epigraph reduced (`Epigraph.reduced`) to the box the pattern models see: q in
+    [0, 1] at the candidate cells (fixed_y there if given), 0 elsewhere; and coef [I] with the
+    reduction's linear term added. On docs/plan.md's goal row this takes the master LP from about
+    1,850 predictor rows to 800."""
+    ep = inst.epigraph
+    if ep is None or not ep.n_z:
+        return ep, coef
+    lo, hi = np.zeros(inst.n_cells), np.zeros(inst.n_cells)
+    hi[cand] = 1.0
+    if fixed_y is not None:
+        lo[cand] = hi[cand] = fixed_y[cand]
+    red, lin = ep.reduced(lo, hi)
+    return red, coef + lin
+
+
 def solve_columns(inst: SlotInstance, cls: list[_Class], cols: list[tuple[int, tuple[int, ...]]],
                   start: list[tuple[int, int]], *, time_limit: float, seed: int = 0,
                   fixed_bases: np.ndarray | None = None, fixed_y: np.ndarray | None = None,
-                  stop_at: float | None = None, offset: float = 0.0) -> list[tuple[int, int]]:
+                  stop_at: float | None = None) -> list[tuple[int, int]]:
     """The master as an integer program over the columns cols ((class index, sorted cells) pairs):
     y binary, pattern counts integer, in SCIP, started from `start`'s patterns (which must be among
     the columns). The solution's patterns are dealt to the class's drones and surplus drops removed
     (each cell keeps its ceil(g) nearest drones). Returns (drone, cell) pairs. stop_at: stop once a
-    plan's objective (the slot's, which is SCIP's plus `offset`, the constant SCIP does not see) is
-    at most this."""
+    plan's slot objective is at most this."""
     from pyroswarm.plan.scip import _scip, optimize
 
     cand = sorted({i for _, pat in cols for i in pat})
@@ -533,7 +548,10 @@ def solve_columns(inst: SlotInstance, cls: list[_Class], cols: list[tuple[int, t
 
     scip = _scip()
     w = inst.weights
-    ep = inst.epigraph
+    const, coef = inst.linear_burn()
+    ep, coef = _reduced_epigraph(inst, np.asarray(cand, dtype=np.int64), coef,
+                                 None if fixed_y is None else np.asarray(fixed_y, dtype=np.float64))
+    offset = w.burn * (const + (ep.const if ep is not None else 0.0))  # what SCIP's objective leaves out
     need = inst.drops_needed
     m = scip.Model("patterns")
     m.hideOutput()
@@ -577,7 +595,6 @@ def solve_columns(inst: SlotInstance, cls: list[_Class], cols: list[tuple[int, t
         for q in range(ep.n_z):
             m.addCons(z[q] >= scip.quicksum(terms[q]) + float(ep.c[q]))
         burn = w.burn * scip.quicksum(float(ep.obj[q]) * z[q] for q in np.flatnonzero(ep.obj))
-    _, coef = inst.linear_burn()
     burn = burn + w.burn * scip.quicksum(float(coef[i]) * v for i, v in y.items() if coef[i] != 0.0)
     move = scip.quicksum(float(2.0 * w.move * inst.dist_m[list(pat), cls[k].j].sum()) * lam[p]
                          for p, (k, pat) in enumerate(cols))

@@ -276,7 +276,7 @@ def _fill(m, sol, inst: SlotInstance, x: dict, b: dict, aux: dict, plan: list[tu
             for wk, val in zip(d["w"], d["r"].T @ xs, strict=True):
                 m.setSolVal(sol, wk, float(val))
     if aux["z"]:
-        for zk, val in zip(aux["z"], inst.epigraph.forward(yv), strict=True):
+        for zk, val in zip(aux["z"], aux["ep"].forward(yv), strict=True):
             m.setSolVal(sol, zk, float(val))
 
 
@@ -385,7 +385,15 @@ def _build(scip, m, inst: SlotInstance, *, chance: bool, sortie_cap: int | None,
             if sortie_cap is not None:
                 m.addCons(scip.quicksum(xs) <= sortie_cap)
     burn = 0.0
+    const, coef = inst.linear_burn()
     ep = inst.epigraph
+    if ep is not None and ep.n_z:
+        # only the predictor's units that may switch when the cells with variables are quenched
+        hi = np.zeros(inst.n_cells)
+        hi[list(y)] = 1.0
+        ep, lin = ep.reduced(np.zeros(inst.n_cells), hi)
+        coef = coef + lin
+        aux["ep"] = ep
     if ep is not None and ep.n_z:
         z = [m.addVar(f"z{k}", lb=0.0) for k in range(ep.n_z)]
         aux["z"] = z
@@ -399,7 +407,6 @@ def _build(scip, m, inst: SlotInstance, *, chance: bool, sortie_cap: int | None,
         for k in range(ep.n_z):
             m.addCons(z[k] >= scip.quicksum(terms[k]) + rhs[k])
         burn = w.burn * scip.quicksum(float(ep.obj[k]) * z[k] for k in np.flatnonzero(ep.obj))
-    const, coef = inst.linear_burn()
     burn = burn + w.burn * scip.quicksum(float(coef[i]) * v for i, v in y.items() if coef[i] != 0.0)
     # The constant part (cells outside the predictor's reach, the future of every cell) is SCIP's
     # objective offset, so the gap is relative to the whole objective (T1) as the paper states it.

@@ -114,6 +114,71 @@ class Epigraph:
             z[rows] = z_k
         return self.const + float(self.obj @ z), np.asarray(dz.T @ self.obj).reshape(-1)
 
+    def reduced(self, q_lo: np.ndarray | None = None, q_hi: np.ndarray | None = None) -> tuple[Epigraph, np.ndarray]:
+        """The same burn cost over the box q_lo <= q <= q_hi (default [0, 1]) with fewer variables,
+        and a linear term: for every q in the box, reduced.value(q) + lin @ q == self.value(q).
+
+        Interval bounds, layer by layer (A >= 0, so a unit's bounds follow from the box and the bounds
+        of the units before it), sort the units: one whose input is <= 0 on the whole box is always 0
+        and is dropped; one whose input is >= 0 is its input, an affine function of q and the units
+        before it, and is substituted wherever it appears. Only units that may switch on the box stay
+        variables. Exact for the LP too: every point of the box has these signs, and at the LP's
+        optimum each unit is its forward value. On docs/plan.md's goal row 1,600-1,900 units become
+        about 750."""
+        from scipy import sparse
+
+        nq = int(self.q_cells.size)
+        q_lo = np.zeros(nq) if q_lo is None else np.asarray(q_lo, dtype=np.float64)
+        q_hi = np.ones(nq) if q_hi is None else np.asarray(q_hi, dtype=np.float64)
+        if self.n_z == 0:
+            return self, np.zeros(nq)
+        n = self.n_z
+        layers = self._layers
+        if any(r.size and p.size and r.min() < p.max() for r, p, *_ in layers):
+            return self, np.zeros(nq)  # (units not stored layer after layer: nothing to gain by sorting)
+        # every unit as an affine expression over [q | z] (z columns only for the units kept) plus e0
+        blocks = []
+        e0 = np.zeros(n)
+        lo, hi = np.zeros(n), np.zeros(n)
+        keep = np.zeros(n, dtype=bool)
+        pres, p0s = [], []
+        for rows, prev, b, a, c in layers:
+            bp, bn = b.maximum(0), b.minimum(0)
+            low, high = c + bp @ q_lo + bn @ q_hi, c + bp @ q_hi + bn @ q_lo
+            pre = sparse.hstack([b, sparse.csr_matrix((rows.size, n))]).tocsr()
+            p0 = c.copy()
+            if prev.size:
+                low, high = low + a @ lo[prev], high + a @ hi[prev]
+                pre = (pre + a @ sparse.vstack(blocks).tocsr()).tocsr()
+                p0 = p0 + a @ e0[prev]
+            lo[rows], hi[rows] = np.maximum(0.0, low), np.maximum(0.0, high)
+            linear = (low >= 0.0) & (high > 0.0)
+            free = (low < 0.0) & (high > 0.0)
+            unit = sparse.csr_matrix((np.ones(free.sum()), (np.flatnonzero(free), nq + rows[free])),
+                                     shape=(rows.size, nq + n))
+            blocks.append((sparse.diags(linear.astype(np.float64)) @ pre + unit).tocsr())
+            e0[rows] = np.where(linear, p0, 0.0)
+            keep[rows] = free
+            pres.append(pre[free])
+            p0s.append(p0[free])
+        expr = sparse.vstack(blocks).tocsr()
+        obj = np.asarray(expr.T @ self.obj).reshape(-1)
+        kept = np.flatnonzero(keep)
+        new = np.full(n, -1)
+        new[kept] = np.arange(kept.size)
+        pre = sparse.vstack(pres).tocoo()
+        isq = pre.col < nq
+        br, bc, bv = [pre.row[isq]], [pre.col[isq]], [pre.data[isq]]
+        ar, ac, av = [pre.row[~isq]], [new[pre.col[~isq] - nq]], [pre.data[~isq]]
+        rows_out = np.concatenate(p0s)
+        cat = (lambda xs, dt: np.concatenate(xs).astype(dt) if xs else np.zeros(0, dt))
+        out = replace(self, z_layer=self.z_layer[kept], z_channel=self.z_channel[kept], z_cell=self.z_cell[kept],
+                      a_rows=cat(ar, np.int64), a_cols=cat(ac, np.int64), a_vals=cat(av, np.float64),
+                      b_rows=cat(br, np.int64), b_cols=cat(bc, np.int64), b_vals=cat(bv, np.float64),
+                      c=rows_out.astype(np.float64), obj=obj[nq + kept],
+                      const=float(self.const + self.obj @ e0))
+        return out, obj[:nq]
+
     @cached_property
     def _layers(self) -> list:
         """Per layer k: (its rows, the rows of all earlier layers, B_k and A_k as scipy sparse matrices,
