@@ -108,7 +108,7 @@ def test_reduced_epigraph_is_the_same_function_and_the_same_lp(net_and_surrogate
     x = rng.normal(size=(24, 16, 16))
     cells = rng.choice(256, size=14, replace=False)
     ep = sur.epigraph(x, cells, rng.uniform(0.5, 2.0, 256))
-    for trial in range(4):
+    for _ in range(4):
         hi = (rng.random(14) < 0.7).astype(float)
         lo = np.where(rng.random(14) < 0.2, hi, 0.0)  # some cells fixed at their upper bound
         red, lin = ep.reduced(lo, hi)

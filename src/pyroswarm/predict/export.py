@@ -166,16 +166,13 @@ class Epigraph:
         kept = np.flatnonzero(keep)
         new = np.full(n, -1)
         new[kept] = np.arange(kept.size)
-        pre = sparse.vstack(pres).tocoo()
+        pre = sparse.vstack(pres).tocoo()  # the kept units' inputs, over [q | z]
         isq = pre.col < nq
-        br, bc, bv = [pre.row[isq]], [pre.col[isq]], [pre.data[isq]]
-        ar, ac, av = [pre.row[~isq]], [new[pre.col[~isq] - nq]], [pre.data[~isq]]
-        rows_out = np.concatenate(p0s)
-        cat = (lambda xs, dt: np.concatenate(xs).astype(dt) if xs else np.zeros(0, dt))
         out = replace(self, z_layer=self.z_layer[kept], z_channel=self.z_channel[kept], z_cell=self.z_cell[kept],
-                      a_rows=cat(ar, np.int64), a_cols=cat(ac, np.int64), a_vals=cat(av, np.float64),
-                      b_rows=cat(br, np.int64), b_cols=cat(bc, np.int64), b_vals=cat(bv, np.float64),
-                      c=rows_out.astype(np.float64), obj=obj[nq + kept],
+                      a_rows=pre.row[~isq].astype(np.int64), a_cols=new[pre.col[~isq] - nq].astype(np.int64),
+                      a_vals=pre.data[~isq].astype(np.float64), b_rows=pre.row[isq].astype(np.int64),
+                      b_cols=pre.col[isq].astype(np.int64), b_vals=pre.data[isq].astype(np.float64),
+                      c=np.concatenate(p0s).astype(np.float64), obj=obj[nq + kept],
                       const=float(self.const + self.obj @ e0))
         return out, obj[:nq]
 
