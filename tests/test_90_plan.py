@@ -587,7 +587,7 @@ def test_branch_and_price_optimum_agrees_with_the_per_drone_model(surrogate):
     from pyroswarm.plan.scip import solve_slot
 
     rng = np.random.default_rng(41)
-    proven = nodes = 0
+    proven = nodes = fixed = 0
     for _ in range(12):
         inst = random_instance(rng, surrogate, size=12, fires=(8, 14), drones=(4, 7), bases=(2, 3), burn=300.0,
                                future=True, slot=20.0)
@@ -602,4 +602,5 @@ def test_branch_and_price_optimum_agrees_with_the_per_drone_model(surrogate):
             assert ref.objective * (1 - 2e-6) - 1e-6 <= obj <= ref.objective * (1 + 1e-4) + 1e-6
             proven += 1
             nodes += info.nodes
-    assert proven >= 8 and nodes >= 1  # most are proven, and some needed branching
+            fixed += info.fixed
+    assert proven >= 8 and nodes >= 1 and fixed >= 1  # most are proven, some needed branching, cells fixed

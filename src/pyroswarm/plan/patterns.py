@@ -366,8 +366,9 @@ class _Master:
                 lagrange += len(cl.drones) * min(0.0, rho[k] - best)
             y = np.zeros(self.inst.n_cells)
             y[self.cand] = x[: self.ny]
-            out.update(lp=lp, y=y, lam=x[self.n0:],
-                       bound=max(out["bound"], lagrange - 1e-7 * max(1.0, abs(lagrange))))
+            lagrange -= 1e-7 * max(1.0, abs(lagrange))
+            out.update(lp=lp, y=y, lam=x[self.n0:], bound=max(out["bound"], lagrange), last=lagrange,
+                       rc=np.asarray(sol.col_dual)[: self.ny])
             if stop is not None and rel_gap(stop[0], out["bound"]) <= stop[1]:
                 return out  # the bound already proves the plan stop[0] within the gap stop[1]
             if not added:
@@ -382,13 +383,14 @@ class _Master:
 class PatternPlan:
     """What `pattern_plan` found: the plan as (drone, cell) pairs, a lower bound on the slot's optimum,
     whether it proves the plan within the gap asked for, and the work done (LPs solved, branch-and-price
-    nodes, columns, the root LP's value, seconds)."""
+    nodes, cells fixed by reduced cost, columns, the root LP's value, seconds)."""
 
     pairs: list[tuple[int, int]] = field(default_factory=list)
     bound: float = -np.inf
     proven: bool = False
     rounds: int = 0
     nodes: int = 0
+    fixed: int = 0
     columns: int = 0
     lp: float = float("nan")
     seconds: float = 0.0
@@ -480,9 +482,31 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
         if rel_gap(obj, b) > gap:
             kept.append(b)
 
+    def closed(b: float) -> bool:
+        return rel_gap(best, b) <= gap or b >= best
+
+    def fix(node: dict, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Reduced-cost fixing: a cell whose y sits at a bound with reduced cost d, at the duals of the
+        node's last Lagrangian bound L, has every plan of the node with y flipped at L + |d| or more
+        (the Lagrangian is linear in y at fixed duals). Where that closes the gap, y stays at its bound
+        below this node; L + |d| joins the pruned bounds."""
+        nonlocal pruned
+        yc, rc, last = node["y"][cand], node["rc"], node["last"]
+        up = (yc <= lo + 1e-9) & (hi > lo) & (rc > 0) & np.array([closed(last + r) for r in rc])
+        dn = (yc >= hi - 1e-9) & (hi > lo) & (rc < 0) & np.array([closed(last - r) for r in rc])
+        if not (up.any() or dn.any()):
+            return lo, hi
+        pruned = min([pruned] + [last + abs(r) for r in rc[up | dn]])
+        info.fixed += int(up.sum() + dn.sum())
+        lo, hi = lo.copy(), hi.copy()
+        hi[up] = lo[up]
+        lo[dn] = hi[dn]
+        return lo, hi
+
     if integral(root["y"]):
         leaf(root["bound"], root["y"])
         return done(min(kept + [best]))
+    lo, hi = fix(root, lo, hi)
     heap = [(root["bound"], 0, lo, hi, root["y"])]
     count = 1
     while heap and time.perf_counter() < deadline:
@@ -508,6 +532,7 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
             if integral(node["y"]):
                 leaf(b2, node["y"])
                 continue
+            lo2, hi2 = fix(node, lo2, hi2)
             heapq.heappush(heap, (b2, count, lo2, hi2, node["y"]))
             count += 1
     return done(min([h[0] for h in heap] + kept + [pruned, best]))
