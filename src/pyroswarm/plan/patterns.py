@@ -312,6 +312,7 @@ class _Master:
         # every LP starts from the last basis (scipy's linprog solves each from scratch).
         import highspy
 
+        self._highspy = highspy
         self.h = h = _highs(highspy)
         inf = highspy.kHighsInf
         ar = sparse.csr_matrix((vals, (rows, cols)), shape=(self.n_rows, self.n0))
@@ -336,15 +337,32 @@ class _Master:
         return True
 
     def generate(self, lo: np.ndarray, hi: np.ndarray, deadline: float, max_rounds: int = 500,
-                 stop: tuple[float, float] | None = None) -> dict:
+                 stop: tuple[float, float] | None = None, basis=None) -> dict:
         """Column generation with y in [lo, hi] (over candidate cells): until no column prices out
         (exact classes), the round limit, the deadline, or (stop = (objective, gap)) a bound that
-        proves that objective within the gap. Returns lp, bound (the best Lagrangian
-        bound of the rounds, valid for this y box), y [n_cells], lam, converged."""
-        out = {"lp": np.inf, "bound": -np.inf, "y": None, "lam": None, "converged": False}
+        proves that objective within the gap. basis: an earlier LP basis to start from (a parent
+        node's; the columns added since start at their lower bound), else the last LP's. Returns lp,
+        bound (the best Lagrangian bound of the rounds, valid for this y box), last (the last round's),
+        rc (y's reduced costs there), y [n_cells], lam, converged, basis (the last LP's)."""
         h = self.h
         h.changeColsBounds(self.ny, np.arange(self.ny, dtype=np.int32), np.asarray(lo, dtype=np.float64),
                            np.asarray(hi, dtype=np.float64))
+        if basis is not None:
+            cols, rows = basis
+            start = self._highspy.HighsBasis()
+            start.col_status = cols + [self._highspy.HighsBasisStatus.kLower] * (self.n0 + len(self.cols) - len(cols))
+            start.row_status = rows
+            start.valid = True
+            h.setBasis(start)
+        out = self._rounds(deadline, max_rounds, stop)
+        if out["y"] is not None:
+            b = h.getBasis()
+            out["basis"] = (list(b.col_status), list(b.row_status))
+        return out
+
+    def _rounds(self, deadline: float, max_rounds: int, stop: tuple[float, float] | None) -> dict:
+        out = {"lp": np.inf, "bound": -np.inf, "y": None, "lam": None, "converged": False, "basis": None}
+        h = self.h
         for _ in range(max_rounds):
             h.run()
             self.rounds += 1
@@ -507,12 +525,12 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
         leaf(root["bound"], root["y"])
         return done(min(kept + [best]))
     lo, hi = fix(root, lo, hi)
-    heap = [(root["bound"], 0, lo, hi, root["y"])]
+    heap = [(root["bound"], 0, lo, hi, root["y"], root["basis"])]
     count = 1
     while heap and time.perf_counter() < deadline:
-        bound, _, lo, hi, y = heapq.heappop(heap)
+        bound, _, lo, hi, y, basis = heapq.heappop(heap)
         if rel_gap(best, bound) <= gap:
-            heap.append((bound, 0, lo, hi, y))
+            heap.append((bound, 0, lo, hi, y, basis))
             break
         yc = y[cand]
         frac = np.flatnonzero((yc > 1e-6) & (yc < 1 - 1e-6))
@@ -520,7 +538,7 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
         for v in (1.0, 0.0):
             lo2, hi2 = lo.copy(), hi.copy()
             lo2[q] = hi2[q] = v
-            node = master.generate(lo2, hi2, deadline, max_rounds, stop=(best, gap))
+            node = master.generate(lo2, hi2, deadline, max_rounds, stop=(best, gap), basis=basis)
             info.nodes += 1
             if node["y"] is None:  # the LP failed: the child keeps its parent's bound
                 kept.append(bound)
@@ -533,7 +551,7 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
                 leaf(b2, node["y"])
                 continue
             lo2, hi2 = fix(node, lo2, hi2)
-            heapq.heappush(heap, (b2, count, lo2, hi2, node["y"]))
+            heapq.heappush(heap, (b2, count, lo2, hi2, node["y"], node["basis"]))
             count += 1
     return done(min([h[0] for h in heap] + kept + [pruned, best]))
 
