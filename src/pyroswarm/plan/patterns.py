@@ -422,10 +422,11 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
     open or shut as given (Benders' subproblem).
 
     Column generation at the root; SCIP over the root's columns for a plan; then branch and price:
-    best-first branching on the most fractional y (weighted by its drops), columns generated at every
-    node, until the bound proves the best plan within the gap or the time runs out. A node whose y
-    comes out integral gets its plan from SCIP over the columns with y fixed; if that plan is not
-    within the gap of the node's bound, the node's bound stays in the final bound (no branching on
+    branching on the most fractional y (weighted by its drops), best first with plunging (the better
+    child next), columns generated at every node from its parent's LP basis, y fixed by reduced cost,
+    until the bound proves the best plan within the gap or the time runs out. A node whose y comes
+    out integral gets its plan from SCIP over the columns with y fixed; if that plan is not within
+    the gap of the node's bound, the node's bound stays in the final bound (no branching on
     patterns)."""
     t0 = time.perf_counter()
     deadline = t0 + time_limit
@@ -527,14 +528,27 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
     lo, hi = fix(root, lo, hi)
     heap = [(root["bound"], 0, lo, hi, root["y"], root["basis"])]
     count = 1
-    while heap and time.perf_counter() < deadline:
-        bound, _, lo, hi, y, basis = heapq.heappop(heap)
-        if rel_gap(best, bound) <= gap:
-            heap.append((bound, 0, lo, hi, y, basis))
-            break
+    # Plunging: after a branching the better child is branched next, outside the heap, down to a leaf
+    # or a node the plan closes; then best first again. All other nodes wait in the heap as before,
+    # so the bound is unchanged; what changes is that leaves, and plans, come early (seed 12 of
+    # docs/plan.md's goal row found its optimum at its last node; plunging: 306 -> 168 nodes).
+    plunge = None
+    while (heap or plunge is not None) and time.perf_counter() < deadline:
+        if plunge is not None:
+            item, plunge = plunge, None
+            if closed(item[0]):
+                pruned = min(pruned, item[0])
+                continue
+        else:
+            item = heapq.heappop(heap)
+            if rel_gap(best, item[0]) <= gap:
+                heap.append(item)
+                break
+        bound, _, lo, hi, y, basis = item
         yc = y[cand]
         frac = np.flatnonzero((yc > 1e-6) & (yc < 1 - 1e-6))
         q = int(frac[np.argmax(np.minimum(yc[frac], 1 - yc[frac]) * need[cand[frac]])])
+        children = []
         for v in (1.0, 0.0):
             lo2, hi2 = lo.copy(), hi.copy()
             lo2[q] = hi2[q] = v
@@ -551,9 +565,15 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
                 leaf(b2, node["y"])
                 continue
             lo2, hi2 = fix(node, lo2, hi2)
-            heapq.heappush(heap, (b2, count, lo2, hi2, node["y"], node["basis"]))
+            children.append((b2, count, lo2, hi2, node["y"], node["basis"]))
             count += 1
-    return done(min([h[0] for h in heap] + kept + [pruned, best]))
+        if children:
+            children.sort(key=lambda c: c[:2])
+            plunge = children.pop(0)
+        for c in children:
+            heapq.heappush(heap, c)
+    rest = [h[0] for h in heap] + ([plunge[0]] if plunge is not None else [])
+    return done(min(rest + kept + [pruned, best]))
 
 
 def _reduced_epigraph(inst: SlotInstance, cand: np.ndarray, coef: np.ndarray, fixed_y: np.ndarray | None = None):
