@@ -579,8 +579,8 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
 def _reduced_epigraph(inst: SlotInstance, cand: np.ndarray, coef: np.ndarray, fixed_y: np.ndarray | None = None):
     """The instance's epigraph reduced (`Epigraph.reduced`) to the box the pattern models see: q in
     [0, 1] at the candidate cells (fixed_y there if given), 0 elsewhere; and coef [I] with the
-    reduction's linear term added. On docs/plan.md's goal row this takes the master LP from about
-    1,850 predictor rows to 800."""
+    reduction's linear term added. On docs/plan.md's goal row this takes the master LP from
+    1,607-1,980 predictor rows to fewer than 813."""
     ep = inst.epigraph
     if ep is None or not ep.n_z:
         return ep, coef

@@ -123,8 +123,8 @@ class Epigraph:
         and is dropped; one whose input is >= 0 is its input, an affine function of q and the units
         before it, and is substituted wherever it appears. Only units that may switch on the box stay
         variables. Exact for the LP too: every point of the box has these signs, and at the LP's
-        optimum each unit is its forward value. On docs/plan.md's goal row 1,600-1,900 units become
-        about 750."""
+        optimum each unit is its forward value. On docs/plan.md's goal row 1,607-1,980 units become
+        672-813."""
         from scipy import sparse
 
         nq = int(self.q_cells.size)
