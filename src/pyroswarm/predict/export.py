@@ -118,8 +118,8 @@ class Epigraph:
         """The same burn cost over the box q_lo <= q <= q_hi (default [0, 1]) with fewer variables,
         and a linear term: for every q in the box, reduced.value(q) + lin @ q == self.value(q).
 
-        Interval bounds, layer by layer (A >= 0, so a unit's bounds follow from the box and the bounds
-        of the units before it), sort the units: one whose input is <= 0 on the whole box is always 0
+        Interval bounds, layer by layer (a unit's bounds follow from the box and the bounds of the
+        units before it), sort the units: one whose input is <= 0 on the whole box is always 0
         and is dropped; one whose input is >= 0 is its input, an affine function of q and the units
         before it, and is substituted wherever it appears. Only units that may switch on the box stay
         variables. Exact for the LP too: every point of the box has these signs, and at the LP's
@@ -147,8 +147,10 @@ class Epigraph:
             low, high = c + bp @ q_lo + bn @ q_hi, c + bp @ q_hi + bn @ q_lo
             pre = sparse.hstack([b, sparse.csr_matrix((rows.size, n))]).tocsr()
             p0 = c.copy()
-            if prev.size:
-                low, high = low + a @ lo[prev], high + a @ hi[prev]
+            if prev.size:  # (A >= 0 in a convex network; written for any sign all the same)
+                ap, an = a.maximum(0), a.minimum(0)
+                low = low + ap @ lo[prev] + an @ hi[prev]
+                high = high + ap @ hi[prev] + an @ lo[prev]
                 pre = (pre + a @ sparse.vstack(blocks).tocsr()).tocsr()
                 p0 = p0 + a @ e0[prev]
             lo[rows], hi[rows] = np.maximum(0.0, low), np.maximum(0.0, high)
