@@ -576,12 +576,46 @@ def test_pattern_bound_is_valid_and_mip_ccro_reports_it(surrogate):
     assert finite >= 14  # the others: no cell enough drones can reach, so no pattern and no bound
 
 
+def _stopped_after_first_branching(inst, start):
+    """pattern_plan with its clock run out once the root and its two children are generated, and no
+    integer program over the columns (so its best plan is the start, and only the nodes' bounds
+    stand for the rest of the search); and what each `generate` returned."""
+    import time as real
+
+    from pyroswarm.plan import patterns
+
+    calls = {"n": 0}
+    generate, columns = patterns._Master.generate, patterns.solve_columns
+
+    class Clock:
+        @staticmethod
+        def perf_counter():
+            return real.perf_counter() + (1e9 if calls["n"] >= 3 else 0.0)
+
+    outs = []
+
+    def counted(self, *a, **k):
+        out = generate(self, *a, **k)
+        calls["n"] += 1
+        outs.append(out)
+        return out
+
+    saved = patterns.time
+    patterns.time, patterns._Master.generate = Clock, counted
+    patterns.solve_columns = lambda inst, cls, cols, start, **_: list(start)
+    try:
+        return patterns.pattern_plan(inst, start, time_limit=20.0, gap=1e-4), outs
+    finally:
+        patterns.time, patterns._Master.generate, patterns.solve_columns = saved, generate, columns
+
+
 def test_branch_and_price_optimum_agrees_with_the_per_drone_model(surrogate):
     """Where the drone-pattern branch and price proves its plan within a gap of 1e-4, the per-drone
     SCIP model alone, solved to 1e-6, agrees within that gap; and the patterns' bound never exceeds
     its optimum. Mid-size slots, too big to enumerate by brute force. (Not 1e-6 for the patterns: with
     y integral, fractional pattern counts can still mix flights a little shorter than any whole
-    assignment, about 0.1 units of move cost here, and there is no branching on patterns.)"""
+    assignment, about 0.1 units of move cost here, and there is no branching on patterns.) Also,
+    stopped by the clock mid-search, the bound counts the node waiting to be plunged into."""
     from pyroswarm.plan.feasibility import polished_start
     from pyroswarm.plan.patterns import pattern_plan
     from pyroswarm.plan.scip import solve_slot
@@ -604,3 +638,21 @@ def test_branch_and_price_optimum_agrees_with_the_per_drone_model(surrogate):
             nodes += info.nodes
             fixed += info.fixed
     assert proven >= 8 and nodes >= 1 and fixed >= 1  # most are proven, some needed branching, cells fixed
+    # Stopped by the clock after the first branching, the better child waiting to be plunged into:
+    # the bound still holds, and it is at most the bound of each child still open.
+    rng = np.random.default_rng(7)
+    open_children = 0
+    for _ in range(8):
+        inst = random_instance(rng, surrogate, size=16, fires=(18, 26), drones=(6, 9), bases=(2, 3), burn=300.0,
+                               future=True, slot=20.0)
+        inst.battery[:] = 1.0
+        start = [(s.drone, s.cell) for s in polished_start(inst)]
+        short, outs = _stopped_after_first_branching(inst, start)
+        ref = solve_slot(inst, "mip-ccro", chance=True, time_limit=60.0, gap=1e-6, patterns=False)
+        assert short.bound <= ref.objective + 1e-6 * max(1.0, abs(ref.objective))
+        for child in outs[1:3]:
+            y = child["y"]
+            if y is not None and ((y > 1e-6) & (y < 1 - 1e-6)).any():
+                assert short.bound <= max(outs[0]["bound"], child["bound"]) + 1e-9 * abs(short.bound)
+                open_children += 1
+    assert open_children >= 2
