@@ -482,6 +482,34 @@ def test_pattern_master_over_every_pattern_is_the_exact_optimum(surrogate):
     assert flying >= 5
 
 
+def test_the_integer_program_in_a_thread_gives_the_same_optimum_and_stops_cleanly(surrogate):
+    """`_Background` runs solve_columns in a thread (SCIP without the GIL): over every pattern it
+    reaches the brute-force optimum as in the caller's thread; stopped at once, it returns a valid
+    plan (its start, or better) and raises nothing."""
+    import time
+
+    from pyroswarm.plan.patterns import _Background, solve_columns
+
+    rng = np.random.default_rng(31)
+    ran = stopped = 0
+    for _, inst, best in tiny_cases(rng, surrogate, 15):
+        usable, cls, cols = _classes_and_patterns(inst)
+        if not cols:
+            continue
+        job = _Background(solve_columns, inst, cls, cols, [], time_limit=30.0)
+        assert score(inst, order_sorties(inst, job.join())).objective == pytest.approx(best, rel=1e-6, abs=1e-7)
+        job = _Background(solve_columns, inst, cls, cols, [], time_limit=30.0)
+        while "model" not in job.holder and not job.done():
+            time.sleep(0.0005)
+        job.stop()
+        sorties = order_sorties(inst, job.join())
+        assert check_plan(inst, sorties, chance=True) == []
+        assert score(inst, sorties).objective >= best - 1e-6 * max(1.0, abs(best))
+        ran += 1
+        stopped += bool(job.holder.get("stopped"))
+    assert ran >= 5 and stopped >= 1  # some were interrupted mid-solve
+
+
 def test_the_root_integer_program_stops_only_at_a_plan_as_good_as_asked(surrogate):
     """solve_columns(stop_at=v) may stop early, but only at a plan whose slot objective is at most v
     (SCIP sees the objective without its constant): asked for the optimum

@@ -78,3 +78,18 @@ def test_bench_stops_on_a_signal_and_leaves_no_worker(sig, tmp_path):
     alive = [w for w in workers if subprocess.run(["kill", "-0", w], capture_output=True).returncode == 0]
     assert alive == []
     assert not out.exists()
+
+
+def test_an_import_broken_by_ctrl_c_counts_as_the_interrupt():
+    """Ctrl-C while an extension module initializes raises ImportError from the KeyboardInterrupt;
+    the command treats it as the interrupt (exit 130), any other ImportError as an error."""
+    from pyroswarm.cli import _caused_by_interrupt
+
+    try:
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as ki:
+            raise ImportError("initialization failed") from ki
+    except ImportError as exc:
+        assert _caused_by_interrupt(exc)
+    assert not _caused_by_interrupt(ImportError("no module named x"))

@@ -613,6 +613,16 @@ def check_numbers(args: argparse.Namespace) -> None:
             raise InputError(f"{flag} must be {rng}, got {num(v)}")
 
 
+def _caused_by_interrupt(exc: BaseException) -> bool:
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
+
+
 def _terminated(signum, frame):
     raise KeyboardInterrupt  # SIGTERM takes Ctrl-C's path: the same clean-up, the old output kept
 
@@ -649,6 +659,13 @@ def _main(argv: list[str] | None) -> int:
         print(f"pyroswarm {args.command}: error: {exc}", file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt:
+        print("pyroswarm: interrupted", file=sys.stderr)
+        return 130
+    except ImportError as exc:
+        # Ctrl-C while an extension module initializes (highspy's, SCIP's) comes out as an ImportError
+        # caused by the KeyboardInterrupt: it is the interrupt all the same
+        if not _caused_by_interrupt(exc):
+            raise
         print("pyroswarm: interrupted", file=sys.stderr)
         return 130
     except MemoryError:

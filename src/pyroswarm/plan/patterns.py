@@ -56,6 +56,10 @@ TOTAL_CAP = 3_000_000  # and over all classes of a slot
 # plan at once: on the bundled 300-cell fire's first slot (1 %), 0.1 left five of six SCIP seeds at
 # the 30 s limit at 1.4 %, 0.3 proved 0.96 % in 5-6 s with each.
 ROOT_IP, ROOT_IP_LOOSE, LOOSE_GAP = 0.1, 0.3, 0.005
+# SCIP over the root's columns runs in a thread beside the branch and price (when the root's column
+# generation converged), not before it
+BACKGROUND = True
+BACKGROUND_WAIT = 0.3  # s, waited for it before the branch and price starts beside it
 COLUMNS = 5  # columns added per class and round (exact pricing)
 _TOL = 1e-9
 
@@ -473,107 +477,183 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
     info.lp = root["lp"]
     if root["y"] is None or rel_gap(best, root["bound"]) <= gap:
         return done(root["bound"])
+    background = None  # SCIP over the root's columns, beside the branch and price
     if root["lp"] < best - gap * abs(best):
         share = ROOT_IP_LOOSE if gap >= LOOSE_GAP else ROOT_IP
-        pairs = solve_columns(inst, cls, master.cols, start, seed=seed, fixed_bases=fixed_bases,
-                              time_limit=max(0.05, min(share * time_limit, deadline - time.perf_counter())),
-                              stop_at=root["bound"] * (1.0 + gap) if root["bound"] > 0 else None)
-        obj = score(inst, order_sorties(inst, pairs)).objective
-        if obj < best:
-            best, best_pairs = obj, pairs
+        args = (inst, cls, list(master.cols), start)
+        kw = dict(seed=seed, fixed_bases=fixed_bases,
+                  time_limit=max(0.05, min(share * time_limit, deadline - time.perf_counter())),
+                  stop_at=root["bound"] * (1.0 + gap) if root["bound"] > 0 else None)
+        if root["converged"] and BACKGROUND:
+            background = _Background(solve_columns, *args, **kw)
+        else:
+            pairs = solve_columns(*args, **kw)
+            obj = score(inst, order_sorties(inst, pairs)).objective
+            if obj < best:
+                best, best_pairs = obj, pairs
     if not root["converged"]:
         return done(root["bound"])
-    kept: list[float] = []  # bounds of leaves with integral y that stay open
-    pruned = np.inf  # the least bound of the nodes pruned (within the gap of the plan, or above it)
 
-    def integral(y: np.ndarray) -> bool:
-        yc = y[cand]
-        return not ((yc > 1e-6) & (yc < 1 - 1e-6)).any()
-
-    def leaf(b: float, y: np.ndarray) -> None:
-        """A node whose y is integral: its plan from SCIP over the columns with y fixed."""
-        nonlocal best, best_pairs
-        pairs = solve_columns(inst, cls, master.cols, [], seed=seed, fixed_bases=fixed_bases, fixed_y=np.round(y),
-                              time_limit=max(0.05, min(0.1 * time_limit, deadline - time.perf_counter())))
+    def merge(wait: bool) -> None:
+        """The background program's plan, once it is done (or waited for), if it is better."""
+        nonlocal background, best, best_pairs
+        if background is None or not (wait or background.done()):
+            return
+        pairs, background = background.join(), None
         obj = score(inst, order_sorties(inst, pairs)).objective
         if obj < best:
             best, best_pairs = obj, pairs
-        if rel_gap(obj, b) > gap:
-            kept.append(b)
+    if background is not None:
+        # An easy slot's program ends at once, at a plan the root's bound proves: wait that long
+        background.thread.join(timeout=min(BACKGROUND_WAIT, kw["time_limit"]))
+        merge(wait=False)
+        if rel_gap(best, root["bound"]) <= gap:
+            merge(wait=True)
+            return done(root["bound"])
+    box = (lo, hi)  # the root's
 
-    def closed(b: float) -> bool:
-        return rel_gap(best, b) <= gap or b >= best
+    def search() -> list[float]:
+        """The branch and price below the root: the bounds of what stays open, kept or pruned."""
+        nonlocal best, best_pairs
+        kept: list[float] = []  # bounds of leaves with integral y that stay open
+        pruned = np.inf  # the least bound of the nodes pruned (within the gap of the plan, or above it)
 
-    def fix(node: dict, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Reduced-cost fixing: a cell whose y sits at a bound with reduced cost d, at the duals of the
-        node's last Lagrangian bound L, has every plan of the node with y flipped at L + |d| or more
-        (the Lagrangian is linear in y at fixed duals). Where that closes the gap, y stays at its bound
-        below this node; L + |d| joins the pruned bounds."""
-        nonlocal pruned
-        yc, rc, last = node["y"][cand], node["rc"], node["last"]
-        up = (yc <= lo + 1e-9) & (hi > lo) & (rc > 0) & np.array([closed(last + r) for r in rc])
-        dn = (yc >= hi - 1e-9) & (hi > lo) & (rc < 0) & np.array([closed(last - r) for r in rc])
-        if not (up.any() or dn.any()):
+        def integral(y: np.ndarray) -> bool:
+            yc = y[cand]
+            return not ((yc > 1e-6) & (yc < 1 - 1e-6)).any()
+
+        def leaf(b: float, y: np.ndarray) -> None:
+            """A node whose y is integral: its plan from SCIP over the columns with y fixed."""
+            nonlocal best, best_pairs
+            pairs = solve_columns(inst, cls, master.cols, [], seed=seed, fixed_bases=fixed_bases, fixed_y=np.round(y),
+                                  time_limit=max(0.05, min(0.1 * time_limit, deadline - time.perf_counter())))
+            obj = score(inst, order_sorties(inst, pairs)).objective
+            if obj < best:
+                best, best_pairs = obj, pairs
+            if rel_gap(obj, b) > gap:
+                kept.append(b)
+
+        def closed(b: float) -> bool:
+            return rel_gap(best, b) <= gap or b >= best
+
+        def fix(node: dict, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            """Reduced-cost fixing: a cell whose y sits at a bound with reduced cost d, at the duals of the
+            node's last Lagrangian bound L, has every plan of the node with y flipped at L + |d| or more
+            (the Lagrangian is linear in y at fixed duals). Where that closes the gap, y stays at its bound
+            below this node; L + |d| joins the pruned bounds."""
+            nonlocal pruned
+            yc, rc, last = node["y"][cand], node["rc"], node["last"]
+            up = (yc <= lo + 1e-9) & (hi > lo) & (rc > 0) & np.array([closed(last + r) for r in rc])
+            dn = (yc >= hi - 1e-9) & (hi > lo) & (rc < 0) & np.array([closed(last - r) for r in rc])
+            if not (up.any() or dn.any()):
+                return lo, hi
+            pruned = min([pruned] + [last + abs(r) for r in rc[up | dn]])
+            info.fixed += int(up.sum() + dn.sum())
+            lo, hi = lo.copy(), hi.copy()
+            hi[up] = lo[up]
+            lo[dn] = hi[dn]
             return lo, hi
-        pruned = min([pruned] + [last + abs(r) for r in rc[up | dn]])
-        info.fixed += int(up.sum() + dn.sum())
-        lo, hi = lo.copy(), hi.copy()
-        hi[up] = lo[up]
-        lo[dn] = hi[dn]
-        return lo, hi
 
-    if integral(root["y"]):
-        leaf(root["bound"], root["y"])
-        return done(min(kept + [best]))
-    lo, hi = fix(root, lo, hi)
-    heap = [(root["bound"], 0, lo, hi, root["y"], root["basis"])]
-    count = 1
-    # Plunging: after a branching the better child is branched next, outside the heap, down to a leaf
-    # or a node the plan closes; then best first again. All other nodes wait in the heap as before,
-    # so the bound is unchanged; what changes is that leaves, and plans, come early (seed 12 of
-    # docs/plan.md's goal row found its optimum at its last node; plunging: 306 -> 168 nodes).
-    plunge = None
-    while (heap or plunge is not None) and time.perf_counter() < deadline:
-        if plunge is not None:
-            item, plunge = plunge, None
-            if closed(item[0]):
-                pruned = min(pruned, item[0])
-                continue
-        else:
-            item = heapq.heappop(heap)
-            if rel_gap(best, item[0]) <= gap:
-                heap.append(item)
-                break
-        bound, _, lo, hi, y, basis = item
-        yc = y[cand]
-        frac = np.flatnonzero((yc > 1e-6) & (yc < 1 - 1e-6))
-        q = int(frac[np.argmax(np.minimum(yc[frac], 1 - yc[frac]) * need[cand[frac]])])
-        children = []
-        for v in (1.0, 0.0):
-            lo2, hi2 = lo.copy(), hi.copy()
-            lo2[q] = hi2[q] = v
-            node = master.generate(lo2, hi2, deadline, max_rounds, stop=(best, gap), basis=basis)
-            info.nodes += 1
-            if node["y"] is None:  # the LP failed: the child keeps its parent's bound
-                kept.append(bound)
-                continue
-            b2 = max(bound, node["bound"])  # the Lagrangian bound is valid at any round
-            if rel_gap(best, b2) <= gap or b2 >= best:
-                pruned = min(pruned, b2)
-                continue
-            if integral(node["y"]):
-                leaf(b2, node["y"])
-                continue
-            lo2, hi2 = fix(node, lo2, hi2)
-            children.append((b2, count, lo2, hi2, node["y"], node["basis"]))
-            count += 1
-        if children:
-            children.sort(key=lambda c: c[:2])
-            plunge = children.pop(0)
-        for c in children:
-            heapq.heappush(heap, c)
-    rest = [h[0] for h in heap] + ([plunge[0]] if plunge is not None else [])
-    return done(min(rest + kept + [pruned, best]))
+        if integral(root["y"]):
+            leaf(root["bound"], root["y"])
+            return kept
+        lo0, hi0 = fix(root, *box)
+        heap = [(root["bound"], 0, lo0, hi0, root["y"], root["basis"])]
+        count = 1
+        # Plunging: after a branching the better child is branched next, outside the heap, down to a leaf
+        # or a node the plan closes; then best first again. All other nodes wait in the heap as before,
+        # so the bound is unchanged; what changes is that leaves, and plans, come early (seed 12 of
+        # docs/plan.md's goal row found its optimum at its last node; plunging: 306 -> 168 nodes).
+        plunge = None
+        while (heap or plunge is not None) and time.perf_counter() < deadline:
+            merge(wait=False)
+            if plunge is not None:
+                item, plunge = plunge, None
+                if closed(item[0]):
+                    pruned = min(pruned, item[0])
+                    continue
+            else:
+                item = heapq.heappop(heap)
+                if rel_gap(best, item[0]) <= gap:
+                    heap.append(item)
+                    if background is not None:
+                        background.stop()  # proven: its plan so far is all that is wanted
+                    break
+            bound, _, lo, hi, y, basis = item
+            yc = y[cand]
+            frac = np.flatnonzero((yc > 1e-6) & (yc < 1 - 1e-6))
+            q = int(frac[np.argmax(np.minimum(yc[frac], 1 - yc[frac]) * need[cand[frac]])])
+            children = []
+            for v in (1.0, 0.0):
+                lo2, hi2 = lo.copy(), hi.copy()
+                lo2[q] = hi2[q] = v
+                node = master.generate(lo2, hi2, deadline, max_rounds, stop=(best, gap), basis=basis)
+                info.nodes += 1
+                if node["y"] is None:  # the LP failed: the child keeps its parent's bound
+                    kept.append(bound)
+                    continue
+                b2 = max(bound, node["bound"])  # the Lagrangian bound is valid at any round
+                if rel_gap(best, b2) <= gap or b2 >= best:
+                    pruned = min(pruned, b2)
+                    continue
+                if integral(node["y"]):
+                    leaf(b2, node["y"])
+                    continue
+                lo2, hi2 = fix(node, lo2, hi2)
+                children.append((b2, count, lo2, hi2, node["y"], node["basis"]))
+                count += 1
+            if children:
+                children.sort(key=lambda c: c[:2])
+                plunge = children.pop(0)
+            for c in children:
+                heapq.heappush(heap, c)
+        rest = [h[0] for h in heap] + ([plunge[0]] if plunge is not None else [])
+        return rest + kept + [pruned]
+
+    try:
+        rest = search()
+    except BaseException:  # (Ctrl-C included) the thread's solve stops too
+        if background is not None:
+            background.stop()
+        raise
+    merge(wait=True)
+    return done(min(rest + [best]))
+
+
+class _Background:
+    """fn(*args, **kw) in a thread of its own: SCIP solves without holding the GIL, so its integer
+    program runs on a second core beside the branch and price. fn takes holder (a dict it puts its
+    SCIP model in), so that `stop` can interrupt the solve; join returns fn's result."""
+
+    def __init__(self, fn, *args, **kw):
+        import threading
+
+        self.holder: dict = {}
+        self.result, self.error = None, None
+        self.thread = threading.Thread(target=self._run, args=(fn, args, dict(kw, holder=self.holder)),
+                                       daemon=True, name="pyroswarm-columns")
+        self.thread.start()
+
+    def _run(self, fn, args, kw) -> None:
+        try:
+            self.result = fn(*args, **kw)
+        except BaseException as exc:  # re-raised in the caller's thread by join
+            self.error = exc
+
+    def done(self) -> bool:
+        return not self.thread.is_alive()
+
+    def stop(self) -> None:
+        m = self.holder.get("model")
+        if m is not None and not self.done():
+            self.holder["stopped"] = True
+            m.interruptSolve()
+
+    def join(self):
+        self.thread.join()
+        if self.error is not None:
+            raise self.error
+        return self.result
 
 
 def _reduced_epigraph(inst: SlotInstance, cand: np.ndarray, coef: np.ndarray, fixed_y: np.ndarray | None = None):
@@ -595,7 +675,7 @@ def _reduced_epigraph(inst: SlotInstance, cand: np.ndarray, coef: np.ndarray, fi
 def solve_columns(inst: SlotInstance, cls: list[_Class], cols: list[tuple[int, tuple[int, ...]]],
                   start: list[tuple[int, int]], *, time_limit: float, seed: int = 0,
                   fixed_bases: np.ndarray | None = None, fixed_y: np.ndarray | None = None,
-                  stop_at: float | None = None) -> list[tuple[int, int]]:
+                  stop_at: float | None = None, holder: dict | None = None) -> list[tuple[int, int]]:
     """The master as an integer program over the columns cols ((class index, sorted cells) pairs):
     y binary, pattern counts integer, in SCIP, started from `start`'s patterns (which must be among
     the columns). The solution's patterns are dealt to the class's drones and surplus drops removed
@@ -618,6 +698,8 @@ def solve_columns(inst: SlotInstance, cls: list[_Class], cols: list[tuple[int, t
     need = inst.drops_needed
     m = scip.Model("patterns")
     m.hideOutput()
+    if holder is not None:  # for `_Background.stop`
+        holder["model"] = m
     m.setParam("limits/time", float(time_limit))
     m.setParam("limits/gap", 1e-4)
     # as for the per-drone model: 5 root cut rounds and no presolve probing (on a 96-cell, 50-drone
@@ -686,7 +768,11 @@ def solve_columns(inst: SlotInstance, cls: list[_Class], cols: list[tuple[int, t
         for zq, val in zip(z, ep.forward(yv), strict=True):
             m.setSolVal(sol, zq, float(val))
     m.addSol(sol)
-    optimize(m)
+    try:
+        optimize(m)
+    except KeyboardInterrupt:
+        if holder is None or not holder.get("stopped"):
+            raise  # a real Ctrl-C; a `_Background.stop` only ends the solve, with its best plan
     if m.getNSols() == 0:
         return list(start)
     best = m.getBestSol()

@@ -79,7 +79,7 @@ def optimize(model) -> None:
 
     if threading.current_thread() is not threading.main_thread() or \
             signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
-        model.optimize()  # not ours to manage (a worker thread, or the caller handles SIGINT)
+        model.optimizeNogil()  # not ours to manage (a worker thread, or the caller handles SIGINT)
         if model.getStatus() == "userinterrupt":
             raise KeyboardInterrupt
         return
