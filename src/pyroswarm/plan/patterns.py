@@ -425,7 +425,9 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
     `start`, and a lower bound on the slot's optimum (`PatternPlan`). fixed_bases (bool [J]): bases
     open or shut as given (Benders' subproblem).
 
-    Column generation at the root; SCIP over the root's columns for a plan; then branch and price:
+    Column generation at the root; SCIP over the root's columns for a plan (in a thread: after
+    BACKGROUND_WAIT seconds the branch and price starts beside it, and takes its plan when it is
+    done); then branch and price:
     branching on the most fractional y (weighted by its drops), best first with plunging (the better
     child next), columns generated at every node from its parent's LP basis, y fixed by reduced cost,
     until the bound proves the best plan within the gap or the time runs out. A node whose y comes
