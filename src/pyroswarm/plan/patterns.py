@@ -57,7 +57,9 @@ TOTAL_CAP = 3_000_000  # and over all classes of a slot
 # the 30 s limit at 1.4 %, 0.3 proved 0.96 % in 5-6 s with each.
 ROOT_IP, ROOT_IP_LOOSE, LOOSE_GAP = 0.1, 0.3, 0.005
 # SCIP over the root's columns runs in a thread beside the branch and price (when the root's column
-# generation converged), not before it
+# generation converged and the gap is tight), not before it. Not for a loose gap: there the branch
+# and price often proves the gap first with a worse plan, and stopping SCIP then gave the bundled
+# 300-cell fire (1 %) 20 % more flying (71,586 cells against 59,554) and a 3.6 % higher mission cost
 BACKGROUND = True
 BACKGROUND_WAIT = 0.3  # s, waited for it before the branch and price starts beside it
 COLUMNS = 5  # columns added per class and round (exact pricing)
@@ -486,7 +488,7 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
         kw = dict(seed=seed, fixed_bases=fixed_bases,
                   time_limit=max(0.05, min(share * time_limit, deadline - time.perf_counter())),
                   stop_at=root["bound"] * (1.0 + gap) if root["bound"] > 0 else None)
-        if root["converged"] and BACKGROUND:
+        if root["converged"] and BACKGROUND and gap < LOOSE_GAP:
             background = _Background(solve_columns, *args, **kw)
         else:
             pairs = solve_columns(*args, **kw)
