@@ -507,6 +507,7 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
         obj = score(inst, order_sorties(inst, pairs)).objective
         if obj < best:
             best, best_pairs = obj, pairs
+
     if background is not None:
         # An easy slot's program ends at once, at a plan the root's bound proves: wait that long
         background.thread.join(timeout=min(BACKGROUND_WAIT, kw["time_limit"]))
