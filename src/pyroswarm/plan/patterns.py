@@ -650,9 +650,17 @@ class _Background:
 
     def stop(self) -> None:
         m = self.holder.get("model")
-        if m is not None and not self.done():
-            self.holder["stopped"] = True
-            m.interruptSolve()
+        if m is None or self.done():
+            return  # (not built yet: its own time limit ends it)
+        self.holder["stopped"] = True
+        for _ in range(1000):
+            try:
+                m.interruptSolve()
+                return
+            except Exception:  # SCIP refuses between stages (its set-up, its end): a moment later
+                if self.done():
+                    return
+                time.sleep(0.001)
 
     def join(self):
         self.thread.join()
