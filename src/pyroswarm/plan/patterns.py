@@ -649,18 +649,13 @@ class _Background:
         return not self.thread.is_alive()
 
     def stop(self) -> None:
+        from pyroswarm.plan.scip import interrupt_solve
+
         m = self.holder.get("model")
         if m is None or self.done():
             return  # (not built yet: its own time limit ends it)
         self.holder["stopped"] = True
-        for _ in range(1000):
-            try:
-                m.interruptSolve()
-                return
-            except Exception:  # SCIP refuses between stages (its set-up, its end): a moment later
-                if self.done():
-                    return
-                time.sleep(0.001)
+        interrupt_solve(m, lambda: not self.done())
 
     def join(self):
         self.thread.join()

@@ -40,6 +40,20 @@ Y_PRIORITY = 10  # y is branched on before x
 _INTERRUPT: tuple | None = None  # (wake-up pipe's write end, lock, {"model": the solve running}) once made
 
 
+def interrupt_solve(model, running) -> None:
+    """model.interruptSolve(), from another thread. SCIP refuses it between the stages of a solve
+    (its set-up, its end) with an exception; then again a moment later, until it takes or running()
+    (is that solve still going?) turns False."""
+    for _ in range(1000):
+        try:
+            model.interruptSolve()
+            return
+        except Exception:
+            if not running():
+                return
+            time.sleep(0.001)
+
+
 def _interrupt_watcher() -> tuple:
     """One daemon thread for the process, blocked on a pipe that Python's signal wake-up writes to;
     on SIGINT it asks the running SCIP solve to stop. (A thread per solve, joined after it, hung:
@@ -58,8 +72,9 @@ def _interrupt_watcher() -> tuple:
             while True:
                 if signal.SIGINT in os.read(r, 64):
                     with lock:
-                        if running["model"] is not None:
-                            running["model"].interruptSolve()
+                        m = running["model"]
+                    if m is not None:
+                        interrupt_solve(m, lambda m=m: running["model"] is m)
 
         threading.Thread(target=watch, daemon=True, name="pyroswarm-scip-interrupt").start()
         _INTERRUPT = (w, lock, running)
