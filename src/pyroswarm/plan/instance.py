@@ -134,6 +134,23 @@ class SlotInstance:
             coef += self.quenched_value
         return const, coef
 
+    def burn_model(self, cells, fixed_y: np.ndarray | None = None) -> tuple[float, np.ndarray, Epigraph | None]:
+        """The objective's burn part as a model over y sees it, with y only at `cells` (y = 0 elsewhere;
+        fixed_y [I] there if given): (constant, coef [I], epigraph), before the weight omega_1, so
+        that burn = constant + coef'y + obj'z. The epigraph is reduced to that box
+        (`Epigraph.reduced`), its linear term moved into coef and its constant into the constant."""
+        const, coef = self.linear_burn()
+        ep = self.epigraph
+        if ep is None or not ep.n_z:
+            return const + (ep.const if ep is not None else 0.0), coef, ep
+        cells = np.asarray(cells, dtype=np.int64)
+        lo, hi = np.zeros(self.n_cells), np.zeros(self.n_cells)
+        hi[cells] = 1.0
+        if fixed_y is not None:
+            lo[cells] = hi[cells] = np.asarray(fixed_y, dtype=np.float64)[cells]
+        ep, lin = ep.reduced(lo, hi)
+        return const + ep.const, coef + lin, ep
+
     def usable(self) -> np.ndarray:
         """bool [I, L]: drone l may bomb cell i (available, home base safe, cell reachable from it)."""
         ok = self.reach[:, self.drone_base] & self.base_safe[self.drone_base][None, :]

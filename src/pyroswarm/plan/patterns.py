@@ -56,12 +56,9 @@ TOTAL_CAP = 3_000_000  # and over all classes of a slot
 # plan at once: on the bundled 300-cell fire's first slot (1 %), 0.1 left five of six SCIP seeds at
 # the 30 s limit at 1.4 %, 0.3 proved 0.96 % in 5-6 s with each.
 ROOT_IP, ROOT_IP_LOOSE, LOOSE_GAP = 0.1, 0.3, 0.005
-# SCIP over the root's columns runs in a thread beside the branch and price (when the root's column
-# generation converged and the gap is tight), not before it. Not for a loose gap: there the branch
-# and price often proves the gap first with a worse plan, and stopping SCIP then gave the bundled
-# 300-cell fire (1 %) 20 % more flying (71,586 cells against 59,554) and a 3.6 % higher mission cost
-BACKGROUND = True
-BACKGROUND_WAIT = 0.3  # s, waited for it before the branch and price starts beside it
+# SCIP over the root's columns runs in a thread beside the branch and price when the root's column
+# generation converged and the gap is tight (`pattern_plan`), after this long (s) waiting for it
+BACKGROUND_WAIT = 0.3
 COLUMNS = 5  # columns added per class and round (exact pricing)
 _TOL = 1e-9
 
@@ -275,12 +272,11 @@ class _Master:
         need = inst.drops_needed
         self.row_of = np.full(inst.n_cells, -1)
         self.row_of[cand] = np.arange(len(cand))
-        const, coef = inst.linear_burn()
         # the predictor reduced to the units that may switch when only the candidate cells are quenched
-        ep, coef = _reduced_epigraph(inst, cand, coef)
+        const, coef, ep = inst.burn_model(cand)
         self.nz = nz = ep.n_z if ep is not None else 0
         self.ny, self.nb, self.nk = ny, nb, nk = len(cand), inst.n_bases, len(cls)
-        self.offset = w.burn * (const + (ep.const if ep is not None else 0.0))
+        self.offset = w.burn * const
         rows, cols, vals = [], [], []
         rows += list(range(ny))  # cell rows: g_i y_i - s_i - sum lambda <= 0
         cols += list(range(ny))
@@ -488,7 +484,10 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
         kw = dict(seed=seed, fixed_bases=fixed_bases,
                   time_limit=max(0.05, min(share * time_limit, deadline - time.perf_counter())),
                   stop_at=root["bound"] * (1.0 + gap) if root["bound"] > 0 else None)
-        if root["converged"] and BACKGROUND and gap < LOOSE_GAP:
+        if root["converged"] and gap < LOOSE_GAP:
+            # Not for a loose gap: there the branch and price often proves the gap first with a worse
+            # plan, and stopping SCIP then gave the bundled 300-cell fire (1 %) 20 % more flying
+            # (71,586 cells against 59,554) and a 3.6 % higher mission cost
             background = _Background(solve_columns, *args, **kw)
         else:
             pairs = solve_columns(*args, **kw)
@@ -512,14 +511,12 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
         # An easy slot's program ends at once, at a plan the root's bound proves: wait that long
         background.thread.join(timeout=min(BACKGROUND_WAIT, kw["time_limit"]))
         merge(wait=False)
-        if rel_gap(best, root["bound"]) <= gap:
-            merge(wait=True)
+        if rel_gap(best, root["bound"]) <= gap:  # (only its plan can have closed the gap: it is done)
             return done(root["bound"])
     box = (lo, hi)  # the root's
 
     def search() -> list[float]:
         """The branch and price below the root: the bounds of what stays open, kept or pruned."""
-        nonlocal best, best_pairs
         kept: list[float] = []  # bounds of leaves with integral y that stay open
         pruned = np.inf  # the least bound of the nodes pruned (within the gap of the plan, or above it)
 
@@ -664,22 +661,6 @@ class _Background:
         return self.result
 
 
-def _reduced_epigraph(inst: SlotInstance, cand: np.ndarray, coef: np.ndarray, fixed_y: np.ndarray | None = None):
-    """The instance's epigraph reduced (`Epigraph.reduced`) to the box the pattern models see: q in
-    [0, 1] at the candidate cells (fixed_y there if given), 0 elsewhere; and coef [I] with the
-    reduction's linear term added. On docs/plan.md's goal row this takes the master LP from
-    1,607-1,980 predictor rows to fewer than 813."""
-    ep = inst.epigraph
-    if ep is None or not ep.n_z:
-        return ep, coef
-    lo, hi = np.zeros(inst.n_cells), np.zeros(inst.n_cells)
-    hi[cand] = 1.0
-    if fixed_y is not None:
-        lo[cand] = hi[cand] = fixed_y[cand]
-    red, lin = ep.reduced(lo, hi)
-    return red, coef + lin
-
-
 def solve_columns(inst: SlotInstance, cls: list[_Class], cols: list[tuple[int, tuple[int, ...]]],
                   start: list[tuple[int, int]], *, time_limit: float, seed: int = 0,
                   fixed_bases: np.ndarray | None = None, fixed_y: np.ndarray | None = None,
@@ -699,10 +680,8 @@ def solve_columns(inst: SlotInstance, cls: list[_Class], cols: list[tuple[int, t
 
     scip = _scip()
     w = inst.weights
-    const, coef = inst.linear_burn()
-    ep, coef = _reduced_epigraph(inst, np.asarray(cand, dtype=np.int64), coef,
-                                 None if fixed_y is None else np.asarray(fixed_y, dtype=np.float64))
-    offset = w.burn * (const + (ep.const if ep is not None else 0.0))  # what SCIP's objective leaves out
+    const, coef, ep = inst.burn_model(cand, fixed_y)  # (with y fixed, a leaf's, the predictor is a constant)
+    offset = w.burn * const  # what SCIP's objective leaves out
     need = inst.drops_needed
     m = scip.Model("patterns")
     m.hideOutput()

@@ -400,18 +400,11 @@ def _build(scip, m, inst: SlotInstance, *, chance: bool, sortie_cap: int | None,
             if sortie_cap is not None:
                 m.addCons(scip.quicksum(xs) <= sortie_cap)
     burn = 0.0
-    const, coef = inst.linear_burn()
-    ep = inst.epigraph
-    if ep is not None and ep.n_z:
-        # only the predictor's units that may switch when the cells with variables are quenched
-        hi = np.zeros(inst.n_cells)
-        hi[list(y)] = 1.0
-        ep, lin = ep.reduced(np.zeros(inst.n_cells), hi)
-        coef = coef + lin
-        aux["ep"] = ep
+    # only the predictor's units that may switch when the cells with variables are quenched
+    const, coef, ep = inst.burn_model(list(y))
     if ep is not None and ep.n_z:
         z = [m.addVar(f"z{k}", lb=0.0) for k in range(ep.n_z)]
-        aux["z"] = z
+        aux["z"], aux["ep"] = z, ep
         rhs = [float(c) for c in ep.c]
         terms: list[list] = [[] for _ in range(ep.n_z)]
         for r_, c_, v_ in zip(ep.a_rows, ep.a_cols, ep.a_vals, strict=True):
@@ -425,7 +418,7 @@ def _build(scip, m, inst: SlotInstance, *, chance: bool, sortie_cap: int | None,
     burn = burn + w.burn * scip.quicksum(float(coef[i]) * v for i, v in y.items() if coef[i] != 0.0)
     # The constant part (cells outside the predictor's reach, the future of every cell) is SCIP's
     # objective offset, so the gap is relative to the whole objective (T1) as the paper states it.
-    aux["offset"] = w.burn * (const + (ep.const if ep is not None else 0.0))
+    aux["offset"] = w.burn * const
     base = w.base * scip.quicksum(b.values()) if relax is None else 0.0
     aux["objective"] = burn + base + move
     m.setObjective(aux["objective"], "minimize")
