@@ -272,10 +272,12 @@ def test_fought_damage_is_the_flipped_run_by_hand(tmp_path, monkeypatch, chunk):
     assert np.all(fut.fought_damage(world.sim, state.take([0]), value, 0, fleet) == 0.0)
 
 
-@pytest.mark.parametrize(("suite", "k", "pays"), [(3, 4, False), (3, 21, False), (1, 5, True)])
-def test_fight_pays_compares_the_weighted_costs_by_hand(tmp_path, suite, k, pays):
+@pytest.mark.parametrize(("suite", "k", "pays", "out"), [(3, 4, False, False), (3, 21, False, False),
+                                                    (1, 5, True, True), (7, 13, False, True)])
+def test_fight_pays_compares_the_weighted_costs_by_hand(tmp_path, suite, k, pays, out):
     """The fleet model fighting to the window's end against nothing flying, each run written out:
-    burn weight x burn added + base weight x bases a slot + move weight x metres."""
+    burn weight x burn added + base weight x bases a slot + move weight x metres; and the share of the
+    fighting runs that end with nothing burning."""
     from pyroswarm.mission.future import fight_pays
 
     world = _suite_world(tmp_path, suite, k)
@@ -287,7 +289,7 @@ def test_fight_pays_compares_the_weighted_costs_by_hand(tmp_path, suite, k, pays
     shape = (world.landscape.rows, world.landscape.cols)
     cv, samples = world.scenario.spread.ros_cv, 3
     noise = 1.0 + cv * np.abs(np.random.default_rng(7).standard_normal(samples)) if cv > 0 else [None]
-    cost = []
+    cost, put_out = [], 0
     for fight in (True, False):
         total = 0.0
         for z in noise:  # the mean over the ROS noise draws (one run without noise)
@@ -306,21 +308,24 @@ def test_fight_pays_compares_the_weighted_costs_by_hand(tmp_path, suite, k, pays
                     spent += w.move * metres + w.base * bases
                 world.sim.step(one)
             total += w.burn * (float(one.burned_value(value)[0]) - start) + spent
+            put_out += int(fight and not one.any_burning()[0])
         cost.append(total / len(noise))
     got = fight_pays(world.sim, state.take([0]), value, left, fleet, w, samples=samples, seed=7)
     assert got[1] == pytest.approx(cost[0]) and got[2] == pytest.approx(cost[1])
     assert got[0] is pays and (cost[0] < cost[1]) is pays
+    assert got[3] == pytest.approx(put_out / len(noise)) and (got[3] >= 0.5) is out
 
 
 @pytest.mark.parametrize(("scenario", "drones"), [("sub40-east-wind", None), ("forest20-d", None), ("forest20-d", 1),
-                                                 ("patchy100-eight-fires", None), ((3, 4), None), ((1, 5), None)])
+                                                 ("patchy100-eight-fires", None), ((3, 4), None), ((1, 5), None),
+                                                 ((7, 13), None)])
 def test_the_value_of_the_future_is_weighed_by_what_the_fleet_can_do(tmp_path, scenario, drones):
     """rho = greedy's drops / the drops the fire needs. A fleet that could put the fire out within
     CONTAIN_SLOTS slots at that rate keeps d (its holdover floor counted for every slot of the
-    window). Below, where fighting on pays by the weights, the value
-    is the blend rho d + (1 - rho) u; where it does not, the fought value, at most the blend, with
-    the holdover's floor."""
-    from pyroswarm.mission.future import CONTAIN_SLOTS, fight_pays, fought_damage, least_open_value
+    window). Below, where fighting on pays by the weights or the fleet model puts the fire out in
+    WINNABLE of its runs, the value is the blend rho d + (1 - rho) u; elsewhere the fought value,
+    at most the blend, with the holdover's floor."""
+    from pyroswarm.mission.future import CONTAIN_SLOTS, WINNABLE, fight_pays, fought_damage, least_open_value
     from pyroswarm.plan.feasibility import greedy_pairs
 
     world = (_suite_world(tmp_path, *scenario) if isinstance(scenario, tuple)
@@ -340,8 +345,10 @@ def test_the_value_of_the_future_is_weighed_by_what_the_fleet_can_do(tmp_path, s
         assert np.array_equal(inst.future, d_won)
     else:
         fleet = _fleet_of(world, state, inst)
-        if fight_pays(world.sim, state.take([0]), value, left, fleet, inst.weights, samples=o.future_samples)[0]:
-            branch = "fight"
+        pays, _, _, out = fight_pays(world.sim, state.take([0]), value, left, fleet, inst.weights,
+                                     samples=o.future_samples)
+        if pays or out >= WINNABLE:
+            branch = "fight" if pays else "winnable"
             assert np.allclose(inst.future, rho * d + (1 - rho) * u) and not np.allclose(inst.future, d)
         else:
             branch = "economize"
@@ -352,7 +359,7 @@ def test_the_value_of_the_future_is_weighed_by_what_the_fleet_can_do(tmp_path, s
             f[np.searchsorted(cells, front)] = np.maximum(f[np.searchsorted(cells, front)],
                                                           o.holdover * least_open_value(state, value, front))
             assert np.allclose(inst.future, f) and inst.future.sum() < (rho * d + (1 - rho) * u).sum()
-    expect = {"sub40-east-wind": "winning", (3, 4): "economize", (1, 5): "fight"}
+    expect = {"sub40-east-wind": "winning", (3, 4): "economize", (1, 5): "fight", (7, 13): "winnable"}
     if drones is None and scenario in expect:
         assert branch == expect[scenario]
     if scenario == "patchy100-eight-fires" or drones == 1:

@@ -39,6 +39,9 @@ against nothing flying, each priced by the scenario's weights.
   worth no more where fighting does not pay than where it does. Its sum is far below the blend's,
   so the planner flies only the quenches that pay for themselves. The blend there flew 50–61 %
   more than greedy for a few cells less burn (docs/missions.md).
+- Unless the fleet can put the fire out: where the fleet model's fight leaves nothing burning in at
+  least half its runs (`WINNABLE`), the blend, whatever the weights say. A small fire at a low burn
+  weight was otherwise left to grow while it did not pay, and fought later anyway, bigger.
 
 The fought value is not used where fighting pays: around a fleet that wins anyway each single quench
 only delays the end, so its value is small, the planner then does not fly the fight the value
@@ -207,6 +210,11 @@ def future_damage(sim: FireSimulator, state: FireState, value: np.ndarray, slots
     return out, s
 
 
+# Where the fleet model puts the fire out in at least this share of its runs, the fire is fought (the
+# blend) even where the weights say fighting does not pay: the fleet can contain it, and a fire left to
+# grow was fought later anyway, bigger (suite7-013 of random:50:7, docs/missions.md).
+WINNABLE = 0.5
+
 # A fleet that could put the fire out within this many slots at this slot's rate is winning: d alone.
 # On the tuning suite, the blend applied to such fires too let small fires that take two or three
 # slots to put out burn on where the burn weight is low; the big fires it is for need ten and more.
@@ -272,18 +280,22 @@ class FleetModel:
 
 
 def fight_pays(sim: FireSimulator, state: FireState, value: np.ndarray, slots_left: int, fleet: FleetModel,
-               weights, *, samples: int = 4, seed: int = 0) -> tuple[bool, float, float]:
-    """(fighting pays, cost fighting, cost not flying): the weighted cost (burn weight x burn added,
-    base weight x bases used per slot, move weight x metres) of this slot and `slots_left` more, in
-    engine runs where `fleet` fights every slot, against runs where nothing flies."""
+               weights, *, samples: int = 4, seed: int = 0) -> tuple[bool, float, float, float]:
+    """(fighting pays, cost fighting, cost not flying, share put out): the weighted cost (burn weight x
+    burn added, base weight x bases used per slot, move weight x metres) of this slot and `slots_left`
+    more, in engine runs where `fleet` fights every slot, against runs where nothing flies; and the
+    share of the fighting runs in which nothing burns at the end."""
     draws, noise = _noise(sim, samples, seed)
     cost = np.zeros(2)
+    out = 0.0
     for k, model in enumerate((fleet, None)):
         for _, _, st in _batches(state, np.zeros(draws, dtype=np.int64), draws, noise):
             start = st.burned_value(value)
             spent = _run_on(sim, st, slots_left + 1, model, weights)
             cost[k] += float(np.sum(weights.burn * (st.burned_value(value) - start) + spent)) / draws
-    return bool(cost[0] < cost[1]), float(cost[0]), float(cost[1])
+            if k == 0:
+                out += float(np.sum(~st.any_burning())) / draws
+    return bool(cost[0] < cost[1]), float(cost[0]), float(cost[1]), out
 
 
 def fought_damage(sim: FireSimulator, state: FireState, value: np.ndarray, slots_left: int, fleet: FleetModel, *,
@@ -336,7 +348,8 @@ def slot_future(sim: FireSimulator, state: FireState, value: np.ndarray, slots_l
     d, u = future_damage(sim, state, value, slots_left, samples=samples, seed=seed, alone=True, holdover=holdover)
     blend = rho * d + (1.0 - rho) * u
     fleet = FleetModel.for_slot(sim, inst, base_rc, kw_per_drop, drops)
-    if fight_pays(sim, state, value, slots_left, fleet, inst.weights, samples=samples, seed=seed)[0]:
+    pays, _, _, out = fight_pays(sim, state, value, slots_left, fleet, inst.weights, samples=samples, seed=seed)
+    if pays or out >= WINNABLE:
         return blend
     return with_holdover(np.minimum(fought_damage(sim, state, value, slots_left, fleet, samples=samples, seed=seed),
                                     blend), state, value, holdover)
