@@ -93,3 +93,44 @@ def test_an_import_broken_by_ctrl_c_counts_as_the_interrupt():
     except ImportError as exc:
         assert _caused_by_interrupt(exc)
     assert not _caused_by_interrupt(ImportError("no module named x"))
+
+
+def test_a_scip_solve_in_a_thread_leaves_ctrl_c_to_the_main_thread(capfd):
+    """SCIP's own SIGINT handler is the process's while it solves: a solve in a thread (the pattern
+    phase's integer program) took Ctrl-C from the main thread and printed on stdout. With
+    plan.scip.optimize it is the main thread's KeyboardInterrupt, and stdout stays empty."""
+    import os
+    import threading
+
+    import numpy as np
+    import pyscipopt
+
+    from pyroswarm.plan.scip import interrupt_solve, optimize
+
+    rng = np.random.default_rng(3)  # a market-split program: hard for its size, so it is still solving
+    a = rng.integers(0, 100, size=(4, 40))
+    m = pyscipopt.Model()
+    m.hideOutput()
+    m.setParam("limits/time", 20.0)
+    x = [m.addVar(vtype="B") for _ in range(40)]
+    for row in a:
+        m.addCons(pyscipopt.quicksum(int(c) * v for c, v in zip(row, x, strict=True)) == int(row.sum()) // 2)
+    stopped = []
+
+    def solve() -> None:
+        try:
+            optimize(m)
+        except KeyboardInterrupt:  # what optimize raises for a solve stopped by interruptSolve
+            stopped.append(True)
+
+    t = threading.Thread(target=solve, daemon=True)
+    t.start()
+    time.sleep(0.5)
+    assert t.is_alive()
+    with pytest.raises(KeyboardInterrupt):
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(5.0)
+    interrupt_solve(m, t.is_alive)
+    t.join(timeout=10)
+    assert not t.is_alive() and stopped
+    assert "CTRL" not in capfd.readouterr().out

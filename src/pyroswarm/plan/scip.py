@@ -94,7 +94,12 @@ def optimize(model) -> None:
 
     if threading.current_thread() is not threading.main_thread() or \
             signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
-        model.optimizeNogil()  # not ours to manage (a worker thread, or the caller handles SIGINT)
+        # Not ours to manage (a worker thread, or the caller handles SIGINT), but not SCIP's either: its
+        # handler is the process's while it solves, so from a thread it took Ctrl-C from the main thread
+        # and printed "pressed CTRL-C" on stdout, where results go. The signal is the caller's (for the
+        # pattern phase's thread: the main thread's KeyboardInterrupt, which stops the thread's solve).
+        model.setParam("misc/catchctrlc", False)
+        model.optimizeNogil()
         if model.getStatus() == "userinterrupt":
             raise KeyboardInterrupt
         return
