@@ -142,19 +142,24 @@ def solve_slot(inst: SlotInstance, name: str, *, chance: bool = True, sortie_cap
     if not verbose:
         m.hideOutput()
     _set_params(m, time_limit, gap, seed, params)
-    x, b, _, aux = _build(scip, m, inst, chance=chance, sortie_cap=sortie_cap, fixed_bases=fixed_bases)
-    bound = -np.inf
-    if start and chance and patterns and aux["y"]:
+    usable = inst.usable()
+    has_y = bool((usable & (usable.sum(axis=1) >= inst.drops_needed)[:, None]).any())  # cells _build gives a y
+    bound, patterned = -np.inf, False
+    if start and chance and patterns and has_y:
+        patterned = True
         # A better start from drone patterns, and their Lagrangian bound: if it proves the start within
-        # the gap, SCIP is not needed; otherwise it enters as a row on the objective.
+        # the gap, SCIP is not needed (nor its model, built only after: 30 ms of a 0.1 s slot); otherwise
+        # the bound enters it as a row on the objective.
         found = pattern_plan(inst, [(s.drone, s.cell) for s in start], seed=seed, fixed_bases=fixed_bases,
                              time_limit=PATTERN_SHARE * time_limit, gap=gap)
         start = order_sorties(inst, found.pairs)
         bound = found.bound
         if found.proven:
             return _result(name, inst, start, Status.OPTIMAL, bound, time.perf_counter() - t0)
-        if np.isfinite(bound):
-            m.addCons(aux["objective"] >= bound - aux["offset"])
+    x, b, _, aux = _build(scip, m, inst, chance=chance, sortie_cap=sortie_cap, fixed_bases=fixed_bases)
+    if np.isfinite(bound):
+        m.addCons(aux["objective"] >= bound - aux["offset"])
+    if patterned:
         m.setParam("limits/time", max(0.01, time_limit - (time.perf_counter() - t0)))
     if start:
         _warm_start(m, inst, x, b, aux, [(s.drone, s.cell) for s in start], fixed_bases)
