@@ -604,6 +604,38 @@ def test_pattern_bound_is_valid_and_mip_ccro_reports_it(surrogate):
     assert finite >= 14  # the others: no cell enough drones can reach, so no pattern and no bound
 
 
+def test_a_base_flying_few_of_its_drones_pays_its_whole_cost_in_the_bound(surrogate, monkeypatch):
+    """One base of 12 drones, two cells of one drop each: the pattern LP used to open the base by the
+    share of its drones it flew (2/12 of its cost in the bound), so the root could not prove the plan
+    and the slot went to SCIP's per-drone model. The base rows (cuts: a base's drops on a cell at most
+    ceil(g) times b) make the root's bound the optimum; without them it is lower by most of the base."""
+    from pyroswarm.plan import patterns
+    from pyroswarm.plan.feasibility import polished_start
+    from pyroswarm.plan.patterns import pattern_plan
+
+    burning = np.zeros((6, 6), dtype=bool)
+    burning[2, 3] = burning[3, 3] = True
+    intensity = np.full((6, 6), 1000.0)  # one drop a cell
+    cells = np.flatnonzero(burning.reshape(-1))
+    ep = surrogate.epigraph(np.random.default_rng(5).normal(size=(N_CH, 6, 6)), cells)
+    inst = build_instance(burning, intensity, 100.0, np.array([[0, 0]]), ("A",), np.zeros(12, dtype=np.int64),
+                          np.ones(12), np.ones(12, dtype=bool), slot_minutes=30.0, speed_m_per_min=300.0,
+                          battery_range_m=6000.0, kw_per_drop=4000.0, safe_distance_m=150.0, risk=0.1,
+                          delivery=DeliveryModel(3.0, 0.5, 200.0), weights=Weights(burn=50.0, base=5.0, move=0.0005),
+                          epigraph=ep, future=np.full(2, 3.0), quenched_value=np.ones(2))
+    from pyroswarm.plan.scip import solve_slot
+
+    best = solve_slot(inst, "mip-ccro", time_limit=30.0, gap=1e-9, patterns=False).objective  # the per-drone model
+    start = [(s.drone, s.cell) for s in polished_start(inst)]
+    info = pattern_plan(inst, start, time_limit=10.0, gap=1e-6)
+    obj = score(inst, order_sorties(inst, info.pairs)).objective
+    assert obj == pytest.approx(best, rel=1e-9) and 0 < len(info.pairs) <= 2  # the base is open
+    assert info.proven and info.nodes == 0 and info.bound == pytest.approx(best, rel=1e-6)
+    monkeypatch.setattr(patterns._Master, "_separate", lambda self, x: 0)
+    weak = pattern_plan(inst, start, time_limit=10.0, gap=1e-6)
+    assert weak.lp < best - 0.5 * 5.0  # the root LP pays at most 2/12 of the base's 5.0
+
+
 def _stopped_after_first_branching(inst, start):
     """pattern_plan with its clock run out once the root and its two children are generated, and no
     integer program over the columns (so its best plan is the start, and only the nodes' bounds

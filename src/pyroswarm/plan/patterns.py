@@ -294,6 +294,14 @@ class _Master:
             rows.append(ny + nz + k)
             cols.append(ny + nz + c.j)
             vals.append(-float(len(c.drones)))
+        # Base rows, added as cuts where the LP breaks them (`_separate`): a base's drones drop on cell i
+        # at most ceil(g_i) times, and only if it is open: sum over its columns holding i of lambda <=
+        # ceil(g_i) b_j. Valid for the plans without surplus drops, among which an optimal plan is (a
+        # surplus drop removed leaves a cheaper pattern). Without them the LP opened a base by the
+        # share of its drones it flew: a slot whose one base flew 4 of 36 drones paid 1/9 of the base's
+        # cost in the bound, and its 0.1 % gap went to SCIP's per-drone model, slot after slot. All of
+        # them from the start made the goal row's hard slots slower (300 more rows for cuts rarely cut).
+        self.base_row: dict[tuple[int, int], int] = {}
         rows += list(range(ny))  # the slacks
         cols += list(ny + nz + nb + np.arange(ny))
         vals += [-1.0] * ny
@@ -333,10 +341,30 @@ class _Master:
             return False
         self.seen.add((k, pat))
         self.cols.append((k, pat))
-        cost = float(2.0 * self.inst.weights.move * self.inst.dist_m[list(pat), self.cls[k].j].sum())
-        idx = np.array([int(self.row_of[i]) for i in pat] + [self.ny + self.nz + k], dtype=np.int32)
-        self.h.addCol(cost, 0.0, self.inf, len(idx), idx, np.array([-1.0] * len(pat) + [1.0]))
+        j = self.cls[k].j
+        cost = float(2.0 * self.inst.weights.move * self.inst.dist_m[list(pat), j].sum())
+        cuts = [self.base_row[i, j] for i in pat if (i, j) in self.base_row]
+        idx = np.array([int(self.row_of[i]) for i in pat] + [self.ny + self.nz + k] + cuts, dtype=np.int32)
+        self.h.addCol(cost, 0.0, self.inf, len(idx), idx, np.array([-1.0] * len(pat) + [1.0] * (1 + len(cuts))))
         return True
+
+    def _separate(self, x: np.ndarray) -> int:
+        """Add the base rows (see __init__) that the LP solution x breaks; returns how many."""
+        b = x[self.ny + self.nz:self.ny + self.nz + self.nb]
+        flown: dict[tuple[int, int], float] = {}
+        for (k, pat), v in zip(self.cols, x[self.n0:], strict=False):
+            if v > 1e-9:
+                for i in pat:
+                    flown[i, self.cls[k].j] = flown.get((i, self.cls[k].j), 0.0) + float(v)
+        need = self.inst.drops_needed
+        new = [(i, j) for (i, j), v in sorted(flown.items())
+               if (i, j) not in self.base_row and v > need[i] * b[j] + 1e-6]
+        for i, j in new:
+            cols = [self.n0 + c for c, (k, pat) in enumerate(self.cols) if self.cls[k].j == j and i in pat]
+            idx = np.array([self.ny + self.nz + j] + cols, dtype=np.int32)
+            self.h.addRow(-self.inf, 0.0, len(idx), idx, np.array([-float(need[i])] + [1.0] * len(cols)))
+            self.base_row[i, j] = self.n_rows + len(self.base_row)
+        return len(new)
 
     def generate(self, lo: np.ndarray, hi: np.ndarray, deadline: float, max_rounds: int = 500,
                  stop: tuple[float, float] | None = None, basis=None) -> dict:
@@ -353,7 +381,8 @@ class _Master:
             cols, rows = basis
             start = self._highspy.HighsBasis()
             start.col_status = cols + [self._highspy.HighsBasisStatus.kLower] * (self.n0 + len(self.cols) - len(cols))
-            start.row_status = rows
+            # base rows added since start basic (their slacks)
+            start.row_status = rows + [self._highspy.HighsBasisStatus.kBasic] * (self.n_rows + len(self.base_row) - len(rows))
             start.valid = True
             h.setBasis(start)
         out = self._rounds(deadline, max_rounds, stop)
@@ -376,10 +405,14 @@ class _Master:
             marg = -np.asarray(sol.row_dual)
             pi = np.zeros(self.inst.n_cells)
             pi[self.cand] = np.maximum(marg[: self.ny], 0.0)
-            rho = np.maximum(marg[self.ny + self.nz:], 0.0)
+            rho = np.maximum(marg[self.ny + self.nz:self.ny + self.nz + self.nk], 0.0)
+            # a base row's dual (<= 0) prices cell i for the patterns of that base's classes
+            at_base = np.zeros((self.inst.n_cells, self.nb))
+            for (i, j), r in self.base_row.items():
+                at_base[i, j] = min(0.0, float(sol.row_dual[r]))
             added, lagrange = 0, lp
             for k, cl in enumerate(self.cls):
-                pats, best = cl.price(pi, float(rho[k]))
+                pats, best = cl.price(pi + at_base[:, cl.j], float(rho[k]))
                 for pat in pats:
                     added += self.add(k, pat)
                 # Lagrangian bound: at any duals, LP* >= LP_RMP + sum_k n_k min(0, min reduced cost in k)
@@ -392,6 +425,8 @@ class _Master:
             if stop is not None and rel_gap(stop[0], out["bound"]) <= stop[1]:
                 return out  # the bound already proves the plan stop[0] within the gap stop[1]
             if not added:
+                if self._separate(x):
+                    continue  # the LP again, with the cuts: the bound of this round stays valid
                 out["converged"] = True
                 return out
             if time.perf_counter() > deadline:
