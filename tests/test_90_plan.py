@@ -631,7 +631,7 @@ def test_a_base_flying_few_of_its_drones_pays_its_whole_cost_in_the_bound(surrog
     obj = score(inst, order_sorties(inst, info.pairs)).objective
     assert obj == pytest.approx(best, rel=1e-9) and 0 < len(info.pairs) <= 2  # the base is open
     assert info.proven and info.nodes == 0 and info.bound == pytest.approx(best, rel=1e-6)
-    monkeypatch.setattr(patterns._Master, "_separate", lambda self, x: 0)
+    monkeypatch.setattr(patterns._Master, "_separate", lambda self, x, room: 0)
     weak = pattern_plan(inst, start, time_limit=10.0, gap=1e-6)
     assert weak.lp < best - 0.5 * 5.0  # the root LP pays at most 2/12 of the base's 5.0
 

@@ -348,9 +348,15 @@ class _Master:
         self.h.addCol(cost, 0.0, self.inf, len(idx), idx, np.array([-1.0] * len(pat) + [1.0] * (1 + len(cuts))))
         return True
 
-    def _separate(self, x: np.ndarray) -> int:
-        """Add the base rows (see __init__) that the LP solution x breaks; returns how many."""
+    def _separate(self, x: np.ndarray, room: float) -> int:
+        """Add the base rows (see __init__) that the LP solution x breaks; returns how many. None where
+        opening every half-open base fully would raise the LP by less than `room`: there the cuts
+        cannot matter to the gap, and their rows only slow the LPs (the bundled 300-cell fire at 1 %:
+        2.1 -> 3.3 s a slot with them)."""
         b = x[self.ny + self.nz:self.ny + self.nz + self.nb]
+        half = (b > 1e-6) & (b < 1.0 - 1e-6)
+        if self.inst.weights.base * float((1.0 - b[half]).sum()) < room:
+            return 0
         flown: dict[tuple[int, int], float] = {}
         for (k, pat), v in zip(self.cols, x[self.n0:], strict=False):
             if v > 1e-9:
@@ -425,7 +431,7 @@ class _Master:
             if stop is not None and rel_gap(stop[0], out["bound"]) <= stop[1]:
                 return out  # the bound already proves the plan stop[0] within the gap stop[1]
             if not added:
-                if self._separate(x):
+                if self._separate(x, 0.5 * (stop[1] if stop is not None else 0.0) * abs(lp)):
                     continue  # the LP again, with the cuts: the bound of this round stays valid
                 out["converged"] = True
                 return out
