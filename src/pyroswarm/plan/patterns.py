@@ -388,7 +388,8 @@ class _Master:
             start = self._highspy.HighsBasis()
             start.col_status = cols + [self._highspy.HighsBasisStatus.kLower] * (self.n0 + len(self.cols) - len(cols))
             # base rows added since start basic (their slacks)
-            start.row_status = rows + [self._highspy.HighsBasisStatus.kBasic] * (self.n_rows + len(self.base_row) - len(rows))
+            added = self.n_rows + len(self.base_row) - len(rows)
+            start.row_status = rows + [self._highspy.HighsBasisStatus.kBasic] * added
             start.valid = True
             h.setBasis(start)
         out = self._rounds(deadline, max_rounds, stop)
