@@ -351,8 +351,7 @@ class _Master:
     def _separate(self, x: np.ndarray, room: float) -> int:
         """Add the base rows (see __init__) that the LP solution x breaks; returns how many. None where
         opening every half-open base fully would raise the LP by less than `room`: there the cuts
-        cannot matter to the gap, and their rows only slow the LPs (the bundled 300-cell fire at 1 %:
-        2.1 -> 3.3 s a slot with them)."""
+        cannot matter to the gap, and their rows only slow the LPs."""
         b = x[self.ny + self.nz:self.ny + self.nz + self.nb]
         half = (b > 1e-6) & (b < 1.0 - 1e-6)
         if self.inst.weights.base * float((1.0 - b[half]).sum()) < room:
