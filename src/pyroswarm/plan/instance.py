@@ -156,6 +156,12 @@ class SlotInstance:
         ok = self.reach[:, self.drone_base] & self.base_safe[self.drone_base][None, :]
         return ok & self.available[None, :]
 
+    def coverable(self, usable: np.ndarray | None = None) -> np.ndarray:
+        """bool [I, L]: `usable` (default `usable()`) at the cells that at least ceil(g_i) of its drones
+        may bomb; a cell fewer can reach is never put out whole, so the models give it no variables."""
+        u = self.usable() if usable is None else usable
+        return u & (u.sum(axis=1) >= self.drops_needed)[:, None]
+
 
 def segment_blocked(base_xy: np.ndarray, cell_xy: np.ndarray, burning_rc: np.ndarray, shape: tuple[int, int],
                     cell_size_m: float) -> np.ndarray:

@@ -479,7 +479,7 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
     if fixed_bases is not None:
         usable = usable & np.asarray(fixed_bases, dtype=bool)[inst.drone_base][None, :]
     need = inst.drops_needed.astype(np.int64)
-    usable = usable & (usable.sum(axis=1) >= need)[:, None]
+    usable = inst.coverable(usable)
     classes = drone_classes(inst, usable)
     info = PatternPlan()
     if not classes:

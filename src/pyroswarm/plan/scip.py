@@ -142,10 +142,8 @@ def solve_slot(inst: SlotInstance, name: str, *, chance: bool = True, sortie_cap
     if not verbose:
         m.hideOutput()
     _set_params(m, time_limit, gap, seed, params)
-    usable = inst.usable()
-    has_y = bool((usable & (usable.sum(axis=1) >= inst.drops_needed)[:, None]).any())  # cells _build gives a y
     bound, patterned = -np.inf, False
-    if start and chance and patterns and has_y:
+    if start and chance and patterns and inst.coverable().any():  # (cells _build gives a y)
         patterned = True
         # A better start from drone patterns, and their Lagrangian bound: if it proves the start within
         # the gap, SCIP is not needed (nor its model, built only after: 30 ms of a 0.1 s slot); otherwise
@@ -315,7 +313,6 @@ def _build(scip, m, inst: SlotInstance, *, chance: bool, sortie_cap: int | None,
     cost in the objective."""
     vtype = "B" if relax is None else "C"
     base_rows = {}
-    usable = inst.usable()
     time_left = inst.time_left
     w = inst.weights
     alpha = inst.speed_m_per_min
@@ -327,8 +324,7 @@ def _build(scip, m, inst: SlotInstance, *, chance: bool, sortie_cap: int | None,
                 m.fixVar(b[j], float(bool(fixed_bases[j])))
     aux: dict = {"drone": {}, "z": [], "y": {}}
     x: dict[tuple[int, int], object] = {}
-    # a cell fewer drones may bomb than it needs can never be put out: no variables
-    usable = usable & (usable.sum(axis=1) >= inst.drops_needed)[:, None]
+    usable = inst.coverable()  # no variables for a cell fewer drones may bomb than it needs
     for i, l in zip(*np.nonzero(usable), strict=True):
         x[int(i), int(l)] = m.addVar(f"x{i}_{l}", vtype=vtype, lb=0.0, ub=1.0)
     by_drone: dict[int, list[int]] = {}
