@@ -464,6 +464,39 @@ def _classes_and_patterns(inst):
     return usable, cls, _all_patterns(inst, cls)
 
 
+def test_the_search_for_a_class_too_big_to_enumerate_prices_exactly(surrogate):
+    """`_Class.search` (pricing past the enumeration cap) against brute force over every feasible
+    pattern (checked one by one with `fits`): the same largest profit, and as its columns the most
+    profitable patterns above rho among those of cells that pay (a cell that does not pay, taken out,
+    leaves a better pattern)."""
+    from pyroswarm.plan.patterns import COLUMNS
+
+    rng = np.random.default_rng(41)
+    checked = deep = 0
+    for _ in range(40):
+        inst = random_instance(rng, surrogate, size=10, fires=(5, 9), drones=(1, 3), bases=(1, 2), slot=60.0)
+        _, cls, cols = _classes_and_patterns(inst)
+        for k, c in enumerate(cls):
+            pats = [pat for kk, pat in cols if kk == k]
+            if not pats:
+                continue
+            for _ in range(3):
+                profit = rng.normal(0.5, 1.0, len(c.cells)) * rng.uniform(1.0, 50.0)
+                value = dict(zip((int(i) for i in c.cells), profit, strict=True))
+                val = np.array([sum(value[i] for i in pat) for pat in pats])
+                rho = float(rng.uniform(0.0, max(val.max(), 0.0) + 1.0))
+                found, best = c.search(profit, rho, 10**6)
+                assert best == pytest.approx(max(0.0, val.max()), abs=1e-9)
+                paying = np.array([all(value[i] > 1e-9 for i in pat) for pat in pats])
+                want = sorted(val[(val > rho + 1e-7) & paying], reverse=True)[:COLUMNS]
+                got = sorted((sum(value[i] for i in pat) for pat in found), reverse=True)
+                assert got == pytest.approx(want, abs=1e-9)
+                assert all(tuple(sorted(p)) in set(pats) for p in found)
+                checked += 1
+                deep += max((len(p) for p in found), default=0) >= 3
+    assert checked >= 60 and deep >= 10
+
+
 def test_pattern_master_over_every_pattern_is_the_exact_optimum(surrogate):
     """The drone-pattern integer program (`plan.patterns.solve_columns`) over every feasible pattern
     of every class equals the brute-force optimum: the covering rows, the class rows and the trimming
@@ -589,10 +622,13 @@ def test_pattern_bound_is_valid_and_mip_ccro_reports_it(surrogate):
 
     rng = np.random.default_rng(23)
     finite = 0
-    cap = patterns.ENUMERATE_CAP
+    cap, search_cap = patterns.ENUMERATE_CAP, patterns.SEARCH_CAP
     try:
         for k, inst, best in tiny_cases(rng, surrogate, 24, burns=(30.0, 300.0), future=True):
-            patterns.ENUMERATE_CAP = cap if k % 2 == 0 else 0  # odd cases: greedy pricing, knapsack bound
+            # every third case: classes enumerated; then priced by `_Class.search`; then by greedy
+            # constructions with the knapsack bound
+            patterns.ENUMERATE_CAP = cap if k % 3 == 0 else 0
+            patterns.SEARCH_CAP = search_cap if k % 3 != 2 else 0
             start = [(s.drone, s.cell) for s in polished_start(inst)]
             info = pattern_plan(inst, start, time_limit=10.0, gap=0.0)
             assert info.bound <= best + 1e-6 * max(1.0, abs(best)), (info, best)
@@ -600,7 +636,7 @@ def test_pattern_bound_is_valid_and_mip_ccro_reports_it(surrogate):
             res = get_planner("mip-ccro")(inst, time_limit=10, gap=1e-3)
             assert res.dual_bound is None or res.dual_bound <= res.objective + 1e-6 * max(1.0, abs(res.objective))
     finally:
-        patterns.ENUMERATE_CAP = cap
+        patterns.ENUMERATE_CAP, patterns.SEARCH_CAP = cap, search_cap
     assert finite >= 14  # the others: no cell enough drones can reach, so no pattern and no bound
 
 

@@ -23,9 +23,10 @@ bases b and the pattern counts lambda:
 per class, finds the most profitable feasible pattern at the LP's duals. A class's feasible patterns
 are few enough to enumerate (a subset of a feasible pattern is feasible, so level by level in
 numpy), and pricing over them is one sparse product: exact. Past ENUMERATE_CAP patterns a class is
-priced by greedy constructions, and its profit bounded by a knapsack's LP bound. Either way the
-Lagrangian bound LP_master + sum_k n_k min(0, rho_k - max profit_k) is a valid lower bound on the
-slot's optimum at every round. No library prices this: a pattern's feasibility is the robust slot
+priced by greedy constructions while they find columns, then by a search over the patterns of the
+cells that pay, pruned by a knapsack bound (exact, `_Class.search`); past SEARCH_CAP its profit is
+bounded by a knapsack's LP bound. Every way the Lagrangian bound LP_master + sum_k n_k min(0, rho_k -
+max profit_k) is a valid lower bound on the slot's optimum at every round. No library prices this: a pattern's feasibility is the robust slot
 time of `pyroswarm.plan.local.fits`. The master LP is HiGHS (highspy), one model warm-started
 across rounds and nodes; the integer programs over the columns are SCIP. Then a branch and price on
 y (`pattern_plan`) closes the gap the LP leaves.
@@ -49,6 +50,7 @@ from pyroswarm.plan.result import order_sorties, score
 SEEDS = 6  # greedy pricing constructions started from each of the most profitable cells
 ENUMERATE_CAP = 1_500_000  # feasible patterns per class enumerated for exact pricing, at most
 TOTAL_CAP = 3_000_000  # and over all classes of a slot
+SEARCH_CAP = 500_000  # a bigger class's partial patterns at a level of `_Class.search`, at most
 # Of pattern_plan's time, at most, for SCIP over the root's columns; it stops sooner once its plan is
 # within the gap of the root's bound. For a tight gap (below LOOSE_GAP) the branch and price has to
 # run anyway and its leaves find plans too: 0.3 took seed 7 of docs/plan.md's goal row (0.1 %) from
@@ -80,6 +82,7 @@ class _Class:
         self.alpha = inst.speed_m_per_min
         self.kappa = inst.kappa
         self.inc: sparse.csr_matrix | None = None  # every feasible pattern, when enumerated
+        self.searchable = True  # else: `search` went past its cap in this slot, greedy pricing only
         # the implied knapsack row of `profit_bound`: weights and capacity, fixed for the slot
         g = self.sigma.sum(axis=1) / np.sqrt(self.sigma.sum())
         self.knapsack = (self.nominal + self.kappa * g, self.time + float(self.d.max()) / self.alpha)
@@ -117,76 +120,133 @@ class _Class:
             base_t = float(t[k])
 
     def enumerate(self, cap: int) -> bool:
-        """Every feasible pattern of the class, as a sparse incidence matrix self.inc [P, n] (level by
-        level: each pattern of k cells extended by cells farther from the base than its farthest,
-        since a subset of a feasible pattern is feasible). False, and no matrix, past cap patterns.
-
-        In that order the new cell is the pattern's farthest, the one whose return is skipped, so a
-        pattern's time with any cell at position k or beyond is at least its time so far plus the
-        least one-way time of those cells: the cells a pattern can take are a range, found by a
-        binary search, not tried one by one."""
-        n = len(self.cells)
-        order = np.argsort(self.d, kind="stable")
-        d, nominal = self.d[order], self.nominal[order]
-        sigma = self.sigma[np.ix_(order, order)]
-        diag = np.diag(sigma)
-        one_way = nominal - d / self.alpha  # the time a farthest cell adds
-        least = np.minimum.accumulate(one_way[::-1])[::-1]  # the least of positions k.. (non-decreasing)
-
-        def ok(nom, dmax, ss, dist):
-            t = nom - dmax / self.alpha + self.kappa * np.sqrt(np.maximum(ss, 0.0))
-            return (t <= self.time - _TOL) & (2.0 * dist <= self.battery - _TOL)
-
-        first = np.flatnonzero(ok(nominal, d, diag, d))
-        sets = [first[:, None]]
-        last, nom, dist, ss = first, nominal[first], d[first], diag[first]
-        total = len(last)
-        while len(last):
-            # positions last+1 .. end-1 may still fit (time and battery lower bounds)
-            room = self.time - _TOL - nom - self.kappa * np.sqrt(np.maximum(ss, 0.0))
-            end = np.minimum(np.searchsorted(least, room, side="right"),
-                             np.searchsorted(d, 0.5 * (self.battery - _TOL) - dist, side="right"))
-            count = np.maximum(end - last - 1, 0)
-            if count.sum() > 8 * cap:
+        """Every feasible pattern of the class, as a sparse incidence matrix self.inc [P, n] (`_Walk`);
+        False, and no matrix, past cap patterns."""
+        walk = _Walk(self, np.arange(len(self.cells)))
+        level = walk.first()
+        sets, total = [level[1]], len(level[0])
+        while len(level[0]):
+            grown = walk.children(level, 8 * cap)
+            if grown is None:
                 return False
-            par = np.repeat(np.arange(len(last)), count)
-            new = last[par] + 1 + np.arange(len(par)) - np.repeat(np.cumsum(count) - count, count)
-            nom2, dist2 = nom[par] + nominal[new], dist[par] + d[new]
-            # the pattern's covariance with the new cell, summed over its cells
-            ss2 = ss[par] + 2.0 * sigma[sets[-1][par], new[:, None]].sum(axis=1) + diag[new]
-            keep = ok(nom2, d[new], ss2, dist2)
-            par, new = par[keep], new[keep]
-            total += len(new)
+            level = grown[1]
+            total += len(level[0])
             if total > cap:
                 return False
-            sets.append(np.concatenate([sets[-1][par], new[:, None]], axis=1))
-            last, nom, dist, ss = new, nom2[keep], dist2[keep], ss2[keep]
+            sets.append(level[1])
         # rows in order, level by level: the CSR arrays directly (no COO sort); columns as self.cells
         indptr = np.concatenate([[0], np.cumsum(np.concatenate([np.full(len(x), x.shape[1]) for x in sets]))])
-        indices = order[np.concatenate([x.reshape(-1) for x in sets])].astype(np.int32)
-        self.inc = sparse.csr_matrix((np.ones(len(indices)), indices, indptr), shape=(total, n))
+        indices = walk.order[np.concatenate([x.reshape(-1) for x in sets])].astype(np.int32)
+        self.inc = sparse.csr_matrix((np.ones(len(indices)), indices, indptr), shape=(total, len(self.cells)))
         return True
 
     def price(self, pi: np.ndarray, rho: float) -> tuple[list[tuple[int, ...]], float]:
         """Patterns (sorted cell ids) of negative reduced cost at the duals pi [I] (cell rows) and rho
         (this class's row), best first, and an upper bound on any pattern's profit. Exact over the
         enumerated patterns when there are any (the bound is then the largest profit), else from greedy
-        constructions (the bound is `profit_bound`'s)."""
+        constructions (the bound is `profit_bound`'s) and, once they find none, `search` (exact).
+
+        Why the search: without it a class past the enumeration cap had only the knapsack bound, so
+        its column generation "converged" whenever the constructions found nothing, at a bound below
+        the LP (seed 36 of docs/plan.md's goal row, 60-seed run: 1.1 % below the root's LP to the
+        end), and the branch and price could not prove what the LP already showed."""
         profit = pi[self.cells] - self.move
-        if self.inc is not None:
-            if self.inc.shape[0] == 0:
-                return [], 0.0
-            val = self.inc @ profit
-            top = np.flatnonzero(val > rho + 1e-7)  # the columns that price out: few, so this is faster
-            if len(top) > COLUMNS:                  # than partitioning all of val
-                top = top[np.argpartition(-val[top], COLUMNS - 1)[:COLUMNS]]
-            top = top[np.argsort(-val[top], kind="stable")]
-            ptr, idx = self.inc.indptr, self.inc.indices
-            # (greedy constructions' columns as well made the integer programs slower, not better:
-            # seeds 2 and 7 of docs/plan.md's goal row took twice as long for the same plans)
-            pats = [tuple(sorted(int(i) for i in self.cells[idx[ptr[p]:ptr[p + 1]]])) for p in top]
-            return pats, max(0.0, float(val.max()))
-        return self.construct_all(profit, rho), self.profit_bound(profit)
+        inc = self.inc
+        if inc is None:
+            # greedy constructions while they find columns (cheap); the exact search when they do not
+            pats = self.construct_all(profit, rho)
+            if pats:
+                return pats, self.profit_bound(profit)
+            found = self.search(profit, rho, SEARCH_CAP) if self.searchable else None
+            if found is not None:
+                return found
+            self.searchable = False  # (past the cap once: so again, at about the same duals)
+            return [], self.profit_bound(profit)
+        if inc.shape[0] == 0:
+            return [], 0.0
+        val = inc @ profit
+        top = np.flatnonzero(val > rho + 1e-7)  # the columns that price out: few, so this is faster
+        if len(top) > COLUMNS:                  # than partitioning all of val
+            top = top[np.argpartition(-val[top], COLUMNS - 1)[:COLUMNS]]
+        top = top[np.argsort(-val[top], kind="stable")]
+        ptr, idx = inc.indptr, inc.indices
+        # (greedy constructions' columns as well made the integer programs slower, not better:
+        # seeds 2 and 7 of docs/plan.md's goal row took twice as long for the same plans)
+        pats = [tuple(sorted(int(i) for i in self.cells[idx[ptr[p]:ptr[p + 1]]])) for p in top]
+        return pats, max(0.0, float(val.max()))
+
+    def search(self, profit: np.ndarray, rho: float, cap: int) -> tuple[list[tuple[int, ...]], float] | None:
+        """Exact pricing for a class too big to enumerate: the COLUMNS most profitable feasible patterns
+        of profit above rho (indices into self.cells) and the largest profit of any pattern, or None
+        past cap partial patterns at a level. The enumeration of `patterns`, over the cells of
+        positive profit only (a cell of profit <= 0 taken out leaves a feasible pattern at least as
+        profitable), with every partial pattern dropped whose profit plus a bound on what its
+        extensions add cannot beat the COLUMNS-th best found (greedy constructions give the first).
+
+        The bound: an extension takes cells farther than the pattern's farthest, each adding at least
+        its one-way time, into the room the pattern leaves (as in `patterns`), so it adds at most
+        room times the best profit per one-way minute of those cells, and at most their profits'
+        sum."""
+        pos = np.flatnonzero(profit > _TOL)
+        if not len(pos):
+            return [], 0.0
+        walk = _Walk(self, pos)
+        order, pr = walk.order, profit[walk.order]
+        # For the positions after each k: the cells by profit a one-way minute, their times and profits
+        # summed in that order (the fractional knapsack's bound at any room, by a binary search)
+        ratio = pr / np.maximum(walk.one_way, 1e-9)
+        knap = []
+        for k in range(len(order) + 1):
+            after = k + np.argsort(-ratio[k:], kind="stable")
+            knap.append((np.concatenate([[0.0], np.cumsum(walk.one_way[after])]),
+                         np.concatenate([[0.0], np.cumsum(pr[after])]), np.concatenate([ratio[after], [0.0]])))
+
+        def gain(last: np.ndarray, room: np.ndarray) -> np.ndarray:
+            """At most what cells after position last add in profit, in time room."""
+            out = np.zeros(len(last))
+            room = np.maximum(room, 0.0)
+            for k in np.unique(last):
+                rows = np.flatnonzero(last == k)
+                w, p, r = knap[k + 1]
+                q = np.searchsorted(w, room[rows], side="right") - 1  # the items taken whole: 0 .. q-1
+                out[rows] = p[q] + (room[rows] - w[q]) * r[q]
+            return out
+
+        top: dict[tuple[int, ...], float] = {}  # the best patterns found (positions into order)
+        where = {int(c): k for k, c in enumerate(order)}
+        for first in [None, *(int(k) for k in np.argsort(-profit, kind="stable")[:SEEDS] if profit[k] > _TOL)]:
+            pat = self.construct(profit, first, ratio=True)
+            if pat:
+                top[tuple(sorted(where[k] for k in pat))] = float(profit[pat].sum())
+
+        def floor() -> float:
+            vals = sorted(top.values(), reverse=True)
+            return max(rho + 1e-7, vals[COLUMNS - 1] if len(vals) >= COLUMNS else -np.inf)
+
+        def offer(sets: np.ndarray, val: np.ndarray) -> None:
+            good = np.flatnonzero(val > floor())
+            if len(good) > COLUMNS:
+                good = good[np.argpartition(-val[good], COLUMNS - 1)[:COLUMNS]]
+            for r in good:
+                top[tuple(int(x) for x in sets[r])] = float(val[r])
+            for key in sorted(top, key=top.get, reverse=True)[COLUMNS:]:
+                del top[key]
+
+        best = max(top.values(), default=0.0)
+        level = walk.first()
+        val = pr[level[0]]
+        while len(level[0]):
+            best = max(best, float(val.max()))
+            offer(level[1], val)
+            grow = val + gain(level[0], walk.room(level)) > floor()
+            level, val = tuple(x[grow] for x in level), val[grow]
+            grown = walk.children(level, cap)
+            if grown is None:
+                return None
+            par, level = grown
+            val = val[par] + pr[level[0]]
+        pats = sorted(((v, k) for k, v in top.items() if v > rho + 1e-7), reverse=True)
+        return [tuple(sorted(int(self.cells[order[x]]) for x in k)) for _, k in pats], max(0.0, best)
 
     def construct_all(self, profit: np.ndarray, rho: float) -> list[tuple[int, ...]]:
         """The best (at most 3) patterns of negative reduced cost from greedy constructions."""
@@ -216,6 +276,62 @@ class _Class:
             if room <= 0:
                 break
         return total
+
+
+class _Walk:
+    """The feasible patterns of some of a class's cells, level by level (`_Class.patterns`,
+    `_Class.search`): each pattern of k cells is extended by cells farther from the base than its
+    farthest, since a subset of a feasible pattern is feasible. A level is (last, sets, nom, dist,
+    ss): per pattern, its farthest cell and its cells (positions into order, nearest first), and its
+    nominal time, metres and summed covariance.
+
+    In that order the new cell is the pattern's farthest, the one whose return is skipped, so a
+    pattern's time with any cell at position k or beyond is at least its time so far plus the least
+    one-way time of those cells: the cells a pattern can take are a range, found by a binary search,
+    not tried one by one."""
+
+    def __init__(self, c: _Class, sub: np.ndarray):
+        self.c = c
+        self.order = o = sub[np.argsort(c.d[sub], kind="stable")]
+        self.d, self.nominal = c.d[o], c.nominal[o]
+        self.sigma = c.sigma[np.ix_(o, o)]
+        self.diag = np.diag(self.sigma)
+        self.one_way = self.nominal - self.d / c.alpha  # the time a farthest cell adds
+        # the least of positions k.. (non-decreasing)
+        self.least = np.minimum.accumulate(self.one_way[::-1])[::-1] if len(o) else self.one_way
+
+    def ok(self, nom, dmax, ss, dist):
+        c = self.c
+        t = nom - dmax / c.alpha + c.kappa * np.sqrt(np.maximum(ss, 0.0))
+        return (t <= c.time - _TOL) & (2.0 * dist <= c.battery - _TOL)
+
+    def first(self) -> tuple:
+        last = np.flatnonzero(self.ok(self.nominal, self.d, self.diag, self.d))
+        return last, last[:, None], self.nominal[last], self.d[last], self.diag[last]
+
+    def room(self, level: tuple) -> np.ndarray:
+        """The time each pattern of the level leaves, its farthest cell's return counted."""
+        _, _, nom, _, ss = level
+        return self.c.time - _TOL - nom - self.c.kappa * np.sqrt(np.maximum(ss, 0.0))
+
+    def children(self, level: tuple, cap: int) -> tuple[np.ndarray, tuple] | None:
+        """The next level (each feasible pattern with one cell more) and each new pattern's parent
+        (row of level); None past cap patterns to try."""
+        last, sets, nom, dist, ss = level
+        d = self.d
+        end = np.minimum(np.searchsorted(self.least, self.room(level), side="right"),
+                         np.searchsorted(d, 0.5 * (self.c.battery - _TOL) - dist, side="right"))
+        count = np.maximum(end - last - 1, 0)  # positions last+1 .. end-1 may still fit
+        if count.sum() > cap:
+            return None
+        par = np.repeat(np.arange(len(last)), count)
+        new = last[par] + 1 + np.arange(len(par)) - np.repeat(np.cumsum(count) - count, count)
+        nom2, dist2 = nom[par] + self.nominal[new], dist[par] + d[new]
+        # the pattern's covariance with the new cell, summed over its cells
+        ss2 = ss[par] + 2.0 * self.sigma[sets[par], new[:, None]].sum(axis=1) + self.diag[new]
+        keep = self.ok(nom2, d[new], ss2, dist2)
+        par, new = par[keep], new[keep]
+        return par, (new, np.concatenate([sets[par], new[:, None]], axis=1), nom2[keep], dist2[keep], ss2[keep])
 
 
 def _highs(highspy):
