@@ -752,3 +752,103 @@ def test_branch_and_price_optimum_agrees_with_the_per_drone_model(surrogate):
                 assert short.bound <= max(outs[0]["bound"], child["bound"]) + 1e-9 * abs(short.bound)
                 open_children += 1
     assert open_children >= 2
+
+
+def _far_fire(rng):
+    """30 burning cells at random in the half of a 10x10 grid away from its corner (0, 0)."""
+    burning = np.zeros((10, 10), dtype=bool)
+    far = np.flatnonzero(np.add.outer(np.arange(10), np.arange(10)) >= 5)
+    burning.reshape(-1)[rng.choice(far, 30, replace=False)] = True
+    return burning
+
+
+def test_partial_pricing_loses_nothing(surrogate, monkeypatch):
+    """A class of more than 4 x HOT patterns is priced first over the HOT that paid best (`_Class.price`):
+    rounds priced so give no bound, and a node ends only on a round priced in full, so the branch
+    and price proves the same optimum, with a bound no higher, as with every round priced in full.
+    Slots of 30 burning cells near two bases, drones with time for several cells a sortie."""
+    from pyroswarm.plan import patterns
+    from pyroswarm.plan.feasibility import polished_start
+    from pyroswarm.plan.patterns import pattern_plan
+
+    found = []
+    top = patterns._Class._top
+
+    def counted(self, inc, val, rho, rows=None):
+        out = top(self, inc, val, rho, rows)
+        found.append(rows is not None and bool(out))  # a round priced in part
+        return out
+
+    monkeypatch.setattr(patterns._Class, "_top", counted)
+    rng = np.random.default_rng(17)
+    compared = partial = 0
+    for _ in range(10):
+        burning = _far_fire(rng)
+        intensity = rng.uniform(1000.0, 13000.0, (10, 10))
+        cells = np.flatnonzero(burning.reshape(-1))
+        ep = surrogate.epigraph(rng.normal(size=(N_CH, 10, 10)), cells)
+        n = 12
+        inst = build_instance(burning, intensity, 100.0, np.array([[0, 0], [0, 9]]), ("A", "B"),
+                              np.repeat([0, 1], n // 2), np.ones(n), np.ones(n, dtype=bool), slot_minutes=40.0,
+                              speed_m_per_min=600.0, battery_range_m=20000.0, kw_per_drop=4000.0,
+                              safe_distance_m=150.0, risk=0.1, delivery=DeliveryModel(3.0, 0.5, 200.0),
+                              weights=Weights(burn=50.0, base=5.0, move=0.0005), epigraph=ep,
+                              future=rng.uniform(0.0, 5.0, len(cells)), quenched_value=np.ones(len(cells)))
+        start = [(s.drone, s.cell) for s in polished_start(inst)]
+        monkeypatch.setattr(patterns, "HOT", 10**9)  # never partial
+        full = pattern_plan(inst, start, time_limit=20.0, gap=1e-6)
+        monkeypatch.setattr(patterns, "HOT", 30)
+        found.clear()
+        part = pattern_plan(inst, start, time_limit=20.0, gap=1e-6)
+        obj = [score(inst, order_sorties(inst, r.pairs)).objective for r in (full, part)]
+        assert check_plan(inst, order_sorties(inst, part.pairs), chance=True) == []
+        assert part.bound <= obj[0] + 1e-6 * abs(obj[0]) and full.bound <= obj[1] + 1e-6 * abs(obj[1])
+        if full.proven and part.proven:
+            assert obj[1] == pytest.approx(obj[0], rel=3e-6)
+            compared += 1
+        partial += sum(found)
+    assert compared >= 8 and partial >= 10  # most proven both ways; rounds priced in part
+
+
+def test_partial_pricing_returns_the_best_of_the_patterns_it_keeps(surrogate, monkeypatch):
+    """`_Class.price` on a class of more than 4 x HOT patterns: a full pricing that finds columns keeps
+    the HOT patterns of largest profit; the next pricing returns the COLUMNS best of those that price
+    out, with no bound (None), or, when none does, what a full pricing returns."""
+    from pyroswarm.plan import patterns
+    from pyroswarm.plan.patterns import COLUMNS, _Class, drone_classes
+
+    monkeypatch.setattr(patterns, "HOT", 30)
+    rng = np.random.default_rng(3)
+    burning = _far_fire(rng)
+    cells = np.flatnonzero(burning.reshape(-1))
+    inst = build_instance(burning, rng.uniform(1000.0, 13000.0, (10, 10)), 100.0, np.array([[0, 0]]), ("A",),
+                          np.zeros(6, dtype=np.int64), np.ones(6), np.ones(6, dtype=bool), slot_minutes=40.0,
+                          speed_m_per_min=600.0, battery_range_m=20000.0, kw_per_drop=4000.0, safe_distance_m=150.0,
+                          risk=0.1, delivery=DeliveryModel(3.0, 0.5, 200.0),
+                          weights=Weights(burn=50.0, base=5.0, move=0.0005),
+                          epigraph=surrogate.epigraph(rng.normal(size=(N_CH, 10, 10)), cells))
+    usable = inst.coverable(inst.usable())
+    (drones,) = drone_classes(inst, usable)
+    c = _Class(inst, drones, np.flatnonzero(usable[:, drones[0]]))
+    assert c.enumerate(10**6) and c.inc.shape[0] > 4 * 30
+    ptr, idx = c.inc.indptr, c.inc.indices
+    pattern = [tuple(sorted(int(i) for i in c.cells[idx[ptr[p]:ptr[p + 1]]])) for p in range(c.inc.shape[0])]
+    kinds = set()
+    for _ in range(40):
+        pi = np.zeros(inst.n_cells)
+        pi[c.cells] = rng.uniform(0.0, 3.0, len(c.cells)) * float(c.move.max())
+        val = c.inc @ (pi[c.cells] - c.move)
+        rho = float(rng.uniform(0.5, 1.0) * val.max())
+        hot = None if c.hot is None else c.hot[0].copy()
+        pats, best = c.price(pi, rho)
+        exact = [pattern[p] for p in np.argsort(-val, kind="stable") if val[p] > rho + 1e-7][:COLUMNS]
+        if hot is not None and (val[hot] > rho + 1e-7).any():
+            want = [pattern[p] for p in hot[np.argsort(-val[hot], kind="stable")] if val[p] > rho + 1e-7][:COLUMNS]
+            assert best is None and sorted(pats) == sorted(want)
+            kinds.add("part")
+        else:
+            assert best == pytest.approx(max(0.0, val.max())) and sorted(pats) == sorted(exact)
+            kinds.add("full")
+            if exact:  # the HOT best of this pricing kept for the next
+                assert sorted(val[c.hot[0]]) == pytest.approx(sorted(val)[-30:])
+    assert kinds == {"part", "full"}

@@ -25,9 +25,10 @@ are few enough to enumerate (a subset of a feasible pattern is feasible, so leve
 numpy), and pricing over them is one sparse product: exact. Past ENUMERATE_CAP patterns a class is
 priced by greedy constructions while they find columns, then by a search over the patterns of the
 cells that pay, pruned by a knapsack bound (exact, `_Class.search`); past SEARCH_CAP its profit is
-bounded by a knapsack's LP bound. Every way the Lagrangian bound LP_master + sum_k n_k min(0, rho_k -
-max profit_k) is a valid lower bound on the slot's optimum at every round. No library prices this: a pattern's feasibility is the robust slot
-time of `pyroswarm.plan.local.fits`. The master LP is HiGHS (highspy), one model warm-started
+bounded by a knapsack's LP bound. Every way the Lagrangian bound LP_master + sum_k n_k min(0,
+rho_k - max profit_k) is a valid lower bound on the slot's optimum at every round where every class
+was priced in full. No library prices this: a pattern's feasibility is the robust slot time of
+`pyroswarm.plan.local.fits`. The master LP is HiGHS (highspy), one model warm-started
 across rounds and nodes; the integer programs over the columns are SCIP. Then a branch and price on
 y (`pattern_plan`) closes the gap the LP leaves.
 """
@@ -50,6 +51,7 @@ from pyroswarm.plan.result import order_sorties, score
 SEEDS = 6  # greedy pricing constructions started from each of the most profitable cells
 ENUMERATE_CAP = 1_500_000  # feasible patterns per class enumerated for exact pricing, at most
 TOTAL_CAP = 3_000_000  # and over all classes of a slot
+HOT = 20_000  # patterns priced first in a class of more than 4 x HOT (`_Class.price`)
 SEARCH_CAP = 500_000  # a bigger class's partial patterns at a level of `_Class.search`, at most
 # Of pattern_plan's time, at most, for SCIP over the root's columns; it stops sooner once its plan is
 # within the gap of the root's bound. For a tight gap (below LOOSE_GAP) the branch and price has to
@@ -83,6 +85,7 @@ class _Class:
         self.kappa = inst.kappa
         self.inc: sparse.csr_matrix | None = None  # every feasible pattern, when enumerated
         self.searchable = True  # else: `search` went past its cap in this slot, greedy pricing only
+        self.hot: tuple[np.ndarray, sparse.csr_matrix] | None = None  # (`price`'s partial pricing)
         # the implied knapsack row of `profit_bound`: weights and capacity, fixed for the slot
         g = self.sigma.sum(axis=1) / np.sqrt(self.sigma.sum())
         self.knapsack = (self.nominal + self.kappa * g, self.time + float(self.d.max()) / self.alpha)
@@ -140,11 +143,17 @@ class _Class:
         self.inc = sparse.csr_matrix((np.ones(len(indices)), indices, indptr), shape=(total, len(self.cells)))
         return True
 
-    def price(self, pi: np.ndarray, rho: float) -> tuple[list[tuple[int, ...]], float]:
+    def price(self, pi: np.ndarray, rho: float, full: bool = False) -> tuple[list[tuple[int, ...]], float | None]:
         """Patterns (sorted cell ids) of negative reduced cost at the duals pi [I] (cell rows) and rho
         (this class's row), best first, and an upper bound on any pattern's profit. Exact over the
         enumerated patterns when there are any (the bound is then the largest profit), else from greedy
         constructions (the bound is `profit_bound`'s) and, once they find none, `search` (exact).
+        In a class of more than 4 x HOT patterns the HOT that paid best at the last refresh are
+        priced first: if some of them price out, they are the columns and the bound is None (none
+        this round); else all of them are priced, and if that finds columns the HOT are chosen
+        again. full: all of them at once. (A node's first rounds, which find columns, then price a
+        twentieth of the class or less; its last, which shows that nothing prices out, all of it:
+        docs/plan.md.)
 
         Why the search: without it a class past the enumeration cap had only the knapsack bound, so
         its column generation "converged" whenever the constructions found nothing, at a bound below
@@ -164,16 +173,32 @@ class _Class:
             return [], self.profit_bound(profit)
         if inc.shape[0] == 0:
             return [], 0.0
+        if self.hot is not None and not full:  # the patterns that paid best at the last refresh, first
+            rows, sub = self.hot
+            pats = self._top(sub, sub @ profit, rho, rows)
+            if pats:
+                return pats, None
         val = inc @ profit
+        pats = self._top(inc, val, rho)
+        if pats and inc.shape[0] > 4 * HOT:
+            rows = np.sort(np.argpartition(-val, HOT - 1)[:HOT])
+            self.hot = (rows, inc[rows])
+        return pats, max(0.0, float(val.max()))
+
+    def _top(self, inc: sparse.csr_matrix, val: np.ndarray, rho: float, rows: np.ndarray | None = None
+             ) -> list[tuple[int, ...]]:
+        """The COLUMNS patterns (rows of inc, sorted cell ids) of largest profit val above rho."""
         top = np.flatnonzero(val > rho + 1e-7)  # the columns that price out: few, so this is faster
         if len(top) > COLUMNS:                  # than partitioning all of val
             top = top[np.argpartition(-val[top], COLUMNS - 1)[:COLUMNS]]
         top = top[np.argsort(-val[top], kind="stable")]
+        if rows is not None:
+            top = rows[top]
+            inc = self.inc
         ptr, idx = inc.indptr, inc.indices
         # (greedy constructions' columns as well made the integer programs slower, not better:
         # seeds 2 and 7 of docs/plan.md's goal row took twice as long for the same plans)
-        pats = [tuple(sorted(int(i) for i in self.cells[idx[ptr[p]:ptr[p + 1]]])) for p in top]
-        return pats, max(0.0, float(val.max()))
+        return [tuple(sorted(int(i) for i in self.cells[idx[ptr[p]:ptr[p + 1]]])) for p in top]
 
     def search(self, profit: np.ndarray, rho: float, cap: int) -> tuple[list[tuple[int, ...]], float] | None:
         """Exact pricing for a class too big to enumerate: the COLUMNS most profitable feasible patterns
@@ -488,11 +513,12 @@ class _Master:
         return len(new)
 
     def generate(self, lo: np.ndarray, hi: np.ndarray, deadline: float, max_rounds: int = 500,
-                 stop: tuple[float, float] | None = None, basis=None) -> dict:
+                 stop: tuple[float, float] | None = None, basis=None, full: bool = False) -> dict:
         """Column generation with y in [lo, hi] (over candidate cells): until no column prices out
         (exact classes), the round limit, the deadline, or (stop = (objective, gap)) a bound that
         proves that objective within the gap. basis: an earlier LP basis to start from (a parent
-        node's; the columns added since start at their lower bound), else the last LP's. Returns lp,
+        node's; the columns added since start at their lower bound), else the last LP's. full: no
+        partial pricing (`_Class.price`). Returns lp,
         bound (the best Lagrangian bound of the rounds, valid for this y box), last (the last round's),
         rc (y's reduced costs there), y [n_cells], lam, converged, basis (the last LP's)."""
         h = self.h
@@ -507,13 +533,13 @@ class _Master:
             start.row_status = rows + [self._highspy.HighsBasisStatus.kBasic] * added
             start.valid = True
             h.setBasis(start)
-        out = self._rounds(deadline, max_rounds, stop)
+        out = self._rounds(deadline, max_rounds, stop, full)
         if out["y"] is not None:
             b = h.getBasis()
             out["basis"] = (list(b.col_status), list(b.row_status))
         return out
 
-    def _rounds(self, deadline: float, max_rounds: int, stop: tuple[float, float] | None) -> dict:
+    def _rounds(self, deadline: float, max_rounds: int, stop: tuple[float, float] | None, full: bool) -> dict:
         out = {"lp": np.inf, "bound": -np.inf, "y": None, "lam": None, "converged": False, "basis": None}
         h = self.h
         for _ in range(max_rounds):
@@ -534,11 +560,15 @@ class _Master:
                 at_base[i, j] = min(0.0, float(sol.row_dual[r]))
             added, lagrange = 0, lp
             for k, cl in enumerate(self.cls):
-                pats, best = cl.price(pi + at_base[:, cl.j], float(rho[k]))
-                for pat in pats:
-                    added += self.add(k, pat)
-                # Lagrangian bound: at any duals, LP* >= LP_RMP + sum_k n_k min(0, min reduced cost in k)
-                lagrange += len(cl.drones) * min(0.0, rho[k] - best)
+                pats, best = cl.price(pi + at_base[:, cl.j], float(rho[k]), full=full)
+                new = sum(self.add(k, pat) for pat in pats)
+                if best is None and not new:  # (its best patterns are columns already: in full, then)
+                    pats, best = cl.price(pi + at_base[:, cl.j], float(rho[k]), full=True)
+                    new = sum(self.add(k, pat) for pat in pats)
+                added += new
+                # Lagrangian bound: at any duals, LP* >= LP_RMP + sum_k n_k min(0, min reduced cost in k);
+                # none this round where a class was priced in part only (best None)
+                lagrange += -np.inf if best is None else len(cl.drones) * min(0.0, rho[k] - best)
             y = np.zeros(self.inst.n_cells)
             y[self.cand] = x[: self.ny]
             lagrange -= 1e-7 * max(1.0, abs(lagrange))
@@ -630,7 +660,10 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
         return info
 
     lo, hi = np.zeros(len(cand)), np.ones(len(cand))
-    root = master.generate(lo, hi, t0 + 0.4 * time_limit, max_rounds, stop=(best, gap))
+    # For a loose gap the plan is most often the integer program's over the root's columns (below), so
+    # they are priced in full: with partial pricing there too, the bundled 300-cell fire (1 %, 3 seeds)
+    # found other plans within the gap, and seed 1 flew 75,150 cells instead of 59,390
+    root = master.generate(lo, hi, t0 + 0.4 * time_limit, max_rounds, stop=(best, gap), full=gap >= LOOSE_GAP)
     info.lp = root["lp"]
     if root["y"] is None or rel_gap(best, root["bound"]) <= gap:
         return done(root["bound"])
