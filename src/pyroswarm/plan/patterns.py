@@ -203,15 +203,14 @@ class _Class:
     def search(self, profit: np.ndarray, rho: float, cap: int) -> tuple[list[tuple[int, ...]], float] | None:
         """Exact pricing for a class too big to enumerate: the COLUMNS most profitable feasible patterns
         of profit above rho (indices into self.cells) and the largest profit of any pattern, or None
-        past cap partial patterns at a level. The enumeration of `patterns`, over the cells of
+        past cap partial patterns at a level. The enumeration's walk (`_Walk`), over the cells of
         positive profit only (a cell of profit <= 0 taken out leaves a feasible pattern at least as
         profitable), with every partial pattern dropped whose profit plus a bound on what its
         extensions add cannot beat the COLUMNS-th best found (greedy constructions give the first).
 
         The bound: an extension takes cells farther than the pattern's farthest, each adding at least
-        its one-way time, into the room the pattern leaves (as in `patterns`), so it adds at most
-        room times the best profit per one-way minute of those cells, and at most their profits'
-        sum."""
+        its one-way time, into the room the pattern leaves (`_Walk.room`), so it adds at most the
+        fractional knapsack's value of those cells, one-way times as weights, in that room."""
         pos = np.flatnonzero(profit > _TOL)
         if not len(pos):
             return [], 0.0
@@ -304,7 +303,7 @@ class _Class:
 
 
 class _Walk:
-    """The feasible patterns of some of a class's cells, level by level (`_Class.patterns`,
+    """The feasible patterns of some of a class's cells, level by level (`_Class.enumerate`,
     `_Class.search`): each pattern of k cells is extended by cells farther from the base than its
     farthest, since a subset of a feasible pattern is feasible. A level is (last, sets, nom, dist,
     ss): per pattern, its farthest cell and its cells (positions into order, nearest first), and its
