@@ -137,23 +137,23 @@ def solve_slot(inst: SlotInstance, name: str, *, chance: bool = True, sortie_cap
     `pyroswarm.plan.patterns.pattern_plan`; dive: if the root does not close the gap, `_y_dive` on
     the root LP's y and hand SCIP what it finds."""
     t0 = time.perf_counter()
-    scip = _scip()
-    m = scip.Model(name)
-    if not verbose:
-        m.hideOutput()
-    _set_params(m, time_limit, gap, seed, params)
     bound, patterned = -np.inf, False
     if start and chance and patterns and inst.coverable().any():  # (cells _build gives a y)
         patterned = True
         # A better start from drone patterns, and their Lagrangian bound: if it proves the start within
-        # the gap, SCIP is not needed (nor its model, built only after: 30 ms of a 0.1 s slot); otherwise
-        # the bound enters it as a row on the objective.
+        # the gap, SCIP is not needed (nor its model, made only after: 2.4 ms to create one, 30 ms to
+        # build it, of a slot of 0.03-0.1 s); otherwise the bound enters it as a row on the objective.
         found = pattern_plan(inst, [(s.drone, s.cell) for s in start], seed=seed, fixed_bases=fixed_bases,
                              time_limit=PATTERN_SHARE * time_limit, gap=gap)
         start = order_sorties(inst, found.pairs)
         bound = found.bound
         if found.proven:
             return _result(name, inst, start, Status.OPTIMAL, bound, time.perf_counter() - t0)
+    scip = _scip()
+    m = scip.Model(name)
+    if not verbose:
+        m.hideOutput()
+    _set_params(m, time_limit, gap, seed, params)
     x, b, _, aux = _build(scip, m, inst, chance=chance, sortie_cap=sortie_cap, fixed_bases=fixed_bases)
     if np.isfinite(bound):
         m.addCons(aux["objective"] >= bound - aux["offset"])
