@@ -232,9 +232,12 @@ def test_relaxation_cuts_bound_the_slot_value_at_every_base_set(surrogate):
     assert nonzero >= 6  # the cuts carry slopes, not only levels
 
 
-def test_epigraph_batches_and_one_cell_changes_match_single_passes(surrogate):
-    """Epigraph.value on many q at once (columns), and its sparse one-cell changes, against one q at a
-    time, on 2- and 3-layer nets (test_70_export checks the single pass against the network)."""
+def test_epigraph_batches_and_one_cell_changes_match_single_passes(surrogate, monkeypatch):
+    """Epigraph.value on many q at once (columns), and its one-cell changes (both ways: sparse and
+    dense columns), against one q at a time, on 2- and 3-layer nets (test_70_export checks the
+    single pass against the network)."""
+    from pyroswarm.predict import export
+
     torch.manual_seed(1)
     net3 = ConvPICNN(N_CH, 1, hidden_u=5, hidden_z=4, layers=3)
     net3.eval()
@@ -251,15 +254,17 @@ def test_epigraph_batches_and_one_cell_changes_match_single_passes(surrogate):
             want = np.array([ep.value(q[:, c]) for c in range(q.shape[1])])
             np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-10)
             assert ep.value(q[:, 3]) == pytest.approx(want[3], rel=1e-10, abs=1e-10)
-            # one-cell changes, propagated sparsely, against whole forward passes
+            # one-cell changes, propagated as sparse and as dense columns, against whole forward passes
             cells = rng.integers(0, inst.n_cells, size=8)
             values = rng.random(8)
-            base, delta = ep.changes(q[:, 1], cells, values)
-            assert base == pytest.approx(ep.value(q[:, 1]), rel=1e-10, abs=1e-10)
-            for c, (i, v) in enumerate(zip(cells, values, strict=True)):
-                q2 = q[:, 1].copy()
-                q2[i] = v
-                assert base + delta[c] == pytest.approx(ep.value(q2), rel=1e-10, abs=1e-9)
+            for dense in (0, 10**9):
+                monkeypatch.setattr(export, "DENSE_CHANGES", dense)
+                base, delta = ep.changes(q[:, 1], cells, values)
+                assert base == pytest.approx(ep.value(q[:, 1]), rel=1e-10, abs=1e-10)
+                for c, (i, v) in enumerate(zip(cells, values, strict=True)):
+                    q2 = q[:, 1].copy()
+                    q2[i] = v
+                    assert base + delta[c] == pytest.approx(ep.value(q2), rel=1e-10, abs=1e-9)
             checked += 1
     assert checked == 20 and int(deep.layers) == 3
 

@@ -25,6 +25,8 @@ import numpy as np
 
 from pyroswarm.errors import InputError
 
+DENSE_CHANGES = 50_000  # `Epigraph.changes` in dense arrays up to this many unit-cell entries
+
 
 def conv(w: np.ndarray, x: np.ndarray, b: np.ndarray | None = None) -> np.ndarray:
     """Cross-correlation as torch.nn.Conv2d with padding (k - 1) / 2: w [o, i, k, k], x [i, H, W]."""
@@ -96,6 +98,8 @@ class Epigraph:
 
         q = np.asarray(q, dtype=np.float64)
         n = len(cells)
+        if self.n_z * n <= DENSE_CHANGES:
+            return self._changes_dense(q, np.asarray(cells, dtype=np.int64), values)
         dq = sparse.csr_matrix((np.asarray(values, dtype=np.float64) - q[cells], (cells, np.arange(n))),
                                shape=(q.size, n))
         z = np.zeros(self.n_z)
@@ -113,6 +117,25 @@ class Epigraph:
             dz = dz + sparse.csr_matrix((new, (rows[d.row], d.col)), shape=(self.n_z, n))
             z[rows] = z_k
         return self.const + float(self.obj @ z), np.asarray(dz.T @ self.obj).reshape(-1)
+
+    def _changes_dense(self, q: np.ndarray, cells: np.ndarray, values: np.ndarray) -> tuple[float, np.ndarray]:
+        """`changes` with the differences as dense columns [units, cells]: on a small slot scipy's
+        bookkeeping for a sparse matrix a layer costs more than the products (0.9 ms against 0.2 ms
+        a call on the suite's slots; from about 50,000 entries the sparse one is faster)."""
+        delta = np.asarray(values, dtype=np.float64) - q[cells]
+        z = np.zeros(self.n_z)
+        dz = np.zeros((self.n_z, len(cells)))
+        for rows, prev, b, a, c in self._layers:
+            rhs = b @ q + c
+            if prev.size:
+                rhs += a @ z[prev]
+            z_k = np.maximum(0.0, rhs)
+            d = b[:, cells].toarray() * delta
+            if prev.size:
+                d = d + a @ dz[prev]
+            dz[rows] = np.maximum(0.0, rhs[:, None] + d) - z_k[:, None]
+            z[rows] = z_k
+        return self.const + float(self.obj @ z), self.obj @ dz
 
     def reduced(self, q_lo: np.ndarray | None = None, q_hi: np.ndarray | None = None) -> tuple[Epigraph, np.ndarray]:
         """The same burn cost over the box q_lo <= q <= q_hi (default [0, 1]) with fewer variables,
