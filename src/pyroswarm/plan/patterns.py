@@ -219,22 +219,27 @@ class _Class:
         # For the positions after each k: the cells by profit a one-way minute, their times and profits
         # summed in that order (the fractional knapsack's bound at any room, by a binary search)
         ratio = pr / np.maximum(walk.one_way, 1e-9)
-        knap = []
+        # all positions' tables in one sorted array, position k's shifted by k * span, so that one
+        # binary search serves every partial pattern whatever its farthest cell
+        span = float(walk.one_way.sum()) + self.time + 1.0  # more than any room or summed time
+        w_all, p_all, r_all, start = [], [], [], []
+        at = 0
         for k in range(len(order) + 1):
             after = k + np.argsort(-ratio[k:], kind="stable")
-            knap.append((np.concatenate([[0.0], np.cumsum(walk.one_way[after])]),
-                         np.concatenate([[0.0], np.cumsum(pr[after])]), np.concatenate([ratio[after], [0.0]])))
+            start.append(at)
+            w_all.append(np.concatenate([[0.0], np.cumsum(walk.one_way[after])]) + k * span)
+            p_all.append(np.concatenate([[0.0], np.cumsum(pr[after])]))
+            r_all.append(np.concatenate([ratio[after], [0.0]]))
+            at += len(after) + 1
+        w_all, p_all, r_all = np.concatenate(w_all), np.concatenate(p_all), np.concatenate(r_all)
 
         def gain(last: np.ndarray, room: np.ndarray) -> np.ndarray:
-            """At most what cells after position last add in profit, in time room."""
-            out = np.zeros(len(last))
-            room = np.maximum(room, 0.0)
-            for k in np.unique(last):
-                rows = np.flatnonzero(last == k)
-                w, p, r = knap[k + 1]
-                q = np.searchsorted(w, room[rows], side="right") - 1  # the items taken whole: 0 .. q-1
-                out[rows] = p[q] + (room[rows] - w[q]) * r[q]
-            return out
+            """At most what cells after position last add in profit, in time room (a hair more: the
+            shifted tables' rounding)."""
+            room = np.minimum(np.maximum(room, 0.0), self.time)
+            at = (last + 1) * span + room
+            q = np.searchsorted(w_all, at, side="right") - 1  # the items taken whole, in that table
+            return (p_all[q] + (at - w_all[q]) * r_all[q]) * (1.0 + 1e-9) + 1e-9
 
         top: dict[tuple[int, ...], float] = {}  # the best patterns found (positions into order)
         where = {int(c): k for k, c in enumerate(order)}
