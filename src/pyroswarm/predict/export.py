@@ -93,49 +93,39 @@ class Epigraph:
     def changes(self, q: np.ndarray, cells: np.ndarray, values: np.ndarray) -> tuple[float, np.ndarray]:
         """C(q) and, for each c, C(q with q[cells[c]] set to values[c]) - C(q). One q reaches only the
         units within the network's receptive field of its cell, so the differences are propagated as
-        sparse columns (exact: relu is applied to every changed row)."""
+        sparse columns (exact: relu is applied to every changed row). On a small slot (up to
+        DENSE_CHANGES unit-cell entries) they are dense columns instead: there scipy's bookkeeping
+        for a sparse matrix a layer costs more than the products (0.9 ms against 0.2 ms a call on the
+        suite's slots; from about 50,000 entries the sparse one is faster; one-off)."""
         from scipy import sparse
 
         q = np.asarray(q, dtype=np.float64)
+        cells = np.asarray(cells, dtype=np.int64)
         n = len(cells)
-        if self.n_z * n <= DENSE_CHANGES:
-            return self._changes_dense(q, np.asarray(cells, dtype=np.int64), values)
-        dq = sparse.csr_matrix((np.asarray(values, dtype=np.float64) - q[cells], (cells, np.arange(n))),
-                               shape=(q.size, n))
+        delta = np.asarray(values, dtype=np.float64) - q[cells]
+        dense = self.n_z * n <= DENSE_CHANGES
+        if dense:
+            dz = np.zeros((self.n_z, n))
+        else:
+            dq = sparse.csr_matrix((delta, (cells, np.arange(n))), shape=(q.size, n))
+            dz = sparse.csr_matrix((self.n_z, n))
         z = np.zeros(self.n_z)
-        dz = sparse.csr_matrix((self.n_z, n))
         for rows, prev, b, a, c in self._layers:
             rhs = b @ q + c
             if prev.size:
                 rhs += a @ z[prev]
             z_k = np.maximum(0.0, rhs)
-            d = b @ dq
+            d = b[:, cells].toarray() * delta if dense else b @ dq
             if prev.size:
                 d = d + a @ dz[prev]
-            d = d.tocoo()
-            new = np.maximum(0.0, rhs[d.row] + d.data) - z_k[d.row]
-            dz = dz + sparse.csr_matrix((new, (rows[d.row], d.col)), shape=(self.n_z, n))
+            if dense:
+                dz[rows] = np.maximum(0.0, rhs[:, None] + d) - z_k[:, None]
+            else:
+                d = d.tocoo()
+                new = np.maximum(0.0, rhs[d.row] + d.data) - z_k[d.row]
+                dz = dz + sparse.csr_matrix((new, (rows[d.row], d.col)), shape=(self.n_z, n))
             z[rows] = z_k
         return self.const + float(self.obj @ z), np.asarray(dz.T @ self.obj).reshape(-1)
-
-    def _changes_dense(self, q: np.ndarray, cells: np.ndarray, values: np.ndarray) -> tuple[float, np.ndarray]:
-        """`changes` with the differences as dense columns [units, cells]: on a small slot scipy's
-        bookkeeping for a sparse matrix a layer costs more than the products (0.9 ms against 0.2 ms
-        a call on the suite's slots; from about 50,000 entries the sparse one is faster)."""
-        delta = np.asarray(values, dtype=np.float64) - q[cells]
-        z = np.zeros(self.n_z)
-        dz = np.zeros((self.n_z, len(cells)))
-        for rows, prev, b, a, c in self._layers:
-            rhs = b @ q + c
-            if prev.size:
-                rhs += a @ z[prev]
-            z_k = np.maximum(0.0, rhs)
-            d = b[:, cells].toarray() * delta
-            if prev.size:
-                d = d + a @ dz[prev]
-            dz[rows] = np.maximum(0.0, rhs[:, None] + d) - z_k[:, None]
-            z[rows] = z_k
-        return self.const + float(self.obj @ z), self.obj @ dz
 
     def reduced(self, q_lo: np.ndarray | None = None, q_hi: np.ndarray | None = None) -> tuple[Epigraph, np.ndarray]:
         """The same burn cost over the box q_lo <= q <= q_hi (default [0, 1]) with fewer variables,
