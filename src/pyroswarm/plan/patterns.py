@@ -559,15 +559,18 @@ class _Master:
             pi[self.cand] = np.maximum(marg[: self.ny], 0.0)
             rho = np.maximum(marg[self.ny + self.nz:self.ny + self.nz + self.nk], 0.0)
             # a base row's dual (<= 0) prices cell i for the patterns of that base's classes
-            at_base = np.zeros((self.inst.n_cells, self.nb))
-            for (i, j), r in self.base_row.items():
-                at_base[i, j] = min(0.0, float(sol.row_dual[r]))
+            at_base = None
+            if self.base_row:
+                at_base = np.zeros((self.inst.n_cells, self.nb))
+                for (i, j), r in self.base_row.items():
+                    at_base[i, j] = min(0.0, float(sol.row_dual[r]))
             added, lagrange = 0, lp
             for k, cl in enumerate(self.cls):
-                pats, best = cl.price(pi + at_base[:, cl.j], float(rho[k]), full=full)
+                duals = pi if at_base is None else pi + at_base[:, cl.j]
+                pats, best = cl.price(duals, float(rho[k]), full=full)
                 new = sum(self.add(k, pat) for pat in pats)
                 if best is None and not new:  # (its best patterns are columns already: in full, then)
-                    pats, best = cl.price(pi + at_base[:, cl.j], float(rho[k]), full=True)
+                    pats, best = cl.price(duals, float(rho[k]), full=True)
                     new = sum(self.add(k, pat) for pat in pats)
                 added += new
                 # Lagrangian bound: at any duals, LP* >= LP_RMP + sum_k n_k min(0, min reduced cost in k);
