@@ -857,3 +857,66 @@ def test_partial_pricing_returns_the_best_of_the_patterns_it_keeps(surrogate, mo
             if exact:  # the HOT best of this pricing kept for the next
                 assert sorted(val[c.hot[0]]) == pytest.approx(sorted(val)[-30:])
     assert kinds == {"part", "full"}
+
+
+def test_the_leaf_dive_gives_valid_plans_for_its_y_and_restores_the_master(surrogate):
+    """`_Master.dive` at a fixed y (the cells of mip-ccro's optimum, and those grown cell by cell, at
+    random, while the LP still covers them without slack, which makes tight packings): a plan that
+    passes the validator and puts out exactly those cells, never below the LP at that y; on the
+    optimal y it most often reaches the optimum. After it the master's LP at that y is no higher
+    than before (the lower bounds it set on columns are released). Cells need 1-4 drops, so that the
+    LP's pattern counts come out fractional at some of these y."""
+    import time
+
+    from pyroswarm.plan.patterns import _Class, _deal, _Master, drone_classes
+
+    rng = np.random.default_rng(5)
+    plans = at_optimum = fractional = 0
+    for _ in range(12):
+        inst = random_instance(rng, surrogate, size=16, fires=(18, 26), drones=(10, 16), bases=(1, 2), burn=300.0,
+                               future=True, slot=30.0)
+        inst.battery[:] = 1.0
+        inst.drops_needed[:] = np.maximum(inst.drops_needed, rng.integers(1, 5, inst.n_cells))
+        ref = PLANNERS["mip-ccro"](inst, time_limit=60.0, gap=1e-6)
+        opt = sorted({s.cell for s in ref.sorties})
+        if not opt:
+            continue
+        usable = inst.coverable(inst.usable())
+        cls = [_Class(inst, ls, np.flatnonzero(usable[:, ls[0]])) for ls in drone_classes(inst, usable)]
+        for c in cls:
+            assert c.enumerate(10**6)
+        cand = np.flatnonzero(usable.any(axis=1))
+        master = _Master(inst, cls, cand, None, penalty=1e6)
+        for k, c in enumerate(cls):
+            for i in c.cells:
+                master.add(k, (int(i),))
+
+        def lp(y, master=master, cand=cand):
+            return master.generate(y[cand], y[cand], time.perf_counter() + 30.0, full=True)
+
+        grown = np.zeros(inst.n_cells)
+        grown[opt] = 1.0
+        for i in rng.permutation(cand):
+            if not grown[i]:
+                grown[i] = 1.0
+                grown[i] = float(lp(grown)["slack"] <= 1e-6)
+        for cells in (opt, sorted(np.flatnonzero(grown).tolist())):
+            y = np.zeros(inst.n_cells)
+            y[cells] = 1.0
+            before = lp(y)
+            lam = before["lam"]
+            whole = not (np.abs(lam - np.round(lam)) > 1e-6).any()
+            used = master.dive(y, time.perf_counter() + 30.0)
+            if used is None:
+                continue
+            fractional += not whole  # a dive that made fractional counts whole
+            sorties = order_sorties(inst, _deal(inst, cls, used))
+            assert check_plan(inst, sorties, chance=True) == []
+            assert sorted({s.cell for s in sorties}) == cells
+            obj = score(inst, sorties).objective
+            assert obj >= before["lp"] - 1e-6 * max(1.0, abs(obj))
+            plans += 1
+            if cells is opt:
+                at_optimum += obj <= ref.objective * (1 + 1e-6) + 1e-6
+            assert lp(y)["lp"] <= before["lp"] + 1e-7 * max(1.0, abs(before["lp"]))
+    assert plans >= 20 and at_optimum >= 8 and fractional >= 3, (plans, at_optimum, fractional)

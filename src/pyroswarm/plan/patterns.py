@@ -580,7 +580,7 @@ class _Master:
             y[self.cand] = x[: self.ny]
             lagrange -= 1e-7 * max(1.0, abs(lagrange))
             out.update(lp=lp, y=y, lam=x[self.n0:], bound=max(out["bound"], lagrange), last=lagrange,
-                       rc=np.asarray(sol.col_dual)[: self.ny])
+                       rc=np.asarray(sol.col_dual)[: self.ny], slack=float(x[self.n0 - self.ny:self.n0].sum()))
             if stop is not None and rel_gap(stop[0], out["bound"]) <= stop[1]:
                 return out  # the bound already proves the plan stop[0] within the gap stop[1]
             if not added:
@@ -593,11 +593,67 @@ class _Master:
         return out
 
 
+    def dive(self, y: np.ndarray, deadline: float) -> list[tuple[int, tuple[int, ...], int]] | None:
+        """Dive and price at a leaf: with y fixed at y (0/1 over all cells), column generation to
+        convergence, then the column of the largest fractional lambda held at its ceiling (a lower
+        bound on it), and again, until every lambda is whole. Returns the columns used, as (class,
+        cells, count), or None when the LP needs a slack, turns infeasible or the time runs out. The
+        columns' lower bounds are restored before it returns.
+
+        Why: at some leaves of the branch and price y is whole but lambda is not, and neither SCIP over
+        the columns found so far nor the per-drone model finds a plan for that y. They are tight bin
+        packings (on the goal row's seed 21 of docs/plan.md, one class's six drones carry exactly 7
+        cells each, 4 of 6 four-drop cells and 3 of 18 one-drop ones). Fixing the LP's largest
+        pattern and pricing again finds such packings (Vance et al.'s dive for cutting stock), where
+        a greedy or a depth-first search over the class's patterns did not."""
+        yc = np.round(y[self.cand])
+        fixed: list[int] = []
+        try:
+            out = self.generate(yc, yc, deadline, full=True)
+            while out["y"] is not None and out["converged"] and out["slack"] <= 1e-6:
+                lam = out["lam"]
+                frac = np.flatnonzero(np.abs(lam - np.round(lam)) > 1e-6)
+                if not len(frac):
+                    return [(k, pat, int(round(v))) for (k, pat), v in zip(self.cols, lam, strict=True) if v > 0.5]
+                if time.perf_counter() > deadline:
+                    return None
+                p = int(frac[np.argmax(lam[frac])])
+                self.h.changeColBounds(self.n0 + p, float(np.ceil(lam[p])), self.inf)
+                fixed.append(p)
+                out = self.generate(yc, yc, deadline, full=True)
+            return None
+        finally:
+            for p in fixed:
+                self.h.changeColBounds(self.n0 + p, 0.0, self.inf)
+
+
+def _deal(inst: SlotInstance, cls: list[_Class], used: list[tuple[int, tuple[int, ...], int]],
+          on: set[int] | None = None) -> list[tuple[int, int]]:
+    """(drone, cell) pairs from patterns with counts ((class, cells, count)): each pattern dealt to
+    that many of its class's drones, cells outside `on` (when given) left out, and surplus drops
+    removed (each cell keeps its ceil(g) nearest drones: fewer sorties only loosen C1 and C6)."""
+    free = {k: list(c.drones) for k, c in enumerate(cls)}
+    by_cell: dict[int, list[int]] = {}
+    for k, pat, n in used:
+        for _ in range(n):
+            l = free[k].pop(0)
+            for i in pat:
+                if on is None or i in on:
+                    by_cell.setdefault(i, []).append(l)
+    need = inst.drops_needed
+    out = []
+    for i, ls in by_cell.items():
+        ls = sorted(ls, key=lambda l: (inst.dist_m[i, inst.drone_base[l]], l))
+        out += [(l, i) for l in ls[: int(need[i])]]
+    return out
+
+
 @dataclass
 class PatternPlan:
     """What `pattern_plan` found: the plan as (drone, cell) pairs, a lower bound on the slot's optimum,
     whether it proves the plan within the gap asked for, and the work done (LPs solved, branch-and-price
-    nodes, cells fixed by reduced cost, columns, the root LP's value, seconds)."""
+    nodes, cells fixed by reduced cost, leaf dives that gave a plan, columns, the root LP's value,
+    seconds)."""
 
     pairs: list[tuple[int, int]] = field(default_factory=list)
     bound: float = -np.inf
@@ -605,6 +661,7 @@ class PatternPlan:
     rounds: int = 0
     nodes: int = 0
     fixed: int = 0
+    dives: int = 0
     columns: int = 0
     lp: float = float("nan")
     seconds: float = 0.0
@@ -727,6 +784,14 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
             pairs = solve_columns(inst, cls, master.cols, [], seed=seed, fixed_bases=fixed_bases, fixed_y=np.round(y),
                                   time_limit=max(0.05, min(0.1 * time_limit, deadline - time.perf_counter())))
             obj = score(inst, order_sorties(inst, pairs)).objective
+            if rel_gap(obj, b) > gap:
+                used = master.dive(y, deadline)
+                if used is not None:
+                    dived = _deal(inst, cls, used)
+                    obj2 = score(inst, order_sorties(inst, dived)).objective
+                    info.dives += 1
+                    if obj2 < obj:
+                        obj, pairs = obj2, dived
             if obj < best:
                 best, best_pairs = obj, pairs
             if rel_gap(obj, b) > gap:
@@ -961,18 +1026,4 @@ def solve_columns(inst: SlotInstance, cls: list[_Class], cols: list[tuple[int, t
         return list(start)
     best = m.getBestSol()
     on = {i for i, v in y.items() if m.getSolVal(best, v) > 0.5}
-    free = {k: list(c.drones) for k, c in enumerate(cls)}
-    pairs = []
-    for p, (k, pat) in enumerate(cols):
-        for _ in range(int(round(m.getSolVal(best, lam[p])))):
-            l = free[k].pop(0)
-            pairs += [(l, i) for i in pat if i in on]
-    # surplus drops: keep each cell's ceil(g) nearest drones (fewer sorties only loosen C1 and C6)
-    by_cell: dict[int, list[int]] = {}
-    for l, i in pairs:
-        by_cell.setdefault(i, []).append(l)
-    out = []
-    for i, ls in by_cell.items():
-        ls = sorted(ls, key=lambda l: (inst.dist_m[i, inst.drone_base[l]], l))
-        out += [(l, i) for l in ls[: int(need[i])]]
-    return out
+    return _deal(inst, cls, [(k, pat, int(round(m.getSolVal(best, lam[p])))) for p, (k, pat) in enumerate(cols)], on)
