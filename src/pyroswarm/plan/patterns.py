@@ -64,6 +64,7 @@ ROOT_IP, ROOT_IP_LOOSE, LOOSE_GAP = 0.1, 0.3, 0.005
 # generation converged and the gap is tight (`pattern_plan`), after this long (s) waiting for it
 BACKGROUND_WAIT = 0.3
 COLUMNS = 5  # columns added per class and round (exact pricing)
+DIVE = 0.2  # of pattern_plan's time, at most, for a dive and price at a leaf (`_Master.dive`)
 _TOL = 1e-9
 
 
@@ -592,7 +593,6 @@ class _Master:
                 return out
         return out
 
-
     def dive(self, y: np.ndarray, deadline: float) -> list[tuple[int, tuple[int, ...], int]] | None:
         """Dive and price at a leaf: with y fixed at y (0/1 over all cells), column generation to
         convergence, then the column of the largest fractional lambda held at its ceiling (a lower
@@ -681,8 +681,8 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
     child next), columns generated at every node from its parent's LP basis, y fixed by reduced cost,
     until the bound proves the best plan within the gap or the time runs out. A node whose y comes
     out integral gets its plan from SCIP over the columns with y fixed; if that plan is not within
-    the gap of the node's bound, the node's bound stays in the final bound (no branching on
-    patterns)."""
+    the gap of the node's bound, a dive and price at that y (`_Master.dive`) may find one; if neither
+    is, the node's bound stays in the final bound (no branching on patterns)."""
     t0 = time.perf_counter()
     deadline = t0 + time_limit
     usable = inst.usable()
@@ -784,8 +784,8 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
             pairs = solve_columns(inst, cls, master.cols, [], seed=seed, fixed_bases=fixed_bases, fixed_y=np.round(y),
                                   time_limit=max(0.05, min(0.1 * time_limit, deadline - time.perf_counter())))
             obj = score(inst, order_sorties(inst, pairs)).objective
-            if rel_gap(obj, b) > gap:
-                used = master.dive(y, deadline)
+            if rel_gap(obj, b) > gap:  # (a dive at most DIVE of the time, as SCIP's program above has 0.1)
+                used = master.dive(y, min(deadline, time.perf_counter() + DIVE * time_limit))
                 if used is not None:
                     dived = _deal(inst, cls, used)
                     obj2 = score(inst, order_sorties(inst, dived)).objective
