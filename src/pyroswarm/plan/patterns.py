@@ -253,24 +253,38 @@ class _Class:
             vals = sorted(top.values(), reverse=True)
             return max(rho + 1e-7, vals[COLUMNS - 1] if len(vals) >= COLUMNS else -np.inf)
 
-        def offer(sets: np.ndarray, val: np.ndarray) -> None:
+        # The levels kept, as (farthest cell, parent's row in the level before): a pattern's cells are
+        # read back from them for the few patterns offered, instead of being carried level by level
+        kept: list[tuple[np.ndarray, np.ndarray]] = []
+
+        def offer(last: np.ndarray, par: np.ndarray, val: np.ndarray) -> None:
             good = np.flatnonzero(val > floor())
             if len(good) > COLUMNS:
                 good = good[np.argpartition(-val[good], COLUMNS - 1)[:COLUMNS]]
             for r in good:
-                top[tuple(int(x) for x in sets[r])] = float(val[r])
+                cells, p = [int(last[r])], int(par[r])
+                for cell, parent in reversed(kept):
+                    cells.append(int(cell[p]))
+                    p = int(parent[p])
+                top[tuple(sorted(cells))] = float(val[r])
             for key in sorted(top, key=top.get, reverse=True)[COLUMNS:]:
                 del top[key]
 
         best = max(top.values(), default=0.0)
         level = walk.first()
         val = pr[level[0]]
+        # each kept partial pattern's covariance with every cell, summed over its cells, made from its
+        # parent's once the bound has kept it: a child's summed covariance is then one look-up, not a
+        # sum over the pattern's cells (`_Walk.children`; seed 36 of docs/plan.md's 60-seed goal row)
+        cov, par = np.zeros((1, len(order))), np.zeros(len(level[0]), dtype=np.int64)
         while len(level[0]):
             best = max(best, float(val.max()))
-            offer(level[1], val)
+            offer(level[0], par, val)
             grow = val + gain(level[0], walk.room(level)) > floor()
-            level, val = tuple(x[grow] for x in level), val[grow]
-            grown = walk.children(level, cap)
+            level, val, par = tuple(None if x is None else x[grow] for x in level), val[grow], par[grow]
+            cov = cov[par] + walk.sigma[level[0]]
+            kept.append((level[0], par))
+            grown = walk.children(level, cap, cov)
             if grown is None:
                 return None
             par, level = grown
@@ -344,9 +358,11 @@ class _Walk:
         _, _, nom, _, ss = level
         return self.c.time - _TOL - nom - self.c.kappa * np.sqrt(np.maximum(ss, 0.0))
 
-    def children(self, level: tuple, cap: int) -> tuple[np.ndarray, tuple] | None:
+    def children(self, level: tuple, cap: int, cov: np.ndarray | None = None) -> tuple[np.ndarray, tuple] | None:
         """The next level (each feasible pattern with one cell more) and each new pattern's parent
-        (row of level); None past cap patterns to try."""
+        (row of level); None past cap patterns to try. cov: the level's patterns' covariance with
+        every cell (positions), summed over their cells, if known; then the new level's cells (sets)
+        are not built (None)."""
         last, sets, nom, dist, ss = level
         d = self.d
         end = np.minimum(np.searchsorted(self.least, self.room(level), side="right"),
@@ -358,10 +374,12 @@ class _Walk:
         new = last[par] + 1 + np.arange(len(par)) - np.repeat(np.cumsum(count) - count, count)
         nom2, dist2 = nom[par] + self.nominal[new], dist[par] + d[new]
         # the pattern's covariance with the new cell, summed over its cells
-        ss2 = ss[par] + 2.0 * self.sigma[sets[par], new[:, None]].sum(axis=1) + self.diag[new]
+        with_new = self.sigma[sets[par], new[:, None]].sum(axis=1) if cov is None else cov[par, new]
+        ss2 = ss[par] + 2.0 * with_new + self.diag[new]
         keep = self.ok(nom2, d[new], ss2, dist2)
         par, new = par[keep], new[keep]
-        return par, (new, np.concatenate([sets[par], new[:, None]], axis=1), nom2[keep], dist2[keep], ss2[keep])
+        sets = np.concatenate([sets[par], new[:, None]], axis=1) if cov is None else None
+        return par, (new, sets, nom2[keep], dist2[keep], ss2[keep])
 
 
 def _highs(highspy):
