@@ -500,6 +500,35 @@ def test_the_search_for_a_class_too_big_to_enumerate_prices_exactly(surrogate):
                 checked += 1
                 deep += max((len(p) for p in found), default=0) >= 3
     assert checked >= 60 and deep >= 10
+    # Bigger classes, where the robust slot time (not the battery) decides what fits, against their
+    # enumeration (the same walk, without what the search carries from level to level)
+    from pyroswarm.plan.patterns import _Class, drone_classes
+
+    timed = 0
+    for _ in range(4):
+        burning = _far_fire(rng)
+        cells = np.flatnonzero(burning.reshape(-1))
+        inst = build_instance(burning, rng.uniform(1000.0, 13000.0, (10, 10)), 100.0, np.array([[0, 0]]), ("A",),
+                              np.zeros(6, dtype=np.int64), np.ones(6), np.ones(6, dtype=bool), slot_minutes=40.0,
+                              speed_m_per_min=600.0, battery_range_m=20000.0, kw_per_drop=4000.0,
+                              safe_distance_m=150.0, risk=0.1, delivery=DeliveryModel(3.0, 0.5, 200.0),
+                              weights=Weights(burn=50.0, base=5.0, move=0.0005),
+                              epigraph=surrogate.epigraph(rng.normal(size=(N_CH, 10, 10)), cells))
+        usable = inst.coverable(inst.usable())
+        (drones,) = drone_classes(inst, usable)
+        c = _Class(inst, drones, np.flatnonzero(usable[:, drones[0]]))
+        assert c.enumerate(10**6)
+        ptr, idx = c.inc.indptr, c.inc.indices
+        enumerated = {tuple(sorted(int(i) for i in c.cells[idx[ptr[p]:ptr[p + 1]]])) for p in range(c.inc.shape[0])}
+        for _ in range(3):
+            profit = rng.normal(0.5, 1.0, len(c.cells)) * 10.0
+            val = c.inc @ profit
+            rho = float(np.quantile(val, 0.999))
+            found, best = c.search(profit, rho, 10**6)
+            assert best == pytest.approx(max(0.0, val.max()), abs=1e-9)
+            assert found and all(p in enumerated for p in found)
+            timed += max(len(p) for p in found) >= 4
+    assert timed >= 6
 
 
 def test_pattern_master_over_every_pattern_is_the_exact_optimum(surrogate):
