@@ -502,24 +502,10 @@ def test_the_search_for_a_class_too_big_to_enumerate_prices_exactly(surrogate):
     assert checked >= 60 and deep >= 10
     # Bigger classes, where the robust slot time (not the battery) decides what fits, against their
     # enumeration (the same walk, without what the search carries from level to level)
-    from pyroswarm.plan.patterns import _Class, drone_classes
-
     timed = 0
     for _ in range(4):
-        burning = _far_fire(rng)
-        cells = np.flatnonzero(burning.reshape(-1))
-        inst = build_instance(burning, rng.uniform(1000.0, 13000.0, (10, 10)), 100.0, np.array([[0, 0]]), ("A",),
-                              np.zeros(6, dtype=np.int64), np.ones(6), np.ones(6, dtype=bool), slot_minutes=40.0,
-                              speed_m_per_min=600.0, battery_range_m=20000.0, kw_per_drop=4000.0,
-                              safe_distance_m=150.0, risk=0.1, delivery=DeliveryModel(3.0, 0.5, 200.0),
-                              weights=Weights(burn=50.0, base=5.0, move=0.0005),
-                              epigraph=surrogate.epigraph(rng.normal(size=(N_CH, 10, 10)), cells))
-        usable = inst.coverable(inst.usable())
-        (drones,) = drone_classes(inst, usable)
-        c = _Class(inst, drones, np.flatnonzero(usable[:, drones[0]]))
-        assert c.enumerate(10**6)
-        ptr, idx = c.inc.indptr, c.inc.indices
-        enumerated = {tuple(sorted(int(i) for i in c.cells[idx[ptr[p]:ptr[p + 1]]])) for p in range(c.inc.shape[0])}
+        c, pattern = _one_class(_far_slot(rng, surrogate, [[0, 0]], np.zeros(6)))
+        enumerated = set(pattern)
         for _ in range(3):
             profit = rng.normal(0.5, 1.0, len(c.cells)) * 10.0
             val = c.inc @ profit
@@ -796,6 +782,35 @@ def _far_fire(rng):
     return burning
 
 
+def _far_slot(rng, surrogate, base_rc, drone_base, future=False):
+    """A slot of `_far_fire`'s 30 cells with bases at base_rc and full drones of drone_base, with time
+    (40 min, 600 m/min) and battery (20 km) for several cells a sortie; with `future`, a random value
+    of the future per cell and quenched cells counted as burned."""
+    burning = _far_fire(rng)
+    intensity = rng.uniform(1000.0, 13000.0, (10, 10))
+    cells = np.flatnonzero(burning.reshape(-1))
+    ep = surrogate.epigraph(rng.normal(size=(N_CH, 10, 10)), cells)
+    extra = dict(future=rng.uniform(0.0, 5.0, len(cells)), quenched_value=np.ones(len(cells))) if future else {}
+    n = len(drone_base)
+    return build_instance(burning, intensity, 100.0, np.asarray(base_rc), tuple("ABCD"[:len(base_rc)]),
+                          np.asarray(drone_base, dtype=np.int64), np.ones(n), np.ones(n, dtype=bool),
+                          slot_minutes=40.0, speed_m_per_min=600.0, battery_range_m=20000.0, kw_per_drop=4000.0,
+                          safe_distance_m=150.0, risk=0.1, delivery=DeliveryModel(3.0, 0.5, 200.0),
+                          weights=Weights(burn=50.0, base=5.0, move=0.0005), epigraph=ep, **extra)
+
+
+def _one_class(inst):
+    """The one drone class of a one-base slot, enumerated, and its patterns (sorted cell ids) by row."""
+    from pyroswarm.plan.patterns import _Class, drone_classes
+
+    usable = inst.coverable(inst.usable())
+    (drones,) = drone_classes(inst, usable)
+    c = _Class(inst, drones, np.flatnonzero(usable[:, drones[0]]))
+    assert c.enumerate(10**6)
+    ptr, idx = c.inc.indptr, c.inc.indices
+    return c, [tuple(sorted(int(i) for i in c.cells[idx[ptr[p]:ptr[p + 1]]])) for p in range(c.inc.shape[0])]
+
+
 def test_partial_pricing_loses_nothing(surrogate, monkeypatch):
     """A class of more than 4 x HOT patterns is priced first over the HOT that paid best (`_Class.price`):
     rounds priced so give no bound, and a node ends only on a round priced in full, so the branch
@@ -817,17 +832,7 @@ def test_partial_pricing_loses_nothing(surrogate, monkeypatch):
     rng = np.random.default_rng(17)
     compared = partial = 0
     for _ in range(10):
-        burning = _far_fire(rng)
-        intensity = rng.uniform(1000.0, 13000.0, (10, 10))
-        cells = np.flatnonzero(burning.reshape(-1))
-        ep = surrogate.epigraph(rng.normal(size=(N_CH, 10, 10)), cells)
-        n = 12
-        inst = build_instance(burning, intensity, 100.0, np.array([[0, 0], [0, 9]]), ("A", "B"),
-                              np.repeat([0, 1], n // 2), np.ones(n), np.ones(n, dtype=bool), slot_minutes=40.0,
-                              speed_m_per_min=600.0, battery_range_m=20000.0, kw_per_drop=4000.0,
-                              safe_distance_m=150.0, risk=0.1, delivery=DeliveryModel(3.0, 0.5, 200.0),
-                              weights=Weights(burn=50.0, base=5.0, move=0.0005), epigraph=ep,
-                              future=rng.uniform(0.0, 5.0, len(cells)), quenched_value=np.ones(len(cells)))
+        inst = _far_slot(rng, surrogate, [[0, 0], [0, 9]], np.repeat([0, 1], 6), future=True)
         start = [(s.drone, s.cell) for s in polished_start(inst)]
         monkeypatch.setattr(patterns, "HOT", 10**9)  # never partial
         full = pattern_plan(inst, start, time_limit=20.0, gap=1e-6)
@@ -849,24 +854,13 @@ def test_partial_pricing_returns_the_best_of_the_patterns_it_keeps(surrogate, mo
     the HOT patterns of largest profit; the next pricing returns the COLUMNS best of those that price
     out, with no bound (None), or, when none does, what a full pricing returns."""
     from pyroswarm.plan import patterns
-    from pyroswarm.plan.patterns import COLUMNS, _Class, drone_classes
+    from pyroswarm.plan.patterns import COLUMNS
 
     monkeypatch.setattr(patterns, "HOT", 30)
     rng = np.random.default_rng(3)
-    burning = _far_fire(rng)
-    cells = np.flatnonzero(burning.reshape(-1))
-    inst = build_instance(burning, rng.uniform(1000.0, 13000.0, (10, 10)), 100.0, np.array([[0, 0]]), ("A",),
-                          np.zeros(6, dtype=np.int64), np.ones(6), np.ones(6, dtype=bool), slot_minutes=40.0,
-                          speed_m_per_min=600.0, battery_range_m=20000.0, kw_per_drop=4000.0, safe_distance_m=150.0,
-                          risk=0.1, delivery=DeliveryModel(3.0, 0.5, 200.0),
-                          weights=Weights(burn=50.0, base=5.0, move=0.0005),
-                          epigraph=surrogate.epigraph(rng.normal(size=(N_CH, 10, 10)), cells))
-    usable = inst.coverable(inst.usable())
-    (drones,) = drone_classes(inst, usable)
-    c = _Class(inst, drones, np.flatnonzero(usable[:, drones[0]]))
-    assert c.enumerate(10**6) and c.inc.shape[0] > 4 * 30
-    ptr, idx = c.inc.indptr, c.inc.indices
-    pattern = [tuple(sorted(int(i) for i in c.cells[idx[ptr[p]:ptr[p + 1]]])) for p in range(c.inc.shape[0])]
+    inst = _far_slot(rng, surrogate, [[0, 0]], np.zeros(6))
+    c, pattern = _one_class(inst)
+    assert c.inc.shape[0] > 4 * 30
     kinds = set()
     for _ in range(40):
         pi = np.zeros(inst.n_cells)

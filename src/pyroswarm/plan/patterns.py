@@ -223,15 +223,12 @@ class _Class:
         # all positions' tables in one sorted array, position k's shifted by k * span, so that one
         # binary search serves every partial pattern whatever its farthest cell
         span = float(walk.one_way.sum()) + self.time + 1.0  # more than any room or summed time
-        w_all, p_all, r_all, start = [], [], [], []
-        at = 0
+        w_all, p_all, r_all = [], [], []
         for k in range(len(order) + 1):
             after = k + np.argsort(-ratio[k:], kind="stable")
-            start.append(at)
             w_all.append(np.concatenate([[0.0], np.cumsum(walk.one_way[after])]) + k * span)
             p_all.append(np.concatenate([[0.0], np.cumsum(pr[after])]))
             r_all.append(np.concatenate([ratio[after], [0.0]]))
-            at += len(after) + 1
         w_all, p_all, r_all = np.concatenate(w_all), np.concatenate(p_all), np.concatenate(r_all)
 
         def gain(last: np.ndarray, room: np.ndarray) -> np.ndarray:
@@ -648,22 +645,16 @@ class _Master:
 def _deal(inst: SlotInstance, cls: list[_Class], used: list[tuple[int, tuple[int, ...], int]],
           on: set[int] | None = None) -> list[tuple[int, int]]:
     """(drone, cell) pairs from patterns with counts ((class, cells, count)): each pattern dealt to
-    that many of its class's drones, cells outside `on` (when given) left out, and surplus drops
-    removed (each cell keeps its ceil(g) nearest drones: fewer sorties only loosen C1 and C6)."""
+    that many of its class's drones, cells outside `on` (when given) left out, then `whole_cells`:
+    surplus drops removed (each cell keeps its ceil(g) nearest drones: fewer sorties only loosen C1
+    and C6), and a cell with too few drops dropped."""
     free = {k: list(c.drones) for k, c in enumerate(cls)}
-    by_cell: dict[int, list[int]] = {}
+    pairs = []
     for k, pat, n in used:
         for _ in range(n):
             l = free[k].pop(0)
-            for i in pat:
-                if on is None or i in on:
-                    by_cell.setdefault(i, []).append(l)
-    need = inst.drops_needed
-    out = []
-    for i, ls in by_cell.items():
-        ls = sorted(ls, key=lambda l: (inst.dist_m[i, inst.drone_base[l]], l))
-        out += [(l, i) for l in ls[: int(need[i])]]
-    return out
+            pairs += [(l, i) for i in pat if on is None or i in on]
+    return whole_cells(inst, pairs)
 
 
 @dataclass
