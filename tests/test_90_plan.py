@@ -895,7 +895,7 @@ def test_the_leaf_dive_gives_valid_plans_for_its_y_and_restores_the_master(surro
 
     rng = np.random.default_rng(5)
     plans = at_optimum = fractional = 0
-    for _ in range(12):
+    for _ in range(40):
         inst = random_instance(rng, surrogate, size=16, fires=(18, 26), drones=(10, 16), bases=(1, 2), burn=300.0,
                                future=True, slot=30.0)
         inst.battery[:] = 1.0
@@ -942,4 +942,4 @@ def test_the_leaf_dive_gives_valid_plans_for_its_y_and_restores_the_master(surro
             if cells is opt:
                 at_optimum += obj <= ref.objective * (1 + 1e-6) + 1e-6
             assert lp(y)["lp"] <= before["lp"] + 1e-7 * max(1.0, abs(before["lp"]))
-    assert plans >= 20 and at_optimum >= 8 and fractional >= 3, (plans, at_optimum, fractional)
+    assert plans >= 40 and at_optimum >= 16 and fractional >= 3, (plans, at_optimum, fractional)

@@ -65,6 +65,9 @@ ROOT_IP, ROOT_IP_LOOSE, LOOSE_GAP = 0.1, 0.3, 0.005
 BACKGROUND_WAIT = 0.3
 COLUMNS = 5  # columns added per class and round (exact pricing)
 DIVE = 0.2  # of pattern_plan's time, at most, for a dive and price at a leaf (`_Master.dive`)
+# A branch and price still open after this share of pattern_plan's time dives from the root for a plan
+# (`pattern_plan`'s y-dive), in at most DIVE of the time
+Y_DIVE_AT = 0.25
 _TOL = 1e-9
 
 
@@ -423,9 +426,14 @@ def drone_classes(inst: SlotInstance, usable: np.ndarray) -> list[list[int]]:
 
 
 class _Master:
-    """The pattern master's LP over a growing pool of columns, with bounds on y (the branching of
-    `pattern_plan`). Each cell row has a slack at a large cost, so the LP is feasible whatever y is
-    forced to; the true problem has slack 0, so the LP's value stays a lower bound."""
+    """The pattern master's LP over a growing pool of columns, with bounds on y and on the group
+    counts (the branching of `pattern_plan`). Each cell row has a slack at a large cost, so the LP is
+    feasible whatever y is forced to; the true problem has slack 0, so the LP's value stays a lower
+    bound.
+
+    A group is the candidate cells that need the same number of drops (two or more of them); its row
+    counts the cells of the group put out, sum_{i in group} y_i, between bounds the branching sets
+    (free at the root). The row holds y only, so it changes no column's price."""
 
     def __init__(self, inst: SlotInstance, cls: list[_Class], cand: np.ndarray, fixed_bases, penalty: float):
         self.inst, self.cls, self.cand = inst, cls, cand
@@ -496,6 +504,16 @@ class _Master:
                   ar.indices.astype(np.int32), ar.data)
         self.inf = inf
         self.kOptimal = highspy.HighsModelStatus.kOptimal
+        need_c = need[cand]
+        self.groups = [g for g in (np.flatnonzero(need_c == v) for v in np.unique(need_c)) if len(g) >= 2]
+        for g in self.groups:
+            h.addRow(-inf, inf, len(g), g.astype(np.int32), np.ones(len(g)))
+        self.group_rows = np.arange(self.n_rows, self.n_rows + len(self.groups), dtype=np.int32)
+        self.n_rows += len(self.groups)
+
+    def free_groups(self) -> tuple[np.ndarray, np.ndarray]:
+        """Group-count bounds that bound nothing (the root's)."""
+        return np.full(len(self.groups), -self.inf), np.full(len(self.groups), self.inf)
 
     def add(self, k: int, pat: tuple[int, ...]) -> bool:
         if (k, pat) in self.seen or not pat:
@@ -533,8 +551,10 @@ class _Master:
         return len(new)
 
     def generate(self, lo: np.ndarray, hi: np.ndarray, deadline: float, max_rounds: int = 500,
-                 stop: tuple[float, float] | None = None, basis=None, full: bool = False) -> dict:
-        """Column generation with y in [lo, hi] (over candidate cells): until no column prices out
+                 stop: tuple[float, float] | None = None, basis=None, full: bool = False,
+                 groups: tuple[np.ndarray, np.ndarray] | None = None) -> dict:
+        """Column generation with y in [lo, hi] (over candidate cells) and the group counts in groups
+        (lower, upper; None: free): until no column prices out
         (exact classes), the round limit, the deadline, or (stop = (objective, gap)) a bound that
         proves that objective within the gap. basis: an earlier LP basis to start from (a parent
         node's; the columns added since start at their lower bound), else the last LP's. full: no
@@ -544,6 +564,10 @@ class _Master:
         h = self.h
         h.changeColsBounds(self.ny, np.arange(self.ny, dtype=np.int32), np.asarray(lo, dtype=np.float64),
                            np.asarray(hi, dtype=np.float64))
+        if self.groups:
+            gl, gu = self.free_groups() if groups is None else groups
+            h.changeRowsBounds(len(self.groups), self.group_rows, np.asarray(gl, dtype=np.float64),
+                               np.asarray(gu, dtype=np.float64))
         if basis is not None:
             cols, rows = basis
             start = self._highspy.HighsBasis()
@@ -611,16 +635,20 @@ class _Master:
     def dive(self, y: np.ndarray, deadline: float) -> list[tuple[int, tuple[int, ...], int]] | None:
         """Dive and price at a leaf: with y fixed at y (0/1 over all cells), column generation to
         convergence, then the column of the largest fractional lambda held at its ceiling (a lower
-        bound on it), and again, until every lambda is whole. Returns the columns used, as (class,
-        cells, count), or None when the LP needs a slack, turns infeasible or the time runs out. The
-        columns' lower bounds are restored before it returns.
+        bound on it), or, where the LP then needs a slack, at its floor (an upper bound), and again,
+        until every lambda is whole. Returns the columns used, as (class, cells, count), or None when
+        the LP needs a slack either way, turns infeasible or the time runs out. The columns' bounds
+        are restored before it returns.
 
         Why: at some leaves of the branch and price y is whole but lambda is not, and neither SCIP over
         the columns found so far nor the per-drone model finds a plan for that y. They are tight bin
         packings (on the goal row's seed 21 of docs/plan.md, one class's six drones carry exactly 7
         cells each, 4 of 6 four-drop cells and 3 of 18 one-drop ones). Fixing the LP's largest
         pattern and pricing again finds such packings (Vance et al.'s dive for cutting stock), where
-        a greedy or a depth-first search over the class's patterns did not."""
+        a greedy or a depth-first search over the class's patterns did not. The floor where the
+        ceiling fails: on seed 34 of the 60-seed goal row the ceiling's LP needed a slack at the
+        optimal y, the leaf stayed open (0.006 % below the optimum, against the 0.1 % asked) and the
+        slot went to the 30 s limit; with the floor the dive finds the optimum at once."""
         yc = np.round(y[self.cand])
         fixed: list[int] = []
         try:
@@ -635,7 +663,12 @@ class _Master:
                 p = int(frac[np.argmax(lam[frac])])
                 self.h.changeColBounds(self.n0 + p, float(np.ceil(lam[p])), self.inf)
                 fixed.append(p)
+                last = out
                 out = self.generate(yc, yc, deadline, full=True)
+                if out["y"] is not None and out["converged"] and out["slack"] > 1e-6:
+                    # the ceiling leaves no packing: the column held at its floor instead (once each)
+                    self.h.changeColBounds(self.n0 + p, 0.0, float(np.floor(last["lam"][p])))
+                    out = self.generate(yc, yc, deadline, full=True)
             return None
         finally:
             for p in fixed:
@@ -806,6 +839,73 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
             if rel_gap(obj, b) > gap:
                 kept.append(b)
 
+        def branch(y: np.ndarray, lo: np.ndarray, hi: np.ndarray, grp: tuple[np.ndarray, np.ndarray]) -> list:
+            """A node's two children, (lo, hi, group bounds), the better-looking first: on the count of
+            a group whose count is fractional (the most fractional, weighted by its drops), up then
+            down; else on the most fractional y (weighted the same way), 1 then 0.
+
+            Why the counts first: cells that need the same drops are near substitutes, and the LP
+            spreads a fractional count over many of them (seed 40 of docs/plan.md's 60-seed goal row:
+            11 four-drop cells at 0.5-0.8 at the root). Branching on one cell at a time the LP moves the
+            fraction to another, and the bound creeps (seeds 24 and 47: 0.4 % and 0.3 % short after 30 s
+            and 1,500 and 1,000 nodes); on the count, each child moves it by a whole cell."""
+            yc = y[cand]
+            if master.groups:
+                counts = np.array([yc[g].sum() for g in master.groups])
+                off = np.abs(counts - np.round(counts)) * group_need
+                k = int(np.argmax(off))
+                if off[k] > 1e-6:
+                    (gl, gu), out = grp, []
+                    for up in (True, False):
+                        gl2, gu2 = gl.copy(), gu.copy()
+                        if up:
+                            gl2[k] = np.ceil(counts[k])
+                        else:
+                            gu2[k] = np.floor(counts[k])
+                        out.append((lo, hi, (gl2, gu2)))
+                    return out
+            frac = np.flatnonzero((yc > 1e-6) & (yc < 1 - 1e-6))
+            q = int(frac[np.argmax(np.minimum(yc[frac], 1 - yc[frac]) * need[cand[frac]])])
+            out = []
+            for v in (1.0, 0.0):
+                lo2, hi2 = lo.copy(), hi.copy()
+                lo2[q] = hi2[q] = v
+                out.append((lo2, hi2, grp))
+            return out
+
+        group_need = np.array([need[cand[g[0]]] for g in master.groups], dtype=np.float64)
+
+        def y_dive(node: dict, lo: np.ndarray, hi: np.ndarray) -> None:
+            """A plan from a dive over y: every y the LP has at 0 or 1 held there, the fractional one
+            nearest 0 or 1 rounded, columns priced again, until y is whole (a leaf, `leaf`); a rounding
+            to 1 whose LP needs a slack goes to 0 instead. It ends without a plan where the LP reaches
+            the best plan's objective (nothing better below).
+
+            Why: where the branch and price stays open its plan is often the start's or SCIP's over
+            the root's columns, and the tree, one cell at a time, reaches few leaves. On seed 19 of
+            docs/plan.md's goal row (classes too big to price exactly, the bound weak) the plan after
+            30 s was 2.6 % above the root's LP; one dive step gave a plan 0.16 % above it."""
+            lo, hi = lo.copy(), hi.copy()
+            end = min(deadline, time.perf_counter() + DIVE * time_limit)
+            while time.perf_counter() < end:
+                yc = node["y"][cand]
+                free = hi > lo
+                frac = np.flatnonzero(free & (yc > 1e-6) & (yc < 1 - 1e-6))
+                if not len(frac):
+                    leaf(node["bound"], node["y"])
+                    return
+                hi[free & (yc <= 1e-6)] = 0.0
+                lo[free & (yc >= 1 - 1e-6)] = 1.0
+                q = int(frac[np.argmax(np.abs(yc[frac] - 0.5))])
+                lo[q] = hi[q] = np.round(yc[q])
+                last, node = node, master.generate(lo, hi, end, max_rounds, basis=node["basis"])
+                if node["y"] is not None and node["converged"] and node["slack"] > 1e-6 and lo[q] == 1.0:
+                    lo[q] = hi[q] = 0.0
+                    node = master.generate(lo, hi, end, max_rounds, basis=last["basis"])
+                if (node["y"] is None or not node["converged"] or node["slack"] > 1e-6
+                        or rel_gap(best, node["lp"]) <= gap or node["lp"] >= best):
+                    return
+
         def closed(b: float) -> bool:
             return rel_gap(best, b) <= gap or b >= best
 
@@ -831,15 +931,19 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
             leaf(root["bound"], root["y"])
             return kept
         lo0, hi0 = fix(root, *box)
-        heap = [(root["bound"], 0, lo0, hi0, root["y"], root["basis"])]
+        heap = [(root["bound"], 0, lo0, hi0, master.free_groups(), root["y"], root["basis"])]
         count = 1
         # Plunging: after a branching the better child is branched next, outside the heap, down to a leaf
         # or a node the plan closes; then best first again. All other nodes wait in the heap as before,
         # so the bound is unchanged; what changes is that leaves, and plans, come early (seed 12 of
         # docs/plan.md's goal row found its optimum at its last node; plunging: 306 -> 168 nodes).
         plunge = None
+        dived = False
         while (heap or plunge is not None) and time.perf_counter() < deadline:
             merge(wait=False)
+            if not dived and time.perf_counter() > t0 + Y_DIVE_AT * time_limit:
+                dived = True
+                y_dive(root, lo0, hi0)
             if plunge is not None:
                 item, plunge = plunge, None
                 if closed(item[0]):
@@ -852,15 +956,10 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
                     if background is not None:
                         background.stop()  # proven: its plan so far is all that is wanted
                     break
-            bound, _, lo, hi, y, basis = item
-            yc = y[cand]
-            frac = np.flatnonzero((yc > 1e-6) & (yc < 1 - 1e-6))
-            q = int(frac[np.argmax(np.minimum(yc[frac], 1 - yc[frac]) * need[cand[frac]])])
+            bound, _, lo, hi, grp, y, basis = item
             children = []
-            for v in (1.0, 0.0):
-                lo2, hi2 = lo.copy(), hi.copy()
-                lo2[q] = hi2[q] = v
-                node = master.generate(lo2, hi2, deadline, max_rounds, stop=(best, gap), basis=basis)
+            for lo2, hi2, grp2 in branch(y, lo, hi, grp):
+                node = master.generate(lo2, hi2, deadline, max_rounds, stop=(best, gap), basis=basis, groups=grp2)
                 info.nodes += 1
                 if node["y"] is None:  # the LP failed: the child keeps its parent's bound
                     kept.append(bound)
@@ -873,7 +972,7 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
                     leaf(b2, node["y"])
                     continue
                 lo2, hi2 = fix(node, lo2, hi2)
-                children.append((b2, count, lo2, hi2, node["y"], node["basis"]))
+                children.append((b2, count, lo2, hi2, grp2, node["y"], node["basis"]))
                 count += 1
             if children:
                 children.sort(key=lambda c: c[:2])
