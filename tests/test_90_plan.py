@@ -849,6 +849,45 @@ def test_partial_pricing_loses_nothing(surrogate, monkeypatch):
     assert compared >= 8 and partial >= 10  # most proven both ways; rounds priced in part
 
 
+def test_the_root_y_dive_gives_plans_and_leaves_the_bound_valid(surrogate, monkeypatch):
+    """With the y-dive run at once (not a quarter of the way in) and SCIP over the root's columns
+    giving back its start (so that plans come from the tree and the dive), from no plan at all, on
+    slots whose cells need 1-4 drops (so several cells share a drop count, and the counts get
+    branched): the plan passes the validator, the bound never exceeds the per-drone model's optimum
+    (solved to 1e-6), a proven plan is within the gap of it, and the dive reaches a leaf on some
+    slots (6 of 12 when written). (A wrong count branching is caught by the agreement test above,
+    whose slots branch more.)"""
+    from pyroswarm.plan import patterns
+    from pyroswarm.plan.scip import solve_slot
+
+    columns = patterns.solve_columns
+
+    def leaves_only(inst, cls, cols, start, **kw):
+        return columns(inst, cls, cols, start, **kw) if kw.get("fixed_y") is not None else list(start)
+
+    monkeypatch.setattr(patterns, "Y_DIVE_AT", 0.0)
+    monkeypatch.setattr(patterns, "solve_columns", leaves_only)
+    rng = np.random.default_rng(43)
+    proven = dived = nodes = 0
+    for _ in range(12):
+        inst = random_instance(rng, surrogate, size=14, fires=(14, 22), drones=(6, 10), bases=(1, 2), burn=300.0,
+                               future=True, slot=25.0)
+        inst.battery[:] = 1.0
+        inst.drops_needed[:] = np.maximum(inst.drops_needed, rng.integers(1, 5, inst.n_cells))
+        info = patterns.pattern_plan(inst, [], time_limit=20.0, gap=1e-4)
+        sorties = order_sorties(inst, info.pairs)
+        assert check_plan(inst, sorties, chance=True) == []
+        ref = solve_slot(inst, "mip-ccro", chance=True, time_limit=60.0, gap=1e-6, patterns=False)
+        obj = score(inst, sorties).objective
+        assert info.bound <= ref.objective + 1e-6 * max(1.0, abs(ref.objective))
+        if info.proven:
+            assert obj <= ref.objective * (1 + 1e-4) + 1e-6
+            proven += 1
+        dived += info.y_dives
+        nodes += info.nodes
+    assert proven >= 8 and dived >= 4 and nodes >= 10, (proven, dived, nodes)
+
+
 def test_partial_pricing_returns_the_best_of_the_patterns_it_keeps(surrogate, monkeypatch):
     """`_Class.price` on a class of more than 4 x HOT patterns: a full pricing that finds columns keeps
     the HOT patterns of largest profit; the next pricing returns the COLUMNS best of those that price

@@ -694,8 +694,8 @@ def _deal(inst: SlotInstance, cls: list[_Class], used: list[tuple[int, tuple[int
 class PatternPlan:
     """What `pattern_plan` found: the plan as (drone, cell) pairs, a lower bound on the slot's optimum,
     whether it proves the plan within the gap asked for, and the work done (LPs solved, branch-and-price
-    nodes, cells fixed by reduced cost, leaf dives that gave a plan, columns, the root LP's value,
-    seconds)."""
+    nodes, cells fixed by reduced cost, leaf dives that gave a plan, y-dives that reached a leaf,
+    columns, the root LP's value, seconds)."""
 
     pairs: list[tuple[int, int]] = field(default_factory=list)
     bound: float = -np.inf
@@ -704,6 +704,7 @@ class PatternPlan:
     nodes: int = 0
     fixed: int = 0
     dives: int = 0
+    y_dives: int = 0
     columns: int = 0
     lp: float = float("nan")
     seconds: float = 0.0
@@ -892,6 +893,7 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
                 free = hi > lo
                 frac = np.flatnonzero(free & (yc > 1e-6) & (yc < 1 - 1e-6))
                 if not len(frac):
+                    info.y_dives += 1
                     leaf(node["bound"], node["y"])
                     return
                 hi[free & (yc <= 1e-6)] = 0.0
