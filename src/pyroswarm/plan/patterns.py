@@ -990,6 +990,10 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
         if background is not None:
             background.stop()
         raise
+    if background is not None and rel_gap(best, min(rest + [best])) <= gap:
+        # proven with every node closed (the heap emptied): its plan so far is all that is wanted, as
+        # where the heap's best node proves it (seed 1 of docs/plan.md's goal row waited 2.5 s for it)
+        background.stop()
     merge(wait=True)
     return done(min(rest + [best]))
 
