@@ -720,12 +720,14 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
     Column generation at the root; SCIP over the root's columns for a plan (in a thread: after
     BACKGROUND_WAIT seconds the branch and price starts beside it, and takes its plan when it is
     done); then branch and price:
-    branching on the most fractional y (weighted by its drops), best first with plunging (the better
-    child next), columns generated at every node from its parent's LP basis, y fixed by reduced cost,
-    until the bound proves the best plan within the gap or the time runs out. A node whose y comes
-    out integral gets its plan from SCIP over the columns with y fixed; if that plan is not within
-    the gap of the node's bound, a dive and price at that y (`_Master.dive`) may find one; if neither
-    is, the node's bound stays in the final bound (no branching on patterns)."""
+    branching on the most fractional count of a group of cells that need the same drops, else on the
+    most fractional y (both weighted by their drops), best first with plunging (the better child
+    next), columns generated at every node from its parent's LP basis, y fixed by reduced cost, until
+    the bound proves the best plan within the gap or the time runs out; past Y_DIVE_AT of the time, one
+    dive over y from the root for a plan. A node whose y comes out integral gets its plan from SCIP
+    over the columns with y fixed; if that plan is not within the gap of the node's bound, a dive and
+    price at that y (`_Master.dive`) may find one; if neither is, the node's bound stays in the final
+    bound (no branching on patterns)."""
     t0 = time.perf_counter()
     deadline = t0 + time_limit
     usable = inst.usable()
@@ -821,8 +823,10 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
             yc = y[cand]
             return not ((yc > 1e-6) & (yc < 1 - 1e-6)).any()
 
-        def leaf(b: float, y: np.ndarray) -> None:
-            """A node whose y is integral: its plan from SCIP over the columns with y fixed."""
+        def leaf(b: float, y: np.ndarray, keep: bool = True) -> None:
+            """A node whose y is integral: its plan from SCIP over the columns with y fixed. keep: the
+            node is one of the tree's, so its bound stays in the final one if its plan is not within
+            the gap (not for the y-dive's leaf, whose bound is its own branch's only)."""
             nonlocal best, best_pairs
             pairs = solve_columns(inst, cls, master.cols, [], seed=seed, fixed_bases=fixed_bases, fixed_y=np.round(y),
                                   time_limit=max(0.05, min(0.1 * time_limit, deadline - time.perf_counter())))
@@ -837,7 +841,7 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
                         obj, pairs = obj2, dived
             if obj < best:
                 best, best_pairs = obj, pairs
-            if rel_gap(obj, b) > gap:
+            if keep and rel_gap(obj, b) > gap:
                 kept.append(b)
 
         def branch(y: np.ndarray, lo: np.ndarray, hi: np.ndarray, grp: tuple[np.ndarray, np.ndarray]) -> list:
@@ -894,7 +898,7 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
                 frac = np.flatnonzero(free & (yc > 1e-6) & (yc < 1 - 1e-6))
                 if not len(frac):
                     info.y_dives += 1
-                    leaf(node["bound"], node["y"])
+                    leaf(node["bound"], node["y"], keep=False)
                     return
                 hi[free & (yc <= 1e-6)] = 0.0
                 lo[free & (yc >= 1 - 1e-6)] = 1.0
