@@ -849,6 +849,16 @@ def test_partial_pricing_loses_nothing(surrogate, monkeypatch):
     assert compared >= 8 and partial >= 10  # most proven both ways; rounds priced in part
 
 
+def _tight_slot(rng, surrogate, *, size: int, fires: tuple[int, int], drones: tuple[int, int], slot: float):
+    """A random slot of 1-2 bases with full batteries whose cells need at least 1-4 drops each (drawn):
+    tight packings, and several cells sharing a drop count."""
+    inst = random_instance(rng, surrogate, size=size, fires=fires, drones=drones, bases=(1, 2), burn=300.0,
+                           future=True, slot=slot)
+    inst.battery[:] = 1.0
+    inst.drops_needed[:] = np.maximum(inst.drops_needed, rng.integers(1, 5, inst.n_cells))
+    return inst
+
+
 def test_the_root_y_dive_gives_plans_and_leaves_the_bound_valid(surrogate, monkeypatch):
     """With the y-dive run at once (not a quarter of the way in) and SCIP over the root's columns
     giving back its start (so that plans come from the tree and the dive), from no plan at all, on
@@ -870,10 +880,7 @@ def test_the_root_y_dive_gives_plans_and_leaves_the_bound_valid(surrogate, monke
     rng = np.random.default_rng(43)
     proven = dived = nodes = 0
     for _ in range(12):
-        inst = random_instance(rng, surrogate, size=14, fires=(14, 22), drones=(6, 10), bases=(1, 2), burn=300.0,
-                               future=True, slot=25.0)
-        inst.battery[:] = 1.0
-        inst.drops_needed[:] = np.maximum(inst.drops_needed, rng.integers(1, 5, inst.n_cells))
+        inst = _tight_slot(rng, surrogate, size=14, fires=(14, 22), drones=(6, 10), slot=25.0)
         info = patterns.pattern_plan(inst, [], time_limit=20.0, gap=1e-4)
         sorties = order_sorties(inst, info.pairs)
         assert check_plan(inst, sorties, chance=True) == []
@@ -935,10 +942,7 @@ def test_the_leaf_dive_gives_valid_plans_for_its_y_and_restores_the_master(surro
     rng = np.random.default_rng(5)
     plans = at_optimum = fractional = 0
     for _ in range(40):
-        inst = random_instance(rng, surrogate, size=16, fires=(18, 26), drones=(10, 16), bases=(1, 2), burn=300.0,
-                               future=True, slot=30.0)
-        inst.battery[:] = 1.0
-        inst.drops_needed[:] = np.maximum(inst.drops_needed, rng.integers(1, 5, inst.n_cells))
+        inst = _tight_slot(rng, surrogate, size=16, fires=(18, 26), drones=(10, 16), slot=30.0)
         ref = PLANNERS["mip-ccro"](inst, time_limit=60.0, gap=1e-6)
         opt = sorted({s.cell for s in ref.sorties})
         if not opt:
