@@ -849,6 +849,48 @@ def test_partial_pricing_loses_nothing(surrogate, monkeypatch):
     assert compared >= 8 and partial >= 10  # most proven both ways; rounds priced in part
 
 
+def test_each_branching_splits_the_whole_ys_of_its_node_in_two():
+    """`_branch`, brute force over every 0/1 y of small nodes (random drops, cells fixed at random,
+    random whole group bounds, a random fractional y): each whole y the node holds is in exactly one
+    child, and the fractional y in neither, whether the branching is on a group's count or on a
+    cell."""
+    import itertools
+
+    from pyroswarm.plan.patterns import _branch
+
+    rng = np.random.default_rng(8)
+    on_counts = on_cells = 0
+    for _ in range(300):
+        n = int(rng.integers(2, 9))
+        need = rng.integers(1, 4, n)
+        groups = [g for g in (np.flatnonzero(need == v) for v in np.unique(need)) if len(g) >= 2]
+        fixed = rng.random(n) < 0.3
+        lo = np.where(fixed, rng.integers(0, 2, n), 0).astype(float)
+        hi = np.where(fixed, lo, 1.0)
+        gl = np.array([float(rng.integers(0, len(g) + 1)) if rng.random() < 0.3 else -np.inf for g in groups])
+        gu = np.array([float(rng.integers(0, len(g) + 1)) if rng.random() < 0.3 else np.inf for g in groups])
+        yc = np.where(fixed, lo, rng.random(n))
+        if not ((yc > 1e-6) & (yc < 1 - 1e-6)).any():
+            continue
+
+        def holds(z, lo, hi, grp, groups=groups):
+            return bool((z >= lo).all() and (z <= hi).all()
+                        and all(grp[0][k] - 1e-9 <= z[g].sum() <= grp[1][k] + 1e-9 for k, g in enumerate(groups)))
+
+        kids = _branch(yc, lo, hi, (gl.copy(), gu.copy()), groups, need)
+        assert len(kids) == 2
+        if any((k[2][0] != gl).any() or (k[2][1] != gu).any() for k in kids):
+            on_counts += 1
+        else:
+            on_cells += 1
+        for z in itertools.product((0.0, 1.0), repeat=n):
+            z = np.array(z)
+            inside = [holds(z, *kid) for kid in kids]
+            assert sum(inside) == int(holds(z, lo, hi, (gl, gu))), (z, yc)
+        assert not any(holds(yc, *kid) for kid in kids)
+    assert on_counts >= 100 and on_cells >= 20, (on_counts, on_cells)
+
+
 def _tight_slot(rng, surrogate, *, size: int, fires: tuple[int, int], drones: tuple[int, int], slot: float):
     """A random slot of 1-2 bases with full batteries whose cells need at least 1-4 drops each (drawn):
     tight packings, and several cells sharing a drop count."""

@@ -690,6 +690,43 @@ def _deal(inst: SlotInstance, cls: list[_Class], used: list[tuple[int, tuple[int
     return whole_cells(inst, pairs)
 
 
+def _branch(yc: np.ndarray, lo: np.ndarray, hi: np.ndarray, grp: tuple[np.ndarray, np.ndarray],
+            groups: list[np.ndarray], need: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, tuple]]:
+    """A branch-and-price node's two children, as (lo, hi, group bounds), the better-looking first:
+    on the count of a group (`_Master`) whose count is fractional at the node's y (yc, over the
+    candidate cells; need: their drops), the most fractional weighted by its drops, count >= ceil
+    then count <= floor; else on the most fractional y, weighted the same way, 1 then 0. Every whole
+    y of the node lies in exactly one child.
+
+    Why the counts first: cells that need the same drops are near substitutes, and the LP spreads a
+    fractional count over many of them (seed 40 of docs/plan.md's 60-seed goal row: 11 four-drop
+    cells at 0.5-0.8 at the root). Branching on one cell at a time the LP moves the fraction to
+    another, and the bound creeps (seeds 24 and 47: 0.4 % and 0.3 % short after 30 s and 1,500 and
+    1,000 nodes); on the count, each child moves it by a whole cell."""
+    if groups:
+        counts = np.array([yc[g].sum() for g in groups])
+        off = np.abs(counts - np.round(counts)) * np.array([need[g[0]] for g in groups], dtype=np.float64)
+        k = int(np.argmax(off))
+        if off[k] > 1e-6:
+            (gl, gu), out = grp, []
+            for up in (True, False):
+                gl2, gu2 = gl.copy(), gu.copy()
+                if up:  # (the node's own bounds kept where tighter: they are, at its LP's y)
+                    gl2[k] = max(gl[k], np.ceil(counts[k]))
+                else:
+                    gu2[k] = min(gu[k], np.floor(counts[k]))
+                out.append((lo, hi, (gl2, gu2)))
+            return out
+    frac = np.flatnonzero((yc > 1e-6) & (yc < 1 - 1e-6))
+    q = int(frac[np.argmax(np.minimum(yc[frac], 1 - yc[frac]) * need[frac])])
+    out = []
+    for v in (1.0, 0.0):
+        lo2, hi2 = lo.copy(), hi.copy()
+        lo2[q] = hi2[q] = v
+        out.append((lo2, hi2, grp))
+    return out
+
+
 @dataclass
 class PatternPlan:
     """What `pattern_plan` found: the plan as (drone, cell) pairs, a lower bound on the slot's optimum,
@@ -845,40 +882,7 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
                 kept.append(b)
 
         def branch(y: np.ndarray, lo: np.ndarray, hi: np.ndarray, grp: tuple[np.ndarray, np.ndarray]) -> list:
-            """A node's two children, (lo, hi, group bounds), the better-looking first: on the count of
-            a group whose count is fractional (the most fractional, weighted by its drops), up then
-            down; else on the most fractional y (weighted the same way), 1 then 0.
-
-            Why the counts first: cells that need the same drops are near substitutes, and the LP
-            spreads a fractional count over many of them (seed 40 of docs/plan.md's 60-seed goal row:
-            11 four-drop cells at 0.5-0.8 at the root). Branching on one cell at a time the LP moves the
-            fraction to another, and the bound creeps (seeds 24 and 47: 0.4 % and 0.3 % short after 30 s
-            and 1,500 and 1,000 nodes); on the count, each child moves it by a whole cell."""
-            yc = y[cand]
-            if master.groups:
-                counts = np.array([yc[g].sum() for g in master.groups])
-                off = np.abs(counts - np.round(counts)) * group_need
-                k = int(np.argmax(off))
-                if off[k] > 1e-6:
-                    (gl, gu), out = grp, []
-                    for up in (True, False):
-                        gl2, gu2 = gl.copy(), gu.copy()
-                        if up:
-                            gl2[k] = np.ceil(counts[k])
-                        else:
-                            gu2[k] = np.floor(counts[k])
-                        out.append((lo, hi, (gl2, gu2)))
-                    return out
-            frac = np.flatnonzero((yc > 1e-6) & (yc < 1 - 1e-6))
-            q = int(frac[np.argmax(np.minimum(yc[frac], 1 - yc[frac]) * need[cand[frac]])])
-            out = []
-            for v in (1.0, 0.0):
-                lo2, hi2 = lo.copy(), hi.copy()
-                lo2[q] = hi2[q] = v
-                out.append((lo2, hi2, grp))
-            return out
-
-        group_need = np.array([need[cand[g[0]]] for g in master.groups], dtype=np.float64)
+            return _branch(y[cand], lo, hi, grp, master.groups, need[cand])
 
         def y_dive(node: dict, lo: np.ndarray, hi: np.ndarray) -> None:
             """A plan from a dive over y: every y the LP has at 0 or 1 held there, the fractional one
