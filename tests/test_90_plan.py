@@ -976,13 +976,15 @@ def test_the_leaf_dive_gives_valid_plans_for_its_y_and_restores_the_master(surro
     passes the validator and puts out exactly those cells, never below the LP at that y; on the
     optimal y it most often reaches the optimum. After it the master's LP at that y is no higher
     than before (the lower bounds it set on columns are released). Cells need 1-4 drops, so that the
-    LP's pattern counts come out fractional at some of these y."""
+    LP's pattern counts come out fractional at some of these y; there the dive runs again with its
+    first ceiling made to fail, which sends it to the floor (a column's upper bound), and the plan,
+    if any, is checked the same way, and every column's bounds are back at [0, inf) after."""
     import time
 
     from pyroswarm.plan.patterns import _Class, _deal, _Master, drone_classes
 
     rng = np.random.default_rng(5)
-    plans = at_optimum = fractional = 0
+    plans = at_optimum = fractional = floors = floored = 0
     for _ in range(40):
         inst = _tight_slot(rng, surrogate, size=16, fires=(18, 26), drones=(10, 16), slot=30.0)
         ref = PLANNERS["mip-ccro"](inst, time_limit=60.0, gap=1e-6)
@@ -1027,4 +1029,31 @@ def test_the_leaf_dive_gives_valid_plans_for_its_y_and_restores_the_master(surro
             if cells is opt:
                 at_optimum += obj <= ref.objective * (1 + 1e-6) + 1e-6
             assert lp(y)["lp"] <= before["lp"] + 1e-7 * max(1.0, abs(before["lp"]))
+            if whole:
+                continue
+            # Again with the first ceiling made to fail (its LP reported as needing a slack), so that
+            # the dive takes the floor: a valid plan of those cells or none, and every column's bounds
+            # back at [0, inf) after.
+            calls = [0]
+
+            def failing(*args, real=master.generate, calls=calls, **kw):
+                out = real(*args, **kw)
+                calls[0] += 1
+                return dict(out, slack=1.0) if calls[0] == 2 else out
+
+            master.generate = failing
+            try:
+                used = master.dive(y, time.perf_counter() + 30.0)
+            finally:
+                del master.generate
+            floors += calls[0] >= 3
+            if used is not None:
+                sorties = order_sorties(inst, _deal(inst, cls, used))
+                assert check_plan(inst, sorties, chance=True) == []
+                assert sorted({s.cell for s in sorties}) == cells
+                floored += calls[0] >= 3
+            model = master.h.getLp()
+            assert (np.asarray(model.col_lower_)[master.n0:] == 0.0).all()
+            assert (np.asarray(model.col_upper_)[master.n0:] >= 1e30).all()
     assert plans >= 40 and at_optimum >= 16 and fractional >= 3, (plans, at_optimum, fractional)
+    assert floors >= 2 and floored >= 1, (floors, floored)  # 3 and 3 when written
