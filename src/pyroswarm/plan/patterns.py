@@ -30,7 +30,7 @@ rho_k - max profit_k) is a valid lower bound on the slot's optimum at every roun
 was priced in full. No library prices this: a pattern's feasibility is the robust slot time of
 `pyroswarm.plan.local.fits`. The master LP is HiGHS (highspy), one model warm-started
 across rounds and nodes; the integer programs over the columns are SCIP. Then a branch and price on
-y (`pattern_plan`) closes the gap the LP leaves.
+the counts of cells that need the same drops and on y (`pattern_plan`) closes the gap the LP leaves.
 """
 
 from __future__ import annotations
@@ -692,8 +692,8 @@ def _deal(inst: SlotInstance, cls: list[_Class], used: list[tuple[int, tuple[int
 
 def _branch(yc: np.ndarray, lo: np.ndarray, hi: np.ndarray, grp: tuple[np.ndarray, np.ndarray],
             groups: list[np.ndarray], need: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, tuple]]:
-    """A branch-and-price node's two children, as (lo, hi, group bounds), the better-looking first:
-    on the count of a group (`_Master`) whose count is fractional at the node's y (yc, over the
+    """A branch-and-price node's two children, as (lo, hi, group bounds) (the caller explores the one of
+    lower bound first): on the count of a group (`_Master`) whose count is fractional at the node's y (yc, over the
     candidate cells; need: their drops), the most fractional weighted by its drops, count >= ceil
     then count <= floor; else on the most fractional y, weighted the same way, 1 then 0. Every whole
     y of the node lies in exactly one child.
@@ -711,7 +711,7 @@ def _branch(yc: np.ndarray, lo: np.ndarray, hi: np.ndarray, grp: tuple[np.ndarra
             (gl, gu), out = grp, []
             for up in (True, False):
                 gl2, gu2 = gl.copy(), gu.copy()
-                if up:  # (the node's own bounds kept where tighter: they are, at its LP's y)
+                if up:  # (with the node's own bounds, never tighter at its LP's y, so for any y)
                     gl2[k] = max(gl[k], np.ceil(counts[k]))
                 else:
                     gu2[k] = min(gu[k], np.floor(counts[k]))
