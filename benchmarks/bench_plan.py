@@ -4,6 +4,11 @@ free burn, 3 bases and 20 drones. A naive per-drone model (measured early in dev
 at 1-3 % gap) for 40 cells and 12 drones.
 
     python benchmarks/bench_plan.py [--time-limit 60] [--sweep goal --seeds 20] [--objective mission|slot]
+    python benchmarks/bench_plan.py --sweep goal --only 12,24,40 --pattern-phase [--time-limit 30]
+
+--only: those seeds of the sweep. --pattern-phase: the drone-pattern branch and price alone
+(`pattern_plan`, from mip-ccro's start, given the whole time limit), per seed its time, whether it
+proves the gap, its gap, nodes and LP rounds; the way docs/plan.md measures a change to it.
 
 --objective mission (the default, as missions plan): each slot's objective carries the value of the
 future from engine runs over the next 11 slots (`pyroswarm.mission.future`) and counts quenched cells
@@ -34,7 +39,13 @@ def main() -> None:
     ap.add_argument("--sweep", choices=["none", "goal", "small", "full"], default="small")
     ap.add_argument("--objective", choices=["mission", "slot"], default="mission")
     ap.add_argument("--no-baselines", action="store_true", help="sweep: mip-ccro only (no benders, no GA)")
+    ap.add_argument("--only", default=None, help="sweep: these seeds only (comma-separated)")
+    ap.add_argument("--pattern-phase", action="store_true", help="sweep: the pattern branch and price alone")
     args = ap.parse_args()
+    only = [int(s) for s in args.only.split(",")] if args.only else None
+    if args.pattern_phase:
+        pattern_phase(args.time_limit, only or list(range(args.seeds)), SWEEPS[args.sweep], args.objective)
+        return
     lsc = load_instance("Sub40x40")
     sim = FireSimulator(lsc)
     sur = default_surrogate()
@@ -70,7 +81,7 @@ def main() -> None:
         print(f"{h:5d} {inst.n_cells:7d} {ep.n_z:6d} {te:7.3f}s | " + " | ".join(f"{c:>22}" for c in cells))
     if args.sweep != "none":
         sweep(args.time_limit, args.seeds, SWEEPS[args.sweep], baselines=not args.no_baselines,
-              objective=args.objective)
+              objective=args.objective, only=only)
 
 
 
@@ -127,8 +138,27 @@ def synthetic_instance(rng, n_cells: int, n_drones: int, n_bases: int, sur, size
     return with_future(inst, sim, st, lsc.value, base_rc, objective)
 
 
+def pattern_phase(time_limit: float, seeds: list[int], configs: list[tuple[int, int, int]], objective: str) -> None:
+    """`pattern_plan` alone on the sweep's slots of the given seeds (gap 0.1 %)."""
+    from pyroswarm.plan.patterns import pattern_plan
+    from pyroswarm.plan.result import order_sorties, score
+
+    sur = default_surrogate()
+    for n_cells, n_drones, n_bases in configs:
+        print(f"pattern phase alone, {n_cells} cells, {n_drones} drones, {n_bases} bases, limit {time_limit:g} s")
+        for s in seeds:
+            inst = synthetic_instance(np.random.default_rng(s), n_cells, n_drones, n_bases, sur, objective=objective)
+            start = [(x.drone, x.cell) for x in polished_start(inst)]
+            t0 = time.perf_counter()
+            p = pattern_plan(inst, start, time_limit=time_limit, gap=1e-3, seed=s)
+            dt = time.perf_counter() - t0
+            obj = score(inst, order_sorties(inst, p.pairs)).objective
+            print(f"  seed {s}: {dt:.2f} s, proven {p.proven}, gap {(obj - p.bound) / abs(p.bound):.4%}, "
+                  f"plan {obj:.1f}, root LP {p.lp:.1f}, {p.nodes} nodes, {p.rounds} LP rounds", flush=True)
+
+
 def sweep(time_limit: float, seeds: int, configs: list[tuple[int, int, int]], baselines: bool = True,
-          objective: str = "mission") -> None:
+          objective: str = "mission", only: list[int] | None = None) -> None:
     sur = default_surrogate()
     print(f"\nEngine fires on seeded patchy landscapes, random bases outside the fire, {seeds} seeds each, gap 0.1 %, "
           f"limit {time_limit:g} s, objective {objective}; GA gets mip-ccro's wall-clock time\n")
@@ -137,7 +167,7 @@ def sweep(time_limit: float, seeds: int, configs: list[tuple[int, int, int]], ba
     print("|---|---|---|---|---|---|---|---|")
     for n_cells, n_drones, n_bases in configs:
         tm, tb, tls, gaps, got, flown = [], [], [], [], [], []
-        for s in range(seeds):
+        for s in only if only is not None else range(seeds):
             inst = synthetic_instance(np.random.default_rng(s), n_cells, n_drones, n_bases, sur, objective=objective)
             a = PLANNERS["mip-ccro"](inst, time_limit=time_limit, gap=1e-3, seed=s)
             t0 = time.perf_counter()
@@ -157,6 +187,8 @@ def sweep(time_limit: float, seeds: int, configs: list[tuple[int, int, int]], ba
               f"{np.median(tb):.2f} / "
               f"{np.percentile(tb, 90):.2f} | "
               f"{100 * np.median(gaps):.1f} % | {int(np.median(flown))} |", flush=True)
+        print(f"  mip-ccro over all {len(tm)} slots: {sum(tm):.1f} s; over 5 s: {sum(t > 5.0 for t in tm)}; "
+              f"at the limit: {sum(t >= time_limit for t in tm)}", flush=True)
 
 
 SWEEPS = {

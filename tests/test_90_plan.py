@@ -856,14 +856,17 @@ def test_each_branching_splits_the_whole_ys_of_its_node_in_two():
     cell."""
     import itertools
 
-    from pyroswarm.plan.patterns import _branch
+    from pyroswarm.plan.patterns import _branch, need_groups
 
     rng = np.random.default_rng(8)
     on_counts = on_cells = 0
     for _ in range(300):
         n = int(rng.integers(2, 9))
         need = rng.integers(1, 4, n)
-        groups = [g for g in (np.flatnonzero(need == v) for v in np.unique(need)) if len(g) >= 2]
+        groups = need_groups(need)
+        # (one group per shared drop count, holding exactly the cells that share it)
+        assert all(len(set(need[g].tolist())) == 1 for g in groups)
+        assert sorted(i for g in groups for i in g.tolist()) == [i for i in range(n) if (need == need[i]).sum() >= 2]
         fixed = rng.random(n) < 0.3
         lo = np.where(fixed, rng.integers(0, 2, n), 0).astype(float)
         hi = np.where(fixed, lo, 1.0)
@@ -907,8 +910,8 @@ def test_the_root_y_dive_gives_plans_and_leaves_the_bound_valid(surrogate, monke
     slots whose cells need 1-4 drops (so several cells share a drop count, and the counts get
     branched): the plan passes the validator, the bound never exceeds the per-drone model's optimum
     (solved to 1e-6), a proven plan is within the gap of it, and the dive reaches a leaf on some
-    slots (6 of 12 when written). (A wrong count branching is caught by the agreement test above,
-    whose slots branch more.)"""
+    slots (6 of 12 when written). (These slots branch little; the count branching's rule is checked
+    by brute force in `test_each_branching_splits_the_whole_ys_of_its_node_in_two`.)"""
     from pyroswarm.plan import patterns
     from pyroswarm.plan.scip import solve_slot
 

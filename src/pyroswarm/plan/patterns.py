@@ -504,8 +504,7 @@ class _Master:
                   ar.indices.astype(np.int32), ar.data)
         self.inf = inf
         self.kOptimal = highspy.HighsModelStatus.kOptimal
-        need_c = need[cand]
-        self.groups = [g for g in (np.flatnonzero(need_c == v) for v in np.unique(need_c)) if len(g) >= 2]
+        self.groups = need_groups(need[cand])
         for g in self.groups:
             h.addRow(-inf, inf, len(g), g.astype(np.int32), np.ones(len(g)))
         self.group_rows = np.arange(self.n_rows, self.n_rows + len(self.groups), dtype=np.int32)
@@ -690,6 +689,17 @@ def _deal(inst: SlotInstance, cls: list[_Class], used: list[tuple[int, tuple[int
     return whole_cells(inst, pairs)
 
 
+def need_groups(need: np.ndarray) -> list[np.ndarray]:
+    """The groups of `_Master`'s count rows: the positions of the cells that need the same number of
+    drops (need), for each number needed by two or more."""
+    return [g for g in (np.flatnonzero(need == v) for v in np.unique(need)) if len(g) >= 2]
+
+
+def _fractional(v: np.ndarray) -> np.ndarray:
+    """Where v (y in [0, 1]) is neither 0 nor 1."""
+    return (v > 1e-6) & (v < 1 - 1e-6)
+
+
 def _branch(yc: np.ndarray, lo: np.ndarray, hi: np.ndarray, grp: tuple[np.ndarray, np.ndarray],
             groups: list[np.ndarray], need: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, tuple]]:
     """A branch-and-price node's two children, as (lo, hi, group bounds) (the caller explores the one of
@@ -717,7 +727,7 @@ def _branch(yc: np.ndarray, lo: np.ndarray, hi: np.ndarray, grp: tuple[np.ndarra
                     gu2[k] = min(gu[k], np.floor(counts[k]))
                 out.append((lo, hi, (gl2, gu2)))
             return out
-    frac = np.flatnonzero((yc > 1e-6) & (yc < 1 - 1e-6))
+    frac = np.flatnonzero(_fractional(yc))
     q = int(frac[np.argmax(np.minimum(yc[frac], 1 - yc[frac]) * need[frac])])
     out = []
     for v in (1.0, 0.0):
@@ -857,8 +867,7 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
         pruned = np.inf  # the least bound of the nodes pruned (within the gap of the plan, or above it)
 
         def integral(y: np.ndarray) -> bool:
-            yc = y[cand]
-            return not ((yc > 1e-6) & (yc < 1 - 1e-6)).any()
+            return not _fractional(y[cand]).any()
 
         def leaf(b: float, y: np.ndarray, keep: bool = True) -> None:
             """A node whose y is integral: its plan from SCIP over the columns with y fixed. keep: the
@@ -899,7 +908,7 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
             while time.perf_counter() < end:
                 yc = node["y"][cand]
                 free = hi > lo
-                frac = np.flatnonzero(free & (yc > 1e-6) & (yc < 1 - 1e-6))
+                frac = np.flatnonzero(free & _fractional(yc))
                 if not len(frac):
                     info.y_dives += 1
                     leaf(node["bound"], node["y"], keep=False)
@@ -963,8 +972,6 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
                 item = heapq.heappop(heap)
                 if rel_gap(best, item[0]) <= gap:
                     heap.append(item)
-                    if background is not None:
-                        background.stop()  # proven: its plan so far is all that is wanted
                     break
             bound, _, lo, hi, grp, y, basis = item
             children = []
@@ -998,12 +1005,14 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
         if background is not None:
             background.stop()
         raise
-    if background is not None and rel_gap(best, min(rest + [best])) <= gap:
-        # proven with every node closed (the heap emptied): its plan so far is all that is wanted, as
-        # where the heap's best node proves it (seed 1 of docs/plan.md's goal row waited 2.5 s for it)
+    bound = min(rest + [best])
+    if background is not None and rel_gap(best, bound) <= gap:
+        # proven, by the heap's best node or with every node closed: the thread's plan so far is all
+        # that is wanted (when only the first stopped it, seed 1 of docs/plan.md's goal row waited
+        # out the thread's 2.5 s after the heap had emptied)
         background.stop()
     merge(wait=True)
-    return done(min(rest + [best]))
+    return done(bound)
 
 
 class _Background:
