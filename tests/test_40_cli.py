@@ -10,6 +10,7 @@ import pytest
 
 from pyroswarm.cli import main
 from pyroswarm.fire import io
+from pyroswarm.outputs import MANIFEST, write_manifest
 
 
 def run(capsys, *args):
@@ -64,12 +65,13 @@ def _bad(tmp_path, capsys, *args):
     out = tmp_path / "out"
     out.mkdir(exist_ok=True)
     (out / "keep.txt").write_text("earlier result")
+    write_manifest(out)  # an earlier result of pyroswarm's, which a failed run must leave whole
     code, stdout, err = run(capsys, *args, "--out", out)
     assert code == 2
     lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("pyroswarm simulate: error: "), err
     assert "Traceback" not in err
-    assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]  # nothing written, nothing lost
+    assert sorted(p.name for p in out.iterdir()) == [MANIFEST, "keep.txt"]  # nothing written, nothing lost
     return lines[0]
 
 

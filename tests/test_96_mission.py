@@ -329,6 +329,9 @@ def test_run_cli_bad_scenarios_exit_2_with_one_line(tmp_path, capsys, edit, frag
     out = tmp_path / "run"
     out.mkdir()
     (out / "keep.txt").write_text("earlier result")
+    from pyroswarm.outputs import write_manifest
+
+    write_manifest(out)  # an earlier result of pyroswarm's own
     code = main(["run", "--scenario", str(p), "--planner", "greedy", "--out", str(out)])
     err = capsys.readouterr().err
     assert code == 2 and fragment in err and err.count("\n") == 1 and str(p) in err

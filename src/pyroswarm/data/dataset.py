@@ -48,7 +48,7 @@ class Dataset:
         for e, env in enumerate(self.envs):
             for k in ARRAYS:
                 arrays[f"e{e}/{k}"] = env[k]
-        from pyroswarm.fire.io import staged_files
+        from pyroswarm.outputs import staged_files
 
         with staged_files(path) as (tmp,), tmp.open("wb") as fh:
             np.savez_compressed(fh, **arrays)

@@ -51,7 +51,8 @@ def wilson(k: int, n: int) -> tuple[float, float, float]:
     p = k / n
     centre = (p + z * z / (2 * n)) / (1 + z * z / n)
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return p, max(0.0, centre - half), min(1.0, centre + half)
+    # clipped so the share always lies inside its interval: rounding leaves 6/6's high bound 1e-16 below 1
+    return p, min(p, max(0.0, centre - half)), max(p, min(1.0, centre + half))
 
 
 def _one(task: tuple[str, str, int, float, float, str | None]) -> dict:
@@ -230,54 +231,182 @@ def _run(out: Path, scenarios: list[str] | None, planners: list[str], seeds: int
          backend: str, address: str | None) -> str:
     import shutil
 
-    from pyroswarm.config import load_scenario, with_lookahead
-    from pyroswarm.fire.io import staged_output
+    from pyroswarm.config import load_scenario, scenario_toml, with_lookahead
+    from pyroswarm.outputs import staged_output
     from pyroswarm.plan.planners import get_planner
 
     scenarios = list(scenarios or TABLE1_SCENARIOS)
     for p in planners:
         get_planner(p)
-    for s in scenarios:
-        with_lookahead(load_scenario(s), lookahead)  # bad files and values fail before the pool starts
+    texts = []
+    for s in scenarios:  # bad files and values fail before the pool starts
+        texts.append(scenario_toml(with_lookahead(load_scenario(s), lookahead)))
     tasks = [(s, p, seed0 + k, time_limit, gap, lookahead) for s in scenarios for p in planners for k in range(seeds)]
+    named = [s for s in scenarios if suite_dir is None or not s.startswith(str(suite_dir))]
+    command = (f"pyroswarm bench{f' --scenarios {chr(44).join(named)}' if named else ''}"
+               f"{f' --suite {suite}' if suite else ''} --planners {','.join(planners)} --seeds {seeds}"
+               f"{'' if seed0 == 0 else f' --seed {seed0}'} --time-limit {time_limit:g} --gap {gap:g}"
+               f"{f' --lookahead {lookahead}' if lookahead else ''}")
     from pyroswarm.parallel import run_tasks
 
+    journal = Journal(Path(out), command, texts)
+    rows: list = [None] * len(tasks)
+    for k, row in journal.resume(len(tasks)).items():
+        row["scenario_arg"] = tasks[k][0]
+        rows[k] = row
+    todo = [k for k in range(len(tasks)) if rows[k] is None]
+    if len(todo) < len(tasks):
+        print(f"bench: resuming from {journal.folder}: {len(tasks) - len(todo)} of {len(tasks)} episodes "
+              "already run", file=sys.stderr)
     t0 = time.perf_counter()
     with progress_bar() as prog:
-        bar = prog.add_task("bench episodes", total=len(tasks))
+        finished = len(tasks) - len(todo)
+        bar = prog.add_task("bench episodes", total=len(tasks), completed=finished)
         step = max(1, len(tasks) // 10)
-        finished = 0
 
-        def done(k: int, row: dict) -> None:
+        def done(j: int, row: dict) -> None:
             nonlocal finished
             finished += 1
+            k = todo[j]
+            rows[k] = row
+            journal.add(k, row)  # on disk at once: an interrupted or failed bench keeps every episode run
             s = tasks[k]
             prog.update(bar, advance=1, description=f"bench episodes (last: {Path(s[0]).stem} / {s[1]} / seed {s[2]})")
             if not prog.console.is_terminal and (finished % step == 0 or finished == len(tasks)):
                 # no live bar in a pipe
                 print(f"bench: {finished}/{len(tasks)} episodes, {time.perf_counter() - t0:.0f} s", file=sys.stderr)
 
-        rows = run_tasks(_one, tasks, backend=backend, workers=workers, address=address, on_result=done)
-    named = [s for s in scenarios if suite_dir is None or not s.startswith(str(suite_dir))]
-    command = (f"pyroswarm bench{f' --scenarios {chr(44).join(named)}' if named else ''}"
-               f"{f' --suite {suite}' if suite else ''} --planners {','.join(planners)} --seeds {seeds}"
-               f"{'' if seed0 == 0 else f' --seed {seed0}'} --time-limit {time_limit:g} --gap {gap:g}"
-               f"{f' --lookahead {lookahead}' if lookahead else ''}")
-    md = table_markdown(rows, scenarios, planners, seeds, command)
-    if len(scenarios) > 1:
-        md += "\n" + summary_markdown(rows, scenarios, planners)
+        try:
+            run_tasks(_one, [tasks[k] for k in todo], backend=backend, workers=workers, address=address,
+                      on_result=done)
+        except BaseException:
+            journal.close()
+            kept = sum(r is not None for r in rows)
+            if kept:
+                print(f"bench: stopped; {kept} of {len(tasks)} episodes are kept in {journal.folder / 'episodes.csv'}; "
+                      "the same command resumes from them", file=sys.stderr)
+            raise
+    journal.close()
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=COLUMNS, extrasaction="ignore", lineterminator="\n")
     w.writeheader()
     for r in rows:
         w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in COLUMNS})
-    with staged_output(Path(out)) as tmp:
+    md = ""
+    with staged_output(Path(out), command="bench") as tmp:
         (tmp / "episodes.csv").write_text(buf.getvalue())
-        (tmp / "table1.md").write_text(md)
-        (tmp / "summary.csv").write_text(summary_csv(rows, scenarios, planners))
-        from pyroswarm.report.bench import bench_html
+        # the reports are made from episodes.csv's rows: one that fails is a warning, never a lost bench
+        md = _report(tmp / "table1.md", lambda: table_markdown(rows, scenarios, planners, seeds, command) + (
+            "\n" + summary_markdown(rows, scenarios, planners) if len(scenarios) > 1 else "")) or ""
+        _report(tmp / "summary.csv", lambda: summary_csv(rows, scenarios, planners))
 
-        (tmp / "report.html").write_text(bench_html(rows, scenarios, planners, command, md))
+        def page() -> str:
+            from pyroswarm.report.bench import bench_html
+
+            return bench_html(rows, scenarios, planners, command, md)
+
+        _report(tmp / "report.html", page)
         if suite_dir is not None:
             shutil.copytree(suite_dir, tmp / "suite")
+    journal.discard()
     return md
+
+
+def _report(path: Path, make) -> str | None:
+    """Write make()'s text to `path`; if making it fails, a warning naming the file instead."""
+    try:
+        text = make()
+    except Exception as exc:  # a report's bug must not cost the episodes already run
+        print(f"bench: warning: {path.name} not written ({type(exc).__name__}: {exc}); episodes.csv is complete",
+              file=sys.stderr)
+        return None
+    path.write_text(text)
+    return text
+
+
+# how episodes.csv's columns read back from the journal (csv gives text)
+_KINDS = {"seed": int, "rounds": int, "burned_cells": int, "drops": int, "sorties_overrun": int,
+          "battery_swaps": int, "slots": int, "extinguished": lambda s: s == "True"}
+
+
+class Journal:
+    """Episodes written as they finish, one CSV row each (flushed and synced), in a hidden folder
+    beside the bench's output (`.NAME.pyroswarm-bench/`): a bench that is interrupted, killed or
+    whose report fails keeps every episode it ran, and the same command resumes from them. The
+    journal belongs to one bench: its command and scenario texts are hashed into `bench.json`; a
+    different bench on that output starts afresh. Removed once the output folder is in place."""
+
+    def __init__(self, out: Path, command: str, scenario_texts: list[str]):
+        import hashlib
+
+        self.folder = out.with_name(f".{out.name}.pyroswarm-bench")
+        self.key = hashlib.sha256("\0".join([command, *scenario_texts]).encode()).hexdigest()
+        self.command = command
+        self._fh = None
+        self._writer = None
+
+    def resume(self, n_tasks: int) -> dict[int, dict]:
+        """The rows of an earlier run of this same bench, by task index (none if there is no such run)."""
+        import json
+        import shutil
+
+        meta = self.folder / "bench.json"
+        try:
+            same = json.loads(meta.read_text()).get("key") == self.key
+        except (OSError, ValueError, AttributeError):
+            same = False
+        if not same:
+            shutil.rmtree(self.folder, ignore_errors=True)
+            return {}
+        got: dict[int, dict] = {}
+        try:
+            with (self.folder / "episodes.csv").open(newline="") as fh:
+                for raw in csv.DictReader(fh):
+                    try:
+                        k = int(raw.pop("task"))
+                        row = {c: (None if raw[c] == "" else _KINDS.get(c, float)(raw[c]) if c not in
+                                   ("scenario", "planner") else raw[c]) for c in COLUMNS}
+                    except (KeyError, ValueError, TypeError):
+                        continue  # a row cut short by a kill: run that episode again
+                    if 0 <= k < n_tasks:
+                        got[k] = row
+        except OSError:
+            return {}
+        return got
+
+    def _open(self) -> None:
+        import json
+
+        self.folder.mkdir(exist_ok=True)
+        meta = self.folder / "bench.json"
+        if not meta.exists():
+            meta.write_text(json.dumps({"key": self.key, "command": self.command}) + "\n")
+        path = self.folder / "episodes.csv"
+        new = not path.exists() or path.stat().st_size == 0
+        self._fh = path.open("a", newline="")
+        self._writer = csv.DictWriter(self._fh, fieldnames=("task",) + COLUMNS, extrasaction="ignore",
+                                      lineterminator="\n")
+        if new:
+            self._writer.writeheader()
+        elif not path.read_bytes().endswith(b"\n"):
+            self._fh.write("\n")  # a row cut short by a kill stays alone on its line
+
+    def add(self, k: int, row: dict) -> None:
+        import os
+
+        if self._fh is None:
+            self._open()
+        self._writer.writerow({"task": k, **{c: ("" if row.get(c) is None else row.get(c)) for c in COLUMNS}})
+        self._fh.flush()
+        os.fsync(self._fh.fileno())
+
+    def close(self) -> None:
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
+
+    def discard(self) -> None:
+        import shutil
+
+        self.close()
+        shutil.rmtree(self.folder, ignore_errors=True)

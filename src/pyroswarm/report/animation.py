@@ -81,9 +81,9 @@ def write_gif(path: Path, states: np.ndarray, seconds_per_frame: float = 0.5, ma
 
 
 def write_gifs(out_dir: Path, states: np.ndarray) -> None:
-    """`Animations/AnimationK.gif` (K from 1) for runs states [B, T, rows, cols], staged (`simulate --gif`)."""
-    from pyroswarm.fire.io import staged_output
-
-    with staged_output(Path(out_dir) / "Animations") as anim:
-        for k in range(states.shape[0]):
-            write_gif(anim / f"Animation{k + 1}.gif", states[k])
+    """`Animations/AnimationK.gif` (K from 1) for runs states [B, T, rows, cols] in `out_dir`, a folder
+    the caller stages (`simulate --gif`)."""
+    anim = Path(out_dir) / "Animations"
+    anim.mkdir(parents=True, exist_ok=True)
+    for k in range(states.shape[0]):
+        write_gif(anim / f"Animation{k + 1}.gif", states[k])

@@ -26,6 +26,7 @@ def _grouped(scenarios: list[str], planners: list[str], values: dict, ylabel: st
         # no bar where there is no interval (one value): a zero-length one
         err = np.array([[0.0 if lo is None else m - lo for m, lo, _ in got],
                         [0.0 if hi is None else hi - m for m, _, hi in got]])
+        err = np.maximum(np.nan_to_num(err), 0.0)  # matplotlib refuses a bound a rounding error past its mean
         ax.bar(x + (k - (len(planners) - 1) / 2) * width, mean, width, yerr=err, capsize=2, label=pl)
     ax.set_xticks(x, scenarios, rotation=20, ha="right", fontsize=8)
     ax.set_ylabel(ylabel, fontsize=9)

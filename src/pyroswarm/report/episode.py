@@ -11,14 +11,13 @@ import base64
 import csv
 import html
 import io
-import json
 from pathlib import Path
 
 import numpy as np
 
 from pyroswarm.fire.engine import BURNED, BURNING, NONFUEL, QUENCHED, UNBURNED
-from pyroswarm.fire.io import staged_output
 from pyroswarm.mission.episode import SUMMARY_KEYS, Episode
+from pyroswarm.outputs import staged_output
 from pyroswarm.report.animation import STATE_COLOURS, colour_frames, fire_window, frame_scale, reduce_states
 
 SLOT_COLUMNS = ("slot", "burning", "predicted_next", "actual_next", "sorties_planned", "sorties_flown", "drops",
@@ -244,17 +243,20 @@ def sorties_csv(ep: Episode) -> str:
     return _records_csv(SORTIE_COLUMNS, [r for s in ep.slots for r in s.sorties], ".2f")
 
 
-def write_run(out: Path, ep: Episode, grids: bool = False) -> None:
-    """Write the run folder `out` whole (staged, then swapped in); with `grids`, also the fire at each
+def write_run(out: Path, ep: Episode, grids: bool = False, inputs=()) -> None:
+    """Write the run folder `out` whole (staged, then swapped in, `pyroswarm.outputs`: never over a
+    folder pyroswarm did not write, nor over one of `inputs`); with `grids`, also the fire at each
     observation as Cell2Fire-style `Grids/Grids1/ForestGridNN.csv` (1 = burning, burned or put out)."""
+    from pyroswarm.jsonsafe import dumps
+
     gif = gif_bytes(ep)
-    with staged_output(Path(out)) as tmp:
-        (tmp / "summary.json").write_text(json.dumps(ep.summary, indent=2) + "\n")
+    with staged_output(Path(out), inputs=inputs, command="run") as tmp:
+        (tmp / "summary.json").write_text(dumps(ep.summary, indent=2) + "\n")
         (tmp / "slots.csv").write_text(slots_csv(ep))
         (tmp / "sorties.csv").write_text(sorties_csv(ep))
         from pyroswarm.report.geo import episode_geojson
 
-        (tmp / "episode.geojson").write_text(json.dumps(episode_geojson(ep)) + "\n")
+        (tmp / "episode.geojson").write_text(dumps(episode_geojson(ep)) + "\n")
         if ep.scenario is not None:
             from pyroswarm.config import scenario_toml
 
