@@ -43,11 +43,11 @@ def test_rasters_used_without_data_csv(instance_copy):
     assert np.array_equal(from_rasters.fuel, from_data.fuel)
 
 
-def test_mismatched_raster_is_ignored_with_a_warning(instance_copy, capsys):
+def test_mismatched_raster_is_an_error(instance_copy):
+    # without Data.csv, Sub40x40's 20x20 slope.asc would give the 40x40 landscape no slope at all
     folder = instance_copy("Sub40x40", drop=("Data.csv",))
-    lsc = load_instance(folder)
-    assert not lsc.slope_pct.any()
-    assert "slope.asc: grid is 20x20, Forest.asc is 40x40; ignoring it" in capsys.readouterr().err
+    with pytest.raises(InputError, match=r"slope.asc: grid is 20x20 \(rows x cols\), expected 40x40 as Forest.asc"):
+        load_instance(folder)
 
 
 def test_fuel_code_missing_from_lookup(instance_copy):

@@ -66,6 +66,43 @@ def test_message_rates_match_cell2fire(reference, name):
     assert n > 1800
 
 
+M1_REFERENCE = Path(__file__).parent / "data" / "cell2fire-reference-m1"  # see its SOURCE.md
+
+
+@pytest.mark.parametrize(("name", "drop"), [
+    pytest.param("dogrib-m1", (), id="dogrib-grids-only"),
+    pytest.param("gnp-fire2-m1", (), id="gnp-fire2-data-csv"),
+    pytest.param("gnp-fire2-m1", ("Data.csv",), id="gnp-fire2-grids-only"),
+])
+def test_mixedwood_reference_runs_are_identical(tmp_path, name, drop):
+    """Real M-1 landscapes: every hourly grid of the binary's 16 runs, with a lookup name without
+    '(NN PC)' and an empty pc field read as 0 % conifer; at 50 % the same runs differ."""
+    import shutil
+    from dataclasses import replace
+
+    folder = M1_REFERENCE / name
+    if drop:
+        folder = tmp_path / name
+        shutil.copytree(M1_REFERENCE / name, folder)
+        for f in drop:
+            (folder / f).unlink()
+    with np.load(M1_REFERENCE / f"c2f_{name}_cv0.npz") as d:
+        ref = {k: d[k] for k in d.files}
+    lsc = load_instance(folder)
+    m1 = lsc.fuel == 10
+    assert m1.sum() > 50 and not lsc.pc_pct[m1].any()
+    ign = [int(c) for c in ref["ignition_cell"]]
+    weather = read_weather(lsc.resolve(str(ref["weather_file"][0])))
+    grids = ref["grids"].astype(bool)
+    frames = FireSimulator(lsc).run(ign, weather, 8)
+    differ = [i for i in range(len(ign)) if not np.array_equal(frames[i], grids[i])]
+    assert differ == []
+    assert grids[:, -1].reshape(len(ign), -1)[:, m1].sum() > 100  # the fires did run through M-1 cells
+    half = replace(lsc, pc_pct=np.where(m1, 50.0, lsc.pc_pct), _classes={})
+    frames50 = FireSimulator(half).run(ign, weather, 8)
+    assert sum(not np.array_equal(frames50[i], grids[i]) for i in range(len(ign))) >= len(ign) // 2
+
+
 def test_ellipse_fit_is_exact_when_flank_squared_is_head_times_back():
     h, b = np.array([10.0, 3.0]), np.array([1.0, 0.75])
     f = np.sqrt(h * b)

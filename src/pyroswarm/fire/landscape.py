@@ -35,6 +35,8 @@ GRASS_CODES = (14, 15)
 # Defaults of Cell2Fire's data generator, as seen in the bundled Data.csv files.
 DEFAULT_GFL_KG_M2 = 0.35
 DEFAULT_CURING_PCT = 60.0
+# Mixedwood shares of generated landscapes (`homogeneous`, `generate_patchy`) whose fuel names give none.
+# Instance folders do not use them: there a name without '(NN PC)' reads as Cell2Fire reads it (0).
 DEFAULT_PC_PCT = 50.0
 DEFAULT_PDF_PCT = 35.0
 DEFAULT_LAT, DEFAULT_LON = 51.621244, -115.608378
@@ -74,6 +76,7 @@ class Landscape:
     gfl_kg_m2 :: grass fuel load; curing_pct :: grass curing (O-1a/O-1b)
     slope_pct :: ground slope, percent; aspect_deg :: slope azimuth as Cell2Fire's `saz`
     elev_m :: elevation; value :: burn cost weight of each cell (default 1)
+    nodata :: bool [cell], the cells Forest.asc marks NODATA (no fuel data; non-fuel here), or None
     """
 
     name: str
@@ -99,6 +102,7 @@ class Landscape:
     yll: float = 0.0
     crs_text: str | None = None
     _classes: dict = field(default_factory=dict, repr=False)
+    nodata: np.ndarray | None = None
 
     def __post_init__(self):
         n = self.rows * self.cols
@@ -107,6 +111,8 @@ class Landscape:
             arr = getattr(self, name)
             if arr.shape != (n,):
                 raise InputError(f"landscape {self.name}: {name} must have {n} cells, got shape {arr.shape}")
+        if self.nodata is not None and self.nodata.shape != (n,):
+            raise InputError(f"landscape {self.name}: nodata must have {n} cells, got shape {self.nodata.shape}")
         if self.cell_size_m <= 0:
             raise InputError(f"landscape {self.name}: cell_size_m must be positive, got {self.cell_size_m}")
 
@@ -134,6 +140,9 @@ class Landscape:
                              f"(expected 1..{self.n_cells})")
         if not self.burnable[cell_id - 1]:
             r, c = self.rc(cell_id)
+            if self.nodata is not None and self.nodata[cell_id - 1]:
+                raise InputError(f"{where}: cell {cell_id} (row {r}, col {c}) of {self.name} is NODATA in its "
+                                 f"fuel grid (no fuel data); pick a burnable cell")
             raise InputError(f"{where}: cell {cell_id} (row {r}, col {c}) of {self.name} is non-fuel "
                              f"({FUEL_NAMES[int(self.fuel[cell_id - 1])]}); pick a burnable cell")
         return cell_id - 1
@@ -176,15 +185,53 @@ def bundled_instance_dir(name: str) -> Path:
     return Path(str(root / name))
 
 
-def load_instance(name_or_dir: str | Path) -> Landscape:
-    """Read a Cell2Fire instance folder as it is, or a bundled instance by name.
+# The grids of an instance folder. Cell2Fire's binary reads Forest.asc (its header) and Data.csv; when a
+# folder has no Data.csv, Cell2Fire's data generator (DataGeneratorC.py) writes one from Forest.asc,
+# elevation.asc, saz.asc and slope.asc. Those are the grids pyroswarm reads, each for the Data.csv
+# column it fills; every other grid in the folder is named on stderr as ignored.
+TERRAIN_GRIDS = (("elevation", "elev"), ("slope", "ps"), ("saz", "saz"))
+IGNORED_GRIDS = {
+    "aspect": "Cell2Fire reads the slope azimuth from saz.asc only (copy it to saz.asc to use it)",
+    # the generator lists cur.asc but stores its values only under the name curing.asc, which it
+    # never opens: grass curing comes from Data.csv's cur column, else 60 %
+    "cur": "Cell2Fire's data generator does not use its values (give curing in Data.csv's cur column)",
+    "curing": "Cell2Fire's data generator does not use its values (give curing in Data.csv's cur column)",
+}
+GRID_SUFFIXES = (".asc", ".tif", ".tiff")
 
-    Fuel comes from `Forest.asc` through `fbp_lookup_table.csv`. Terrain and grass inputs come from
-    `Data.csv` when it exists, because that is the file the Cell2Fire binary reads (in the bundled
-    Sub40x40 it holds slope for the first 400 cells only, and the reference runs reflect that);
-    otherwise from `elevation.asc`, `slope.asc`, `saz.asc` when present, else flat ground. Any of
-    these grids may be a single-band GeoTIFF instead (`Forest.tif`, `elevation.tif`, ...; read with
-    rasterio, an optional extra), with the same checks; an .asc is taken first where both exist.
+# What each Data.csv column pyroswarm reads may hold: (lowest, highest, meaning and unit). Checked where a
+# value is given; per-cell columns on cells with fuel only, as no rate is computed elsewhere (and
+# Cell2Fire's data generator writes the grids' NODATA value, e.g. -9999, on cells without fuel data).
+DATA_RANGES: dict[str, tuple[float, float, str]] = {
+    "ps": (0.0, 1000.0, "slope, %"),
+    "saz": (0.0, 360.0, "slope azimuth, degrees"),
+    "elev": (-500.0, 9000.0, "elevation, m"),
+    "gfl": (0.0, 10.0, "grass fuel load, kg/m2"),
+    "cur": (0.0, 100.0, "grass curing, %"),
+    "pc": (0.0, 100.0, "percent conifer"),
+    "pdf": (0.0, 100.0, "percent dead balsam fir"),
+    "lat": (-90.0, 90.0, "latitude, degrees"),
+    "lon": (-180.0, 180.0, "longitude, degrees"),
+}
+_DATA_KEYS = tuple(DATA_RANGES)
+# columns the binary parses with C++ std::stoi, which keeps the integer part ("12.7" is 12)
+_INTEGER_KEYS = ("ps", "saz", "elev", "cur", "pc", "pdf")
+_WARNED: set[str] = set()  # warnings already printed by this process (a folder is often loaded many times)
+
+
+def load_instance(name_or_dir: str | Path) -> Landscape:
+    """Read a Cell2Fire instance folder as the Cell2Fire binary does, or a bundled instance by name.
+
+    Fuel comes from `Forest.asc` through `fbp_lookup_table.csv`. Per-cell inputs come from `Data.csv`
+    when it exists, because that is the file the binary reads (in the bundled Sub40x40 it holds slope
+    for the first 400 cells only, and the reference runs reflect that). A terrain column Data.csv lacks
+    (or all of them, without Data.csv) comes from `elevation.asc`, `slope.asc`, `saz.asc`, the grids
+    Cell2Fire's data generator reads, else flat ground. Percent conifer (M-1/M-2) and dead fir
+    (M-3/M-4) come from Data.csv's `pc`/`pdf`, else from the lookup name ('M-1 (25 PC)'), else 0, as
+    the binary reads an empty field. Any grid may be a single-band GeoTIFF instead (`Forest.tif`, ...;
+    read with rasterio, an optional extra); an .asc is taken first where both exist. Other grids in
+    the folder are named on stderr as ignored. A value out of its physical range (`DATA_RANGES`), not
+    finite, or a grid of another shape than Forest.asc, is an InputError naming the file and cell.
     """
     text = str(name_or_dir)
     folder = Path(text)
@@ -208,11 +255,13 @@ def load_instance(name_or_dir: str | Path) -> Landscape:
     n = rows * cols
     codes_grid = forest.data.reshape(-1)
     fuel = np.full(n, 19, dtype=np.int16)
-    pc = np.full(n, DEFAULT_PC_PCT)
-    pdf = np.full(n, DEFAULT_PDF_PCT)
+    nodata = np.zeros(n, dtype=bool)
+    pc = np.zeros(n)  # Cell2Fire reads an empty pc / pdf field as 0
+    pdf = np.zeros(n)
     for value in np.unique(codes_grid):
         mask = codes_grid == value
         if forest.nodata is not None and value == forest.nodata:
+            nodata |= mask
             continue
         if not np.isfinite(value) or value != np.round(value):
             r, c = divmod(int(np.flatnonzero(mask)[0]), cols)
@@ -234,50 +283,59 @@ def load_instance(name_or_dir: str | Path) -> Landscape:
             pc[mask] = cpc
         if cpdf is not None:
             pdf[mask] = cpdf
+    burnable = ~np.isin(fuel, NONFUEL_CODES)
     gfl = np.full(n, DEFAULT_GFL_KG_M2)
     cur = np.full(n, DEFAULT_CURING_PCT)
     slope = np.zeros(n)
     aspect = np.zeros(n)
     elev = np.zeros(n)
     lat, lon = DEFAULT_LAT, DEFAULT_LON
+    arrays = {"elev": elev, "ps": slope, "saz": aspect, "gfl": gfl, "cur": cur, "pc": pc, "pdf": pdf}
     data_path = folder / "Data.csv"
-    terrain = ((elev, "elevation", "elev"), (slope, "slope", "ps"), (aspect, "saz", "saz"))
-    from_grids = terrain  # the terrain grids read: all without Data.csv, else those its columns lack
+    given: dict[str, np.ndarray] = {}  # Data.csv column -> its values, nan where the field is empty
     if data_path.exists():
-        cols_read = _read_data_csv(data_path, n)
-        from_grids = tuple(x for x in terrain if cols_read.get(x[2]) is None)
-        for arr, key in ((gfl, "gfl"), (cur, "cur"), (slope, "ps"), (aspect, "saz"), (elev, "elev")):
-            vals = cols_read.get(key)
-            if vals is not None:
-                ok = np.isfinite(vals)
-                if key in ("ps", "saz", "elev"):
-                    arr[:] = np.where(ok, vals, 0.0)  # Cell2Fire reads an empty field as 0
-                else:
-                    arr[ok] = vals[ok]
+        given = _read_data_csv(data_path, n)
+        for key, arr in arrays.items():
+            vals = given.get(key)
+            if vals is None:
+                continue
+            ok = ~np.isnan(vals)
+            if key in ("ps", "saz", "elev"):
+                arr[:] = np.where(ok, vals, 0.0)  # Cell2Fire reads an empty field as 0
+            else:
+                arr[ok] = vals[ok]  # empty: the default above (pc/pdf: the lookup name's, else 0)
         for key in ("lat", "lon"):
-            vals = cols_read.get(key)
+            vals = given.get(key)
             if vals is not None and np.isfinite(vals).any():
                 if key == "lat":
                     lat = float(vals[np.isfinite(vals)][0])
                 else:
                     lon = float(vals[np.isfinite(vals)][0])
-    for arr, stem, _ in from_grids:
+    read_grids = {}  # Data.csv column -> the grid file its values came from
+    for stem, key in TERRAIN_GRIDS:
+        if key in given:
+            continue  # Data.csv gives it, as the binary reads it
         grid = io.read_grid(folder, stem)
-        if grid is not None:
-            p, g = grid
-            if g.data.shape != (rows, cols):
-                print(f"warning: {p}: grid is {g.data.shape[0]}x{g.data.shape[1]}, {forest_path.name} is "
-                      f"{rows}x{cols}; ignoring it (flat ground)", file=sys.stderr)
-                continue
-            vals = g.data.reshape(-1)
-            if g.nodata is not None:
-                vals = np.where(vals == g.nodata, 0.0, vals)
-            bad = ~np.isfinite(vals)
-            if bad.any():
-                r, c = divmod(int(np.flatnonzero(bad)[0]), cols)
-                raise InputError(f"{p}: values must be finite numbers, got {vals[r * cols + c]} (first at row {r}, "
-                                 f"col {c})")
-            arr[:] = vals
+        if grid is None:
+            continue
+        p, g = grid
+        if g.data.shape != (rows, cols):
+            raise InputError(f"{p}: grid is {g.data.shape[0]}x{g.data.shape[1]} (rows x cols), expected "
+                             f"{rows}x{cols} as {forest_path.name}")
+        vals = g.data.reshape(-1)
+        if g.nodata is not None:
+            vals = np.where(vals == g.nodata, 0.0, vals)
+        bad = ~np.isfinite(vals)
+        if bad.any():
+            r, c = divmod(int(np.flatnonzero(bad)[0]), cols)
+            raise InputError(f"{p}: values must be finite numbers, got {vals[r * cols + c]} (first at row {r}, "
+                             f"col {c})")
+        arrays[key][:] = vals
+        read_grids[key] = p
+    _check_ranges(data_path, given, read_grids, arrays, burnable, cols)
+    for key in _INTEGER_KEYS:
+        if key in given or key in read_grids:
+            np.trunc(arrays[key], out=arrays[key])
     crs = forest.crs_text
     prj = forest_path.with_suffix(".prj")
     if crs is None and prj.exists():
@@ -285,20 +343,98 @@ def load_instance(name_or_dir: str | Path) -> Landscape:
             crs = prj.read_text(errors="replace")
         except OSError:
             crs = None
-    return Landscape(name=folder.name if text not in BUNDLED else text, rows=rows, cols=cols,
-                     cell_size_m=float(forest.cellsize), fuel=fuel, pc_pct=pc, pdf_pct=pdf,
-                     gfl_kg_m2=gfl, curing_pct=cur, slope_pct=slope, aspect_deg=aspect, elev_m=elev,
-                     value=np.ones(n), lat=lat, lon=lon, folder=folder, xll=float(forest.xll),
-                     yll=float(forest.yll), crs_text=crs)
+    lsc = Landscape(name=folder.name if text not in BUNDLED else text, rows=rows, cols=cols,
+                    cell_size_m=float(forest.cellsize), fuel=fuel, pc_pct=pc, pdf_pct=pdf,
+                    gfl_kg_m2=gfl, curing_pct=cur, slope_pct=slope, aspect_deg=aspect, elev_m=elev,
+                    value=np.ones(n), lat=lat, lon=lon, folder=folder, xll=float(forest.xll),
+                    yll=float(forest.yll), crs_text=crs, nodata=nodata if nodata.any() else None)
+    for line in ignored_grids(folder):  # only once the folder has loaded: an error stays one line
+        if line not in _WARNED:
+            _WARNED.add(line)
+            print(f"warning: {line}", file=sys.stderr)
+    return lsc
 
 
-_DATA_KEYS = ("gfl", "cur", "ps", "saz", "elev", "lat", "lon")
+def ignored_grids(folder: Path) -> list[str]:
+    """One line per grid file (.asc, .tif, .tiff) of an instance folder that `load_instance` does not
+    read: the file and why. A terrain grid whose values Data.csv gives is not listed: it is not read,
+    as the Cell2Fire binary does not read it, which docs/fire.md states."""
+    read = {"Forest"} | {stem for stem, _ in TERRAIN_GRIDS}
+    out = []
+    try:
+        names = sorted(p.name for p in folder.iterdir() if p.is_file())
+    except OSError:
+        return out
+    for name in names:
+        path = folder / name
+        stem, suffix = path.stem, path.suffix.lower()
+        if suffix not in GRID_SUFFIXES or name.startswith("."):
+            continue
+        if stem in read:
+            taken = next((folder / f"{stem}{ext}" for ext in GRID_SUFFIXES if (folder / f"{stem}{ext}").exists()),
+                         None)
+            if taken is not None and not taken.samefile(path):
+                out.append(f"{path}: ignored; {taken.name} is read instead")
+            elif suffix != path.suffix:  # 'slope.ASC': read_grid looks for the lower-case suffix
+                out.append(f"{path}: ignored; name it {stem}{suffix} to have it read")
+            continue
+        why = IGNORED_GRIDS.get(stem.lower(), "not a grid Cell2Fire reads (it reads Forest, elevation, slope "
+                                              "and saz)")
+        out.append(f"{path}: ignored; {why}")
+    return out
+
+
+def _check_ranges(data_path: Path, given: dict[str, np.ndarray], read_grids: dict[str, Path],
+                  arrays: dict[str, np.ndarray], burnable: np.ndarray, cols: int) -> None:
+    """InputError for the first value out of DATA_RANGES, in Data.csv (naming its line) or in a grid
+    (naming row and col). The slope azimuth of a flat cell is not checked: GIS aspect rasters mark flat
+    ground -1 (or 65535), Cell2Fire's own instances carry that, and no rate depends on it."""
+    flat = np.trunc(arrays["ps"]) == 0  # as the binary reads it
+    for key, (lo, hi, what) in DATA_RANGES.items():
+        if key in given:
+            vals, where = given[key], None
+        elif key in read_grids:
+            vals, where = arrays[key], read_grids[key]
+        else:
+            continue
+        check = ~np.isnan(vals)
+        if key not in ("lat", "lon"):
+            check &= burnable
+        if key == "saz":
+            check &= ~flat
+        bad = check & ((vals < lo) | (vals > hi))
+        if not bad.any():
+            continue
+        k = int(np.flatnonzero(bad)[0])
+        rule = f"must be in {lo:g}..{hi:g} ({what}{'; any value where the slope is 0' if key == 'saz' else ''})"
+        if where is not None:
+            r, c = divmod(k, cols)
+            raise InputError(f"{where}: values {rule}, got {vals[k]:g} at row {r}, col {c}")
+        line = _data_line(data_path, k)
+        raise InputError(f"{data_path}:{line}: column {key} {rule}, got {vals[k]:g}")
+
+
+def _data_line(path: Path, k: int) -> int:
+    """Line number of Data.csv's k-th data row (0-based), as the line parser counts lines."""
+    _, rows = io.read_csv_rows(path)
+    return rows[k][0] if k < len(rows) else k + 2
+
+
+# what pandas reads as a missing value (besides an empty field): a Data.csv holding one is read line by
+# line, so that 'nan' written out is an error and only an empty field means "not given"
+_NA_WORDS = (b"nan", b"null", b"none", b"n/a", b"#n", b"<na>", b"#ind", b"#qnan")
+_NA_FIELD = re.compile(rb"(?:^|,)[ \t]*na[ \t]*(?:,|\r?$)", re.M)
 
 
 def _read_data_csv(path: Path, n: int) -> dict[str, np.ndarray]:
+    """Data.csv's columns of DATA_RANGES that it has: value per cell, nan where the field is empty.
+    A field that is not a finite number is an InputError naming the line and column."""
     fast = io.read_numeric_columns(path, _DATA_KEYS)
-    if fast is not None and fast[0] == n:
-        return fast[1]
+    if fast is not None and fast[0] == n and all(np.isfinite(v[~np.isnan(v)]).all() for v in fast[1].values()):
+        raw = path.read_bytes().lower()
+        raw = raw[raw.find(b"\n") + 1:]  # the header's names are not values
+        if not any(w in raw for w in _NA_WORDS) and _NA_FIELD.search(raw) is None:
+            return fast[1]
     header, rows = io.read_csv_rows(path)
     if len(rows) != n:
         raise InputError(f"{path}: expected one row per cell of Forest.asc ({n}), got {len(rows)}")
@@ -316,6 +452,9 @@ def _read_data_csv(path: Path, n: int) -> dict[str, np.ndarray]:
                     vals[k] = float(text)
                 except ValueError:
                     raise InputError(f"{path}:{line}: column {key} must be a number, got {text!r}") from None
+                if not np.isfinite(vals[k]):
+                    raise InputError(f"{path}:{line}: column {key} must be a finite number "
+                                     f"({DATA_RANGES[key][2]}), got {text!r}")
         out[key] = vals
     return out
 
