@@ -77,7 +77,7 @@ def _value_probes():
         low, high = lo - (1 if hi - lo < 50 else 5), hi + (1 if hi - lo < 50 else 5)
         for v in (low, high):
             out.append(pytest.param(key, f"{v:g}", f"column {key} must be in {lo:g}..{hi:g}", id=f"{key}={v:g}"))
-    out.append(pytest.param("ps", "-80", "column ps must be in 0..1000 (slope, %), got -80", id="ps=-80"))
+    out.append(pytest.param("ps", "-80", "column ps must be in 0..10000 (slope, %), got -80", id="ps=-80"))
     out.append(pytest.param("cur", "250", "column cur must be in 0..100 (grass curing, %), got 250", id="cur=250"))
     out.append(pytest.param("lat", "999", "column lat must be in -90..90", id="lat=999"))
     out.append(pytest.param("ps", "abc", "column ps must be a number, got 'abc'", id="ps=abc"))
@@ -137,7 +137,7 @@ def test_terrain_grid_value_not_finite(instance_copy, tmp_path, capsys, stem, te
                            f"row {ROW}, col {COL}")
 
 
-@pytest.mark.parametrize(("stem", "text"), [("slope", "-80"), ("slope", "1200"), ("saz", "400"), ("saz", "-1"),
+@pytest.mark.parametrize(("stem", "text"), [("slope", "-80"), ("slope", "20000"), ("saz", "400"), ("saz", "-1"),
                                             ("elevation", "20000"), ("elevation", "-600")])
 def test_terrain_grid_value_out_of_range(instance_copy, tmp_path, capsys, stem, text):
     folder = instance_copy("Sub20x20", drop=("Data.csv",))
@@ -181,8 +181,8 @@ def test_ignition_on_a_nonfuel_cell_says_nonfuel(instance_copy, tmp_path, capsys
                  lambda lsc: (lsc.slope_pct[CELL - 1], lsc.aspect_deg[CELL - 1]) == (12, 359), id="integer-part"),
     pytest.param(CELL, {"cur": "", "gfl": "", "pc": "", "pdf": ""},
                  lambda lsc: (lsc.curing_pct[CELL - 1], lsc.gfl_kg_m2[CELL - 1]) == (60, 0.35), id="blanks-default"),
-    pytest.param(CELL, {"ps": "1000", "saz": "360", "cur": "100", "pc": "0"},
-                 lambda lsc: lsc.slope_pct[CELL - 1] == 1000, id="range-ends"),
+    pytest.param(CELL, {"ps": "10000", "saz": "360", "cur": "100", "pc": "0"},
+                 lambda lsc: lsc.slope_pct[CELL - 1] == 10000, id="range-ends"),
 ])
 def test_unusual_values_that_load(instance_copy, cell, fields, check):
     folder = instance_copy("Sub20x20")

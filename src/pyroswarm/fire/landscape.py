@@ -203,7 +203,9 @@ GRID_SUFFIXES = (".asc", ".tif", ".tiff")
 # value is given; per-cell columns on cells with fuel only, as no rate is computed elsewhere (and
 # Cell2Fire's data generator writes the grids' NODATA value, e.g. -9999, on cells without fuel data).
 DATA_RANGES: dict[str, tuple[float, float, str]] = {
-    "ps": (0.0, 1000.0, "slope, %"),
+    # FBP caps the slope effect at 70 %, but real slope grids reach 1480 % on cliffs (CentralKootenay);
+    # the bound catches markers such as -9999 and 65535, not steep ground
+    "ps": (0.0, 10000.0, "slope, %"),
     "saz": (0.0, 360.0, "slope azimuth, degrees"),
     "elev": (-500.0, 9000.0, "elevation, m"),
     "gfl": (0.0, 10.0, "grass fuel load, kg/m2"),
