@@ -203,8 +203,8 @@ GRID_SUFFIXES = (".asc", ".tif", ".tiff")
 # value is given; per-cell columns on cells with fuel only, as no rate is computed elsewhere (and
 # Cell2Fire's data generator writes the grids' NODATA value, e.g. -9999, on cells without fuel data).
 DATA_RANGES: dict[str, tuple[float, float, str]] = {
-    # FBP caps the slope effect at 70 %, but real slope grids reach 1480 % on cliffs (CentralKootenay);
-    # the bound catches markers such as -9999 and 65535, not steep ground
+    # FBP caps the slope effect at 70 %, but real slope grids pass 1000 % on cliffs: the bound is
+    # there to catch NODATA markers such as -9999 and 65535, not steep ground
     "ps": (0.0, 10000.0, "slope, %"),
     "saz": (0.0, 360.0, "slope azimuth, degrees"),
     "elev": (-500.0, 9000.0, "elevation, m"),
