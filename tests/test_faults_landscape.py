@@ -5,6 +5,8 @@ as the Cell2Fire binary would read it, and a grid it does not read is named on s
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -296,3 +298,17 @@ def test_pc_changes_the_m1_spread(instance_copy):
         lsc = load_instance(folder)
         burned.append(int(FireSimulator(lsc).run([CELL], constant_weather(20, 270), 6)[0, -1].sum()))
     assert burned[1] > burned[0]
+
+
+@pytest.mark.parametrize("name", ["pc_pct", "pdf_pct", "gfl_kg_m2", "curing_pct", "slope_pct", "aspect_deg",
+                                  "elev_m", "value"])
+def test_a_landscape_built_in_code_must_be_finite(name):
+    from dataclasses import replace
+
+    from pyroswarm.fire import homogeneous
+
+    lsc = homogeneous(3, 4, "M-1 (50 PC)")
+    bad = getattr(lsc, name).copy()
+    bad[5] = np.nan
+    with pytest.raises(InputError, match=re.escape(f"landscape {lsc.name}: {name} must be finite, got nan at cell 6")):
+        replace(lsc, **{name: bad})

@@ -111,6 +111,9 @@ class Landscape:
             arr = getattr(self, name)
             if arr.shape != (n,):
                 raise InputError(f"landscape {self.name}: {name} must have {n} cells, got shape {arr.shape}")
+            if not np.isfinite(arr).all():  # FBP would turn a nan into a zero rate without a word
+                k = int(np.flatnonzero(~np.isfinite(arr))[0])
+                raise InputError(f"landscape {self.name}: {name} must be finite, got {arr[k]} at cell {k + 1}")
         if self.nodata is not None and self.nodata.shape != (n,):
             raise InputError(f"landscape {self.name}: nodata must have {n} cells, got shape {self.nodata.shape}")
         if self.cell_size_m <= 0:
