@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -178,18 +179,24 @@ def test_a_bundled_instance_and_the_package_are_inputs_too(tmp_path, capsys):
 
 # -- file outputs ----------------------------------------------------------------------------------
 def _specials(tmp_path):
+    import socket
+
     fifo = tmp_path / "pipe"
     os.mkfifo(fifo)
+    sock_path = Path(tempfile.mkdtemp(prefix="ps")) / "s"  # a socket's path must be short (108 bytes)
+    sock = socket.socket(socket.AF_UNIX)
+    sock.bind(str(sock_path))  # a socket file; never a real device: a regression must not replace /dev/null
+    sock.close()
     link = tmp_path / "link.json"
     (tmp_path / "target.json").write_text("{}")
     link.symlink_to(tmp_path / "target.json")
     folder = tmp_path / "folder"
     folder.mkdir()
-    return {"fifo": (fifo, "is a FIFO"), "device": (Path("/dev/null"), "is a device"),
+    return {"fifo": (fifo, "is a FIFO"), "socket": (sock_path, "is a socket"),
             "symlink": (link, "symbolic link"), "folder": (folder, "is a folder")}
 
 
-@pytest.mark.parametrize("kind", ["fifo", "device", "symlink", "folder"])
+@pytest.mark.parametrize("kind", ["fifo", "socket", "symlink", "folder"])
 @pytest.mark.parametrize("command", ["plan", "dataset", "train"])
 def test_file_outputs_refuse_special_files_before_any_work(command, kind, tmp_path, capsys):
     path, fragment = _specials(tmp_path)[kind]
@@ -208,7 +215,10 @@ def test_plan_out_is_checked_before_the_solve_and_locked(tmp_path, capsys, monke
     calls = []
     real = planners.solve
     monkeypatch.setattr(planners, "solve", lambda *a, **k: calls.append(1) or real(*a, **k))
-    refused(capsys, ["plan", "--scenario", "forest20-c", "--planner", "greedy", "--out", "/dev/null"], "device")
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    refused(capsys, ["plan", "--scenario", "forest20-c", "--planner", "greedy", "--out", str(fifo)], "is a FIFO")
+    fifo.unlink()
     assert calls == []  # refused before any solve
     scen = tmp_path / "s.toml"
     scen.write_text(bundled_scenarios()["forest20-c"].read_text())
@@ -281,3 +291,17 @@ def test_files_added_during_a_run_keep_both_the_files_and_the_new_result(tmp_pat
         (out / "theirs.txt").write_text("a user's file, saved while the run went on")
     assert (out / "theirs.txt").exists()
     assert (tmp / "new.txt").read_text() == "new result" and str(tmp) in str(info.value)
+
+
+@pytest.mark.parametrize("umask", [0o022, 0o002, 0o077])
+def test_output_modes_follow_the_umask(umask, tmp_path):
+    old = os.umask(umask)
+    try:
+        assert main(SIM + ["--out", str(tmp_path / "res")]) == 0
+        assert main(RUN + ["--out", str(tmp_path / "run")]) == 0
+    finally:
+        os.umask(old)
+    for p in [tmp_path / "res", tmp_path / "res" / "Grids" / "Grids1", tmp_path / "run"]:
+        assert p.stat().st_mode & 0o777 == 0o777 & ~umask, p
+    for p in [tmp_path / "res" / "simulate.json", tmp_path / "run" / "summary.json"]:
+        assert p.stat().st_mode & 0o777 == 0o666 & ~umask, p

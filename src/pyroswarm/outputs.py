@@ -200,7 +200,7 @@ def _refuse_foreign(p: Path, option: str) -> None:
     if extra:
         names = ", ".join(extra[:_SHOWN]) + (f" and {len(extra) - _SHOWN} more" if len(extra) > _SHOWN else "")
         raise InputError(f"{option} {p}: holds files pyroswarm did not write ({names}); pyroswarm replaces only "
-                         "an empty folder or one it wrote: give a new or empty folder")
+                         f"an empty folder or one it wrote (listed in its {MANIFEST}): give a new or empty folder")
 
 
 def _writable_parent(p: Path, option: str) -> None:
