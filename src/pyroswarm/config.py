@@ -29,11 +29,12 @@ NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")  # a name is part of defau
 
 
 def _key(default: Any, kind: str, lo: float | None = None, hi: float | None = None, *,
-         open_lo: bool = False, open_hi: bool = False, hint: str = "") -> Any:
+         open_lo: bool = False, open_hi: bool = False, hint: str = "", probability: bool = False) -> Any:
     """A key's field: its default, its kind and its range. Kinds: int, float (ints accepted), str,
-    str? / float? (no default), strs (a list of strings), cells, rc, bases."""
+    str? / float? (no default), strs (a list of strings), cells, rc, bases. With probability, a value
+    outside (0, 1) is refused as no probability first, then the range applies."""
     return field(default=default, metadata={"kind": kind, "lo": lo, "hi": hi, "open_lo": open_lo, "open_hi": open_hi,
-                                            "hint": hint})
+                                            "hint": hint, "probability": probability})
 
 
 @dataclass(frozen=True)
@@ -53,7 +54,7 @@ class LandscapeSpec:
     generator: str | None = _key(None, "str?")
     rows: int = _key(40, "int", 1, 5000)
     cols: int = _key(40, "int", 1, 5000)
-    cell_size_m: float = _key(100.0, "float", 0.0, 10000.0, open_lo=True)
+    cell_size_m: float = _key(100.0, "float", 1.0, 10000.0)
     fuel_types: tuple[str, ...] = _key(("C-2", "C-3", "O-1a"), "strs")
     nonfuel_fraction: float = _key(0.1, "float", 0.0, 1.0, open_hi=True)
     relief_m: float = _key(0.0, "float", 0.0, 9000.0)
@@ -85,15 +86,19 @@ class Base:
 
 @dataclass(frozen=True)
 class FleetSpec:
-    speed_m_per_min: float = _key(900.0, "float", 0.0, 20000.0, open_lo=True)
-    battery_range_m: float = _key(30000.0, "float", 0.0, 1e7, open_lo=True)
+    # a flight takes distance / speed minutes and a sortie's reach is battery_range_m: a speed or range
+    # near zero makes coefficients (1e300) that the solver refuses as input data
+    speed_m_per_min: float = _key(900.0, "float", 1.0, 20000.0)
+    battery_range_m: float = _key(30000.0, "float", 1.0, 1e7)
     battery_swap_below: float = _key(0.2, "float", 0.0, 1.0, open_hi=True)
     bases: tuple[Base, ...] = _key((), "bases")
 
 
 @dataclass(frozen=True)
 class DropsSpec:
-    intensity_kw_per_m_per_drop: float = _key(4000.0, "float", 0.0, 1e6, open_lo=True)
+    # a cell needs ceil(HFI / this) drops: below 1 kW/m a drop does nothing a real one does, and the
+    # count would pass any fleet (fire.engine.drops_needed caps it at MAX_DROPS)
+    intensity_kw_per_m_per_drop: float = _key(4000.0, "float", 1.0, 1e6)
 
 
 @dataclass(frozen=True)
@@ -105,19 +110,23 @@ class DeliverySpec:
 
 @dataclass(frozen=True)
 class ObjectiveSpec:
-    burn: float = _key(1.0, "float", 0.0, 1e9)
-    base: float = _key(2.0, "float", 0.0, 1e9)
-    move: float = _key(0.0005, "float", 0.0, 1e9)
+    # weights matter only relative to each other; past 1000 (burn x holdover 1e8) SCIP's LPs of the
+    # Benders relaxation lose their numerics ("error in LP solver")
+    burn: float = _key(1.0, "float", 0.0, 1000.0)
+    base: float = _key(2.0, "float", 0.0, 1000.0)
+    move: float = _key(0.0005, "float", 0.0, 1000.0)
     lookahead: str = _key("mission", "str")
     future_slots: int = _key(0, "int", 0, 1000, hint="0: horizon_slots - 1")
     future_samples: int = _key(4, "int", 1, 1000)
-    holdover: float = _key(1.0, "float", 0.0, 1e9)
+    holdover: float = _key(1.0, "float", 0.0, 1000.0)
 
 
 @dataclass(frozen=True)
 class SafetySpec:
     safe_distance_m: float = _key(300.0, "float", 0.0, 1e5)
-    risk: float = _key(0.05, "float", 0.0, 1.0, open_lo=True, open_hi=True)
+    # the chance constraint scales a sortie's spread by sqrt((1 - risk) / risk): risk 5e-324 gives 1e161,
+    # past what the solver takes; and more than an even chance of an overrun is no safety margin
+    risk: float = _key(0.05, "float", 1e-6, 0.5, probability=True)
 
 
 @dataclass(frozen=True)
@@ -208,6 +217,20 @@ def _range_text(meta: dict, integer: bool) -> str:
     return f"a number in {left}{lo:g}, {hi:g}{right}"
 
 
+def _printable(where: str, value: str) -> str:
+    """`value` if every character is printable: a newline, tab, escape or other control or format
+    character in a name would break the one-line messages and the scenario.toml a run writes."""
+    bad = next((c for c in value if not c.isprintable()), None)
+    if bad is not None:
+        raise InputError(f"{where}: expected printable text, got {value!r} (character U+{ord(bad):04X})")
+    return value
+
+
+def _shown(key: str) -> str:
+    """A key as messages show it: as written, or quoted with escapes if it holds unprintable characters."""
+    return key if key.isprintable() else repr(key)
+
+
 def _int(where: str, value: Any, what: str = "an integer") -> int:
     if isinstance(value, bool) or not isinstance(value, int):
         raise InputError(f"{where}: expected {what}, got {_found(value)}")
@@ -223,11 +246,11 @@ def _parse(where: str, value: Any, meta: dict) -> Any:
             raise InputError(f"{where}: expected a string, got {_found(value)}")
         if kind == "str?" and not value.strip():  # an empty instance or file path names the working folder
             raise InputError(f"{where}: expected a non-empty string, got {value!r}")
-        return value
+        return _printable(where, value)
     if kind == "strs":
         if not isinstance(value, list) or not value or not all(isinstance(x, str) for x in value):
             raise InputError(f"{where}: expected a non-empty list of strings, got {_found(value)}")
-        return tuple(value)
+        return tuple(_printable(where, x) for x in value)
     if kind == "cells":
         if not isinstance(value, list) or not value:
             raise InputError(f"{where}: expected a non-empty list of cell ids, got {_found(value)}")
@@ -262,6 +285,8 @@ def _parse(where: str, value: Any, meta: dict) -> Any:
         v = float(value)
         if not math.isfinite(v):
             raise InputError(f"{where}: expected {_range_text(meta, False)}{hint}, got {value!r}")
+    if meta["probability"] and not 0.0 < v < 1.0:
+        raise InputError(f"{where}: expected a number in (0, 1), got {value!r}")
     lo, hi = meta["lo"], meta["hi"]
     if lo is not None:
         below = v <= lo if meta["open_lo"] else v < lo
@@ -269,6 +294,29 @@ def _parse(where: str, value: Any, meta: dict) -> Any:
         if below or above:
             raise InputError(f"{where}: expected {_range_text(meta, integer)}{hint}, got {value!r}")
     return v
+
+
+def check_seed_span(option: str, seed0: int, count: int) -> range:
+    """The seeds seed0 .. seed0 + count - 1 of a batch (bench: one episode per seed), or a one-line
+    InputError naming `option` when any is past 0..SEED_MAX (numpy's generators take 32-bit seeds
+    there, and a seed that wraps would repeat an episode)."""
+    if count < 1:
+        raise InputError(f"{option}: expected at least one seed, got {count}")
+    if seed0 < 0 or seed0 + count - 1 > SEED_MAX:
+        raise InputError(f"{option} {seed0} with {count} seeds runs seeds {seed0}..{seed0 + count - 1}, past "
+                         f"0..{SEED_MAX}; give a --seed of at most {max(0, SEED_MAX - count + 1)}")
+    return range(seed0, seed0 + count)
+
+
+def unique_names(option: str, names: list[str]) -> list[str]:
+    """`names` as given, or a one-line InputError naming `option` and the first name given twice
+    (bench would run it twice and count its episodes twice)."""
+    seen: set[str] = set()
+    for name in names:
+        if name in seen:
+            raise InputError(f"{option}: {name!r} is given twice (each name once)")
+        seen.add(name)
+    return names
 
 
 def bundled_scenarios() -> dict[str, Path]:
@@ -287,18 +335,17 @@ def _read(name_or_path: str | Path) -> tuple[Path, dict]:
             raise InputError(f"scenario {text!r}: no such file and no bundled scenario of that name"
                              f"{_did_you_mean(text, bundled)}")
         path = bundled[text]
-    if path.is_dir():
-        raise InputError(f"{path}: expected a scenario TOML file, found a folder")
+    from pyroswarm.fire.io import TOML_BYTES, read_input_text
+
+    # a regular file only (a named pipe would block, a device never end), a byte order mark dropped
+    body = read_input_text(path, "a scenario TOML file", TOML_BYTES)
     try:
-        return path, tomllib.loads(path.read_text())
+        return path, tomllib.loads(body)
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{path}: not valid TOML ({exc})") from None
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read ({exc.strerror})") from None
-    except UnicodeDecodeError as exc:
-        from pyroswarm.fire.io import not_text
-
-        raise not_text(path, exc) from None
+    except RecursionError:  # tomllib parses nested arrays and inline tables recursively
+        raise InputError(f"{path}: arrays or inline tables nested too deeply to read (no scenario key nests more "
+                         f"than two levels)") from None
 
 
 def _bases(path: Path, value: Any) -> tuple[Base, ...]:
@@ -313,12 +360,13 @@ def _bases(path: Path, value: Any) -> tuple[Base, ...]:
             raise InputError(f"{at}: expected a table with name, row, col, drones, got {_found(b)}")
         for key in b:
             if key not in BASE_KEYS:
-                raise InputError(f"{at}: unknown key {key}{_did_you_mean(key, BASE_KEYS)}")
+                raise InputError(f"{at}: unknown key {_shown(key)}{_did_you_mean(key, BASE_KEYS)}")
         for key in BASE_KEYS:
             if key not in b:
                 raise InputError(f"{at}.{key}: required key is missing")
         if not isinstance(b["name"], str) or not b["name"].strip():
             raise InputError(f"{at}.name: expected a non-empty string, got {_found(b['name'])}")
+        _printable(f"{at}.name", b["name"])
         row, col, drones = (_int(f"{at}.{key}", b[key]) for key in ("row", "col", "drones"))
         if row < 0 or col < 0:
             raise InputError(f"{at}: rows and columns count from 0, got row {row}, col {col}")
@@ -346,7 +394,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         allowed = names | (set(SECTIONS) - {""} if section == "" else set())
         for key in src:
             if key not in allowed:
-                raise InputError(f"{path}: unknown key {(section + '.') if section else ''}{key}"
+                raise InputError(f"{path}: unknown key {(section + '.') if section else ''}{_shown(key)}"
                                  f"{_did_you_mean(key, allowed)}")
         kw = {}
         for f in fields(cls):
@@ -372,7 +420,7 @@ def _check_consistency(path: Path, s: Scenario, given: dict[str, set[str]]) -> N
     """Rules between keys and sections. `given`: the keys the file sets, per section (a key that
     would be ignored is an error, not a silent no-op)."""
     g = s.general
-    if not NAME_RE.match(g.name):
+    if not NAME_RE.fullmatch(g.name):  # (match's $ would let a trailing newline through)
         raise InputError(f"{path}: name: expected letters, digits, '.', '_' or '-' (it names output folders), "
                          f"got {g.name!r}")
     steps = g.detection_delay_minutes / g.slot_minutes

@@ -460,11 +460,19 @@ class FireSimulator:
         return burned_mask(self.run_states(ignitions, weather, hours, seeds))
 
 
+MAX_DROPS = 2**20  # drops one cell may need: past any fleet, far inside int32
+
+
 def drops_needed(hfi_kw_m: np.ndarray, kw_per_drop: float) -> np.ndarray:
-    """ceil(g): the drops a burning cell of head fire intensity hfi_kw_m needs in one slot to go out
-    (at least 1), each drop handling kw_per_drop kW/m. `FireSimulator.quench` puts out a cell that got
-    them; fewer do nothing (whole-cell quenching)."""
-    return np.maximum(1, np.ceil(hfi_kw_m / kw_per_drop)).astype(np.int32)
+    """ceil(g): the drops (int32) a burning cell of head fire intensity hfi_kw_m (kW/m) needs in one
+    slot to go out, at least 1 and at most MAX_DROPS, each drop handling kw_per_drop kW/m.
+    `FireSimulator.quench` puts out a cell that got them; fewer do nothing (whole-cell quenching).
+    The cap keeps a tiny kw_per_drop or a huge intensity from wrapping the count to a negative one
+    (which any drop, or none, would meet); a cell at the cap is out of reach of any fleet."""
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        need = np.ceil(np.asarray(hfi_kw_m, dtype=np.float64) / kw_per_drop)
+    need = np.nan_to_num(need, nan=MAX_DROPS, posinf=MAX_DROPS, neginf=1)
+    return np.clip(need, 1, MAX_DROPS).astype(np.int32)
 
 
 def burned_mask(states: np.ndarray) -> np.ndarray:

@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 import os
 import shutil
+import stat
 import tempfile
 import warnings
 import zipfile
@@ -45,6 +47,108 @@ def not_text(path: Path, exc: UnicodeDecodeError) -> InputError:
                       "expected a text file")
 
 
+# Size limits of what one input read takes, so a wrong path (a disk image, /dev/zero) is a one-line
+# error, not a machine out of memory. Generous: a 1000x1000 grid is about 4 MB, its Data.csv 60 MB.
+GRID_BYTES = 2 << 30  # ASCII grids, Data.csv, ForestGrid CSVs
+TABLE_BYTES = 256 << 20  # other CSV tables: fuel lookup, weather, ignitions, run lists
+TOML_BYTES = 16 << 20  # scenario files
+
+
+def _size_text(n: int) -> str:
+    for unit, shift in (("GiB", 30), ("MiB", 20), ("KiB", 10)):
+        if n >= 1 << shift:
+            return f"{n / (1 << shift):g} {unit}"
+    return f"{n} bytes"
+
+
+def _kind_text(mode: int) -> str:
+    if stat.S_ISDIR(mode):
+        return "a folder"
+    if stat.S_ISFIFO(mode):
+        return "a named pipe (FIFO)"
+    if stat.S_ISSOCK(mode):
+        return "a socket"
+    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+        return "a device"
+    return "not a regular file"
+
+
+def check_input_file(path: str | Path, what: str) -> Path:
+    """`path` if it is a regular file (after symlinks), else a one-line InputError naming the file,
+    `what` it should be and what it is. Checked by stat before any open: opening a named pipe
+    blocks until something writes it, and a device (/dev/zero) never ends."""
+    path = Path(path)
+    try:
+        st = os.stat(path)
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read {what} ({exc.strerror or exc})") from None
+    if not stat.S_ISREG(st.st_mode):
+        raise InputError(f"{path}: expected {what} (a regular file), found {_kind_text(st.st_mode)}")
+    return path
+
+
+def read_input_bytes(path: str | Path, what: str, limit: int) -> bytes:
+    """The bytes of an input file, refusing (one-line InputError naming the file) anything but a
+    regular file and any file past `limit` bytes. The file is opened non-blocking and checked again
+    on its descriptor, so a file swapped for a pipe between the check and the open cannot hang."""
+    path = check_input_file(path, what)
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read {what} ({exc.strerror or exc})") from None
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            raise InputError(f"{path}: expected {what} (a regular file), found {_kind_text(st.st_mode)}")
+        if st.st_size > limit:
+            raise InputError(f"{path}: {what} is {_size_text(st.st_size)}, past the limit of {_size_text(limit)} "
+                             f"for this kind of file")
+        chunks, total = [], 0
+        while True:  # the file may grow while read: stop one byte past the limit
+            chunk = os.read(fd, min(1 << 24, limit + 1 - total))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            total += len(chunk)
+            if total > limit:
+                raise InputError(f"{path}: {what} is larger than the limit of {_size_text(limit)} for this "
+                                 f"kind of file")
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read {what} ({exc.strerror or exc})") from None
+    finally:
+        os.close(fd)
+    return b"".join(chunks)
+
+
+def read_input_text(path: str | Path, what: str, limit: int, newlines: bool = True) -> str:
+    """`read_input_bytes` decoded as UTF-8, a leading byte order mark dropped (editors on Windows
+    write one); with `newlines`, CRLF and CR line ends become LF, as text-mode open() does. Text that
+    is not UTF-8 is a one-line InputError (`not_text`)."""
+    raw = read_input_bytes(path, what, limit)
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise not_text(Path(path), exc) from None
+    if newlines and "\r" in text:
+        text = text.replace("\r\n", "\n").replace("\r", "\n")
+    return text
+
+
+def parse_integer(text: str) -> int | None:
+    """An integer written as "2" or "2.0" (spreadsheets write ids as floats); None for anything
+    else: "2.9", "nan", "inf", "", text."""
+    text = text.strip()
+    try:
+        return int(text)
+    except ValueError:
+        pass
+    try:
+        v = float(text)
+    except ValueError:
+        return None
+    return int(v) if math.isfinite(v) and v == int(v) else None
+
+
 # what numpy raises on a file that is not an .npz archive: cut, noise, a plain .npy, a pickle
 NPZ_ERRORS = (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile)
 
@@ -52,6 +156,7 @@ NPZ_ERRORS = (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile)
 def open_npz(path: str | Path, what: str):
     """np.load of an .npz archive (no pickles), or a one-line InputError naming the file and `what`
     it should have been."""
+    check_input_file(path, what)
     try:
         d = np.load(path, allow_pickle=False)
     except NPZ_ERRORS as exc:
@@ -61,18 +166,20 @@ def open_npz(path: str | Path, what: str):
     return d
 
 
+GRID_CELLS = 10**9  # rows x cols of one grid: past it the arrays alone would not fit in memory
+CELLSIZE_MAX = 1e5  # map units (metres): a cell 100 km wide is a typing error, not a landscape
+
+
 def read_ascii_grid(path: str | Path) -> AsciiGrid:
-    """Read an ESRI ASCII grid; rows run from the top (north) as in the file."""
+    """Read an ESRI ASCII grid; rows run from the top (north) as in the file. Every header value must
+    be a finite number (ncols, nrows positive integers, rows x cols at most GRID_CELLS; cellsize in
+    (0, CELLSIZE_MAX]) and every grid value finite (missing cells are marked with NODATA_value)."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read ASCII grid ({exc.strerror})") from None
-    except UnicodeDecodeError as exc:
-        raise not_text(path, exc) from None
+    text = read_input_text(path, "an ESRI ASCII grid", GRID_BYTES)
     # the header is in the first lines: split only those, the body is parsed in one piece
     lines = text.split("\n", 12)[:12]
     header: dict[str, float] = {}
+    at: dict[str, int] = {}  # header key -> line number
     i = 0
     while i < len(lines) and len(header) < 6:
         parts = lines[i].split()
@@ -86,43 +193,57 @@ def read_ascii_grid(path: str | Path) -> AsciiGrid:
             break
         if len(parts) != 2:
             raise InputError(f"{path}:{i + 1}: expected '{parts[0]} VALUE' in the header, got {lines[i]!r}")
+        if key in header:
+            raise InputError(f"{path}:{i + 1}: header {parts[0]} is given twice (lines {at[key]} and {i + 1})")
         try:
-            header[key] = float(parts[1])
+            value = float(parts[1])
         except ValueError:
             raise InputError(f"{path}:{i + 1}: header {parts[0]} must be a number, got {parts[1]!r}") from None
+        if not math.isfinite(value):
+            raise InputError(f"{path}:{i + 1}: header {parts[0]} must be a finite number, got {parts[1]!r}")
+        header[key], at[key] = value, i + 1
         i += 1
     for key in ("ncols", "nrows", "cellsize"):
         if key not in header:
             raise InputError(f"{path}: ASCII grid header lacks '{key}' (expected ncols, nrows, xllcorner, "
                              f"yllcorner, cellsize, NODATA_value)")
-    ncols, nrows = header["ncols"], header["nrows"]
-    if ncols != int(ncols) or nrows != int(nrows) or ncols < 1 or nrows < 1:
-        raise InputError(f"{path}: ncols and nrows must be positive integers, got {ncols:g} and {nrows:g}")
-    if header["cellsize"] <= 0:
-        raise InputError(f"{path}: cellsize must be positive, got {header['cellsize']:g}")
-    ncols, nrows = int(ncols), int(nrows)
+    for key in ("ncols", "nrows"):
+        v = header[key]
+        if v != int(v) or v < 1:
+            raise InputError(f"{path}:{at[key]}: {key} must be a positive integer, got {v:g}")
+    ncols, nrows = int(header["ncols"]), int(header["nrows"])
+    if ncols * nrows > GRID_CELLS:
+        raise InputError(f"{path}: {nrows} rows x {ncols} columns is {ncols * nrows:.3g} cells, past the limit "
+                         f"of {GRID_CELLS:.0e}")
+    cellsize = header["cellsize"]
+    if not 0 < cellsize <= CELLSIZE_MAX:
+        raise InputError(f"{path}:{at['cellsize']}: cellsize must be positive and at most {CELLSIZE_MAX:g} "
+                         f"(map units), got {cellsize:g}")
+    xll, yll, nodata = header.get("xllcorner", 0.0), header.get("yllcorner", 0.0), header.get("nodata_value")
     fast = _fast_grid_body(text, i, nrows, ncols)
-    if fast is not None:
-        return AsciiGrid(fast, header["cellsize"], header.get("xllcorner", 0.0), header.get("yllcorner", 0.0),
-                         header.get("nodata_value"))
-    lines = text.splitlines()
+    if fast is not None and np.isfinite(fast).all():
+        return AsciiGrid(fast, cellsize, xll, yll, nodata)
     rows = []
-    for j in range(i, len(lines)):
-        parts = lines[j].split()
+    for j, line in enumerate(text.split("\n")[i:], start=i):
+        parts = line.split()
         if not parts:
             continue
         if len(parts) != ncols:
             raise InputError(f"{path}:{j + 1}: expected {ncols} values in grid row {len(rows) + 1}, "
                              f"got {len(parts)}")
         try:
-            rows.append([float(p) for p in parts])
+            row = [float(p) for p in parts]
         except ValueError:
             bad = next(p for p in parts if not _is_number(p))
             raise InputError(f"{path}:{j + 1}: grid values must be numbers, got {bad!r}") from None
+        if not all(map(math.isfinite, row)):
+            c = next(k for k, v in enumerate(row) if not math.isfinite(v))
+            raise InputError(f"{path}: values must be finite numbers, got {row[c]} (first at row {len(rows)}, col {c}, "
+                             f"line {j + 1}; mark a missing cell with the NODATA_value)")
+        rows.append(row)
     if len(rows) != nrows:
         raise InputError(f"{path}: expected {nrows} grid rows (nrows), got {len(rows)}")
-    return AsciiGrid(np.asarray(rows, dtype=np.float64), header["cellsize"], header.get("xllcorner", 0.0),
-                     header.get("yllcorner", 0.0), header.get("nodata_value"))
+    return AsciiGrid(np.asarray(rows, dtype=np.float64), cellsize, xll, yll, nodata)
 
 
 def read_geotiff_grid(path: str | Path) -> AsciiGrid:
@@ -137,6 +258,7 @@ def read_geotiff_grid(path: str | Path) -> AsciiGrid:
                          f"pip install 'pyroswarm[geotiff]' (or convert the raster to an ESRI ASCII .asc)") from None
     from rasterio.errors import RasterioError
 
+    check_input_file(path, "a GeoTIFF raster")  # GDAL would block on a named pipe
     try:
         with rasterio.open(path) as src:
             if src.count != 1:
@@ -188,21 +310,19 @@ def _is_number(text: str) -> bool:
     return True
 
 
-def read_csv_rows(path: str | Path) -> tuple[list[str], list[tuple[int, list[str]]]]:
-    """Read a CSV file: (header, [(line number, cells)]), skipping empty lines."""
+def read_csv_rows(path: str | Path, what: str = "a CSV table",
+                  limit: int = GRID_BYTES) -> tuple[list[str], list[tuple[int, list[str]]]]:
+    """Read a CSV file: (header, [(line number, cells)]), skipping empty lines. `what` names the
+    file's kind in errors; a file past `limit` bytes, or not a regular file, is refused."""
     path = Path(path)
+    text = read_input_text(path, what, limit, newlines=False)
     try:
-        with path.open(newline="") as fh:
-            reader = csv.reader(fh)
-            try:
-                header = [h.strip() for h in next(reader)]
-            except StopIteration:
-                raise InputError(f"{path}: empty file, expected a CSV header") from None
-            rows = [(reader.line_num, [c.strip() for c in r]) for r in reader if any(c.strip() for c in r)]
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read ({exc.strerror})") from None
-    except UnicodeDecodeError as exc:
-        raise not_text(path, exc) from None
+        reader = csv.reader(io.StringIO(text, newline=""))
+        try:
+            header = [h.strip() for h in next(reader)]
+        except StopIteration:
+            raise InputError(f"{path}: empty file, expected a CSV header") from None
+        rows = [(reader.line_num, [c.strip() for c in r]) for r in reader if any(c.strip() for c in r)]
     except csv.Error as exc:
         raise InputError(f"{path}: not a readable CSV file ({exc})") from None
     return header, rows
@@ -221,31 +341,34 @@ def read_numeric_columns(path: str | Path, keys: tuple[str, ...]) -> tuple[int, 
     fields are nan) of a CSV file past FAST_CSV_BYTES, parsed by numpy or pandas (above); None for a
     small file, or when the fast parser fails or finds a value that is not a number: the caller then
     parses it line by line and names the line at fault. On a 1000x1000 Data.csv: 0.3 s, against 8 s
-    line by line; a 200x200 landscape loads in about 0.05 s, without pandas' import (benchmarks/bench_load.py)."""
-    path = Path(path)
+    line by line; a 200x200 landscape loads in about 0.05 s, without pandas' import (benchmarks/bench_load.py).
+    Anything but a regular file, or a file past GRID_BYTES, is a one-line InputError."""
+    path = check_input_file(path, "a CSV table")
+    if path.stat().st_size < FAST_CSV_BYTES:
+        return None
+    raw = read_input_bytes(path, "a CSV table", GRID_BYTES)
+    if raw.startswith(_BOM):
+        raw = raw[len(_BOM):]
     try:
-        size = path.stat().st_size
-        if size < FAST_CSV_BYTES:
-            return None
-        if size < PANDAS_CSV_BYTES:
-            return _numpy_columns(path, keys)
+        if len(raw) < PANDAS_CSV_BYTES:
+            return _numpy_columns(raw, keys)
         import pandas as pd
 
         want = set(keys)
-        df = pd.read_csv(path, usecols=lambda c: c.strip().lower() in want, dtype=np.float64, index_col=False,
-                         skip_blank_lines=True, engine="c")
+        df = pd.read_csv(io.BytesIO(raw), usecols=lambda c: c.strip().lower() in want, dtype=np.float64,
+                         index_col=False, skip_blank_lines=True, engine="c")
     except (OSError, ValueError):  # pandas' ParserError is a ValueError
         return None
     return len(df), {c.strip().lower(): df[c].to_numpy(dtype=np.float64) for c in df.columns}
 
 
-def _numpy_columns(path: Path, keys: tuple[str, ...]) -> tuple[int, dict[str, np.ndarray]] | None:
-    """`read_numeric_columns` by numpy's loadtxt: the empty fields are filled with nan in the bytes
-    first (loadtxt has no missing values), and anything it cannot take (quotes, short rows that lack
-    a column wanted, text in a number column) raises ValueError, so the caller falls back."""
-    import io as _io
+_BOM = b"\xef\xbb\xbf"  # UTF-8 byte order mark
 
-    raw = path.read_bytes()
+
+def _numpy_columns(raw: bytes, keys: tuple[str, ...]) -> tuple[int, dict[str, np.ndarray]] | None:
+    """`read_numeric_columns` by numpy's loadtxt on a file's bytes: the empty fields are filled with
+    nan in the bytes first (loadtxt has no missing values), and anything it cannot take (quotes, short
+    rows that lack a column wanted, text in a number column) raises ValueError, so the caller falls back."""
     end = raw.find(b"\n")
     if end < 0 or b'"' in raw:
         return None
@@ -274,32 +397,47 @@ def _numpy_columns(path: Path, keys: tuple[str, ...]) -> tuple[int, dict[str, np
         body = body.replace(b"\n,", b"\nnan,")
     if not cols:
         return sum(1 for line in body.split(b"\n") if line.strip()), {}
-    data = np.loadtxt(_io.BytesIO(body), delimiter=",", usecols=list(cols.values()), dtype=np.float64,
+    data = np.loadtxt(io.BytesIO(body), delimiter=",", usecols=list(cols.values()), dtype=np.float64,
                       comments=None, ndmin=2)
     return data.shape[0], {name: data[:, k].copy() for k, name in enumerate(cols)}
 
 
 def read_fbp_lookup(path: str | Path) -> dict[int, str]:
-    """Cell2Fire's `fbp_lookup_table.csv`: grid value -> FBP fuel type name (e.g. 'C-2', 'Non-fuel')."""
-    header, rows = read_csv_rows(path)
+    """Cell2Fire's `fbp_lookup_table.csv`: grid value -> FBP fuel type name (e.g. 'C-2', 'Non-fuel').
+    Each grid_value an integer ("2" or "2.0", not "2.9"), given once."""
+    header, rows = read_csv_rows(path, "a fuel lookup table", TABLE_BYTES)
     lower = [h.lower() for h in header]
     if "grid_value" not in lower or "fuel_type" not in lower:
         raise InputError(f"{path}: expected columns grid_value and fuel_type, got {', '.join(header)}")
     gi, fi = lower.index("grid_value"), lower.index("fuel_type")
     table: dict[int, str] = {}
+    first: dict[int, int] = {}  # grid value -> line that gives it
     for line, cells in rows:
-        try:
-            table[int(float(cells[gi]))] = cells[fi]
-        except (ValueError, IndexError):
-            raise InputError(f"{path}:{line}: expected an integer grid_value and a fuel_type") from None
+        if max(gi, fi) >= len(cells):
+            raise InputError(f"{path}:{line}: expected an integer grid_value and a fuel_type, got {len(cells)} "
+                             f"field(s)")
+        code = parse_integer(cells[gi])
+        if code is None:
+            raise InputError(f"{path}:{line}: grid_value must be an integer fuel code, got {cells[gi]!r}")
+        if code in first:
+            raise InputError(f"{path}:{line}: grid_value {code} is given twice (lines {first[code]} and {line}); "
+                             f"each fuel code needs one fuel_type")
+        table[code], first[code] = cells[fi], line
     return table
 
 
+# the weather columns read, with their ranges: what the FBP system takes (FFMC 101 is its ceiling)
+WEATHER_RANGES = {"WS": (0.0, 300.0, "km/h"), "WD": (0.0, 360.0, "degrees the wind blows from"),
+                  "FFMC": (0.0, 101.0, "Fine Fuel Moisture Code"), "BUI": (0.0, 1000.0, "Buildup Index")}
+
+
 def read_weather_table(path: str | Path) -> dict[str, np.ndarray]:
-    """A Cell2Fire weather file: columns WS (km/h), WD (deg, from), FFMC, BUI; one row per hour."""
-    header, rows = read_csv_rows(path)
+    """A Cell2Fire weather file: columns WS (km/h), WD (deg, from), FFMC, BUI; one row per hour. Every
+    value must be a finite number in its range (WEATHER_RANGES); a one-line InputError names the
+    file, line, column and value otherwise."""
+    header, rows = read_csv_rows(path, "a weather table", TABLE_BYTES)
     upper = [h.upper() for h in header]
-    need = ("WS", "WD", "FFMC", "BUI")
+    need = tuple(WEATHER_RANGES)
     missing = [c for c in need if c not in upper]
     if missing:
         raise InputError(f"{path}: weather file lacks column(s) {', '.join(missing)} "
@@ -307,32 +445,39 @@ def read_weather_table(path: str | Path) -> dict[str, np.ndarray]:
     if not rows:
         raise InputError(f"{path}: weather file has a header but no rows")
     out = {c: np.empty(len(rows)) for c in need}
+    index = {c: upper.index(c) for c in need}
     for k, (line, cells) in enumerate(rows):
         for c in need:
-            idx = upper.index(c)
+            idx = index[c]
+            lo, hi, unit = WEATHER_RANGES[c]
             text = cells[idx] if idx < len(cells) else ""
             try:
-                out[c][k] = float(text)
+                v = float(text)
             except ValueError:
                 raise InputError(f"{path}:{line}: column {c} must be a number, got {text!r}") from None
-            if not np.isfinite(out[c][k]):
+            if not math.isfinite(v):
                 raise InputError(f"{path}:{line}: column {c} must be finite, got {text!r}")
+            if not lo <= v <= hi:
+                raise InputError(f"{path}:{line}: column {c} must be in [{lo:g}, {hi:g}] ({unit}), got {text!r}")
+            out[c][k] = v
     return out
 
 
 def read_ignition_points(path: str | Path) -> list[int]:
-    """`IgnitionPoints.csv` / `Ignitions.csv`: columns Year,Ncell -> list of 1-based cell ids."""
-    header, rows = read_csv_rows(path)
+    """`IgnitionPoints.csv` / `Ignitions.csv`: columns Year,Ncell -> list of 1-based cell ids (each an
+    integer, "95" or "95.0", never "95.7")."""
+    header, rows = read_csv_rows(path, "an ignition table", TABLE_BYTES)
     lower = [h.lower() for h in header]
     if "ncell" not in lower:
         raise InputError(f"{path}: expected a column Ncell, got {', '.join(header)}")
     ci = lower.index("ncell")
     ids = []
     for line, cells in rows:
-        try:
-            ids.append(int(float(cells[ci])))
-        except (ValueError, IndexError):
-            raise InputError(f"{path}:{line}: Ncell must be an integer cell id") from None
+        text = cells[ci] if ci < len(cells) else ""
+        cell = parse_integer(text)
+        if cell is None:
+            raise InputError(f"{path}:{line}: Ncell must be an integer cell id, got {text!r}")
+        ids.append(cell)
     return ids
 
 
@@ -377,8 +522,9 @@ def write_grids(sim_dir: Path, frames: np.ndarray, numbering: str = "hours") -> 
 def read_forest_grid(path: str | Path) -> np.ndarray:
     """Read one Cell2Fire ForestGridHH.csv as bool [H, W]."""
     path = Path(path)
+    text = read_input_text(path, "a ForestGrid CSV", GRID_BYTES)
     try:
-        arr = np.loadtxt(path, delimiter=",", dtype=np.int64, ndmin=2)
+        arr = np.loadtxt(io.StringIO(text), delimiter=",", dtype=np.int64, ndmin=2)
     except (OSError, ValueError) as exc:
         raise InputError(f"{path}: expected a comma-separated 0/1 grid ({exc})") from None
     if not np.isin(arr, (0, 1)).all():

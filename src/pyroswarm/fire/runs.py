@@ -47,9 +47,11 @@ def default_ignition(landscape: Landscape, rng: np.random.Generator) -> int:
 def read_runs_csv(path: str | Path, landscape: Landscape, base_seed: int) -> list[RunSpec]:
     """A run list: columns `ignition` (1-based cell id), `weather` (file relative to the instance
     folder, e.g. Weathers/Weather204.csv; empty = the instance's Weather.csv) and optional `seed`
-    (default: base_seed + row index from 0). Every row is validated before anything runs."""
+    (default: base_seed + row index from 0). Every row is validated before anything runs: ignition
+    and seed integers ("95" or "95.0", not "95.7"). Only a regular file of at most io.TABLE_BYTES is
+    read (a named pipe or a device is a one-line InputError)."""
     path = Path(path)
-    header, rows = io.read_csv_rows(path)
+    header, rows = io.read_csv_rows(path, "a run list", io.TABLE_BYTES)
     lower = [h.lower() for h in header]
     for col in ("ignition", "weather"):
         if col not in lower:
@@ -65,19 +67,20 @@ def read_runs_csv(path: str | Path, landscape: Landscape, base_seed: int) -> lis
         def cell(j, cells=cells):
             return cells[j]
 
-        try:
-            ign = int(cell(gi))
-        except ValueError:
-            raise InputError(f"{path}:{line}: ignition must be an integer cell id, got {cell(gi)!r}") from None
+        ign = io.parse_integer(cell(gi))
+        if ign is None:
+            raise InputError(f"{path}:{line}: ignition must be an integer cell id, got {cell(gi)!r}")
         landscape.check_ignition(ign, where=f"{path}:{line}")
         seed = base_seed + k
         if si is not None and cell(si):
-            try:
-                seed = int(cell(si))
-            except ValueError:
-                raise InputError(f"{path}:{line}: seed must be an integer, got {cell(si)!r}") from None
+            seed = io.parse_integer(cell(si))
+            if seed is None:
+                raise InputError(f"{path}:{line}: seed must be an integer, got {cell(si)!r}")
             if not 0 <= seed < 2**32:
                 raise InputError(f"{path}:{line}: seed must be in 0..{2**32 - 1}, got {seed}")
+        elif seed >= 2**32:
+            raise InputError(f"{path}:{line}: the default seed, --seed + the row's index ({seed}), is past "
+                             f"{2**32 - 1}; give a smaller --seed or a seed column")
         specs.append(RunSpec(ign, cell(wi) or None, seed))
     return specs
 

@@ -36,8 +36,9 @@ class Weather:
         n = len(self.ws_kmh)
         if n == 0 or any(len(a) != n for a in (self.wd_deg, self.ffmc, self.bui)):
             raise InputError(f"weather {self.source}: ws, wd, ffmc and bui need the same number (>0) of rows")
-        for name, arr, lo, hi in (("WS", self.ws_kmh, 0.0, 300.0), ("FFMC", self.ffmc, 0.0, 101.0),
-                                  ("BUI", self.bui, 0.0, 1000.0)):
+        for name, arr in (("WS", self.ws_kmh), ("WD", self.wd_deg), ("FFMC", self.ffmc), ("BUI", self.bui)):
+            lo, hi, _ = io.WEATHER_RANGES[name]
+            arr = np.asarray(arr, dtype=np.float64)
             bad = np.flatnonzero((arr < lo) | (arr > hi) | ~np.isfinite(arr))
             if bad.size:
                 raise InputError(f"weather {self.source}: row {bad[0] + 1}: {name} must be in [{lo:g}, {hi:g}], "
@@ -68,7 +69,9 @@ class Weather:
 
 
 def read_weather(path: str | Path, hold_last: bool = False, label: str | None = None) -> Weather:
-    """Read a Cell2Fire weather CSV (columns WS, WD, FFMC, BUI; others ignored).
+    """Read a Cell2Fire weather CSV (columns WS, WD, FFMC, BUI; others ignored), each value in the
+    range of `io.WEATHER_RANGES` (a WD of 360 is read as 0). Only a regular file is read (a named
+    pipe or device is a one-line InputError, `io.read_input_bytes`).
 
     `label` names the file in messages (default: the path)."""
     t = io.read_weather_table(path)
@@ -77,7 +80,8 @@ def read_weather(path: str | Path, hold_last: bool = False, label: str | None = 
 
 
 def constant_weather(ws_kmh: float, wd_deg: float, ffmc: float = 90.0, bui: float = 60.0) -> Weather:
-    """Constant weather (the last row is held for any number of hours)."""
+    """Constant weather (the last row is held for any number of hours); wd_deg is taken modulo 360
+    (the values must be finite and WS, FFMC, BUI in the ranges of `io.WEATHER_RANGES`)."""
     one = lambda v: np.array([float(v)])  # noqa: E731
     return Weather(one(ws_kmh), one(wd_deg % 360.0), one(ffmc), one(bui),
                    source=f"constant(ws={ws_kmh:g} km/h, wd={wd_deg:g} deg)", hold_last=True)

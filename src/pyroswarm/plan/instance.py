@@ -199,8 +199,10 @@ def build_instance(burning: np.ndarray, intensity_kw_m: np.ndarray, cell_size_m:
         raise InputError(f"safety.risk must be in (0, 1), got {risk}")
     for name, v in (("slot_minutes", slot_minutes), ("speed_m_per_min", speed_m_per_min),
                     ("battery_range_m", battery_range_m), ("kw_per_drop", kw_per_drop)):
-        if not v > 0:
-            raise InputError(f"{name} must be positive, got {v}")
+        if not 0 < v < np.inf:
+            raise InputError(f"{name} must be a positive finite number, got {v}")
+    if not 0 <= safe_distance_m < np.inf:
+        raise InputError(f"safe_distance_m must be a finite number >= 0, got {safe_distance_m}")
     shape = burning.shape
     rc = np.argwhere(burning)
     cells = rc[:, 0] * shape[1] + rc[:, 1]

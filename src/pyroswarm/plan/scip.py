@@ -21,11 +21,12 @@ value of the future and of cells put out) + omega_2 sum_j b_j + 2 omega_3 sum D_
 from __future__ import annotations
 
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 
-from pyroswarm.errors import SolverError
+from pyroswarm.errors import InputError, SolverError
 from pyroswarm.plan.instance import SlotInstance
 from pyroswarm.plan.patterns import pattern_plan, rel_gap
 from pyroswarm.plan.result import PlanResult, Status, order_sorties, score
@@ -126,6 +127,46 @@ def _scip():
     return pyscipopt
 
 
+# Past this a coefficient is beyond what SCIP solves reliably (it takes 1e20 as infinite, and its
+# tolerances are 1e-6 to 1e-9 of the values it compares)
+COEF_MAX = 1e12
+
+
+def check_coefficients(inst: SlotInstance) -> None:
+    """A one-line InputError naming the scenario key when the slot's numbers would make a coefficient
+    of the model non-finite or past COEF_MAX (SCIP's "error in input data"): the chance factor
+    sqrt((1 - risk) / risk), flight minutes (distance / speed), the delivery moments."""
+    with np.errstate(all="ignore"):
+        d = float(inst.dist_m.max()) if inst.dist_m.size else 0.0
+        terms = (
+            ("safety.risk", "the chance constraint's factor sqrt((1 - risk) / risk)", inst.kappa),
+            ("fleet.speed_m_per_min", "flight minutes per metre, 1 / speed", 1.0 / inst.speed_m_per_min),
+            ("fleet.speed_m_per_min", "the longest flight's minutes, 2 x distance / speed",
+             2.0 * d / inst.speed_m_per_min),
+            ("delivery.mean_minutes", "the mean delivery minutes", float(np.max(inst.mu, initial=0.0))),
+            ("delivery.cv", "the delivery-time variance (min^2)", float(np.max(np.abs(inst.sigma), initial=0.0))),
+        )
+    for key, what, v in terms:
+        if not (np.isfinite(v) and abs(v) <= COEF_MAX):
+            raise InputError(f"{key}: {what} is {v:.3g}, past the {COEF_MAX:.0e} the solver takes; give {key} a "
+                             f"value nearer its default")
+
+
+@contextmanager
+def scip_errors(what: str):
+    """Turn PySCIPOpt's bare `Exception("SCIP: ...")` (an input SCIP refuses, an LP it cannot solve)
+    into one SolverError naming `what` was being solved; other exceptions pass."""
+    try:
+        yield
+    except SolverError:
+        raise
+    except Exception as exc:
+        if not str(exc).startswith("SCIP"):
+            raise
+        raise SolverError(f"{what}: {exc} (SCIP could not solve the model; numbers far from the scenario "
+                          f"defaults, e.g. objective weights, can cause this)") from None
+
+
 def solve_slot(inst: SlotInstance, name: str, *, chance: bool = True, sortie_cap: int | None = None,
                time_limit: float = 30.0, gap: float = 1e-3, seed: int = 0,
                fixed_bases: np.ndarray | None = None, verbose: bool = False,
@@ -135,7 +176,18 @@ def solve_slot(inst: SlotInstance, name: str, *, chance: bool = True, sortie_cap
     SCIP's log on stdout; start (a list of Sortie, e.g. greedy's plan) is handed to SCIP as a complete
     solution, its first incumbent; patterns (robust model with a start): first improve the start by
     `pyroswarm.plan.patterns.pattern_plan`; dive: if the root does not close the gap, `_y_dive` on
-    the root LP's y and hand SCIP what it finds."""
+    the root LP's y and hand SCIP what it finds. Numbers SCIP would refuse are a one-line InputError
+    naming the key (`check_coefficients`); SCIP's own errors a one-line SolverError (`scip_errors`)."""
+    check_coefficients(inst)
+    with scip_errors(f"planner {name}: the slot of {inst.n_cells} burning cells"):
+        return _solve_slot(inst, name, chance=chance, sortie_cap=sortie_cap, time_limit=time_limit, gap=gap,
+                           seed=seed, fixed_bases=fixed_bases, verbose=verbose, params=params, start=start,
+                           dive=dive, patterns=patterns)
+
+
+def _solve_slot(inst: SlotInstance, name: str, *, chance: bool, sortie_cap: int | None, time_limit: float,
+                gap: float, seed: int, fixed_bases: np.ndarray | None, verbose: bool, params: dict | None,
+                start: list | None, dive: bool, patterns: bool) -> PlanResult:
     t0 = time.perf_counter()
     bound, patterned = -np.inf, False
     if start and chance and patterns and inst.coverable().any():  # (cells _build gives a y)
@@ -375,7 +427,9 @@ def _build(scip, m, inst: SlotInstance, *, chance: bool, sortie_cap: int | None,
         nominal = scip.quicksum((2.0 * di / alpha + inst.mu[i]) * v for i, di, v in zip(cells, d, xs, strict=True))
         slack = float(time_left[l]) - nominal + theta / alpha
         sub = inst.sigma[np.ix_(cells, cells)]
-        g = sub.sum(axis=1) / np.sqrt(sub.sum())  # ||R'x|| >= g'x, the tangent at x = 1
+        total = float(sub.sum())
+        # ||R'x|| >= g'x, the tangent at x = 1; with no spread (delivery.cv = 0) the cone is 0, and so is g
+        g = sub.sum(axis=1) / np.sqrt(total) if total > 0 else np.zeros(len(cells))
         if chance and relax is not None:
             m.addCons(slack >= inst.kappa * scip.quicksum(float(gi) * v for gi, v in zip(g, xs, strict=True)))
         elif chance:
@@ -441,6 +495,12 @@ def relaxation_cut(inst: SlotInstance, b_bar: np.ndarray) -> tuple[float, np.nda
     the duals of the per-base rows sum x <= n_j b_bar_j, times n_j, are a subgradient (LP
     duality). Presolve is off so SCIP's duals
     belong to the rows as written."""
+    check_coefficients(inst)
+    with scip_errors("planner benders: the relaxation of the slot"):
+        return _relaxation_cut(inst, b_bar)
+
+
+def _relaxation_cut(inst: SlotInstance, b_bar: np.ndarray) -> tuple[float, np.ndarray]:
     scip = _scip()
     m = scip.Model("benders-relaxation")
     m.hideOutput()
@@ -462,6 +522,12 @@ def solve_master(base_cost: float, safe: np.ndarray, lower: float, cuts: list[tu
                  time_limit: float = 30.0) -> tuple[np.ndarray, float, float]:
     """Benders master: min base_cost sum b + eta, eta >= lower, b_j = 0 for unsafe bases, and for each
     cut (a0, a) the row eta >= a0 + a'b. Returns (b, bound, eta at the solution)."""
+    with scip_errors("planner benders: the master problem"):
+        return _solve_master(base_cost, safe, lower, cuts, time_limit)
+
+
+def _solve_master(base_cost: float, safe: np.ndarray, lower: float, cuts: list[tuple[float, np.ndarray]],
+                  time_limit: float) -> tuple[np.ndarray, float, float]:
     scip = _scip()
     m = scip.Model("benders-master")
     m.hideOutput()
