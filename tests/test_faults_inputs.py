@@ -277,7 +277,8 @@ HEADERS = [
     ("ncols", "20.5", "Forest.asc:1: ncols must be a positive integer, got 20.5"),
     ("ncols", "0", "Forest.asc:1: ncols must be a positive integer, got 0"),
     ("nrows", "-20", "Forest.asc:2: nrows must be a positive integer, got -20"),
-    ("nrows", "1e10", "Forest.asc: 10000000000 rows x 20 columns is 2e+11 cells, past the limit of 1e+09"),
+    ("nrows", "1e10", "Forest.asc: 1e+10 rows x 20 columns is 2e+11 cells, past the limit of 1e+09"),
+    ("ncols", "1e300", "Forest.asc: 20 rows x 1e+300 columns is 2e+301 cells, past the limit of 1e+09"),
     ("ncols", "twenty", "Forest.asc:1: header ncols must be a number, got 'twenty'"),
 ]
 
@@ -411,7 +412,8 @@ def test_scenario_ignition_cells_are_toml_integers(cells, tmp_path, capsys):
 
 
 @pytest.mark.parametrize(("text", "want"), [("2", 2), ("2.0", 2), (" -3 ", -3), ("1e3", 1000), ("2.9", None),
-                                            ("nan", None), ("inf", None), ("", None), ("x", None), ("0x10", None)])
+                                            ("nan", None), ("inf", None), ("", None), ("x", None), ("0x10", None),
+                                            ("1e300", None), (str(2**64), None), (str(2**63 - 1), 2**63 - 1)])
 def test_parse_integer(text, want):
     assert io.parse_integer(text) == want
 

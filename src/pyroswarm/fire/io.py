@@ -134,19 +134,23 @@ def read_input_text(path: str | Path, what: str, limit: int, newlines: bool = Tr
     return text
 
 
+INT_MAX = 2**63 - 1  # codes and ids past 64 bits are typing errors, and would print as 300 digits
+
+
 def parse_integer(text: str) -> int | None:
-    """An integer written as "2" or "2.0" (spreadsheets write ids as floats); None for anything
-    else: "2.9", "nan", "inf", "", text."""
+    """An integer written as "2" or "2.0" (spreadsheets write ids as floats), at most INT_MAX in
+    size; None for anything else: "2.9", "nan", "inf", "1e300", "", text."""
     text = text.strip()
     try:
-        return int(text)
+        v: int | float = int(text)
     except ValueError:
-        pass
-    try:
-        v = float(text)
-    except ValueError:
-        return None
-    return int(v) if math.isfinite(v) and v == int(v) else None
+        try:
+            v = float(text)
+        except ValueError:
+            return None
+        if not math.isfinite(v) or v != int(v):
+            return None
+    return int(v) if abs(v) <= INT_MAX else None
 
 
 # what numpy raises on a file that is not an .npz archive: cut, noise, a plain .npy, a pickle
@@ -211,10 +215,10 @@ def read_ascii_grid(path: str | Path) -> AsciiGrid:
         v = header[key]
         if v != int(v) or v < 1:
             raise InputError(f"{path}:{at[key]}: {key} must be a positive integer, got {v:g}")
+    if header["ncols"] * header["nrows"] > GRID_CELLS:  # (floats: a huge header value stays short in the message)
+        raise InputError(f"{path}: {header['nrows']:g} rows x {header['ncols']:g} columns is "
+                         f"{header['ncols'] * header['nrows']:.3g} cells, past the limit of {GRID_CELLS:.0e}")
     ncols, nrows = int(header["ncols"]), int(header["nrows"])
-    if ncols * nrows > GRID_CELLS:
-        raise InputError(f"{path}: {nrows} rows x {ncols} columns is {ncols * nrows:.3g} cells, past the limit "
-                         f"of {GRID_CELLS:.0e}")
     cellsize = header["cellsize"]
     if not 0 < cellsize <= CELLSIZE_MAX:
         raise InputError(f"{path}:{at['cellsize']}: cellsize must be positive and at most {CELLSIZE_MAX:g} "
