@@ -623,13 +623,141 @@ def _caused_by_interrupt(exc: BaseException) -> bool:
     return False
 
 
+# Signals that take Ctrl-C's path. SIGINT keeps Python's own handler: plan.scip stops a running SCIP
+# solve on it only while that handler is in place.
+_SIGNALS = ("SIGTERM", "SIGHUP")
+_signalled: list[float] = []  # when the signal that started the interrupt came (monotonic s)
+_REPEAT_S = 2.0  # a repeat within this long of the first is let pass
+
+
 def _terminated(signum, frame):
-    raise KeyboardInterrupt  # SIGTERM takes Ctrl-C's path: the same clean-up, the old output kept
+    """SIGTERM and SIGHUP take Ctrl-C's path: KeyboardInterrupt, the same clean-up, the old output kept.
+    A repeat soon after is let pass: raised inside the clean-up, it would cut it short."""
+    now = time.monotonic()
+    if _signalled and now - _signalled[-1] < _REPEAT_S:
+        return
+    _signalled.append(now)
+    raise KeyboardInterrupt
+
+
+def _exit_now(signum, frame):
+    """A signal after the command finished (its outputs are complete): exit 130 at once."""
+    _flush_quietly()
+    import os
+
+    os._exit(130)
+
+
+def _say(msg: str) -> None:
+    """One line on stderr, if stderr can still take it (after SIGHUP the terminal may be gone)."""
+    try:
+        print(msg, file=sys.stderr, flush=True)
+    except (OSError, ValueError):
+        pass
+
+
+def _flush_quietly() -> None:
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError, AttributeError):
+            pass
+
+
+def _stdout_closed() -> int:
+    """stdout's reader is gone (`pyroswarm run ... | head -0`): say so on stderr, exit 2. Whatever the
+    command wrote to files stays; stdout is pointed at the null device so that Python's own flush at
+    exit does not fail again."""
+    import os
+
+    try:
+        null = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(null, sys.stdout.fileno())
+        os.close(null)
+    except (OSError, ValueError, AttributeError):
+        pass
+    _say("pyroswarm: stdout closed")
+    return 2
+
+
+def _stdout_broken() -> bool:
+    """Is stdout a pipe nobody reads any more? (A BrokenPipeError can also come from a worker's pipe.)"""
+    import select
+
+    try:
+        poller = select.poll()
+        poller.register(sys.stdout.fileno(), select.POLLOUT)
+        return any(ev & select.POLLERR for _, ev in poller.poll(0))
+    except (OSError, ValueError, AttributeError):  # no poll (Windows), or no real stdout: assume so
+        return True
+
+
+def _any_encoding() -> None:
+    """Printing never fails on the terminal's or the locale's encoding (PYTHONIOENCODING=cp1252, a C
+    locale): what it cannot encode is written as a backslash escape."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.reconfigure(errors="backslashreplace")
+        except (AttributeError, ValueError, OSError):  # not a text stream of io's (a test's capture)
+            pass
+
+
+def _ending(argv: list[str] | None) -> None:
+    """In the process's own run (argv None), once the command is over, ended or interrupted: a signal
+    from now on exits 130 at once. The clean-up is done or under way, and a KeyboardInterrupt raised
+    now would escape `main` as a traceback."""
+    import signal
+    import threading
+
+    if argv is not None or threading.current_thread() is not threading.main_thread():
+        return
+    for name in ("SIGINT", *_SIGNALS):
+        sig = getattr(signal, name, None)
+        if sig is not None and signal.getsignal(sig) is not signal.SIG_IGN:
+            signal.signal(sig, _exit_now)
 
 
 def main(argv: list[str] | None = None) -> int:
-    """The `pyroswarm` command: its exit code (130 after Ctrl-C or SIGTERM)."""
-    code = _main(argv)
+    """The `pyroswarm` command: its exit code. 130 after Ctrl-C, SIGTERM or SIGHUP, at any moment once
+    Python runs this: the clean-up comes first (staged outputs dropped, locks released, worker
+    processes ended), so an output folder holds its earlier content or none. 2 when stdout is closed
+    under it (`pyroswarm run ... | head -0`): "pyroswarm: stdout closed" on stderr, files written kept."""
+    old: dict = {}
+    try:
+        # First of all: a signal from here on is an interrupt with its clean-up, not a sudden death. A
+        # signal already ignored stays so (nohup's SIGHUP).
+        import signal
+        import threading
+
+        if threading.current_thread() is threading.main_thread():
+            _signalled.clear()
+            for name in _SIGNALS:
+                sig = getattr(signal, name, None)  # Windows has no SIGHUP
+                if sig is not None and signal.getsignal(sig) is signal.SIG_DFL:
+                    old[sig] = signal.signal(sig, _terminated)
+        _any_encoding()
+        code = _main(argv)
+        sys.stdout.flush()  # a closed stdout shows here, not in Python's flush at exit
+    except KeyboardInterrupt:  # before the command started, or after it ended
+        _ending(argv)
+        _say("pyroswarm: interrupted")
+        code = 130
+    except BrokenPipeError:
+        _ending(argv)
+        code = _stdout_closed()
+    except SystemExit as exc:  # rich's Console exits 1 on a broken pipe, silently
+        _ending(argv)
+        if not isinstance(exc.__context__, BrokenPipeError):
+            raise
+        code = _stdout_closed()
+    finally:
+        _ending(argv)
+        _release_outputs()
+        if argv is not None:
+            import signal
+
+            for sig, handler in old.items():
+                signal.signal(sig, handler)
     if code == 130 and argv is None:
         # CPython marks a KeyboardInterrupt that passed through exec() or eval() of a string (numpy's,
         # re's and dataclasses' imports run such code) as unhandled even when it was caught, and then
@@ -637,8 +765,7 @@ def main(argv: list[str] | None = None) -> int:
         # now (staged outputs dropped, locks released, pools and Ray stopped), so exit 130 directly.
         import os
 
-        sys.stdout.flush()
-        sys.stderr.flush()
+        _flush_quietly()
         os._exit(130)
     return code
 
@@ -646,12 +773,6 @@ def main(argv: list[str] | None = None) -> int:
 def _main(argv: list[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    import signal
-    import threading
-
-    old_term = None
-    if threading.current_thread() is threading.main_thread():
-        old_term = signal.signal(signal.SIGTERM, _terminated)
     try:
         check_numbers(args)
         return args.func(args)
@@ -659,30 +780,36 @@ def _main(argv: list[str] | None) -> int:
         print(f"pyroswarm {args.command}: error: {exc}", file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt:
-        print("pyroswarm: interrupted", file=sys.stderr)
+        _say("pyroswarm: interrupted")
         return 130
     except ImportError as exc:
         # Ctrl-C while an extension module initializes (highspy's, SCIP's) comes out as an ImportError
         # caused by the KeyboardInterrupt: it is the interrupt all the same
         if not _caused_by_interrupt(exc):
             raise
-        print("pyroswarm: interrupted", file=sys.stderr)
+        _say("pyroswarm: interrupted")
         return 130
     except MemoryError:
         print(f"pyroswarm {args.command}: error: out of memory (a smaller landscape, fewer runs or fewer hours)",
               file=sys.stderr)
         return 2
     except OSError as exc:  # disk full, a folder made read-only mid-run: staged outputs were not swapped in
+        if isinstance(exc, BrokenPipeError) and _stdout_broken():
+            return _stdout_closed()
         where = f": {exc.filename}" if exc.filename else ""
         print(f"pyroswarm {args.command}: error: {exc.strerror or exc}{where} (earlier outputs are as they were)",
               file=sys.stderr)
         return 2
     finally:
-        if old_term is not None:
-            signal.signal(signal.SIGTERM, old_term)
-        io = sys.modules.get("pyroswarm.fire.io")
-        if io is not None:
-            io.release_outputs()
+        _release_outputs()
+
+
+def _release_outputs() -> None:
+    """Drop the output locks this process holds, from whichever module took them (none loaded: none)."""
+    for name in ("pyroswarm.outputs", "pyroswarm.fire.io"):
+        release = getattr(sys.modules.get(name), "release_outputs", None)
+        if release is not None:
+            release()
 
 
 if __name__ == "__main__":

@@ -16,6 +16,7 @@ from typing import Any
 from pyroswarm.errors import InputError
 
 BACKENDS = ("process", "ray")
+_SIGTERM = 15  # its number on every platform Python runs on
 
 
 def check_backend(backend: str, address: str | None) -> None:
@@ -81,7 +82,8 @@ def run_tasks(fn: Callable[[Any], Any], tasks: Sequence[Any], *, backend: str = 
         for k, t in enumerate(tasks):
             done(k, fn(t))
         return results
-    pool = ProcessPoolExecutor(max_workers=min(workers, len(tasks)), initializer=_worker_start)
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(tasks)), initializer=_worker_start,
+                               initargs=(os.getpid(),))
     try:
         futs = {pool.submit(fn, t): k for k, t in enumerate(tasks)}
         for f in as_completed(futs):
@@ -102,16 +104,64 @@ def run_tasks(fn: Callable[[Any], Any], tasks: Sequence[Any], *, backend: str = 
     return results
 
 
-def _worker_start() -> None:
+def _worker_start(parent: int | None = None) -> None:
     """A pool worker's start: Ctrl-C is the parent's to handle (it ends the workers), so a worker
     ignores SIGINT and prints no traceback of its own, and dies at once on the parent's SIGTERM (the
     handler it inherits from the CLI would wait for Python code to run, which inside a SCIP solve
-    takes seconds); numpy's BLAS on one thread."""
+    takes seconds) and on SIGHUP; it dies with its parent (`parent`, its pid), even one killed outright
+    (kill -9), which otherwise leaves it running for minutes, holding the parent's stdout open;
+    numpy's BLAS on one thread."""
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if hasattr(signal, "SIGHUP"):
+        signal.signal(signal.SIGHUP, signal.SIG_DFL)
+    if parent is not None:
+        die_with_parent(parent)
     one_blas_thread()
+
+
+_PR_SET_PDEATHSIG = 1  # linux/prctl.h
+
+
+def die_with_parent(parent: int, poll_s: float = 0.5) -> None:
+    """End this process when the process `parent` (its parent at its start) ends, however it ends.
+    Linux: the kernel sends SIGKILL (prctl PR_SET_PDEATHSIG); elsewhere a daemon thread watches for
+    the parent pid to change, every `poll_s` seconds."""
+    import signal
+
+    if _pdeathsig(signal.SIGKILL):
+        if os.getppid() != parent:  # the parent died before the request took
+            os._exit(1)
+        return
+    import threading
+
+    def watch() -> None:
+        import time
+
+        while os.getppid() == parent:
+            time.sleep(poll_s)
+        os._exit(1)
+
+    if os.getppid() != parent:
+        os._exit(1)
+    threading.Thread(target=watch, daemon=True, name="pyroswarm-parent-watch").start()
+
+
+def _pdeathsig(sig: int) -> bool:
+    """prctl(PR_SET_PDEATHSIG, sig) through libc; False where that is not available."""
+    import sys
+
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        return libc.prctl(_PR_SET_PDEATHSIG, int(sig), 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
 
 
 def one_blas_thread() -> None:
@@ -128,6 +178,7 @@ def _run_ray(fn, tasks, workers, address, done) -> None:
     ray = _ray()
     started = False
     if not ray.is_initialized():
+        kept = _handlers()
         try:
             if address is None:
                 ray.init(num_cpus=workers or os.cpu_count() or 1, include_dashboard=False, log_to_driver=False)
@@ -135,6 +186,16 @@ def _run_ray(fn, tasks, workers, address, done) -> None:
                 ray.init(address=address, log_to_driver=False)
         except ConnectionError as exc:
             raise InputError(f"--address {address}: cannot join a Ray cluster there ({exc})") from None
+        except SystemExit as exc:
+            # ray.init's own SIGTERM handler (sys.exit(15)) took a SIGTERM before ours was back: the
+            # interrupt all the same
+            if exc.code != _SIGTERM:
+                raise
+            if ray.is_initialized():
+                ray.shutdown()
+            raise KeyboardInterrupt from None
+        finally:
+            _restore(kept)
         started = True
     try:
         remote = ray.remote(num_cpus=1)(fn)
@@ -158,3 +219,24 @@ def _run_ray(fn, tasks, workers, address, done) -> None:
     finally:
         if started:
             ray.shutdown()
+
+
+def _handlers() -> dict:
+    """The SIGINT, SIGTERM and SIGHUP handlers now (main thread only: None elsewhere)."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+    sigs = [getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n)]
+    return {s: signal.getsignal(s) for s in sigs}
+
+
+def _restore(handlers: dict) -> None:
+    """Put back handlers `_handlers` saw. ray.init makes SIGTERM a sys.exit(15) of its own, which
+    skipped the command's clean-up and exited 15 (or -6, from Ray's core at exit) instead of 130."""
+    import signal
+
+    for sig, h in handlers.items():
+        if h is not None and signal.getsignal(sig) is not h:
+            signal.signal(sig, h)
