@@ -685,11 +685,14 @@ def _stdout_broken() -> bool:
     import select
 
     try:
-        poller = select.poll()
-        poller.register(sys.stdout.fileno(), select.POLLOUT)
-        return any(ev & select.POLLERR for _, ev in poller.poll(0))
-    except (OSError, ValueError, AttributeError):  # no poll (Windows), or no real stdout: assume so
+        fd = sys.stdout.fileno()
+    except (OSError, ValueError, AttributeError):  # stdout replaced in-process: the pipe was another one
+        return False
+    if not hasattr(select, "poll"):  # Windows: most likely stdout all the same
         return True
+    poller = select.poll()
+    poller.register(fd, select.POLLOUT)
+    return any(ev & select.POLLERR for _, ev in poller.poll(0))
 
 
 def _any_encoding() -> None:

@@ -73,6 +73,17 @@ def lonlat_transform(crs_text: str | None):
     return t.transform, "WGS84 longitude, latitude (from the landscape's coordinate system)"
 
 
+def _finite_corners(transform, x0: float, y0: float, width: float, height: float) -> bool:
+    """Does `transform` map the grid's four corners (map units) to finite longitude, latitude?"""
+    xs = np.array([x0, x0 + width, x0, x0 + width], dtype=float)
+    ys = np.array([y0, y0, y0 + height, y0 + height], dtype=float)
+    try:
+        lon, lat = transform(xs, ys)
+    except Exception:  # pyproj's errors for points it cannot take
+        return False
+    return bool(np.isfinite(lon).all() and np.isfinite(lat).all())
+
+
 def episode_geojson(ep) -> dict:
     """The run's FeatureCollection (module docstring): a Point per base, a LineString per flown sortie
     (base to cell centre), and per slot a MultiPolygon of the burning cells at its observation (cells
@@ -83,6 +94,11 @@ def episode_geojson(ep) -> dict:
     cs = lsc.cell_size_m if lsc is not None else 100.0
     xll, yll = (lsc.xll, lsc.yll) if lsc is not None else (0.0, 0.0)
     transform, note = lonlat_transform(lsc.crs_text if lsc is not None else None)
+    if transform is not None and not _finite_corners(transform, xll, yll, cols * cs, rows * cs):
+        # pyproj gives inf for points outside a projection's domain (a .prj that does not fit the
+        # grid's coordinates): the file would hold no usable coordinate, so grid units instead
+        transform, note = None, ("the landscape's coordinate system does not map the grid to longitude, "
+                                 "latitude (points outside its domain): grid map units")
 
     def xy(r: float, c: float) -> tuple[float, float]:
         """The map point at fractional grid position (row r from the top edge, column c from the left)."""
