@@ -131,8 +131,14 @@ def _scenario_weather(tmp: Path, kind: str):
     return ["run", "--scenario", str(path), "--planner", "greedy", "--out", str(tmp / "out")], tmp / "out", "w.csv"
 
 
+def _dataset_file(tmp: Path, kind: str):
+    _replace(tmp / "d.npz", kind)
+    return ["train", "--model", "s", "--data", str(tmp / "d.npz"), "--out", str(tmp / "m.pt")], tmp / "m.pt", "d.npz"
+
+
 SPECIAL_TARGETS = {
     "Forest.asc": _instance_file("Forest.asc"),
+    "Forest.tif": _instance_file("Forest.tif", drop=("Forest.asc",)),  # GeoTIFF: checked before GDAL opens it
     "fbp_lookup_table.csv": _instance_file("fbp_lookup_table.csv"),
     "Data.csv": _instance_file("Data.csv"),
     "Weather.csv": _instance_file("Weather.csv"),
@@ -146,6 +152,7 @@ SPECIAL_TARGETS = {
     "--weather": _weather_option,
     "scenario": _scenario_file,
     "scenario-weather.file": _scenario_weather,
+    "dataset": _dataset_file,
 }
 FOUND = {"fifo": "found a named pipe (FIFO)", "zero": "found a device", "folder": "found a folder"}
 
