@@ -328,6 +328,62 @@ def test_a_value_that_is_not_finite_in_a_grid_body_names_file_line_and_cell(grid
     assert not (tmp_path / "out").exists()
 
 
+def _geotiff(asc: Path, tif: Path, data: np.ndarray, nodata: float | None, dtype: str = "float32") -> None:
+    """`data` written as a single-band GeoTIFF with the georeference of the grid `asc`."""
+    rasterio = pytest.importorskip("rasterio")
+    from affine import Affine  # rasterio's own dependency
+
+    g = io.read_ascii_grid(asc)
+    rows, cols = data.shape
+    transform = Affine(g.cellsize, 0.0, g.xll, 0.0, -g.cellsize, g.yll + rows * g.cellsize)
+    with rasterio.open(tif, "w", driver="GTiff", height=rows, width=cols, count=1, dtype=dtype,
+                       transform=transform, nodata=nodata) as dst:
+        dst.write(data.astype(dtype), 1)
+
+
+GEOTIFF = [
+    pytest.param("Forest", np.nan, np.nan, None, id="Forest-nan-marked-nodata-nan"),
+    pytest.param("Forest", np.nan, -9999.0, "Forest.tif: values must be finite numbers, got nan (first at row 3, "
+                 "col 4", id="Forest-nan-nodata-9999"),
+    pytest.param("Forest", np.inf, np.nan, "Forest.tif: values must be finite numbers, got inf", id="Forest-inf"),
+    pytest.param("Forest", np.nan, None, "Forest.tif: values must be finite numbers, got nan",
+                 id="Forest-nan-no-nodata"),
+    pytest.param("elevation", np.nan, np.nan, None, id="elevation-nan-marked-nodata-nan"),
+    pytest.param("elevation", -np.inf, -9999.0, "elevation.tif: values must be finite numbers, got -inf",
+                 id="elevation-minus-inf"),
+    pytest.param("slope", np.nan, -9999.0, "slope.tif: values must be finite numbers, got nan", id="slope-nan"),
+]
+
+
+@pytest.mark.parametrize(("stem", "value", "nodata", "fragment"), GEOTIFF)
+def test_geotiff_values_that_are_not_finite(stem, value, nodata, fragment, instance_copy, tmp_path, capsys):
+    """A GeoTIFF's nan is a missing cell when the band's nodata is nan (as float rasters mark them), and
+    reads like the .asc with that cell at its NODATA_value; any other non-finite value is an error."""
+    folder = instance_copy("Sub20x20", drop=("Data.csv",))
+    asc = folder / f"{stem}.asc"
+    data = io.read_ascii_grid(asc).data.copy()
+    marked = data.copy()
+    marked[3, 4] = -9999.0  # the same cell as the .asc marks it
+    data[3, 4] = value
+    _geotiff(asc, folder / f"{stem}.tif", data, nodata)
+    want = folder.parent / "asc"
+    shutil.copytree(folder, want)
+    (want / f"{stem}.tif").unlink()
+    header = "\n".join(asc.read_text().split("\n")[:6])
+    body = "\n".join(" ".join(f"{v:g}" for v in row) for row in marked)
+    (want / f"{stem}.asc").write_text(f"{header}\n{body}\n")
+    asc.unlink()
+    code = main(simulate(folder, tmp_path / "out"))
+    err = capsys.readouterr().err
+    if fragment is None:
+        assert code == 0, err
+        assert main(simulate(want, tmp_path / "want")) == 0, capsys.readouterr().err
+        assert grids(tmp_path / "out") == grids(tmp_path / "want")
+    else:
+        assert code == 2 and fragment in one_line(err), err
+        assert not (tmp_path / "out").exists()
+
+
 # -- integer codes and ids -------------------------------------------------------------------------
 
 def _lookup_edit(text: str, line: int, cell: int, value: str) -> str:

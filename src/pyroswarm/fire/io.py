@@ -281,6 +281,20 @@ def read_geotiff_grid(path: str | Path) -> AsciiGrid:
         raise InputError(f"{path}: cannot read GeoTIFF ({str(exc).splitlines()[0] if str(exc) else exc})") from None
     except OSError as exc:
         raise InputError(f"{path}: cannot read GeoTIFF ({exc.strerror or exc})") from None
+    if not (math.isfinite(float(t.a)) and math.isfinite(xll) and math.isfinite(yll)):
+        raise InputError(f"{path}: the raster's transform must be finite, got {tuple(t)[:6]}")
+    if nodata is not None and math.isnan(nodata):
+        # float rasters often mark missing cells with nan, which no comparison finds: give those cells a
+        # finite marker the readers compare with ==
+        missing = np.isnan(data)
+        finite = data[np.isfinite(data)]
+        nodata = -9999.0 if not (finite == -9999.0).any() else float(finite.min()) - 1.0
+        data[missing] = nodata
+    bad = ~np.isfinite(data)
+    if bad.any():
+        r, c = (int(x) for x in np.argwhere(bad)[0])
+        raise InputError(f"{path}: values must be finite numbers, got {data[r, c]} (first at row {r}, col {c}; mark "
+                         f"a missing cell with the band's nodata value)")
     return AsciiGrid(data, float(t.a), xll, yll, nodata, crs)
 
 
