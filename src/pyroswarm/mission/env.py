@@ -25,14 +25,15 @@ end after the slot) returns a minute late; the planner instead gets Delta - zeta
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 
 import numpy as np
 
-from pyroswarm.config import Scenario, load_scenario
+from pyroswarm.config import Scenario
 from pyroswarm.data.features import target
 from pyroswarm.errors import InputError
 from pyroswarm.fire.engine import FireState
-from pyroswarm.mission.delivery import sample_tau
+from pyroswarm.mission.delivery import DISTRIBUTIONS, sample_tau
 from pyroswarm.mission.world import World, build_world, default_surrogate, ignite, slot_instance
 from pyroswarm.plan.instance import SlotInstance
 from pyroswarm.plan.result import PlanResult, Sortie
@@ -238,9 +239,16 @@ class MissionEnv:
     the slot's realised cost: burn weight x value of newly ignited cells + base weight x bases used +
     move weight x metres flown."""
 
-    def __init__(self, scenario: Scenario | str, surrogate: ConvexSurrogate | None | str = "default",
+    def __init__(self, scenario: Scenario | str | Path, surrogate: ConvexSurrogate | None | str = "default",
                  delivery_distribution: str = "lognormal"):
-        self.scenario = load_scenario(scenario) if isinstance(scenario, str) else scenario
+        """scenario: a bundled name, a TOML file or a loaded Scenario; surrogate: "default" (the bundled
+        predictor), None or a ConvexSurrogate; delivery_distribution: "lognormal" or "normal". A bad
+        argument is an InputError naming it."""
+        from pyroswarm import argcheck
+
+        self.scenario = argcheck.scenario("MissionEnv", scenario)
+        argcheck.surrogate("MissionEnv", surrogate)
+        argcheck.one_of("MissionEnv", "delivery_distribution", delivery_distribution, DISTRIBUTIONS)
         self.world: World = build_world(self.scenario)
         self.surrogate = default_surrogate() if surrogate == "default" else surrogate
         self.distribution = delivery_distribution
@@ -271,7 +279,11 @@ class MissionEnv:
 
     # -- the Gymnasium-style API ----------------------------------------------------------------------
     def reset(self, seed: int | None = None) -> tuple[Observation, dict]:
-        self.seed = self.scenario.general.seed if seed is None else int(seed)
+        """Start an episode: seed an int in 0..2**32-1, or None for the scenario's."""
+        from pyroswarm import argcheck
+
+        seed = argcheck.seed("MissionEnv.reset", seed, allow_none=True)
+        self.seed = self.scenario.general.seed if seed is None else seed
         self.rng = np.random.default_rng(self.seed)
         self.state = ignite(self.world, self.seed)
         n = len(self.world.drone_base)
@@ -319,6 +331,11 @@ class MissionEnv:
         if self.obs is None or self.done:
             raise InputError("step() needs reset() first, and no step after the episode ended")
         inst = self.obs.instance
+        if not isinstance(plan, PlanResult | list | tuple) or \
+                not all(isinstance(x, Sortie) for x in (plan.sorties if isinstance(plan, PlanResult) else plan)):
+            from pyroswarm.argcheck import shown
+
+            raise InputError(f"MissionEnv.step: plan must be a PlanResult or a list of Sortie, got {shown(plan)}")
         sorties = list(plan.sorties if isinstance(plan, PlanResult) else plan)
         self.check(sorties)
         s = self.scenario

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
-from pyroswarm.config import Scenario, load_scenario
+from pyroswarm.config import Scenario
 from pyroswarm.errors import InputError, SolverError
 from pyroswarm.fire.engine import BURNING
 from pyroswarm.fire.landscape import Landscape
@@ -34,22 +35,33 @@ class Episode:
     landscape: Landscape | None = None  # its grid's size and place (episode.geojson)
 
 
-def run_episode(scenario: Scenario | str | MissionEnv, planner: str, seed: int | None = None, *,
+def run_episode(scenario: Scenario | str | Path | MissionEnv, planner: str, seed: int | None = None, *,
                 time_limit: float = 30.0, gap: float = 1e-3, surrogate: ConvexSurrogate | None | str = "default",
                 on_slot: Callable[[SlotOutcome], None] | None = None,
                 options: dict | None = None) -> Episode:
     """Run one episode of a scenario (a name, a file, a loaded Scenario, or a MissionEnv already built
     from one); `on_slot` is called after every slot (progress). `options`: keyword arguments for the
-    planner each slot, on top of `MISSION_OPTIONS` (the GA's generation budget)."""
+    planner each slot, on top of `MISSION_OPTIONS` (the GA's generation budget). seed: an int in
+    0..2**32-1, or None for the scenario's; time_limit: seconds per slot, finite, > 0; gap: relative, in
+    [0, 1). A bad argument is an InputError naming it."""
     import time
 
+    from pyroswarm import argcheck
+
+    where = "run_episode"
     t0 = time.perf_counter()
+    scenario = argcheck.scenario(where, scenario, also=(MissionEnv,), also_text=" or a MissionEnv")
+    argcheck.planner_name(where, planner)
+    seed = argcheck.seed(where, seed, allow_none=True)
+    time_limit = argcheck.time_limit(where, time_limit)
+    gap = argcheck.gap(where, gap)
+    if not isinstance(scenario, MissionEnv):
+        argcheck.surrogate(where, surrogate)
+    argcheck.callable_or_none(where, "on_slot", on_slot)
+    options = argcheck.options(where, options)
     plan_fn = get_planner(planner)
-    options = {**MISSION_OPTIONS.get(planner, {}), **(options or {})}
-    if isinstance(scenario, MissionEnv):
-        env = scenario
-    else:
-        env = MissionEnv(load_scenario(scenario) if isinstance(scenario, str) else scenario, surrogate)
+    options = {**MISSION_OPTIONS.get(planner, {}), **options}
+    env = scenario if isinstance(scenario, MissionEnv) else MissionEnv(scenario, surrogate)
     scn = env.scenario
     obs, _ = env.reset(seed=seed)
     frames = [obs.state.cells()[0].copy()]

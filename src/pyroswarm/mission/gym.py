@@ -31,6 +31,7 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -38,9 +39,13 @@ import numpy as np
 from gymnasium import spaces
 
 from pyroswarm import GYM_ENV_ID as ENV_ID  # registered by `import pyroswarm`
+from pyroswarm.config import Scenario
 from pyroswarm.errors import InputError
 from pyroswarm.mission.env import MissionEnv, Observation
 from pyroswarm.plan.result import PlanResult, Sortie
+
+MAX_TARGETS = 100_000  # listed cells: a 316 x 316 grid burning whole
+MAX_SORTIES = 1000  # choices per drone and slot
 
 
 class FireSwarmEnv(gym.Env):
@@ -48,14 +53,18 @@ class FireSwarmEnv(gym.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
 
-    def __init__(self, scenario: str = "forest20-a", *, max_targets: int = 64, sorties_per_drone: int = 4,
-                 render_mode: str | None = None):
-        if max_targets < 1 or sorties_per_drone < 1:
-            raise InputError(f"FireSwarm-v0: max_targets and sorties_per_drone must be >= 1, got "
-                             f"{max_targets} and {sorties_per_drone}")
-        if render_mode not in (None, "rgb_array"):
-            raise InputError(f"FireSwarm-v0: render_mode must be None or 'rgb_array', got {render_mode!r}")
-        self.mission = MissionEnv(scenario)
+    def __init__(self, scenario: str | Path | Scenario = "forest20-a", *, max_targets: int = 64,
+                 sorties_per_drone: int = 4, render_mode: str | None = None):
+        """scenario: a bundled name, a TOML file or a loaded Scenario; max_targets: listed cells, an
+        int in 1..MAX_TARGETS; sorties_per_drone: an int in 1..MAX_SORTIES; render_mode: None or
+        "rgb_array". A bad argument is an InputError naming it."""
+        from pyroswarm import argcheck
+
+        where = "FireSwarm-v0"
+        max_targets = argcheck.integer(where, "max_targets", max_targets, 1, MAX_TARGETS)
+        sorties_per_drone = argcheck.integer(where, "sorties_per_drone", sorties_per_drone, 1, MAX_SORTIES)
+        argcheck.one_of(where, "render_mode", render_mode, (None, "rgb_array"))
+        self.mission = MissionEnv(argcheck.scenario(where, scenario))
         self.render_mode = render_mode
         self.k, self.s = int(max_targets), int(sorties_per_drone)
         lsc = self.mission.world.landscape
@@ -81,6 +90,10 @@ class FireSwarmEnv(gym.Env):
 
     # -- Gymnasium API --------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Start an episode: seed an int in 0..2**32-1 (the episode seed), or None to draw one."""
+        from pyroswarm import argcheck
+
+        seed = argcheck.seed("FireSwarm-v0.reset", seed, allow_none=True)
         super().reset(seed=seed)
         episode = int(seed) if seed is not None else int(self.np_random.integers(0, 2**31 - 1))
         self._obs, info = self.mission.reset(seed=episode)
@@ -192,11 +205,16 @@ class PlannerPolicy:
 
     def __init__(self, env: gym.Env, planner: str = "greedy", *, time_limit: float = 30.0, gap: float = 1e-3,
                  seed: int = 0):
+        from pyroswarm import argcheck
         from pyroswarm.plan.planners import get_planner
 
+        where = "PlannerPolicy"
+        if not isinstance(getattr(env, "unwrapped", None), FireSwarmEnv):
+            raise InputError(f"{where}: env must be a FireSwarm-v0 environment, got {argcheck.shown(env)}")
         self.env = env.unwrapped
-        self.planner = get_planner(planner)
-        self.time_limit, self.gap, self.seed = time_limit, gap, seed
+        self.planner = get_planner(argcheck.planner_name(where, planner))
+        self.time_limit = argcheck.time_limit(where, time_limit)
+        self.gap, self.seed = argcheck.gap(where, gap), argcheck.seed(where, seed)
 
     def __call__(self, obs: dict | None = None) -> np.ndarray:
         plan = self.planner(self.env.instance, time_limit=self.time_limit, gap=self.gap, seed=self.seed)

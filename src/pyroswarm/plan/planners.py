@@ -135,6 +135,9 @@ def get_planner(name: str) -> PlannerFn:
     """The planner called `name`: a built-in (`PLANNERS`), one registered with `register_planner`, a
     function given as "package.module:function" (imported now), or one an installed package declares
     in the entry-point group "pyroswarm.planners" (docs/plan.md, "Your own planner")."""
+    from pyroswarm import argcheck
+
+    argcheck.planner_name("get_planner", name)
     if name in PLANNERS:
         extra = EXTRAS.get(name)
         if extra is not None and importlib.util.find_spec(extra[0]) is None:
@@ -192,7 +195,18 @@ def _entry_points() -> dict:
 def solve(instance: SlotInstance, planner: str | PlannerFn = "mip-ccro", *, time_limit: float = 30.0,
           gap: float = 1e-3, seed: int = 0) -> PlanResult:
     """Plan one slot with a planner given by name (`get_planner`) or as a function; the result must
-    be a PlanResult (anything else is an InputError naming the planner)."""
+    be a PlanResult (anything else is an InputError naming the planner). time_limit: seconds, finite,
+    > 0; gap: relative, in [0, 1); seed: an int in 0..2**32-1. A bad argument is an InputError."""
+    from pyroswarm import argcheck
+
+    if not isinstance(instance, SlotInstance):
+        raise InputError(f"solve: instance must be a pyroswarm.plan.SlotInstance, got {argcheck.shown(instance)}")
+    if not isinstance(planner, str) and not callable(planner):
+        raise InputError("solve: planner must be a planner name (str) or a function (instance, *, time_limit, gap, "
+                         f"seed) -> PlanResult, got {argcheck.shown(planner)}")
+    time_limit = argcheck.time_limit("solve", time_limit)
+    gap = argcheck.gap("solve", gap)
+    seed = argcheck.seed("solve", seed)
     fn = get_planner(planner) if isinstance(planner, str) else _checked(getattr(planner, "__name__", "planner"),
                                                                             planner)
     out = fn(instance, time_limit=time_limit, gap=gap, seed=seed)
