@@ -425,20 +425,21 @@ def _data_line(path: Path, k: int) -> int:
     return rows[k][0] if k < len(rows) else k + 2
 
 
-# what pandas reads as a missing value (besides an empty field): a Data.csv holding one is read line by
-# line, so that 'nan' written out is an error and only an empty field means "not given"
-_NA_WORDS = (b"nan", b"null", b"none", b"n/a", b"#n", b"<na>", b"#ind", b"#qnan")
-_NA_FIELD = re.compile(rb"(?:^|,)[ \t]*na[ \t]*(?:,|\r?$)", re.M)
+# Every word numpy or pandas reads as a missing value (nan, NaN, NA, N/A, null, None, #N/A, <NA>, 1.#IND,
+# ...) has one of these bytes or "Na"; a Data.csv holding one is read line by line, so that a 'nan'
+# written out is an error and only an empty field means "not given". Single bytes, as finding one
+# in a 1000x1000 Data.csv is a memchr pass.
+_NA_BYTES = tuple(bytes([c]) for c in b"nAU#/<")
 
 
 def _read_data_csv(path: Path, n: int) -> dict[str, np.ndarray]:
     """Data.csv's columns of DATA_RANGES that it has: value per cell, nan where the field is empty.
     A field that is not a finite number is an InputError naming the line and column."""
     fast = io.read_numeric_columns(path, _DATA_KEYS)
-    if fast is not None and fast[0] == n and all(np.isfinite(v[~np.isnan(v)]).all() for v in fast[1].values()):
-        raw = path.read_bytes().lower()
-        raw = raw[raw.find(b"\n") + 1:]  # the header's names are not values
-        if not any(w in raw for w in _NA_WORDS) and _NA_FIELD.search(raw) is None:
+    if fast is not None and fast[0] == n and not any(np.isinf(v).any() for v in fast[1].values()):
+        raw = path.read_bytes()
+        start = raw.find(b"\n") + 1  # the header's names are not values
+        if all(raw.find(c, start) < 0 for c in _NA_BYTES) and raw.find(b"Na", start) < 0:
             return fast[1]
     header, rows = io.read_csv_rows(path)
     if len(rows) != n:
