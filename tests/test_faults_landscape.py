@@ -83,6 +83,9 @@ def _value_probes():
     out.append(pytest.param("cur", "250", "column cur must be in 0..100 (grass curing, %), got 250", id="cur=250"))
     out.append(pytest.param("lat", "999", "column lat must be in -90..90", id="lat=999"))
     out.append(pytest.param("ps", "abc", "column ps must be a number, got 'abc'", id="ps=abc"))
+    # what pandas reads as missing: written out, a value that is not a number (an empty field is "not given")
+    for text in ("NA", "null", "NULL", "None", "N/A", "n/a", "#N/A", "<NA>", "-nan", "-NaN", "1.#IND", "Infinity"):
+        out.append(pytest.param("cur", text, "column cur must be a ", id=f"cur={text}"))
     return out
 
 
