@@ -193,6 +193,29 @@ def test_read_input_bytes_reads_a_file_that_grows_only_up_to_its_limit(tmp_path)
         io.read_input_bytes(tmp_path / "nope.csv", "a table", 49)
 
 
+def test_a_pipe_swapped_in_after_the_check_is_refused_on_its_descriptor(tmp_path, monkeypatch):
+    """The path is checked by stat, then opened non-blocking and checked again: a file replaced by a
+    pipe between the two (here: stat made to lie) neither blocks the open nor is read."""
+    real = tmp_path / "real.csv"
+    real.write_text("WS,WD,FFMC,BUI\n1,2,3,4\n")
+    fifo = tmp_path / "w.csv"
+    os.mkfifo(fifo)
+    real_stat = os.stat
+    monkeypatch.setattr(io.os, "stat", lambda p, *a, **k: real_stat(real) if Path(p) == fifo else real_stat(p, *a, **k))
+    with pytest.raises(InputError, match=r"w.csv: expected a weather table \(a regular file\), found a named pipe"):
+        io.read_weather_table(fifo)
+
+
+def test_weather_built_in_code_is_checked_too():
+    from pyroswarm.fire.weather import Weather, constant_weather
+
+    with pytest.raises(InputError, match=r"row 2: WD must be in \[0, 360\], got 720"):
+        Weather(np.ones(2), np.array([10.0, 720.0]), np.full(2, 90.0), np.full(2, 60.0), source="test")
+    with pytest.raises(InputError, match="WD must be in"):
+        constant_weather(10.0, float("nan"))
+    assert constant_weather(10.0, 360.0).wd_deg[0] == 0.0 and constant_weather(10.0, -90.0).wd_deg[0] == 270.0
+
+
 # -- byte order marks ------------------------------------------------------------------------------
 
 @pytest.fixture(scope="module")
