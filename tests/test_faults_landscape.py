@@ -315,3 +315,40 @@ def test_a_landscape_built_in_code_must_be_finite(name):
     bad[5] = np.nan
     with pytest.raises(InputError, match=re.escape(f"landscape {lsc.name}: {name} must be finite, got nan at cell 6")):
         replace(lsc, **{name: bad})
+
+
+def _write_tif(path, data, nodata, like):
+    """A single-band float GeoTIFF of `data` on the grid of the ESRI ASCII file `like`."""
+    rasterio = pytest.importorskip("rasterio")
+    from affine import Affine  # rasterio's own dependency
+
+    g = io.read_ascii_grid(like)
+    transform = Affine(g.cellsize, 0.0, g.xll, 0.0, -g.cellsize, g.yll + data.shape[0] * g.cellsize)
+    with rasterio.open(path, "w", driver="GTiff", height=data.shape[0], width=data.shape[1], count=1,
+                       dtype="float32", transform=transform, nodata=nodata) as dst:
+        dst.write(data.astype("float32"), 1)
+
+
+@pytest.mark.parametrize("stem", ["slope", "saz", "elevation"])
+def test_a_geotiff_nodata_of_nan_marks_missing_cells(instance_copy, stem):
+    """A float GeoTIFF's nodata value may be nan: its cells are NODATA (0), not a non-finite value."""
+    folder = instance_copy("Sub20x20", drop=("Data.csv",))
+    data = io.read_ascii_grid(folder / f"{stem}.asc").data.copy()
+    data[ROW, COL] = np.nan
+    _write_tif(folder / f"{stem}.tif", data, float("nan"), folder / f"{stem}.asc")
+    (folder / f"{stem}.asc").unlink()
+    lsc = load_instance(folder)
+    arr = {"slope": lsc.slope_pct, "saz": lsc.aspect_deg, "elevation": lsc.elev_m}[stem]
+    assert arr[CELL - 1] == 0 and arr.any()
+
+
+def test_a_forest_geotiff_nodata_of_nan_is_nodata(instance_copy, tmp_path, capsys):
+    folder = instance_copy("Sub20x20")
+    data = io.read_ascii_grid(folder / "Forest.asc").data.copy()
+    data[ROW, COL] = np.nan
+    _write_tif(folder / "Forest.tif", data, float("nan"), folder / "Forest.asc")
+    (folder / "Forest.asc").unlink()
+    lsc = load_instance(folder)
+    assert lsc.nodata is not None and np.flatnonzero(lsc.nodata).tolist() == [CELL - 1]
+    code, err, out = _simulate(folder, tmp_path, capsys)
+    _assert_one_line_error(code, err, out, f"cell {CELL}", "is NODATA")
