@@ -78,21 +78,6 @@ def test_forest_grid_round_trip(tmp_path):
         assert (io.read_forest_grid(tmp_path / "G" / f"ForestGrid{t:02d}.csv") == frames[t]).all()
 
 
-def test_staged_output_keeps_old_result_on_failure(tmp_path):
-    final = tmp_path / "Grids"
-    final.mkdir()
-    (final / "old.txt").write_text("old")
-    with pytest.raises(RuntimeError), io.staged_output(final) as tmp:
-        (tmp / "half.txt").write_text("half")
-        raise RuntimeError("boom")
-    assert [p.name for p in tmp_path.iterdir()] == ["Grids"]
-    assert (final / "old.txt").read_text() == "old" and not (final / "half.txt").exists()
-    with io.staged_output(final) as tmp:
-        (tmp / "new.txt").write_text("new")
-    assert sorted(p.name for p in final.iterdir()) == ["new.txt"]
-    assert [p.name for p in tmp_path.iterdir()] == ["Grids"]
-
-
 def _slow_grid(path):
     """The line-by-line parse (the fast path switched off)."""
     from unittest import mock

@@ -44,13 +44,16 @@ def test_ctrl_c_during_a_run_exits_130_within_2_s_and_keeps_the_old_output(after
     out = tmp_path / "run"
     out.mkdir()
     (out / "keep.txt").write_text("earlier result")
+    from pyroswarm.outputs import MANIFEST, write_manifest
+
+    write_manifest(out)  # an earlier result of pyroswarm's own
     cmd = [sys.executable, "-m", "pyroswarm", "run", "--scenario", "patchy100-eight-fires", "--planner", "mip-ccro",
            "--time-limit", "5", "--out", str(out)]
     code, took, _, err = interrupt_after(cmd, after)
     assert code == 130 and took < 2.0, err
     assert err.strip().splitlines()[-1] == "pyroswarm: interrupted" and "Traceback" not in err
     assert sorted(x.name for x in tmp_path.iterdir()) == ["run"]  # no staging folder left
-    assert sorted(x.name for x in out.iterdir()) == ["keep.txt"]
+    assert sorted(x.name for x in out.iterdir()) == [MANIFEST, "keep.txt"]
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])

@@ -126,6 +126,9 @@ def test_disk_full_and_out_of_memory_are_one_line_errors_and_keep_old_outputs(tm
     out = tmp_path / "run"
     out.mkdir()
     (out / "keep.txt").write_text("earlier result")
+    from pyroswarm.outputs import MANIFEST, write_manifest
+
+    write_manifest(out)  # an earlier result of pyroswarm's own
     real = Path.write_text
 
     def full(self, *a, **k):  # the disk fills up when the run folder's CSVs are written
@@ -138,7 +141,7 @@ def test_disk_full_and_out_of_memory_are_one_line_errors_and_keep_old_outputs(tm
     err = capsys.readouterr().err
     errors = [line for line in err.splitlines() if "error" in line]  # the other lines are the slots' progress
     assert code == 2 and len(errors) == 1 and "No space left on device" in errors[0] and "Traceback" not in err, err
-    assert sorted(x.name for x in out.iterdir()) == ["keep.txt"]
+    assert sorted(x.name for x in out.iterdir()) == [MANIFEST, "keep.txt"]
     assert sorted(x.name for x in tmp_path.iterdir()) == ["run"]  # no staging folder left
     monkeypatch.setattr(Path, "write_text", real)
 

@@ -36,13 +36,14 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
     if args.hours < 0:
         raise InputError(f"--hours must be >= 0, got {args.hours}")
-    from pyroswarm.fire.io import check_output_folder
+    from pyroswarm.outputs import check_output_folder, staged_output
 
-    check_output_folder(args.out)
     if args.runs and args.ignition is not None:
         raise InputError("--ignition and --runs exclude each other (give ignitions in the runs file)")
     settings = EngineSettings(ros_cv=args.ros_cv)
     landscape = load_instance(args.instance)
+    inputs = [landscape.folder, args.runs, args.weather and landscape.resolve(args.weather)]
+    check_output_folder(args.out, inputs=inputs)
     if args.runs:
         specs = read_runs_csv(args.runs, landscape, args.seed)
     else:
@@ -73,13 +74,16 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         "grid_numbering": args.grid_numbering,
         "runs": specs_config(specs),
     }
-    with progress_bar() as bar:
-        task = bar.add_task("writing grids", total=len(specs))
-        write_run_outputs(out, states, config, on_run=lambda k: bar.advance(task), numbering=args.grid_numbering)
-    if args.gif:
-        from pyroswarm.report.animation import write_gifs
+    # grids, simulate.json and animations swap in as one folder: never new grids beside old GIFs
+    with staged_output(out, inputs=inputs, command="simulate") as tmp:
+        with progress_bar() as bar:
+            task = bar.add_task("writing grids", total=len(specs))
+            write_run_outputs(tmp, states, config, on_run=lambda k: bar.advance(task),
+                              numbering=args.grid_numbering)
+        if args.gif:
+            from pyroswarm.report.animation import write_gifs
 
-        write_gifs(out, states)
+            write_gifs(tmp, states)
     from pyroswarm.fire.engine import burned_mask
 
     burned = burned_mask(states[:, -1]).reshape(len(specs), -1).sum(1)
@@ -100,7 +104,7 @@ def cmd_dataset(args: argparse.Namespace) -> int:
 
     settings = DataSettings(environments=args.environments, fires=args.fires, quench_variants=args.quench_variants,
                             kw_per_drop=args.kw_per_drop, quench=args.quench)
-    from pyroswarm.fire.io import check_output_file
+    from pyroswarm.outputs import check_output_file
     from pyroswarm.parallel import check_backend
 
     check_output_file(args.out)
@@ -128,10 +132,12 @@ def _need_torch(command: str) -> None:
 def cmd_train(args: argparse.Namespace) -> int:
     _need_torch("train")
     from pyroswarm.data.dataset import load_dataset
-    from pyroswarm.fire.io import check_output_file
+    from pyroswarm.outputs import check_output_file
     from pyroswarm.predict.train import train_model
 
-    check_output_file(args.out)
+    check_output_file(args.out, inputs=[args.data])
+    if args.model == "sq":
+        check_output_file(surrogate_path(args.out), inputs=[args.data])
     _torch_threads()
     ds = load_dataset(args.data)
     with progress_bar() as bar:
@@ -155,7 +161,7 @@ def cmd_train(args: argparse.Namespace) -> int:
 def _save_model_pair(model, out: Path) -> None:
     """The model and, for SQ, the numpy surrogate the planner reads (never torch), written as a pair
     or not at all (`staged_files`): on any failure the old pair stays."""
-    from pyroswarm.fire.io import staged_files
+    from pyroswarm.outputs import staged_files
 
     finals = [out] + ([surrogate_path(out)] if model.kind == "sq" else [])
     try:
@@ -241,6 +247,10 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
     planner = get_planner(args.planner)
     scn = load_scenario(args.scenario)
+    if args.out:  # checked and locked before the solve, so a long solve never ends in a refusal
+        from pyroswarm.outputs import check_output_file
+
+        check_output_file(args.out, inputs=scenario_inputs(scn))
     world = build_world(scn)
     state = ignite(world, args.seed)
     n = len(world.drone_base)
@@ -250,12 +260,13 @@ def cmd_plan(args: argparse.Namespace) -> int:
     res = solve(inst, planner, time_limit=args.time_limit or 30.0, gap=args.gap, seed=args.seed)
     out = res.to_json(inst)
     if args.out:
-        from pyroswarm.fire.io import staged_files
+        from pyroswarm.jsonsafe import dumps
+        from pyroswarm.outputs import staged_files
 
         path = Path(args.out)
         try:
             with staged_files(path) as (tmp,):
-                tmp.write_text(json.dumps(out, indent=2) + "\n")
+                tmp.write_text(dumps(out, indent=2) + "\n")
         except OSError as exc:
             raise InputError(f"--out {path}: cannot write ({exc.strerror})") from None
         _log(f"wrote {path}")
@@ -281,6 +292,26 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 
 DEMO_SCENARIO = "forest20-a"
+
+
+def scenario_inputs(scn) -> list[Path]:
+    """The files and folders a scenario reads (its own file, the instance folder, the weather file):
+    an output may not be, hold or lie inside any of them (`pyroswarm.outputs`)."""
+    from pyroswarm.fire.landscape import BUNDLED, bundled_instance_dir
+
+    found = [Path(scn.path)]
+    inst = scn.landscape.instance
+    folder = None
+    if inst is not None:
+        folder = Path(inst) if Path(inst).is_dir() or inst not in BUNDLED else bundled_instance_dir(inst)
+        found.append(folder)
+    wf = scn.weather.file
+    if wf is not None:
+        for cand in ([folder / wf] if folder is not None and not Path(wf).is_absolute() else []) + [Path(wf)]:
+            if cand.exists():
+                found.append(cand)
+                break
+    return [p for p in found if p.exists()]
 
 
 # -- run / demo -----------------------------------------------------------------------------------
@@ -350,16 +381,17 @@ def cmd_run(args: argparse.Namespace) -> int:
         return 0
     if args.scenario is None or args.planner is None:
         raise InputError("give --scenario and --planner (or --list)")
+    from pyroswarm.outputs import check_output_folder
     from pyroswarm.report.episode import write_run
 
-    if args.out is not None:
-        from pyroswarm.fire.io import check_output_folder
-
-        check_output_folder(args.out)
-    ep = _episode(args.scenario, args.planner, args.seed, args.time_limit, args.gap, "run", args.lookahead)
+    scn = load_scenario(args.scenario)
+    inputs = scenario_inputs(scn)
     label = args.planner.replace(":", "-").replace("/", "-")  # a module:function planner names no subfolder
-    out = Path(args.out or f"runs/{ep.summary['scenario']}-{label}-{ep.summary['seed']}")
-    write_run(out, ep, grids=args.grids)
+    seed = scn.general.seed if args.seed is None else args.seed
+    out = check_output_folder(f"runs/{scn.general.name}-{label}-{seed}" if args.out is None else args.out,
+                              inputs=inputs)  # before any work, the default folder too
+    ep = _episode(args.scenario, args.planner, args.seed, args.time_limit, args.gap, "run", args.lookahead)
+    write_run(out, ep, grids=args.grids, inputs=inputs)
     Console().print(_summary_table([ep], f"{ep.summary['scenario']}, seed {ep.summary['seed']}"))
     _log(f"wrote {out}/summary.json, slots.csv, sorties.csv, scenario.toml, episode.geojson, episode.gif, report.html")
     return 0
@@ -369,14 +401,16 @@ def cmd_demo(args: argparse.Namespace) -> int:
     """The bundled default scenario with mip-ccro and the shipped predictor, against doing nothing."""
     from rich.console import Console
 
-    from pyroswarm.fire.io import check_output_folder
+    from pyroswarm.config import load_scenario
+    from pyroswarm.outputs import check_output_folder
     from pyroswarm.report.episode import write_run
 
-    out = check_output_folder(args.out)
+    inputs = scenario_inputs(load_scenario(DEMO_SCENARIO))
+    out = check_output_folder(args.out, inputs=inputs)
     t0 = time.perf_counter()
     ep = _episode(DEMO_SCENARIO, "mip-ccro", args.seed, 30.0, 1e-3, "demo")
     base = _episode(DEMO_SCENARIO, "none", args.seed, 30.0, 1e-3, "counterfactual")
-    write_run(out, ep)
+    write_run(out, ep, inputs=inputs)
     s, b = ep.summary, base.summary
     Console().print(_summary_table([ep, base], f"{s['scenario']}, seed {s['seed']}: drones (mip-ccro) vs none"))
     saved = b["burned_cells"] - s["burned_cells"]
@@ -394,17 +428,26 @@ def _name_list(option: str, text: str | None) -> list[str] | None:
     names = [n.strip() for n in text.split(",")]
     if not all(names):
         raise InputError(f"{option}: expected comma-separated names, got {text!r}")
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:  # a name given twice would double its episodes and count them as independent
+        raise InputError(f"{option}: {', '.join(twice)} given more than once in {text!r}")
     return names
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
+    from pyroswarm.config import load_scenario
     from pyroswarm.mission.bench import TABLE1_PLANNERS, run_bench
 
     names = _name_list("--scenarios", args.scenarios)
     planners = _name_list("--planners", args.planners) or list(TABLE1_PLANNERS)
-    from pyroswarm.fire.io import check_output_folder
+    last = args.seed + args.seeds - 1
+    if last > SEED_MAX:
+        raise InputError(f"--seed {args.seed} with --seeds {args.seeds} runs seeds up to {last}, past the largest "
+                         f"seed {SEED_MAX}")
+    from pyroswarm.outputs import check_output_folder
 
-    out = check_output_folder(args.out)
+    inputs = [p for n in names or () for p in scenario_inputs(load_scenario(n))]
+    out = check_output_folder(args.out, inputs=inputs)
     md = run_bench(out, names, planners, args.seeds, seed0=args.seed, workers=args.workers,
                    time_limit=args.time_limit, gap=args.gap, suite=args.suite, lookahead=args.lookahead,
                    backend=args.backend, address=args.address)

@@ -121,19 +121,17 @@ def simulate_runs(landscape: Landscape, specs: Sequence[RunSpec], weathers: Sequ
 def write_run_outputs(out_dir: Path, states: np.ndarray, config: dict,
                       on_run: Callable[[int], None] | None = None, numbering: str = "hours") -> None:
     """Write `Grids/GridsK/ForestGridNN.csv` (K from 1; NN the hour, or Cell2Fire's own numbering with
-    numbering="cell2fire", `io.grid_file_numbers`) and `simulate.json` into `out_dir`, the grids
-    staged so a failure leaves old outputs whole. (Animations are the report layer's:
-    `pyroswarm.report.animation.write_gifs`.)"""
+    numbering="cell2fire", `io.grid_file_numbers`) and `simulate.json` into `out_dir`, a new folder:
+    the caller stages it (`pyroswarm.outputs.staged_output`), so a failure leaves old outputs whole.
+    (Animations are the report layer's: `pyroswarm.report.animation.write_gifs`.)"""
     from pyroswarm.fire.engine import burned_mask
 
     burned = burned_mask(states)
-    with io.staged_output(out_dir / "Grids") as grids:
-        for k in range(burned.shape[0]):
-            io.write_grids(grids / f"Grids{k + 1}", burned[k], numbering)
-            if on_run is not None:
-                on_run(k)
-    with io.staged_files(out_dir / "simulate.json") as (tmp,):
-        tmp.write_text(json.dumps(config, indent=2) + "\n")
+    for k in range(burned.shape[0]):
+        io.write_grids(out_dir / "Grids" / f"Grids{k + 1}", burned[k], numbering)
+        if on_run is not None:
+            on_run(k)
+    (out_dir / "simulate.json").write_text(json.dumps(config, indent=2) + "\n")
 
 
 def specs_config(specs: Sequence[RunSpec]) -> list[dict]:
