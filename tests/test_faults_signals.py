@@ -224,6 +224,33 @@ def test_a_hangup_already_ignored_stays_ignored(tmp_path):
     assert _complete("run", out)
 
 
+def test_a_hangup_after_the_terminal_is_gone_exits_130(tmp_path):
+    """The terminal closes (its writes now fail with EIO), then SIGHUP: the progress bar's clean-up on
+    the way out must not turn the interrupt into an I/O error (it exited 1 with a traceback)."""
+    import pty
+    import select
+
+    master, slave = pty.openpty()
+    out = tmp_path / "out"
+    p = subprocess.Popen([sys.executable, "-m", "pyroswarm", *_args("run", out)], stdin=subprocess.DEVNULL,
+                         stdout=subprocess.DEVNULL, stderr=slave, preexec_fn=_default_signals)
+    os.close(slave)
+    seen = b""
+    deadline = time.monotonic() + 30
+    try:
+        while b"slot 0," not in seen and time.monotonic() < deadline:
+            if select.select([master], [], [], 0.1)[0]:
+                seen += os.read(master, 4096)
+    finally:
+        os.close(master)  # the terminal hangs up
+    assert b"slot 0," in seen, seen[-500:]
+    sent = time.perf_counter()
+    p.send_signal(signal.SIGHUP)
+    code = p.wait(timeout=20)
+    assert code == 130 and time.perf_counter() - sent < 2.0
+    _check_outputs("run", out, None, "")
+
+
 def _children(pid: int) -> list[int]:
     try:
         import psutil

@@ -823,7 +823,7 @@ def _main(argv: list[str] | None) -> int:
         check_numbers(args)
         return args.func(args)
     except PyroswarmError as exc:
-        print(f"pyroswarm {args.command}: error: {exc}", file=sys.stderr)
+        _say(f"pyroswarm {args.command}: error: {exc}")
         return exc.exit_code
     except KeyboardInterrupt:
         _say("pyroswarm: interrupted")
@@ -836,15 +836,16 @@ def _main(argv: list[str] | None) -> int:
         _say("pyroswarm: interrupted")
         return 130
     except MemoryError:
-        print(f"pyroswarm {args.command}: error: out of memory (a smaller landscape, fewer runs or fewer hours)",
-              file=sys.stderr)
+        _say(f"pyroswarm {args.command}: error: out of memory (a smaller landscape, fewer runs or fewer hours)")
         return 2
     except OSError as exc:  # disk full, a folder made read-only mid-run: staged outputs were not swapped in
         if isinstance(exc, BrokenPipeError) and _stdout_broken():
             return _stdout_closed()
+        if _caused_by_interrupt(exc):  # raised by the interrupt's clean-up (a hung-up terminal's EIO)
+            _say("pyroswarm: interrupted")
+            return 130
         where = f": {exc.filename}" if exc.filename else ""
-        print(f"pyroswarm {args.command}: error: {exc.strerror or exc}{where} (earlier outputs are as they were)",
-              file=sys.stderr)
+        _say(f"pyroswarm {args.command}: error: {exc.strerror or exc}{where} (earlier outputs are as they were)")
         return 2
     finally:
         _release_outputs()

@@ -32,10 +32,42 @@ class _Quiet:
         pass
 
 
+class _Terminal:
+    """The bar's stderr: once the terminal is gone (hung up: writes fail with EIO), what the bar writes
+    is dropped, so that neither its refresh nor its clean-up on the way out of an interrupted command
+    raises in place of the interrupt."""
+
+    def __init__(self, stream):
+        self._stream = stream
+        self.gone = False
+
+    def write(self, text: str) -> int:
+        if not self.gone:
+            try:
+                return self._stream.write(text)
+            except (OSError, ValueError):
+                self.gone = True
+        return len(text)
+
+    def flush(self) -> None:
+        if not self.gone:
+            try:
+                self._stream.flush()
+            except (OSError, ValueError):
+                self.gone = True
+
+    def __getattr__(self, name: str):  # isatty, fileno, encoding: the stream's
+        return getattr(self._stream, name)
+
+
 def progress_bar():
     """A transient rich Progress on stderr: description, bar, done/total, elapsed and remaining time;
     a silent stand-in when stderr is not a terminal."""
-    if not sys.stderr.isatty():
+    try:
+        tty = sys.stderr.isatty()
+    except (OSError, ValueError, AttributeError):  # closed or replaced
+        tty = False
+    if not tty:
         return _Quiet()
     from rich.console import Console
     from rich.progress import (
@@ -48,4 +80,4 @@ def progress_bar():
     )
 
     return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                    TimeRemainingColumn(), console=Console(stderr=True), transient=True)
+                    TimeRemainingColumn(), console=Console(file=_Terminal(sys.stderr)), transient=True)
