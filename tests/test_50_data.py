@@ -52,6 +52,17 @@ def test_feature_transform_matches_features_of_transformed_fire(k):
         assert np.allclose(augment.transform_features(f, k), fk, atol=1e-5)
 
 
+@pytest.mark.parametrize("k", range(8))
+def test_a_nodata_mask_turns_with_the_grid(k):
+    from dataclasses import replace
+
+    lsc = generate_patchy(5, 7, np.random.default_rng(0), nonfuel_fraction=0.0)
+    mask = np.zeros(lsc.n_cells, dtype=bool)
+    mask[[0, 3, 12]] = True
+    lk = augment.transform_landscape(replace(lsc, nodata=mask), k)
+    assert np.array_equal(lk.nodata.reshape(lk.rows, lk.cols), augment.transform_maps(mask.reshape(5, 7), k))
+
+
 def test_transforms_form_the_dihedral_group():
     a = np.arange(12.0).reshape(3, 4)
     seen = {augment.transform_maps(a, k).tobytes() + bytes(augment.transform_maps(a, k).shape) for k in range(8)}

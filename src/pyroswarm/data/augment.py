@@ -71,7 +71,7 @@ def transform_landscape(lsc: Landscape, k: int) -> Landscape:
                    pc_pct=grid(lsc.pc_pct), pdf_pct=grid(lsc.pdf_pct), gfl_kg_m2=grid(lsc.gfl_kg_m2),
                    curing_pct=grid(lsc.curing_pct), slope_pct=grid(lsc.slope_pct),
                    aspect_deg=grid(transform_azimuth(lsc.aspect_deg, k)), elev_m=grid(lsc.elev_m),
-                   value=grid(lsc.value), _classes={})
+                   value=grid(lsc.value), nodata=None if lsc.nodata is None else grid(lsc.nodata), _classes={})
 
 
 def transform_weather(w: Weather, k: int) -> Weather:
