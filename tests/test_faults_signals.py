@@ -19,7 +19,7 @@ import pytest
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc; POSIX signals")
 
 SIGNALS = {"SIGTERM": signal.SIGTERM, "SIGINT": signal.SIGINT, "SIGHUP": signal.SIGHUP}
-RUNS_CSV = "ignition,weather,seed\n" + "".join(f"{821 + (k * 7) % 40},Weather.csv,{k}\n" for k in range(400))
+RUNS_CSV = "ignition,weather,seed\n" + "".join(f"{821 + (k * 7) % 40},Weather.csv,{k}\n" for k in range(120))
 
 
 def _args(command: str, out: Path) -> list[str]:
@@ -40,7 +40,7 @@ def _complete(command: str, out: Path) -> bool:
     names = {p.name for p in out.iterdir()}
     if command == "simulate":
         grids = list((out / "Grids").glob("Grids*/ForestGrid*.csv")) if (out / "Grids").is_dir() else []
-        return "simulate.json" in names and len(grids) == 400 * 25
+        return "simulate.json" in names and len(grids) == 120 * 25
     if command == "run":
         return {"summary.json", "slots.csv", "sorties.csv", "episode.geojson"} <= names
     return {"episodes.csv", "summary.csv", "table1.md"} <= names and \
@@ -85,12 +85,17 @@ def _caught(pid: int, sig: int) -> bool:
     return False
 
 
-class Child:
-    """A pyroswarm command in a child process, its stderr read as it comes."""
+SCRIPT = Path(sys.executable).with_name("pyroswarm")  # the console script pip made ([project.scripts])
 
-    def __init__(self, args: list[str]):
-        self.p = subprocess.Popen([sys.executable, "-m", "pyroswarm", *args], stdout=subprocess.DEVNULL,
-                                  stderr=subprocess.PIPE, text=True, preexec_fn=_default_signals)
+
+class Child:
+    """A pyroswarm command in a child process (`python -m pyroswarm`, or the console script), its
+    stderr read as it comes."""
+
+    def __init__(self, args: list[str], script: bool = False):
+        start = [str(SCRIPT)] if script else [sys.executable, "-m", "pyroswarm"]
+        self.p = subprocess.Popen([*start, *args], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                                  preexec_fn=_default_signals)
         self.lines: list[str] = []
         self.reader = threading.Thread(target=self._read, daemon=True)
         self.reader.start()
@@ -204,6 +209,19 @@ def test_a_signal_at_any_moment_exits_130_within_2_s_and_keeps_outputs_whole(com
     _check_outputs(command, out, before, err)
 
 
+@pytest.mark.skipif(not SCRIPT.exists(), reason="no console script beside the interpreter")
+@pytest.mark.parametrize(("signame", "moment"), [("SIGTERM", "work"), ("SIGHUP", "ready"), ("SIGINT", "work")])
+def test_the_console_script_handles_signals_as_python_m_does(signame, moment, tmp_path):
+    sig = SIGNALS[signame]
+    out = tmp_path / "out"
+    child = Child(_args("run", out), script=True)
+    child.wait_for((lambda: _handled(child.p.pid, sig)) if moment == "ready" else _moment_work(child, "run", out))
+    code, took, err = child.signal_and_wait(sig)
+    assert code == 130 and took < 2.0, err
+    assert err.strip().splitlines()[-1] == "pyroswarm: interrupted"
+    _check_outputs("run", out, None, err)
+
+
 def test_a_hangup_already_ignored_stays_ignored(tmp_path):
     """Under nohup SIGHUP is ignored on purpose: the command keeps it so and runs to its end."""
     out = tmp_path / "out"
@@ -237,13 +255,13 @@ def test_a_hangup_after_the_terminal_is_gone_exits_130(tmp_path):
     os.close(slave)
     seen = b""
     deadline = time.monotonic() + 30
-    try:
-        while b"slot 0," not in seen and time.monotonic() < deadline:
-            if select.select([master], [], [], 0.1)[0]:
+    try:  # until the bar shows a slot (it redraws ten times a second, so not every slot is drawn)
+        while b"greedy: slot" not in seen and time.monotonic() < deadline and p.poll() is None:
+            if select.select([master], [], [], 0.05)[0]:
                 seen += os.read(master, 4096)
     finally:
         os.close(master)  # the terminal hangs up
-    assert b"slot 0," in seen, seen[-500:]
+    assert b"greedy: slot" in seen and p.poll() is None, seen[-500:]
     sent = time.perf_counter()
     p.send_signal(signal.SIGHUP)
     code = p.wait(timeout=20)
