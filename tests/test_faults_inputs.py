@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 from pyroswarm.cli import main
-from pyroswarm.config import check_seed_span, load_scenario, toml_text, unique_names
+from pyroswarm.config import load_scenario, toml_text
 from pyroswarm.errors import InputError, SolverError
 from pyroswarm.fire import io
 from pyroswarm.fire.engine import MAX_DROPS, drops_needed
@@ -752,23 +752,28 @@ def test_delivery_without_spread_plans(planner, tmp_path, capsys):
 
 # -- bench seeds and names -------------------------------------------------------------------------
 
-@pytest.mark.parametrize(("seed0", "count", "ok"), [(0, 1, True), (2**32 - 30, 30, True), (2**32 - 29, 30, False),
-                                                    (2**32 - 1, 1, True), (2**32 - 1, 2, False), (2**32, 1, False),
-                                                    (-1, 1, False), (0, 0, False)])
-def test_bench_seeds_stay_within_32_bits(seed0, count, ok):
-    if ok:
-        seeds = check_seed_span("--seed", seed0, count)
-        assert len(seeds) == count and seeds[-1] <= 2**32 - 1
-    else:
-        with pytest.raises(InputError, match="^--seed"):
-            check_seed_span("--seed", seed0, count)
+BENCH = [
+    pytest.param(["--planners", "greedy,greedy"], "--planners: greedy given more than once", id="planner-twice"),
+    pytest.param(["--scenarios", "forest20-a,forest20-a"], "--scenarios: forest20-a given more than once",
+                 id="scenario-twice"),
+    pytest.param(["--seed", str(2**32 - 10), "--seeds", "11"], f"runs seeds up to {2**32}, past the largest seed",
+                 id="seeds-past-32-bits"),
+    pytest.param(["--seed", str(2**32 - 1), "--seeds", "2"], "past the largest seed", id="last-seed-plus-one"),
+]
 
 
-@pytest.mark.parametrize(("names", "twice"), [(["greedy", "greedy"], "greedy"), (["a", "b", "a"], "a"),
-                                              (["a", "b"], None)])
-def test_bench_names_are_given_once(names, twice):
-    if twice is None:
-        assert unique_names("--planners", names) == names
-    else:
-        with pytest.raises(InputError, match=f"^--planners: '{twice}' is given twice"):
-            unique_names("--planners", names)
+@pytest.mark.parametrize(("argv", "fragment"), BENCH)
+def test_bench_names_once_and_seeds_within_32_bits(argv, fragment, tmp_path, capsys):
+    out = tmp_path / "bench"
+    options = {"--scenarios": "forest20-a", "--planners": "none", "--seeds": "1"}
+    options.update(dict(zip(argv[::2], argv[1::2], strict=True)))
+    assert main(["bench", *[x for kv in options.items() for x in kv], "--workers", "1", "--out", str(out)]) == 2
+    assert fragment in one_line(capsys.readouterr().err)
+    assert not out.exists()
+
+
+def test_the_last_32_bit_seed_is_a_bench_seed(tmp_path, capsys):
+    out = tmp_path / "bench"
+    assert main(["bench", "--scenarios", "forest20-a", "--planners", "none", "--seed", str(2**32 - 1), "--seeds", "1",
+                 "--workers", "1", "--out", str(out)]) == 0, capsys.readouterr().err
+    assert str(2**32 - 1) in (out / "episodes.csv").read_text()

@@ -296,29 +296,6 @@ def _parse(where: str, value: Any, meta: dict) -> Any:
     return v
 
 
-def check_seed_span(option: str, seed0: int, count: int) -> range:
-    """The seeds seed0 .. seed0 + count - 1 of a batch (bench: one episode per seed), or a one-line
-    InputError naming `option` when any is past 0..SEED_MAX (numpy's generators take 32-bit seeds
-    there, and a seed that wraps would repeat an episode)."""
-    if count < 1:
-        raise InputError(f"{option}: expected at least one seed, got {count}")
-    if seed0 < 0 or seed0 + count - 1 > SEED_MAX:
-        raise InputError(f"{option} {seed0} with {count} seeds runs seeds {seed0}..{seed0 + count - 1}, past "
-                         f"0..{SEED_MAX}; give a --seed of at most {max(0, SEED_MAX - count + 1)}")
-    return range(seed0, seed0 + count)
-
-
-def unique_names(option: str, names: list[str]) -> list[str]:
-    """`names` as given, or a one-line InputError naming `option` and the first name given twice
-    (bench would run it twice and count its episodes twice)."""
-    seen: set[str] = set()
-    for name in names:
-        if name in seen:
-            raise InputError(f"{option}: {name!r} is given twice (each name once)")
-        seen.add(name)
-    return names
-
-
 def bundled_scenarios() -> dict[str, Path]:
     root = Path(str(resources.files("pyroswarm") / "scenarios"))
     return {p.stem: p for p in sorted(root.glob("*.toml"))} if root.is_dir() else {}
