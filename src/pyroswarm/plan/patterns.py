@@ -91,7 +91,9 @@ class _Class:
         self.searchable = True  # else: `search` went past its cap in this slot, greedy pricing only
         self.hot: tuple[np.ndarray, sparse.csr_matrix] | None = None  # (`price`'s partial pricing)
         # the implied knapsack row of `profit_bound`: weights and capacity, fixed for the slot
-        g = self.sigma.sum(axis=1) / np.sqrt(self.sigma.sum())
+        total = float(self.sigma.sum())
+        # the cone's tangent at all cells; with no spread in delivery (sigma 0) there is no cone term
+        g = self.sigma.sum(axis=1) / np.sqrt(total) if total > 0 else np.zeros(len(cells))
         self.knapsack = (self.nominal + self.kappa * g, self.time + float(self.d.max()) / self.alpha)
 
     def construct(self, profit: np.ndarray, first: int | None, ratio: bool) -> list[int]:
