@@ -136,8 +136,15 @@ def _dataset_file(tmp: Path, kind: str):
     return ["train", "--model", "s", "--data", str(tmp / "d.npz"), "--out", str(tmp / "m.pt")], tmp / "m.pt", "d.npz"
 
 
+def _model_file(tmp: Path, kind: str):
+    pytest.importorskip("torch")
+    _replace(tmp / "m.pt", kind)
+    return ["evaluate", "--model", str(tmp / "m.pt"), "--data", str(tmp / "d.npz")], tmp / "none", "m.pt"
+
+
 SPECIAL_TARGETS = {
     "Forest.asc": _instance_file("Forest.asc"),
+    "Forest.prj": _instance_file("Forest.prj"),  # read for the map's coordinate system
     "Forest.tif": _instance_file("Forest.tif", drop=("Forest.asc",)),  # GeoTIFF: checked before GDAL opens it
     "fbp_lookup_table.csv": _instance_file("fbp_lookup_table.csv"),
     "Data.csv": _instance_file("Data.csv"),
@@ -153,6 +160,7 @@ SPECIAL_TARGETS = {
     "scenario": _scenario_file,
     "scenario-weather.file": _scenario_weather,
     "dataset": _dataset_file,
+    "model": _model_file,
 }
 FOUND = {"fifo": "found a named pipe (FIFO)", "zero": "found a device", "folder": "found a folder"}
 
@@ -777,3 +785,15 @@ def test_the_last_32_bit_seed_is_a_bench_seed(tmp_path, capsys):
     assert main(["bench", "--scenarios", "forest20-a", "--planners", "none", "--seed", str(2**32 - 1), "--seeds", "1",
                  "--workers", "1", "--out", str(out)]) == 0, capsys.readouterr().err
     assert str(2**32 - 1) in (out / "episodes.csv").read_text()
+
+
+def test_a_fuel_code_past_64_bits_is_a_short_error(instance_copy, tmp_path, capsys):
+    folder = instance_copy("Sub20x20")
+    lines = (folder / "Forest.asc").read_text().splitlines()
+    parts = lines[7].split()
+    parts[2] = "1e300"
+    lines[7] = " ".join(parts)
+    (folder / "Forest.asc").write_text("\n".join(lines) + "\n")
+    assert main(simulate(folder, tmp_path / "out")) == 2
+    line = one_line(capsys.readouterr().err)
+    assert "fuel code 1e+300" in line and len(line) < 300, line

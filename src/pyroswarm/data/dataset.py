@@ -68,6 +68,8 @@ def load_dataset(path: str | Path) -> Dataset:
                                  f"expected {FORMAT!r})")
             n = meta["environments"]
             envs = [{k: d[f"e{e}/{k}"] for k in ARRAYS} for e in range(n)]
+    except InputError:
+        raise  # already one line naming the file (a FIFO, a cut archive, another format)
     except (*NPZ_ERRORS, TypeError, AttributeError) as exc:  # TypeError/AttributeError: meta not a dict
         raise InputError(f"{path}: cannot read dataset ({type(exc).__name__}: {exc})") from None
     return Dataset(envs, meta)

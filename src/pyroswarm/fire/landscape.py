@@ -271,6 +271,10 @@ def load_instance(name_or_dir: str | Path) -> Landscape:
         if not np.isfinite(value) or value != np.round(value):
             r, c = divmod(int(np.flatnonzero(mask)[0]), cols)
             raise InputError(f"{forest_path}: fuel codes must be integers, got {value:g} (first at row {r}, col {c})")
+        if abs(value) > io.INT_MAX:
+            r, c = divmod(int(np.flatnonzero(mask)[0]), cols)
+            raise InputError(f"{forest_path}: fuel code {value:g} (first at row {r}, col {c}) is not a code of "
+                             f"{lookup_path.name} (codes are integers below 2**63)")
         iv = int(value)
         if iv not in lookup:
             first = int(np.flatnonzero(mask)[0])
@@ -345,7 +349,7 @@ def load_instance(name_or_dir: str | Path) -> Landscape:
     prj = forest_path.with_suffix(".prj")
     if crs is None and prj.exists():
         try:
-            crs = prj.read_text(errors="replace")
+            crs = io.read_input_bytes(prj, "a projection file (.prj)", io.TABLE_BYTES).decode("utf-8", errors="replace")
         except OSError:
             crs = None
     lsc = Landscape(name=folder.name if text not in BUNDLED else text, rows=rows, cols=cols,
@@ -437,7 +441,7 @@ def _read_data_csv(path: Path, n: int) -> dict[str, np.ndarray]:
     A field that is not a finite number is an InputError naming the line and column."""
     fast = io.read_numeric_columns(path, _DATA_KEYS)
     if fast is not None and fast[0] == n and not any(np.isinf(v).any() for v in fast[1].values()):
-        raw = path.read_bytes()
+        raw = io.read_input_bytes(path, "a CSV table", io.GRID_BYTES)
         start = raw.find(b"\n") + 1  # the header's names are not values
         if all(raw.find(c, start) < 0 for c in _NA_BYTES) and raw.find(b"Na", start) < 0:
             return fast[1]

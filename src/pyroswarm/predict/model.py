@@ -75,6 +75,9 @@ def load_model(name_or_path: str | Path) -> SpreadModel:
     if not path.exists():
         hint = " (the default models are made by `make models`)" if text in KINDS else ""
         raise InputError(f"model {text}: file {path.name if text in KINDS else path} not found{hint}")
+    from pyroswarm.fire.io import check_input_file
+
+    check_input_file(path, "a pyroswarm model")  # a FIFO would block torch.load for ever
     try:
         blob = torch.load(path, map_location="cpu", weights_only=True)
         net = ConvPICNN(**blob["config"])
