@@ -282,3 +282,29 @@ def test_simulate_writes_byte_identical_cell2fire_grids(tmp_path, reference):
         assert [p.name for p in ours] == [p.name for p in theirs] and len(ours) == 8
         for a, b in zip(ours, theirs, strict=True):
             assert a.read_bytes() == b.read_bytes(), a.name
+
+
+def test_final_grid_is_the_binarys_final_grid_file(tmp_path, reference):
+    """--final-grid with the binary's numbering adds ForestGrid08, the final state, byte for byte as the
+    binary's --final-grid writes it; the hourly files stay as they were."""
+    from pyroswarm.cli import main
+
+    ref = reference["Sub40x40"]
+    out = tmp_path / "sim0"
+    assert main(["simulate", "--instance", "Sub40x40", "--hours", "8", "--ignition", str(int(ref["ignition_cell"][0])),
+                 "--weather", str(ref["weather_file"][0]), "--grid-numbering", "cell2fire", "--final-grid",
+                 "--out", str(out)]) == 0
+    ours = sorted(p.name for p in (out / "Grids" / "Grids1").glob("*.csv"))
+    assert ours == [f"ForestGrid{n:02d}.csv" for n in range(9)]
+    final = REFERENCE / "raw-grids-final" / "sim0" / "Grids" / "Grids1" / "ForestGrid08.csv"
+    assert (out / "Grids" / "Grids1" / "ForestGrid08.csv").read_bytes() == final.read_bytes()
+    for name in ours[:-1]:
+        assert (out / "Grids" / "Grids1" / name).read_bytes() == (RAW / "sim0" / "Grids" / "Grids1" / name).read_bytes()
+
+
+def test_final_grid_adds_nothing_with_hours_numbering(tmp_path):
+    from pyroswarm.fire.io import grid_file_numbers
+
+    assert grid_file_numbers(3, "hours", final=True) == grid_file_numbers(3, "hours")
+    assert grid_file_numbers(1, "cell2fire", final=True) == [(0, 0), (1, 1)]
+    assert grid_file_numbers(0, "cell2fire", final=True) == [(0, 0)]

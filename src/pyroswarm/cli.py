@@ -71,7 +71,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     config = {
         "command": "simulate", "pyroswarm": __version__, "instance": str(args.instance), "hours": args.hours,
         "ros_cv": args.ros_cv, "hold_weather": args.hold_weather, "weather_override": args.weather,
-        "grid_numbering": args.grid_numbering,
+        "grid_numbering": args.grid_numbering, "final_grid": args.final_grid,
         "runs": specs_config(specs),
     }
     # grids, simulate.json and animations swap in as one folder: never new grids beside old GIFs
@@ -79,7 +79,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         with progress_bar() as bar:
             task = bar.add_task("writing grids", total=len(specs))
             write_run_outputs(tmp, states, config, on_run=lambda k: bar.advance(task),
-                              numbering=args.grid_numbering)
+                              numbering=args.grid_numbering, final=args.final_grid)
         if args.gif:
             from pyroswarm.report.animation import write_gifs
 
@@ -497,6 +497,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="hours: ForestGridHH is the state after HH hours; cell2fire: as the Cell2Fire binary numbers "
                         "them, ForestGrid00 the ignition and NN the state after NN+1 periods, no file for 1 period "
                         "(default hours)")
+    s.add_argument("--final-grid", action="store_true",
+                   help="with --grid-numbering cell2fire: also write the final state in the file numbered one past "
+                        "the last hourly grid, as the Cell2Fire binary's --final-grid does (with hours numbering the "
+                        "last grid is the final state already)")
     s.add_argument("--no-limits", action="store_true",
                    help=f"go past the limits of {MAX_GRID_FILES:,} grid files and {MAX_STATE_BYTES / 1e9:g} GB of "
                         "cell states")

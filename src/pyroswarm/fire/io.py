@@ -512,24 +512,28 @@ def forest_grid_bytes(frames: np.ndarray) -> np.ndarray:
 GRID_NUMBERINGS = ("hours", "cell2fire")
 
 
-def grid_file_numbers(hours: int, numbering: str = "hours") -> list[tuple[int, int]]:
+def grid_file_numbers(hours: int, numbering: str = "hours", final: bool = False) -> list[tuple[int, int]]:
     """(file number NN of ForestGridNN.csv, hour of the state it holds) for frames 0..hours.
     `hours`: NN is the hour. `cell2fire`: as the Cell2Fire binary writes `--grids`, ForestGrid00 is the
     ignition and ForestGridNN (NN >= 1) the state after NN + 1 periods; the state after 1 period is
-    never written."""
+    never written. With `final`, as the binary's `--final-grid` adds: the final state once more, in
+    the file numbered one past the last (with `hours` numbering the last file already is the final
+    state, so nothing is added)."""
     if numbering == "hours":
         return [(t, t) for t in range(hours + 1)]
     if numbering == "cell2fire":
-        return [(0, 0)] + [(t - 1, t) for t in range(2, hours + 1)]
+        files = [(0, 0)] + [(t - 1, t) for t in range(2, hours + 1)]
+        return files + ([(files[-1][0] + 1, hours)] if final and hours >= 1 else [])
     raise InputError(f"grid numbering: expected one of {', '.join(GRID_NUMBERINGS)}, got {numbering!r}")
 
 
-def write_grids(sim_dir: Path, frames: np.ndarray, numbering: str = "hours") -> None:
+def write_grids(sim_dir: Path, frames: np.ndarray, numbering: str = "hours", final: bool = False) -> None:
     """Write frames[t] (bool [H, W], burning or burned, t = hours 0..T) as `sim_dir/ForestGridNN.csv`,
-    NN as `grid_file_numbers` says (byte for byte what the Cell2Fire binary writes, with `cell2fire`)."""
+    NN as `grid_file_numbers` says (byte for byte what the Cell2Fire binary writes, with `cell2fire`;
+    `final` as its `--final-grid`)."""
     sim_dir.mkdir(parents=True, exist_ok=True)
     text = forest_grid_bytes(frames)
-    for nn, t in grid_file_numbers(text.shape[0] - 1, numbering):
+    for nn, t in grid_file_numbers(text.shape[0] - 1, numbering, final):
         (sim_dir / f"ForestGrid{nn:02d}.csv").write_bytes(text[t].tobytes())
 
 

@@ -119,7 +119,8 @@ def simulate_runs(landscape: Landscape, specs: Sequence[RunSpec], weathers: Sequ
 
 
 def write_run_outputs(out_dir: Path, states: np.ndarray, config: dict,
-                      on_run: Callable[[int], None] | None = None, numbering: str = "hours") -> None:
+                      on_run: Callable[[int], None] | None = None, numbering: str = "hours",
+                      final: bool = False) -> None:
     """Write `Grids/GridsK/ForestGridNN.csv` (K from 1; NN the hour, or Cell2Fire's own numbering with
     numbering="cell2fire", `io.grid_file_numbers`) and `simulate.json` into `out_dir`, a new folder:
     the caller stages it (`pyroswarm.outputs.staged_output`), so a failure leaves old outputs whole.
@@ -128,7 +129,7 @@ def write_run_outputs(out_dir: Path, states: np.ndarray, config: dict,
 
     burned = burned_mask(states)
     for k in range(burned.shape[0]):
-        io.write_grids(out_dir / "Grids" / f"Grids{k + 1}", burned[k], numbering)
+        io.write_grids(out_dir / "Grids" / f"Grids{k + 1}", burned[k], numbering, final)
         if on_run is not None:
             on_run(k)
     (out_dir / "simulate.json").write_text(json.dumps(config, indent=2) + "\n")
