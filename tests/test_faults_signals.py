@@ -326,6 +326,36 @@ def test_pool_workers_die_with_a_parent_killed_outright(command, tmp_path):
     assert alive == []
 
 
+def test_the_parent_watch_ends_a_worker_where_the_kernel_does_not():
+    """Where prctl(PR_SET_PDEATHSIG) is not to be had, a worker's watch thread sees its parent's pid
+    change and ends it."""
+    code = (
+        "import os, time\n"
+        "from pyroswarm import parallel\n"
+        "parallel._pdeathsig = lambda sig: False  # as on a platform without prctl\n"
+        "pid = os.fork()\n"
+        "if pid == 0:\n"
+        "    parallel.die_with_parent(os.getppid(), poll_s=0.05)\n"
+        "    time.sleep(60)\n"
+        "    os._exit(0)\n"
+        "print(pid, flush=True)\n"
+        "time.sleep(60)\n"
+    )
+    p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    worker = int(p.stdout.readline())
+    time.sleep(0.3)
+    assert _running(worker)  # the watch leaves it alone while its parent lives
+    p.kill()
+    p.wait()
+    deadline = time.monotonic() + 5
+    while _running(worker) and time.monotonic() < deadline:
+        time.sleep(0.02)
+    alive = _running(worker)
+    if alive:
+        os.kill(worker, signal.SIGKILL)
+    assert not alive
+
+
 def test_ray_bench_exits_130_on_sigterm(tmp_path):
     """ray.init puts in a SIGTERM handler of its own (sys.exit(15)); the command keeps its own, so
     SIGTERM ends a Ray bench as any other: 130, within 2 s, no output."""
