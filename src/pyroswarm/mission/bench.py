@@ -229,10 +229,8 @@ def run_bench(out: Path, scenarios: list[str] | None, planners: list[str], seeds
 def _run(out: Path, scenarios: list[str] | None, planners: list[str], seeds: int, *, seed0: int, workers: int | None,
          time_limit: float, gap: float, suite: str | None, suite_dir: Path | None, lookahead: str | None,
          backend: str, address: str | None) -> str:
-    import shutil
 
     from pyroswarm.config import load_scenario, scenario_toml, with_lookahead
-    from pyroswarm.outputs import staged_output
     from pyroswarm.plan.planners import get_planner
 
     scenarios = list(scenarios or TABLE1_SCENARIOS)
@@ -280,15 +278,24 @@ def _run(out: Path, scenarios: list[str] | None, planners: list[str], seeds: int
             run_tasks(_one, [tasks[k] for k in todo], backend=backend, workers=workers, address=address,
                       on_result=done)
         except BaseException:
-            journal.close()
-            kept = sum(r is not None for r in rows)
-            if kept:
-                print(f"bench: stopped; {kept} of {len(tasks)} episodes are kept in {journal.folder / 'episodes.csv'}; "
-                      "the same command resumes from them", file=sys.stderr)
+            journal.stopped(rows)
             raise
     journal.close()
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=COLUMNS, extrasaction="ignore", lineterminator="\n")
+    try:
+        return _write(out, rows, scenarios, planners, seeds, command, suite_dir, journal)
+    except BaseException:
+        journal.stopped(rows)  # e.g. interrupted while the reports were written: the episodes are kept
+        raise
+
+
+def _write(out: Path, rows: list[dict], scenarios: list[str], planners: list[str], seeds: int, command: str,
+           suite_dir: Path | None, journal: Journal) -> str:
+    """The bench's output folder from its rows, staged and swapped in whole; then the journal goes."""
+    import shutil
+
+    from pyroswarm.outputs import staged_output
     w.writeheader()
     for r in rows:
         w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in COLUMNS})
@@ -407,6 +414,14 @@ class Journal:
 
     def discard(self) -> None:
         import shutil
+    def stopped(self, rows: list) -> None:
+        """Close the journal after the bench stopped early, saying where its episodes are kept."""
+        self.close()
+        kept = sum(r is not None for r in rows)
+        if kept and (self.folder / "episodes.csv").exists():
+            print(f"bench: stopped; {kept} of {len(rows)} episodes are kept in {self.folder / 'episodes.csv'}; "
+                  "the same command resumes from them", file=sys.stderr)
+
 
         self.close()
         shutil.rmtree(self.folder, ignore_errors=True)
