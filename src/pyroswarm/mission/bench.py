@@ -281,8 +281,6 @@ def _run(out: Path, scenarios: list[str] | None, planners: list[str], seeds: int
             journal.stopped(rows)
             raise
     journal.close()
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=COLUMNS, extrasaction="ignore", lineterminator="\n")
     try:
         return _write(out, rows, scenarios, planners, seeds, command, suite_dir, journal)
     except BaseException:
@@ -296,6 +294,8 @@ def _write(out: Path, rows: list[dict], scenarios: list[str], planners: list[str
     import shutil
 
     from pyroswarm.outputs import staged_output
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=COLUMNS, extrasaction="ignore", lineterminator="\n")
     w.writeheader()
     for r in rows:
         w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in COLUMNS})
@@ -412,8 +412,6 @@ class Journal:
             self._fh.close()
             self._fh = None
 
-    def discard(self) -> None:
-        import shutil
     def stopped(self, rows: list) -> None:
         """Close the journal after the bench stopped early, saying where its episodes are kept."""
         self.close()
@@ -422,6 +420,8 @@ class Journal:
             print(f"bench: stopped; {kept} of {len(rows)} episodes are kept in {self.folder / 'episodes.csv'}; "
                   "the same command resumes from them", file=sys.stderr)
 
+    def discard(self) -> None:
+        import shutil
 
         self.close()
         shutil.rmtree(self.folder, ignore_errors=True)
