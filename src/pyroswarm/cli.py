@@ -457,8 +457,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 # -- parser ---------------------------------------------------------------------------------------
-_PLANNER_HELP = ("mip, mip-ccro, benders, ga, greedy, none, rollout, a planner an installed package declares "
-                 "(entry points 'pyroswarm.planners'), or your own function as package.module:function")
+_PLANNER_HELP = ("mip, mip-ccro, benders, ga, greedy, greedy-threat, none, rollout, a planner an installed package "
+                 "declares (entry points 'pyroswarm.planners'), or your own function as package.module:function")
 
 
 def _backend_args(p: argparse.ArgumentParser) -> None:

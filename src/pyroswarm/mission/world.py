@@ -122,6 +122,9 @@ def slot_instance(world: World, state: FireState, battery: np.ndarray, available
                                            state.ever_ignited()[0])
     d = s.delivery
     o = s.objective
+    from pyroswarm.plan.threat import fire_threat
+
+    threat = fire_threat(world.sim, state, world.landscape.value)  # for greedy-threat; cheap next to the rest
     inst = build_instance(burning, state.intensity()[0], world.landscape.cell_size_m, world.base_rc,
                           tuple(b.name for b in s.bases), world.drone_base, battery, available,
                           slot_minutes=s.general.slot_minutes, speed_m_per_min=s.fleet.speed_m_per_min,
@@ -130,7 +133,7 @@ def slot_instance(world: World, state: FireState, battery: np.ndarray, available
                           safe_distance_m=s.safety.safe_distance_m, risk=s.safety.risk,
                           delivery=DeliveryModel(d.mean_minutes, d.cv, d.correlation_length_m),
                           weights=Weights(o.burn, o.base, o.move), epigraph=epigraph,
-                          busy_minutes=busy_minutes, quenched_value=quenched_value)
+                          busy_minutes=busy_minutes, quenched_value=quenched_value, threat=threat)
     if not mission:
         return inst
     from pyroswarm.mission.future import slot_future

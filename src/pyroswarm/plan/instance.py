@@ -69,6 +69,9 @@ class SlotInstance:
     quenched_value :: [I] value counted for a cell that is put out (None: 0, the paper's C_t+1, where a
       quenched cell counts as saved; the default objective counts it as burned, as the mission's burn
       cost does, so a quench is worth only the spread it prevents)
+    threat :: [I] value units: the value cell i's fire reaches first, each reached cell's value
+      weighted exp(-T / slot_minutes) with T its arrival (minutes) along the engine's spread
+      (`pyroswarm.plan.threat.fire_threat`, for `greedy-threat`; None: not computed)
 
     The burn part of the objective (T1) is omega_1 (C_t+1(y) + quenched_value'y + future'(1 - y)), y_i = 1
     for each cell put out.
@@ -97,6 +100,7 @@ class SlotInstance:
     busy_minutes: np.ndarray | None = None
     future: np.ndarray | None = None
     quenched_value: np.ndarray | None = None
+    threat: np.ndarray | None = None
     context: object | None = None  # the mission behind the slot (MissionContext), for `rollout`
 
     @property
@@ -192,9 +196,10 @@ def build_instance(burning: np.ndarray, intensity_kw_m: np.ndarray, cell_size_m:
                    safe_distance_m: float, risk: float, delivery: DeliveryModel = DeliveryModel(),
                    weights: Weights = Weights(), epigraph: Epigraph | None = None,
                    busy_minutes: np.ndarray | None = None, future: np.ndarray | None = None,
-                   quenched_value: np.ndarray | None = None) -> SlotInstance:
+                   quenched_value: np.ndarray | None = None, threat: np.ndarray | None = None) -> SlotInstance:
     """Make the slot instance from a fire state (burning bool [R, C], intensity kW/m [R, C]) and a fleet.
-    A drone busy for the whole slot (busy_minutes >= slot_minutes) is unavailable."""
+    A drone busy for the whole slot (busy_minutes >= slot_minutes) is unavailable. threat: [I] as
+    `SlotInstance.threat`, in the order of np.flatnonzero(burning)."""
     if not 0 < risk < 1:
         raise InputError(f"safety.risk must be in (0, 1), got {risk}")
     for name, v in (("slot_minutes", slot_minutes), ("speed_m_per_min", speed_m_per_min),
@@ -226,4 +231,5 @@ def build_instance(burning: np.ndarray, intensity_kw_m: np.ndarray, cell_size_m:
                         safe_distance_m=safe_distance_m, weights=weights, epigraph=epigraph,
                         busy_minutes=busy_minutes,
                         future=None if future is None else np.asarray(future, dtype=np.float64),
-                        quenched_value=None if quenched_value is None else np.asarray(quenched_value, np.float64))
+                        quenched_value=None if quenched_value is None else np.asarray(quenched_value, np.float64),
+                        threat=None if threat is None else np.asarray(threat, dtype=np.float64))

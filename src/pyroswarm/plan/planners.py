@@ -18,6 +18,7 @@ from pyroswarm.errors import InputError
 from pyroswarm.plan.feasibility import greedy_pairs, nothing_to_do, polished_start
 from pyroswarm.plan.instance import SlotInstance
 from pyroswarm.plan.result import PlanResult, Status, order_sorties
+from pyroswarm.plan.threat import plan_greedy_threat
 
 
 class Planner(Protocol):
@@ -109,7 +110,7 @@ def plan_benders(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3
 
 
 PLANNERS: dict[str, PlannerFn] = {"mip": plan_mip, "mip-ccro": plan_mip_ccro, "benders": plan_benders, "ga": plan_ga,
-                                  "greedy": plan_greedy, "none": plan_none,
+                                  "greedy": plan_greedy, "greedy-threat": plan_greedy_threat, "none": plan_none,
                                   "rollout": plan_rollout}
 _BUILTIN = frozenset(PLANNERS)
 
