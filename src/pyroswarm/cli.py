@@ -605,7 +605,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="comma-separated scenario names or files (default forest20-a..d; none with --suite)")
     bn.add_argument("--suite", metavar="random:N[:SEED]",
                     help="add N scenarios drawn at random from SEED (default 0): bundled and generated landscapes, "
-                         "fires, fleets and weights (docs/missions.md); their files are written to OUT/suite/")
+                         "fires, fleets and weights (docs/missions.md); values:N[:SEED] draws only scenarios with "
+                         "values at risk (communities); their files are written to OUT/suite/")
     bn.add_argument("--lookahead", choices=["mission", "slot"],
                     help="override every scenario's objective.lookahead: slot = the paper's one-slot objective "
                          "(default: as each scenario says)")

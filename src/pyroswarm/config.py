@@ -25,6 +25,7 @@ from pyroswarm.errors import InputError
 
 SEED_MAX = 2**32 - 1
 LOOKAHEADS = ("mission", "slot")  # "mission": the burn a plan leaves until the horizon; "slot": the paper's C_t+1
+VALUE_MAX = 1000.0  # the most a cell may be worth, in units of an ordinary fuel cell (landscape.values)
 NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")  # a name is part of default output paths (runs/NAME-...)
 
 
@@ -59,6 +60,13 @@ class LandscapeSpec:
     nonfuel_fraction: float = _key(0.1, "float", 0.0, 1.0, open_hi=True)
     relief_m: float = _key(0.0, "float", 0.0, 9000.0)
     seed: int = _key(0, "int", 0, SEED_MAX)
+    # values at risk: a grid of per-cell values (relative to the scenario file's folder), and clusters of
+    # valued cells a generated landscape places by its seed (pyroswarm.fire.landscape.place_communities)
+    values: str | None = _key(None, "str?")
+    communities: int = _key(0, "int", 0, 1000)
+    community_cells: int = _key(9, "int", 1, 10000)
+    # capped as the objective weights are, so that burn x value stays within what the solver computes with
+    community_value: float = _key(50.0, "float", 0.0, VALUE_MAX)
 
 
 @dataclass(frozen=True)
@@ -185,6 +193,16 @@ def _plain(v: Any) -> Any:
     if isinstance(v, tuple):
         return [_plain(x) for x in v]
     return v
+
+
+def values_path(scn: Scenario) -> Path | None:
+    """The file of `landscape.values`: as written if absolute, else relative to the scenario file's own
+    folder (not the working folder), so a scenario and its values grid move together. None if unset."""
+    v = scn.landscape.values
+    if v is None:
+        return None
+    p = Path(v).expanduser()
+    return p if p.is_absolute() else Path(scn.path).parent / p
 
 
 def with_lookahead(scn: Scenario, lookahead: str | None) -> Scenario:
@@ -389,7 +407,8 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     return scn
 
 
-GENERATOR_KEYS = ("rows", "cols", "cell_size_m", "fuel_types", "nonfuel_fraction", "relief_m", "seed")
+GENERATOR_KEYS = ("rows", "cols", "cell_size_m", "fuel_types", "nonfuel_fraction", "relief_m", "seed", "communities",
+                  "community_cells", "community_value")
 CONSTANT_WEATHER_KEYS = ("ffmc", "bui")
 
 
@@ -480,8 +499,12 @@ def scenario_toml(scn: Scenario, comment: str = "") -> str:
     keeps its name), so the file works from any folder."""
     values = scn.values()
     inst = values["landscape"].get("instance")
+    grid = values_path(scn)
+    if grid is not None:  # read from the scenario's folder: written in full, so the copy reads the same file
+        values["landscape"]["values"] = str(grid.resolve())
     if inst is not None:  # keys that do not apply are left out (the file would not load back otherwise)
-        values["landscape"] = {"instance": str(Path(inst).resolve()) if Path(inst).exists() else inst}
+        values["landscape"] = {"instance": str(Path(inst).resolve()) if Path(inst).exists() else inst,
+                               "values": values["landscape"]["values"]}
     if values["weather"]["file"] is not None:
         values["weather"] = {"file": values["weather"]["file"]}
     where = Path(scn.path).name

@@ -7,6 +7,7 @@ row-major), so `arr.reshape(rows, cols)` is the map with north at the top.
 
 from __future__ import annotations
 
+import heapq
 import re
 import sys
 from dataclasses import dataclass, field
@@ -75,7 +76,8 @@ class Landscape:
     pc_pct, pdf_pct :: percent conifer / dead fir (mixedwood types)
     gfl_kg_m2 :: grass fuel load; curing_pct :: grass curing (O-1a/O-1b)
     slope_pct :: ground slope, percent; aspect_deg :: slope azimuth as Cell2Fire's `saz`
-    elev_m :: elevation; value :: burn cost weight of each cell (default 1)
+    elev_m :: elevation; value :: burn cost weight of each cell, in ordinary fuel cells (default 1; a
+    scenario's landscape.values and communities set it, `pyroswarm.mission.world.build_world`)
     nodata :: bool [cell], the cells Forest.asc marks NODATA (no fuel data; non-fuel here), or None
     """
 
@@ -199,6 +201,7 @@ IGNORED_GRIDS = {
     # never opens: grass curing comes from Data.csv's cur column, else 60 %
     "cur": "Cell2Fire's data generator does not use its values (give curing in Data.csv's cur column)",
     "curing": "Cell2Fire's data generator does not use its values (give curing in Data.csv's cur column)",
+    "values": "Cell2Fire does not read it; a scenario reads a values grid through its landscape.values key",
 }
 GRID_SUFFIXES = (".asc", ".tif", ".tiff")
 
@@ -546,3 +549,95 @@ def generate_patchy(rows: int, cols: int, rng: np.random.Generator, *,
                      fuel=fuel, pc_pct=pc, pdf_pct=pdf, gfl_kg_m2=np.full(n, DEFAULT_GFL_KG_M2),
                      curing_pct=np.full(n, DEFAULT_CURING_PCT), slope_pct=np.round(slope),
                      aspect_deg=np.round(aspect), elev_m=elev, value=np.ones(n))
+
+
+VALUE_SUFFIXES = {".asc": "an ESRI ASCII grid", ".tif": "a GeoTIFF raster", ".tiff": "a GeoTIFF raster"}
+
+
+def read_values(path: str | Path, lsc: Landscape, value_max: float = 1000.0) -> np.ndarray:
+    """float [cell]: the value of each cell from a values grid (ESRI ASCII .asc or GeoTIFF .tif) of the
+    landscape's shape, in units of an ordinary fuel cell (1), each in [0, value_max]. A NODATA cell is
+    worth 0 where the landscape has no fuel (it never burns) and is an error where it has fuel. Only
+    the shape is checked against the landscape, not the header's cell size or corner. Every fault is
+    a one-line InputError naming the file (and the row and col of the first bad cell)."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in VALUE_SUFFIXES:
+        raise InputError(f"{path}: expected an ESRI ASCII grid (.asc) or a GeoTIFF (.tif), got a file named "
+                         f"{path.name!r}")
+    io.check_input_file(path, VALUE_SUFFIXES[suffix])  # refuses a pipe or folder before any open
+    grid = io.read_ascii_grid(path) if suffix == ".asc" else io.read_geotiff_grid(path)
+    if grid.data.shape != (lsc.rows, lsc.cols):
+        raise InputError(f"{path}: values grid is {grid.data.shape[0]}x{grid.data.shape[1]} (rows x cols), "
+                         f"expected {lsc.rows}x{lsc.cols} as the landscape {lsc.name}")
+    vals = grid.data.reshape(-1).astype(np.float64)
+    if grid.nodata is not None:
+        missing = vals == grid.nodata
+        bad = missing & lsc.burnable
+        if bad.any():
+            r, c = lsc.rc(int(np.flatnonzero(bad)[0]) + 1)
+            raise InputError(f"{path}: NODATA at row {r}, col {c}, a cell with fuel; give every burnable cell a "
+                             f"value (NODATA is read as 0 on non-fuel cells only)")
+        vals = np.where(missing, 0.0, vals)
+    bad = ~np.isfinite(vals) | (vals < 0) | (vals > value_max)
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        r, c = lsc.rc(k + 1)
+        raise InputError(f"{path}: values must be numbers in [0, {value_max:g}] (units of an ordinary fuel cell), "
+                         f"got {vals[k]:g} at row {r}, col {c}")
+    return vals
+
+
+COMMUNITY_MIN_DISTANCE = 5.0  # cells, centre to centre: no community cell is nearer than this to an ignition
+_COMMUNITY_STREAM = 0x76616C  # the communities' own random stream of the generator's seed (fuel draws unchanged)
+
+
+def place_communities(lsc: Landscape, ignitions, count: int, cells: int, value: float, seed: int,
+                      base: np.ndarray | None = None) -> np.ndarray:
+    """float [cell]: `base` (default lsc.value) with `count` clusters of `cells` burnable cells set to
+    `value` each. Clusters are drawn from `seed` (the landscape's generator seed, on a stream of its
+    own): each grows from a random seed cell by taking, one at a time, the open cell nearest that seed
+    among the cells beside the cluster (4-neighbours; ties at random), so it is compact. Every cluster
+    cell is burnable, at least COMMUNITY_MIN_DISTANCE cells from every ignition cell (1-based ids of
+    `ignitions`), and neither in nor beside (8-neighbours) another cluster, so the clusters stay apart.
+    InputError if the landscape has no room for them."""
+    rows, cols = lsc.rows, lsc.cols
+    out = np.array(lsc.value if base is None else base, dtype=np.float64, copy=True)
+    if count <= 0:
+        return out
+    rr, cc = np.divmod(np.arange(rows * cols), cols)
+    open_ = lsc.burnable.copy()
+    for cid in ignitions:
+        r, c = lsc.rc(int(cid))
+        open_ &= (rr - r) ** 2 + (cc - c) ** 2 >= COMMUNITY_MIN_DISTANCE**2
+    rng = np.random.default_rng([int(seed), _COMMUNITY_STREAM])
+    tie = rng.random(rows * cols)  # one random order for ties, drawn once
+    placed = 0
+    while placed < count:
+        starts = np.flatnonzero(open_)
+        if starts.size == 0:
+            raise InputError(f"landscape.communities: no room for {count} clusters of {cells} burnable cells at "
+                             f"least {COMMUNITY_MIN_DISTANCE:g} cells from every ignition and apart from each "
+                             f"other on the {rows}x{cols} landscape (placed {placed}); ask for fewer or smaller")
+        s = int(rng.choice(starts))
+        sr, sc = divmod(s, cols)
+        cluster, heap, seen = [], [(0, tie[s], s)], {s}
+        while heap and len(cluster) < cells:
+            _, _, k = heapq.heappop(heap)
+            cluster.append(k)
+            r, c = divmod(k, cols)
+            for nr, nc in ((r - 1, c), (r + 1, c), (r, c - 1), (r, c + 1)):
+                j = nr * cols + nc
+                if 0 <= nr < rows and 0 <= nc < cols and open_[j] and j not in seen:
+                    seen.add(j)
+                    heapq.heappush(heap, ((nr - sr) ** 2 + (nc - sc) ** 2, tie[j], j))
+        if len(cluster) < cells:
+            # the seed's open patch is smaller than a cluster (growth took all of it): closed for good
+            open_[cluster] = False
+            continue
+        out[cluster] = value
+        for k in cluster:  # the cluster and its ring are closed to later clusters
+            r, c = divmod(k, cols)
+            open_.reshape(rows, cols)[max(0, r - 1):r + 2, max(0, c - 1):c + 2] = False
+        placed += 1
+    return out

@@ -21,8 +21,8 @@ from pyroswarm.progress import progress_bar
 
 TABLE1_SCENARIOS = ("forest20-a", "forest20-b", "forest20-c", "forest20-d")
 TABLE1_PLANNERS = ("mip", "mip-ccro", "ga", "greedy", "none")
-COLUMNS = ("scenario", "planner", "seed", "extinguished", "rounds", "burned_cells", "burn_cost", "moves", "moves_m",
-           "drops", "sorties_overrun", "battery_swaps", "solve_time_total_s", "solve_time_max_s", "slots",
+COLUMNS = ("scenario", "planner", "seed", "extinguished", "rounds", "burned_cells", "value_lost", "burn_cost", "moves",
+           "moves_m", "drops", "sorties_overrun", "battery_swaps", "solve_time_total_s", "solve_time_max_s", "slots",
            "mission_cost")
 
 # t_{0.975, df} for df = 1..30; beyond 30 the normal 1.96 is within 2 %.
@@ -92,8 +92,8 @@ def table_markdown(rows: list[dict], scenarios: list[str], planners: list[str], 
            "rounds over the extinguished episodes only; mission cost = the scenario's weights times what "
            "happened (burn x burn cost added, base x bases used per slot, move x metres flown); containment = "
            "share of episodes extinguished within the horizon, Wilson 95 % interval).", ""]
-    out.append("| scenario | planner | moves (cells) | rounds | burn cost | mission cost | solve time / slot (s) | "
-               "containment |")
+    out.append("| scenario | planner | moves (cells) | rounds | burn cost (value lost) | mission cost | "
+               "solve time / slot (s) | containment |")
     out.append("|---|---|---|---|---|---|---|---|")
     for _, pl, rs, (_, share, lo, hi), per_slot in groups(rows, scenarios, planners):
         out.append(f"| {rs[0]['scenario']} | {pl} | {_fmt(mean_ci(r['moves'] for r in rs))} | "
@@ -155,7 +155,8 @@ def _summary(rows: list[dict], scenarios: list[str], planners: list[str], ref: s
     the relative excess of its mean burn over the reference's, and of its mean mission cost (the
     weighted objective every planner minimizes: `mission_cost` of summary.json)."""
     out = [f"### Over all {len(scenarios)} scenarios{f', against {ref}' if ref else ''}", ""]
-    head = "| planner | episodes | containment | burn cost | moves (cells) | mission cost | solve time / slot (s) |"
+    head = ("| planner | episodes | containment | burn cost (value lost) | moves (cells) | mission cost | "
+            "solve time / slot (s) |")
     sep = "|---|---|---|---|---|---|---|"
     if ref:
         head += (f" contains ≥ {ref} | burn ≤ {ref} × 1.05 + 1 | flies ≤ {ref} | burn regret to {ref} (mean, 95 % CI) |"
@@ -202,7 +203,8 @@ def run_bench(out: Path, scenarios: list[str] | None, planners: list[str], seeds
               workers: int | None = None, time_limit: float = 30.0, gap: float = 1e-3,
               backend: str = "process", address: str | None = None,
               suite: str | None = None, lookahead: str | None = None) -> str:
-    """Run the bench; with suite = 'random:N[:SEED]' the suite's N scenario files are drawn (added to
+    """Run the bench; with suite = 'random:N[:SEED]' (or 'values:N[:SEED]', scenarios with values at risk
+    only) the suite's N scenario files are drawn (added to
     `scenarios`, which then default to none) and written to out/suite/; `lookahead` overrides every
     scenario's objective.lookahead ("slot": the paper's one-slot objective)."""
     import shutil
@@ -217,10 +219,10 @@ def run_bench(out: Path, scenarios: list[str] | None, planners: list[str], seeds
         return _run(out, scenarios, planners, seeds, suite=None, suite_dir=None, **how)
     from pyroswarm.mission.suite import parse_suite, write_suite
 
-    n, sseed = parse_suite(suite)
+    n, sseed, kind = parse_suite(suite, kinds=True)
     suite_dir = Path(tempfile.mkdtemp(prefix="pyroswarm-suite-"))
     try:
-        scenarios = list(scenarios or []) + [str(p) for p in write_suite(n, sseed, suite_dir)]
+        scenarios = list(scenarios or []) + [str(p) for p in write_suite(n, sseed, suite_dir, kind=kind)]
         return _run(out, scenarios, planners, seeds, suite=suite, suite_dir=suite_dir, **how)
     finally:
         shutil.rmtree(suite_dir, ignore_errors=True)

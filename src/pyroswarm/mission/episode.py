@@ -17,8 +17,8 @@ from pyroswarm.plan.planners import get_planner
 from pyroswarm.plan.result import PlanResult
 from pyroswarm.predict.export import ConvexSurrogate
 
-SUMMARY_KEYS = ("scenario", "planner", "seed", "extinguished", "rounds", "burned_cells", "burn_cost", "moves",
-                "moves_m", "drops", "sorties_overrun", "battery_swaps", "solve_time_s", "status")
+SUMMARY_KEYS = ("scenario", "planner", "seed", "extinguished", "rounds", "burned_cells", "value_lost", "burn_cost",
+                "moves", "moves_m", "drops", "sorties_overrun", "battery_swaps", "solve_time_s", "status")
 # Planner options a mission passes by default (`run_episode(options=...)` adds or overrides them): the
 # GA runs on a generation budget, its time limit only a cap, so that one seed gives one episode.
 MISSION_OPTIONS: dict[str, dict] = {"ga": {"generations": 60}}
@@ -84,6 +84,7 @@ def run_episode(scenario: Scenario | str | Path | MissionEnv, planner: str, seed
         if on_slot is not None:
             on_slot(info["outcome"])
     burned = env.ever_burned()
+    value = env.world.landscape.value.reshape(burned.shape)
     extinguished = env.burning_now == 0
     cell = env.world.landscape.cell_size_m
     moves_m = float(sum(s.distance_m for s in slots))
@@ -94,6 +95,9 @@ def run_episode(scenario: Scenario | str | Path | MissionEnv, planner: str, seed
         "extinguished": bool(extinguished),
         "rounds": len(slots) if extinguished else None,
         "burned_cells": int(burned.sum()),
+        # the value of the cells that ever ignited (quenched ones included), summed from the map: by
+        # definition burn_cost, which MissionEnv charges (landscape.value: 1 a cell unless values say)
+        "value_lost": float(value[burned].sum()),
         "burn_cost": env.burn_cost(),
         "moves": moves_m / cell,
         "moves_m": moves_m,
@@ -109,6 +113,8 @@ def run_episode(scenario: Scenario | str | Path | MissionEnv, planner: str, seed
         "quenched_cells": int(sum(s.quenched for s in slots)),
         "sorties": int(sum(s.sorties_flown for s in slots)),
         "drones": int(len(env.world.drone_base)),
+        "valued_cells": int((value > 1).sum()),  # cells worth more than an ordinary one, and those that burned
+        "valued_cells_burned": int(((value > 1) & burned).sum()),
         # what every planner minimizes, realised: burn x burn cost added after detection + base x bases
         # used per slot + move x metres flown (minus the sum of MissionEnv's rewards)
         "mission_cost": cost,

@@ -18,6 +18,15 @@ What is drawn (uniformly unless said otherwise):
 
 A draw whose fire is out by detection, or that leaves no safe spot for a base, is drawn again (from
 the same scenario's generator, so the result stays a function of (seed, k)).
+
+Values at risk: `values:N[:SEED]` draws only scenarios with communities, from a generator of its own
+(seeded by (SEED, k, VALUES_SUITE)), so its scenario k is not random:'s: every landscape is generated
+(as above), and 1-4 communities (`landscape.communities`) of 4-16 cells each, every cell worth 10, 20,
+50 or 100 ordinary cells, are drawn from a further stream (SEED, k, VALUES_STREAM) and placed by the
+landscape's seed away from the ignitions (as many as fit; a landscape with room for none is drawn
+again). Bundled instances get no values there, so no values grid is written beside the files.
+`random:` shares that stream: VALUES_SHARE of its generated landscapes would get communities, and
+only those files would change; it is 0, so random:'s scenarios are as before values existed.
 """
 
 from __future__ import annotations
@@ -32,7 +41,17 @@ from pyroswarm.config import toml_text
 from pyroswarm.errors import InputError
 
 FUELS = ("C-1", "C-2", "C-3", "C-4", "C-6", "D-1", "M-1 (50 PC)", "O-1a", "O-1b", "S-1")
-SUITE_RE = re.compile(r"^random:(\d+)(?::(\d+))?$")
+SUITE_RE = re.compile(r"^(random|values):(\d+)(?::(\d+))?$")
+KINDS = ("random", "values")
+# values at risk come from a stream of their own, (seed, k, VALUES_STREAM), so that a scenario drawn
+# without them is the file random:N:SEED gave before values existed; values:N:SEED's scenarios are drawn
+# whole from (seed, k, VALUES_SUITE), apart from random:N:SEED's
+VALUES_STREAM = 1
+VALUES_SUITE = 2
+# the share of random:'s generated landscapes that get communities: none, so that random:N:SEED's files, and
+# every figure measured on them, stay as they were (values:N:SEED draws valued scenarios only)
+VALUES_SHARE = 0.0
+COMMUNITY_VALUES = (10.0, 20.0, 50.0, 100.0)
 SAFE_DISTANCE_M = 300.0
 BASE_MAX_DISTANCE_M = 3000.0
 
@@ -43,28 +62,50 @@ class SuiteScenario:
     toml: str
 
 
-def parse_suite(spec: str) -> tuple[int, int]:
-    """'random:N' or 'random:N:SEED' -> (N, SEED); SEED defaults to 0."""
+def parse_suite(spec: str, kinds: bool = False) -> tuple:
+    """'random:N[:SEED]' or 'values:N[:SEED]' -> (N, SEED), with `kinds` (N, SEED, KIND); SEED defaults
+    to 0. KIND 'values' draws only scenarios with values at risk (communities)."""
     m = SUITE_RE.match(spec.strip())
-    if not m or int(m.group(1)) < 1:
-        raise InputError(f"--suite: expected random:N or random:N:SEED with N >= 1, got {spec!r}")
-    return int(m.group(1)), int(m.group(2) or 0)
+    if not m or int(m.group(2)) < 1:
+        raise InputError(f"--suite: expected random:N[:SEED] or values:N[:SEED] with N >= 1, got {spec!r}")
+    n, seed = int(m.group(2)), int(m.group(3) or 0)
+    return (n, seed, m.group(1)) if kinds else (n, seed)
 
 
-def draw_scenario(seed: int, k: int) -> SuiteScenario:
-    """Scenario k of suite `seed` (see the module docstring)."""
+def _communities(rng: np.random.Generator, lsc, ignitions: list[int], land_seed: int) -> dict | None:
+    """The landscape keys of 1-4 communities of 4-16 cells, each cell worth one of COMMUNITY_VALUES,
+    as many as the landscape has room for (None if not even one fits)."""
+    from pyroswarm.fire.landscape import place_communities
+
+    count = int(rng.integers(1, 5))
+    cells = int(rng.integers(4, 17))
+    value = float(rng.choice(COMMUNITY_VALUES))
+    for c in range(count, 0, -1):
+        try:
+            place_communities(lsc, ignitions, c, cells, value, land_seed)
+        except InputError:
+            continue
+        return {"communities": c, "community_cells": cells, "community_value": value}
+    return None
+
+
+def draw_scenario(seed: int, k: int, kind: str = "random") -> SuiteScenario:
+    """Scenario k of suite `seed` of `kind` ('random' or 'values'; see the module docstring)."""
     from pyroswarm.data.episodes import WEATHER_FILES
     from pyroswarm.fire import EngineSettings, FireSimulator, generate_patchy, load_instance
     from pyroswarm.fire.engine import NONFUEL, UNBURNED
     from pyroswarm.fire.landscape import BUNDLED
     from pyroswarm.fire.weather import constant_weather, read_weather
 
-    rng = np.random.default_rng([int(seed), int(k)])
-    name = f"suite{seed}-{k:03d}"
+    if kind not in KINDS:
+        raise InputError(f"suite kind: expected one of {', '.join(KINDS)}, got {kind!r}")
+    valued = kind == "values"
+    rng = np.random.default_rng([int(seed), int(k), VALUES_SUITE] if valued else [int(seed), int(k)])
+    name = f"{'values' if valued else 'suite'}{seed}-{k:03d}"
     for _ in range(50):
         values: dict[str, dict] = {"": {"name": name, "seed": int(rng.integers(0, 2**31 - 1)),
                                         "slot_minutes": 60, "horizon_slots": 12}}
-        if rng.random() < 0.4:
+        if not valued and rng.random() < 0.4:  # values: generated landscapes only (communities)
             inst = str(rng.choice(BUNDLED))
             lsc = load_instance(inst)
             land = {"instance": inst}
@@ -123,6 +164,15 @@ def draw_scenario(seed: int, k: int) -> SuiteScenario:
         split = np.ones(n_bases, dtype=int) + rng.multinomial(n_drones - n_bases, np.ones(n_bases) / n_bases)
         bases = [{"name": chr(ord("A") + j), "row": int(r), "col": int(c), "drones": int(n)}
                  for j, ((r, c), n) in enumerate(zip(spots, split, strict=True))]
+        if "generator" in land:
+            vrng = np.random.default_rng([int(seed), int(k), VALUES_STREAM])
+            comm = _communities(vrng, lsc, ign, land["seed"]) if valued or vrng.random() < VALUES_SHARE else None
+            if comm is None and valued:
+                continue
+            if comm is not None:
+                land = {**land, **comm}
+                desc += (f"; {comm['communities']} communit{'y' if comm['communities'] == 1 else 'ies'} of "
+                         f"{comm['community_cells']} cells worth {comm['community_value']:g}")
         values["landscape"] = land
         values["weather"] = weather
         values["ignition"] = {"cells": ign}
@@ -131,21 +181,21 @@ def draw_scenario(seed: int, k: int) -> SuiteScenario:
         values["objective"] = {"burn": round(float(rng.uniform(1.0, 10.0)), 1)}
         values["safety"] = {"safe_distance_m": SAFE_DISTANCE_M, "risk": 0.05}
         values["spread"] = {"ros_cv": float(rng.choice([0.0, 0.2]))}
-        comment = (f"random suite {seed}, scenario {k}: {desc}; {len(ign)} ignition(s), found after {delay} h; "
+        comment = (f"{kind} suite {seed}, scenario {k}: {desc}; {len(ign)} ignition(s), found after {delay} h; "
                    f"{n_bases} base(s), {n_drones} drones")
         return SuiteScenario(name, toml_text(values, bases, comment, digits=6))
     raise InputError(f"suite {seed}: scenario {k} could not be drawn in 50 tries")
 
 
-def draw_suite(n: int, seed: int) -> list[SuiteScenario]:
-    return [draw_scenario(seed, k) for k in range(n)]
+def draw_suite(n: int, seed: int, kind: str = "random") -> list[SuiteScenario]:
+    return [draw_scenario(seed, k, kind) for k in range(n)]
 
 
-def write_suite(n: int, seed: int, folder: Path) -> list[Path]:
+def write_suite(n: int, seed: int, folder: Path, kind: str = "random") -> list[Path]:
     """Write the suite's scenario files into folder; returns their paths (in suite order)."""
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
-    for s in draw_suite(n, seed):
+    for s in draw_suite(n, seed, kind):
         p = folder / f"{s.name}.toml"
         p.write_text(s.toml)
         paths.append(p)

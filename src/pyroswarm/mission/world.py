@@ -77,6 +77,7 @@ def build_world(scn: Scenario) -> World:
             ids.append(lsc.cell_id(r, c))
     for cid in ids:
         lsc.check_ignition(cid, where=f"{where}: ignition")
+    lsc = _with_values(scn, lsc, ids)
     base_rc = []
     drone_base = []
     for j, b in enumerate(scn.bases):
@@ -90,6 +91,31 @@ def build_world(scn: Scenario) -> World:
         drone_base += [j] * b.drones
     sim = FireSimulator(lsc, EngineSettings(period_minutes=scn.general.slot_minutes, ros_cv=scn.spread.ros_cv))
     return World(scn, lsc, weather, tuple(ids), np.array(base_rc), np.array(drone_base, dtype=np.int64), sim)
+
+
+def _with_values(scn: Scenario, lsc: Landscape, ignitions: list[int]) -> Landscape:
+    """The landscape with the scenario's values at risk: `landscape.values` read from its grid, then
+    `landscape.communities` clusters placed on top (their cells take community_value); unchanged
+    (every cell worth 1) when neither is set."""
+    from pyroswarm.config import VALUE_MAX, values_path
+    from pyroswarm.fire.landscape import place_communities, read_values
+
+    lv = scn.landscape
+    if lv.values is None and lv.communities == 0:
+        return lsc
+    value = lsc.value
+    if lv.values is not None:
+        try:
+            value = read_values(values_path(scn), lsc, VALUE_MAX)
+        except InputError as exc:  # the grid's own file and cell, after the key that named it
+            raise InputError(f"{scn.path}: landscape.values: {exc}") from None
+    if lv.communities:
+        try:
+            value = place_communities(lsc, ignitions, lv.communities, lv.community_cells, lv.community_value,
+                                      lv.seed, base=value)
+        except InputError as exc:
+            raise InputError(f"{scn.path}: {exc}") from None
+    return replace(lsc, value=value)
 
 
 def ignite(world: World, seed: int | None = None) -> FireState:

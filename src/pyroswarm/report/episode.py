@@ -46,6 +46,7 @@ def slots_csv(ep: Episode) -> str:
 
 LATE = (230, 40, 230)  # magenta: a sortie whose drop came after the slot (not the burning red)
 FLOWN = (255, 230, 60)
+VALUED = (0, 0, 0)  # outline of the cells worth more than an ordinary one (landscape.values, communities)
 KEY = (("unburned", UNBURNED), ("burning", BURNING), ("burned out", BURNED), ("put out", QUENCHED),
        ("non-fuel", NONFUEL))
 
@@ -58,9 +59,17 @@ def episode_frames(ep: Episode, max_px: int = 480) -> np.ndarray:
     shows blocks of cells per pixel (`reduce_states`)."""
     from PIL import Image, ImageDraw
 
-    r0, r1, c0, c1 = fire_window(ep.frames, ep.base_rc)
+    rows, cols = ep.frames.shape[1:]
+    valued = np.zeros((rows, cols), dtype=bool)
+    lsc = getattr(ep, "landscape", None)  # an episode-like record without one shows no values
+    if lsc is not None and lsc.value.size == rows * cols:
+        valued = lsc.value.reshape(rows, cols) > 1.0
+    r0, r1, c0, c1 = fire_window(ep.frames, np.concatenate([np.asarray(ep.base_rc).reshape(-1, 2),
+                                                            np.argwhere(valued)]))
     px, f = frame_scale(r1 - r0, c1 - c0, max_px, min_px=2)
     rgb = colour_frames(reduce_states(ep.frames[:, r0:r1, c0:c1], f), px)
+    edge = _outline(valued[r0:r1, c0:c1], f, px)
+    rgb[:, edge] = VALUED
     hours = (ep.scenario.general.slot_minutes / 60.0) if ep.scenario is not None else 1.0
     width = max(rgb.shape[2], 360)  # room for the key
     top, bottom = 16, 30
@@ -95,8 +104,27 @@ def episode_frames(ep: Episode, max_px: int = 480) -> np.ndarray:
         dr.text((65, y - 1), "sortie", fill=(0, 0, 0))
         dr.line([(110, y + 5), (122, y + 5)], fill=LATE, width=2)
         dr.text((125, y - 1), "drop too late", fill=(0, 0, 0))
+        if valued.any():
+            x = 135 + int(dr.textlength("drop too late")) + 10
+            dr.rectangle([x, y, x + 9, y + 9], outline=VALUED, width=1)
+            dr.text((x + 12, y - 1), "valued cells (worth > 1)", fill=(0, 0, 0))
         out.append(np.asarray(im))
     return np.stack(out)
+
+
+def _outline(valued: np.ndarray, f: int, px: int) -> np.ndarray:
+    """bool [H, W] pixels of a frame: the edge pixels of the blocks (f x f cells, px pixels a side)
+    holding a valued cell, where the next block is not valued (or past the frame), so each cluster of
+    valued cells is drawn as one outline over its fire states."""
+    rows, cols = valued.shape
+    br, bc = -(-rows // f), -(-cols // f)
+    pad = np.zeros((br * f, bc * f), dtype=bool)
+    pad[:rows, :cols] = valued
+    blocks = pad.reshape(br, f, bc, f).any(axis=(1, 3))
+    pix = np.kron(blocks, np.ones((px, px), dtype=bool)).astype(bool)
+    inner = np.zeros_like(pix)
+    inner[1:-1, 1:-1] = pix[1:-1, 1:-1] & pix[:-2, 1:-1] & pix[2:, 1:-1] & pix[1:-1, :-2] & pix[1:-1, 2:]
+    return pix & ~inner
 
 
 def gif_bytes(ep: Episode) -> bytes:
@@ -110,7 +138,8 @@ SUMMARY_MEANING = {
     "scenario": "scenario name", "planner": "planner", "seed": "episode seed",
     "extinguished": "no cell burning at the end", "rounds": "slots until extinguished (empty if never)",
     "burned_cells": "cells that ever burned (put-out cells included)",
-    "burn_cost": "value of those cells (= cells on the bundled landscapes)",
+    "value_lost": "value of those cells, in ordinary cells (landscape.values, communities; else 1 a cell)",
+    "burn_cost": "the same value, as the mission charges it (burn weight x what was added after detection)",
     "moves": "distance flown, in cells (metres / cell size)", "moves_m": "distance flown, metres",
     "drops": "drops delivered in time", "sorties_overrun": "sorties whose drop was lost or that were not flown",
     "battery_swaps": "batteries swapped (below the swap level after a slot)",
@@ -147,7 +176,7 @@ def _charts(ep: Episode) -> tuple[str, str, str]:
     ax.set_ylim(bottom=0)
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False, fontsize=8)
     fire = _svg(fig)
-    fig, ax = axes("cells burning or burned")
+    fig, ax = axes("value burning or burned")
     slots = np.arange(n)
     pred = [np.nan if x.predicted_next is None else x.predicted_next for x in ep.slots]
     ax.plot(slots + 1, pred, "--s", color="#1c7ed6", ms=3, label="predicted for the next slot (Convex-NN-SQ)")
@@ -174,6 +203,14 @@ def _decision_rows(ep: Episode) -> list[str]:
                  f"{x.solve_time_s:.2f}"]
         out.append("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in cells) + "</tr>")
     return out
+
+
+def _valued_text(ep: Episode) -> str:
+    s = ep.summary
+    if not s.get("valued_cells"):
+        return "none in this scenario, every cell is worth 1"
+    return (f"{s['valued_cells']} cells, {s.get('valued_cells_burned', 0)} of them burned; value lost "
+            f"{s['value_lost']:.2f} ordinary cells")
 
 
 def report_html(ep: Episode, gif: bytes) -> str:
@@ -227,7 +264,8 @@ engine then did (both count cells burning or burned out; cells put out are not c
 <p>Each frame is one slot's observation (stamped with its slot and hours since detection), then the
 end. The key is drawn under the frames: green unburned, red burning, brown burned out, blue put out,
 grey non-fuel; white squares are bases, yellow lines the slot's sorties, magenta lines those whose
-drop came after the slot ended.</p>
+drop came after the slot ended; black outlines mark the cells worth more than an ordinary cell
+(values at risk: {html.escape(_valued_text(ep))}).</p>
 <img id="animation" alt="episode animation" onload="this.dataset.decodedWidth = this.naturalWidth"
  src="data:image/gif;base64,{data}">
 </body></html>
