@@ -106,7 +106,7 @@ def test_dataset_is_seeded_and_round_trips(tmp_path):
     full = env["q"] >= 1
     assert not env["y"][full].any()
     (tmp_path / "bad.npz").write_bytes(b"not a dataset")
-    with pytest.raises(InputError, match="bad.npz: cannot read dataset"):
+    with pytest.raises(InputError, match="bad.npz: not a pyroswarm dataset"):
         load_dataset(tmp_path / "bad.npz")
 
 

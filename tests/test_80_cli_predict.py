@@ -61,7 +61,7 @@ def test_predict_bad_input(tmp_path, capsys):
     assert "none.pt not found" in err
     (tmp_path / "junk.npz").write_bytes(b"junk")
     err = _one_line_error(capsys, "train", "--model", "s", "--data", tmp_path / "junk.npz", "--out", tmp_path / "m.pt")
-    assert "junk.npz: cannot read dataset" in err and not (tmp_path / "m.pt").exists()
+    assert "junk.npz: not a pyroswarm dataset" in err and not (tmp_path / "m.pt").exists()
     err = _one_line_error(capsys, "dataset", "--environments", 0, "--out", tmp_path / "d.npz")
     assert "--environments must be in 1.." in err and not (tmp_path / "d.npz").exists()
     np.savez(tmp_path / "other.npz", meta=np.array(json.dumps({"format": "something"})))

@@ -305,3 +305,51 @@ def test_output_modes_follow_the_umask(umask, tmp_path):
         assert p.stat().st_mode & 0o777 == 0o777 & ~umask, p
     for p in [tmp_path / "res" / "simulate.json", tmp_path / "run" / "summary.json"]:
         assert p.stat().st_mode & 0o777 == 0o666 & ~umask, p
+
+
+@pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM", "SIGHUP"])
+def test_a_signal_during_the_swap_waits_until_both_renames_are_done(signame, tmp_path):
+    import signal
+    import threading
+
+    sig = getattr(signal, signame)
+    seen = []
+
+    def handler(signum, frame):
+        seen.append(signum)
+        raise KeyboardInterrupt
+
+    old = signal.signal(sig, handler)
+    worker = threading.Thread(target=time_sleep, args=(0.5,))  # another thread, as BLAS or SCIP's watcher
+    worker.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            with outputs._signals_held():
+                os.kill(os.getpid(), sig)
+                for _ in range(1000):  # bytecodes run: an unheld handler would have fired by now
+                    pass
+                (tmp_path / "a").write_text("first rename")
+                assert seen == []  # held: nothing raised between the renames
+                (tmp_path / "b").write_text("second rename")
+        assert seen == [sig] and (tmp_path / "b").exists()  # handed to the old handler after the block
+    finally:
+        signal.signal(sig, old)
+        worker.join()
+
+
+def time_sleep(s):
+    import time
+
+    time.sleep(s)
+
+
+def test_an_interrupt_as_the_staging_folder_appears_leaves_none_behind(tmp_path):
+    out = tmp_path / "res"
+    with pytest.raises(KeyboardInterrupt):
+        with outputs.staged_output(out) as tmp:
+            assert tmp.is_dir()
+            raise KeyboardInterrupt
+    outputs._STAGING.add(tmp_path / ".res.pyroswarm-staging-1")  # as if the interrupt beat the clean-up
+    (tmp_path / ".res.pyroswarm-staging-1").mkdir()
+    outputs.release_outputs()
+    assert list(tmp_path.iterdir()) == []

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import sys
 
 __version__ = "0.1.0"
@@ -31,6 +30,8 @@ def _register_gymnasium_env() -> None:
             if fullname != "gymnasium":
                 return None
             sys.meta_path.remove(self)
+            import importlib.util  # here, not at the top: the command's start pays for it otherwise
+
             spec = importlib.util.find_spec(fullname)
             if spec is None or spec.loader is None:
                 return spec

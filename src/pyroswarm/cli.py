@@ -1,6 +1,7 @@
 """The `pyroswarm` command: one subcommand per stage. Results go to stdout or files, logs to stderr.
 
-Exit codes: 0 ok, 2 bad input (one-line error, no traceback), 3 solver failure.
+Exit codes: 0 ok, 2 bad input (one-line error, no traceback) or stdout closed under the command, 3
+solver failure, 130 interrupted (Ctrl-C, SIGTERM or SIGHUP; outputs left as they were).
 """
 
 from __future__ import annotations
@@ -211,10 +212,11 @@ def _torch_threads() -> None:
 
 
 def _print_scores(scores: dict, as_json: bool, title: str) -> None:
-    import json
 
     if as_json:
-        print(json.dumps(scores))
+        from pyroswarm.jsonsafe import dumps
+
+        print(dumps(scores))
         return
     from rich.console import Console
     from rich.table import Table
@@ -237,7 +239,6 @@ def _print_scores(scores: dict, as_json: bool, title: str) -> None:
 
 # -- plan -----------------------------------------------------------------------------------------
 def cmd_plan(args: argparse.Namespace) -> int:
-    import json
 
     import numpy as np
 
@@ -259,8 +260,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
     res = solve(inst, planner, time_limit=args.time_limit or 30.0, gap=args.gap, seed=args.seed)
     out = res.to_json(inst)
+    from pyroswarm.jsonsafe import dumps
+
     if args.out:
-        from pyroswarm.jsonsafe import dumps
         from pyroswarm.outputs import staged_files
 
         path = Path(args.out)
@@ -271,7 +273,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
             raise InputError(f"--out {path}: cannot write ({exc.strerror})") from None
         _log(f"wrote {path}")
     if args.json:
-        print(json.dumps(out))
+        print(dumps(out))
         return 0
     from rich.console import Console
     from rich.table import Table
@@ -768,6 +770,14 @@ def _ending(argv: list[str] | None) -> None:
             signal.signal(sig, _exit_now)
 
 
+def _ours_to_take(handler) -> bool:
+    """A signal's handler main may replace: the default, or the early one `python -m pyroswarm` and
+    the console script put in before the imports (`pyroswarm.__main__`)."""
+    import signal
+
+    return handler is signal.SIG_DFL or getattr(handler, "__module__", None) == "pyroswarm.__main__"
+
+
 def main(argv: list[str] | None = None) -> int:
     """The `pyroswarm` command: its exit code. 130 after Ctrl-C, SIGTERM or SIGHUP, at any moment once
     Python runs this: the clean-up comes first (staged outputs dropped, locks released, worker
@@ -784,7 +794,7 @@ def main(argv: list[str] | None = None) -> int:
             _signalled.clear()
             for name in _SIGNALS:
                 sig = getattr(signal, name, None)  # Windows has no SIGHUP
-                if sig is not None and signal.getsignal(sig) is signal.SIG_DFL:
+                if sig is not None and _ours_to_take(signal.getsignal(sig)):
                     old[sig] = signal.signal(sig, _terminated)
         _any_encoding()
         code = _main(argv)

@@ -40,6 +40,7 @@ _SHOWN = 3  # foreign files named in a refusal
 
 # resolved output path -> [(descriptor, lock file)], the output's own lock first
 _LOCKS: dict[str, list[tuple[int, Path]]] = {}
+_STAGING: set[Path] = set()  # staging folders of this process not yet swapped in (removed on release)
 
 
 def lock_folder() -> Path:
@@ -129,7 +130,12 @@ def lock_output(path: str | Path, option: str = "--out") -> None:
 
 
 def release_outputs(*paths: str | Path) -> None:
-    """Drop the output locks this process holds on `paths`, or every one (no paths)."""
+    """Drop the output locks this process holds on `paths`, or every one (no paths); with no paths,
+    also remove this process's staging folders left by an interrupt."""
+    if not paths:
+        for tmp in list(_STAGING):
+            shutil.rmtree(tmp, ignore_errors=True)
+            _STAGING.discard(tmp)
     keys = [str(_resolved(x)) for x in paths] if paths else list(_LOCKS)
     for key in keys:
         held = _LOCKS.pop(key, None)
@@ -295,16 +301,38 @@ def clean_stale(final: str | Path) -> list[Path]:
 
 @contextmanager
 def _signals_held() -> Iterator[None]:
-    """Hold SIGINT, SIGTERM and SIGHUP back for a few renames, so an interrupt never falls between them."""
-    sigs = {signal.SIGINT, signal.SIGTERM, signal.SIGHUP}
+    """Hold SIGINT, SIGTERM and SIGHUP back for a few renames, so an interrupt never falls between them.
+
+    On the main thread the Python handlers are swapped for one that only notes the signal, which is
+    then handed to the old handler after the block: blocking the signal at the OS level would not do
+    there, since the kernel gives a signal blocked on this thread to any other thread (BLAS, SCIP's
+    watcher), and Python runs its handler all the same. Elsewhere the signals are blocked for this thread."""
+    import threading
+
+    sigs = [getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n)]
+    if threading.current_thread() is threading.main_thread():
+        noted: list[int] = []
+        old = {s: signal.signal(s, lambda signum, frame: noted.append(signum)) for s in sigs}
+        try:
+            yield
+        finally:
+            for s, handler in old.items():
+                signal.signal(s, handler)
+            for s in dict.fromkeys(noted):
+                handler = old[s]
+                if callable(handler):
+                    handler(s, None)
+                elif handler == signal.SIG_DFL:
+                    signal.raise_signal(s)
+        return
     if not hasattr(signal, "pthread_sigmask"):
         yield
         return
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, sigs)
+    old_mask = signal.pthread_sigmask(signal.SIG_BLOCK, sigs)
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        signal.pthread_sigmask(signal.SIG_SETMASK, old_mask)
 
 
 @contextmanager
@@ -348,17 +376,22 @@ def staged_output(final: str | Path, inputs: Iterable[str | Path | None] = (), c
         except OSError as exc:
             raise InputError(f"{final}: cannot make its folder ({exc.strerror})") from None
         tmp = _stage_name(final, "staging")
-        if os.path.lexists(tmp):
-            shutil.rmtree(tmp, ignore_errors=True)
-        tmp.mkdir()  # not mkdtemp: its mode is 0700 whatever the umask
+        _STAGING.add(tmp)  # before it exists: an interrupt at any moment from here finds it in release_outputs
         try:
+            if os.path.lexists(tmp):
+                shutil.rmtree(tmp, ignore_errors=True)
+            tmp.mkdir()  # not mkdtemp: its mode is 0700 whatever the umask
             yield tmp
             write_manifest(tmp, command)
         except BaseException:
             if not keep_on_error:
                 shutil.rmtree(tmp, ignore_errors=True)
+            _STAGING.discard(tmp)
             raise
-        swap_in(tmp, final)
+        try:
+            swap_in(tmp, final)  # a refusal here keeps the new result in tmp, and says so
+        finally:
+            _STAGING.discard(tmp)
     finally:
         if took:
             release_outputs(final)

@@ -213,8 +213,12 @@ def _run_ray(fn, tasks, workers, address, done) -> None:
                         raise
                     done(refs[r], value)
         except BaseException:
-            for r in pending:
-                ray.cancel(r, force=True)
+            # A local Ray is shut down below, its workers with it. Cancelling them first, as on a
+            # cluster we only joined, could abort the whole process: Ray's core fails a check when a
+            # task it is cancelling completes at that moment (SIGABRT, exit -6).
+            if not started:
+                for r in pending:
+                    ray.cancel(r, force=True)
             raise
     finally:
         if started:

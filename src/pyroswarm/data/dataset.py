@@ -44,7 +44,9 @@ class Dataset:
         """Write atomically: a failed write leaves an existing file whole."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        arrays = {"meta": np.array(json.dumps(self.meta))}
+        from pyroswarm.jsonsafe import dumps
+
+        arrays = {"meta": np.array(dumps(self.meta))}
         for e, env in enumerate(self.envs):
             for k in ARRAYS:
                 arrays[f"e{e}/{k}"] = env[k]
@@ -98,7 +100,9 @@ def make_dataset(settings: DataSettings, seed: int, engine: EngineSettings | Non
                        "hfi_threshold_kw_m": engine.hfi_threshold_kw_m},
             "channels": list(CHANNELS), "environments": len(envs), "specs": [asdict(s) for s in specs],
             "pairs": int(sum(len(e["period"]) for e in envs))}
-    return Dataset(envs, json.loads(json.dumps(meta)))  # JSON-normal, as a loaded file has it
+    from pyroswarm.jsonsafe import dumps
+
+    return Dataset(envs, json.loads(dumps(meta)))  # JSON-normal, as a loaded file has it
 
 
 def env_features(env: dict[str, np.ndarray], idx: np.ndarray) -> np.ndarray:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -132,7 +131,9 @@ def write_run_outputs(out_dir: Path, states: np.ndarray, config: dict,
         io.write_grids(out_dir / "Grids" / f"Grids{k + 1}", burned[k], numbering, final)
         if on_run is not None:
             on_run(k)
-    (out_dir / "simulate.json").write_text(json.dumps(config, indent=2) + "\n")
+    from pyroswarm.jsonsafe import dumps
+
+    (out_dir / "simulate.json").write_text(dumps(config, indent=2) + "\n")
 
 
 def specs_config(specs: Sequence[RunSpec]) -> list[dict]:

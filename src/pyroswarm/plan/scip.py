@@ -57,7 +57,7 @@ def interrupt_solve(model, running) -> None:
 
 def _interrupt_watcher() -> tuple:
     """One daemon thread for the process, blocked on a pipe that Python's signal wake-up writes to;
-    on SIGINT it asks the running SCIP solve to stop. (A thread per solve, joined after it, hung:
+    on SIGINT, SIGTERM or SIGHUP it asks the running SCIP solve to stop. (A thread per solve, joined after it, hung:
     a join now and then never returned.)"""
     global _INTERRUPT
     if _INTERRUPT is None:
@@ -69,9 +69,12 @@ def _interrupt_watcher() -> tuple:
         os.set_blocking(w, False)
         lock, running = threading.Lock(), {"model": None}
 
+        # SIGTERM and SIGHUP are the command's interrupt too (the CLI turns them into KeyboardInterrupt)
+        stops = {int(getattr(signal, n)) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n)}
+
         def watch() -> None:
             while True:
-                if signal.SIGINT in os.read(r, 64):
+                if stops.intersection(os.read(r, 64)):
                     with lock:
                         m = running["model"]
                     if m is not None:

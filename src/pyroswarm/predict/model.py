@@ -11,6 +11,7 @@ import numpy as np
 
 from pyroswarm.data.features import CHANNELS, N_CHANNELS
 from pyroswarm.errors import InputError
+from pyroswarm.jsonsafe import dumps
 
 KINDS = ("s", "sq")
 STATE = [CHANNELS.index("burning"), CHANNELS.index("burned")]
@@ -56,7 +57,7 @@ class SpreadModel:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(f".{path.name}.tmp")
         torch.save({"kind": self.kind, "config": self.net.config(), "state": self.net.state_dict(),
-                    "meta": json.dumps(self.meta)}, tmp)
+                    "meta": dumps(self.meta)}, tmp)
         tmp.replace(path)
 
 
