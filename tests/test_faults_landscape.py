@@ -352,3 +352,24 @@ def test_a_forest_geotiff_nodata_of_nan_is_nodata(instance_copy, tmp_path, capsy
     assert lsc.nodata is not None and np.flatnonzero(lsc.nodata).tolist() == [CELL - 1]
     code, err, out = _simulate(folder, tmp_path, capsys)
     _assert_one_line_error(code, err, out, f"cell {CELL}", "is NODATA")
+
+
+@pytest.mark.parametrize("stem", ["elevation", "slope", "saz"])
+def test_a_terrain_grid_of_another_shape_is_named_where_data_csv_gives_its_values(stem, instance_copy, tmp_path,
+                                                                                capsys):
+    """Sub20x20's Data.csv gives every terrain column, so its grids are not read; one of another shape
+    is named on stderr (not an error: Cell2Fire's own Sub40x40 has such grids), and the fire is the same."""
+    from pyroswarm.cli import main
+
+    folder = instance_copy("Sub20x20")
+    clean = load_instance(folder)
+    lines = (folder / f"{stem}.asc").read_text().splitlines()
+    head = [f"ncols {int(line.split()[1]) - 1}" if line.lower().startswith("ncols") else line for line in lines[:6]]
+    body = [" ".join(line.split()[:-1]) for line in lines[6:] if line.strip()]
+    (folder / f"{stem}.asc").write_text("\n".join(head + body) + "\n")
+    capsys.readouterr()
+    assert main(["simulate", "--instance", str(folder), "--hours", "1", "--ignition", "95",
+                 "--out", str(tmp_path / "out")]) == 0
+    err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("warning:")]
+    assert len(err) == 1 and f"{stem}.asc: ignored; Data.csv gives its values, and the grid is 20x19" in err[0], err
+    assert np.array_equal(load_instance(folder).slope_pct, clean.slope_pct)

@@ -324,9 +324,16 @@ def load_instance(name_or_dir: str | Path) -> Landscape:
                 else:
                     lon = float(vals[np.isfinite(vals)][0])
     read_grids = {}  # Data.csv column -> the grid file its values came from
+    misfits: list[str] = []
     for stem, key in TERRAIN_GRIDS:
-        if key in given:
-            continue  # Data.csv gives it, as the binary reads it
+        if key in given:  # Data.csv gives it, as the binary reads it; a grid of another shape is named
+            shape = _grid_shape(folder, stem)
+            if shape is not None and shape[1] != (rows, cols):
+                # Cell2Fire's own Sub40x40 ships 20x20 slope and saz grids beside its 40x40 forest, so this
+                # is a warning, not an error: the grid is not read either way
+                misfits.append(f"{shape[0]}: ignored; Data.csv gives its values, and the grid is "
+                               f"{shape[1][0]}x{shape[1][1]}, not {rows}x{cols} as {forest_path.name}")
+            continue
         grid = io.read_grid(folder, stem)
         if grid is None:
             continue
@@ -360,11 +367,31 @@ def load_instance(name_or_dir: str | Path) -> Landscape:
                     gfl_kg_m2=gfl, curing_pct=cur, slope_pct=slope, aspect_deg=aspect, elev_m=elev,
                     value=np.ones(n), lat=lat, lon=lon, folder=folder, xll=float(forest.xll),
                     yll=float(forest.yll), crs_text=crs, nodata=nodata if nodata.any() else None)
-    for line in ignored_grids(folder):  # only once the folder has loaded: an error stays one line
+    for line in ignored_grids(folder) + ([] if text in BUNDLED else misfits):  # after the load: an error stays one line
         if line not in _WARNED:
             _WARNED.add(line)
             print(f"warning: {line}", file=sys.stderr)
     return lsc
+
+
+def _grid_shape(folder: Path, stem: str) -> tuple[Path, tuple[int, int]] | None:
+    """(file, (rows, cols)) of the grid STEM.asc / .tif / .tiff of a folder from its header alone (a
+    big grid's body is not read), or None if there is none or its header cannot say."""
+    for ext in GRID_SUFFIXES:
+        p = folder / f"{stem}{ext}"
+        if not p.exists():
+            continue
+        if ext == ".asc":
+            io.check_input_file(p, "an ASCII grid")
+            with open(p, "rb") as fh:
+                head = fh.read(4096).decode("utf-8-sig", errors="replace").lower().split()
+            try:
+                return p, (int(float(head[head.index("nrows") + 1])), int(float(head[head.index("ncols") + 1])))
+            except (ValueError, IndexError, OverflowError):
+                return None  # a broken header: the grid is not read, and says nothing
+        g = io.read_geotiff_grid(p)
+        return p, g.data.shape
+    return None
 
 
 def ignored_grids(folder: Path) -> list[str]:
