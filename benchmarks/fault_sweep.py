@@ -465,15 +465,29 @@ for _c, _v in (("ps", "-80"), ("ps", "inf"), ("ps", "nan"), ("gfl", "-1"), ("cur
     PROBES[-1] = (PROBES[-1][0], f"data_csv_{_c}_{_v}", PROBES[-1][2])
 
 
-@probe("silent changes")
-def elevation_of_another_shape(ctx):
-    def edit(inst):
-        lines = (inst / "elevation.asc").read_text().splitlines()
-        head = [f"ncols {int(line.split()[1]) - 1}" if line.lower().startswith("ncols") else line for line in lines[:6]]
-        body = [" ".join(line.split()[:-1]) for line in lines[6:] if line.strip()]
-        (inst / "elevation.asc").write_text("\n".join(head + body) + "\n")
+def _narrow_elevation(inst):
+    lines = (inst / "elevation.asc").read_text().splitlines()
+    head = [f"ncols {int(line.split()[1]) - 1}" if line.lower().startswith("ncols") else line for line in lines[:6]]
+    body = [" ".join(line.split()[:-1]) for line in lines[6:] if line.strip()]
+    (inst / "elevation.asc").write_text("\n".join(head + body) + "\n")
 
-    return _instance_fault(ctx, edit)
+
+@probe("silent changes")
+def elevation_of_another_shape_read(ctx):
+    """Without Data.csv the grid is read: another shape is an error."""
+    return _instance_fault(ctx, lambda inst: (_narrow_elevation(inst), (inst / "Data.csv").unlink()))
+
+
+@probe("silent changes")
+def elevation_of_another_shape_unread(ctx):
+    """Data.csv gives the elevations: the grid is not read, but it must be named, not skipped silently."""
+    inst = ctx.instance()
+    _narrow_elevation(inst)
+    rc, _, err, _ = ctx.run(*SIM, "--instance", inst, "--out", "o")
+    if rc != 0:
+        return f"exit {rc}"
+    return None if any("elevation.asc" in line and "ignored" in line for line in err.splitlines()) \
+        else "not named on stderr"
 
 
 @probe("silent changes")
