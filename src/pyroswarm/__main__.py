@@ -15,6 +15,9 @@ def _early(signum, frame):
     raise KeyboardInterrupt
 
 
+_early.pyroswarm_early = True  # main may replace it (under `python -m` this module is __main__)
+
+
 def run() -> None:
     """The command, with SIGTERM and SIGHUP taken as an interrupt before the CLI's imports (tens of
     milliseconds): a signal that early exits 130 with nothing written, not by the signal. What comes

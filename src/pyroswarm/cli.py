@@ -775,7 +775,7 @@ def _ours_to_take(handler) -> bool:
     the console script put in before the imports (`pyroswarm.__main__`)."""
     import signal
 
-    return handler is signal.SIG_DFL or getattr(handler, "__module__", None) == "pyroswarm.__main__"
+    return handler is signal.SIG_DFL or getattr(handler, "pyroswarm_early", False)
 
 
 def main(argv: list[str] | None = None) -> int:
