@@ -142,10 +142,51 @@ def _scenario_means(rows: list[dict], scn: str, pl: str) -> dict | None:
 
 
 def summary_markdown(rows: list[dict], scenarios: list[str], planners: list[str]) -> str:
-    """One over-all table per reference that ran (`greedy`, the baseline to beat, and `rollout`, the
-    reference that measures what the predictor costs), or a plain one if neither did."""
-    refs = [r for r in ("greedy", "rollout") if r in planners] or [None]
-    return "\n".join(_summary(rows, scenarios, planners, ref) for ref in refs)
+    """One over-all table per reference that ran (`greedy`, the baseline to beat, `rollout`, the
+    reference that measures what the predictor costs, and `clairvoyant`, which sees the episode's own
+    future and so bounds what any planner can do), or a plain one if none did; with `clairvoyant`,
+    also every planner's regret to it, scenario by scenario and in total (`regret_markdown`)."""
+    refs = [r for r in ("greedy", "rollout", "clairvoyant") if r in planners] or [None]
+    out = "\n".join(_summary(rows, scenarios, planners, ref) for ref in refs)
+    return out + ("\n" + regret_markdown(rows, scenarios, planners) if "clairvoyant" in planners else "")
+
+
+def regret(cost: float, ref: float) -> float:
+    """(cost - ref) / ref; 0 when both are 0, inf when only the reference's is (nothing to divide by)."""
+    if ref > 0:
+        return (cost - ref) / ref
+    return 0.0 if cost == ref else math.inf
+
+
+def regret_markdown(rows: list[dict], scenarios: list[str], planners: list[str], ref: str = "clairvoyant") -> str:
+    """Every planner's regret to `ref` in mission cost, (mean cost - ref's mean cost) / ref's mean
+    cost, one row per scenario where both ran, and in total (sum of the scenario means over the sum of
+    ref's, minus 1)."""
+    others = [p for p in planners if p != ref]
+    out = [f"### Regret to {ref}", "",
+           f"(mission cost − {ref}'s) / {ref}'s, each over the scenario's mean mission cost; total: Σ of the "
+           f"scenario means over Σ of {ref}'s, − 1.", "",
+           f"| scenario | {ref} mission cost | " + " | ".join(f"{p} regret" for p in others) + " |",
+           "|---|---|" + "---|" * len(others)]
+    sums = {p: 0.0 for p in others}
+    ref_sum = {p: 0.0 for p in others}
+    for scn in scenarios:
+        b = _scenario_means(rows, scn, ref)
+        if b is None:
+            continue
+        cells = []
+        for p in others:
+            a = _scenario_means(rows, scn, p)
+            if a is None:
+                cells.append("–")
+                continue
+            sums[p] += a["cost"]
+            ref_sum[p] += b["cost"]
+            cells.append(f"{regret(a['cost'], b['cost']):+.1%}")
+        name = next(r["scenario"] for r in rows if r["scenario_arg"] == scn and r["planner"] == ref)
+        out.append(f"| {name} | {b['cost']:.1f} | " + " | ".join(cells) + " |")
+    out.append("| **total** | – | " + " | ".join(f"{regret(sums[p], ref_sum[p]):+.1%}" for p in others) + " |")
+    return "\n".join(out) + "\n"
 
 
 def _summary(rows: list[dict], scenarios: list[str], planners: list[str], ref: str | None) -> str:

@@ -43,8 +43,10 @@ from pyroswarm.predict.export import ConvexSurrogate
 @dataclass(frozen=True, eq=False)
 class MissionContext:
     """The mission behind a slot instance (`SlotInstance.context`), for planners that simulate the
-    rest of the mission (`rollout`): the world, a copy of the fire, the fleet's state, the slot and
-    the episode seed."""
+    rest of the mission (`rollout`, `clairvoyant`): the world, a copy of the fire (its ROS noise
+    included), the fleet's state, the slot and the episode seed; and, for the `clairvoyant`
+    reference only, the state of the episode's own delivery-time generator, the delivery distribution,
+    and a dict that lives for the episode (`memo`: what a planner carries from one slot to the next)."""
 
     world: World
     state: FireState
@@ -52,6 +54,21 @@ class MissionContext:
     busy: np.ndarray
     slot: int
     seed: int
+    rng_state: dict | None = None  # the env's bit generator at this slot's start (before its draw)
+    distribution: str = "lognormal"
+    memo: dict | None = None
+    surrogate: ConvexSurrogate | None = None  # the env's predictor, to build later slots' instances as it does
+
+    def generator(self) -> np.random.Generator:
+        """A new generator in the episode's own state at this slot's start: it draws exactly the
+        delivery times the episode will draw from this slot on, if the same cells burn. The env's own
+        generator is not touched, so looking at the future changes nothing for anyone."""
+        if self.rng_state is None:
+            raise InputError("MissionContext.generator: this context carries no generator state (made outside "
+                             "MissionEnv)")
+        bits = getattr(np.random, self.rng_state["bit_generator"])()
+        bits.state = self.rng_state
+        return np.random.Generator(bits)
 
 
 @dataclass
@@ -233,6 +250,11 @@ def advance(world: World, state: FireState, battery: np.ndarray, inst: SlotInsta
     return SlotResult(drops, flown, battery, f.zeta, f.overrun, f.legs, quenched, low)
 
 
+def future_seed(episode_seed: int, slot: int) -> int:
+    """The seed of the value of the future's engine runs in a slot of an episode."""
+    return int(np.random.SeedSequence([episode_seed, slot]).generate_state(1)[0])
+
+
 class MissionEnv:
     """Gymnasium-style: `reset(seed=...) -> (obs, info)`, `step(plan) -> (obs, reward, terminated,
     truncated, info)`. `plan` is a PlanResult or a list of Sortie for obs.instance. The reward is minus
@@ -258,11 +280,15 @@ class MissionEnv:
     def _observe(self) -> Observation:
         inst = slot_instance(self.world, self.state, self.battery, np.ones(len(self.battery), dtype=bool),
                              self.surrogate, busy_minutes=self.busy,
-                             seed=int(np.random.SeedSequence([self.seed, self.slot]).generate_state(1)[0]))
+                             seed=future_seed(self.seed, self.slot))
         # one copy of the fire and fleet serves the policy and the mission context (the rollout copies
         # it again before it simulates)
         state, battery, busy = self.state.take([0]), self.battery.copy(), self.busy.copy()
-        inst = replace(inst, context=MissionContext(self.world, state, battery, busy, self.slot, self.seed))
+        # the generator's state is read, never advanced: every planner's episode draws as before
+        inst = replace(inst, context=MissionContext(self.world, state, battery, busy, self.slot, self.seed,
+                                                    rng_state=self.rng.bit_generator.state,
+                                                    distribution=self.distribution, memo=self.memo,
+                                                    surrogate=self.surrogate))
         self.obs = Observation(self.slot, state, battery, busy, inst)
         return self.obs
 
@@ -285,6 +311,7 @@ class MissionEnv:
         seed = argcheck.seed("MissionEnv.reset", seed, allow_none=True)
         self.seed = self.scenario.general.seed if seed is None else seed
         self.rng = np.random.default_rng(self.seed)
+        self.memo: dict = {}  # the episode's: a planner's notes from slot to slot (MissionContext.memo)
         self.state = ignite(self.world, self.seed)
         n = len(self.world.drone_base)
         self.battery = np.ones(n)

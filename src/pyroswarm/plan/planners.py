@@ -102,6 +102,14 @@ def plan_rollout(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3
     return run(inst, time_limit=time_limit, gap=gap, seed=seed)
 
 
+def plan_clairvoyant(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3, seed: int = 0) -> PlanResult:
+    """Not a real planner: a reference that flies clones of the episode with its own future draws
+    (`pyroswarm.mission.clairvoyant`; it needs the mission behind the slot, `SlotInstance.context`)."""
+    from pyroswarm.mission.clairvoyant import plan_clairvoyant as run
+
+    return run(inst, time_limit=time_limit, gap=gap, seed=seed)
+
+
 def plan_benders(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3, seed: int = 0) -> PlanResult:
     """MIP+CCRO by Benders decomposition over base activation (`pyroswarm.plan.benders`)."""
     from pyroswarm.plan.benders import plan_benders as run
@@ -111,7 +119,7 @@ def plan_benders(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3
 
 PLANNERS: dict[str, PlannerFn] = {"mip": plan_mip, "mip-ccro": plan_mip_ccro, "benders": plan_benders, "ga": plan_ga,
                                   "greedy": plan_greedy, "greedy-threat": plan_greedy_threat, "none": plan_none,
-                                  "rollout": plan_rollout}
+                                  "rollout": plan_rollout, "clairvoyant": plan_clairvoyant}
 _BUILTIN = frozenset(PLANNERS)
 
 
