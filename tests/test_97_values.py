@@ -149,11 +149,11 @@ def test_nodata_on_a_nonfuel_cell_is_worth_zero(tmp_path):
 
 def test_a_geotiff_values_grid_reads_as_its_ascii_twin(tmp_path):
     rasterio = pytest.importorskip("rasterio")
-    from rasterio.transform import from_origin
+    from affine import Affine
 
     v = np.arange(N * N, dtype=np.float64).reshape(N, N) % 7
     with rasterio.open(tmp_path / "v.tif", "w", driver="GTiff", height=N, width=N, count=1, dtype="float64",
-                       transform=from_origin(0, N * 100, 100, 100)) as dst:
+                       transform=Affine(100.0, 0.0, 0.0, 0.0, -100.0, N * 100.0)) as dst:
         dst.write(v, 1)
     (tmp_path / "v.asc").write_text(asc_text(v))
     got = [build_world(load_scenario(write_scenario(tmp_path, *scenario_values(f"v.{ext}"), name=f"{ext}.toml")))
