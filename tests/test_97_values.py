@@ -370,3 +370,20 @@ def test_bench_takes_a_values_suite(tmp_path, capsys):
     assert [p.name for p in (out / "suite").glob("*.toml")] == ["values4-000.toml"]
     assert "--suite values:1:4" in (out / "table1.md").read_text()
     capsys.readouterr()
+
+
+@pytest.mark.parametrize("where", ["the-file", "its-folder"])
+def test_out_may_not_be_or_hold_the_values_file(where, tmp_path, capsys):
+    from pyroswarm.cli import main
+
+    data = tmp_path / "data"
+    data.mkdir()
+    (data / "v.asc").write_text(asc_text(np.full((N, N), 3.0)))
+    p = write_scenario(tmp_path / "scen", *scenario_values(str(data / "v.asc")))
+    out = data / "v.asc" if where == "the-file" else data
+    before = (data / "v.asc").read_bytes()
+    assert main(["run", "--scenario", str(p), "--planner", "greedy", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    want = "exists and is not a folder" if where == "the-file" else "an input of this command"
+    assert len(err) == 1 and want in err[0], err
+    assert (data / "v.asc").read_bytes() == before and sorted(x.name for x in data.iterdir()) == ["v.asc"]

@@ -297,7 +297,7 @@ DEMO_SCENARIO = "forest20-a"
 
 
 def scenario_inputs(scn) -> list[Path]:
-    """The files and folders a scenario reads (its own file, the instance folder, the weather file):
+    """The files and folders a scenario reads (its own file, the instance folder, the weather and values files):
     an output may not be, hold or lie inside any of them (`pyroswarm.outputs`)."""
     from pyroswarm.fire.landscape import BUNDLED, bundled_instance_dir
 
@@ -313,6 +313,11 @@ def scenario_inputs(scn) -> list[Path]:
             if cand.exists():
                 found.append(cand)
                 break
+    from pyroswarm.config import values_path
+
+    grid = values_path(scn)
+    if grid is not None:
+        found.append(Path(grid))
     return [p for p in found if p.exists()]
 
 
