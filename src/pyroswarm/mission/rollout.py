@@ -40,7 +40,7 @@ def _base_instance(world, state, battery, busy):
     from pyroswarm.mission.world import slot_instance
 
     return slot_instance(world, state, battery, np.ones(len(battery), dtype=bool), None, busy_minutes=busy,
-                         lookahead="slot")
+                         lookahead="slot", threat=False)
 
 
 def simulate(ctx, inst: SlotInstance, sorties: list[Sortie], rng: np.random.Generator,

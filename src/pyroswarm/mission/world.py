@@ -130,7 +130,7 @@ def ignite(world: World, seed: int | None = None) -> FireState:
 
 def slot_instance(world: World, state: FireState, battery: np.ndarray, available: np.ndarray,
                   surrogate: ConvexSurrogate | None, busy_minutes: np.ndarray | None = None, *,
-                  seed: int = 0, lookahead: str | None = None) -> SlotInstance:
+                  seed: int = 0, lookahead: str | None = None, threat: bool = True) -> SlotInstance:
     """The planning instance of the slot starting at `state` (simulation 0). With the default
     objective.lookahead = "mission", the value of the future comes from engine runs over the next
     objective.future_slots slots (`pyroswarm.mission.future`; `seed` draws their ROS noise) and a cell
@@ -150,7 +150,8 @@ def slot_instance(world: World, state: FireState, battery: np.ndarray, available
     o = s.objective
     from pyroswarm.plan.threat import fire_threat
 
-    threat = fire_threat(world.sim, state, world.landscape.value)  # for greedy-threat; cheap next to the rest
+    # for greedy-threat (threat=False: callers whose planner never reads it, as rollout's inner greedy)
+    threat = fire_threat(world.sim, state, world.landscape.value) if threat else None
     inst = build_instance(burning, state.intensity()[0], world.landscape.cell_size_m, world.base_rc,
                           tuple(b.name for b in s.bases), world.drone_base, battery, available,
                           slot_minutes=s.general.slot_minutes, speed_m_per_min=s.fleet.speed_m_per_min,
