@@ -317,6 +317,8 @@ def plan_clairvoyant(inst: SlotInstance, time_limit: float = 30.0, gap: float = 
 
     # greedy's episode and the incumbent always: they are what makes the reference never worse than greedy
     consider("greedy", [plan_greedy(inst).sorties])
+    if not scored:  # never without a sequence, whatever greedy did
+        consider("none", [[]])
     memo = ctx.memo if isinstance(ctx.memo, dict) else None
     kept = memo.get(MEMO_KEY) if memo is not None else None
     if kept is not None and kept.get("fingerprint") == root.fingerprint() and kept["plans"]:
