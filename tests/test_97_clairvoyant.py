@@ -299,3 +299,14 @@ def test_bench_reports_regret_to_clairvoyant(tmp_path, capsys):
         line = next(x for x in table.splitlines() if x.startswith(f"| {name} |"))
         assert line.split("|")[3].strip() == f"{want:+.1%}"
         assert cost[name, "clairvoyant"] <= cost[name, "greedy"] + 1e-9
+
+
+def test_a_one_scenario_bench_reports_its_regret_to_clairvoyant_too(tmp_path, capsys):
+    tiny = tmp_path / "tiny.toml"
+    tiny.write_text(tiny_toml(3, 2, 3, "C-6", 11, 12000, 2500))
+    out = tmp_path / "bench"
+    assert main(["bench", "--scenarios", str(tiny), "--planners", "none,clairvoyant", "--seeds", "1",
+                 "--workers", "1", "--out", str(out)]) == 0
+    capsys.readouterr()
+    md = (out / "table1.md").read_text()
+    assert "### Regret to clairvoyant" in md and "Over all" not in md

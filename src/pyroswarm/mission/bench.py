@@ -346,8 +346,15 @@ def _write(out: Path, rows: list[dict], scenarios: list[str], planners: list[str
     with staged_output(Path(out), command="bench") as tmp:
         (tmp / "episodes.csv").write_text(buf.getvalue())
         # the reports are made from episodes.csv's rows: one that fails is a warning, never a lost bench
-        md = _report(tmp / "table1.md", lambda: table_markdown(rows, scenarios, planners, seeds, command) + (
-            "\n" + summary_markdown(rows, scenarios, planners) if len(scenarios) > 1 else "")) or ""
+        def tables() -> str:
+            text = table_markdown(rows, scenarios, planners, seeds, command)
+            if len(scenarios) > 1:  # the over-all tables, with the regret to clairvoyant when it ran
+                return text + "\n" + summary_markdown(rows, scenarios, planners)
+            if "clairvoyant" in planners:  # one scenario: its regret table all the same
+                return text + "\n" + regret_markdown(rows, scenarios, planners)
+            return text
+
+        md = _report(tmp / "table1.md", tables) or ""
         _report(tmp / "summary.csv", lambda: summary_csv(rows, scenarios, planners))
 
         def page() -> str:

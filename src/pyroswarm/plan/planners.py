@@ -1,5 +1,5 @@
-"""The planner registry: `mip`, `mip-ccro`, `benders`, `ga`, `greedy`, `none`, `rollout` (names as the CLI
-takes them).
+"""The planner registry: `mip`, `mip-ccro`, `benders`, `ga`, `greedy`, `greedy-threat`, `none`, `rollout`
+and `clairvoyant` (names as the CLI takes them; the last two are references that need the mission).
 
 Every planner is a function (instance, time_limit, gap, seed) -> PlanResult.
 """
