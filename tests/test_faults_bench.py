@@ -81,13 +81,19 @@ def _episodes_seen(log) -> set[int]:
     return {int(x) for x in log.read_text().split()} if log.exists() else set()
 
 
-def test_a_bench_that_stops_keeps_its_episodes_and_resumes(flaky, tmp_path, capsys, monkeypatch):
-    out = tmp_path / "b"
-    argv = ["bench", "--scenarios", "forest20-c", "--planners", "flaky_planner:flaky", "--seeds", "4",
-            "--workers", "1", "--out", str(out)]
-    monkeypatch.setenv("PYROSWARM_TEST_FAIL", "2")
+def _stopped_bench(tmp_path, monkeypatch, seeds: int, fail: int) -> list[str]:
+    """Run a bench of the flaky planner that crashes in episode `fail`; its argv, to run it again."""
+    argv = ["bench", "--scenarios", "forest20-c", "--planners", "flaky_planner:flaky", "--seeds", str(seeds),
+            "--workers", "1", "--out", str(tmp_path / "b")]
+    monkeypatch.setenv("PYROSWARM_TEST_FAIL", str(fail))
     with pytest.raises(RuntimeError, match="planner crashed"):
         main(argv)
+    return argv
+
+
+def test_a_bench_that_stops_keeps_its_episodes_and_resumes(flaky, tmp_path, capsys, monkeypatch):
+    out = tmp_path / "b"
+    argv = _stopped_bench(tmp_path, monkeypatch, 4, 2)
     err = capsys.readouterr().err
     journal = tmp_path / ".b.pyroswarm-bench" / "episodes.csv"
     assert "2 of 4 episodes are kept in" in err and str(journal) in err, err
@@ -120,11 +126,7 @@ def test_the_journal_of_another_bench_is_not_resumed(flaky, tmp_path, capsys, mo
 
 def test_a_journal_row_cut_short_by_a_kill_is_run_again(flaky, tmp_path, capsys, monkeypatch):
     out = tmp_path / "b"
-    argv = ["bench", "--scenarios", "forest20-c", "--planners", "flaky_planner:flaky", "--seeds", "3",
-            "--workers", "1", "--out", str(out)]
-    monkeypatch.setenv("PYROSWARM_TEST_FAIL", "2")
-    with pytest.raises(RuntimeError, match="planner crashed"):
-        main(argv)
+    argv = _stopped_bench(tmp_path, monkeypatch, 3, 2)
     journal = tmp_path / ".b.pyroswarm-bench" / "episodes.csv"
     text = journal.read_text()
     journal.write_text(text[: len(text) - 25])  # the last row half-written

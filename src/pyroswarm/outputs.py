@@ -219,16 +219,24 @@ def _writable_parent(p: Path, option: str) -> None:
         raise InputError(f"{option} {p}: {anc} is not writable")
 
 
+def _given(path: str | Path, option: str, kind: str) -> Path:
+    """The path as given, refused if empty (it would name the working folder) or a symbolic link (a
+    swap would replace the link, not what it points to)."""
+    text = str(path)
+    if not text.strip():
+        raise InputError(f"{option}: expected a {kind} path, got an empty string")
+    p = Path(text)
+    if p.is_symlink():
+        raise InputError(f"{option} {p}: is a symbolic link; give the {kind} itself or a new path")
+    return p
+
+
 def check_output_folder(path: str | Path, option: str = "--out", lock: bool = True,
                         inputs: Iterable[str | Path | None] = ()) -> Path:
     """An output folder a command may write (module docstring), checked before any work; with lock,
     locked for this process (`lock_output`) and cleared of stale staging. One InputError otherwise."""
+    p = _given(path, option, "folder")
     text = str(path)
-    if not text.strip():
-        raise InputError(f"{option}: expected a folder path, got an empty string")
-    p = Path(text)
-    if p.is_symlink():
-        raise InputError(f"{option} {p}: is a symbolic link; give the folder itself or a new path")
     if p.exists() and not p.is_dir():
         raise InputError(f"{option} {p}: exists and is not a folder (give a new or existing folder)")
     _writable_parent(p, option)
@@ -246,12 +254,7 @@ def check_output_folder(path: str | Path, option: str = "--out", lock: bool = Tr
 def check_output_file(path: str | Path, option: str = "--out", inputs: Iterable[str | Path | None] = ()) -> Path:
     """An output file a command may write, checked before any work: a new path or a regular file
     (never a folder, link, FIFO or device), not an input, under a writable folder; then locked."""
-    text = str(path)
-    if not text.strip():
-        raise InputError(f"{option}: expected a file path, got an empty string")
-    p = Path(text)
-    if p.is_symlink():
-        raise InputError(f"{option} {p}: is a symbolic link; give the file itself or a new path")
+    p = _given(path, option, "file")
     if p.is_dir():
         raise InputError(f"{option} {p}: is a folder, expected a file path")
     if p.exists():
