@@ -86,7 +86,7 @@ def test_bench_stops_on_a_signal_and_leaves_no_worker(sig, tmp_path):
 def test_an_import_broken_by_ctrl_c_counts_as_the_interrupt():
     """Ctrl-C while an extension module initializes raises ImportError from the KeyboardInterrupt;
     the command treats it as the interrupt (exit 130), any other ImportError as an error."""
-    from pyroswarm.cli import _caused_by_interrupt
+    from pyroswarm.process import caused_by_interrupt as _caused_by_interrupt
 
     try:
         try:

@@ -11,7 +11,7 @@ import sys
 import time
 from pathlib import Path
 
-from pyroswarm import __version__
+from pyroswarm import __version__, process
 from pyroswarm.errors import InputError, PyroswarmError
 from pyroswarm.progress import progress_bar
 
@@ -242,7 +242,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from pyroswarm.config import load_scenario
+    from pyroswarm.config import load_scenario, scenario_inputs
     from pyroswarm.mission.world import build_world, default_surrogate, ignite, slot_instance
     from pyroswarm.plan.planners import get_planner
 
@@ -296,31 +296,6 @@ def cmd_plan(args: argparse.Namespace) -> int:
 DEMO_SCENARIO = "forest20-a"
 
 
-def scenario_inputs(scn) -> list[Path]:
-    """The files and folders a scenario reads (its own file, the instance folder, the weather and values files):
-    an output may not be, hold or lie inside any of them (`pyroswarm.outputs`)."""
-    from pyroswarm.fire.landscape import BUNDLED, bundled_instance_dir
-
-    found = [Path(scn.path)]
-    inst = scn.landscape.instance
-    folder = None
-    if inst is not None:
-        folder = Path(inst) if Path(inst).is_dir() or inst not in BUNDLED else bundled_instance_dir(inst)
-        found.append(folder)
-    wf = scn.weather.file
-    if wf is not None:
-        for cand in ([folder / wf] if folder is not None and not Path(wf).is_absolute() else []) + [Path(wf)]:
-            if cand.exists():
-                found.append(cand)
-                break
-    from pyroswarm.config import values_path
-
-    grid = values_path(scn)
-    if grid is not None:
-        found.append(Path(grid))
-    return [p for p in found if p.exists()]
-
-
 # -- run / demo -----------------------------------------------------------------------------------
 def _episode(scenario: str, planner: str, seed, time_limit: float, gap: float, label: str,
              lookahead: str | None = None):
@@ -368,7 +343,7 @@ def _summary_table(eps, title: str):
 def cmd_run(args: argparse.Namespace) -> int:
     from rich.console import Console
 
-    from pyroswarm.config import bundled_scenarios, load_scenario
+    from pyroswarm.config import bundled_scenarios, load_scenario, scenario_inputs
 
     if args.list:
         from rich.table import Table
@@ -408,7 +383,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     """The bundled default scenario with mip-ccro and the shipped predictor, against doing nothing."""
     from rich.console import Console
 
-    from pyroswarm.config import load_scenario
+    from pyroswarm.config import load_scenario, scenario_inputs
     from pyroswarm.outputs import check_output_folder
     from pyroswarm.report.episode import write_run
 
@@ -442,7 +417,7 @@ def _name_list(option: str, text: str | None) -> list[str] | None:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from pyroswarm.config import load_scenario
+    from pyroswarm.config import load_scenario, scenario_inputs
     from pyroswarm.mission.bench import TABLE1_PLANNERS, run_bench
 
     names = _name_list("--scenarios", args.scenarios)
@@ -668,121 +643,6 @@ def check_numbers(args: argparse.Namespace) -> None:
             raise InputError(f"{flag} must be {rng}, got {num(v)}")
 
 
-def _caused_by_interrupt(exc: BaseException) -> bool:
-    seen = set()
-    while exc is not None and id(exc) not in seen:
-        if isinstance(exc, KeyboardInterrupt):
-            return True
-        seen.add(id(exc))
-        exc = exc.__cause__ or exc.__context__
-    return False
-
-
-# Signals that take Ctrl-C's path. SIGINT keeps Python's own handler: plan.scip stops a running SCIP
-# solve on it only while that handler is in place.
-_SIGNALS = ("SIGTERM", "SIGHUP")
-_signalled: list[float] = []  # when the signal that started the interrupt came (monotonic s)
-_REPEAT_S = 2.0  # a repeat within this long of the first is let pass
-
-
-def _terminated(signum, frame):
-    """SIGTERM and SIGHUP take Ctrl-C's path: KeyboardInterrupt, the same clean-up, the old output kept.
-    A repeat soon after is let pass: raised inside the clean-up, it would cut it short."""
-    now = time.monotonic()
-    if _signalled and now - _signalled[-1] < _REPEAT_S:
-        return
-    _signalled.append(now)
-    raise KeyboardInterrupt
-
-
-def _exit_now(signum, frame):
-    """A signal after the command finished (its outputs are complete): exit 130 at once."""
-    _flush_quietly()
-    import os
-
-    os._exit(130)
-
-
-def _say(msg: str) -> None:
-    """One line on stderr, if stderr can still take it (after SIGHUP the terminal may be gone)."""
-    try:
-        print(msg, file=sys.stderr, flush=True)
-    except (OSError, ValueError):
-        pass
-
-
-def _flush_quietly() -> None:
-    for stream in (sys.stdout, sys.stderr):
-        try:
-            stream.flush()
-        except (OSError, ValueError, AttributeError):
-            pass
-
-
-def _stdout_closed() -> int:
-    """stdout's reader is gone (`pyroswarm run ... | head -0`): say so on stderr, exit 2. Whatever the
-    command wrote to files stays; stdout is pointed at the null device so that Python's own flush at
-    exit does not fail again."""
-    import os
-
-    try:
-        null = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(null, sys.stdout.fileno())
-        os.close(null)
-    except (OSError, ValueError, AttributeError):
-        pass
-    _say("pyroswarm: stdout closed")
-    return 2
-
-
-def _stdout_broken() -> bool:
-    """Is stdout a pipe nobody reads any more? (A BrokenPipeError can also come from a worker's pipe.)"""
-    import select
-
-    try:
-        fd = sys.stdout.fileno()
-    except (OSError, ValueError, AttributeError):  # stdout replaced in-process: the pipe was another one
-        return False
-    if not hasattr(select, "poll"):  # Windows: most likely stdout all the same
-        return True
-    poller = select.poll()
-    poller.register(fd, select.POLLOUT)
-    return any(ev & select.POLLERR for _, ev in poller.poll(0))
-
-
-def _any_encoding() -> None:
-    """Printing never fails on the terminal's or the locale's encoding (PYTHONIOENCODING=cp1252, a C
-    locale): what it cannot encode is written as a backslash escape."""
-    for stream in (sys.stdout, sys.stderr):
-        try:
-            stream.reconfigure(errors="backslashreplace")
-        except (AttributeError, ValueError, OSError):  # not a text stream of io's (a test's capture)
-            pass
-
-
-def _ending(argv: list[str] | None) -> None:
-    """In the process's own run (argv None), once the command is over, ended or interrupted: a signal
-    from now on exits 130 at once. The clean-up is done or under way, and a KeyboardInterrupt raised
-    now would escape `main` as a traceback."""
-    import signal
-    import threading
-
-    if argv is not None or threading.current_thread() is not threading.main_thread():
-        return
-    for name in ("SIGINT", *_SIGNALS):
-        sig = getattr(signal, name, None)
-        if sig is not None and signal.getsignal(sig) is not signal.SIG_IGN:
-            signal.signal(sig, _exit_now)
-
-
-def _ours_to_take(handler) -> bool:
-    """A signal's handler main may replace: the default, or the early one `python -m pyroswarm` and
-    the console script put in before the imports (`pyroswarm.__main__`)."""
-    import signal
-
-    return handler is signal.SIG_DFL or getattr(handler, "pyroswarm_early", False)
-
-
 def main(argv: list[str] | None = None) -> int:
     """The `pyroswarm` command: its exit code. 130 after Ctrl-C, SIGTERM or SIGHUP, at any moment once
     Python runs this: the clean-up comes first (staged outputs dropped, locks released, worker
@@ -796,28 +656,28 @@ def main(argv: list[str] | None = None) -> int:
         import threading
 
         if threading.current_thread() is threading.main_thread():
-            _signalled.clear()
-            for name in _SIGNALS:
+            process.signalled.clear()
+            for name in process.SIGNALS:
                 sig = getattr(signal, name, None)  # Windows has no SIGHUP
-                if sig is not None and _ours_to_take(signal.getsignal(sig)):
-                    old[sig] = signal.signal(sig, _terminated)
-        _any_encoding()
+                if sig is not None and process.ours_to_take(signal.getsignal(sig)):
+                    old[sig] = signal.signal(sig, process.terminated)
+        process.any_encoding()
         code = _main(argv)
         sys.stdout.flush()  # a closed stdout shows here, not in Python's flush at exit
     except KeyboardInterrupt:  # before the command started, or after it ended
-        _ending(argv)
-        _say("pyroswarm: interrupted")
+        process.ending(argv)
+        process.say("pyroswarm: interrupted")
         code = 130
     except BrokenPipeError:
-        _ending(argv)
-        code = _stdout_closed()
+        process.ending(argv)
+        code = process.stdout_closed()
     except SystemExit as exc:  # rich's Console exits 1 on a broken pipe, silently
-        _ending(argv)
+        process.ending(argv)
         if not isinstance(exc.__context__, BrokenPipeError):
             raise
-        code = _stdout_closed()
+        code = process.stdout_closed()
     finally:
-        _ending(argv)
+        process.ending(argv)
         _release_outputs()
         if argv is not None:
             import signal
@@ -831,7 +691,7 @@ def main(argv: list[str] | None = None) -> int:
         # now (staged outputs dropped, locks released, pools and Ray stopped), so exit 130 directly.
         import os
 
-        _flush_quietly()
+        process.flush_quietly()
         os._exit(130)
     return code
 
@@ -843,40 +703,41 @@ def _main(argv: list[str] | None) -> int:
         check_numbers(args)
         return args.func(args)
     except PyroswarmError as exc:
-        _say(f"pyroswarm {args.command}: error: {exc}")
+        process.say(f"pyroswarm {args.command}: error: {exc}")
         return exc.exit_code
     except KeyboardInterrupt:
-        _say("pyroswarm: interrupted")
+        process.say("pyroswarm: interrupted")
         return 130
     except ImportError as exc:
         # Ctrl-C while an extension module initializes (highspy's, SCIP's) comes out as an ImportError
         # caused by the KeyboardInterrupt: it is the interrupt all the same
-        if not _caused_by_interrupt(exc):
+        if not process.caused_by_interrupt(exc):
             raise
-        _say("pyroswarm: interrupted")
+        process.say("pyroswarm: interrupted")
         return 130
     except MemoryError:
-        _say(f"pyroswarm {args.command}: error: out of memory (a smaller landscape, fewer runs or fewer hours)")
+        process.say(f"pyroswarm {args.command}: error: out of memory (a smaller landscape, fewer runs or fewer "
+                    "hours)")
         return 2
     except OSError as exc:  # disk full, a folder made read-only mid-run: staged outputs were not swapped in
-        if isinstance(exc, BrokenPipeError) and _stdout_broken():
-            return _stdout_closed()
-        if _caused_by_interrupt(exc):  # raised by the interrupt's clean-up (a hung-up terminal's EIO)
-            _say("pyroswarm: interrupted")
+        if isinstance(exc, BrokenPipeError) and process.stdout_broken():
+            return process.stdout_closed()
+        if process.caused_by_interrupt(exc):  # raised by the interrupt's clean-up (a hung-up terminal's EIO)
+            process.say("pyroswarm: interrupted")
             return 130
         where = f": {exc.filename}" if exc.filename else ""
-        _say(f"pyroswarm {args.command}: error: {exc.strerror or exc}{where} (earlier outputs are as they were)")
+        process.say(f"pyroswarm {args.command}: error: {exc.strerror or exc}{where} (earlier outputs are as they "
+                    "were)")
         return 2
     finally:
         _release_outputs()
 
 
 def _release_outputs() -> None:
-    """Drop the output locks this process holds, from whichever module took them (none loaded: none)."""
-    for name in ("pyroswarm.outputs", "pyroswarm.fire.io"):
-        release = getattr(sys.modules.get(name), "release_outputs", None)
-        if release is not None:
-            release()
+    """Drop the output locks this process holds (none if pyroswarm.outputs was never loaded)."""
+    outputs = sys.modules.get("pyroswarm.outputs")
+    if outputs is not None:
+        outputs.release_outputs()
 
 
 if __name__ == "__main__":

@@ -205,6 +205,29 @@ def values_path(scn: Scenario) -> Path | None:
     return p if p.is_absolute() else Path(scn.path).parent / p
 
 
+def scenario_inputs(scn: Scenario) -> list[Path]:
+    """The files and folders a scenario reads (its own file, the instance folder, the weather and values
+    files): an output may not be, hold or lie inside any of them (`pyroswarm.outputs`)."""
+    from pyroswarm.fire.landscape import BUNDLED, bundled_instance_dir
+
+    found = [Path(scn.path)]
+    inst = scn.landscape.instance
+    folder = None
+    if inst is not None:
+        folder = Path(inst) if Path(inst).is_dir() or inst not in BUNDLED else bundled_instance_dir(inst)
+        found.append(folder)
+    wf = scn.weather.file
+    if wf is not None:
+        for cand in ([folder / wf] if folder is not None and not Path(wf).is_absolute() else []) + [Path(wf)]:
+            if cand.exists():
+                found.append(cand)
+                break
+    grid = values_path(scn)
+    if grid is not None:
+        found.append(Path(grid))
+    return [p for p in found if p.exists()]
+
+
 def with_lookahead(scn: Scenario, lookahead: str | None) -> Scenario:
     """The scenario with objective.lookahead replaced (None: as it is)."""
     if lookahead is None:
