@@ -350,19 +350,25 @@ FAST_CSV_BYTES = 1 << 16
 PANDAS_CSV_BYTES = 8 << 20
 
 
-def read_numeric_columns(path: str | Path, keys: tuple[str, ...]) -> tuple[int, dict[str, np.ndarray]] | None:
+def read_numeric_columns(path: str | Path, keys: tuple[str, ...],
+                         reject: tuple[bytes, ...] = ()) -> tuple[int, dict[str, np.ndarray]] | None:
     """Rows and the named numeric columns (header names matched case- and space-insensitively; empty
     fields are nan) of a CSV file past FAST_CSV_BYTES, parsed by numpy or pandas (above); None for a
     small file, or when the fast parser fails or finds a value that is not a number: the caller then
     parses it line by line and names the line at fault. On a 1000x1000 Data.csv: 0.3 s, against 8 s
     line by line; a 200x200 landscape loads in about 0.05 s, without pandas' import (benchmarks/bench_load.py).
-    Anything but a regular file, or a file past GRID_BYTES, is a one-line InputError."""
+    Also None when any of `reject` stands in the body (words the fast parsers would read as missing,
+    which the line-by-line parse names). Anything but a regular file, or a file past GRID_BYTES, is a
+    one-line InputError."""
     path = check_input_file(path, "a CSV table")
     if path.stat().st_size < FAST_CSV_BYTES:
         return None
     raw = read_input_bytes(path, "a CSV table", GRID_BYTES)
     if raw.startswith(_BOM):
         raw = raw[len(_BOM):]
+    start = raw.find(b"\n") + 1  # the header's names are not values
+    if any(raw.find(word, start) >= 0 for word in reject):
+        return None
     try:
         if len(raw) < PANDAS_CSV_BYTES:
             return _numpy_columns(raw, keys)

@@ -469,12 +469,9 @@ _NA_BYTES = tuple(bytes([c]) for c in b"nAU#/<")
 def _read_data_csv(path: Path, n: int) -> dict[str, np.ndarray]:
     """Data.csv's columns of DATA_RANGES that it has: value per cell, nan where the field is empty.
     A field that is not a finite number is an InputError naming the line and column."""
-    fast = io.read_numeric_columns(path, _DATA_KEYS)
+    fast = io.read_numeric_columns(path, _DATA_KEYS, reject=(*_NA_BYTES, b"Na"))
     if fast is not None and fast[0] == n and not any(np.isinf(v).any() for v in fast[1].values()):
-        raw = io.read_input_bytes(path, "a CSV table", io.GRID_BYTES)
-        start = raw.find(b"\n") + 1  # the header's names are not values
-        if all(raw.find(c, start) < 0 for c in _NA_BYTES) and raw.find(b"Na", start) < 0:
-            return fast[1]
+        return fast[1]
     header, rows = io.read_csv_rows(path)
     if len(rows) != n:
         raise InputError(f"{path}: expected one row per cell of Forest.asc ({n}), got {len(rows)}")
