@@ -9,6 +9,10 @@ when it gets all ceil(g_i) drops (g_i = intensity / kW-per-drop), so partial dro
 `quench = "partial"` each chosen cell gets a random number of drops, q_i = drops / ceil(g_i), and only
 cells with q_i = 1 are put out (the earlier data, kept to compare).
 
+Besides the bundled instances, `real` names Cell2Fire instance folders (real landscapes, often
+hundreds of cells a side): each environment on one is a `window` x `window` crop centred on a random
+burnable cell, under the folder's Weather.csv, so a pair costs what a bundled one does.
+
 The target at t+1 is 1 for a burning or burned-out cell and 0 otherwise; a quenched cell is 0 (it was
 saved). Its value-weighted sum is the burn cost C_t+1.
 """
@@ -16,6 +20,7 @@ saved). Its value-weighted sum is the burn cost C_t+1.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, replace
+from functools import lru_cache
 
 import numpy as np
 
@@ -32,7 +37,8 @@ WEATHER_FILES = {"Sub20x20": range(1, 130), "Sub40x40": range(0, 360), "400cells
 
 @dataclass(frozen=True)
 class EnvSpec:
-    """One environment. landscape: a bundled instance name or 'patchy'; weather: a file relative to the
+    """One environment. landscape: a bundled instance name, an instance folder (a crop of rows x cols
+    cells from row0, col0; rows = 0: the whole grid) or 'patchy'; weather: a file relative to the
     instance, or None for constant weather (ws, wd, ffmc, bui)."""
 
     index: int
@@ -48,6 +54,8 @@ class EnvSpec:
     nonfuel_fraction: float = 0.0
     relief_m: float = 0.0
     seed: int = 0
+    row0: int = 0
+    col0: int = 0
 
 
 @dataclass(frozen=True)
@@ -61,6 +69,11 @@ class DataSettings:
     mix :: fraction of environments on bundled instances; the rest are synthetic landscapes
     quench :: "whole" (a quenched cell gets q = 1: the planner's whole-cell rule) or "partial"
       (q = drops / ceil(g) for a random number of drops)
+    real :: Cell2Fire instance folders drawn beside `instances` (the share `mix` covers both)
+    window :: side of the crop of a `real` landscape, cells (0: the whole grid)
+    history :: chance that a fire has a few of its burning cells put out for good after each hour
+      (`history_quench`), so that later pairs start from states holding quenched cells, as a
+      mission's slots do (0: never, the shipped data)
     """
 
     environments: int = 75
@@ -70,6 +83,9 @@ class DataSettings:
     mix: float = 0.5
     instances: tuple[str, ...] = BUNDLED
     quench: str = "whole"
+    real: tuple[str, ...] = ()
+    window: int = 80
+    history: float = 0.0
 
     def __post_init__(self):
         if self.quench not in QUENCH_MODES:
@@ -82,6 +98,44 @@ class DataSettings:
         for name in self.instances:
             if name not in BUNDLED:
                 raise InputError(f"dataset: unknown instance {name!r} (bundled: {', '.join(BUNDLED)})")
+        if self.window < 0:
+            raise InputError(f"dataset: window must be >= 0, got {self.window}")
+        if not 0.0 <= self.history <= 1.0:
+            raise InputError(f"dataset: history must be in [0, 1], got {self.history}")
+
+
+@lru_cache(maxsize=8)
+def _real_landscape(folder: str) -> Landscape:
+    """A real instance folder, read once per process (a large one takes most of a second)."""
+    return load_instance(folder)
+
+
+def crop(lsc: Landscape, row0: int, col0: int, rows: int, cols: int) -> Landscape:
+    """The rows x cols part of `lsc` from (row0, col0), clipped to the grid."""
+    r1, c1 = min(lsc.rows, row0 + rows), min(lsc.cols, col0 + cols)
+
+    def part(a):
+        return np.ascontiguousarray(a.reshape(lsc.rows, lsc.cols)[row0:r1, col0:c1]).reshape(-1)
+
+    return replace(lsc, name=f"{lsc.name}[{row0}:{r1},{col0}:{c1}]", rows=r1 - row0, cols=c1 - col0,
+                   fuel=part(lsc.fuel), pc_pct=part(lsc.pc_pct), pdf_pct=part(lsc.pdf_pct),
+                   gfl_kg_m2=part(lsc.gfl_kg_m2), curing_pct=part(lsc.curing_pct), slope_pct=part(lsc.slope_pct),
+                   aspect_deg=part(lsc.aspect_deg), elev_m=part(lsc.elev_m), value=part(lsc.value),
+                   nodata=None if lsc.nodata is None else part(lsc.nodata),
+                   xll=lsc.xll + col0 * lsc.cell_size_m, yll=lsc.yll + (lsc.rows - r1) * lsc.cell_size_m,
+                   _classes={})
+
+
+def _real_spec(e: int, folder: str, window: int, seed: int, rng: np.random.Generator) -> EnvSpec:
+    lsc = _real_landscape(folder)
+    weathers = sorted(p.name for p in (lsc.folder / "Weathers").glob("Weather*.csv")) if lsc.folder else []
+    w = f"Weathers/{weathers[int(rng.integers(len(weathers)))]}" if weathers else "Weather.csv"
+    if window <= 0 or window >= max(lsc.rows, lsc.cols):
+        return EnvSpec(e, folder, w, seed=seed)
+    r, c = divmod(int(rng.choice(np.flatnonzero(lsc.burnable))), lsc.cols)
+    r0 = min(max(0, r - window // 2), max(0, lsc.rows - window))
+    c0 = min(max(0, c - window // 2), max(0, lsc.cols - window))
+    return EnvSpec(e, folder, w, rows=window, cols=window, seed=seed, row0=r0, col0=c0)
 
 
 def environment_specs(settings: DataSettings, seed: int) -> list[EnvSpec]:
@@ -92,8 +146,12 @@ def environment_specs(settings: DataSettings, seed: int) -> list[EnvSpec]:
     seeds = np.random.SeedSequence(seed).generate_state(settings.environments)
     for e in range(settings.environments):
         s = int(seeds[e])
-        if rng.random() < settings.mix and settings.instances:
-            name = settings.instances[int(rng.integers(len(settings.instances)))]
+        pool = settings.instances + settings.real
+        if rng.random() < settings.mix and pool:
+            name = pool[int(rng.integers(len(pool)))]
+            if name not in BUNDLED:
+                specs.append(_real_spec(e, name, settings.window, s, rng))
+                continue
             files = WEATHER_FILES[name]
             w = f"Weathers/Weather{int(rng.choice(np.asarray(files)))}.csv"
             specs.append(EnvSpec(e, name, w, seed=s))
@@ -115,8 +173,14 @@ def build_environment(spec: EnvSpec) -> tuple[Landscape, Weather]:
                               nonfuel_fraction=spec.nonfuel_fraction, relief_m=spec.relief_m,
                               name=f"patchy-{spec.index}")
         return lsc, constant_weather(spec.ws_kmh, spec.wd_deg, spec.ffmc, spec.bui)
-    lsc = load_instance(spec.landscape)
-    return lsc, read_weather(lsc.resolve(spec.weather))
+    if spec.landscape in BUNDLED:
+        lsc = load_instance(spec.landscape)
+        return lsc, read_weather(lsc.resolve(spec.weather))
+    full = _real_landscape(spec.landscape)
+    weather = read_weather(full.resolve(spec.weather))
+    if spec.rows:
+        return crop(full, spec.row0, spec.col0, spec.rows, spec.cols), weather
+    return full, weather
 
 
 def random_quench(state: FireState, kw_per_drop: float, rng: np.random.Generator,
@@ -139,6 +203,21 @@ def random_quench(state: FireState, kw_per_drop: float, rng: np.random.Generator
         drops = rng.integers(1, n + 1)
         q[b].reshape(-1)[chosen] = drops / n
     return q
+
+
+def history_quench(state: FireState, chance: float, rng: np.random.Generator, share: float = 0.3) -> np.ndarray:
+    """bool [B, rows, cols]: for each simulation, with probability `chance`, a random share in
+    [0, `share`) of its burning cells (rounded down), as a fleet puts out part of a front in a slot.
+    Rounding down spares fires of a few cells, which one drop would end: the pairs are of fires that
+    go on burning with quenched cells in them."""
+    burning = state.burning()
+    out = np.zeros(burning.shape, dtype=bool)
+    for b in np.flatnonzero(rng.random(burning.shape[0]) < chance):
+        cells = np.flatnonzero(burning[b])
+        k = int(rng.uniform(0.0, share) * cells.size)
+        if k:
+            out[b].reshape(-1)[rng.choice(cells, size=k, replace=False)] = True
+    return out
 
 
 def generate_environment(spec: EnvSpec, settings: DataSettings, engine: EngineSettings) -> dict[str, np.ndarray]:
@@ -177,7 +256,9 @@ def generate_environment(spec: EnvSpec, settings: DataSettings, engine: EngineSe
         sim.quench(trial, q >= 1.0)
         sim.step(trial)
         parts["y"].append(target(trial))
-        sim.step(state)  # the unquenched fires go on to the next hour
+        if settings.history > 0:  # drawn only then, so data without it is the same as before
+            sim.quench(state, history_quench(state, settings.history, rng))
+        sim.step(state)  # the fires go on to the next hour
     for k, v in parts.items():
         shape = {"state": (0, 4, lsc.rows, lsc.cols), "period": (0,)}.get(k, (0, lsc.rows, lsc.cols))
         out[k] = np.concatenate(v) if v else np.zeros(shape, dtype=np.float16 if k in ("state", "q") else bool)
