@@ -30,6 +30,22 @@ def scenario_with(tmp_path, base, section: str, line: str):
     return p
 
 
+def drawn(seed: int, k: int) -> str:
+    """Scenario k of random suite `seed` without the communities the suite may give it: the fire and
+    fleet these tests were written for (the communities come from a stream of their own)."""
+    return "".join(line for line in draw_scenario(seed, k).toml.splitlines(keepends=True)
+                   if not line.startswith("communit"))
+
+
+def model_only(tmp_path, toml: str) -> Path:
+    """A scenario file of `toml` whose mip-ccro flies the model's own plans (no engine check), for the
+    tests of the value of the future the model uses."""
+    p = tmp_path / "s.toml"
+    p.write_text(toml.replace("[objective]\n", "[objective]\ncheck_samples = 0\n", 1))
+    assert "check_samples = 0" in p.read_text()
+    return p
+
+
 def _lone_cell_run(world, state, burning, cell, noise, left):
     """One engine run written out: every burning cell but `cell` put out, one period, then `left`
     more. Returns (cells ever ignited after the first period, after the last), flat bool."""
@@ -144,8 +160,7 @@ def test_a_lit_cell_that_cannot_spread_is_put_out_with_the_holdover(tmp_path):
     cannot ignite under its constant weather: its runs spread nowhere (d = 0). Without a holdover
     mip-ccro never flies to it and the fire is never out; with the default it is put out (as greedy
     does) and the mission costs less."""
-    p = tmp_path / "s.toml"
-    p.write_text(draw_scenario(1, 11).toml)
+    p = model_only(tmp_path, drawn(1, 11))
     off = scenario_with(tmp_path, p, "objective", "holdover = 0.0")
     on = run_episode(str(p), "mip-ccro", 2).summary
     without = run_episode(str(off), "mip-ccro", 2).summary
@@ -156,7 +171,7 @@ def test_a_lit_cell_that_cannot_spread_is_put_out_with_the_holdover(tmp_path):
 
 def _suite_world(tmp_path, seed: int, k: int):
     p = tmp_path / f"suite{seed}-{k}.toml"
-    p.write_text(draw_scenario(seed, k).toml)
+    p.write_text(drawn(seed, k))
     return build_world(load_scenario(p))
 
 
@@ -371,8 +386,7 @@ def test_a_winning_fleet_puts_out_the_last_lit_cell(tmp_path):
     (burn weight 2.8, two bases). A sortie and a base cost more than one cell, so a floor counted
     once left it lit to the horizon; counted for every slot of the window (the fleet is winning) it
     is put out, as greedy does, at greedy's cost. Without the floor the fire is not out."""
-    p = tmp_path / "s.toml"
-    p.write_text(draw_scenario(5, 18).toml)
+    p = model_only(tmp_path, drawn(5, 18))
     off = scenario_with(tmp_path, p, "objective", "holdover = 0.0")
     on = run_episode(str(p), "mip-ccro", 0).summary
     greedy = run_episode(str(p), "greedy", 0).summary
@@ -385,8 +399,7 @@ def test_a_fire_not_worth_its_flights_flies_less_than_greedy(tmp_path):
     """Scenario 4 of suite 3: one base, a 100x100 fire the 17 drones cannot stop, where flying
     nothing costs less than greedy's fight. mip-ccro burns no more than greedy and flies less, at a
     lower mission cost."""
-    p = tmp_path / "s.toml"
-    p.write_text(draw_scenario(3, 4).toml)
+    p = model_only(tmp_path, drawn(3, 4))
     mip = run_episode(str(p), "mip-ccro", 0).summary
     greedy = run_episode(str(p), "greedy", 0).summary
     assert mip["burn_cost"] <= greedy["burn_cost"] * 1.05 + 1

@@ -354,11 +354,75 @@ def test_values_suite_draws_only_valued_scenarios(tmp_path):
     for p in write_suite(3, 6, tmp_path / "suite", kind="values"):
         scn = load_scenario(p)
         lv = scn.landscape
-        assert lv.generator and 1 <= lv.communities <= 4 and 4 <= lv.community_cells <= 16
+        assert lv.generator and 1 <= len(lv.community_rc) <= 4 and 4 <= lv.community_cells <= 16
         value = build_world(scn).landscape.value
-        assert (value == lv.community_value).sum() == lv.communities * lv.community_cells
+        assert (value == lv.community_value).sum() == len(lv.community_rc) * lv.community_cells
         assert p.name.startswith("values6-")
-    assert all("communities" not in draw_scenario(6, k).toml for k in range(3))
+
+
+def test_values_suite_communities_lie_in_the_fires_path(tmp_path):
+    """Every community grows from a cell the unfought fire reaches within THREAT_REACH slots of
+    detection, and the unfought fire burns value there (so every drawn community is at risk)."""
+    from pyroswarm.mission.suite import THREAT_REACH, write_suite
+    from pyroswarm.mission.world import ignite
+
+    for p in write_suite(4, 11, tmp_path / "suite", kind="values"):
+        world = build_world(load_scenario(p))
+        state = ignite(world)
+        before = state.ever_ignited()[0].copy()
+        for _ in range(THREAT_REACH):
+            world.sim.step(state)
+        reached = state.ever_ignited()[0] & ~before
+        for r, c in world.scenario.landscape.community_rc:
+            assert reached[r, c], (p.name, r, c)
+        lost = episode_value(world, reached)
+        assert lost > reached.sum()  # the fire's path holds cells worth more than ordinary ones
+
+
+def episode_value(world, mask) -> float:
+    return float(world.landscape.value.reshape(mask.shape)[mask].sum())
+
+
+def test_random_suite_values_a_share_of_its_generated_landscapes():
+    from pyroswarm.mission.suite import VALUES_SHARE, draw_suite
+
+    drawn = [s.toml for s in draw_suite(40, 12)]
+    generated = [t for t in drawn if 'generator = "patchy"' in t]
+    valued = [t for t in generated if "community_rc" in t]
+    assert not any("community_rc" in t for t in drawn if "instance =" in t)
+    assert 0 < len(valued) < len(generated)
+    assert abs(len(valued) / len(generated) - VALUES_SHARE) < 0.3
+
+
+def _rc_scenario(tmp_path, rc, **land):
+    values, bases = scenario_values(community_rc=rc, community_cells=5, **land)
+    return write_scenario(tmp_path, values, bases, "rc.toml")
+
+
+def test_community_rc_grows_each_cluster_from_its_cell(tmp_path):
+    p = _rc_scenario(tmp_path, [[2, 2], [15, 17]], community_value=30.0)
+    world = build_world(load_scenario(p))
+    value = world.landscape.value.reshape(world.landscape.rows, world.landscape.cols)
+    assert value[2, 2] == 30.0 and value[15, 17] == 30.0
+    assert (value == 30.0).sum() == 10
+    near = np.zeros_like(value, dtype=bool)
+    near[0:6, 0:6] = True
+    assert (value[near] == 30.0).sum() == 5  # the first cluster is compact around its cell
+
+
+@pytest.mark.parametrize("rc, extra, fragment", [
+    ([[2, 2]], {"communities": 2}, "landscape.communities (2) must be the number"),
+    ([[2, 99]], {}, "landscape.community_rc [2, 99] is off the"),
+    ([[2, 2], [2, 3]], {}, "landscape.community_rc [2, 3] is within"),
+    ([[2, 2], [2, 2]], {}, "is given twice"),
+    ([[2, -1]], {}, "count from 0"),
+])
+def test_bad_community_rc_is_a_one_line_error(rc, extra, fragment, tmp_path, capsys):
+    p = _rc_scenario(tmp_path, rc, **extra)
+    assert main(["run", "--scenario", str(p), "--planner", "none", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert fragment in err and "rc.toml" in err
+    assert len(err.splitlines()) == 1 and not (tmp_path / "o").exists()
 
 
 def test_bench_takes_a_values_suite(tmp_path, capsys):

@@ -67,6 +67,8 @@ class LandscapeSpec:
     community_cells: int = _key(9, "int", 1, 10000)
     # capped as the objective weights are, so that burn x value stays within what the solver computes with
     community_value: float = _key(50.0, "float", 0.0, VALUE_MAX)
+    # where the clusters grow from, [[row, col], ...], one per community; unset: drawn by the seed
+    community_rc: tuple[tuple[int, int], ...] | None = _key(None, "rc")
 
 
 @dataclass(frozen=True)
@@ -127,6 +129,9 @@ class ObjectiveSpec:
     future_slots: int = _key(0, "int", 0, 1000, hint="0: horizon_slots - 1")
     future_samples: int = _key(4, "int", 1, 1000)
     holdover: float = _key(1.0, "float", 0.0, 1000.0)
+    # mip-ccro's plan checked against a few alternatives by engine runs of the rest of the mission
+    # (pyroswarm.mission.rollout.check); 0: the plan as the model gives it
+    check_samples: int = _key(2, "int", 0, 100)
 
 
 @dataclass(frozen=True)
@@ -431,7 +436,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
 
 
 GENERATOR_KEYS = ("rows", "cols", "cell_size_m", "fuel_types", "nonfuel_fraction", "relief_m", "seed", "communities",
-                  "community_cells", "community_value")
+                  "community_cells", "community_value", "community_rc")
 CONSTANT_WEATHER_KEYS = ("ffmc", "bui")
 
 
@@ -465,6 +470,10 @@ def _check_consistency(path: Path, s: Scenario, given: dict[str, set[str]]) -> N
             except KeyError:
                 raise InputError(f"{path}: landscape.fuel_types: unknown FBP fuel type {ft!r} (expected names like "
                                  f"C-2, O-1a, M-1 (50 PC))") from None
+        if lv.community_rc is not None and "communities" in given["landscape"] \
+                and lv.communities != len(lv.community_rc):
+            raise InputError(f"{path}: landscape.communities ({lv.communities}) must be the number of "
+                             f"landscape.community_rc cells ({len(lv.community_rc)}), or left out")
     w = s.weather
     if w.file is not None and (w.ws_kmh is not None or w.wd_deg is not None):
         raise InputError(f"{path}: weather: give file, or ws_kmh and wd_deg for constant weather, not both "

@@ -616,15 +616,31 @@ COMMUNITY_MIN_DISTANCE = 5.0  # cells, centre to centre: no community cell is ne
 _COMMUNITY_STREAM = 0x76616C  # the communities' own random stream of the generator's seed (fuel draws unchanged)
 
 
+def _centre(lsc: Landscape, centres, k: int, open_: np.ndarray, cells: int) -> int:
+    """The flat cell of the k-th given community centre, checked: on the grid and open (burnable, far
+    enough from the ignitions, not in or beside an earlier cluster)."""
+    r, c = (int(v) for v in centres[k])
+    if not (r < lsc.rows and c < lsc.cols):
+        raise InputError(f"landscape.community_rc [{r}, {c}] is off the {lsc.rows}x{lsc.cols} grid")
+    s = r * lsc.cols + c
+    if not open_[s]:
+        why = ("has no fuel" if not lsc.burnable[s] else
+               f"is within {COMMUNITY_MIN_DISTANCE:g} cells of an ignition or beside an earlier community")
+        raise InputError(f"landscape.community_rc [{r}, {c}] {why}: a community grows from an open burnable cell")
+    return s
+
+
 def place_communities(lsc: Landscape, ignitions, count: int, cells: int, value: float, seed: int,
-                      base: np.ndarray | None = None) -> np.ndarray:
+                      base: np.ndarray | None = None, centres=None) -> np.ndarray:
     """float [cell]: `base` (default lsc.value) with `count` clusters of `cells` burnable cells set to
     `value` each. Clusters are drawn from `seed` (the landscape's generator seed, on a stream of its
     own): each grows from a random seed cell by taking, one at a time, the open cell nearest that seed
     among the cells beside the cluster (4-neighbours; ties at random), so it is compact. Every cluster
     cell is burnable, at least COMMUNITY_MIN_DISTANCE cells from every ignition cell (1-based ids of
     `ignitions`), and neither in nor beside (8-neighbours) another cluster, so the clusters stay apart.
-    InputError if the landscape has no room for them."""
+    `centres` ([(row, col), ...], one per cluster, `landscape.community_rc`): the clusters grow from
+    these cells instead, in this order, each of which must be open. InputError if the landscape has no
+    room for them."""
     rows, cols = lsc.rows, lsc.cols
     out = np.array(lsc.value if base is None else base, dtype=np.float64, copy=True)
     if count <= 0:
@@ -638,13 +654,19 @@ def place_communities(lsc: Landscape, ignitions, count: int, cells: int, value: 
     tie = rng.random(rows * cols)  # one random order for ties, drawn once
     placed = 0
     while placed < count:
-        starts = np.flatnonzero(open_)
-        if starts.size == 0:
+        if centres is not None:
+            s = _centre(lsc, centres, placed, open_, cells)
+            sr, sc = divmod(s, cols)
+            starts = None
+        else:
+            starts = np.flatnonzero(open_)
+        if starts is not None and starts.size == 0:
             raise InputError(f"landscape.communities: no room for {count} clusters of {cells} burnable cells at "
                              f"least {COMMUNITY_MIN_DISTANCE:g} cells from every ignition and apart from each "
                              f"other on the {rows}x{cols} landscape (placed {placed}); ask for fewer or smaller")
-        s = int(rng.choice(starts))
-        sr, sc = divmod(s, cols)
+        if starts is not None:
+            s = int(rng.choice(starts))
+            sr, sc = divmod(s, cols)
         cluster, heap, seen = [], [(0, tie[s], s)], {s}
         while heap and len(cluster) < cells:
             _, _, k = heapq.heappop(heap)
@@ -655,6 +677,9 @@ def place_communities(lsc: Landscape, ignitions, count: int, cells: int, value: 
                 if 0 <= nr < rows and 0 <= nc < cols and open_[j] and j not in seen:
                     seen.add(j)
                     heapq.heappush(heap, ((nr - sr) ** 2 + (nc - sc) ** 2, tie[j], j))
+        if len(cluster) < cells and centres is not None:
+            raise InputError(f"landscape.community_rc: the open burnable patch around row {sr}, col {sc} has "
+                             f"{len(cluster)} cells, fewer than community_cells ({cells})")
         if len(cluster) < cells:
             # the seed's open patch is smaller than a cluster (growth took all of it): closed for good
             open_[cluster] = False

@@ -23,7 +23,7 @@ TABLE1_SCENARIOS = ("forest20-a", "forest20-b", "forest20-c", "forest20-d")
 TABLE1_PLANNERS = ("mip", "mip-ccro", "ga", "greedy", "none")
 COLUMNS = ("scenario", "planner", "seed", "extinguished", "rounds", "burned_cells", "value_lost", "burn_cost", "moves",
            "moves_m", "drops", "sorties_overrun", "battery_swaps", "solve_time_total_s", "solve_time_max_s", "slots",
-           "mission_cost")
+           "mission_cost", "wall_time_s")
 
 # t_{0.975, df} for df = 1..30; beyond 30 the normal 1.96 is within 2 %.
 _T975 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145, 2.131,
@@ -138,15 +138,17 @@ def _scenario_means(rows: list[dict], scn: str, pl: str) -> dict | None:
         return None
     return {"contained": sum(1 for r in rs if r["extinguished"]), "n": len(rs),
             "burn": float(np.mean([r["burn_cost"] for r in rs])), "moves": float(np.mean([r["moves"] for r in rs])),
-            "cost": float(np.mean([r["mission_cost"] for r in rs]))}
+            "cost": float(np.mean([r["mission_cost"] for r in rs])),
+            "wall": float(np.mean([r.get("wall_time_s") or 0.0 for r in rs]))}
 
 
 def summary_markdown(rows: list[dict], scenarios: list[str], planners: list[str]) -> str:
-    """One over-all table per reference that ran (`greedy`, the baseline to beat, `rollout`, the
+    """One over-all table per reference that ran (`greedy`, the baseline to beat, `greedy-threat`, the
+    dispatcher's threat-first rule, `rollout`, the
     reference that measures what the predictor costs, and `clairvoyant`, which sees the episode's own
     future and so bounds what any planner can do), or a plain one if none did; with `clairvoyant`,
     also every planner's regret to it, scenario by scenario and in total (`regret_markdown`)."""
-    refs = [r for r in ("greedy", "rollout", "clairvoyant") if r in planners] or [None]
+    refs = [r for r in ("greedy", "greedy-threat", "rollout", "clairvoyant") if r in planners] or [None]
     out = "\n".join(_summary(rows, scenarios, planners, ref) for ref in refs)
     return out + ("\n" + regret_markdown(rows, scenarios, planners) if "clairvoyant" in planners else "")
 
@@ -201,8 +203,9 @@ def _summary(rows: list[dict], scenarios: list[str], planners: list[str], ref: s
     sep = "|---|---|---|---|---|---|---|"
     if ref:
         head += (f" contains ≥ {ref} | burn ≤ {ref} × 1.05 + 1 | flies ≤ {ref} | burn regret to {ref} (mean, 95 % CI) |"
-                 f" Σ burn / Σ {ref} burn | cost regret to {ref} | Σ moves / Σ {ref} moves |")
-        sep += "---|---|---|---|---|---|---|"
+                 f" Σ burn / Σ {ref} burn | cost regret to {ref} | Σ moves / Σ {ref} moves |"
+                 f" Σ cost / Σ {ref} cost | compute / {ref}'s |")
+        sep += "---|---|---|---|---|---|---|---|---|"
     out += [head, sep]
     for pl in planners:
         rs = [r for r in rows if r["planner"] == pl]
@@ -217,6 +220,7 @@ def _summary(rows: list[dict], scenarios: list[str], planners: list[str], ref: s
         if ref:
             c_ok = b_ok = m_ok = 0
             regret, mine, theirs, cregret, mv, mv_ref = [], 0.0, 0.0, [], 0.0, 0.0
+            cost, cost_ref, wall, wall_ref = 0.0, 0.0, 0.0, 0.0
             n = 0
             for scn in scenarios:
                 a, b = _scenario_means(rows, scn, pl), _scenario_means(rows, scn, ref)
@@ -232,10 +236,16 @@ def _summary(rows: list[dict], scenarios: list[str], planners: list[str], ref: s
                 theirs += b["burn"]
                 mv += a["moves"]
                 mv_ref += b["moves"]
+                cost += a["cost"]
+                cost_ref += b["cost"]
+                wall += a["wall"]
+                wall_ref += b["wall"]
             rg, cg = mean_ci(regret), mean_ci(cregret)
             line += (f" {c_ok}/{n} | {b_ok}/{n} | {m_ok}/{n} | "
                      f"{_pct(rg)} | {mine / theirs if theirs > 0 else float('nan'):.3f} | {_pct(cg)} | "
-                     f"{mv / mv_ref if mv_ref > 0 else float('nan'):.3f} |")
+                     f"{mv / mv_ref if mv_ref > 0 else float('nan'):.3f} | "
+                     f"{cost / cost_ref if cost_ref > 0 else float('nan'):.3f} | "
+                     f"{wall / wall_ref if wall_ref > 0 else float('nan'):.2f} |")
         out.append(line)
     return "\n".join(out) + "\n"
 

@@ -59,6 +59,20 @@ class MissionContext:
     memo: dict | None = None
     surrogate: ConvexSurrogate | None = None  # the env's predictor, to build later slots' instances as it does
 
+    @property
+    def check_samples(self) -> int:
+        """Engine runs per candidate with which mip-ccro checks its plan (objective.check_samples; none
+        in the paper's one-slot mode)."""
+        o = self.world.scenario.objective
+        return int(o.check_samples) if o.lookahead == "mission" else 0
+
+    def check(self, inst, plan: list, *, seed: int, samples: int | None = None):
+        """mip-ccro's `plan` against a few alternatives, by engine runs of the rest of the mission
+        (`pyroswarm.mission.rollout.check`): (the plan to fly, what won, mean cost per candidate)."""
+        from pyroswarm.mission.rollout import check
+
+        return check(self, inst, plan, seed=seed, samples=self.check_samples if samples is None else samples)
+
     def generator(self) -> np.random.Generator:
         """A new generator in the episode's own state at this slot's start: it draws exactly the
         delivery times the episode will draw from this slot on, if the same cells burn. The env's own

@@ -85,18 +85,20 @@ def _by_value(inst: SlotInstance) -> list[Sortie]:
     return order_sorties(inst, greedy_pairs(inst, np.argsort(-inst.future, kind="stable")))
 
 
-def candidates(inst: SlotInstance, time_limit: float, gap: float, seed: int) -> list[tuple[str, list[Sortie]]]:
-    from pyroswarm.plan.planners import plan_greedy, plan_mip_ccro
+def _greedy(inst: SlotInstance) -> list[Sortie]:
+    from pyroswarm.plan.planners import plan_greedy
 
-    out = [("greedy", plan_greedy(inst).sorties)]
-    mip = plan_mip_ccro(inst, time_limit=time_limit, gap=gap, seed=seed).sorties
-    out.append(("mip-ccro", mip))
-    out.append(("value-greedy", _by_value(inst)))
-    # mip-ccro's plan without each of its three least valuable cells
+    return plan_greedy(inst).sorties
+
+
+def _minus(inst: SlotInstance, mip: list[Sortie], n: int) -> list[tuple[str, list[Sortie]]]:
+    """mip-ccro's plan without each of its n least valuable cells (by the value of the future), one at a time."""
     cells = sorted({s.cell for s in mip}, key=lambda i: (inst.future[i] if inst.future is not None else 0.0, i))
-    for i in cells[:3]:
-        out.append((f"mip-ccro-minus-{i}", order_sorties(inst, [(s.drone, s.cell) for s in mip if s.cell != i])))
-    out.append(("none", []))
+    return [(f"mip-ccro-minus-{i}", order_sorties(inst, [(s.drone, s.cell) for s in mip if s.cell != i]))
+            for i in cells[:n]]
+
+
+def _unique(out: list[tuple[str, list[Sortie]]]) -> list[tuple[str, list[Sortie]]]:
     seen, uniq = set(), []
     for name, plan in out:
         key = frozenset((s.drone, s.cell) for s in plan)
@@ -106,6 +108,58 @@ def candidates(inst: SlotInstance, time_limit: float, gap: float, seed: int) -> 
     return uniq
 
 
+def candidates(inst: SlotInstance, time_limit: float, gap: float, seed: int) -> list[tuple[str, list[Sortie]]]:
+    from pyroswarm.plan.planners import plan_greedy, solve_mip_ccro
+
+    out = [("greedy", plan_greedy(inst).sorties)]
+    mip = solve_mip_ccro(inst, time_limit=time_limit, gap=gap, seed=seed).sorties
+    out.append(("mip-ccro", mip))
+    out.append(("value-greedy", _by_value(inst)))
+    out += _minus(inst, mip, 3)
+    out.append(("none", []))
+    return _unique(out)
+
+
+# mip-ccro's check: its own plan first (it wins ties), then greedy's, its plan without its least
+# valuable cell, and no sorties: the candidates rollout's choices come from (its value-greedy seldom
+# won; without no sorties the check lost most)
+CHECK_MINUS = 1
+# after the first run of every candidate, only those within this share of the best run again: the
+# rest cannot catch up in one more run of the same draws, unless the draws are very unlike
+CHECK_RACE = 0.05
+
+
+def check(ctx, inst: SlotInstance, plan: list[Sortie], *, seed: int, samples: int):
+    """mip-ccro's plan `plan` checked by engine runs, as `rollout` scores its candidates but with
+    fewer candidates and samples: (the plan to fly, the winner's name, mean realised cost per
+    candidate as {name: cost}). Every candidate runs on draw 0; only those within CHECK_RACE of the
+    best run on the later draws (common random numbers throughout), and a candidate's cost is its
+    mean over the draws it ran. The model's plan is kept unless another candidate's cost is lower;
+    with one candidate (all the same plan) or samples = 0 nothing is run."""
+    cands = [("mip-ccro", plan), ("greedy", _greedy(inst)), *_minus(inst, plan, CHECK_MINUS)]
+    cands = _unique([*cands, ("none", [])])
+    if samples <= 0 or len(cands) == 1:
+        return plan, "mip-ccro", {}
+    cv = ctx.world.sim.settings.ros_cv
+    total = np.zeros(len(cands))
+    runs = np.zeros(len(cands))
+    live = np.arange(len(cands))
+    for k in range(samples):
+        draw, noise = sample_draw(seed, ctx.slot, k, cv)
+        for j in live:
+            total[j] += simulate(ctx, inst, cands[j][1], np.random.default_rng(draw), noise)
+            runs[j] += 1
+        mean = total[live] / runs[live]
+        live = live[mean <= mean.min() * (1.0 + CHECK_RACE) + 1e-9]
+        if live.size == 1:
+            break
+    mean = total / np.maximum(runs, 1)
+    # among the candidates that ran every draw the survivors ran, the lowest mean wins
+    full = runs == runs.max()
+    best = int(np.flatnonzero(full)[np.argmin(mean[full])])
+    if full[0] and mean[best] >= mean[0] - 1e-9 * max(1.0, abs(mean[0])):  # the model's plan wins ties
+        best = 0
+    return cands[best][1], cands[best][0], {name: float(m) for (name, _), m in zip(cands, mean, strict=True)}
 def sample_draw(seed: int, slot: int, k: int, ros_cv: float) -> tuple[np.random.SeedSequence, float | None]:
     """Sample k of a slot: the seed of its delivery-time draws, and its ROS noise factor (None without
     ROS noise)."""

@@ -21,12 +21,13 @@ the same scenario's generator, so the result stays a function of (seed, k)).
 
 Values at risk: `values:N[:SEED]` draws only scenarios with communities, from a generator of its own
 (seeded by (SEED, k, VALUES_SUITE)), so its scenario k is not random:'s: every landscape is generated
-(as above), and 1-4 communities (`landscape.communities`) of 4-16 cells each, every cell worth 10, 20,
-50 or 100 ordinary cells, are drawn from a further stream (SEED, k, VALUES_STREAM) and placed by the
-landscape's seed away from the ignitions (as many as fit; a landscape with room for none is drawn
-again). Bundled instances get no values there, so no values grid is written beside the files.
-`random:` shares that stream: VALUES_SHARE of its generated landscapes would get communities, and
-only those files would change; it is 0, so random:'s scenarios are as before values existed.
+(as above), fleets have 4-VALUES_MAX_DRONES drones (so that where the fleet flies first decides), and
+1-4 communities of 4-16 cells each, every cell worth 10, 20, 50 or 100 ordinary cells, are drawn from
+a further stream (SEED, k, VALUES_STREAM). Each grows (`landscape.community_rc`) from a cell the
+unfought fire reaches within THREAT_REACH slots of detection, at least 5 cells from the ignitions,
+so that every community is at risk; as many as fit are placed (a draw with room for none is drawn
+again). `random:` shares that stream: VALUES_SHARE of its generated landscapes get communities drawn
+the same way, and only those files differ from the ones random:N:SEED gave before values existed.
 """
 
 from __future__ import annotations
@@ -48,10 +49,14 @@ KINDS = ("random", "values")
 # whole from (seed, k, VALUES_SUITE), apart from random:N:SEED's
 VALUES_STREAM = 1
 VALUES_SUITE = 2
-# the share of random:'s generated landscapes that get communities: none, so that random:N:SEED's files, and
-# every figure measured on them, stay as they were (values:N:SEED draws valued scenarios only)
-VALUES_SHARE = 0.0
+# the share of random:'s generated landscapes that get communities (values:N:SEED draws valued scenarios only)
+VALUES_SHARE = 0.4
 COMMUNITY_VALUES = (10.0, 20.0, 50.0, 100.0)
+# communities grow from cells the unfought fire reaches within this many slots after detection, so that
+# each is at risk during the mission (anywhere on the map, most were never reached and every planner tied)
+THREAT_REACH = 6
+VALUES_MAX_DRONES = 20
+COMMUNITY_TRIES = 40  # candidate centres tried per scenario
 SAFE_DISTANCE_M = 300.0
 BASE_MAX_DISTANCE_M = 3000.0
 
@@ -72,21 +77,50 @@ def parse_suite(spec: str, kinds: bool = False) -> tuple:
     return (n, seed, m.group(1)) if kinds else (n, seed)
 
 
-def _communities(rng: np.random.Generator, lsc, ignitions: list[int], land_seed: int) -> dict | None:
+def _in_path(sim, state, ignitions: list[int], reach: int) -> np.ndarray:
+    """Flat cells the fire of `state` (at detection, no noise) ignites within `reach` periods if nothing
+    flies, that were not ignited at detection and lie at least COMMUNITY_MIN_DISTANCE cells from every
+    ignition: where a community is threatened during the mission."""
+    from pyroswarm.fire.landscape import COMMUNITY_MIN_DISTANCE
+
+    lsc = sim.landscape
+    free = state.take([0])
+    before = free.ever_ignited()[0].reshape(-1)
+    for _ in range(reach):
+        if not free.any_burning()[0]:
+            break
+        sim.step(free)
+    reached = free.ever_ignited()[0].reshape(-1) & ~before
+    rr, cc = np.divmod(np.arange(lsc.rows * lsc.cols), lsc.cols)
+    for cid in ignitions:
+        r, c = lsc.rc(int(cid))
+        reached &= (rr - r) ** 2 + (cc - c) ** 2 >= COMMUNITY_MIN_DISTANCE**2
+    return np.flatnonzero(reached)
+
+
+def _communities(rng: np.random.Generator, lsc, ignitions: list[int], land_seed: int,
+                 path: np.ndarray) -> dict | None:
     """The landscape keys of 1-4 communities of 4-16 cells, each cell worth one of COMMUNITY_VALUES,
-    as many as the landscape has room for (None if not even one fits)."""
+    grown from cells of the fire's free path `path` (`_in_path`), as many as fit there (None if not
+    even one fits)."""
     from pyroswarm.fire.landscape import place_communities
 
     count = int(rng.integers(1, 5))
     cells = int(rng.integers(4, 17))
     value = float(rng.choice(COMMUNITY_VALUES))
-    for c in range(count, 0, -1):
+    centres: list[tuple[int, int]] = []
+    for cand in rng.permutation(path)[:COMMUNITY_TRIES]:
+        trial = [*centres, (int(cand) // lsc.cols, int(cand) % lsc.cols)]
         try:
-            place_communities(lsc, ignitions, c, cells, value, land_seed)
+            place_communities(lsc, ignitions, len(trial), cells, value, land_seed, centres=trial)
         except InputError:
             continue
-        return {"communities": c, "community_cells": cells, "community_value": value}
-    return None
+        centres = trial
+        if len(centres) == count:
+            break
+    if not centres:
+        return None
+    return {"community_cells": cells, "community_value": value, "community_rc": [list(c) for c in centres]}
 
 
 def draw_scenario(seed: int, k: int, kind: str = "random") -> SuiteScenario:
@@ -160,18 +194,22 @@ def draw_scenario(seed: int, k: int, kind: str = "random") -> SuiteScenario:
         if ok.size < n_bases:
             continue
         spots = grid[rng.choice(ok, size=n_bases, replace=False)]
-        n_drones = int(rng.integers(max(4, n_bases), 51))
+        # values: fleets that cannot put every fire out at once, so that where they fly first decides
+        n_drones = int(rng.integers(max(4, n_bases), VALUES_MAX_DRONES + 1 if valued else 51))
         split = np.ones(n_bases, dtype=int) + rng.multinomial(n_drones - n_bases, np.ones(n_bases) / n_bases)
         bases = [{"name": chr(ord("A") + j), "row": int(r), "col": int(c), "drones": int(n)}
                  for j, ((r, c), n) in enumerate(zip(spots, split, strict=True))]
         if "generator" in land:
             vrng = np.random.default_rng([int(seed), int(k), VALUES_STREAM])
-            comm = _communities(vrng, lsc, ign, land["seed"]) if valued or vrng.random() < VALUES_SHARE else None
+            comm = None
+            if valued or vrng.random() < VALUES_SHARE:
+                comm = _communities(vrng, lsc, ign, land["seed"], _in_path(sim, state, ign, THREAT_REACH))
             if comm is None and valued:
                 continue
             if comm is not None:
                 land = {**land, **comm}
-                desc += (f"; {comm['communities']} communit{'y' if comm['communities'] == 1 else 'ies'} of "
+                n_comm = len(comm["community_rc"])
+                desc += (f"; {n_comm} communit{'y' if n_comm == 1 else 'ies'} in the fire's path, of "
                          f"{comm['community_cells']} cells worth {comm['community_value']:g}")
         values["landscape"] = land
         values["weather"] = weather

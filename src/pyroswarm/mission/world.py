@@ -101,7 +101,8 @@ def _with_values(scn: Scenario, lsc: Landscape, ignitions: list[int]) -> Landsca
     from pyroswarm.fire.landscape import place_communities, read_values
 
     lv = scn.landscape
-    if lv.values is None and lv.communities == 0:
+    count = len(lv.community_rc) if lv.community_rc is not None else lv.communities
+    if lv.values is None and count == 0:
         return lsc
     value = lsc.value
     if lv.values is not None:
@@ -109,10 +110,10 @@ def _with_values(scn: Scenario, lsc: Landscape, ignitions: list[int]) -> Landsca
             value = read_values(values_path(scn), lsc, VALUE_MAX)
         except InputError as exc:  # the grid's own file and cell, after the key that named it
             raise InputError(f"{scn.path}: landscape.values: {exc}") from None
-    if lv.communities:
+    if count:
         try:
-            value = place_communities(lsc, ignitions, lv.communities, lv.community_cells, lv.community_value,
-                                      lv.seed, base=value)
+            value = place_communities(lsc, ignitions, count, lv.community_cells, lv.community_value,
+                                      lv.seed, base=value, centres=lv.community_rc)
         except InputError as exc:
             raise InputError(f"{scn.path}: {exc}") from None
     return replace(lsc, value=value)

@@ -50,7 +50,32 @@ def plain_mip_cap(inst: SlotInstance) -> int:
 
 
 def plan_mip_ccro(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3, seed: int = 0) -> PlanResult:
-    """MIP+CCRO: the slot model with the robust chance constraint (C6 via Proposition 1), SCIP."""
+    """MIP+CCRO: the slot model with the robust chance constraint (C6 via Proposition 1), SCIP. Inside
+    a mission with the default objective (a `SlotInstance.context` whose `check_samples` > 0), the
+    model's plan is then checked by engine runs of the rest of the mission against greedy's plan, its
+    own plan without its least valuable cells, and no sorties (`pyroswarm.mission.rollout.check`); the
+    model's plan is kept unless one of them costs less. `solve_mip_ccro` is the model alone."""
+    t0 = time.perf_counter()
+    res = solve_mip_ccro(inst, time_limit=time_limit, gap=gap, seed=seed)
+    ctx = inst.context
+    samples = getattr(ctx, "check_samples", 0) if ctx is not None else 0
+    flown = (Status.OPTIMAL, Status.TIME_LIMIT, Status.FEASIBLE, Status.HEURISTIC)
+    if samples <= 0 or inst.n_cells == 0 or res.status not in flown:
+        return res
+    plan, won, costs = ctx.check(inst, res.sorties, seed=seed, samples=samples)
+    if won == "mip-ccro":
+        res.runtime_s = time.perf_counter() - t0
+        if costs:
+            kept = f"kept over {len(costs) - 1} engine-checked alternatives"
+            res.reason = f"{res.reason}; {kept}" if res.reason else kept
+        return res
+    return PlanResult.from_plan("mip-ccro", Status.HEURISTIC, inst, plan, runtime_s=time.perf_counter() - t0,
+                                reason=f"engine check: {won} ({costs[won]:.1f}) over the model's plan "
+                                       f"({costs['mip-ccro']:.1f}), mean of {samples} runs")
+
+
+def solve_mip_ccro(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3, seed: int = 0) -> PlanResult:
+    """The MIP+CCRO model's own plan (no engine check)."""
     from pyroswarm.plan.scip import solve_slot
 
     t0 = time.perf_counter()
