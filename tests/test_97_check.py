@@ -132,3 +132,29 @@ def test_the_over_all_tables_give_total_cost_and_compute_ratios():
                                                  abs=5e-4)
         assert float(cells[-1]) == pytest.approx(total("mip-ccro", "wall_time_s") / total(ref, "wall_time_s"),
                                                  abs=5e-3)
+
+
+def test_repeated_draws_from_one_instance_reuse_its_copula_and_draw_the_same():
+    """sample_tau keeps the copula of the last (mu, sigma) it was given: the same arrays give the
+    draws the uncached computation gives, and other arrays are not served the kept one."""
+    from pyroswarm.mission import delivery
+
+    rng = np.random.default_rng(5)
+    mats = []
+    for n in (6, 6, 9):
+        a = rng.random((n, n))
+        mats.append((rng.uniform(5, 20, n), a @ a.T + n * np.eye(n)))
+
+    def uncached(mu, sigma, seed):
+        m, s, _, root = delivery.gaussian_correlation(mu, sigma)
+        z = np.random.default_rng(seed).standard_normal((1, mu.shape[0])) @ root.T
+        return np.exp(m + s * z)[0]
+
+    for mu, sigma in mats + mats[:1]:
+        for seed in (1, 2):
+            got = delivery.sample_tau(mu, sigma, np.random.default_rng(seed))
+            assert np.array_equal(got, uncached(mu, sigma, seed))
+    mu, sigma = mats[0]
+    same_values = (mu.copy(), sigma.copy() * 2.0)  # other arrays: recomputed, not served the kept copula
+    assert not np.allclose(delivery.sample_tau(*same_values, np.random.default_rng(1)),
+                           delivery.sample_tau(mu, sigma, np.random.default_rng(1)))

@@ -79,8 +79,11 @@ def run_tasks(fn: Callable[[Any], Any], tasks: Sequence[Any], *, backend: str = 
         return results
     workers = workers or os.cpu_count() or 1
     if workers == 1 or len(tasks) <= 1:
-        for k, t in enumerate(tasks):
-            done(k, fn(t))
+        from threadpoolctl import threadpool_limits
+
+        with threadpool_limits(limits=1, user_api="blas"):  # as in a pool worker (one_blas_thread)
+            for k, t in enumerate(tasks):
+                done(k, fn(t))
         return results
     pool = ProcessPoolExecutor(max_workers=min(workers, len(tasks)), initializer=_worker_start,
                                initargs=(os.getpid(),))

@@ -39,6 +39,21 @@ def gaussian_correlation(mu: np.ndarray, sigma: np.ndarray) -> tuple[np.ndarray,
     return m, s, r, vecs * np.sqrt(np.clip(vals, 0.0, None))
 
 
+_LAST: list = []  # [mu, sigma, (m, s, root)] of the last lognormal draw
+
+
+def _copula(mu: np.ndarray, sigma: np.ndarray):
+    """(m, s, root) of `gaussian_correlation`, kept for the last (mu, sigma) asked: a slot's instance
+    is drawn from again and again with the same arrays (the env, and every candidate and sample of the
+    rollout and the engine check), and a big fire's eigendecomposition is the costly part. The arrays
+    are compared by identity, so an instance's mu and sigma must not be changed in place."""
+    if _LAST and _LAST[0] is mu and _LAST[1] is sigma:
+        return _LAST[2]
+    m, s, _, root = gaussian_correlation(mu, sigma)
+    _LAST[:] = [mu, sigma, (m, s, root)]
+    return m, s, root
+
+
 def sample_tau(mu: np.ndarray, sigma: np.ndarray, rng: np.random.Generator, size: int | None = None,
                distribution: str = "lognormal") -> np.ndarray:
     """Draw tau [I] (or [size, I]) minutes with mean mu and covariance sigma. `normal` is the Gaussian
@@ -51,7 +66,7 @@ def sample_tau(mu: np.ndarray, sigma: np.ndarray, rng: np.random.Generator, size
         chol = np.linalg.cholesky(sigma + 1e-12 * np.eye(n))
         out = np.maximum(0.0, mu + rng.standard_normal(shape) @ chol.T)
     elif distribution == "lognormal":
-        m, s, _, root = gaussian_correlation(mu, sigma)
+        m, s, root = _copula(mu, sigma)
         z = rng.standard_normal(shape) @ root.T
         out = np.exp(m + s * z)
     else:
