@@ -96,36 +96,6 @@ def test_future_damage_is_the_lone_cell_run_by_hand(scenario):
     assert np.array_equal(d, future_damage(world.sim, state, value, left, seed=3))  # seeded
 
 
-@pytest.mark.parametrize("scenario", ["forest20-d", "patchy100-eight-fires"])
-def test_alone_value_is_the_unshared_footprint_by_hand(scenario):
-    """u_i against the same lone-cell runs written out here: the value of the cells cell i's runs burn
-    after the next period that no other front cell's runs burn. 0 <= u <= d."""
-    world = build_world(load_scenario(scenario))
-    state = ignite(world, 2)
-    value = world.landscape.value
-    left = 3
-    d, u = future_damage(world.sim, state, value, left, seed=5, alone=True)
-    assert np.array_equal(d, future_damage(world.sim, state, value, left, seed=5))  # d is as without u
-    assert (u >= 0).all() and (u <= d + 1e-9).all()
-    burning = state.burning()[0].reshape(-1)
-    cells = np.flatnonzero(burning)
-    front = np.flatnonzero(front_cells(state).reshape(-1))
-    cv = world.sim.settings.ros_cv
-    draws = [1.0 + cv * abs(z) for z in np.random.default_rng(5).standard_normal(4)] if cv > 0 else [None]
-    feet = {}  # (cell, draw) -> the cells its run burns after the next period
-    for c in front:
-        for k, noise in enumerate(draws):
-            first, last = _lone_cell_run(world, state, burning, c, noise, left)
-            feet[c, k] = set(np.flatnonzero(last & ~first).tolist())
-    for c in front:
-        others = set().union(*(f for (j, _), f in feet.items() if j != c))
-        want = sum(sum(value[x] for x in feet[c, k] - others) for k in range(len(draws))) / len(draws)
-        assert u[np.searchsorted(cells, c)] == pytest.approx(want)
-    assert (u[np.isin(cells, front, invert=True)] == 0).all()
-    if scenario == "patchy100-eight-fires":
-        assert u.sum() < 0.2 * d.sum()  # eight fires of neighbouring cells: most ground is shared
-
-
 @pytest.mark.parametrize("scenario", ["forest20-b", "sub40-two-fronts"])
 def test_holdover_floors_the_front_cells_at_their_cheapest_open_neighbour(scenario):
     """With a holdover h, d_i = max(d_i without it, h x the least value of i's unburned neighbours)
@@ -337,10 +307,9 @@ def test_fight_pays_compares_the_weighted_costs_by_hand(tmp_path, suite, k, pays
 def test_the_value_of_the_future_is_weighed_by_what_the_fleet_can_do(tmp_path, scenario, drones):
     """rho = greedy's drops / the drops the fire needs. A fleet that could put the fire out within
     CONTAIN_SLOTS slots at that rate keeps d (its holdover floor counted for every slot of the
-    window). Below, where fighting on pays by the weights or the fleet model puts the fire out in
-    WINNABLE of its runs, the value is the blend rho d + (1 - rho) u; elsewhere the fought value,
-    at most the blend, with the holdover's floor."""
-    from pyroswarm.mission.future import CONTAIN_SLOTS, WINNABLE, fight_pays, fought_damage, least_open_value
+    window). Below, where fighting on pays by the weights, d with its floor counted once; elsewhere
+    the fought value, at most d, with the holdover's floor."""
+    from pyroswarm.mission.future import CONTAIN_SLOTS, fight_pays, fought_damage, least_open_value
     from pyroswarm.plan.feasibility import greedy_pairs
 
     world = (_suite_world(tmp_path, *scenario) if isinstance(scenario, tuple)
@@ -348,8 +317,8 @@ def test_the_value_of_the_future_is_weighed_by_what_the_fleet_can_do(tmp_path, s
     state = ignite(world, 0)
     n = len(world.drone_base)
     o, left, value = world.scenario.objective, world.scenario.general.horizon_slots - 1, world.landscape.value
-    d, u = future_damage(world.sim, state.take([0]), value, left, samples=o.future_samples, seed=0, alone=True,
-                         holdover=o.holdover)
+    d = future_damage(world.sim, state.take([0]), value, left, samples=o.future_samples, seed=0,
+                      holdover=o.holdover)
     available = np.arange(n) < (drones or n)
     inst = slot_instance(world, state, np.ones(n), available, None, seed=0)
     rho = min(1.0, len(greedy_pairs(inst)) / inst.drops_needed.sum())
@@ -360,21 +329,19 @@ def test_the_value_of_the_future_is_weighed_by_what_the_fleet_can_do(tmp_path, s
         assert np.array_equal(inst.future, d_won)
     else:
         fleet = _fleet_of(world, state, inst)
-        pays, _, _, out = fight_pays(world.sim, state.take([0]), value, left, fleet, inst.weights,
-                                     samples=o.future_samples)
-        if pays or out >= WINNABLE:
-            branch = "fight" if pays else "winnable"
-            assert np.allclose(inst.future, rho * d + (1 - rho) * u) and not np.allclose(inst.future, d)
+        pays = fight_pays(world.sim, state.take([0]), value, left, fleet, inst.weights, samples=o.future_samples)[0]
+        if pays:
+            branch = "fight"
+            assert np.array_equal(inst.future, d)
         else:
             branch = "economize"
-            f = np.minimum(fought_damage(world.sim, state.take([0]), value, left, fleet, samples=o.future_samples),
-                           rho * d + (1 - rho) * u)
+            f = np.minimum(fought_damage(world.sim, state.take([0]), value, left, fleet, samples=o.future_samples), d)
             cells = np.flatnonzero(state.burning()[0].reshape(-1))
             front = np.flatnonzero(front_cells(state).reshape(-1))
             f[np.searchsorted(cells, front)] = np.maximum(f[np.searchsorted(cells, front)],
                                                           o.holdover * least_open_value(state, value, front))
-            assert np.allclose(inst.future, f) and inst.future.sum() < (rho * d + (1 - rho) * u).sum()
-    expect = {"sub40-east-wind": "winning", (3, 4): "economize", (1, 5): "fight", (7, 13): "winnable"}
+            assert np.allclose(inst.future, f) and inst.future.sum() < d.sum()
+    expect = {"sub40-east-wind": "winning", (3, 4): "economize", (1, 5): "fight", (7, 13): "economize"}
     if drones is None and scenario in expect:
         assert branch == expect[scenario]
     if scenario == "patchy100-eight-fires" or drones == 1:

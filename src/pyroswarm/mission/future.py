@@ -22,30 +22,25 @@ containment needs: a fire is out only when its last cell is. Its error is the ot
 neighbouring cells left burning do less than the sum of their d_i, so quenching looks worth more than
 it is when most of the fire stays lit.
 
-So the planner also uses the value of the first, u_i, read off the same runs: the cells of i's
-footprint that no other front cell's run burns. `slot_future` decides between them by what the fleet
-can do this slot, rho = the share of the fire's needed drops that greedy's plan delivers. A fleet that
-could put out the whole fire within three slots at that rate sees d alone. Below that there are two
-cases, told apart by two cheap engine runs (`fight_pays`): a model of the fleet (`FleetModel`: every
-slot the front cells nearest a base, up to this slot's drop count) fighting to the window's end,
-against nothing flying, each priced by the scenario's weights.
+What is kept of the rules built on d was decided by switching each off in turn on suites none of it
+was tuned on, a random suite and a values-at-risk suite (benchmarks/future_ablation.py; the tables
+are in benchmarks/results/2026-12-18-future-ablation.md). Two rules made no difference there, with
+or without mip-ccro's engine check of its plan, and are gone: a blend of d with the value of the
+first cell weighted by the share of the fire's drops the fleet delivers, and forcing the fight
+wherever a model of the fleet put the fire out. Each still helped on the one scenario it had been
+built on, but nowhere else.
 
-- Fighting pays: rho d_i + (1 - rho) u_i. On the bundled 300-cell fire, which 50 drones cannot
-  contain (rho about 0.05), the sum of d is 25,306 cells where the whole mission burns about 2,300,
-  and u is what is left.
-- Fighting does not pay (a fire that outgrows the fleet and whose burn is worth less than the
-  flights): the fought value, the future burn that flipping cell i's decision of this slot changes
-  while the modelled fleet fights on (`fought_damage`), at most the cell's blend: a quench is
-  worth no more where fighting does not pay than where it does. Its sum is far below the blend's,
-  so the planner flies only the quenches that pay for themselves. The blend there flew 50–61 %
-  more than greedy for a few cells less burn (docs/missions.md).
-- Unless the fleet can put the fire out: where the fleet model's fight leaves nothing burning in at
-  least half its runs (`WINNABLE`), the blend, whatever the weights say. A small fire at a low burn
-  weight was otherwise left to grow while it did not pay, and fought later anyway, bigger.
-
-The fought value is not used where fighting pays: around a fleet that wins anyway each single quench
-only delays the end, so its value is small, the planner then does not fly the fight the value
-assumed, and the fire escapes (tried on `random:50:1`: two fires the blend put out were lost).
+Kept, because a behaviour rests on it: the fought value. `slot_future` asks, below the CONTAIN_SLOTS
+rule (a fleet that could put the whole fire out within that many slots at the rate greedy's plan
+delivers now is winning, and keeps d), whether fighting on pays (`fight_pays`): a model of the fleet
+(`FleetModel`: every slot the front cells nearest a base, up to this slot's drop count) fighting to
+the window's end, against nothing flying, each priced by the scenario's weights. Where it does not
+pay (a fire that outgrows the fleet and whose burn is worth less than the flights), a cell's value is
+the future burn that flipping its decision of this slot changes while the modelled fleet fights on
+(`fought_damage`), at most d. With d there, the plan model flew half as much again as greedy on such
+a fire for more burn (the test of a fire not worth its flights). The ablation found it inert
+elsewhere, since the engine check also catches such plans, but a mission run without the check
+needs it.
 
 A front cell's value has a floor, `objective.holdover` times the value of its cheapest unburned
 neighbour: a cell beside fuel it cannot ignite under the forecast spreads in none of its runs, yet
@@ -55,6 +50,8 @@ floor counts once for every slot of the window: a front cell left lit stays lit,
 until its unburned neighbours are gone (counted once, one lit cell was not worth a base and a
 sortie at low burn weights, and the last cell of a fire the fleet had beaten stayed lit).
 Elsewhere it counts once, so that a big fire's many front cells do not all look worth a sortie.
+On the fresh random suite without the engine check, switching off the floor, counting it once where
+winning, or never calling a fire winning each lost a fire the full stack put out.
 """
 
 from __future__ import annotations
@@ -154,12 +151,10 @@ def with_holdover(d: np.ndarray, state: FireState, value: np.ndarray, holdover: 
 
 
 def future_damage(sim: FireSimulator, state: FireState, value: np.ndarray, slots_left: int, *,
-                  samples: int = 4, seed: int = 0, alone: bool = False, holdover: float = 0.0):
+                  samples: int = 4, seed: int = 0, holdover: float = 0.0) -> np.ndarray:
     """d [I] for the burning cells of simulation 0 of `state` in flat (row-major) order, the order of
     `SlotInstance.cells` (see the module docstring). value [rows * cols]; slots_left: engine periods
-    K after the next one (0: d = 0). With `alone`, (d, u): u_i is the value of the cells of i's
-    footprint (what its run burns after the next period) that no other front cell's run burns, what
-    putting out i alone saves while the rest of the fire stays lit (from the same runs).
+    K after the next one (0: d = 0).
 
     holdover: a floor on d for front cells, in units of the value of their cheapest unburned
     neighbour. A cell that burns next to fuel it cannot ignite under the forecast (its runs spread
@@ -170,54 +165,29 @@ def future_damage(sim: FireSimulator, state: FireState, value: np.ndarray, slots
     cells = np.flatnonzero(burning.reshape(-1))
     out = np.zeros(cells.size)
     if slots_left <= 0 or cells.size == 0:
-        return (out, out.copy()) if alone else out
+        return out
     front = np.flatnonzero(front_cells(state).reshape(-1))
     if front.size == 0:
-        return (out, out.copy()) if alone else out
+        return out
     draws, noise = _noise(sim, samples, seed)
     runs = np.repeat(front, draws)  # run n leaves cell runs[n] burning, with noise draw n % draws
     gain = np.zeros(front.size)
-    feet: list[np.ndarray] = []  # per run, the flat cells it burned after the next period (with `alone`)
     for a, r, st in _batches(state, runs, draws, noise):
         mask = np.repeat(burning[None], r.size, axis=0)
         mask.reshape(r.size, -1)[np.arange(r.size), r] = False
         sim.quench(st, mask)
         sim.step(st)
         first = st.burned_value(value)
-        before = st.ever_ignited() if alone else None
         _run_on(sim, st, slots_left)
         # run a + n is front cell (a + n) // draws
         np.add.at(gain, np.arange(a, a + r.size) // draws, (st.burned_value(value) - first) / draws)
-        if alone:
-            new = (st.ever_ignited() & ~before).reshape(r.size, -1)
-            feet += [np.flatnonzero(row) for row in new]
     out[np.searchsorted(cells, front)] = gain
-    out = with_holdover(out, state, value, holdover)
-    if not alone:
-        return out
-    v = np.asarray(value, dtype=np.float64).reshape(-1)
-    cover = np.zeros(v.size)
-    for f in feet:
-        cover[f] += 1.0 / draws
-    u = np.zeros(front.size)
-    for k in range(front.size):  # the cells of k's footprint that no other front cell's runs burn
-        mine, count = np.unique(np.concatenate(feet[k * draws:(k + 1) * draws]), return_counts=True)
-        own = count / draws
-        only = cover[mine] - own < 1e-9
-        u[k] = float((own * v[mine])[only].sum())
-    s = np.zeros(cells.size)
-    s[np.searchsorted(cells, front)] = u
-    return out, s
+    return with_holdover(out, state, value, holdover)
 
 
-# Where the fleet model puts the fire out in at least this share of its runs, the fire is fought (the
-# blend) even where the weights say fighting does not pay: the fleet can contain it, and a fire left to
-# grow was fought later anyway, bigger (suite7-013 of random:50:7, docs/missions.md).
-WINNABLE = 0.5
-
-# A fleet that could put the fire out within this many slots at this slot's rate is winning: d alone.
-# On the tuning suite, the blend applied to such fires too let small fires that take two or three
-# slots to put out burn on where the burn weight is low; the big fires it is for need ten and more.
+# A fleet that could put the fire out within this many slots at this slot's rate is winning: d, with the
+# holdover floor for every slot of the window, and no fight_pays (the fought value is for fires that
+# outgrow the fleet, which take ten slots and more).
 CONTAIN_SLOTS = 3
 
 
@@ -333,9 +303,9 @@ def fought_damage(sim: FireSimulator, state: FireState, value: np.ndarray, slots
 def slot_future(sim: FireSimulator, state: FireState, value: np.ndarray, slots_left: int, inst, base_rc: np.ndarray,
                 kw_per_drop: float, *, samples: int = 4, seed: int = 0, holdover: float = 0.0) -> np.ndarray:
     """The value of the future of the slot instance `inst` (built from `state`, simulation 0), as the
-    default objective uses it (see the module docstring): d where the fleet is winning (3 rho >= 1);
-    else the blend rho d + (1 - rho) u where fighting on pays by the weights; else the fought value,
-    at most the blend."""
+    default objective uses it (see the module docstring): d, its holdover floor counted for every
+    slot of the window where the fleet is winning (CONTAIN_SLOTS rho >= 1) and once elsewhere; where
+    the fleet is not winning and fighting on does not pay, the fought value, at most d."""
     if inst.n_cells == 0 or slots_left <= 0:
         return np.zeros(inst.n_cells)
     from pyroswarm.plan.feasibility import greedy_pairs
@@ -345,11 +315,9 @@ def slot_future(sim: FireSimulator, state: FireState, value: np.ndarray, slots_l
     if CONTAIN_SLOTS * rho >= 1.0:  # winning: a cell left lit stays a holdover for every slot of the window
         return future_damage(sim, state, value, slots_left, samples=samples, seed=seed,
                              holdover=holdover * slots_left)
-    d, u = future_damage(sim, state, value, slots_left, samples=samples, seed=seed, alone=True, holdover=holdover)
-    blend = rho * d + (1.0 - rho) * u
+    d = future_damage(sim, state, value, slots_left, samples=samples, seed=seed, holdover=holdover)
     fleet = FleetModel.for_slot(sim, inst, base_rc, kw_per_drop, drops)
-    pays, _, _, out = fight_pays(sim, state, value, slots_left, fleet, inst.weights, samples=samples, seed=seed)
-    if pays or out >= WINNABLE:
-        return blend
+    if fight_pays(sim, state, value, slots_left, fleet, inst.weights, samples=samples, seed=seed)[0]:
+        return d
     return with_holdover(np.minimum(fought_damage(sim, state, value, slots_left, fleet, samples=samples, seed=seed),
-                                    blend), state, value, holdover)
+                                    d), state, value, holdover)
