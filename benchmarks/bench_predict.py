@@ -16,9 +16,14 @@ period with and without that cell put out), as mean absolute error, bias and Spe
 single-cell saving that the cell it predicts best gets. Both on fresh states (as the
 training pairs are) and on states that carry cells put out in earlier hours (as a mission's do),
 there also under a proposed encoding of those cells as cells without fuel (`quenched_as_nonfuel`).
+`--train-data FILE` adds how many of their cells have features outside that dataset's range.
+
+With `--mission SCENARIO[,SCENARIO]`, one mip-ccro episode of each, slot by slot: the plan's
+predicted C_t+1 against the slot's, as shipped and with `quenched_as_nonfuel`.
 
     python benchmarks/bench_predict.py [--model-s s] [--model-sq sq] [--envs 12] [--workers 2]
-        [--real FOLDER,FOLDER [--real-envs 4] [--window 80] [--cells 12] [--only-real]]
+        [--real FOLDER,FOLDER [--real-envs 4] [--window 80] [--cells 12] [--train-data FILE]]
+        [--mission SCENARIO,SCENARIO] [--only-real]
 """
 
 from __future__ import annotations
@@ -87,7 +92,7 @@ def main() -> None:
     if real:
         real_section(models, real, args)
     for scn in (f for f in args.mission.split(",") if f):
-        mission_section(scn)
+        mission_section(scn, args.model_sq)
     if args.only_real:
         return
     data = {}
@@ -295,20 +300,24 @@ def feature_ranges(train: Dataset, data: dict[str, Dataset], label: dict[str, st
     print("| training range | " + " | ".join(f"{lo[c]:.2f}..{hi[c]:.2f}" for c in chans) + " |")
 
 
-def mission_section(scenario: str) -> None:
-    """One mip-ccro episode (seed 0, the shipped surrogate) twice: as shipped, and with the planner's
+def mission_section(scenario: str, model_sq: str) -> None:
+    """One mip-ccro episode (seed 0; the surrogate of `model_sq`, written beside it by `pyroswarm train`)
+    twice: as shipped, and with the planner's
     features passed through `quenched_as_nonfuel`. Per slot: the plan's predicted C_t+1 (slots.csv's
     predicted_next) against the slot's (actual_next: burning or burned out, not put out)."""
+    from pyroswarm.cli import surrogate_path
     from pyroswarm.data import features as feat
     from pyroswarm.mission.episode import run_episode
+    from pyroswarm.predict.export import ConvexSurrogate
 
+    surrogate = "default" if model_sq == "sq" else ConvexSurrogate.load(surrogate_path(model_sq))
     shipped = feat.features
     runs = {}
     for name, fn in (("shipped", shipped), ("no fuel", lambda sim, st: quenched_as_nonfuel(shipped(sim, st),
                                                                                             st.cells()))):
         feat.features = fn  # world.slot_instance imports it at each call
         try:
-            runs[name] = run_episode(scenario, "mip-ccro", 0).slots
+            runs[name] = run_episode(scenario, "mip-ccro", 0, surrogate=surrogate).slots
         finally:
             feat.features = shipped
     print(f"\nmip-ccro on {Path(scenario).name}: predicted C_t+1 of the plan / the slot's, quenched cells as "
