@@ -3,29 +3,24 @@ switched off one at a time, by patching the module in this process, against the 
 unpatched greedy and rollout planners, judged by mission cost.
 
     .venv/bin/python benchmarks/future_ablation.py --suite random:16:4401 --seeds 2
-    .venv/bin/python benchmarks/future_ablation.py --suite values:16:4402 --seeds 2 --variants full,a,greedy
+    .venv/bin/python benchmarks/future_ablation.py --suite values:16:4402 --seeds 2 --variants full,c,nocheck,cn,greedy
 
-Variants (letters as in --variants):
+Variants (letters as in --variants) of the stack as it is now:
 
     full     the stack as shipped
-    a        no u: d wherever the blend rho d + (1 - rho) u is used
     b        no CONTAIN_SLOTS rule: a fire is never "winning"
-    c        no fight_pays / fought value: the blend wherever the fire is not winning
-    d        no WINNABLE override: where fighting does not pay, the fought value even if the fleet can win
+    c        no fight_pays / fought value: d wherever the fire is not winning
     e        no holdover floor (holdover 0)
     f        the holdover floor counted once where winning (not x slots_left)
     g        candidate: d alone everywhere, the holdover floor x slots_left
     h        candidate: d alone everywhere, the holdover floor once
-    i        candidate: the blend everywhere (no CONTAIN_SLOTS, no fight_pays), the floor once
-    j        candidate: d alone everywhere (no u, no fight_pays), the floor x slots_left where winning
-             and once elsewhere (what is left of the stack without a and c)
-    k        candidate: no u and no WINNABLE (a and d together): d, and the fought value where
-             fighting does not pay
-    nocheck  the full stack with mip-ccro's engine check of its plan off (objective.check_samples = 0),
-             where the planner has that check: how much of the result is the check's
-    jn       j with the engine check off: the candidate against nocheck
+    nocheck  the full stack with mip-ccro's engine check of its plan off (objective.check_samples = 0)
+    bn, cn, en, fn   b, c, e, f with the engine check off: against nocheck
     greedy   the greedy planner (unpatched; its plans read no future)
     rollout  the rollout planner (unpatched)
+
+The u blend and the WINNABLE override (variants a, d and the candidates i, j, k of the first
+tables) were removed after this ablation; the script of commit af53bfc ran them on the module before.
 
 Episodes run in one process, one at a time; every finished episode is appended to --out's
 episodes.csv, and a rerun with the same --out skips the episodes already there.
@@ -48,7 +43,7 @@ import pyroswarm.mission.future as fut
 ORIGINAL = fut.slot_future
 
 
-def _ablated(*, use_u: bool = True, contain: bool = True, fight: bool = True, holdover_x_slots: bool = True,
+def _ablated(*, contain: bool = True, fight: bool = True, holdover_x_slots: bool = True,
              always_winning: bool = False):
     """A slot_future with the named rules switched off; with every flag at its default it is
     fut.slot_future written out (the constants are read from the module, so they can be patched too)."""
@@ -63,20 +58,14 @@ def _ablated(*, use_u: bool = True, contain: bool = True, fight: bool = True, ho
         won_holdover = holdover * slots_left if holdover_x_slots else holdover
         if always_winning or (contain and fut.CONTAIN_SLOTS * rho >= 1.0):
             return fut.future_damage(sim, state, value, slots_left, samples=samples, seed=seed, holdover=won_holdover)
-        if use_u:
-            d, u = fut.future_damage(sim, state, value, slots_left, samples=samples, seed=seed, alone=True,
-                                     holdover=holdover)
-            blend = rho * d + (1.0 - rho) * u
-        else:
-            blend = fut.future_damage(sim, state, value, slots_left, samples=samples, seed=seed, holdover=holdover)
+        d = fut.future_damage(sim, state, value, slots_left, samples=samples, seed=seed, holdover=holdover)
         if not fight:
-            return blend
+            return d
         fleet = fut.FleetModel.for_slot(sim, inst, base_rc, kw_per_drop, drops)
-        pays, _, _, out = fut.fight_pays(sim, state, value, slots_left, fleet, inst.weights, samples=samples, seed=seed)
-        if pays or out >= fut.WINNABLE:
-            return blend
+        if fut.fight_pays(sim, state, value, slots_left, fleet, inst.weights, samples=samples, seed=seed)[0]:
+            return d
         fought = fut.fought_damage(sim, state, value, slots_left, fleet, samples=samples, seed=seed)
-        return fut.with_holdover(np.minimum(fought, blend), state, value, holdover)
+        return fut.with_holdover(np.minimum(fought, d), state, value, holdover)
 
     return slot_future
 
@@ -88,26 +77,22 @@ def _no_holdover(inner):
     return slot_future
 
 
+NO_CHECK = {"check_samples": 0}
 # name -> (planner, description, attributes of pyroswarm.mission.future to set for the run[, objective keys])
 VARIANTS: dict[str, tuple] = {
     "full": ("mip-ccro", "the full stack", {}),
-    "a": ("mip-ccro", "no u: d where the blend was", {"slot_future": _ablated(use_u=False)}),
     "b": ("mip-ccro", "no CONTAIN_SLOTS rule (never winning)", {"CONTAIN_SLOTS": 0}),
-    "c": ("mip-ccro", "no fight_pays / fought value (the blend)", {"slot_future": _ablated(fight=False)}),
-    "d": ("mip-ccro", "no WINNABLE override", {"WINNABLE": float("inf")}),
+    "c": ("mip-ccro", "no fight_pays / fought value (d)", {"slot_future": _ablated(fight=False)}),
     "e": ("mip-ccro", "no holdover floor", {"slot_future": _no_holdover(ORIGINAL)}),
     "f": ("mip-ccro", "holdover once where winning", {"slot_future": _ablated(holdover_x_slots=False)}),
     "g": ("mip-ccro", "candidate: d + floor x slots_left", {"slot_future": _ablated(always_winning=True)}),
     "h": ("mip-ccro", "candidate: d + floor once",
           {"slot_future": _ablated(always_winning=True, holdover_x_slots=False)}),
-    "i": ("mip-ccro", "candidate: blend everywhere, floor once", {"slot_future": _ablated(contain=False, fight=False)}),
-    "j": ("mip-ccro", "candidate: d, floor x slots_left where winning",
-          {"slot_future": _ablated(use_u=False, fight=False)}),
-    "k": ("mip-ccro", "candidate: a + d (d, fought value where fighting does not pay)",
-          {"slot_future": _ablated(use_u=False), "WINNABLE": float("inf")}),
-    "nocheck": ("mip-ccro", "full stack, no engine check of the plan", {}, {"check_samples": 0}),
-    "jn": ("mip-ccro", "j, no engine check of the plan", {"slot_future": _ablated(use_u=False, fight=False)},
-           {"check_samples": 0}),
+    "nocheck": ("mip-ccro", "full stack, no engine check of the plan", {}, NO_CHECK),
+    "bn": ("mip-ccro", "b, no engine check", {"CONTAIN_SLOTS": 0}, NO_CHECK),
+    "cn": ("mip-ccro", "c, no engine check", {"slot_future": _ablated(fight=False)}, NO_CHECK),
+    "en": ("mip-ccro", "e, no engine check", {"slot_future": _no_holdover(ORIGINAL)}, NO_CHECK),
+    "fn": ("mip-ccro", "f, no engine check", {"slot_future": _ablated(holdover_x_slots=False)}, NO_CHECK),
     "greedy": ("greedy", "greedy (reference)", {}),
     "rollout": ("rollout", "rollout (reference)", {}),
 }
