@@ -158,3 +158,15 @@ def test_repeated_draws_from_one_instance_reuse_its_copula_and_draw_the_same():
     same_values = (mu.copy(), sigma.copy() * 2.0)  # other arrays: recomputed, not served the kept copula
     assert not np.allclose(delivery.sample_tau(*same_values, np.random.default_rng(1)),
                            delivery.sample_tau(mu, sigma, np.random.default_rng(1)))
+
+
+def test_past_its_deadline_the_check_runs_only_the_first_draw():
+    env = MissionEnv("forest20-b")
+    obs, _ = env.reset(seed=0)
+    inst, ctx = obs.instance, obs.instance.context
+    model = solve_mip_ccro(inst, time_limit=30.0, seed=0).sorties
+    _, _, late = rollout.check(ctx, inst, model, seed=0, samples=2, deadline=0.0)
+    cands = rollout._unique([("mip-ccro", model), ("greedy", rollout._greedy(inst)),
+                             *rollout._minus(inst, model, rollout.CHECK_MINUS), ("none", [])])
+    first = _costs_by_hand(ctx, inst, cands, 0, 1)[0]
+    assert np.allclose([late[n] for n, _ in cands], first)

@@ -66,12 +66,13 @@ class MissionContext:
         o = self.world.scenario.objective
         return int(o.check_samples) if o.lookahead == "mission" else 0
 
-    def check(self, inst, plan: list, *, seed: int, samples: int | None = None):
+    def check(self, inst, plan: list, *, seed: int, samples: int | None = None, deadline: float | None = None):
         """mip-ccro's `plan` against a few alternatives, by engine runs of the rest of the mission
         (`pyroswarm.mission.rollout.check`): (the plan to fly, what won, mean cost per candidate)."""
         from pyroswarm.mission.rollout import check
 
-        return check(self, inst, plan, seed=seed, samples=self.check_samples if samples is None else samples)
+        return check(self, inst, plan, seed=seed, samples=self.check_samples if samples is None else samples,
+                     deadline=deadline)
 
     def generator(self) -> np.random.Generator:
         """A new generator in the episode's own state at this slot's start: it draws exactly the

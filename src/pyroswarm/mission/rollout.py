@@ -129,13 +129,14 @@ CHECK_MINUS = 1
 CHECK_RACE = 0.05
 
 
-def check(ctx, inst: SlotInstance, plan: list[Sortie], *, seed: int, samples: int):
+def check(ctx, inst: SlotInstance, plan: list[Sortie], *, seed: int, samples: int, deadline: float | None = None):
     """mip-ccro's plan `plan` checked by engine runs, as `rollout` scores its candidates but with
     fewer candidates and samples: (the plan to fly, the winner's name, mean realised cost per
     candidate as {name: cost}). Every candidate runs on draw 0; only those within CHECK_RACE of the
     best run on the later draws (common random numbers throughout), and a candidate's cost is its
     mean over the draws it ran. The model's plan is kept unless another candidate's cost is lower;
-    with one candidate (all the same plan) or samples = 0 nothing is run."""
+    with one candidate (all the same plan) or samples = 0 nothing is run. Past `deadline`
+    (time.perf_counter()) no further draw starts; the first always runs."""
     cands = [("mip-ccro", plan), ("greedy", _greedy(inst)), *_minus(inst, plan, CHECK_MINUS)]
     cands = _unique([*cands, ("none", [])])
     if samples <= 0 or len(cands) == 1:
@@ -145,6 +146,8 @@ def check(ctx, inst: SlotInstance, plan: list[Sortie], *, seed: int, samples: in
     runs = np.zeros(len(cands))
     live = np.arange(len(cands))
     for k in range(samples):
+        if k and deadline is not None and time.perf_counter() > deadline:
+            break
         draw, noise = sample_draw(seed, ctx.slot, k, cv)
         for j in live:
             total[j] += simulate(ctx, inst, cands[j][1], np.random.default_rng(draw), noise)

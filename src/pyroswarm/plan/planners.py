@@ -62,7 +62,8 @@ def plan_mip_ccro(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-
     flown = (Status.OPTIMAL, Status.TIME_LIMIT, Status.FEASIBLE, Status.HEURISTIC)
     if samples <= 0 or inst.n_cells == 0 or res.status not in flown:
         return res
-    plan, won, costs = ctx.check(inst, res.sorties, seed=seed, samples=samples)
+    # the slot's time limit bounds the check too: past it no further draw starts (a big fire's runs are slow)
+    plan, won, costs = ctx.check(inst, res.sorties, seed=seed, samples=samples, deadline=t0 + time_limit)
     if won == "mip-ccro":
         res.runtime_s = time.perf_counter() - t0
         if costs:
