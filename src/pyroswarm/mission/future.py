@@ -27,8 +27,8 @@ was tuned on, a random suite and a values-at-risk suite (benchmarks/future_ablat
 are in benchmarks/results/2026-12-18-future-ablation.md). Two rules made no difference there, with
 or without mip-ccro's engine check of its plan, and are gone: a blend of d with the value of the
 first cell weighted by the share of the fire's drops the fleet delivers, and forcing the fight
-wherever a model of the fleet put the fire out. Each still helped on the one scenario it had been
-built on, but nowhere else.
+wherever a model of the fleet put the fire out. Each still helped on a scenario of the suites the
+rules were tuned on, but on none of the fresh ones.
 
 Kept, because a behaviour rests on it: the fought value. `slot_future` asks, below the CONTAIN_SLOTS
 rule (a fleet that could put the whole fire out within that many slots at the rate greedy's plan
