@@ -38,9 +38,9 @@ the window's end, against nothing flying, each priced by the scenario's weights.
 pay (a fire that outgrows the fleet and whose burn is worth less than the flights), a cell's value is
 the future burn that flipping its decision of this slot changes while the modelled fleet fights on
 (`fought_damage`), at most d. With d there, the plan model flew half as much again as greedy on such
-a fire for more burn (the test of a fire not worth its flights). The ablation found it inert
-elsewhere, since the engine check also catches such plans, but a mission run without the check
-needs it.
+a fire for more burn (the test of a fire not worth its flights). The ablation found it inert on
+the fresh suites, with the engine check and without; it stays for fires like that one, where a
+mission run without the check needs it.
 
 A front cell's value has a floor, `objective.holdover` times the value of its cheapest unburned
 neighbour: a cell beside fuel it cannot ignite under the forecast spreads in none of its runs, yet
