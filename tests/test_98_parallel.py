@@ -27,7 +27,8 @@ def _fails(task):
 
 def _rows(path):
     """episodes.csv without its timing columns."""
-    return [{k: v for k, v in r.items() if not k.startswith("solve_time")} for r in csv.DictReader(path.open())]
+    return [{k: v for k, v in r.items() if not k.startswith("solve_time") and k != "wall_time_s"}
+            for r in csv.DictReader(path.open())]
 
 
 def test_process_backend_keeps_task_order_and_reports_each_result():
