@@ -15,7 +15,8 @@ period with and without that cell put out), as mean absolute error, bias and Spe
 (pooled, and within each fire-hour, the ranking a planner acts on), and the share of the best
 single-cell saving that the cell it predicts best gets. Both on fresh states (as the
 training pairs are) and on states that carry cells put out in earlier hours (as a mission's do),
-there also under a proposed encoding of those cells as cells without fuel (`quenched_as_nonfuel`).
+there also with those cells encoded as cells without fuel (`quenched_as_nonfuel`, which `features`
+now does itself, so the two columns agree on this checkout; on an older one they show the change).
 `--train-data FILE` adds how many of their cells have features outside that dataset's range.
 
 With `--mission SCENARIO[,SCENARIO]`, one mip-ccro episode of each, slot by slot: the plan's

@@ -96,3 +96,33 @@ def test_history_gives_pairs_that_start_from_quenched_cells():
 def test_bad_settings_are_input_errors(kw):
     with pytest.raises(InputError):
         DataSettings(**kw)
+
+
+def test_a_cell_put_out_earlier_is_shown_as_a_cell_without_fuel():
+    """features(): at QUENCHED cells every channel but QUENCHED_KEEPS is 0 and those keep their values;
+    every other cell has the features it had before the quench was encoded."""
+    from pyroswarm.data import features as F
+    from pyroswarm.fire.engine import BURNING, QUENCHED
+    from pyroswarm.fire.weather import constant_weather
+
+    lsc = load_instance("Sub20x20")
+    sim = FireSimulator(lsc)
+    state = sim.start([[95, 210]], constant_weather(20.0, 270.0, 92.0, 80.0))
+    for _ in range(3):
+        sim.step(state)
+    burning = state.cells() == BURNING
+    out = np.zeros_like(burning)
+    out[0, np.nonzero(burning[0])[0][:2], np.nonzero(burning[0])[1][:2]] = True
+    sim.quench(state, out)
+    sim.step(state)
+    q = state.cells()[0] == QUENCHED
+    assert q.any()
+    x = F.features(sim, state)[0]
+    lc = F.landscape_channels(lsc)
+    wc = F.weather_channels(sim, state.weather[0], state.period)
+    raw = F.assemble(F.state_channels(state, sim.settings.period_minutes), lc, wc[None])[0]
+    keep = [F.CHANNELS.index(c) for c in F.QUENCHED_KEEPS]
+    zero = [k for k in range(F.N_CHANNELS) if k not in keep]
+    assert np.all(x[zero][:, q] == 0) and np.array_equal(x[keep][:, q], raw[keep][:, q])
+    assert raw[F.CHANNELS.index("burned")][q].all()  # what it was: a burned-out cell with fuel
+    assert np.array_equal(x[:, ~q], raw[:, ~q])

@@ -111,15 +111,29 @@ def assemble(state_ch: np.ndarray, landscape_ch: np.ndarray, weather_ch: np.ndar
     return np.concatenate([state_ch, arr[:, None], lc, wc], axis=1).astype(np.float32)
 
 
+# the channels a cell put out earlier keeps: where it lies (slope) and the wind, as a cell without fuel
+QUENCHED_KEEPS = ("slope_e", "slope_n", "wind_e", "wind_n")
+_QUENCHED_ZERO = np.array([c not in QUENCHED_KEEPS for c in CHANNELS])
+
+
 def features(sim: FireSimulator, state: FireState) -> np.ndarray:
-    """float32 [B, C, rows, cols] for every simulation of `state`, at the weather of its next period."""
+    """float32 [B, C, rows, cols] for every simulation of `state`, at the weather of its next period.
+
+    A cell put out in an earlier slot (QUENCHED) is shown as a cell without fuel: every channel but
+    QUENCHED_KEEPS is 0 there. The engine never lets it burn or spread again, and the target counts it
+    0; no training state holds one, so shown as burned out the predictor counted it burned at t+1 and
+    overstated a mission's C_t+1 by about one cell per cell put out before."""
     lc = landscape_channels(sim.landscape)
     wcs = {}
     for w in state.weather:
         if id(w) not in wcs:
             wcs[id(w)] = weather_channels(sim, w, state.period)
     wc = np.stack([wcs[id(w)] for w in state.weather])
-    return assemble(state_channels(state, sim.settings.period_minutes), lc, wc)
+    x = assemble(state_channels(state, sim.settings.period_minutes), lc, wc)
+    quenched = state.cells() == QUENCHED
+    if quenched.any():
+        x[:, _QUENCHED_ZERO] *= ~quenched[:, None]
+    return x
 
 
 def target(state: FireState) -> np.ndarray:
