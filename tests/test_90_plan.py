@@ -474,7 +474,7 @@ def test_the_search_for_a_class_too_big_to_enumerate_prices_exactly(surrogate):
     pattern (checked one by one with `fits`): the same largest profit, and as its columns the most
     profitable patterns above rho among those of cells that pay (a cell that does not pay, taken out,
     leaves a better pattern)."""
-    from pyroswarm.plan.patterns import COLUMNS
+    from pyroswarm.plan.pattern_classes import COLUMNS
 
     rng = np.random.default_rng(41)
     checked = deep = 0
@@ -636,19 +636,19 @@ def test_pattern_plan_is_feasible_and_never_worse_than_its_start(surrogate):
 def test_pattern_bound_is_valid_and_mip_ccro_reports_it(surrogate):
     """The drone patterns' Lagrangian bound never exceeds the brute-force optimum (exact pricing and
     the greedy classes' knapsack bound both), and mip-ccro's dual bound is at most its objective."""
-    from pyroswarm.plan import patterns
+    from pyroswarm.plan import pattern_classes, patterns
     from pyroswarm.plan.feasibility import polished_start
     from pyroswarm.plan.patterns import pattern_plan
 
     rng = np.random.default_rng(23)
     finite = 0
-    cap, search_cap = patterns.ENUMERATE_CAP, patterns.SEARCH_CAP
+    cap, search_cap = patterns.ENUMERATE_CAP, pattern_classes.SEARCH_CAP
     try:
         for k, inst, best in tiny_cases(rng, surrogate, 24, burns=(30.0, 300.0), future=True):
             # every third case: classes enumerated; then priced by `_Class.search`; then by greedy
             # constructions with the knapsack bound
             patterns.ENUMERATE_CAP = cap if k % 3 == 0 else 0
-            patterns.SEARCH_CAP = search_cap if k % 3 != 2 else 0
+            pattern_classes.SEARCH_CAP = search_cap if k % 3 != 2 else 0
             start = [(s.drone, s.cell) for s in polished_start(inst)]
             info = pattern_plan(inst, start, time_limit=10.0, gap=0.0)
             assert info.bound <= best + 1e-6 * max(1.0, abs(best)), (info, best)
@@ -656,7 +656,7 @@ def test_pattern_bound_is_valid_and_mip_ccro_reports_it(surrogate):
             res = get_planner("mip-ccro")(inst, time_limit=10, gap=1e-3)
             assert res.dual_bound is None or res.dual_bound <= res.objective + 1e-6 * max(1.0, abs(res.objective))
     finally:
-        patterns.ENUMERATE_CAP, patterns.SEARCH_CAP = cap, search_cap
+        patterns.ENUMERATE_CAP, pattern_classes.SEARCH_CAP = cap, search_cap
     assert finite >= 14  # the others: no cell enough drones can reach, so no pattern and no bound
 
 
@@ -816,7 +816,7 @@ def test_partial_pricing_loses_nothing(surrogate, monkeypatch):
     rounds priced so give no bound, and a node ends only on a round priced in full, so the branch
     and price proves the same optimum, with a bound no higher, as with every round priced in full.
     Slots of 30 burning cells near two bases, drones with time for several cells a sortie."""
-    from pyroswarm.plan import patterns
+    from pyroswarm.plan import pattern_classes, patterns
     from pyroswarm.plan.feasibility import polished_start
     from pyroswarm.plan.patterns import pattern_plan
 
@@ -834,9 +834,9 @@ def test_partial_pricing_loses_nothing(surrogate, monkeypatch):
     for _ in range(10):
         inst = _far_slot(rng, surrogate, [[0, 0], [0, 9]], np.repeat([0, 1], 6), future=True)
         start = [(s.drone, s.cell) for s in polished_start(inst)]
-        monkeypatch.setattr(patterns, "HOT", 10**9)  # never partial
+        monkeypatch.setattr(pattern_classes, "HOT", 10**9)  # never partial
         full = pattern_plan(inst, start, time_limit=20.0, gap=1e-6)
-        monkeypatch.setattr(patterns, "HOT", 30)
+        monkeypatch.setattr(pattern_classes, "HOT", 30)
         found.clear()
         part = pattern_plan(inst, start, time_limit=20.0, gap=1e-6)
         obj = [score(inst, order_sorties(inst, r.pairs)).objective for r in (full, part)]
@@ -944,10 +944,10 @@ def test_partial_pricing_returns_the_best_of_the_patterns_it_keeps(surrogate, mo
     """`_Class.price` on a class of more than 4 x HOT patterns: a full pricing that finds columns keeps
     the HOT patterns of largest profit; the next pricing returns the COLUMNS best of those that price
     out, with no bound (None), or, when none does, what a full pricing returns."""
-    from pyroswarm.plan import patterns
-    from pyroswarm.plan.patterns import COLUMNS
+    from pyroswarm.plan import pattern_classes
+    from pyroswarm.plan.pattern_classes import COLUMNS
 
-    monkeypatch.setattr(patterns, "HOT", 30)
+    monkeypatch.setattr(pattern_classes, "HOT", 30)
     rng = np.random.default_rng(3)
     inst = _far_slot(rng, surrogate, [[0, 0]], np.zeros(6))
     c, pattern = _one_class(inst)
