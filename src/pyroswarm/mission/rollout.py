@@ -141,17 +141,14 @@ def check(ctx, inst: SlotInstance, plan: list[Sortie], *, seed: int, samples: in
     cands = _unique([*cands, ("none", [])])
     if samples <= 0 or len(cands) == 1:
         return plan, "mip-ccro", {}
-    cv = ctx.world.sim.settings.ros_cv
     total = np.zeros(len(cands))
     runs = np.zeros(len(cands))
     live = np.arange(len(cands))
     for k in range(samples):
         if k and deadline is not None and time.perf_counter() > deadline:
             break
-        draw, noise = sample_draw(seed, ctx.slot, k, cv)
-        for j in live:
-            total[j] += simulate(ctx, inst, cands[j][1], np.random.default_rng(draw), noise)
-            runs[j] += 1
+        total[live] += draw_costs(ctx, inst, [cands[j][1] for j in live], seed, k)
+        runs[live] += 1
         mean = total[live] / runs[live]
         live = live[mean <= mean.min() * (1.0 + CHECK_RACE) + 1e-9]
         if live.size == 1:
@@ -171,6 +168,13 @@ def sample_draw(seed: int, slot: int, k: int, ros_cv: float) -> tuple[np.random.
     return draw, (float(1.0 + ros_cv * abs(z)) if ros_cv > 0 else None)
 
 
+def draw_costs(ctx, inst: SlotInstance, plans: list[list[Sortie]], seed: int, k: int) -> np.ndarray:
+    """float [len(plans)]: each plan's realised cost (`simulate`) on draw k of this slot, every plan on
+    the same delivery and noise draws (common random numbers)."""
+    draw, noise = sample_draw(seed, ctx.slot, k, ctx.world.sim.settings.ros_cv)
+    return np.array([simulate(ctx, inst, p, np.random.default_rng(draw), noise) for p in plans])
+
+
 def plan_rollout(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3, seed: int = 0, *,
                  samples: int = SAMPLES) -> PlanResult:
     from pyroswarm.plan.feasibility import nothing_to_do
@@ -184,15 +188,11 @@ def plan_rollout(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3
         raise InputError("planner rollout simulates the rest of the mission: run it with `pyroswarm run` or "
                          "`bench`, not on a single slot")
     cands = candidates(inst, 0.2 * time_limit, gap, seed)
-    cv = ctx.world.sim.settings.ros_cv
     costs = np.zeros((0, len(cands)))
     for k in range(max(2, samples)):
         if k >= 2 and time.perf_counter() - t0 > time_limit:
             break
-        draw, noise = sample_draw(seed, ctx.slot, k, cv)
-        # common random numbers: every candidate sees the same delivery and noise draws
-        row = [simulate(ctx, inst, plan, np.random.default_rng(draw), noise) for _, plan in cands]
-        costs = np.vstack([costs, row])
+        costs = np.vstack([costs, draw_costs(ctx, inst, [plan for _, plan in cands], seed, k)])
     mean = costs.mean(axis=0)
     best = int(np.argmin(mean))
     return PlanResult.from_plan("rollout", Status.HEURISTIC, inst, cands[best][1],
