@@ -44,6 +44,7 @@ import numpy as np
 
 from pyroswarm.errors import InputError
 from pyroswarm.plan.instance import SlotInstance
+from pyroswarm.plan.planners import checked_budget
 from pyroswarm.plan.result import PlanResult, Sortie, Status, order_sorties
 
 LOOKAHEAD = 3  # later slots whose plans the beam searches
@@ -323,7 +324,7 @@ def plan_clairvoyant(inst: SlotInstance, time_limit: float = 30.0, gap: float = 
     kept = memo.get(MEMO_KEY) if memo is not None else None
     if kept is not None and kept.get("fingerprint") == root.fingerprint() and kept["plans"]:
         consider("the sequence kept from the slot before", kept["plans"])
-    for name, plan in _candidates(inst, 0.2 * time_limit, gap, seed):
+    for name, plan in _candidates(inst, *checked_budget(time_limit, gap), seed):
         if search.late():
             break
         consider(name, [plan])
@@ -361,7 +362,7 @@ def plan_clairvoyant(inst: SlotInstance, time_limit: float = 30.0, gap: float = 
                 at.fly(plan)
             here = at.full_instance()
             # the seed a planner gets in that slot of the episode (`run_episode`)
-            alts = [plan for _, plan in _candidates(here, 0.2 * time_limit, gap, at.seed + at.slot)]
+            alts = [plan for _, plan in _candidates(here, *checked_budget(time_limit, gap), at.seed + at.slot)]
             alts += [*local_moves(here, seq[d]), *(valid_plans(here, cap=ENUMERATE // 2) or [])]
             for alt in alts:
                 new = seq[:d] + [alt]

@@ -238,14 +238,19 @@ class FleetModel:
         o, ro, co = self.order[inside], rr[inside], cc[inside]
         n = st.batch
         want = _open_burning(st.status[:, r0:r1 + 2, c0:c1 + 2])[:, (ro - r0) * (c1 - c0) + (co - c0)]
-        need = np.where(want, drops_needed(st.hfi[:, ro + 1, co + 1], self.kw_per_drop), 0)
-        got = want & (np.cumsum(need, axis=1) <= self.capacity)
+        # only the open burning cells, row by row in the fleet's order (a front is a thin share of the box)
+        b, k = np.nonzero(want)
+        need = drops_needed(st.hfi[b, ro[k] + 1, co[k] + 1], self.kw_per_drop).astype(np.int64)
+        total = np.cumsum(need)
+        row_start = np.searchsorted(b, np.arange(n))
+        before = np.concatenate([[0], total])[row_start]  # drops of the rows above, per row
+        got = total - before[b] <= self.capacity
+        b, k, need = b[got], k[got], need[got]
         mask = np.zeros((n, rows * cols), dtype=bool)
-        mask[:, o] = got
-        flown = (np.where(got, need, 0) * (2.0 * self.dist_m[o])).sum(axis=1)
+        mask[b, o[k]] = True
+        flown = np.bincount(b, weights=need * (2.0 * self.dist_m[o[k]]), minlength=n)
         used = np.zeros((n, self.n_bases), dtype=bool)
-        b, k = np.nonzero(got)
-        used[b, self.base[o][k]] = True
+        used[b, self.base[o[k]]] = True
         return mask, flown, used.sum(axis=1)
 
 

@@ -187,7 +187,9 @@ def plan_rollout(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3
     if ctx is None:
         raise InputError("planner rollout simulates the rest of the mission: run it with `pyroswarm run` or "
                          "`bench`, not on a single slot")
-    cands = candidates(inst, 0.2 * time_limit, gap, seed)
+    from pyroswarm.plan.planners import checked_budget
+
+    cands = candidates(inst, *checked_budget(time_limit, gap), seed)
     costs = np.zeros((0, len(cands)))
     for k in range(max(2, samples)):
         if k >= 2 and time.perf_counter() - t0 > time_limit:

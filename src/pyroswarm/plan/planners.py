@@ -49,16 +49,29 @@ def plain_mip_cap(inst: SlotInstance) -> int:
     return int(np.floor(inst.slot_minutes / (2.0 * d / inst.speed_m_per_min + tau)))
 
 
+# When engine runs check the model's plan (mip-ccro's check; rollout's and clairvoyant's candidates), the
+# model is solved to CHECKED_GAP within CHECKED_SHARE of the slot's time limit: its objective is an
+# estimate that the runs then correct, and proving a tighter gap on it changed almost no plan
+CHECKED_SHARE = 0.2
+CHECKED_GAP = 0.01
+
+
+def checked_budget(time_limit: float, gap: float) -> tuple[float, float]:
+    """(time limit, gap) of the model's solve when engine runs check its plan."""
+    return CHECKED_SHARE * time_limit, max(gap, CHECKED_GAP)
+
+
 def plan_mip_ccro(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3, seed: int = 0) -> PlanResult:
     """MIP+CCRO: the slot model with the robust chance constraint (C6 via Proposition 1), SCIP. Inside
     a mission with the default objective (a `SlotInstance.context` whose `check_samples` > 0), the
     model's plan is then checked by engine runs of the rest of the mission against greedy's plan, its
     own plan without its least valuable cells, and no sorties (`pyroswarm.mission.rollout.check`); the
-    model's plan is kept unless one of them costs less. `solve_mip_ccro` is the model alone."""
+    model's plan is kept unless one of them costs less; the model is then solved within
+    `checked_budget`. `solve_mip_ccro` is the model alone."""
     t0 = time.perf_counter()
-    res = solve_mip_ccro(inst, time_limit=time_limit, gap=gap, seed=seed)
     ctx = inst.context
     samples = getattr(ctx, "check_samples", 0) if ctx is not None else 0
+    res = solve_mip_ccro(inst, *(checked_budget(time_limit, gap) if samples > 0 else (time_limit, gap)), seed=seed)
     flown = (Status.OPTIMAL, Status.TIME_LIMIT, Status.FEASIBLE, Status.HEURISTIC)
     if samples <= 0 or inst.n_cells == 0 or res.status not in flown:
         return res
