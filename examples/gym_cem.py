@@ -31,7 +31,7 @@ def linear_policy(weights: np.ndarray, env) -> Callable[[dict], np.ndarray]:
         score = t[:, 4] * weights[0] + t[:, 2] * weights[1] + t[:, 3] * weights[2] + weights[3]
         score = np.where(obs["target_mask"] == 1, score, -np.inf)
         mask = obs["action_mask"].astype(bool)
-        action = np.full(env.action_space.shape, k, dtype=np.int64)
+        action = np.full((env.unwrapped.n_drones, s), k, dtype=np.int64)  # [drones, sorties]; step takes it flat too
         used = np.zeros(len(action), dtype=np.int64)
         for c in np.argsort(-score, kind="stable"):
             if not np.isfinite(score[c]) or score[c] <= 0:
@@ -43,7 +43,7 @@ def linear_policy(weights: np.ndarray, env) -> Callable[[dict], np.ndarray]:
             for l in free[:need]:
                 action[l, used[l]] = c
                 used[l] += 1
-        return action
+        return action.reshape(-1)
 
     return act
 

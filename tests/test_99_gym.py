@@ -16,16 +16,119 @@ from pyroswarm.errors import InputError
 from pyroswarm.mission.episode import run_episode
 from pyroswarm.mission.gym import ENV_ID, FireSwarmEnv, PlannerPolicy
 
+BUNDLED = ("forest20-a", "forest20-b", "forest20-c", "forest20-d", "sub40-east-wind", "sub40-two-fronts",
+           "patchy100-eight-fires")
 
-def test_passes_gymnasiums_checker_with_warnings_as_errors():
+
+def _random_scenarios(tmp_path, n=2, seed=31):
+    from pyroswarm.mission.suite import write_suite
+
+    return [str(p) for p in write_suite(n, seed, tmp_path / "suite")]
+
+
+def test_passes_gymnasiums_checker_with_warnings_as_errors(tmp_path):
+    """Every bundled scenario (one base, one fire, 300 cells) and random ones, render included."""
     from gymnasium.utils.env_checker import check_env
 
-    env = gymnasium.make(ENV_ID, scenario="forest20-a", render_mode="rgb_array")
+    for scenario in [*BUNDLED, *_random_scenarios(tmp_path)]:
+        env = gymnasium.make(ENV_ID, scenario=scenario, render_mode="rgb_array")
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            check_env(env.unwrapped, skip_render_check=False)
+        frame = env.unwrapped.render()
+        assert frame.ndim == 3 and frame.shape[2] == 3 and frame.dtype == np.uint8, scenario
+
+
+def test_stable_baselines3_takes_the_env_as_it_is():
+    """SB3's own checker raises nothing, and PPO and MaskablePPO train on the env with no wrapper."""
+    pytest.importorskip("stable_baselines3")
+    pytest.importorskip("sb3_contrib")
+    from sb3_contrib import MaskablePPO
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.env_checker import check_env
+
     with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        check_env(env.unwrapped)
-    frame = env.unwrapped.render()
-    assert frame.ndim == 3 and frame.shape[2] == 3 and frame.dtype == np.uint8
+        warnings.simplefilter("ignore")  # (its advice to flatten 2-D observations: MultiInputPolicy does)
+        check_env(FireSwarmEnv("forest20-b"))
+    env = gymnasium.make(ENV_ID, scenario="forest20-b")
+    PPO("MultiInputPolicy", env, n_steps=8, batch_size=8, seed=0, device="cpu").learn(16)
+    MaskablePPO("MultiInputPolicy", env.unwrapped, n_steps=8, batch_size=8, seed=0, device="cpu").learn(16)
+
+
+def test_the_flat_action_and_its_masks_line_up():
+    env = FireSwarmEnv("forest20-a", max_targets=8, sorties_per_drone=3)
+    obs, _ = env.reset(seed=1)
+    n, s, k = env.n_drones, 3, 8
+    assert env.action_space.shape == (n * s,) and np.all(env.action_space.nvec == k + 1)
+    masks = env.action_masks()
+    assert masks.dtype == bool and masks.shape == (n * s * (k + 1),)
+    per = masks.reshape(n, s, k + 1)
+    for l in range(n):
+        for m in range(s):
+            assert np.array_equal(per[l, m], obs["action_mask"][l].astype(bool))
+    # entry l * s + m of the flat action is choice m of drone l: flat and [drones, sorties] agree
+    rng = np.random.default_rng(0)
+    a = rng.integers(0, k + 1, size=(n, s))
+    assert env.sorties(a.reshape(-1)) == env.sorties(a)
+
+
+def test_the_registered_env_is_limited_to_its_scenarios_horizon():
+    from pyroswarm.config import load_scenario
+
+    for name in ("forest20-a", "sub40-east-wind"):
+        env = gymnasium.make(ENV_ID, scenario=name)
+        assert env.spec.max_episode_steps == load_scenario(name).general.horizon_slots
+
+
+def test_reward_parts_in_info_add_up_and_the_penalty_counts_dropped_choices():
+    env = FireSwarmEnv("forest20-a", max_targets=8, sorties_per_drone=3, invalid_penalty=2.5)
+    ref = FireSwarmEnv("forest20-a", max_targets=8, sorties_per_drone=3)
+    rng = np.random.default_rng(3)
+    start = env.reset(seed=4)[1]["burn_cost"]
+    ref.reset(seed=4)
+    done, burned = False, 0.0
+    while not done:
+        a = rng.integers(0, 9, size=env.action_space.shape)
+        _, r, term, trunc, info = env.step(a)
+        _, r0, *_ = ref.step(a)
+        assert info["burn"] + info["bases"] + info["moves"] == pytest.approx(-r0)
+        assert r == pytest.approx(r0 - 2.5 * info["dropped"])
+        assert info["invalid_penalty"] == 2.5 * info["dropped"]
+        burned += info["burn_added"]
+        done = term or trunc
+    assert burned == pytest.approx(info["burn_cost"] - start)
+
+
+def test_planner_features_change_nothing_but_the_time():
+    """Without planner features the same actions fly the same episode; the planner's instance,
+    computed when asked, is the full one."""
+    a, b = FireSwarmEnv("forest20-d"), FireSwarmEnv("forest20-d", planner_features=True)
+    oa, _ = a.reset(seed=5)
+    ob, _ = b.reset(seed=5)
+    rng = np.random.default_rng(5)
+    done = False
+    while not done:
+        assert all(np.array_equal(oa[k], ob[k]) for k in oa)
+        assert a.mission.obs.instance.future is None and b.mission.obs.instance.future is not None
+        full = a.instance
+        assert np.array_equal(full.future, b.instance.future) and np.array_equal(full.cells, b.instance.cells)
+        act = rng.integers(0, a.k + 1, size=a.action_space.shape)
+        oa, ra, ta, tra, _ = a.step(act)
+        ob, rb, tb, trb, _ = b.step(act)
+        assert (ra, ta, tra) == (rb, tb, trb)
+        done = ta or tra
+
+
+def test_render_draws_bases_and_sorties():
+    from pyroswarm.mission.gym import BASE_RGB, SORTIE_RGB
+
+    env = FireSwarmEnv("forest20-a", render_mode="rgb_array", sorties_per_drone=8)
+    env.reset(seed=0)
+    policy = PlannerPolicy(env, "greedy")
+    before = env.render()
+    assert (before == BASE_RGB).all(axis=2).sum() >= len(env.mission.world.base_rc)
+    env.step(policy())
+    assert env._paths and (env.render() == SORTIE_RGB).all(axis=2).any()
 
 
 def test_registration_works_whichever_is_imported_first():
@@ -71,8 +174,8 @@ def test_masked_repeated_and_empty_choices_are_dropped_and_counted():
     env = FireSwarmEnv("forest20-a", max_targets=8, sorties_per_drone=3)
     obs, _ = env.reset(seed=1)
     mask, n_targets = obs["action_mask"], int(obs["target_mask"].sum())
-    k = env.action_space.nvec[0, 0] - 1  # "no sortie"
-    action = np.full(env.action_space.shape, k)
+    k = env.action_space.nvec[0] - 1  # "no sortie"
+    action = np.full((env.n_drones, 3), k)
     good = [(l, t) for l in range(mask.shape[0]) for t in range(n_targets) if mask[l, t]]
     l, t = good[0]
     action[l] = [t, t, k]  # the repeat is dropped

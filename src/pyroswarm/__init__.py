@@ -12,7 +12,9 @@ def _gym_register() -> None:
     from gymnasium.envs.registration import register, registry
 
     if GYM_ENV_ID not in registry:
-        register(id=GYM_ENV_ID, entry_point="pyroswarm.mission.gym:FireSwarmEnv")
+        # the factory wraps the env in a TimeLimit of its scenario's horizon, so env.spec.max_episode_steps
+        # is the scenario's (a registered number could not be: it differs between scenarios)
+        register(id=GYM_ENV_ID, entry_point="pyroswarm.mission.gym:make_env")
 
 
 def _register_gymnasium_env() -> None:

@@ -277,15 +277,22 @@ class MissionEnv:
     move weight x metres flown."""
 
     def __init__(self, scenario: Scenario | str | Path, surrogate: ConvexSurrogate | None | str = "default",
-                 delivery_distribution: str = "lognormal"):
+                 delivery_distribution: str = "lognormal", *, planner_features: bool = True):
         """scenario: a bundled name, a TOML file or a loaded Scenario; surrogate: "default" (the bundled
-        predictor), None or a ConvexSurrogate; delivery_distribution: "lognormal" or "normal". A bad
-        argument is an InputError naming it."""
+        predictor), None or a ConvexSurrogate; delivery_distribution: "lognormal" or "normal";
+        planner_features: False leaves the predictor's epigraph, the value of the future and the threat
+        out of `obs.instance` (the geometry, fleet and delivery times a plan is checked and flown with
+        stay), and `planning_instance()` computes them when a planner asks. A bad argument is an
+        InputError naming it."""
         from pyroswarm import argcheck
 
         self.scenario = argcheck.scenario("MissionEnv", scenario)
         argcheck.surrogate("MissionEnv", surrogate)
         argcheck.one_of("MissionEnv", "delivery_distribution", delivery_distribution, DISTRIBUTIONS)
+        if not isinstance(planner_features, bool):
+            raise InputError(f"MissionEnv: planner_features must be True or False, got {planner_features!r}")
+        self.planner_features = planner_features
+        self._planning: Observation | None = None
         self.world: World = build_world(self.scenario)
         self.surrogate = default_surrogate() if surrogate == "default" else surrogate
         self.distribution = delivery_distribution
@@ -293,9 +300,27 @@ class MissionEnv:
 
     # -- state helpers --------------------------------------------------------------------------------
     def _observe(self) -> Observation:
-        inst = slot_instance(self.world, self.state, self.battery, np.ones(len(self.battery), dtype=bool),
-                             self.surrogate, busy_minutes=self.busy,
-                             seed=future_seed(self.seed, self.slot))
+        self.obs = self._instance_obs(full=self.planner_features)
+        self._planning = self.obs if self.planner_features else None
+        return self.obs
+
+    def planning_instance(self) -> SlotInstance:
+        """The current slot's full planning instance (predictor epigraph, value of the future, threat,
+        mission context): `obs.instance` itself with planner_features, else computed on the first call
+        of the slot. Its cells, fleet and delivery times are those of `obs.instance`."""
+        if self.obs is None:
+            raise InputError("planning_instance() needs reset() first")
+        if self._planning is None or self._planning.slot != self.obs.slot:
+            self._planning = self._instance_obs(full=True)
+        return self._planning.instance
+
+    def _instance_obs(self, full: bool) -> Observation:
+        if full:
+            inst = slot_instance(self.world, self.state, self.battery, np.ones(len(self.battery), dtype=bool),
+                                 self.surrogate, busy_minutes=self.busy, seed=future_seed(self.seed, self.slot))
+        else:  # what checking and flying a plan need: no predictor, no value of the future, no threat
+            inst = slot_instance(self.world, self.state, self.battery, np.ones(len(self.battery), dtype=bool),
+                                 None, busy_minutes=self.busy, lookahead="slot", threat=False)
         # one copy of the fire and fleet serves the policy and the mission context (the rollout copies
         # it again before it simulates)
         state, battery, busy = self.state.take([0]), self.battery.copy(), self.busy.copy()
@@ -304,8 +329,7 @@ class MissionEnv:
                                                     rng_state=self.rng.bit_generator.state,
                                                     distribution=self.distribution, memo=self.memo,
                                                     surrogate=self.surrogate))
-        self.obs = Observation(self.slot, state, battery, busy, inst)
-        return self.obs
+        return Observation(self.slot, state, battery, busy, inst)
 
     def ever_burned(self) -> np.ndarray:
         """bool [rows, cols]: cells that ever ignited (burning, burned out or quenched)."""

@@ -54,39 +54,55 @@ class FireSwarmEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
 
     def __init__(self, scenario: str | Path | Scenario = "forest20-a", *, max_targets: int = 64,
-                 sorties_per_drone: int = 4, render_mode: str | None = None):
+                 sorties_per_drone: int = 4, render_mode: str | None = None, planner_features: bool = False,
+                 invalid_penalty: float = 0.0):
         """scenario: a bundled name, a TOML file or a loaded Scenario; max_targets: listed cells, an
         int in 1..MAX_TARGETS; sorties_per_drone: an int in 1..MAX_SORTIES; render_mode: None or
-        "rgb_array". A bad argument is an InputError naming it."""
+        "rgb_array"; planner_features: compute every slot's predictor epigraph and value of the future
+        (what planners read, never the agent) at each step instead of only when `instance` is asked
+        for; invalid_penalty: subtracted from the reward per dropped choice (>= 0). A bad argument is
+        an InputError naming it."""
         from pyroswarm import argcheck
 
         where = "FireSwarm-v0"
         max_targets = argcheck.integer(where, "max_targets", max_targets, 1, MAX_TARGETS)
         sorties_per_drone = argcheck.integer(where, "sorties_per_drone", sorties_per_drone, 1, MAX_SORTIES)
         argcheck.one_of(where, "render_mode", render_mode, (None, "rgb_array"))
-        self.mission = MissionEnv(argcheck.scenario(where, scenario))
+        if not isinstance(planner_features, bool):
+            raise InputError(f"{where}: planner_features must be True or False, got {argcheck.shown(planner_features)}")
+        penalty = invalid_penalty
+        if isinstance(penalty, bool) or not isinstance(penalty, int | float) or not np.isfinite(penalty) or penalty < 0:
+            raise InputError(f"{where}: invalid_penalty must be a finite number >= 0, got {argcheck.shown(penalty)}")
+        self.invalid_penalty = float(penalty)
+        self.mission = MissionEnv(argcheck.scenario(where, scenario), planner_features=planner_features)
         self.render_mode = render_mode
         self.k, self.s = int(max_targets), int(sorties_per_drone)
         lsc = self.mission.world.landscape
         n = len(self.mission.world.drone_base)
-        horizon = int(self.mission.scenario.general.horizon_slots)
+        self.horizon = int(self.mission.scenario.general.horizon_slots)
         self.n_drones = n
         f32 = np.float32
+        n_bases = len(self.mission.world.base_rc)
         self.observation_space = spaces.Dict({
             "fire": spaces.Box(0, 4, shape=(lsc.rows, lsc.cols), dtype=np.uint8),
             # bounds wide enough for any landscape and fire: row, col, drops, MW/m, km
             "targets": spaces.Box(np.array([[0, 0, 0, 0, -1]] * self.k, dtype=f32),
-                                  np.array([[lsc.rows - 1, lsc.cols - 1, 1e4, 1e5, 1e4]] * self.k, dtype=f32)),
+                                  np.array([[max(lsc.rows - 1, 1), max(lsc.cols - 1, 1), 1e4, 1e5, 1e4]] * self.k,
+                                           dtype=f32)),
             "target_mask": spaces.MultiBinary(self.k),
+            # (a bound of at least 1 on the base index: a Box whose low equals its high is degenerate)
             "drones": spaces.Box(np.zeros((n, 4), dtype=f32),
-                                 np.array([[len(self.mission.world.base_rc) - 1, 1, 1e4, 1]] * n, dtype=f32)),
+                                 np.array([[max(n_bases - 1, 1), 1, 1e4, 1]] * n, dtype=f32)),
             "action_mask": spaces.MultiBinary((n, self.k + 1)),
-            "slot": spaces.Discrete(horizon + 1),
+            "slot": spaces.Discrete(self.horizon + 1),
         })
-        self.action_space = spaces.MultiDiscrete(np.full((n, self.s), self.k + 1, dtype=np.int64))
+        # one flat vector, drone-major: choice m of drone l is entry l * sorties_per_drone + m (what SB3's
+        # PPO/A2C and sb3-contrib's MaskablePPO take as they are)
+        self.action_space = spaces.MultiDiscrete(np.full(n * self.s, self.k + 1, dtype=np.int64))
         self._obs: Observation | None = None
         self._listed = np.zeros(0, dtype=np.int64)  # instance cell indices of the listed targets
         self._action_mask = np.zeros((len(self.mission.world.drone_base), self.k + 1), dtype=np.int8)
+        self._paths: list = []  # the last slot's flown sorties, for render()
 
     # -- Gymnasium API --------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -97,16 +113,35 @@ class FireSwarmEnv(gym.Env):
         super().reset(seed=seed)
         episode = int(seed) if seed is not None else int(self.np_random.integers(0, 2**31 - 1))
         self._obs, info = self.mission.reset(seed=episode)
+        self._paths = []
         return self._observation(), {**info, "episode_seed": episode}
 
     def step(self, action):
+        """Fly the plan `action` stands for (flat [drones * sorties_per_drone], or [drones,
+        sorties_per_drone]); info holds this slot's reward parts (`burn`, `bases`, `moves`: weight x
+        quantity, their sum minus the reward less the penalty), the dropped choices and the running
+        burn cost."""
         if self._obs is None or self.mission.done:
             raise InputError("FireSwarm-v0: step() needs reset() first, and no step after the episode ended")
         sorties, dropped = self.sorties(np.asarray(action))
+        before = self.mission.burn_cost()
         self._obs, reward, terminated, truncated, info = self.mission.step(sorties)
-        info = {"burn_cost": info["burn_cost"], "dropped": dropped, "drops": info["outcome"].drops,
-                "quenched": info["outcome"].quenched, "burning": self.mission.burning_now}
-        return self._observation(), float(reward), bool(terminated), bool(truncated), info
+        out = info["outcome"]
+        w = self.mission.scenario.objective
+        burn_added = self.mission.burn_cost() - before
+        penalty = self.invalid_penalty * dropped
+        self._paths = out.paths
+        info = {"burn_cost": info["burn_cost"], "burn_added": burn_added, "dropped": dropped,
+                "invalid_penalty": penalty, "burn": w.burn * burn_added, "bases": w.base * out.bases_active,
+                "moves": w.move * out.distance_m, "drops": out.drops, "quenched": out.quenched,
+                "burning": self.mission.burning_now}
+        return self._observation(), float(reward) - penalty, bool(terminated), bool(truncated), info
+
+    def action_masks(self) -> np.ndarray:
+        """bool [drones * sorties_per_drone * (max_targets + 1)]: for each entry of the flat action in
+        order, which of its max_targets + 1 values the mask allows (sb3-contrib's MaskablePPO layout
+        for a MultiDiscrete space). Every choice of a drone shares the drone's row of `action_mask`."""
+        return np.repeat(self._action_mask.astype(bool), self.s, axis=0).reshape(-1)
 
     def render(self):
         if self.render_mode != "rgb_array":
@@ -115,18 +150,26 @@ class FireSwarmEnv(gym.Env):
 
         grid = self.mission.state.cells()[0][None]
         px, f = frame_scale(*grid.shape[1:], max_px=480)
-        return colour_frames(reduce_states(grid, f), px)[0]
+        img = colour_frames(reduce_states(grid, f), px)[0].copy()
+        world = self.mission.world
+        at = np.bincount(world.drone_base, minlength=len(world.base_rc))
+        return draw_fleet(img, world.base_rc, self._paths, world.landscape.rows, world.landscape.cols, at)
 
     # -- the mapping between arrays and plans ---------------------------------------------------------
     @property
     def instance(self):
-        """The slot's planning instance (`pyroswarm.plan.SlotInstance`), for planners used as policies."""
-        return None if self._obs is None else self._obs.instance
+        """The slot's full planning instance (`pyroswarm.plan.SlotInstance`), for planners used as
+        policies (computed on first use in the slot unless planner_features)."""
+        return None if self._obs is None else self.mission.planning_instance()
 
     def sorties(self, action: np.ndarray) -> tuple[list[Sortie], int]:
-        """The plan an action stands for, and how many of its sortie choices were dropped."""
+        """The plan an action (flat or [drones, sorties_per_drone]) stands for, and how many of its
+        sortie choices were dropped."""
+        if action.shape == (self.n_drones * self.s,):
+            action = action.reshape(self.n_drones, self.s)
         if action.shape != (self.n_drones, self.s):
-            raise InputError(f"FireSwarm-v0: action shape must be {(self.n_drones, self.s)}, got {action.shape}")
+            raise InputError(f"FireSwarm-v0: action shape must be ({self.n_drones * self.s},) (or "
+                             f"{(self.n_drones, self.s)}), got {action.shape}")
         inst = self._obs.instance
         mask = self._action_mask  # the observation's, as the agent saw it
         out: list[Sortie] = []
@@ -152,8 +195,8 @@ class FireSwarmEnv(gym.Env):
         return out, dropped
 
     def action_from_plan(self, plan: PlanResult | list[Sortie]) -> np.ndarray:
-        """The action closest to a planner's plan: each drone's sorties in its order, as far as the
-        listed targets and sorties_per_drone allow (what does not fit is left out)."""
+        """The (flat) action closest to a planner's plan: each drone's sorties in its order, as far as
+        the listed targets and sorties_per_drone allow (what does not fit is left out)."""
         sorties = plan.sorties if isinstance(plan, PlanResult) else plan
         index = {int(i): k for k, i in enumerate(self._listed)}
         action = np.full((self.n_drones, self.s), self.k, dtype=np.int64)
@@ -163,7 +206,7 @@ class FireSwarmEnv(gym.Env):
             if k is not None and used[x.drone] < self.s:
                 action[x.drone, used[x.drone]] = k
                 used[x.drone] += 1
-        return action
+        return action.reshape(-1)
 
     def _mask(self) -> np.ndarray:
         inst = self._obs.instance
@@ -198,6 +241,63 @@ class FireSwarmEnv(gym.Env):
                 "action_mask": self._action_mask.copy(), "slot": int(obs.slot)}
 
 
+def make_env(**kwargs) -> gym.Env:
+    """What `gymnasium.make("pyroswarm/FireSwarm-v0", **kwargs)` builds: `FireSwarmEnv(**kwargs)` in a
+    TimeLimit of the scenario's horizon (its own truncation comes at the same step), so that
+    `env.spec.max_episode_steps` is the number of slots."""
+    from gymnasium.wrappers import TimeLimit
+
+    env = FireSwarmEnv(**kwargs)
+    return TimeLimit(env, max_episode_steps=env.horizon)
+
+
+make_env.metadata = FireSwarmEnv.metadata  # gymnasium.make reads the render modes from the entry point
+
+
+SORTIE_RGB = (40, 110, 255)
+BASE_RGB = (255, 255, 255)
+DRONE_RGB = (20, 20, 20)
+
+
+def draw_fleet(img: np.ndarray, base_rc: np.ndarray, paths: list, rows: int, cols: int,
+               drones_at: np.ndarray | None = None) -> np.ndarray:
+    """The frame `img` (uint8 [H, W, 3] of a rows x cols grid) with each flown sortie of `paths` (base
+    row, col, cell row, col, dropped) as a line from its base to its cell ending in a drop mark, and
+    each base as a white square holding one dark dot per drone based there (`drones_at`: the count
+    per base). Drawn with numpy on the frame (a matplotlib figure per step would cost more than the
+    step itself)."""
+    h, w = img.shape[:2]
+    sy, sx = h / rows, w / cols
+
+    def centre(r: float, c: float) -> tuple[float, float]:
+        return (r + 0.5) * sy, (c + 0.5) * sx
+
+    def box(y: float, x: float, half: float, rgb) -> None:
+        y0, y1 = int(max(0, np.floor(y - half))), int(min(h, np.ceil(y + half)))
+        x0, x1 = int(max(0, np.floor(x - half))), int(min(w, np.ceil(x + half)))
+        img[y0:y1, x0:x1] = rgb
+
+    for br, bc, cr, cc, _ in paths:
+        (y0, x0), (y1, x1) = centre(br, bc), centre(cr, cc)
+        n = int(max(abs(y1 - y0), abs(x1 - x0))) + 1
+        ys = np.clip(np.round(np.linspace(y0, y1, n)).astype(int), 0, h - 1)
+        xs = np.clip(np.round(np.linspace(x0, x1, n)).astype(int), 0, w - 1)
+        img[ys, xs] = SORTIE_RGB
+        box(y1, x1, max(1.0, 0.3 * min(sy, sx)), SORTIE_RGB)
+    half = max(2.0, 0.6 * min(sy, sx))
+    for j, (r, c) in enumerate(np.asarray(base_rc).reshape(-1, 2)):
+        y, x = centre(r, c)
+        box(y, x, half + 1, DRONE_RGB)
+        box(y, x, half, BASE_RGB)
+        k = 0 if drones_at is None else int(drones_at[j])
+        side = int(np.ceil(np.sqrt(k))) if k else 0
+        for m in range(k):  # the base's drones as a small grid of dots inside its square
+            dy, dx = divmod(m, side)
+            box(y - half + (dy + 0.5) * 2 * half / side, x - half + (dx + 0.5) * 2 * half / side,
+                max(0.5, 0.35 * half / side), DRONE_RGB)
+    return img
+
+
 class PlannerPolicy:
     """A pyroswarm planner as a policy of `FireSwarmEnv`: `policy(obs)` plans the env's current slot
     and returns the matching action (`FireSwarmEnv.action_from_plan`). The planner sees the slot's
@@ -221,4 +321,4 @@ class PlannerPolicy:
         return self.env.action_from_plan(plan)
 
 
-__all__ = ["ENV_ID", "FireSwarmEnv", "PlannerPolicy"]
+__all__ = ["ENV_ID", "FireSwarmEnv", "PlannerPolicy", "draw_fleet", "make_env"]
