@@ -22,3 +22,11 @@ class SolverError(PyroswarmError, RuntimeError):
     """A solver failed or is missing (exit code 3)."""
 
     exit_code = 3
+
+
+class PlannerError(SolverError, InputError):
+    """A planner raised, returned something that is not a well-formed PlanResult, or planned against a
+    rule of `check_plan` (exit code 3, as a solver's failure). The message names the planner and, in a
+    mission, the slot and the scenario. It is an InputError as well: the planner is the caller's."""
+
+    exit_code = 3

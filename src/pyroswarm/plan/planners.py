@@ -242,9 +242,11 @@ def _entry_points() -> dict:
 
 def solve(instance: SlotInstance, planner: str | PlannerFn = "mip-ccro", *, time_limit: float = 30.0,
           gap: float = 1e-3, seed: int = 0) -> PlanResult:
-    """Plan one slot with a planner given by name (`get_planner`) or as a function; the result must
-    be a PlanResult (anything else is an InputError naming the planner). time_limit: seconds, finite,
-    > 0; gap: relative, in [0, 1); seed: an int in 0..2**32-1. A bad argument is an InputError."""
+    """Plan one slot with a planner given by name (`get_planner`) or as a function. The result is
+    checked and re-scored (`pyroswarm.plan.checked`): a planner that raises, returns anything but a
+    well-formed PlanResult or breaks a rule of `check_plan` is a PlannerError naming it. time_limit:
+    seconds, finite, > 0; gap: relative, in [0, 1); seed: an int in 0..2**32-1. A bad argument is an
+    InputError."""
     from pyroswarm import argcheck
 
     if not isinstance(instance, SlotInstance):
@@ -255,10 +257,7 @@ def solve(instance: SlotInstance, planner: str | PlannerFn = "mip-ccro", *, time
     time_limit = argcheck.time_limit("solve", time_limit)
     gap = argcheck.gap("solve", gap)
     seed = argcheck.seed("solve", seed)
-    fn = get_planner(planner) if isinstance(planner, str) else _checked(getattr(planner, "__name__", "planner"),
-                                                                            planner)
-    out = fn(instance, time_limit=time_limit, gap=gap, seed=seed)
-    if not isinstance(out, PlanResult):
-        raise InputError(f"planner {planner if isinstance(planner, str) else fn.__name__!r} returned "
-                         f"{type(out).__name__}, expected a pyroswarm.plan.PlanResult")
-    return out
+    from pyroswarm.plan.checked import planner_label, run_checked
+
+    fn = get_planner(planner) if isinstance(planner, str) else planner
+    return run_checked(fn, planner_label(planner), instance, time_limit=time_limit, gap=gap, seed=seed).result

@@ -32,7 +32,9 @@ class Sortie:
 
 @dataclass
 class PlanResult:
-    """A planner's answer. objective = burn + base + move (T1); predicted_burn = C_t+1."""
+    """A planner's answer. objective = burn + base + move (T1); predicted_burn = C_t+1. Once checked
+    (`pyroswarm.plan.checked`), objective and its parts are our own `score` of the sorties and
+    claimed_objective is what the planner said (None on a result no check has seen)."""
 
     planner: str
     status: Status
@@ -46,6 +48,7 @@ class PlanResult:
     dual_bound: float | None = None
     runtime_s: float = 0.0
     reason: str = ""
+    claimed_objective: float | None = None
 
     @classmethod
     def from_plan(cls, planner: str, status: Status, inst: SlotInstance, sorties: list[Sortie], *,
@@ -59,6 +62,7 @@ class PlanResult:
 
     def to_json(self, inst: SlotInstance) -> dict:
         return {"planner": self.planner, "status": str(self.status), "objective": self.objective,
+                "claimed_objective": self.claimed_objective,
                 "objective_parts": {"burn": self.burn, "base": self.base, "move": self.move},
                 "predicted_burn": self.predicted_burn, "gap": self.gap, "dual_bound": self.dual_bound,
                 "runtime_s": self.runtime_s, "reason": self.reason,

@@ -32,50 +32,82 @@ def check_plan(inst: SlotInstance, sorties: list[Sortie], *, chance: bool = True
     """
     bad: list[str] = []
     alpha = inst.speed_m_per_min
-    per_drone: dict[int, list[Sortie]] = {}
-    drops = np.zeros(inst.n_cells, dtype=np.int64)
-    for s in sorties:
+    rows, listed = [], []
+    per_sortie: list[tuple[int, str]] = []  # (place in the plan, what is wrong), said in the plan's order
+    for k, s in enumerate(sorties):
         if not (0 <= s.drone < inst.n_drones and 0 <= s.base < inst.n_bases and 0 <= s.cell < inst.n_cells):
-            bad.append(f"sortie {s}: index out of range")
+            per_sortie.append((k, f"sortie {s}: index out of range"))
             continue
-        if not inst.available[s.drone]:
-            bad.append(f"drone {s.drone} is unavailable but flies")
-        if s.base != inst.drone_base[s.drone]:
-            bad.append(f"drone {s.drone} flies from base {s.base}, its home is {inst.drone_base[s.drone]}")
-        if not inst.base_safe[s.base]:
-            bad.append(f"base {inst.base_names[s.base]} is within the safe distance of the fire but used")
-        if not inst.reach[s.cell, s.base]:
-            bad.append(f"cell {s.cell} is not reachable from base {inst.base_names[s.base]}")
-        drops[s.cell] += 1
-        per_drone.setdefault(s.drone, []).append(s)
+        rows.append((s.drone, s.base, s.cell, s.order))
+        listed.append(k)
+    # every sortie at once, then every drone at once: a big fire's plan has hundreds of sorties and
+    # every plan of every planner is checked before it flies
+    x = np.array(rows, dtype=np.int64).reshape(-1, 4)
+    dr, ba, ce, od = x[:, 0], x[:, 1], x[:, 2], x[:, 3]
+    home = inst.drone_base[dr]
+    off = ~inst.available[dr]
+    away = ba != home
+    unsafe = ~inst.base_safe[ba]
+    unreach = ~inst.reach[ce, ba]
+    for k in np.flatnonzero(off | away | unsafe | unreach).tolist():
+        l, j, at = int(dr[k]), int(ba[k]), listed[k]
+        if off[k]:
+            per_sortie.append((at, f"drone {l} is unavailable but flies"))
+        if away[k]:
+            per_sortie.append((at, f"drone {l} flies from base {j}, its home is {inst.drone_base[l]}"))
+        if unsafe[k]:
+            per_sortie.append((at, f"base {inst.base_names[j]} is within the safe distance of the fire but used"))
+        if unreach[k]:
+            per_sortie.append((at, f"cell {int(ce[k])} is not reachable from base {inst.base_names[j]}"))
+    bad += [m for _, m in sorted(per_sortie, key=lambda e: e[0])]
     # C4, all-or-nothing: a cell gets exactly the drops that put it out, or none
+    drops = np.bincount(ce, minlength=inst.n_cells)
     wrong = np.flatnonzero((drops > 0) & (drops != inst.drops_needed))
     bad += [f"cell {i} gets {drops[i]} drops: whole-cell quenching needs 0 or {inst.drops_needed[i]}" for i in wrong]
-    for l, ss in per_drone.items():
-        cells = [s.cell for s in ss]
-        if len(set(cells)) != len(cells):
+    if not len(x):
+        return bad
+    L = inst.n_drones
+    n_sorties = np.bincount(dr, minlength=L)
+    d = inst.dist_m[ce, home]  # each sortie's one-way distance from its drone's home
+    flown = 2.0 * np.bincount(dr, weights=d, minlength=L)
+    # the drone's last sortie: its largest order, the first listed among equal ones
+    by = np.lexsort((np.arange(len(x)), -od, dr))
+    first = np.r_[True, dr[by][1:] != dr[by][:-1]]
+    last_d = np.zeros(L)
+    last_d[dr[by][first]] = d[by][first]
+    # rank of each sortie within its drone in increasing order: the orders must be 0..k-1
+    by_order = np.lexsort((od, dr))
+    start = np.r_[0, np.cumsum(n_sorties)][dr[by_order]]
+    misordered = np.bincount(dr[by_order], weights=od[by_order] != np.arange(len(x)) - start, minlength=L) > 0
+    # a (the drone's 0/1 target vector): a'mu and a' Sigma a over its distinct cells, pair by pair
+    key = np.unique(dr * inst.n_cells + ce)
+    ud, uc = key // inst.n_cells, key % inst.n_cells
+    twice = np.bincount(ud, minlength=L) < n_sorties
+    mu = np.bincount(ud, weights=inst.mu[uc], minlength=L)
+    lo, hi = np.searchsorted(ud, ud, "left"), np.searchsorted(ud, ud, "right")
+    size = hi - lo
+    p = np.repeat(np.arange(len(key)), size)
+    q = lo[p] + np.arange(len(p)) - np.repeat(np.cumsum(size) - size, size)
+    quad = np.bincount(ud[p], weights=inst.sigma[uc[p], uc[q]], minlength=L)
+    allowed = inst.battery_range_m * inst.battery
+    nominal = flown / alpha - last_d / alpha + mu
+    robust = nominal + inst.kappa * np.sqrt(np.maximum(quad, 0.0))
+    slot = inst.time_left
+    for l in dict.fromkeys(dr.tolist()):  # drones in the order they first appear
+        if twice[l]:
             bad.append(f"drone {l} bombs a cell twice")
-        if sorted(s.order for s in ss) != list(range(len(ss))):
-            bad.append(f"drone {l}: sortie orders {sorted(s.order for s in ss)} are not 0..{len(ss) - 1}")
-        j = int(inst.drone_base[l])
-        d = inst.dist_m[cells, j]
-        allowed = inst.battery_range_m * inst.battery[l]
-        if 2.0 * d.sum() > allowed + TOL:
-            bad.append(f"drone {l} flies {2 * d.sum():.0f} m, battery allows {allowed:.0f}")
-        last = max(ss, key=lambda s: s.order)
-        fly = 2.0 * d.sum() / alpha - inst.dist_m[last.cell, j] / alpha
-        a = np.zeros(inst.n_cells)
-        a[cells] = 1.0
-        nominal = fly + float(a @ inst.mu)
+        if misordered[l]:
+            orders = sorted(od[dr == l].tolist())
+            bad.append(f"drone {l}: sortie orders {orders} are not 0..{len(orders) - 1}")
+        if flown[l] > allowed[l] + TOL:
+            bad.append(f"drone {l} flies {flown[l]:.0f} m, battery allows {allowed[l]:.0f}")
         # the slot minus the overrun the drone carries in (zeta_l)
-        slot = float(inst.time_left[l])
-        if nominal > slot + TOL:
-            bad.append(f"drone {l} needs {nominal:.2f} min at mean delivery times, it has {slot:.2f} of the slot")
-        if chance:
-            robust = nominal + inst.kappa * float(np.sqrt(max(a @ inst.sigma @ a, 0.0)))
-            if robust > slot + TOL:
-                bad.append(f"drone {l}: robust time {robust:.2f} min exceeds its {slot:.2f} min of the slot "
-                           f"(risk {inst.risk})")
-        if sortie_cap is not None and len(ss) > sortie_cap:
-            bad.append(f"drone {l} flies {len(ss)} sorties, the uniform cap is {sortie_cap}")
+        if nominal[l] > slot[l] + TOL:
+            bad.append(f"drone {l} needs {nominal[l]:.2f} min at mean delivery times, it has {slot[l]:.2f} of the "
+                       "slot")
+        if chance and robust[l] > slot[l] + TOL:
+            bad.append(f"drone {l}: robust time {robust[l]:.2f} min exceeds its {slot[l]:.2f} min of the slot "
+                       f"(risk {inst.risk})")
+        if sortie_cap is not None and n_sorties[l] > sortie_cap:
+            bad.append(f"drone {l} flies {n_sorties[l]} sorties, the uniform cap is {sortie_cap}")
     return bad
