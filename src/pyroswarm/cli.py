@@ -256,10 +256,13 @@ def cmd_plan(args: argparse.Namespace) -> int:
     state = ignite(world, args.seed)
     n = len(world.drone_base)
     inst = slot_instance(world, state, np.ones(n), np.ones(n, dtype=bool), default_surrogate())
-    from pyroswarm.plan.planners import solve
+    from pyroswarm.plan.checked import run_checked
 
-    res = solve(inst, planner, time_limit=args.time_limit or 30.0, gap=args.gap, seed=args.seed)
-    out = res.to_json(inst)
+    # checked and re-scored like every plan; a broken one is one line naming the planner, slot and scenario
+    got = run_checked(planner, args.planner, inst, time_limit=args.time_limit or 30.0, gap=args.gap, seed=args.seed,
+                      where=f", slot 0 of {scn.general.name}")
+    res = got.result
+    out = {**res.to_json(inst), "wall_s": got.wall_s, "over_time_limit": got.over_time_limit}
     from pyroswarm.jsonsafe import dumps
 
     if args.out:
@@ -287,8 +290,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
                       f"{inst.dist_m[srt.cell, srt.base]:.0f}")
     Console().print(table)
     gap = "" if res.gap is None else f", gap {res.gap:.2%}"
+    late = f" (over its time limit of {args.time_limit or 30.0:g} s)" if got.over_time_limit else ""
     print(f"status {res.status}{gap}; objective {res.objective:.3f} = burn {res.burn:.3f} + bases {res.base:.3f} "
-          f"+ moves {res.move:.3f}; predicted burn C_t+1 {res.predicted_burn:.2f}; {res.runtime_s:.2f} s"
+          f"+ moves {res.move:.3f}; predicted burn C_t+1 {res.predicted_burn:.2f}; {res.runtime_s:.2f} s{late}"
           + (f"; {res.reason}" if res.reason else ""))
     return 0
 

@@ -31,6 +31,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -299,26 +300,34 @@ def draw_fleet(img: np.ndarray, base_rc: np.ndarray, paths: list, rows: int, col
 
 
 class PlannerPolicy:
-    """A pyroswarm planner as a policy of `FireSwarmEnv`: `policy(obs)` plans the env's current slot
-    and returns the matching action (`FireSwarmEnv.action_from_plan`). The planner sees the slot's
-    full instance, so this is the baseline a learned policy has to beat."""
+    """A pyroswarm planner, by name or as a function, as a policy of `FireSwarmEnv`: `policy(obs)`
+    plans the env's current slot and returns the matching action (`FireSwarmEnv.action_from_plan`).
+    The planner sees the slot's full instance, so this is the baseline a learned policy has to beat.
+    Its plan is checked and re-scored first (`pyroswarm.plan.checked`): a broken one is a PlannerError
+    naming the planner, the slot and the scenario; `last` is the latest call's `Checked` (result,
+    wall-clock seconds, whether it overran the time limit)."""
 
-    def __init__(self, env: gym.Env, planner: str = "greedy", *, time_limit: float = 30.0, gap: float = 1e-3,
-                 seed: int = 0):
+    def __init__(self, env: gym.Env, planner: str | Callable = "greedy", *, time_limit: float = 30.0,
+                 gap: float = 1e-3, seed: int = 0):
         from pyroswarm import argcheck
-        from pyroswarm.plan.planners import get_planner
+        from pyroswarm.plan.checked import resolve
 
         where = "PlannerPolicy"
         if not isinstance(getattr(env, "unwrapped", None), FireSwarmEnv):
             raise InputError(f"{where}: env must be a FireSwarm-v0 environment, got {argcheck.shown(env)}")
         self.env = env.unwrapped
-        self.planner = get_planner(argcheck.planner_name(where, planner))
+        self.planner, self.label = resolve(where, planner)
         self.time_limit = argcheck.time_limit(where, time_limit)
         self.gap, self.seed = argcheck.gap(where, gap), argcheck.seed(where, seed)
+        self.last = None
 
     def __call__(self, obs: dict | None = None) -> np.ndarray:
-        plan = self.planner(self.env.instance, time_limit=self.time_limit, gap=self.gap, seed=self.seed)
-        return self.env.action_from_plan(plan)
+        from pyroswarm.plan.checked import run_checked
+
+        m = self.env.mission
+        self.last = run_checked(self.planner, self.label, self.env.instance, time_limit=self.time_limit, gap=self.gap,
+                                seed=self.seed, where=f", slot {m.slot} of {m.scenario.general.name}")
+        return self.env.action_from_plan(self.last.result)
 
 
 __all__ = ["ENV_ID", "FireSwarmEnv", "PlannerPolicy", "draw_fleet", "make_env"]

@@ -22,7 +22,7 @@ from pyroswarm.report.animation import STATE_COLOURS, colour_frames, fire_window
 
 SLOT_COLUMNS = ("slot", "burning", "predicted_next", "actual_next", "sorties_planned", "sorties_flown", "drops",
                 "drops_lost", "overrun", "quenched", "distance_m", "bases_active", "battery_min", "battery_mean",
-                "busy_drones", "swaps", "status", "solve_time_s", "gap")
+                "busy_drones", "swaps", "status", "solve_time_s", "gap", "plan_wall_s", "over_time_limit")
 
 
 def _records_csv(columns: tuple[str, ...], records, floats: str) -> str:
