@@ -1,6 +1,9 @@
 """`pyroswarm bench`: the paper's Table 1 -- scenarios x planners x seeds in a process pool.
 
 Writes `episodes.csv` (one row per episode) and `table1.md` (means with 95 % confidence intervals).
+An episode whose planner fails (a SolverError: it raised, returned a broken plan, or its solver
+failed) is a row with `failed` true and the one-line `error`, its other figures empty; the bench goes
+on, and the tables are over the episodes that ran, each saying how many failed.
 Intervals: Student t for means (the t quantiles below are the standard two-sided 97.5 % table values,
 e.g. Abramowitz and Stegun 26.10, with the normal 1.96 past 30 degrees of freedom), Wilson for the
 share of episodes extinguished (containment).
@@ -23,7 +26,7 @@ TABLE1_SCENARIOS = ("forest20-a", "forest20-b", "forest20-c", "forest20-d")
 TABLE1_PLANNERS = ("mip", "mip-ccro", "ga", "greedy", "none")
 COLUMNS = ("scenario", "planner", "seed", "extinguished", "rounds", "burned_cells", "value_lost", "burn_cost", "moves",
            "moves_m", "drops", "sorties_overrun", "battery_swaps", "solve_time_total_s", "solve_time_max_s", "slots",
-           "mission_cost", "wall_time_s")
+           "mission_cost", "wall_time_s", "slots_over_time_limit", "failed", "error")
 
 # t_{0.975, df} for df = 1..30; beyond 30 the normal 1.96 is within 2 %.
 _T975 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145, 2.131,
@@ -57,12 +60,18 @@ def wilson(k: int, n: int) -> tuple[float, float, float]:
 
 def _one(task: tuple[str, str, int, float, float, str | None]) -> dict:
     from pyroswarm.config import load_scenario, with_lookahead
+    from pyroswarm.errors import SolverError
     from pyroswarm.mission.episode import run_episode
 
     scenario, planner, seed, time_limit, gap, lookahead = task
     scn = with_lookahead(load_scenario(scenario), lookahead)
-    s = run_episode(scn, planner, seed, time_limit=time_limit, gap=gap).summary
+    try:
+        s = run_episode(scn, planner, seed, time_limit=time_limit, gap=gap).summary
+    except SolverError as exc:  # the planner's failure is this episode's result, not the bench's end
+        return {"scenario": scn.general.name, "planner": planner, "seed": seed, "failed": True,
+                "error": " ".join(str(exc).split()), "scenario_arg": scenario}
     row = {k: s[k] for k in COLUMNS if k in s}
+    row["failed"] = False
     row["solve_time_total_s"] = float(sum(s["solve_time_s"]))
     row["solve_time_max_s"] = float(max(s["solve_time_s"], default=0.0))
     row["scenario_arg"] = scenario
@@ -76,9 +85,22 @@ def _fmt(ci, digits=1) -> str:
     return f"{m:.{digits}f} (n = 1)" if h is None else f"{m:.{digits}f} ± {h:.{digits}f}"
 
 
+def ran(rows: list[dict]) -> list[dict]:
+    """The rows of episodes that ran to their end (not `failed`): what every table's figures are over."""
+    return [r for r in rows if not r.get("failed")]
+
+
+def n_failed(rows: list[dict], planner: str, scenario: str | None = None) -> int:
+    """How many of a planner's episodes failed (on one scenario as given, or on all)."""
+    return sum(1 for r in rows if r.get("failed") and r["planner"] == planner
+               and (scenario is None or r["scenario_arg"] == scenario))
+
+
 def groups(rows: list[dict], scenarios: list[str], planners: list[str]):
     """For every (scenario, planner) that ran, in that order: (scenario as given, planner, its episode rows,
-    (episodes extinguished, share, Wilson low, high), planner seconds per slot of each episode)."""
+    (episodes extinguished, share, Wilson low, high), planner seconds per slot of each episode). Failed
+    episodes are left out (`ran`)."""
+    rows = ran(rows)
     for scn in scenarios:
         for pl in planners:
             rs = [r for r in rows if r["scenario_arg"] == scn and r["planner"] == pl]
@@ -91,33 +113,45 @@ def table_markdown(rows: list[dict], scenarios: list[str], planners: list[str], 
     out = [f"Produced by `{command}` ({seeds} seeds per cell; mean ± 95 % CI half-width, none for one value; "
            "rounds over the extinguished episodes only; mission cost = the scenario's weights times what "
            "happened (burn x burn cost added, base x bases used per slot, move x metres flown); containment = "
-           "share of episodes extinguished within the horizon, Wilson 95 % interval).", ""]
+           "share of episodes extinguished within the horizon, Wilson 95 % interval; failed = episodes whose "
+           "planner failed, left out of the figures).", ""]
     out.append("| scenario | planner | moves (cells) | rounds | burn cost (value lost) | mission cost | "
-               "solve time / slot (s) | containment |")
-    out.append("|---|---|---|---|---|---|---|---|")
-    for _, pl, rs, (_, share, lo, hi), per_slot in groups(rows, scenarios, planners):
-        out.append(f"| {rs[0]['scenario']} | {pl} | {_fmt(mean_ci(r['moves'] for r in rs))} | "
-                   f"{_fmt(mean_ci(r['rounds'] for r in rs), 2)} | {_fmt(mean_ci(r['burn_cost'] for r in rs))} | "
-                   f"{_fmt(mean_ci(r['mission_cost'] for r in rs))} | "
-                   f"{_fmt(mean_ci(per_slot), 3)} | {share:.0%} ({lo:.0%}–{hi:.0%}) |")
+               "solve time / slot (s) | containment | failed |")
+    out.append("|---|---|---|---|---|---|---|---|---|")
+    done = {(scn, pl): (rs, c, per_slot) for scn, pl, rs, c, per_slot in groups(rows, scenarios, planners)}
+    for scn in scenarios:
+        for pl in planners:
+            bad = n_failed(rows, pl, scn)
+            if (scn, pl) not in done:
+                if bad:  # every episode failed: the row says so
+                    name = next(r["scenario"] for r in rows if r["scenario_arg"] == scn and r["planner"] == pl)
+                    out.append(f"| {name} | {pl} | – | – | – | – | – | – | {bad} of {bad} |")
+                continue
+            rs, (_, share, lo, hi), per_slot = done[scn, pl]
+            out.append(f"| {rs[0]['scenario']} | {pl} | {_fmt(mean_ci(r['moves'] for r in rs))} | "
+                       f"{_fmt(mean_ci(r['rounds'] for r in rs), 2)} | {_fmt(mean_ci(r['burn_cost'] for r in rs))} | "
+                       f"{_fmt(mean_ci(r['mission_cost'] for r in rs))} | "
+                       f"{_fmt(mean_ci(per_slot), 3)} | {share:.0%} ({lo:.0%}–{hi:.0%}) | "
+                       f"{bad} of {bad + len(rs)} |")
     return "\n".join(out) + "\n"
 
 
-SUMMARY_COLUMNS = ("scenario", "planner", "episodes", "contained", "containment", "containment_low",
+SUMMARY_COLUMNS = ("scenario", "planner", "episodes", "failed", "contained", "containment", "containment_low",
                    "containment_high")
 SUMMARY_METRICS = ("burn_cost", "moves", "mission_cost", "rounds", "solve_time_per_slot_s")
 
 
 def summary_csv(rows: list[dict], scenarios: list[str], planners: list[str]) -> str:
     """table1.md's per-scenario figures as CSV, for plotting: for each metric its mean, the 95 % t
-    interval's half-width (empty for one value) and how many episodes it is over."""
+    interval's half-width (empty for one value) and how many episodes it is over; `episodes` counts
+    those that ran, `failed` those whose planner failed (left out of the figures)."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(SUMMARY_COLUMNS + tuple(f"{m}_{x}" for m in SUMMARY_METRICS for x in ("mean", "ci95", "n")))
-    for _, pl, rs, (k, share, lo, hi), per_slot in groups(rows, scenarios, planners):
+    for scn, pl, rs, (k, share, lo, hi), per_slot in groups(rows, scenarios, planners):
         vals = {m: [r.get(m) for r in rs] for m in SUMMARY_METRICS[:4]}
         vals["solve_time_per_slot_s"] = per_slot
-        line = [rs[0]["scenario"], pl, len(rs), k, f"{share:.4f}", f"{lo:.4f}", f"{hi:.4f}"]
+        line = [rs[0]["scenario"], pl, len(rs), n_failed(rows, pl, scn), k, f"{share:.4f}", f"{lo:.4f}", f"{hi:.4f}"]
         for m in SUMMARY_METRICS:
             ci = mean_ci(vals[m])
             n = sum(v is not None for v in vals[m])
@@ -133,7 +167,7 @@ def _pct(ci) -> str:
 
 
 def _scenario_means(rows: list[dict], scn: str, pl: str) -> dict | None:
-    rs = [r for r in rows if r["scenario_arg"] == scn and r["planner"] == pl]
+    rs = [r for r in ran(rows) if r["scenario_arg"] == scn and r["planner"] == pl]
     if not rs:
         return None
     return {"contained": sum(1 for r in rs if r["extinguished"]), "n": len(rs),
@@ -198,9 +232,9 @@ def _summary(rows: list[dict], scenarios: list[str], planners: list[str], ref: s
     the relative excess of its mean burn over the reference's, and of its mean mission cost (the
     weighted objective every planner minimizes: `mission_cost` of summary.json)."""
     out = [f"### Over all {len(scenarios)} scenarios{f', against {ref}' if ref else ''}", ""]
-    head = ("| planner | episodes | containment | burn cost (value lost) | moves (cells) | mission cost | "
+    head = ("| planner | episodes | failed | containment | burn cost (value lost) | moves (cells) | mission cost | "
             "solve time / slot (s) |")
-    sep = "|---|---|---|---|---|---|---|"
+    sep = "|---|---|---|---|---|---|---|---|"
     if ref:
         head += (f" contains ≥ {ref} | burn ≤ {ref} × 1.05 + 1 | flies ≤ {ref} | burn regret to {ref} (mean, 95 % CI) |"
                  f" Σ burn / Σ {ref} burn | cost regret to {ref} | Σ moves / Σ {ref} moves |"
@@ -208,13 +242,17 @@ def _summary(rows: list[dict], scenarios: list[str], planners: list[str], ref: s
         sep += "---|---|---|---|---|---|---|---|---|"
     out += [head, sep]
     for pl in planners:
-        rs = [r for r in rows if r["planner"] == pl]
+        rs = [r for r in ran(rows) if r["planner"] == pl]
+        bad = n_failed(rows, pl)
         if not rs:
+            if bad:
+                out.append(f"| {pl} | 0 | {bad} |" + " – |" * (head.count("|") - 4))
             continue
         k = sum(1 for r in rs if r["extinguished"])
         share, lo, hi = wilson(k, len(rs))
         per_slot = [r["solve_time_total_s"] / max(r["slots"], 1) for r in rs]
-        line = (f"| {pl} | {len(rs)} | {share:.0%} ({lo:.0%}–{hi:.0%}) | {_fmt(mean_ci(r['burn_cost'] for r in rs))} | "
+        line = (f"| {pl} | {len(rs)} | {bad} | {share:.0%} ({lo:.0%}–{hi:.0%}) | "
+                f"{_fmt(mean_ci(r['burn_cost'] for r in rs))} | "
                 f"{_fmt(mean_ci(r['moves'] for r in rs))} | {_fmt(mean_ci(r['mission_cost'] for r in rs))} | "
                 f"{_fmt(mean_ci(per_slot), 3)} |")
         if ref:
@@ -334,6 +372,12 @@ def _run(out: Path, scenarios: list[str] | None, planners: list[str], seeds: int
             journal.stopped(rows)
             raise
     journal.close()
+    for pl in planners:  # the bench ran to its end; a failing planner is said once, with its first error
+        bad = [r for r in rows if r.get("failed") and r["planner"] == pl]
+        if bad:
+            print(f"bench: warning: {len(bad)} of {sum(r['planner'] == pl for r in rows)} episodes of planner "
+                  f"{pl!r} failed (episodes.csv's failed and error columns); first: {bad[0]['error']}",
+                  file=sys.stderr)
     try:
         return _write(out, rows, scenarios, planners, seeds, command, suite_dir, journal)
     except BaseException:
@@ -393,7 +437,8 @@ def _report(path: Path, make) -> str | None:
 
 # how episodes.csv's columns read back from the journal (csv gives text)
 _KINDS = {"seed": int, "rounds": int, "burned_cells": int, "drops": int, "sorties_overrun": int,
-          "battery_swaps": int, "slots": int, "extinguished": lambda s: s == "True"}
+          "battery_swaps": int, "slots": int, "slots_over_time_limit": int, "extinguished": lambda s: s == "True",
+          "failed": lambda s: s == "True"}
 
 
 class Journal:
@@ -432,10 +477,10 @@ class Journal:
                     try:
                         k = int(raw.pop("task"))
                         row = {c: (None if raw[c] == "" else _KINDS.get(c, float)(raw[c]) if c not in
-                                   ("scenario", "planner") else raw[c]) for c in COLUMNS}
+                                   ("scenario", "planner", "error") else raw[c]) for c in COLUMNS}
                     except (KeyError, ValueError, TypeError):
                         continue  # a row cut short by a kill: run that episode again
-                    if 0 <= k < n_tasks:
+                    if 0 <= k < n_tasks and not row["failed"]:  # a failed episode is tried again
                         got[k] = row
         except OSError:
             return {}
