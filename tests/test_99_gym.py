@@ -214,3 +214,19 @@ def test_the_example_training_loop_runs(capsys):
     mod.main(["--scenario", "forest20-c", "--iterations", "1", "--population", "2", "--episodes", "1"])
     out = capsys.readouterr().out
     assert "random (masked)" in out and "greedy planner" in out and "CEM final mean" in out
+
+
+def test_the_maskable_ppo_example_trains_and_compares(capsys):
+    """examples/sb3_maskable_ppo.py for a few hundred steps: it trains, and prints the three policies."""
+    pytest.importorskip("sb3_contrib")
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent.parent / "examples" / "sb3_maskable_ppo.py"
+    spec = importlib.util.spec_from_file_location("sb3_maskable_ppo", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    out = mod.main(["--scenario", "forest20-c", "--timesteps", "256", "--n-steps", "64", "--episodes", "1"])
+    assert set(out) == {"random (masked)", "greedy planner", "MaskablePPO (256 steps)"}
+    assert all(np.isfinite(v) and v <= 0 for v in out.values())  # a return is minus a cost
+    assert "MaskablePPO (256 steps)" in capsys.readouterr().out
