@@ -230,3 +230,55 @@ def test_the_maskable_ppo_example_trains_and_compares(capsys):
     assert set(out) == {"random (masked)", "greedy planner", "MaskablePPO (256 steps)"}
     assert all(np.isfinite(v) and v <= 0 for v in out.values())  # a return is minus a cost
     assert "MaskablePPO (256 steps)" in capsys.readouterr().out
+
+
+def test_random_scenarios_vary_by_seed_and_keep_the_spaces():
+    env = FireSwarmEnv("random")
+    first, info1 = env.reset(seed=11)
+    _, info2 = env.reset(seed=12)
+    again, info3 = env.reset(seed=11)
+    assert info1["scenario"] != info2["scenario"] and info1["scenario"] == info3["scenario"]
+    assert all(np.array_equal(first[k], again[k]) for k in first)
+    assert env.observation_space.contains(first)
+    for _ in range(2):
+        obs, *_ = env.step(env.action_space.sample())
+        assert env.observation_space.contains(obs)
+    # a fleet smaller than the spaces': its rows past the fleet only allow "no sortie"
+    n = env.mission.obs.instance.n_drones
+    assert n < env.n_drones and np.all(obs["action_mask"][n:, :-1] == 0) and np.all(obs["drones"][n:] == 0)
+
+
+def test_reset_options_scenario_and_ignition_and_nothing_else():
+    env = FireSwarmEnv("random")
+    _, info = env.reset(seed=1, options={"scenario": "forest20-a"})
+    assert info["scenario"] == "forest20-a"
+    assert env.reset(seed=1)[1]["scenario"] != "forest20-a"  # an option holds for its episode only
+    small = FireSwarmEnv("forest20-a")
+    with pytest.raises(InputError, match="unknown option"):
+        small.reset(options={"scenaro": "forest20-b"})
+    with pytest.raises(InputError, match="does not fit"):
+        small.reset(options={"scenario": "sub40-east-wind"})
+    lsc = small.mission.world.landscape
+    bases = {int(r) * lsc.cols + int(c) for r, c in small.mission.world.base_rc}
+    cell = int([i for i in np.flatnonzero(lsc.burnable) if int(i) not in bases][-1]) + 1
+    base = min(bases) + 1
+    with pytest.raises(InputError, match="holds a base"):
+        small.reset(options={"ignition": [base]})
+    obs, _ = small.reset(seed=0, options={"ignition": cell})
+    r, c = lsc.rc(cell)
+    assert obs["fire"][r, c] != 0  # the fire started there
+    with pytest.raises(InputError, match="non-fuel|out of range"):
+        small.reset(options={"ignition": [lsc.n_cells + 1]})
+
+
+def test_random_ignition_draws_by_the_resets_seed():
+    def started(env, seed):
+        env.reset(seed=seed)
+        return set(np.flatnonzero(env.mission.state.ignited_at[0, 1:-1, 1:-1].reshape(-1) == 0) + 1)
+
+    env = FireSwarmEnv("forest20-a", random_ignition=True)
+    a, b, c = started(env, 3), started(env, 4), started(env, 3)
+    assert a != b and a == c
+    fixed = FireSwarmEnv("forest20-a")
+    scenario = set(fixed.mission.world.ignitions)
+    assert started(fixed, 3) == started(fixed, 4) == scenario and len(a) == len(scenario)

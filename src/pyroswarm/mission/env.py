@@ -343,21 +343,43 @@ class MissionEnv:
         return int(self.state.burning()[0].sum())
 
     # -- the Gymnasium-style API ----------------------------------------------------------------------
-    def reset(self, seed: int | None = None) -> tuple[Observation, dict]:
-        """Start an episode: seed an int in 0..2**32-1, or None for the scenario's."""
+    def reset(self, seed: int | None = None, ignitions: list[int] | None = None) -> tuple[Observation, dict]:
+        """Start an episode: seed an int in 0..2**32-1, or None for the scenario's; ignitions: 1-based
+        cell ids (burnable, no base on one) to ignite instead of the scenario's."""
         from pyroswarm import argcheck
 
         seed = argcheck.seed("MissionEnv.reset", seed, allow_none=True)
+        if ignitions is not None:
+            ignitions = self.check_ignitions("MissionEnv.reset", ignitions)
         self.seed = self.scenario.general.seed if seed is None else seed
         self.rng = np.random.default_rng(self.seed)
         self.memo: dict = {}  # the episode's: a planner's notes from slot to slot (MissionContext.memo)
-        self.state = ignite(self.world, self.seed)
+        self.state = ignite(self.world, self.seed, ignitions)
         n = len(self.world.drone_base)
         self.battery = np.ones(n)
         self.busy = np.zeros(n)
         self.slot = 0
         self.done = self.burning_now == 0
         return self._observe(), {"burning": self.burning_now, "burn_cost": self.burn_cost()}
+
+    def check_ignitions(self, where: str, cells) -> list[int]:
+        """1-based ignition ids: a non-empty list of distinct ints, each a burnable cell of the grid
+        without a base on it (InputError naming `where` otherwise)."""
+        lsc = self.world.landscape
+        cells = [cells] if isinstance(cells, int | np.integer) and not isinstance(cells, bool) else cells
+        if not isinstance(cells, list | tuple | np.ndarray) or len(cells) == 0 or not all(
+                isinstance(c, int | np.integer) and not isinstance(c, bool) for c in cells):
+            raise InputError(f"{where}: ignition must be a cell id or a non-empty list of cell ids (1-based ints), "
+                             f"got {cells!r}")
+        cells = [int(c) for c in cells]
+        if len(set(cells)) != len(cells):
+            raise InputError(f"{where}: ignition cells must differ, got {cells}")
+        bases = {int(r) * lsc.cols + int(c) + 1 for r, c in self.world.base_rc}
+        for c in cells:
+            lsc.check_ignition(c, f"{where}: ignition")
+            if c in bases:
+                raise InputError(f"{where}: ignition cell {c} holds a base; pick another cell")
+        return cells
 
     def check(self, sorties: list[Sortie]) -> None:
         """The physics a plan must respect (InputError naming the first broken sortie)."""

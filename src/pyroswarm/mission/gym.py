@@ -31,7 +31,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -42,11 +41,18 @@ from gymnasium import spaces
 from pyroswarm import GYM_ENV_ID as ENV_ID  # registered by `import pyroswarm`
 from pyroswarm.config import Scenario
 from pyroswarm.errors import InputError
+from pyroswarm.fire.engine import NONFUEL
 from pyroswarm.mission.env import MissionEnv, Observation
 from pyroswarm.plan.result import PlanResult, Sortie
 
 MAX_TARGETS = 100_000  # listed cells: a 316 x 316 grid burning whole
 MAX_SORTIES = 1000  # choices per drone and slot
+RANDOM = "random"
+# the spaces of scenario="random": the random suite's largest grid, fleet and bases, and its horizon
+RANDOM_FRAME = (100, 100, 50, 4, 12)
+RESET_OPTIONS = ("scenario", "ignition")
+IGNITION_STREAM = 3  # random ignitions draw from (episode seed, this): apart from every other draw
+IGNITION_TRIES = 20
 
 
 class FireSwarmEnv(gym.Env):
@@ -56,39 +62,54 @@ class FireSwarmEnv(gym.Env):
 
     def __init__(self, scenario: str | Path | Scenario = "forest20-a", *, max_targets: int = 64,
                  sorties_per_drone: int = 4, render_mode: str | None = None, planner_features: bool = False,
-                 invalid_penalty: float = 0.0):
-        """scenario: a bundled name, a TOML file or a loaded Scenario; max_targets: listed cells, an
-        int in 1..MAX_TARGETS; sorties_per_drone: an int in 1..MAX_SORTIES; render_mode: None or
-        "rgb_array"; planner_features: compute every slot's predictor epigraph and value of the future
-        (what planners read, never the agent) at each step instead of only when `instance` is asked
-        for; invalid_penalty: subtracted from the reward per dropped choice (>= 0). A bad argument is
-        an InputError naming it."""
+                 invalid_penalty: float = 0.0, random_ignition: bool = False):
+        """scenario: a bundled name, a TOML file, a loaded Scenario, or "random" (a scenario drawn by
+        the random suite's generator at every reset, from the reset's seed); max_targets: listed
+        cells, an int in 1..MAX_TARGETS; sorties_per_drone: an int in 1..MAX_SORTIES; render_mode:
+        None or "rgb_array"; planner_features: compute every slot's predictor epigraph and value of the
+        future (what planners read, never the agent) at each step instead of only when `instance` is
+        asked for; invalid_penalty: subtracted from the reward per dropped choice (>= 0);
+        random_ignition: each reset ignites as many cells as the scenario has ignitions, drawn
+        uniformly from its burnable cells by the reset's seed. A bad argument is an InputError naming
+        it."""
         from pyroswarm import argcheck
 
         where = "FireSwarm-v0"
         max_targets = argcheck.integer(where, "max_targets", max_targets, 1, MAX_TARGETS)
         sorties_per_drone = argcheck.integer(where, "sorties_per_drone", sorties_per_drone, 1, MAX_SORTIES)
         argcheck.one_of(where, "render_mode", render_mode, (None, "rgb_array"))
-        if not isinstance(planner_features, bool):
-            raise InputError(f"{where}: planner_features must be True or False, got {argcheck.shown(planner_features)}")
+        for key, flag in (("planner_features", planner_features), ("random_ignition", random_ignition)):
+            if not isinstance(flag, bool):
+                raise InputError(f"{where}: {key} must be True or False, got {argcheck.shown(flag)}")
         penalty = invalid_penalty
         if isinstance(penalty, bool) or not isinstance(penalty, int | float) or not np.isfinite(penalty) or penalty < 0:
             raise InputError(f"{where}: invalid_penalty must be a finite number >= 0, got {argcheck.shown(penalty)}")
         self.invalid_penalty = float(penalty)
-        self.mission = MissionEnv(argcheck.scenario(where, scenario), planner_features=planner_features)
+        self.planner_features, self.random_ignition = planner_features, random_ignition
+        self._random = isinstance(scenario, str) and scenario == RANDOM
+        if self._random:
+            self.mission = self._draw(0)
+            self._scenario = self.mission.scenario
+        else:
+            self._scenario = argcheck.scenario(where, scenario)
+            self.mission = MissionEnv(self._scenario, planner_features=planner_features)
+        self._current = self._scenario  # the scenario self.mission flies
         self.render_mode = render_mode
         self.k, self.s = int(max_targets), int(sorties_per_drone)
-        lsc = self.mission.world.landscape
-        n = len(self.mission.world.drone_base)
-        self.horizon = int(self.mission.scenario.general.horizon_slots)
-        self.n_drones = n
+        lsc, world = self.mission.world.landscape, self.mission.world
+        # the frame the spaces are made for: a scenario given at reset must fit it
+        if self._random:
+            self.rows, self.cols, n, n_bases, self.horizon = RANDOM_FRAME
+        else:
+            self.rows, self.cols, n, n_bases = lsc.rows, lsc.cols, len(world.drone_base), len(world.base_rc)
+            self.horizon = int(self.mission.scenario.general.horizon_slots)
+        self.n_drones, self.n_bases = n, n_bases
         f32 = np.float32
-        n_bases = len(self.mission.world.base_rc)
         self.observation_space = spaces.Dict({
-            "fire": spaces.Box(0, 4, shape=(lsc.rows, lsc.cols), dtype=np.uint8),
+            "fire": spaces.Box(0, 4, shape=(self.rows, self.cols), dtype=np.uint8),
             # bounds wide enough for any landscape and fire: row, col, drops, MW/m, km
             "targets": spaces.Box(np.array([[0, 0, 0, 0, -1]] * self.k, dtype=f32),
-                                  np.array([[max(lsc.rows - 1, 1), max(lsc.cols - 1, 1), 1e4, 1e5, 1e4]] * self.k,
+                                  np.array([[max(self.rows - 1, 1), max(self.cols - 1, 1), 1e4, 1e5, 1e4]] * self.k,
                                            dtype=f32)),
             "target_mask": spaces.MultiBinary(self.k),
             # (a bound of at least 1 on the base index: a Box whose low equals its high is degenerate)
@@ -102,20 +123,87 @@ class FireSwarmEnv(gym.Env):
         self.action_space = spaces.MultiDiscrete(np.full(n * self.s, self.k + 1, dtype=np.int64))
         self._obs: Observation | None = None
         self._listed = np.zeros(0, dtype=np.int64)  # instance cell indices of the listed targets
-        self._action_mask = np.zeros((len(self.mission.world.drone_base), self.k + 1), dtype=np.int8)
+        self._action_mask = np.zeros((n, self.k + 1), dtype=np.int8)
         self._paths: list = []  # the last slot's flown sorties, for render()
+
+    # -- scenarios and ignitions of an episode -------------------------------------------------------
+    def _draw(self, episode: int) -> MissionEnv:
+        """The mission of the random suite's scenario for episode seed `episode` (scenario 0 of suite
+        `episode`), built while its drawn file exists."""
+        import tempfile
+
+        from pyroswarm.config import load_scenario
+        from pyroswarm.mission.suite import draw_scenario
+
+        drawn = draw_scenario(int(episode), 0)
+        with tempfile.TemporaryDirectory(prefix="pyroswarm-gym-") as tmp:
+            path = Path(tmp) / f"{drawn.name}.toml"
+            path.write_text(drawn.toml)
+            return MissionEnv(load_scenario(path), planner_features=self.planner_features)
+
+    def _fit(self, scn: Scenario | MissionEnv) -> None:
+        """Fly scenario `scn` (or the mission given) from this episode on: a new mission unless it is
+        the current one; its grid, fleet, bases and horizon must fit the spaces (InputError naming
+        the misfit)."""
+        if scn is self._current:
+            return
+        mission = scn if isinstance(scn, MissionEnv) else MissionEnv(scn, planner_features=self.planner_features)
+        scn = mission.scenario
+        w, lsc = mission.world, mission.world.landscape
+        have = (lsc.rows, lsc.cols, len(w.drone_base), len(w.base_rc), int(scn.general.horizon_slots))
+        room = (self.rows, self.cols, self.n_drones, self.n_bases, self.horizon)
+        names = ("rows", "cols", "drones", "bases", "horizon_slots")
+        over = [f"{k} {h} > {r}" for k, h, r in zip(names, have, room, strict=True) if h > r]
+        if over:
+            raise InputError(f"FireSwarm-v0.reset: scenario {scn.general.name} does not fit this env's spaces "
+                             f"({', '.join(over)}); make an env for it instead")
+        self.mission, self._current = mission, scn
+
+    def _draw_ignition(self, episode: int) -> list[int]:
+        """As many burnable cells as the scenario has ignitions, no base on one, drawn by `episode`
+        (a draw whose fire is out by detection is drawn again, up to IGNITION_TRIES times)."""
+        from pyroswarm.mission.world import ignite
+
+        world = self.mission.world
+        lsc = world.landscape
+        bases = {int(r) * lsc.cols + int(c) for r, c in world.base_rc}
+        cells = np.array([i for i in np.flatnonzero(lsc.burnable) if int(i) not in bases])
+        rng = np.random.default_rng([int(episode), IGNITION_STREAM])
+        n = min(len(world.ignitions), len(cells))
+        pick = list(world.ignitions)
+        for _ in range(IGNITION_TRIES):
+            pick = [int(c) + 1 for c in rng.choice(cells, size=n, replace=False)]
+            if ignite(world, episode, pick).any_burning()[0]:
+                break
+        return pick
 
     # -- Gymnasium API --------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        """Start an episode: seed an int in 0..2**32-1 (the episode seed), or None to draw one."""
+        """Start an episode: seed an int in 0..2**32-1 (the episode seed), or None to draw one.
+        options (for this episode only): "scenario", a bundled name, TOML file or Scenario that fits
+        the spaces; "ignition", a 1-based cell id or a list of them. Any other key is an InputError."""
         from pyroswarm import argcheck
 
         seed = argcheck.seed("FireSwarm-v0.reset", seed, allow_none=True)
+        options = {} if options is None else options
+        if not isinstance(options, dict):
+            raise InputError(f"FireSwarm-v0.reset: options must be a dict, got {argcheck.shown(options)}")
+        unknown = sorted(set(options) - set(RESET_OPTIONS), key=str)
+        if unknown:
+            raise InputError(f"FireSwarm-v0.reset: unknown option(s) {', '.join(map(repr, unknown))}; "
+                             f"options are {', '.join(RESET_OPTIONS)}")
         super().reset(seed=seed)
         episode = int(seed) if seed is not None else int(self.np_random.integers(0, 2**31 - 1))
-        self._obs, info = self.mission.reset(seed=episode)
+        if "scenario" in options:
+            self._fit(argcheck.scenario("FireSwarm-v0.reset", options["scenario"]))
+        else:
+            self._fit(self._draw(episode) if self._random else self._scenario)
+        ignition = options.get("ignition")
+        if ignition is None and self.random_ignition:
+            ignition = self._draw_ignition(episode)
+        self._obs, info = self.mission.reset(seed=episode, ignitions=ignition)
         self._paths = []
-        return self._observation(), {**info, "episode_seed": episode}
+        return self._observation(), {**info, "episode_seed": episode, "scenario": self.mission.scenario.general.name}
 
     def step(self, action):
         """Fly the plan `action` stands for (flat [drones * sorties_per_drone], or [drones,
@@ -174,8 +262,9 @@ class FireSwarmEnv(gym.Env):
         inst = self._obs.instance
         mask = self._action_mask  # the observation's, as the agent saw it
         out: list[Sortie] = []
-        dropped = 0
-        for l in range(self.n_drones):
+        # rows past the fleet (a smaller scenario than the spaces'): anything but "no sortie" is dropped
+        dropped = int((action[inst.n_drones:] != self.k).sum())
+        for l in range(inst.n_drones):
             j = int(inst.drone_base[l])
             budget = inst.battery_range_m * inst.battery[l]
             seen: set[int] = set()
@@ -216,7 +305,7 @@ class FireSwarmEnv(gym.Env):
         if len(self._listed):
             usable = inst.usable()[self._listed]  # [K', L]
             one = 2.0 * inst.dist_m[self._listed][:, inst.drone_base] <= inst.battery_range_m * inst.battery[None, :]
-            mask[:, : len(self._listed)] = (usable & one).T
+            mask[: inst.n_drones, : len(self._listed)] = (usable & one).T
         return mask
 
     def _observation(self) -> dict:
@@ -234,9 +323,12 @@ class FireSwarmEnv(gym.Env):
                                           np.where(np.isfinite(near[order]), near[order] / 1000.0, -1.0)], axis=1)
         tmask = np.zeros(self.k, dtype=np.int8)
         tmask[: len(order)] = 1
-        drones = np.stack([inst.drone_base, obs.battery, obs.busy_minutes,
-                           inst.base_safe[inst.drone_base]], axis=1).astype(np.float32)
-        fire = obs.state.cells()[0].astype(np.uint8)
+        drones = np.zeros((self.n_drones, 4), dtype=np.float32)  # rows past the fleet stay 0
+        drones[: inst.n_drones] = np.stack([inst.drone_base, obs.battery, obs.busy_minutes,
+                                            inst.base_safe[inst.drone_base]], axis=1)
+        fire = np.full((self.rows, self.cols), NONFUEL, dtype=np.uint8)  # cells past the grid: non-fuel
+        grid = obs.state.cells()[0]
+        fire[: grid.shape[0], : grid.shape[1]] = grid
         self._action_mask = self._mask()
         return {"fire": fire, "targets": targets, "target_mask": tmask, "drones": drones,
                 "action_mask": self._action_mask.copy(), "slot": int(obs.slot)}

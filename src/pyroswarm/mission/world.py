@@ -119,11 +119,12 @@ def _with_values(scn: Scenario, lsc: Landscape, ignitions: list[int]) -> Landsca
     return replace(lsc, value=value)
 
 
-def ignite(world: World, seed: int | None = None) -> FireState:
+def ignite(world: World, seed: int | None = None, cells: list[int] | None = None) -> FireState:
     """Ignite and let the fire burn free for the detection delay. `seed` drives the engine's ROS noise
-    (scenario key spread.ros_cv; none when it is 0); default: the scenario's seed."""
+    (scenario key spread.ros_cv; none when it is 0); default: the scenario's seed. cells: 1-based
+    ignition cell ids instead of the scenario's."""
     seed = world.scenario.general.seed if seed is None else int(seed)
-    state = world.sim.start([list(world.ignitions)], world.weather, seeds=[seed])
+    state = world.sim.start([list(world.ignitions if cells is None else cells)], world.weather, seeds=[seed])
     for _ in range(round(world.scenario.general.detection_delay_minutes / world.scenario.general.slot_minutes)):
         world.sim.step(state)
     return state
