@@ -246,7 +246,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from pyroswarm.mission.world import build_world, default_surrogate, ignite, slot_instance
     from pyroswarm.plan.planners import get_planner
 
-    planner = get_planner(args.planner)
+    get_planner(args.planner)  # bad names fail before any work
     scn = load_scenario(args.scenario)
     if args.out:  # checked and locked before the solve, so a long solve never ends in a refusal
         from pyroswarm.outputs import check_output_file
@@ -256,13 +256,23 @@ def cmd_plan(args: argparse.Namespace) -> int:
     state = ignite(world, args.seed)
     n = len(world.drone_base)
     inst = slot_instance(world, state, np.ones(n), np.ones(n, dtype=bool), default_surrogate())
-    from pyroswarm.plan.checked import run_checked
+    from pyroswarm.errors import SolverError
+    from pyroswarm.plan.checked import over_time_limit
+    from pyroswarm.plan.planners import solve
 
-    # checked and re-scored like every plan; a broken one is one line naming the planner, slot and scenario
-    got = run_checked(planner, args.planner, inst, time_limit=args.time_limit or 30.0, gap=args.gap, seed=args.seed,
-                      where=f", slot 0 of {scn.general.name}")
-    res = got.result
-    out = {**res.to_json(inst), "wall_s": got.wall_s, "over_time_limit": got.over_time_limit}
+    limit = args.time_limit or 30.0
+    t0 = time.perf_counter()
+    try:  # solve checks and re-scores the plan; its error is one line naming the planner
+        res = solve(inst, args.planner, time_limit=limit, gap=args.gap, seed=args.seed)
+    except SolverError as exc:  # ... and here the slot and scenario too, as run's do
+        head = f"planner {args.planner!r}: "
+        text = str(exc)
+        if text.startswith(head):
+            exc.args = (f"planner {args.planner!r}, slot 0 of {scn.general.name}: {text[len(head):]}",)
+        raise
+    wall = time.perf_counter() - t0
+    late = over_time_limit(wall, limit)
+    out = {**res.to_json(inst), "wall_s": wall, "over_time_limit": late}
     from pyroswarm.jsonsafe import dumps
 
     if args.out:
@@ -290,7 +300,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
                       f"{inst.dist_m[srt.cell, srt.base]:.0f}")
     Console().print(table)
     gap = "" if res.gap is None else f", gap {res.gap:.2%}"
-    late = f" (over its time limit of {args.time_limit or 30.0:g} s)" if got.over_time_limit else ""
+    late = f" (over its time limit of {limit:g} s)" if late else ""
     print(f"status {res.status}{gap}; objective {res.objective:.3f} = burn {res.burn:.3f} + bases {res.base:.3f} "
           f"+ moves {res.move:.3f}; predicted burn C_t+1 {res.predicted_burn:.2f}; {res.runtime_s:.2f} s{late}"
           + (f"; {res.reason}" if res.reason else ""))

@@ -15,7 +15,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from numbers import Integral, Real
 
-from pyroswarm.errors import InputError, PlannerError, PyroswarmError
+from pyroswarm.errors import InputError, PlannerError, PyroswarmError, SolverError
 from pyroswarm.plan.instance import SlotInstance
 from pyroswarm.plan.result import PlanResult, Sortie, Status, score
 from pyroswarm.plan.validate import check_plan
@@ -141,16 +141,19 @@ def check_result(name: str, inst: SlotInstance, res, *, where: str = "") -> Plan
 def run_checked(fn: Callable, name: str, inst: SlotInstance, *, time_limit: float, gap: float, seed: int,
                 options: dict | None = None, where: str = "") -> Checked:
     """Call planner `fn` (called `name`) on `inst` and check what it returns (`check_result`), timed.
-    An exception from the planner is a PlannerError naming it and `where`; a pyroswarm error keeps its
-    kind (an InputError stays exit 2, a SolverError exit 3) with the same prefix. Interrupts pass."""
+    An exception from the planner is a PlannerError naming it and `where`; a SolverError it raises
+    keeps its kind under the same prefix, and an InputError (exit 2, e.g. a scenario key the slot's
+    numbers trap the solver on) passes as it is, naming what to change. Interrupts pass."""
     from pyroswarm.process import caused_by_interrupt
 
     t0 = time.perf_counter()
     try:
         res = fn(inst, time_limit=time_limit, gap=gap, seed=seed, **(options or {}))
-    except PyroswarmError as exc:
+    except SolverError as exc:
         exc.args = (f"planner {name!r}{where}: {_one_line(exc)}",)
         raise exc.with_traceback(None) from None
+    except PyroswarmError:
+        raise
     except Exception as exc:
         if isinstance(exc, MemoryError) or caused_by_interrupt(exc):
             raise
