@@ -138,6 +138,11 @@ def test_registration_works_whichever_is_imported_first():
                 f"print(env.reset(seed=1)[1]['episode_seed'])")
         out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
         assert out.strip() == "1", (first, second)
+    # Gymnasium's own way without importing pyroswarm: the module named in the id
+    code = (f"import gymnasium\nenv = gymnasium.make('pyroswarm:{ENV_ID}', scenario='forest20-c')\n"
+            f"print(env.reset(seed=1)[1]['episode_seed'])")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "1"
 
 
 def test_seeding_follows_gymnasium():
