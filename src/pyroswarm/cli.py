@@ -247,15 +247,39 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from pyroswarm.plan.planners import get_planner
 
     get_planner(args.planner)  # bad names fail before any work
-    scn = load_scenario(args.scenario)
+    given = [k for k in ("scenario", "run", "instance") if getattr(args, k)]
+    if len(given) != 1:
+        raise InputError("plan: give one of --scenario, --run (with --slot) or --instance, got "
+                         f"{', '.join('--' + k for k in given) or 'none'}")
+    if args.slot is not None and not args.run:
+        raise InputError("--slot needs --run (a run folder whose episode holds the slot)")
+    slot, where = 0, "first slot"
+    if args.instance:
+        from pyroswarm.plan.instance import SlotInstance
+
+        inst = SlotInstance.load(args.instance)
+        scn_name, inputs = Path(args.instance).stem, [args.instance]
+        where = f"slot file {args.instance}"
+    elif args.run:
+        from pyroswarm.mission.replay import replay_to_slot
+
+        slot = 0 if args.slot is None else args.slot
+        env, _ = replay_to_slot(args.run, slot)
+        inst = env.obs.instance
+        scn_name, inputs = env.scenario.general.name, [args.run]
+        where = f"slot {slot} of the run in {args.run}"
+    else:
+        scn = load_scenario(args.scenario)
+        scn_name, inputs = scn.general.name, scenario_inputs(scn)
     if args.out:  # checked and locked before the solve, so a long solve never ends in a refusal
         from pyroswarm.outputs import check_output_file
 
-        check_output_file(args.out, inputs=scenario_inputs(scn))
-    world = build_world(scn)
-    state = ignite(world, args.seed)
-    n = len(world.drone_base)
-    inst = slot_instance(world, state, np.ones(n), np.ones(n, dtype=bool), default_surrogate())
+        check_output_file(args.out, inputs=inputs)
+    if args.scenario:
+        world = build_world(scn)
+        state = ignite(world, args.seed)
+        n = len(world.drone_base)
+        inst = slot_instance(world, state, np.ones(n), np.ones(n, dtype=bool), default_surrogate())
     from pyroswarm.errors import SolverError
     from pyroswarm.plan.checked import over_time_limit
     from pyroswarm.plan.planners import solve
@@ -268,7 +292,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         head = f"planner {args.planner!r}: "
         text = str(exc)
         if text.startswith(head):
-            exc.args = (f"planner {args.planner!r}, slot 0 of {scn.general.name}: {text[len(head):]}",)
+            exc.args = (f"planner {args.planner!r}, slot {slot} of {scn_name}: {text[len(head):]}",)
         raise
     wall = time.perf_counter() - t0
     late = over_time_limit(wall, limit)
@@ -291,7 +315,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from rich.console import Console
     from rich.table import Table
 
-    print(f"{scn.general.name}: first slot, {inst.n_cells} burning cells, planner {res.planner}")
+    print(f"{scn_name}: {where}, {inst.n_cells} burning cells, planner {res.planner}")
     table = Table()
     for col in ("drone", "base", "cell", "order", "distance m"):
         table.add_column(col, justify="right")
@@ -390,6 +414,39 @@ def cmd_run(args: argparse.Namespace) -> int:
     write_run(out, ep, grids=args.grids, inputs=inputs)
     Console().print(_summary_table([ep], f"{ep.summary['scenario']}, seed {ep.summary['seed']}"))
     _log(f"wrote {out}/summary.json, slots.csv, sorties.csv, scenario.toml, episode.geojson, episode.gif, report.html")
+    return 0
+
+
+def cmd_instances(args: argparse.Namespace) -> int:
+    """Every slot of one episode as data: slot-NNN.json + .npz (`pyroswarm.plan.slotfile`) and
+    slot-NNN.cip, the slot's MIP+CCRO model, planned and flown with --planner."""
+    from pyroswarm.config import load_scenario, scenario_inputs, scenario_toml
+    from pyroswarm.mission.env import MissionEnv
+    from pyroswarm.outputs import staged_output
+    from pyroswarm.plan.planners import get_planner, solve
+    from pyroswarm.plan.scip import build_model
+
+    get_planner(args.planner)  # bad names fail before any work
+    if not args.time_limit > 0:
+        raise InputError(f"--time-limit must be positive, got {args.time_limit}")
+    scn = load_scenario(args.scenario)
+    inputs = scenario_inputs(scn)
+    env = MissionEnv(scn)
+    seed = scn.general.seed if args.seed is None else args.seed
+    obs, _ = env.reset(seed=seed)
+    with staged_output(args.out, inputs=inputs, command="instances") as tmp, progress_bar() as prog:
+        task = prog.add_task(f"instances {scn.general.name} / {args.planner}", total=scn.general.horizon_slots)
+        (tmp / "scenario.toml").write_text(scenario_toml(scn, "the scenario of these slot files"))
+        while not env.done:
+            inst, k = obs.instance, obs.slot
+            meta = {"scenario": scn.general.name, "slot": k, "seed": seed, "planner": args.planner}
+            inst.save(tmp / f"slot-{k:03d}.json", meta)
+            if inst.n_cells:
+                build_model(inst).writeProblem(str(tmp / f"slot-{k:03d}.cip"), verbose=False)
+            res = solve(inst, args.planner, time_limit=args.time_limit, gap=args.gap, seed=seed)
+            obs, *_ = env.step(res)
+            prog.update(task, advance=1, description=f"instances {scn.general.name}: slot {k}, {inst.n_cells} burning")
+    _log(f"wrote {env.slot} slots to {args.out} (slot-NNN.json, .npz, .cip; scenario.toml)")
     return 0
 
 
@@ -555,10 +612,15 @@ def build_parser() -> argparse.ArgumentParser:
                     help="no effect (scoring draws nothing at random); accepted as every command takes --seed")
     ev.set_defaults(func=cmd_evaluate)
 
-    pl = sub.add_parser("plan", help="plan the first slot of a scenario",
+    pl = sub.add_parser("plan", help="plan one slot: a scenario's first, a run's slot K, or a slot file",
                         description="Build the first slot of a scenario (ignition, then the detection delay of "
-                                    "free burn) and plan it with one planner.")
-    pl.add_argument("--scenario", required=True, metavar="FILE_OR_NAME", help="scenario TOML or bundled name")
+                                    "free burn), or slot K of a run folder's episode (its recorded plans flown "
+                                    "again up to K), or read a slot file of `pyroswarm instances`, and plan it "
+                                    "with one planner.")
+    pl.add_argument("--scenario", metavar="FILE_OR_NAME", help="scenario TOML or bundled name: its first slot")
+    pl.add_argument("--run", metavar="DIR", help="a run folder of `pyroswarm run`: its slot --slot")
+    pl.add_argument("--slot", type=int, metavar="K", help="with --run: the slot to plan (default 0)")
+    pl.add_argument("--instance", metavar="FILE.json", help="a slot file written by `pyroswarm instances`")
     pl.add_argument("--planner", required=True, metavar="NAME", help=_PLANNER_HELP)
     pl.add_argument("--time-limit", type=float, metavar="SECONDS", help="solver time limit (default 30)")
     pl.add_argument("--gap", type=float, default=1e-3, help="relative optimality gap to stop at (default 0.001)")
@@ -566,6 +628,18 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--json", action="store_true", help="print one JSON line")
     pl.add_argument("--out", metavar="FILE.json", help="also write the plan, as --json prints it, to this file")
     pl.set_defaults(func=cmd_plan)
+
+    ins = sub.add_parser("instances", help="write every slot of one episode as data files",
+                         description="Fly one episode with --planner and write each slot's instance as "
+                                     "slot-NNN.json + slot-NNN.npz (docs/plan.md, \"Slot instances as data\") "
+                                     "and slot-NNN.cip, the slot's MIP+CCRO model in SCIP's format.")
+    ins.add_argument("--scenario", required=True, metavar="FILE_OR_NAME", help="scenario TOML or bundled name")
+    ins.add_argument("--planner", required=True, metavar="NAME", help=_PLANNER_HELP)
+    ins.add_argument("--seed", type=int, help="episode seed (default: the scenario's seed)")
+    ins.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    ins.add_argument("--time-limit", type=float, default=30.0, metavar="SECONDS", help="per-slot limit (default 30)")
+    ins.add_argument("--gap", type=float, default=1e-3, help="relative optimality gap (default 0.001)")
+    ins.set_defaults(func=cmd_instances)
 
     r = sub.add_parser("run", help="run a closed-loop mission (slot by slot) and write its report",
                        description="Ignite, let the fire burn for the detection delay, then plan, fly, quench and "

@@ -18,5 +18,15 @@ from pyroswarm.plan.planners import PLANNERS, Planner, get_planner, register_pla
 from pyroswarm.plan.result import PlanResult, Sortie, Status, order_sorties
 from pyroswarm.plan.validate import check_plan
 
+
+def build_model(instance: SlotInstance, *, chance: bool = True, sortie_cap: int | None = None):
+    """The slot's MIP (MIP+CCRO's by default) as an unsolved PySCIPOpt model (`pyroswarm.plan.scip.
+    build_model`): `model.optimize()` it, or `model.writeProblem("slot.cip")` for another solver."""
+    from pyroswarm.plan.scip import build_model as build
+
+    return build(instance, chance=chance, sortie_cap=sortie_cap)
+
+
 __all__ = ["PLANNERS", "DeliveryModel", "PlanResult", "Planner", "SlotInstance", "Sortie", "Status", "Weights",
-           "build_instance", "check_plan", "get_planner", "order_sorties", "register_planner", "solve"]
+           "build_instance", "build_model", "check_plan", "get_planner", "order_sorties", "register_planner",
+           "solve"]

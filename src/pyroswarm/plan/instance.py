@@ -107,6 +107,20 @@ class SlotInstance:
     def n_cells(self) -> int:
         return int(self.cells.shape[0])
 
+    def save(self, path, meta: dict | None = None):
+        """Write the instance as path (.json) and an .npz beside it (`pyroswarm.plan.slotfile`); the
+        mission context is not saved. Returns the two paths."""
+        from pyroswarm.plan.slotfile import save_instance
+
+        return save_instance(self, path, meta)
+
+    @staticmethod
+    def load(path) -> SlotInstance:
+        """The instance `save` wrote at path (.json)."""
+        from pyroswarm.plan.slotfile import load_instance
+
+        return load_instance(path)
+
     @property
     def n_bases(self) -> int:
         return int(self.base_xy.shape[0])

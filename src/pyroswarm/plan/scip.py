@@ -188,6 +188,21 @@ def solve_slot(inst: SlotInstance, name: str, *, chance: bool = True, sortie_cap
                            dive=dive, patterns=patterns)
 
 
+def build_model(inst: SlotInstance, *, chance: bool = True, sortie_cap: int | None = None, name: str = "slot"):
+    """The slot's MIP as a PySCIPOpt model, not solved: MIP+CCRO's (chance=True, the robust chance
+    constraint as a second-order cone) or the plain MIP's (chance=False with its uniform sortie_cap).
+    Its objective, the constant included (SCIP's objective offset), is the planners' objective: solve
+    it with `model.optimize()`, or write it for another solver with `model.writeProblem("slot.cip")`
+    (or .lp / .mps, where the cone fits the format)."""
+    check_coefficients(inst)
+    scip = _scip()
+    m = scip.Model(name)
+    m.hideOutput()
+    with scip_errors(f"build_model: the slot of {inst.n_cells} burning cells"):
+        _build(scip, m, inst, chance=chance, sortie_cap=sortie_cap, fixed_bases=None)
+    return m
+
+
 def _solve_slot(inst: SlotInstance, name: str, *, chance: bool, sortie_cap: int | None, time_limit: float,
                 gap: float, seed: int, fixed_bases: np.ndarray | None, verbose: bool, params: dict | None,
                 start: list | None, dive: bool, patterns: bool) -> PlanResult:
