@@ -267,7 +267,10 @@ def test_run_cli_writes_the_run_folder_and_the_report_reads_back(tmp_path, capsy
     rows = list(csv.DictReader((out / "slots.csv").open()))
     assert len(rows) == summary["slots"] == len(summary["solve_time_s"])
     assert sum(int(r["drops"]) for r in rows) == summary["drops"]
-    assert all(r["gap"] == "" or 0 <= float(r["gap"]) <= 1e-3 + 1e-9 for r in rows if r["status"] == "optimal")
+    # inside a mission the engine check follows the model, which is then solved to CHECKED_GAP
+    from pyroswarm.plan.planners import CHECKED_GAP
+
+    assert all(r["gap"] == "" or 0 <= float(r["gap"]) <= CHECKED_GAP + 1e-9 for r in rows if r["status"] == "optimal")
     assert (out / "episode.gif").read_bytes()[:6] == b"GIF89a"
     from pyroswarm.fire.io import read_forest_grid
 
