@@ -122,7 +122,8 @@ def test_entry_point_planner_is_found_by_name(plugin, tmp_path, monkeypatch, cap
 def test_run_refuses_a_planner_that_returns_no_plan(plugin, tmp_path, capsys):
     code = main(["run", "--scenario", "forest20-c", "--planner", f"{plugin}:not_a_plan", "--out", str(tmp_path / "r")])
     err = capsys.readouterr().err
-    assert code == 2 and "returned dict in slot 0" in err and not (tmp_path / "r").exists()
+    assert code == 3 and f"planner '{plugin}:not_a_plan', slot 0 of forest20-c: returned dict" in err
+    assert len(err.strip().splitlines()) == 1 and not (tmp_path / "r").exists()
 
 
 def test_a_solver_failure_is_exit_3_naming_the_slot(tmp_path, capsys):

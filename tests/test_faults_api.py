@@ -114,7 +114,6 @@ EPISODE = [
     pytest.param({"scenario": ""}, "scenario", id="scenario-empty"),
     pytest.param({"planner": 3}, "planner", id="planner-int"),
     pytest.param({"planner": None}, "planner", id="planner-none"),
-    pytest.param({"planner": plan_greedy}, "planner", id="planner-function"),
     pytest.param({"seed": -1}, "seed", id="seed-negative"),
     pytest.param({"seed": 2**32}, "seed", id="seed-too-big"),
     pytest.param({"seed": 1.5}, "seed", id="seed-float"),

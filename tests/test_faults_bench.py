@@ -57,12 +57,13 @@ LOG = os.environ["PYROSWARM_TEST_LOG"]
 
 
 def flaky(instance, *, time_limit, gap, seed):
-    """none's plan, logged by episode seed; fails in the episode whose seed the environment names."""
+    """none's plan, logged by episode seed; stops the bench (as Ctrl-C does) in the episode whose seed
+    the environment names (a planner that raises only fails its own episode)."""
     episode = instance.context.seed
     with open(LOG, "a") as fh:
         fh.write(f"{episode}\\n")
     if str(episode) == os.environ.get("PYROSWARM_TEST_FAIL"):
-        raise RuntimeError("planner crashed")
+        raise KeyboardInterrupt
     return get_planner("none")(instance, time_limit=time_limit, gap=gap, seed=seed)
 '''
 
@@ -82,12 +83,11 @@ def _episodes_seen(log) -> set[int]:
 
 
 def _stopped_bench(tmp_path, monkeypatch, seeds: int, fail: int) -> list[str]:
-    """Run a bench of the flaky planner that crashes in episode `fail`; its argv, to run it again."""
+    """Run a bench of the flaky planner that is interrupted in episode `fail`; its argv, to run it again."""
     argv = ["bench", "--scenarios", "forest20-c", "--planners", "flaky_planner:flaky", "--seeds", str(seeds),
             "--workers", "1", "--out", str(tmp_path / "b")]
     monkeypatch.setenv("PYROSWARM_TEST_FAIL", str(fail))
-    with pytest.raises(RuntimeError, match="planner crashed"):
-        main(argv)
+    assert main(argv) == 130
     return argv
 
 
@@ -115,8 +115,7 @@ def test_the_journal_of_another_bench_is_not_resumed(flaky, tmp_path, capsys, mo
     base = ["bench", "--scenarios", "forest20-c", "--planners", "flaky_planner:flaky", "--workers", "1",
             "--out", str(out)]
     monkeypatch.setenv("PYROSWARM_TEST_FAIL", "1")
-    with pytest.raises(RuntimeError, match="planner crashed"):
-        main(base + ["--seeds", "3"])
+    assert main(base + ["--seeds", "3"]) == 130
     monkeypatch.delenv("PYROSWARM_TEST_FAIL")
     flaky.unlink()
     assert main(base + ["--seeds", "2", "--time-limit", "20"]) == 0  # another command: starts afresh
