@@ -255,16 +255,19 @@ def cmd_plan(args: argparse.Namespace) -> int:
         raise InputError("--slot needs --run (a run folder whose episode holds the slot)")
     slot, where = 0, "first slot"
     if args.instance:
+        import json
+
         from pyroswarm.plan.instance import SlotInstance
 
         inst = SlotInstance.load(args.instance)
+        inst_meta = json.loads(Path(args.instance).read_text()).get("meta", {})
         scn_name, inputs = Path(args.instance).stem, [args.instance]
         where = f"slot file {args.instance}"
     elif args.run:
         from pyroswarm.mission.replay import replay_to_slot
 
         slot = 0 if args.slot is None else args.slot
-        env, _ = replay_to_slot(args.run, slot)
+        env, run_summary = replay_to_slot(args.run, slot)
         inst = env.obs.instance
         scn_name, inputs = env.scenario.general.name, [args.run]
         where = f"slot {slot} of the run in {args.run}"
@@ -276,10 +279,19 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
         check_output_file(args.out, inputs=inputs)
     if args.scenario:
+        from pyroswarm.mission.env import future_seed
+
+        # the scenario's seed unless --seed says otherwise, as `run` does: the same first slot as run's
+        seed = scn.general.seed if args.seed is None else args.seed
         world = build_world(scn)
-        state = ignite(world, args.seed)
+        state = ignite(world, seed)
         n = len(world.drone_base)
-        inst = slot_instance(world, state, np.ones(n), np.ones(n, dtype=bool), default_surrogate())
+        inst = slot_instance(world, state, np.ones(n), np.ones(n, dtype=bool), default_surrogate(),
+                             seed=future_seed(seed, 0))
+    elif args.run:
+        seed = int(run_summary["seed"]) + slot if args.seed is None else args.seed  # what run's planner had there
+    else:
+        seed = int(inst_meta.get("seed", 0)) + int(inst_meta.get("slot", 0)) if args.seed is None else args.seed
     from pyroswarm.errors import SolverError
     from pyroswarm.plan.checked import over_time_limit
     from pyroswarm.plan.planners import solve
@@ -287,7 +299,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     limit = args.time_limit or 30.0
     t0 = time.perf_counter()
     try:  # solve checks and re-scores the plan; its error is one line naming the planner
-        res = solve(inst, args.planner, time_limit=limit, gap=args.gap, seed=args.seed)
+        res = solve(inst, args.planner, time_limit=limit, gap=args.gap, seed=seed)
     except SolverError as exc:  # ... and here the slot and scenario too, as run's do
         head = f"planner {args.planner!r}: "
         text = str(exc)
@@ -624,7 +636,8 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--planner", required=True, metavar="NAME", help=_PLANNER_HELP)
     pl.add_argument("--time-limit", type=float, metavar="SECONDS", help="solver time limit (default 30)")
     pl.add_argument("--gap", type=float, default=1e-3, help="relative optimality gap to stop at (default 0.001)")
-    pl.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    pl.add_argument("--seed", type=int,
+                    help="seed (default: the scenario's, as run uses; with --run, the one run's planner had)")
     pl.add_argument("--json", action="store_true", help="print one JSON line")
     pl.add_argument("--out", metavar="FILE.json", help="also write the plan, as --json prints it, to this file")
     pl.set_defaults(func=cmd_plan)
