@@ -314,6 +314,12 @@ def test_run_list_shows_every_bundled_scenario(capsys):
     names = set(bundled_scenarios())
     assert {"forest20-a", "forest20-b", "forest20-c", "forest20-d"} <= names and len(names) >= 6
     assert all(n[:12] in out for n in names)
+    # each with what its file says it is for: the first words of its leading comment
+    from pyroswarm.cli import _about
+
+    for path in bundled_scenarios().values():
+        about = _about(path)
+        assert about and about.split()[0] in out and "#" not in about
 
 
 @pytest.mark.parametrize(("edit", "fragment"), [

@@ -390,6 +390,18 @@ def _summary_table(eps, title: str):
     return table
 
 
+def _about(path: Path) -> str:
+    """A scenario file's first sentence of its leading comment (what the scenario is for)."""
+    lines = []
+    for line in path.read_text().splitlines():
+        if not line.startswith("#"):
+            break
+        lines.append(line.lstrip("#").strip())
+    text = " ".join(lines)
+    cut = text.find(". ")
+    return text if cut < 0 else text[: cut + 1]
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from rich.console import Console
 
@@ -399,13 +411,13 @@ def cmd_run(args: argparse.Namespace) -> int:
         from rich.table import Table
 
         table = Table(title="bundled scenarios (pyroswarm run --scenario NAME)")
-        for col in ("name", "landscape", "fire", "bases / drones", "slot, horizon"):
-            table.add_column(col, no_wrap=col == "name")
-        for name in sorted(bundled_scenarios()):
+        for col in ("name", "about", "landscape", "fire", "bases / drones", "slot, horizon"):
+            table.add_column(col, no_wrap=col == "name", ratio=3 if col == "about" else None)
+        for name, path in sorted(bundled_scenarios().items()):
             scn = load_scenario(name)
             lv, ig = scn.landscape, scn.ignition
             fire = f"cells {list(ig.cells)}" if ig.cells is not None else f"rc {[list(p) for p in ig.rc]}"
-            table.add_row(name, lv.instance or f"patchy {lv.rows}x{lv.cols}",
+            table.add_row(name, _about(path), lv.instance or f"patchy {lv.rows}x{lv.cols}",
                           f"{fire}, found after {scn.general.detection_delay_minutes:g} min",
                           f"{len(scn.bases)} / {sum(b.drones for b in scn.bases)}",
                           f"{scn.general.slot_minutes:g} min x {scn.general.horizon_slots}")
