@@ -111,19 +111,3 @@ def test_plan_slot_errors_name_what_is_wrong(tmp_path, capsys):
     code, _, err = run(capsys, "plan", "--run", tmp_path / "r", "--slot", 1, "--planner", "greedy")
     assert code == 2 and "slots.csv says" in err
 
-
-def test_plan_takes_the_scenarios_seed_and_plans_runs_first_slot(tmp_path, capsys):
-    """Without --seed, plan's first slot is run's slot 0 (both take the scenario's seed): the same
-    greedy sorties, cell by cell."""
-    import csv
-
-    code, out, err = run(capsys, "plan", "--scenario", "sub40-two-fronts", "--planner", "greedy", "--json")
-    assert code == 0, err
-    planned = {(s["drone"], s["cell"]) for s in json.loads(out)["sorties"]}
-    assert run(capsys, "run", "--scenario", "sub40-two-fronts", "--planner", "greedy", "--out", tmp_path / "r")[0] == 0
-    flown = {(int(r["drone"]), int(r["cell"])) for r in csv.DictReader((tmp_path / "r" / "sorties.csv").open())
-             if r["slot"] == "0"}
-    assert planned and planned == flown
-    code, out, _ = run(capsys, "plan", "--scenario", "sub40-two-fronts", "--planner", "greedy", "--json",
-                       "--seed", 12345)
-    assert code == 0

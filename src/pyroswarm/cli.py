@@ -513,10 +513,14 @@ def _name_list(option: str, text: str | None) -> list[str] | None:
 
 def cmd_bench(args: argparse.Namespace) -> int:
     from pyroswarm.config import load_scenario, scenario_inputs
-    from pyroswarm.mission.bench import TABLE1_PLANNERS, run_bench
+    from pyroswarm.mission.bench import default_planners, run_bench
 
     names = _name_list("--scenarios", args.scenarios)
-    planners = _name_list("--planners", args.planners) or list(TABLE1_PLANNERS)
+    planners = _name_list("--planners", args.planners)
+    if planners is None:  # the default set, less what this installation cannot run, said on stderr
+        planners, left = default_planners()
+        for why in left:
+            _log(f"bench: left out of the default planners: {why}")
     last = args.seed + args.seeds - 1
     if last > SEED_MAX:
         raise InputError(f"--seed {args.seed} with --seeds {args.seeds} runs seeds up to {last}, past the largest "
@@ -706,7 +710,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="override every scenario's objective.lookahead: slot = the paper's one-slot objective "
                          "(default: as each scenario says)")
     bn.add_argument("--planners", metavar="A,B",
-                    help="comma-separated planners, as --planner of run (default mip,mip-ccro,ga,greedy,none)")
+                    help="comma-separated planners, as --planner of run (default mip,mip-ccro,ga,greedy,none, "
+                         "less any this installation lacks)")
     bn.add_argument("--seeds", type=int, default=30, help="episodes per scenario and planner (default 30)")
     bn.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
     bn.add_argument("--workers", type=int, default=None, help="processes, or local Ray CPUs (default: CPU count)")

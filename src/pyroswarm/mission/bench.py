@@ -24,6 +24,22 @@ from pyroswarm.progress import progress_bar
 
 TABLE1_SCENARIOS = ("forest20-a", "forest20-b", "forest20-c", "forest20-d")
 TABLE1_PLANNERS = ("mip", "mip-ccro", "ga", "greedy", "none")
+
+
+def default_planners() -> tuple[list[str], list[str]]:
+    """(the Table 1 planners this installation can run, the messages for those it cannot): a core
+    install has no PyGAD, and a default bench should run without it rather than fail."""
+    from pyroswarm.errors import InputError
+    from pyroswarm.plan.planners import get_planner
+
+    ok, left = [], []
+    for name in TABLE1_PLANNERS:
+        try:
+            get_planner(name)
+            ok.append(name)
+        except InputError as exc:
+            left.append(str(exc))
+    return ok, left
 COLUMNS = ("scenario", "planner", "seed", "extinguished", "rounds", "burned_cells", "value_lost", "burn_cost", "moves",
            "moves_m", "drops", "sorties_overrun", "battery_swaps", "solve_time_total_s", "solve_time_max_s", "slots",
            "mission_cost", "wall_time_s", "slots_over_time_limit", "failed", "error")
