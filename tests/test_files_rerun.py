@@ -43,3 +43,22 @@ def test_bench_defaults_to_the_planners_this_installation_has(monkeypatch):
     ok, left = default_planners()
     assert ok == [p for p in TABLE1_PLANNERS if p != "ga"]
     assert len(left) == 1 and "pip install 'pyroswarm[ga]'" in left[0]
+
+
+def test_a_run_folders_scenario_file_flies_the_episode_again(tmp_path, capsys):
+    """scenario.toml records the run's planner and seed: `run --scenario` on it alone reruns it."""
+    from pyroswarm.mission.episode import TIMING_KEYS
+
+    assert run(capsys, "run", "--scenario", "forest20-c", "--planner", "greedy", "--seed", 7,
+               "--out", tmp_path / "a")[0] == 0
+    text = (tmp_path / "a" / "scenario.toml").read_text()
+    assert 'planner = "greedy"' in text and "seed = 7" in text
+    code, _, err = run(capsys, "run", "--scenario", tmp_path / "a" / "scenario.toml", "--out", tmp_path / "b")
+    assert code == 0, err
+    a, b = (json.loads((tmp_path / d / "summary.json").read_text()) for d in ("a", "b"))
+    for key in (*TIMING_KEYS, "scenario"):
+        a.pop(key, None)
+        b.pop(key, None)
+    assert a == b and a["planner"] == "greedy" and a["seed"] == 7
+    code, _, err = run(capsys, "run", "--scenario", "forest20-c", "--out", tmp_path / "c")
+    assert code == 2 and "give --planner" in err

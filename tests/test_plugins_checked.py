@@ -103,9 +103,14 @@ def _instance():
     from pyroswarm.config import load_scenario
     from pyroswarm.mission.world import build_world, default_surrogate, ignite, slot_instance
 
-    w = build_world(load_scenario(SCENARIO))
+    from pyroswarm.mission.env import future_seed
+
+    scn = load_scenario(SCENARIO)
+    w = build_world(scn)
     n = len(w.drone_base)
-    return slot_instance(w, ignite(w), np.ones(n), np.ones(n, dtype=bool), default_surrogate())
+    # plan's first slot: run's slot 0 (the scenario's seed, and the value of the future's draws of slot 0)
+    return slot_instance(w, ignite(w), np.ones(n), np.ones(n, dtype=bool), default_surrogate(),
+                         seed=future_seed(scn.general.seed, 0))
 
 
 def _one_line_error(err: str, name: str, slot: int, fragment: str) -> None:

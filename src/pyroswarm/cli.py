@@ -423,12 +423,17 @@ def cmd_run(args: argparse.Namespace) -> int:
                           f"{scn.general.slot_minutes:g} min x {scn.general.horizon_slots}")
         Console().print(table)
         return 0
-    if args.scenario is None or args.planner is None:
+    if args.scenario is None:
         raise InputError("give --scenario and --planner (or --list)")
     from pyroswarm.outputs import check_output_folder
     from pyroswarm.report.episode import write_run
 
     scn = load_scenario(args.scenario)
+    if args.planner is None:  # a run folder's scenario.toml names the planner it was flown with
+        if scn.general.planner is None:
+            raise InputError(f"give --planner (the scenario {args.scenario} names none at its top level, key "
+                             "planner)")
+        args.planner = scn.general.planner
     inputs = scenario_inputs(scn)
     label = args.planner.replace(":", "-").replace("/", "-")  # a module:function planner names no subfolder
     seed = scn.general.seed if args.seed is None else args.seed

@@ -47,6 +47,9 @@ class General:
     slot_minutes: float = _key(60.0, "float", 1.0, 1440.0)
     horizon_slots: int = _key(12, "int", 1, 1000)
     detection_delay_minutes: float = _key(120.0, "float", 0.0, 7 * 1440.0)
+    # the planner `pyroswarm run` flies when --planner is not given: a run folder's scenario.toml
+    # records its run's, so that `run --scenario FOLDER/scenario.toml` flies the episode again
+    planner: str | None = _key(None, "str?")
 
 
 @dataclass(frozen=True)

@@ -296,9 +296,14 @@ def write_run(out: Path, ep: Episode, grids: bool = False, inputs=()) -> None:
 
         (tmp / "episode.geojson").write_text(dumps(episode_geojson(ep)) + "\n")
         if ep.scenario is not None:
+            from dataclasses import replace
+
             from pyroswarm.config import scenario_toml
 
-            (tmp / "scenario.toml").write_text(scenario_toml(ep.scenario))
+            # the episode's seed and planner, so that `run --scenario` on this file flies it again
+            general = replace(ep.scenario.general, seed=int(ep.summary["seed"]), planner=str(ep.summary["planner"]))
+            (tmp / "scenario.toml").write_text(scenario_toml(replace(ep.scenario, general=general),
+                                                             "the scenario of this run, with its seed and planner"))
         (tmp / "episode.gif").write_bytes(gif)
         if grids:
             from pyroswarm.fire.engine import burned_mask
