@@ -30,8 +30,9 @@ def test_sorties_csv_accounts_for_every_planned_sortie(tmp_path):
     for r in rows:
         assert int(r["cell"]) - 1 == int(r["row"]) * cols + int(r["col"])  # 1-based Cell2Fire ids
         assert r["base"] in {b.name for b in scn.bases}
-        if r["depart_min"]:
-            assert float(r["depart_min"]) <= float(r["drop_min"]) <= float(r["return_min"])
+        if r["depart_min_from_slot_start"]:
+            assert (float(r["depart_min_from_slot_start"]) <= float(r["drop_min_from_slot_start"])
+                    <= float(r["return_min_from_slot_start"]))
         reason = r["reason"]
         if r["delivered"] == "true":
             assert reason == "put out" if r["cell_put_out"] == "true" else reason.startswith("wasted")
@@ -64,7 +65,8 @@ def test_geojson_has_bases_sorties_and_fire_in_grid_units_without_a_prj(tmp_path
     gj = json.loads((out / "episode.geojson").read_text())
     kinds = [f["properties"]["kind"] for f in gj["features"]]
     rows = list(csv.DictReader((out / "sorties.csv").open()))
-    assert kinds.count("base") == 3 and kinds.count("sortie") == sum(bool(r["depart_min"]) for r in rows)
+    flown = sum(bool(r["depart_min_from_slot_start"]) for r in rows)
+    assert kinds.count("base") == 3 and kinds.count("sortie") == flown
     slots = list(csv.DictReader((out / "slots.csv").open()))
     fires = [f for f in gj["features"] if f["properties"]["kind"] == "fire"]
     assert [f["properties"]["burning_cells"] for f in fires] == [int(s["burning"]) for s in slots]

@@ -62,3 +62,13 @@ def test_a_run_folders_scenario_file_flies_the_episode_again(tmp_path, capsys):
     assert a == b and a["planner"] == "greedy" and a["seed"] == 7
     code, _, err = run(capsys, "run", "--scenario", "forest20-c", "--out", tmp_path / "c")
     assert code == 2 and "give --planner" in err
+
+
+def test_sorties_csv_says_whose_rows_they_are_and_what_its_minutes_count_from(tmp_path, capsys):
+    import csv
+
+    assert run(capsys, "run", "--scenario", "forest20-a", "--planner", "greedy", "--seed", 4,
+               "--out", tmp_path / "r")[0] == 0
+    rows = list(csv.DictReader((tmp_path / "r" / "sorties.csv").open()))
+    assert rows and {(r["scenario"], r["planner"], r["seed"]) for r in rows} == {("forest20-a", "greedy", "4")}
+    assert {"depart_min_from_slot_start", "drop_min_from_slot_start", "return_min_from_slot_start"} <= set(rows[0])

@@ -101,9 +101,8 @@ def plugin(tmp_path, monkeypatch):
 
 def _instance():
     from pyroswarm.config import load_scenario
-    from pyroswarm.mission.world import build_world, default_surrogate, ignite, slot_instance
-
     from pyroswarm.mission.env import future_seed
+    from pyroswarm.mission.world import build_world, default_surrogate, ignite, slot_instance
 
     scn = load_scenario(SCENARIO)
     w = build_world(scn)

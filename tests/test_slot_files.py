@@ -107,7 +107,8 @@ def test_plan_slot_errors_name_what_is_wrong(tmp_path, capsys):
     # a run folder whose plans were changed no longer replays: an error, not another slot
     csv = tmp_path / "r" / "sorties.csv"
     lines = csv.read_text().splitlines()
-    csv.write_text("\n".join([lines[0]] + [ln for ln in lines[1:] if not ln.startswith("0,")]) + "\n")
+    slot = lines[0].split(",").index("slot")
+    csv.write_text("\n".join([lines[0]] + [ln for ln in lines[1:] if ln.split(",")[slot] != "0"]) + "\n")
     code, _, err = run(capsys, "plan", "--run", tmp_path / "r", "--slot", 1, "--planner", "greedy")
     assert code == 2 and "slots.csv says" in err
 

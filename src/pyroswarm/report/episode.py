@@ -274,11 +274,23 @@ drop came after the slot ended; black outlines mark the cells worth more than an
 
 SORTIE_COLUMNS = ("slot", "drone", "base", "cell", "row", "col", "order", "depart_min", "drop_min", "return_min",
                   "delivered", "cell_put_out", "reason")
+# the file's header: which episode each row is of (so files of several runs join), and minutes named
+# for what they count from
+SORTIE_HEADER = ("scenario", "planner", "seed", *(f"{c}_from_slot_start" if c.endswith("_min") else c
+                                                  for c in SORTIE_COLUMNS))
 
 
 def sorties_csv(ep: Episode) -> str:
-    """Every planned sortie of the episode and what became of it (`pyroswarm.mission.env.SortieRecord`)."""
-    return _records_csv(SORTIE_COLUMNS, [r for s in ep.slots for r in s.sorties], ".2f")
+    """Every planned sortie of the episode and what became of it (`pyroswarm.mission.env.SortieRecord`),
+    each row led by the episode's scenario, planner and seed."""
+    body = _records_csv(SORTIE_COLUMNS, [r for s in ep.slots for r in s.sorties], ".2f").splitlines()[1:]
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(SORTIE_HEADER)
+    lead = [ep.summary["scenario"], ep.summary["planner"], ep.summary["seed"]]
+    for row in csv.reader(body):
+        w.writerow([*lead, *row])
+    return buf.getvalue()
 
 
 def write_run(out: Path, ep: Episode, grids: bool = False, inputs=()) -> None:
