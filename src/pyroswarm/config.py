@@ -213,23 +213,57 @@ def values_path(scn: Scenario) -> Path | None:
     return p if p.is_absolute() else Path(scn.path).parent / p
 
 
+def instance_path(scn: Scenario) -> str | Path | None:
+    """The folder of `landscape.instance`: a bundled instance's bare name stays that instance (a folder
+    of the same name in the working folder never shadows it; write ./NAME for such a folder); any
+    other value is a path, as written if absolute, else relative to the scenario file's own folder.
+    None without an instance."""
+    from pyroswarm.fire.landscape import BUNDLED
+
+    inst = scn.landscape.instance
+    if inst is None:
+        return None
+    if inst in BUNDLED:
+        return inst
+    p = Path(inst).expanduser()
+    return p if p.is_absolute() else Path(scn.path).parent / p
+
+
+def weather_path(scn: Scenario, instance_folder: Path | None) -> Path | None:
+    """The file of `weather.file`: as written if absolute; else relative to the scenario file's own
+    folder, or to the instance folder as Cell2Fire names them (`Weathers/Weather5.csv`). Where both
+    hold such a file (different files), an InputError: the scenario must say which. None if unset;
+    the scenario's folder's path, whether it exists or not, when neither holds one."""
+    wf = scn.weather.file
+    if wf is None:
+        return None
+    p = Path(wf).expanduser()
+    if p.is_absolute():
+        return p
+    mine = Path(scn.path).parent / p
+    theirs = instance_folder / p if instance_folder is not None else None
+    if theirs is not None and theirs.exists():
+        if mine.exists() and mine.resolve() != theirs.resolve():
+            raise InputError(f"{scn.path}: weather.file {wf!r} names two files, {mine} (beside the scenario) and "
+                             f"{theirs} (in the instance); give an absolute path or rename one")
+        return theirs
+    return mine
+
+
 def scenario_inputs(scn: Scenario) -> list[Path]:
     """The files and folders a scenario reads (its own file, the instance folder, the weather and values
     files): an output may not be, hold or lie inside any of them (`pyroswarm.outputs`)."""
     from pyroswarm.fire.landscape import BUNDLED, bundled_instance_dir
 
     found = [Path(scn.path)]
-    inst = scn.landscape.instance
+    inst = instance_path(scn)
     folder = None
     if inst is not None:
-        folder = Path(inst) if Path(inst).is_dir() or inst not in BUNDLED else bundled_instance_dir(inst)
+        folder = bundled_instance_dir(inst) if inst in BUNDLED else Path(inst)
         found.append(folder)
-    wf = scn.weather.file
-    if wf is not None:
-        for cand in ([folder / wf] if folder is not None and not Path(wf).is_absolute() else []) + [Path(wf)]:
-            if cand.exists():
-                found.append(cand)
-                break
+    wf = weather_path(scn, folder)
+    if wf is not None and wf.exists():
+        found.append(wf)
     grid = values_path(scn)
     if grid is not None:
         found.append(Path(grid))
@@ -537,11 +571,20 @@ def scenario_toml(scn: Scenario, comment: str = "") -> str:
     grid = values_path(scn)
     if grid is not None:  # read from the scenario's folder: written in full, so the copy reads the same file
         values["landscape"]["values"] = str(grid.resolve())
+    folder = None
     if inst is not None:  # keys that do not apply are left out (the file would not load back otherwise)
-        values["landscape"] = {"instance": str(Path(inst).resolve()) if Path(inst).exists() else inst,
+        from pyroswarm.fire.landscape import BUNDLED, bundled_instance_dir
+
+        ip = instance_path(scn)
+        folder = bundled_instance_dir(inst) if ip == inst and inst in BUNDLED else Path(ip)
+        values["landscape"] = {"instance": inst if ip == inst else str(Path(ip).resolve()),
                                "values": values["landscape"]["values"]}
     if values["weather"]["file"] is not None:
-        values["weather"] = {"file": values["weather"]["file"]}
+        wp = weather_path(scn, folder)
+        # one named in the instance folder stays so (the instance is written in full); any other in full
+        inside = folder is not None and not Path(values["weather"]["file"]).is_absolute() and \
+            (folder / values["weather"]["file"]).exists() and wp == folder / values["weather"]["file"]
+        values["weather"] = {"file": values["weather"]["file"] if inside else str(wp.resolve())}
     where = Path(scn.path).name
     return toml_text(values, values["fleet"]["bases"], comment or f"scenario {scn.name} ({where}) as resolved, "
                                                                  f"every default written out")

@@ -243,12 +243,11 @@ def load_instance(name_or_dir: str | Path) -> Landscape:
     """
     text = str(name_or_dir)
     folder = Path(text)
-    if not folder.is_dir():
-        if text in BUNDLED:
-            folder = bundled_instance_dir(text)
-        else:
-            raise InputError(f"instance {text!r}: not a folder and not a bundled instance "
-                             f"(bundled: {', '.join(BUNDLED)})")
+    if isinstance(name_or_dir, str) and text in BUNDLED:  # a bare bundled name: never a folder that shadows it
+        folder = bundled_instance_dir(text)
+    elif not folder.is_dir():
+        raise InputError(f"instance {text!r}: not a folder and not a bundled instance "
+                         f"(bundled: {', '.join(BUNDLED)})")
     lookup_path = folder / "fbp_lookup_table.csv"
     found = io.read_grid(folder, "Forest")
     if found is None:

@@ -46,9 +46,11 @@ def build_world(scn: Scenario) -> World:
     ignitions on burnable cells of the grid, bases on the grid and not on an ignition cell."""
     where = scn.path
     lv = scn.landscape
+    from pyroswarm.config import instance_path, weather_path
+
     if lv.instance is not None:
         try:
-            lsc = load_instance(lv.instance)
+            lsc = load_instance(instance_path(scn))
         except InputError as exc:  # the instance's own file and line, after the key that named it
             raise InputError(f"{where}: landscape.instance: {exc}") from None
     else:
@@ -57,9 +59,10 @@ def build_world(scn: Scenario) -> World:
                               cell_size_m=lv.cell_size_m, name=scn.name)
     wv = scn.weather
     if wv.file is not None:
-        p = lsc.resolve(wv.file)
+        p = weather_path(scn, lsc.folder)
         if not p.exists():
-            raise InputError(f"{where}: weather.file {wv.file!r} not found")
+            near = f" or in the instance folder {lsc.folder}" if lsc.folder is not None else ""
+            raise InputError(f"{where}: weather.file {wv.file!r} not found (looked for {p}{near})")
         try:
             weather = replace(read_weather(p, label=wv.file), hold_last=True)
         except InputError as exc:
