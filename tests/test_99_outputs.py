@@ -89,3 +89,52 @@ def test_geojson_is_wgs84_where_the_landscape_has_a_prj(tmp_path):
     # 400cellsC1's Forest.prj: NAD83, transverse Mercator on 117 W (Alberta), grid near 51.6 N, 117.6 W
     for lon, lat in pts:
         assert -117.7 < lon < -117.5 and 51.6 < lat < 51.7
+
+
+def _polygons(gj, kind):
+    from shapely.geometry import shape
+
+    return [(f, shape(f["geometry"])) for f in gj["features"] if f["properties"]["kind"] == kind]
+
+
+def test_geojson_polygons_are_valid_one_perimeter_a_slot(tmp_path):
+    """Every fire, perimeter and footprint polygon is valid by the OGC rules (shapely), exteriors
+    counter-clockwise as RFC 7946 asks, and each covers exactly its cells' area."""
+    from shapely.geometry import Polygon
+
+    out = _run(tmp_path, "sub40-two-fronts")
+    gj = json.loads((out / "episode.geojson").read_text())
+    slots = list(csv.DictReader((out / "slots.csv").open()))
+    cell = gj["pyroswarm"]["cell_size_m"] ** 2
+    perimeters = _polygons(gj, "perimeter")
+    assert [f["properties"]["slot"] for f, _ in perimeters] == [int(s["slot"]) for s in slots]
+    for kind, count in (("fire", "burning_cells"), ("perimeter", "cells"), ("footprint", None)):
+        for f, geom in _polygons(gj, kind):
+            assert geom.is_valid, (kind, f["properties"])
+            for ring in f["geometry"]["coordinates"]:
+                assert Polygon(ring[0]).exterior.is_ccw  # (a hole, if any, runs the other way)
+            if count is not None:
+                assert geom.area == pytest.approx(f["properties"][count] * cell)
+    grown = [g.area for _, g in perimeters]
+    assert grown == sorted(grown)  # the fire's reach only grows
+
+
+def test_geojson_lonlat_round_trips_to_the_grid(tmp_path):
+    """Where the landscape has a .prj, the perimeter's corners map back onto cell corners of the grid."""
+    pyproj = pytest.importorskip("pyproj")
+    from pyroswarm.fire.landscape import load_instance
+    from pyroswarm.report.geo import _arcinfo_proj
+
+    text = bundled_scenarios()["forest20-c"].read_text().replace('instance = "Sub20x20"', 'instance = "400cellsC1"')
+    (tmp_path / "c1.toml").write_text(text)
+    out = _run(tmp_path, tmp_path / "c1.toml", planner="greedy")
+    gj = json.loads((out / "episode.geojson").read_text())
+    lsc = load_instance("400cellsC1")
+    crs = pyproj.CRS.from_proj4(_arcinfo_proj(lsc.crs_text))
+    back = pyproj.Transformer.from_crs("EPSG:4326", crs, always_xy=True)
+    for f, geom in _polygons(gj, "perimeter"):
+        assert geom.is_valid
+        for lon, lat in f["geometry"]["coordinates"][0][0]:
+            x, y = back.transform(lon, lat)
+            c, r = (x - lsc.xll) / lsc.cell_size_m, (y - lsc.yll) / lsc.cell_size_m
+            assert abs(c - round(c)) < 1e-3 and abs(r - round(r)) < 1e-3  # on a cell corner, to 0.1 m

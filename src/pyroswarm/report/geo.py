@@ -1,5 +1,8 @@
 """episode.geojson: the bases, every sortie's flight line and the fire at each slot, in map coordinates.
 
+Areas (the burning cells, the fire's perimeter, the footprint) are the union of their cells, built
+with shapely: polygons of cells side by side that merely touched would be invalid by the OGC rules.
+
 Where the landscape's coordinate system is known (Forest.prj next to Forest.asc, or a GeoTIFF's
 own), the coordinates are WGS84 longitude and latitude, as RFC 7946 asks, through pyproj (an
 optional extra: `pip install 'pyroswarm[geotiff]'`). Otherwise (a generated landscape, no .prj, or
@@ -86,9 +89,9 @@ def _finite_corners(transform, x0: float, y0: float, width: float, height: float
 
 def episode_geojson(ep) -> dict:
     """The run's FeatureCollection (module docstring): a Point per base, a LineString per flown sortie
-    (base to cell centre), and per slot a MultiPolygon of the burning cells at its observation (cells
-    as rectangles merged along rows), plus the fire's footprint at the end (cells burned, burning or
-    put out)."""
+    (base to cell centre), and per slot a MultiPolygon of the burning cells at its observation and
+    one of its perimeter (every cell the fire has reached: burning, burned or put out), plus the
+    fire's footprint at the end; each the union of its cells, valid by the OGC rules."""
     lsc = ep.landscape
     rows, cols = ep.frames.shape[1:]
     cs = lsc.cell_size_m if lsc is not None else 100.0
@@ -110,14 +113,37 @@ def episode_geojson(ep) -> dict:
             x, y = transform(x, y)
         return [round(float(x), 7 if transform is not None else 2), round(float(y), 7 if transform is not None else 2)]
 
+    digits = 7 if transform is not None else 2
+
+    def to_map(pts: np.ndarray) -> np.ndarray:
+        """(col, row) grid positions [N, 2] -> map (or lon, lat) coordinates [N, 2], rounded."""
+        x, y = xll + pts[:, 0] * cs, yll + (rows - pts[:, 1]) * cs
+        if transform is not None:
+            x, y = transform(x, y)
+        return np.round(np.column_stack([x, y]), digits)
+
     def area(mask: np.ndarray) -> list:
-        polys = []
-        for r in range(rows):
+        """MultiPolygon coordinates of the cells of `mask`: the cells' union (shapely), so polygons that
+        share an edge are one and every ring is valid by the OGC rules (row strips side by side are not),
+        exteriors counter-clockwise and holes clockwise as RFC 7946 asks."""
+        import shapely
+        from shapely.geometry import box
+        from shapely.geometry.polygon import orient
+
+        strips = []
+        for r in range(rows):  # the row's runs of cells first: fewer boxes for the union
             run = np.flatnonzero(np.diff(np.concatenate([[0], mask[r].astype(np.int8), [0]])))
-            for c0, c1 in zip(run[::2], run[1::2], strict=True):
-                ring = [point(r, c0), point(r, c1), point(r + 1, c1), point(r + 1, c0), point(r, c0)]
-                polys.append([ring[::-1]])  # counter-clockwise exterior (north up)
-        return polys
+            strips += [box(c0, r, c1, r + 1) for c0, c1 in zip(run[::2], run[1::2], strict=True)]
+        if not strips:
+            return []
+        merged = shapely.transform(shapely.union_all(strips), to_map)
+        parts = list(merged.geoms) if hasattr(merged, "geoms") else [merged]
+        out = []
+        for p in parts:
+            p = orient(p, sign=1.0)
+            out.append([[list(map(float, xy)) for xy in p.exterior.coords]]
+                       + [[list(map(float, xy)) for xy in h.coords] for h in p.interiors])
+        return out
 
     feats = []
     names = ep.scenario.bases if ep.scenario is not None else ()
@@ -129,9 +155,13 @@ def episode_geojson(ep) -> dict:
                       "properties": props})
     brc = {x.name: (r, c) for x, (r, c) in zip(names, ep.base_rc, strict=False)}  # base name -> row, col
     for s in ep.slots:
+        frame = ep.frames[s.slot]
         feats.append({"type": "Feature", "geometry": {"type": "MultiPolygon",
-                                                      "coordinates": area(ep.frames[s.slot] == BURNING)},
+                                                      "coordinates": area(frame == BURNING)},
                       "properties": {"kind": "fire", "slot": s.slot, "burning_cells": int(s.burning)}})
+        reached = (frame == BURNED) | (frame == BURNING) | (frame == QUENCHED)
+        feats.append({"type": "Feature", "geometry": {"type": "MultiPolygon", "coordinates": area(reached)},
+                      "properties": {"kind": "perimeter", "slot": s.slot, "cells": int(reached.sum())}})
         for x in s.sorties:
             if x.depart_min is None or x.base not in brc:
                 continue
