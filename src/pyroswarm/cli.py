@@ -492,7 +492,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     ep = _episode(DEMO_SCENARIO, "mip-ccro", args.seed, 30.0, 1e-3, "demo")
     base = _episode(DEMO_SCENARIO, "none", args.seed, 30.0, 1e-3, "counterfactual")
-    write_run(out, ep, inputs=inputs)
+    write_run(out, ep, inputs=inputs, base=base)
     s, b = ep.summary, base.summary
     Console().print(_summary_table([ep, base], f"{s['scenario']}, seed {s['seed']}: drones (mip-ccro) vs none"))
     saved = b["burned_cells"] - s["burned_cells"]

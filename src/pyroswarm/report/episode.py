@@ -199,7 +199,7 @@ def _decision_rows(ep: Episode) -> list[str]:
     for x in ep.slots:
         closed = ", ".join(x.bases_unsafe) if x.bases_unsafe else ""
         cells = [x.slot, x.burning, x.sorties_planned, x.sorties_flown, x.drops, x.drops_lost, x.quenched,
-                 x.bases_active, closed, x.status, "" if x.gap is None else f"{100 * x.gap:.2f} %",
+                 x.bases_active, closed, x.status, "" if x.gap is None else f"{100 * x.gap:.2f}",
                  f"{x.solve_time_s:.2f}"]
         out.append("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in cells) + "</tr>")
     return out
@@ -213,7 +213,73 @@ def _valued_text(ep: Episode) -> str:
             f"{s['value_lost']:.2f} ordinary cells")
 
 
-def report_html(ep: Episode, gif: bytes) -> str:
+def _cost_parts(ep: Episode) -> dict[str, float]:
+    """The mission cost's parts by the scenario's weights: burn (value added after detection), bases
+    (bases used, summed over slots) and flying (metres)."""
+    w = ep.scenario.objective
+    bases = sum(x.bases_active for x in ep.slots)
+    fly = w.move * float(ep.summary["moves_m"])
+    return {"burn": float(ep.summary["mission_cost"]) - w.base * bases - fly, "bases": w.base * bases, "flying": fly}
+
+
+def _briefing(ep: Episode, base: Episode | None) -> str:
+    """The report's first screen: what happened (area in ha, value lost, contained or not and when,
+    the mission cost and its parts), beside the no-drones counterfactual when given; then what was
+    planned (landscape, weather, fleet per base, slots, detection delay, weights)."""
+    s, scn = ep.summary, ep.scenario
+    ha = (ep.landscape.cell_size_m if ep.landscape is not None else 100.0) ** 2 / 1e4
+    slot_h = scn.general.slot_minutes / 60.0
+
+    def when(e: Episode) -> str:
+        r = e.summary["rounds"]
+        if e.summary["extinguished"]:
+            return f"yes, after {r} slot{'s' if r != 1 else ''} ({r * slot_h:g} h from detection)"
+        return f"no: still burning after {e.summary['slots']} slots ({e.summary['slots'] * slot_h:g} h)"
+
+    def col(e: Episode) -> list[str]:
+        parts = _cost_parts(e)
+        return [f"{e.summary['burned_cells'] * ha:,.1f} ha ({e.summary['burned_cells']} cells)",
+                f"{e.summary['value_lost']:,.1f}", when(e), f"{e.summary['mission_cost']:,.1f}",
+                f"{parts['burn']:,.1f} burn + {parts['bases']:,.1f} bases + {parts['flying']:,.1f} flying",
+                f"{e.summary['sorties']} sorties, {e.summary['moves_m'] / 1000:,.1f} km flown"]
+
+    names = ["area burned", "value lost (ordinary cells)", "contained", "mission cost (the scenario's weights)",
+             "its parts", "flying"]
+    cols = [col(ep)] + ([col(base)] if base is not None else [])
+    head = f"<th>{html.escape(s['planner'])}</th>" + ("<th>no drones</th>" if base is not None else "")
+    rows = "\n".join(f"<tr><th scope=\"row\">{n}</th>" + "".join(f"<td>{html.escape(c[k])}</td>" for c in cols)
+                     + "</tr>" for k, n in enumerate(names))
+    saved = ""
+    if base is not None:
+        d = base.summary["burned_cells"] - s["burned_cells"]
+        saved = (f"<p id=\"saved\">Against flying nothing: {d * ha:,.1f} ha ({d} cells) and "
+                 f"{base.summary['value_lost'] - s['value_lost']:,.1f} of value saved, mission cost "
+                 f"{base.summary['mission_cost'] - s['mission_cost']:,.1f} lower.</p>")
+    lv, wv, g, o = scn.landscape, scn.weather, scn.general, scn.objective
+    lsc = ep.landscape
+    size = (f"{lsc.rows} x {lsc.cols} cells of {lsc.cell_size_m:g} m ({lsc.rows * lsc.cols * ha:,.0f} ha)"
+            if lsc is not None else "")
+    land = f"{lv.instance or 'generated patchy landscape'}, {size}"
+    weather = (f"hourly weather from {wv.file}" if wv.file is not None else
+               f"constant wind {wv.ws_kmh:g} km/h from {wv.wd_deg:g} degrees, FFMC {wv.ffmc:g}, BUI {wv.bui:g}")
+    fleet = "; ".join(f"{b.name} (row {b.row}, col {b.col}): {b.drones} drones" for b in scn.bases)
+    plan = [("landscape", land), ("weather", weather), ("fleet", fleet),
+            ("slots", f"{g.horizon_slots} of {g.slot_minutes:g} min; the fire found {g.detection_delay_minutes:g} "
+                      f"min after ignition"),
+            ("weights", f"burn {o.burn:g} per unit of value, {o.base:g} per base used a slot, {o.move:g} per metre")]
+    planned = "\n".join(f"<tr><th scope=\"row\">{k}</th><td>{html.escape(v)}</td></tr>" for k, v in plan)
+    return f"""<h2>What happened</h2>
+<table id="headline"><thead><tr><th></th>{head}</tr></thead><tbody>
+{rows}
+</tbody></table>
+{saved}
+<h2>What was planned</h2>
+<table id="planned"><tbody>
+{planned}
+</tbody></table>"""
+
+
+def report_html(ep: Episode, gif: bytes, base: Episode | None = None) -> str:
     s = ep.summary
     rows = []
     for k in SUMMARY_KEYS:
@@ -231,8 +297,8 @@ def report_html(ep: Episode, gif: bytes) -> str:
     if ep.scenario is not None:
         safe = (f" A base is closed for a slot when a burning cell is within "
                 f"{ep.scenario.safety.safe_distance_m:g} m of it (the safety rule).")
-    heads = ["slot", "burning", "sorties planned", "flown", "drops in time", "drops lost", "cells put out",
-             "bases used", "bases closed", "status", "gap", "seconds"]
+    heads = ["slot", "burning (cells)", "sorties planned", "sorties flown", "drops in time", "drops lost",
+             "cells put out", "bases used", "bases closed", "planner status", "gap (%)", "planner time (s)"]
     data = base64.b64encode(gif).decode("ascii")
     title = f"pyroswarm: {s['scenario']} with {s['planner']}, seed {s['seed']}"
     return f"""<!DOCTYPE html>
@@ -241,7 +307,8 @@ def report_html(ep: Episode, gif: bytes) -> str:
 table{{border-collapse:collapse;margin-bottom:1em}}th,td{{border:1px solid #ccc;padding:3px 8px;text-align:left}}
 th{{background:#f4f4f4}}#summary td:nth-child(3){{color:#555}}svg{{max-width:100%;height:auto}}</style></head><body>
 <h1>{html.escape(title)}</h1>
-<h2>Summary</h2>
+{_briefing(ep, base) if ep.scenario is not None else ""}
+<h2>All figures (summary.json)</h2>
 <table id="summary"><tbody>
 {chr(10).join(rows)}
 </tbody></table>
@@ -293,13 +360,27 @@ def sorties_csv(ep: Episode) -> str:
     return buf.getvalue()
 
 
-def write_run(out: Path, ep: Episode, grids: bool = False, inputs=()) -> None:
+def no_drones(ep: Episode) -> Episode | None:
+    """The counterfactual of `ep`: the same scenario and seed with nothing flying (no planner features
+    computed: nothing reads them)."""
+    if ep.scenario is None:
+        return None
+    from pyroswarm.mission.env import MissionEnv
+    from pyroswarm.mission.episode import run_episode
+
+    return run_episode(MissionEnv(ep.scenario, planner_features=False), "none", int(ep.summary["seed"]))
+
+
+def write_run(out: Path, ep: Episode, grids: bool = False, inputs=(), base: Episode | None = None) -> None:
     """Write the run folder `out` whole (staged, then swapped in, `pyroswarm.outputs`: never over a
     folder pyroswarm did not write, nor over one of `inputs`); with `grids`, also the fire at each
-    observation as Cell2Fire-style `Grids/Grids1/ForestGridNN.csv` (1 = burning, burned or put out)."""
+    observation as Cell2Fire-style `Grids/Grids1/ForestGridNN.csv` (1 = burning, burned or put out).
+    base: the no-drones episode the report compares with (`no_drones(ep)` when not given)."""
     from pyroswarm.jsonsafe import dumps
 
     gif = gif_bytes(ep)
+    if base is None and ep.summary["planner"] != "none":
+        base = no_drones(ep)
     with staged_output(Path(out), inputs=inputs, command="run") as tmp:
         (tmp / "summary.json").write_text(dumps(ep.summary, indent=2) + "\n")
         (tmp / "slots.csv").write_text(slots_csv(ep))
@@ -322,4 +403,4 @@ def write_run(out: Path, ep: Episode, grids: bool = False, inputs=()) -> None:
             from pyroswarm.fire.io import write_grids
 
             write_grids(tmp / "Grids" / "Grids1", burned_mask(ep.frames))
-        (tmp / "report.html").write_text(report_html(ep, gif))
+        (tmp / "report.html").write_text(report_html(ep, gif, base))

@@ -1,0 +1,31 @@
+"""The run report's first screen: what happened beside the no-drones counterfactual, and what was
+planned, in a fire manager's units."""
+
+from __future__ import annotations
+
+import json
+import re
+
+from pyroswarm.cli import main
+
+
+def _text(html: str, table_id: str) -> str:
+    i = html.index(f'id="{table_id}"')
+    return re.sub(r"\s+", " ", re.sub("<[^>]+>", " ", html[i:html.index("</table>", i)]))
+
+
+def test_the_report_opens_with_the_outcome_beside_no_drones(tmp_path, capsys):
+    out = tmp_path / "r"
+    assert main(["run", "--scenario", "sub40-two-fronts", "--planner", "greedy", "--out", str(out)]) == 0
+    page = (out / "report.html").read_text()
+    s = json.loads((out / "summary.json").read_text())
+    head = _text(page, "headline")
+    assert page.index('id="headline"') < page.index('id="summary"')  # first, before the file's keys
+    assert "no drones" in head and f"{s['mission_cost']:,.1f}" in head
+    ha = 100.0 ** 2 / 1e4  # Sub40x40: 100 m cells
+    assert f"{s['burned_cells'] * ha:,.1f} ha" in head and "contained yes" in head
+    planned = _text(page, "planned")
+    assert "40 x 40 cells of 100 m" in planned and "8 drones" in planned and "180 min after ignition" in planned
+    saved = re.sub("<[^>]+>", "", page[page.index('id="saved"'):page.index("</p>", page.index('id="saved"'))])
+    assert "ha" in saved and "value saved" in saved
+    capsys.readouterr()
