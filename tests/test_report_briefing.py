@@ -29,3 +29,20 @@ def test_the_report_opens_with_the_outcome_beside_no_drones(tmp_path, capsys):
     saved = re.sub("<[^>]+>", "", page[page.index('id="saved"'):page.index("</p>", page.index('id="saved"'))])
     assert "ha" in saved and "value saved" in saved
     capsys.readouterr()
+
+
+def test_the_report_has_a_map_per_slot_with_wind_north_and_scale(tmp_path, capsys):
+    from pyroswarm.config import load_scenario
+    from pyroswarm.mission.episode import run_episode
+    from pyroswarm.report.episode import _nice_metres, slot_winds
+
+    out = tmp_path / "r"
+    assert main(["run", "--scenario", "forest20-a", "--planner", "greedy", "--out", str(out)]) == 0
+    page = (out / "report.html").read_text()
+    s = json.loads((out / "summary.json").read_text())
+    assert page.count('<figure class="map">') == s["slots"] + 1  # each slot, then the end
+    ep = run_episode("forest20-a", "greedy")
+    w = load_scenario("forest20-a").weather
+    assert slot_winds(ep) == [(w.ws_kmh, w.wd_deg)] * (s["slots"] + 1)
+    assert [_nice_metres(m) for m in (0.5, 1, 999, 1000, 4999, 12000)] == [1.0, 1.0, 500.0, 1000.0, 2000.0, 10000.0]
+    capsys.readouterr()

@@ -51,6 +51,40 @@ KEY = (("unburned", UNBURNED), ("burning", BURNING), ("burned out", BURNED), ("p
        ("non-fuel", NONFUEL))
 
 
+def slot_winds(ep: Episode) -> list[tuple[float, float] | None]:
+    """(wind km/h, direction it blows from, degrees) at each frame's observation (the slots, then the
+    end), from the scenario's weather; None where it cannot be read (no scenario, a missing file)."""
+    n = len(ep.frames)
+    scn = getattr(ep, "scenario", None)
+    if scn is None:
+        return [None] * n
+    wv = scn.weather
+    if wv.file is None:
+        return [(float(wv.ws_kmh), float(wv.wd_deg))] * n
+    from pyroswarm.config import weather_path
+    from pyroswarm.errors import InputError
+    from pyroswarm.fire.weather import read_weather
+
+    lsc = getattr(ep, "landscape", None)
+    try:
+        w = read_weather(weather_path(scn, lsc.folder if lsc is not None else None), hold_last=True)
+    except (InputError, OSError):
+        return [None] * n
+    g = scn.general
+    start = round(g.detection_delay_minutes / g.slot_minutes)  # the fire period each observation opens
+    return [w.rows_tuple(w.row_for_period(start + k, g.slot_minutes))[:2] for k in range(n)]
+
+
+def _nice_metres(limit_m: float) -> float:
+    """The longest of 1, 2, 5 x 10^k metres within limit_m (a scale bar's length)."""
+    best = 1.0
+    for e in range(0, 6):
+        for m in (1, 2, 5):
+            if m * 10**e <= limit_m:
+                best = float(m * 10**e)
+    return best
+
+
 def episode_frames(ep: Episode, max_px: int = 480) -> np.ndarray:
     """RGB frames [n, H, W, 3]: the fire at each slot's observation with the bases (white squares) and
     that slot's sorties (yellow lines, magenta where the drop came too late), then the final state;
@@ -77,6 +111,8 @@ def episode_frames(ep: Episode, max_px: int = 480) -> np.ndarray:
     def centre(r: int, c: int) -> tuple[int, int]:
         return ((c - c0) // f) * px + px // 2, top + ((r - r0) // f) * px + px // 2
 
+    winds = slot_winds(ep)
+    cell_m = float(lsc.cell_size_m) if lsc is not None else 0.0
     out = []
     for k in range(len(rgb)):
         im = Image.new("RGB", (width, rgb.shape[1] + top + bottom), (255, 255, 255))
@@ -87,10 +123,26 @@ def episode_frames(ep: Episode, max_px: int = 480) -> np.ndarray:
         if not end:
             for br, bc, cr, cc, ok in ep.slots[k].paths:
                 dr.line([centre(br, bc), centre(cr, cc)], fill=FLOWN if ok else LATE, width=1)
-        for r, c in ep.base_rc:
+        _compass(dr, winds[k], rgb.shape[2], top)  # (under the bases: one in that corner stays in view)
+        names = [b.name for b in ep.scenario.bases] if ep.scenario is not None else []
+        for j, (r, c) in enumerate(ep.base_rc):
             x0, y0 = ((int(c) - c0) // f) * px, top + ((int(r) - r0) // f) * px
             side = max(px, 4)
             dr.rectangle([x0, y0, x0 + side - 1, y0 + side - 1], outline=(0, 0, 0), fill=(255, 255, 255))
+            if j < len(names):  # the base's name beside it, kept inside the frame
+                tx = x0 + side + 2 if x0 + side + 2 + dr.textlength(names[j]) < rgb.shape[2] else \
+                    x0 - 2 - dr.textlength(names[j])
+                dr.text((tx, max(top, y0 - 2)), names[j], fill=(0, 0, 0))
+        if cell_m:  # a scale bar in the map's lower left
+            metres = _nice_metres(0.25 * rgb.shape[2] * f * cell_m / px)
+            bar = metres * px / (f * cell_m)
+            yb = top + rgb.shape[1] - 8
+            dr.rectangle([4, yb - 3, 8 + bar + 4 + dr.textlength("10 km"), yb + 5], fill=(255, 255, 255))
+            dr.line([(6, yb), (6 + bar, yb)], fill=(0, 0, 0), width=2)
+            dr.line([(6, yb - 3), (6, yb + 3)], fill=(0, 0, 0), width=1)
+            dr.line([(6 + bar, yb - 3), (6 + bar, yb + 3)], fill=(0, 0, 0), width=1)
+            label = f"{metres / 1000:g} km" if metres >= 1000 else f"{metres:g} m"
+            dr.text((10 + bar, yb - 6), label, fill=(0, 0, 0))
         y = top + rgb.shape[1] + 4
         x = 2
         for name, state in KEY:
@@ -112,6 +164,29 @@ def episode_frames(ep: Episode, max_px: int = 480) -> np.ndarray:
     return np.stack(out)
 
 
+def _compass(dr, wind: tuple[float, float] | None, width: int, top: int) -> None:
+    """North and the wind in the map's upper right: an arrow up marked N, and an arrow the way the
+    wind blows (downwind of the direction it comes from) with its speed."""
+    import math
+
+    x, y = width - 14, top + 22
+    dr.rectangle([width - 70, top + 2, width - 2, top + 58], fill=(255, 255, 255), outline=(120, 120, 120))
+    dr.line([(x, y + 12), (x, y - 12)], fill=(0, 0, 0), width=2)
+    dr.polygon([(x, y - 16), (x - 4, y - 8), (x + 4, y - 8)], fill=(0, 0, 0))
+    dr.text((x - 3, y + 14), "N", fill=(0, 0, 0))
+    if wind is None:
+        return
+    ws, wd = wind
+    to = math.radians(wd + 180.0)  # the wind blows toward the opposite of where it comes from
+    cx, cy, ln = width - 44, top + 24, 13
+    dx, dy = math.sin(to) * ln, -math.cos(to) * ln
+    dr.line([(cx - dx, cy - dy), (cx + dx, cy + dy)], fill=(30, 30, 160), width=2)
+    hx, hy = math.sin(to), -math.cos(to)
+    dr.polygon([(cx + dx + 3 * hx, cy + dy + 3 * hy), (cx + dx - 4 * hy - 2 * hx, cy + dy + 4 * hx - 2 * hy),
+                (cx + dx + 4 * hy - 2 * hx, cy + dy - 4 * hx - 2 * hy)], fill=(30, 30, 160))
+    dr.text((width - 66, top + 42), f"{ws:.0f} km/h", fill=(30, 30, 160))
+
+
 def _outline(valued: np.ndarray, f: int, px: int) -> np.ndarray:
     """bool [H, W] pixels of a frame: the edge pixels of the blocks (f x f cells, px pixels a side)
     holding a valued cell, where the next block is not valued (or past the frame), so each cluster of
@@ -127,10 +202,24 @@ def _outline(valued: np.ndarray, f: int, px: int) -> np.ndarray:
     return pix & ~inner
 
 
-def gif_bytes(ep: Episode) -> bytes:
+def gif_bytes(ep: Episode, frames: np.ndarray | None = None) -> bytes:
     import imageio.v3 as iio
 
-    return iio.imwrite("<bytes>", episode_frames(ep), extension=".gif", duration=800, loop=0)
+    frames = episode_frames(ep) if frames is None else frames
+    return iio.imwrite("<bytes>", frames, extension=".gif", duration=800, loop=0)
+
+
+def _maps_html(ep: Episode, frames: np.ndarray) -> str:
+    """Each frame of the animation as a map of its own (PNG data URIs), slot by slot."""
+    import imageio.v3 as iio
+
+    figs = []
+    for k, frame in enumerate(frames):
+        data = base64.b64encode(iio.imwrite("<bytes>", frame, extension=".png")).decode("ascii")
+        label = f"slot {k}" if k < len(ep.slots) else "the end"
+        figs.append(f'<figure class="map"><img alt="map, {label}" src="data:image/png;base64,{data}">'
+                    f"<figcaption>{label}</figcaption></figure>")
+    return "\n".join(figs)
 
 
 # what each summary.json key means, with its unit (report.html's summary table)
@@ -279,8 +368,13 @@ def _briefing(ep: Episode, base: Episode | None) -> str:
 </tbody></table>"""
 
 
-def report_html(ep: Episode, gif: bytes, base: Episode | None = None) -> str:
+def report_html(ep: Episode, gif: bytes, base: Episode | None = None, frames: np.ndarray | None = None) -> str:
     s = ep.summary
+    maps = "" if frames is None else (
+        "<h2>Maps, slot by slot</h2>\n<p>The fire at each slot's observation, what burned and what drones put "
+        "out, the bases by name with the slot's sorties, the valued cells outlined, north, the wind (its "
+        "speed, and an arrow the way it blows) and a scale bar; the animation below plays the same maps.</p>\n"
+        f'<div id="maps">{_maps_html(ep, frames)}</div>')
     rows = []
     for k in SUMMARY_KEYS:
         v = s[k]
@@ -305,13 +399,16 @@ def report_html(ep: Episode, gif: bytes, base: Episode | None = None) -> str:
 <html lang="en"><head><meta charset="utf-8"><title>{html.escape(title)}</title>
 <style>body{{font-family:sans-serif;max-width:960px;margin:2em auto;color:#222}}
 table{{border-collapse:collapse;margin-bottom:1em}}th,td{{border:1px solid #ccc;padding:3px 8px;text-align:left}}
-th{{background:#f4f4f4}}#summary td:nth-child(3){{color:#555}}svg{{max-width:100%;height:auto}}</style></head><body>
+th{{background:#f4f4f4}}#summary td:nth-child(3){{color:#555}}svg{{max-width:100%;height:auto}}
+figure.map{{display:inline-block;margin:4px;width:300px}}figure.map img{{width:100%}}
+figure.map figcaption{{font-size:12px;text-align:center}}@media print{{figure.map{{width:45%}}}}</style></head><body>
 <h1>{html.escape(title)}</h1>
 {_briefing(ep, base) if ep.scenario is not None else ""}
 <h2>All figures (summary.json)</h2>
 <table id="summary"><tbody>
 {chr(10).join(rows)}
 </tbody></table>
+{maps}
 <h2>The fire</h2>
 <p>At each slot's observation: cells burning, and every cell the fire has reached so far (burning,
 burned out or put out by drones).</p>
@@ -378,7 +475,8 @@ def write_run(out: Path, ep: Episode, grids: bool = False, inputs=(), base: Epis
     base: the no-drones episode the report compares with (`no_drones(ep)` when not given)."""
     from pyroswarm.jsonsafe import dumps
 
-    gif = gif_bytes(ep)
+    frames = episode_frames(ep)
+    gif = gif_bytes(ep, frames)
     if base is None and ep.summary["planner"] != "none":
         base = no_drones(ep)
     with staged_output(Path(out), inputs=inputs, command="run") as tmp:
@@ -403,4 +501,4 @@ def write_run(out: Path, ep: Episode, grids: bool = False, inputs=(), base: Epis
             from pyroswarm.fire.io import write_grids
 
             write_grids(tmp / "Grids" / "Grids1", burned_mask(ep.frames))
-        (tmp / "report.html").write_text(report_html(ep, gif, base))
+        (tmp / "report.html").write_text(report_html(ep, gif, base, frames))
