@@ -46,3 +46,16 @@ def test_the_report_has_a_map_per_slot_with_wind_north_and_scale(tmp_path, capsy
     assert slot_winds(ep) == [(w.ws_kmh, w.wd_deg)] * (s["slots"] + 1)
     assert [_nice_metres(m) for m in (0.5, 1, 999, 1000, 4999, 12000)] == [1.0, 1.0, 500.0, 1000.0, 2000.0, 10000.0]
     capsys.readouterr()
+
+
+def test_compare_puts_other_planners_beside_it(tmp_path, capsys):
+    out = tmp_path / "r"
+    assert main(["run", "--scenario", "forest20-c", "--planner", "greedy", "--compare", "none,greedy-threat",
+                 "--out", str(out)]) == 0
+    page = (out / "report.html").read_text()
+    i = page.index('id="headline"')
+    head = page[i:page.index("</thead>", i)]
+    assert head.index(">greedy<") < head.index(">none<") < head.index(">greedy-threat<") < head.index("no drones")
+    assert main(["run", "--scenario", "forest20-c", "--planner", "greedy", "--compare", "nosuch",
+                 "--out", str(tmp_path / "x")]) == 2
+    assert "nosuch" in capsys.readouterr().err and not (tmp_path / "x").exists()

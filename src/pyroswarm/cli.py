@@ -439,8 +439,15 @@ def cmd_run(args: argparse.Namespace) -> int:
     seed = scn.general.seed if args.seed is None else args.seed
     out = check_output_folder(f"runs/{scn.general.name}-{label}-{seed}" if args.out is None else args.out,
                               inputs=inputs)  # before any work, the default folder too
+    compare = _name_list("--compare", args.compare) or []
+    from pyroswarm.plan.planners import get_planner
+
+    for name in compare:  # bad names fail before any work
+        get_planner(name)
     ep = _episode(args.scenario, args.planner, args.seed, args.time_limit, args.gap, "run", args.lookahead)
-    write_run(out, ep, grids=args.grids, inputs=inputs)
+    others = tuple(_episode(args.scenario, name, args.seed, args.time_limit, args.gap, "compare", args.lookahead)
+                   for name in compare)
+    write_run(out, ep, grids=args.grids, inputs=inputs, others=others)
     Console().print(_summary_table([ep], f"{ep.summary['scenario']}, seed {ep.summary['seed']}"))
     _log(f"wrote {out}/summary.json, slots.csv, sorties.csv, scenario.toml, episode.geojson, episode.gif, report.html")
     return 0
@@ -681,6 +688,8 @@ def build_parser() -> argparse.ArgumentParser:
                                    "summary.json, slots.csv, sorties.csv, scenario.toml, episode.geojson, "
                                    "episode.gif and report.html into --out.")
     r.add_argument("--scenario", metavar="FILE_OR_NAME", help="scenario TOML or bundled name (see --list)")
+    r.add_argument("--compare", metavar="A,B", help="also fly these planners on the same scenario and seed and "
+                                                    "show them beside it in report.html's headline")
     r.add_argument("--planner", metavar="NAME", help=_PLANNER_HELP)
     r.add_argument("--lookahead", choices=["mission", "slot"],
                    help="override the scenario's objective.lookahead (slot: the paper's one-slot objective)")

@@ -311,7 +311,7 @@ def _cost_parts(ep: Episode) -> dict[str, float]:
     return {"burn": float(ep.summary["mission_cost"]) - w.base * bases - fly, "bases": w.base * bases, "flying": fly}
 
 
-def _briefing(ep: Episode, base: Episode | None) -> str:
+def _briefing(ep: Episode, base: Episode | None, others: tuple = ()) -> str:
     """The report's first screen: what happened (area in ha, value lost, contained or not and when,
     the mission cost and its parts), beside the no-drones counterfactual when given; then what was
     planned (landscape, weather, fleet per base, slots, detection delay, weights)."""
@@ -334,8 +334,10 @@ def _briefing(ep: Episode, base: Episode | None) -> str:
 
     names = ["area burned", "value lost (ordinary cells)", "contained", "mission cost (the scenario's weights)",
              "its parts", "flying"]
-    cols = [col(ep)] + ([col(base)] if base is not None else [])
-    head = f"<th>{html.escape(s['planner'])}</th>" + ("<th>no drones</th>" if base is not None else "")
+    cols = [col(ep)] + [col(o) for o in others] + ([col(base)] if base is not None else [])
+    head = (f"<th>{html.escape(s['planner'])}</th>" + "".join(f"<th>{html.escape(o.summary['planner'])}</th>"
+                                                               for o in others)
+            + ("<th>no drones</th>" if base is not None else ""))
     rows = "\n".join(f"<tr><th scope=\"row\">{n}</th>" + "".join(f"<td>{html.escape(c[k])}</td>" for c in cols)
                      + "</tr>" for k, n in enumerate(names))
     saved = ""
@@ -368,7 +370,8 @@ def _briefing(ep: Episode, base: Episode | None) -> str:
 </tbody></table>"""
 
 
-def report_html(ep: Episode, gif: bytes, base: Episode | None = None, frames: np.ndarray | None = None) -> str:
+def report_html(ep: Episode, gif: bytes, base: Episode | None = None, frames: np.ndarray | None = None,
+                others: tuple = ()) -> str:
     s = ep.summary
     maps = "" if frames is None else (
         "<h2>Maps, slot by slot</h2>\n<p>The fire at each slot's observation, what burned and what drones put "
@@ -403,7 +406,7 @@ th{{background:#f4f4f4}}#summary td:nth-child(3){{color:#555}}svg{{max-width:100
 figure.map{{display:inline-block;margin:4px;width:300px}}figure.map img{{width:100%}}
 figure.map figcaption{{font-size:12px;text-align:center}}@media print{{figure.map{{width:45%}}}}</style></head><body>
 <h1>{html.escape(title)}</h1>
-{_briefing(ep, base) if ep.scenario is not None else ""}
+{_briefing(ep, base, others) if ep.scenario is not None else ""}
 <h2>All figures (summary.json)</h2>
 <table id="summary"><tbody>
 {chr(10).join(rows)}
@@ -468,11 +471,13 @@ def no_drones(ep: Episode) -> Episode | None:
     return run_episode(MissionEnv(ep.scenario, planner_features=False), "none", int(ep.summary["seed"]))
 
 
-def write_run(out: Path, ep: Episode, grids: bool = False, inputs=(), base: Episode | None = None) -> None:
+def write_run(out: Path, ep: Episode, grids: bool = False, inputs=(), base: Episode | None = None,
+              others: tuple = ()) -> None:
     """Write the run folder `out` whole (staged, then swapped in, `pyroswarm.outputs`: never over a
     folder pyroswarm did not write, nor over one of `inputs`); with `grids`, also the fire at each
     observation as Cell2Fire-style `Grids/Grids1/ForestGridNN.csv` (1 = burning, burned or put out).
-    base: the no-drones episode the report compares with (`no_drones(ep)` when not given)."""
+    base: the no-drones episode the report compares with (`no_drones(ep)` when not given); others:
+    episodes of other planners on the same scenario and seed, beside it in the report's headline."""
     from pyroswarm.jsonsafe import dumps
 
     frames = episode_frames(ep)
@@ -501,4 +506,4 @@ def write_run(out: Path, ep: Episode, grids: bool = False, inputs=(), base: Epis
             from pyroswarm.fire.io import write_grids
 
             write_grids(tmp / "Grids" / "Grids1", burned_mask(ep.frames))
-        (tmp / "report.html").write_text(report_html(ep, gif, base, frames))
+        (tmp / "report.html").write_text(report_html(ep, gif, base, frames, others))
