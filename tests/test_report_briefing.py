@@ -59,3 +59,15 @@ def test_compare_puts_other_planners_beside_it(tmp_path, capsys):
     assert main(["run", "--scenario", "forest20-c", "--planner", "greedy", "--compare", "nosuch",
                  "--out", str(tmp_path / "x")]) == 2
     assert "nosuch" in capsys.readouterr().err and not (tmp_path / "x").exists()
+
+
+def test_the_forecasts_largest_miss_is_said():
+    from types import SimpleNamespace
+
+    from pyroswarm.report.episode import _miss_text
+
+    slots = [SimpleNamespace(slot=0, predicted_next=12.0, actual_next=10.0),
+             SimpleNamespace(slot=1, predicted_next=5.0, actual_next=10.0),
+             SimpleNamespace(slot=2, predicted_next=None, actual_next=3.0)]
+    assert _miss_text(SimpleNamespace(slots=slots)) == "The forecast's largest miss was -50 % (slot 1)."
+    assert "no forecast" in _miss_text(SimpleNamespace(slots=slots[2:]))

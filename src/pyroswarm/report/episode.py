@@ -269,7 +269,13 @@ def _charts(ep: Episode) -> tuple[str, str, str]:
     slots = np.arange(n)
     pred = [np.nan if x.predicted_next is None else x.predicted_next for x in ep.slots]
     ax.plot(slots + 1, pred, "--s", color="#1c7ed6", ms=3, label="predicted for the next slot (Convex-NN-SQ)")
-    ax.plot(slots + 1, [x.actual_next for x in ep.slots], "-o", color="#2b8a3e", ms=3, label="what happened")
+    actual = [x.actual_next for x in ep.slots]
+    ax.plot(slots + 1, actual, "-o", color="#2b8a3e", ms=3, label="what happened")
+    for k, (p, a) in enumerate(zip(pred, actual, strict=True)):  # each forecast's miss, where it has one
+        if np.isfinite(p) and a > 0:
+            ax.annotate(f"{100 * (p / a - 1):+.0f} %", (k + 1, p), ha="center", va="bottom", fontsize=7,
+                        color="#1c7ed6")
+    ax.set_title("labels: predicted / what happened - 1", fontsize=8, loc="left")
     ax.set_ylim(bottom=0)
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False, fontsize=8)
     pred_svg = _svg(fig)
@@ -281,6 +287,16 @@ def _charts(ep: Episode) -> tuple[str, str, str]:
     ax.set_title("bar labels: the plan's proven gap", fontsize=8, loc="left")
     times = _svg(fig)
     return fire, pred_svg, times
+
+
+def _miss_text(ep: Episode) -> str:
+    """One sentence: the predictor's largest relative miss over the slots, and where."""
+    misses = [(x.predicted_next / x.actual_next - 1.0, x.slot) for x in ep.slots
+              if x.predicted_next is not None and x.actual_next > 0]
+    if not misses:
+        return "This planner made no forecast."
+    miss, slot = max(misses, key=lambda m: abs(m[0]))
+    return f"The forecast's largest miss was {100 * miss:+.0f} % (slot {slot})."
 
 
 def _decision_rows(ep: Episode) -> list[str]:
@@ -418,7 +434,8 @@ burned out or put out by drones).</p>
 {fire}
 <h2>Predicted and actual next burn</h2>
 <p>What the predictor expected the plan to leave burning or burned after the slot, against what the
-engine then did (both count cells burning or burned out; cells put out are not counted).</p>
+engine then did, in value (ordinary cells count 1): both count cells burning or burned out, but not
+cells put out, so they are not the fire chart's cells above. {html.escape(_miss_text(ep))}</p>
 {pred}
 <h2>Decisions per slot</h2>
 <p>Every sortie, with its minutes and what became of its drop, is in sorties.csv.{html.escape(safe)}</p>
