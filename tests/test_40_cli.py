@@ -31,6 +31,12 @@ def test_simulate_single_run_writes_cell2fire_grids(tmp_path, capsys, reference)
         assert np.array_equal(io.read_forest_grid(tmp_path / "Grids" / "Grids1" / f"ForestGrid{t:02d}.csv"),
                               ref["grids"][0, t].astype(bool))
     assert (tmp_path / "Animations" / "Animation1.gif").stat().st_size > 1000
+    import imageio.v3 as iio
+
+    gif = iio.imread(tmp_path / "Animations" / "Animation1.gif", index=None)
+    assert gif.shape[0] == 9 and gif.shape[1] > 40 * 2  # a frame per hour, with room for its time and key
+    assert (gif[:, :14, :60] < 60).all(axis=3).any(axis=(1, 2)).all()  # every frame stamped (dark text, top)
+    assert not np.array_equal(gif[1, :14], gif[5, :14])  # ... with its own time
     assert (tmp_path / "simulate.json").exists()
     assert "run 1: ignition" in out
 

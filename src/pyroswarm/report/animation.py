@@ -69,15 +69,43 @@ def frame_scale(rows: int, cols: int, max_px: int, min_px: int = 1) -> tuple[int
     return min_px, -(-side * min_px // max_px)
 
 
-def write_gif(path: Path, states: np.ndarray, seconds_per_frame: float = 0.5, max_px: int = 480) -> None:
-    """Write fire states [T, rows, cols] as an animated GIF (one frame per period, looping); a
-    landscape of more than max_px cells a side is reduced (`reduce_states`) to fit."""
+def write_gif(path: Path, states: np.ndarray, seconds_per_frame: float = 0.5, max_px: int = 480,
+              period_hours: float = 1.0) -> None:
+    """Write fire states [T, rows, cols] as an animated GIF (one frame per period, looping), each frame
+    with its hours after ignition and the colour key (`keyed`); a landscape of more than max_px cells
+    a side is reduced (`reduce_states`) to fit."""
     import imageio.v3 as iio
 
     rows, cols = states.shape[1:]
     px, factor = frame_scale(rows, cols, max_px)
-    frames = colour_frames(reduce_states(states, factor), px)
+    frames = keyed(colour_frames(reduce_states(states, factor), px), period_hours)
     iio.imwrite(path, frames, extension=".gif", duration=int(seconds_per_frame * 1000), loop=0)
+
+
+KEY = (("unburned", UNBURNED), ("burning", BURNING), ("burned out", BURNED), ("put out", QUENCHED),
+       ("non-fuel", NONFUEL))
+
+
+def keyed(rgb: np.ndarray, period_hours: float = 1.0) -> np.ndarray:
+    """Frames [T, H, W, 3] with their time above (hours after ignition: frame k is period k's state)
+    and the colour key below, on white (PIL)."""
+    from PIL import Image, ImageDraw
+
+    top, bottom = 16, 16
+    width = max(rgb.shape[2], 330)  # room for the key
+    out = []
+    for k, frame in enumerate(rgb):
+        im = Image.new("RGB", (width, rgb.shape[1] + top + bottom), (255, 255, 255))
+        im.paste(Image.fromarray(frame), (0, top))
+        dr = ImageDraw.Draw(im)
+        dr.text((2, 2), f"{k * period_hours:g} h after ignition", fill=(0, 0, 0))
+        x, y = 2, top + rgb.shape[1] + 3
+        for name, state in KEY:
+            dr.rectangle([x, y, x + 9, y + 9], fill=STATE_COLOURS[state], outline=(0, 0, 0))
+            dr.text((x + 12, y - 1), name, fill=(0, 0, 0))
+            x += 14 + int(dr.textlength(name)) + 8
+        out.append(np.asarray(im))
+    return np.stack(out)
 
 
 def write_gifs(out_dir: Path, states: np.ndarray) -> None:

@@ -15,10 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from pyroswarm.fire.engine import BURNED, BURNING, NONFUEL, QUENCHED, UNBURNED
+from pyroswarm.fire.engine import BURNED, BURNING, QUENCHED
 from pyroswarm.mission.episode import SUMMARY_KEYS, Episode
 from pyroswarm.outputs import staged_output
-from pyroswarm.report.animation import STATE_COLOURS, colour_frames, fire_window, frame_scale, reduce_states
+from pyroswarm.report.animation import KEY, STATE_COLOURS, colour_frames, fire_window, frame_scale, reduce_states
 
 SLOT_COLUMNS = ("slot", "burning", "predicted_next", "actual_next", "sorties_planned", "sorties_flown", "drops",
                 "drops_lost", "overrun", "quenched", "distance_m", "bases_active", "battery_min", "battery_mean",
@@ -47,8 +47,6 @@ def slots_csv(ep: Episode) -> str:
 LATE = (230, 40, 230)  # magenta: a sortie whose drop came after the slot (not the burning red)
 FLOWN = (255, 230, 60)
 VALUED = (0, 0, 0)  # outline of the cells worth more than an ordinary one (landscape.values, communities)
-KEY = (("unburned", UNBURNED), ("burning", BURNING), ("burned out", BURNED), ("put out", QUENCHED),
-       ("non-fuel", NONFUEL))
 
 
 def slot_winds(ep: Episode) -> list[tuple[float, float] | None]:
