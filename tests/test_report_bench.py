@@ -55,3 +55,29 @@ def test_the_report_compares_against_greedy_whatever_the_order(tmp_path, capsys,
     assert page.count("<svg") >= 2 + 5  # paired ratios, profile, and the charts per metric
     assert PLANNER_COLOURS["greedy"] in page and PLANNER_COLOURS["none"] in page
     capsys.readouterr()
+
+
+def test_the_bench_report_reads_in_a_browser_at_1280_px(tmp_path, capsys, headless):
+    """Headless Chromium: the comparison is real tables (not Markdown in a <pre>), sortable, with the
+    charts' axes labelled; the page renders at 1280 px."""
+    from PIL import Image
+
+    out = tmp_path / "b"
+    assert main(["bench", "--scenarios", "forest20-a,forest20-c,forest20-b", "--planners", "greedy,none",
+                 "--seeds", "1", "--workers", "1", "--out", str(out)]) == 0
+    dom = headless(out / "report.html", tmp_path / "bench.png")
+    i = dom.index('id="overall"')
+    overall = dom[i:dom.index("</table>", i)]
+    assert overall.count("<tr>") == 1 + 2 and "wins vs greedy" in overall
+    per = dom[dom.index('id="per-scenario"'):]
+    assert per[:per.index("</table>")].count("<tr>") == 1 + 3
+    assert dom.count('class="sortable"') == 2 and "<script>" in dom
+    svgs = re.findall(r"<svg.*?</svg>", dom, flags=re.S)
+    profile_svg = next(s for s in svgs if "share of scenarios" in s)  # the profile's axis, in the chart itself
+    assert "tau" in profile_svg and "greedy" in profile_svg and "none" in profile_svg  # its x axis, its legend
+    assert any("mission cost / greedy" in s for s in svgs)  # the paired ratios' axis
+    with Image.open(tmp_path / "bench.png") as im:
+        assert im.size == (1280, 2000)
+        colours = im.convert("RGB").resize((128, 200)).getcolors(maxcolors=100_000)
+        assert colours is not None and len(colours) > 30  # a rendered page, not a blank one
+    capsys.readouterr()

@@ -12,6 +12,10 @@ def pyplot():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    # text stays text in the SVG (the browser's fonts): readers can search, copy and zoom it, and
+    # tests can read what a chart's axes and legend say
+    plt.rcParams["svg.fonttype"] = "none"
+
     return plt
 
 
