@@ -71,3 +71,23 @@ def test_the_forecasts_largest_miss_is_said():
              SimpleNamespace(slot=2, predicted_next=None, actual_next=3.0)]
     assert _miss_text(SimpleNamespace(slots=slots)) == "The forecast's largest miss was -50 % (slot 1)."
     assert "no forecast" in _miss_text(SimpleNamespace(slots=slots[2:]))
+
+
+def test_the_run_report_reads_in_a_browser_at_1280_px(tmp_path, capsys, headless):
+    from PIL import Image
+
+    out = tmp_path / "r"
+    assert main(["run", "--scenario", "forest20-d", "--planner", "greedy", "--out", str(out)]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    dom = headless(out / "report.html", tmp_path / "run.png", 1280, 1400)
+    first = dom.index("<h2>")
+    assert dom[first:].startswith("<h2>What happened</h2>")  # the outcome first
+    head = dom[dom.index('id="headline"'):]
+    head = head[:head.index("</table>")]
+    assert "no drones" in head and "ha (" in head and f"{s['mission_cost']:,.1f}" in head
+    assert dom.count('<figure class="map">') == s["slots"] + 1
+    with Image.open(tmp_path / "run.png") as im:  # the first screen, as a reader sees it at 1280 px
+        assert im.size == (1280, 1400)
+        colours = im.convert("RGB").resize((128, 140)).getcolors(maxcolors=100_000)
+        assert colours is not None and len(colours) > 30
+    capsys.readouterr()

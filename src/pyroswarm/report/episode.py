@@ -103,7 +103,8 @@ def episode_frames(ep: Episode, max_px: int = 480) -> np.ndarray:
     edge = _outline(valued[r0:r1, c0:c1], f, px)
     rgb[:, edge] = VALUED
     hours = (ep.scenario.general.slot_minutes / 60.0) if ep.scenario is not None else 1.0
-    width = max(rgb.shape[2], 360)  # room for the key
+    margin = 76  # right of the map: north, the wind and the scale, never over the fire
+    width = max(rgb.shape[2] + margin, 360)  # and room for the key
     top, bottom = 16, 30
 
     def centre(r: int, c: int) -> tuple[int, int]:
@@ -121,7 +122,7 @@ def episode_frames(ep: Episode, max_px: int = 480) -> np.ndarray:
         if not end:
             for br, bc, cr, cc, ok in ep.slots[k].paths:
                 dr.line([centre(br, bc), centre(cr, cc)], fill=FLOWN if ok else LATE, width=1)
-        _compass(dr, winds[k], rgb.shape[2], top)  # (under the bases: one in that corner stays in view)
+        _compass(dr, winds[k], rgb.shape[2] + margin, top)
         names = [b.name for b in ep.scenario.bases] if ep.scenario is not None else []
         for j, (r, c) in enumerate(ep.base_rc):
             x0, y0 = ((int(c) - c0) // f) * px, top + ((int(r) - r0) // f) * px
@@ -131,16 +132,15 @@ def episode_frames(ep: Episode, max_px: int = 480) -> np.ndarray:
                 tx = x0 + side + 2 if x0 + side + 2 + dr.textlength(names[j]) < rgb.shape[2] else \
                     x0 - 2 - dr.textlength(names[j])
                 dr.text((tx, max(top, y0 - 2)), names[j], fill=(0, 0, 0))
-        if cell_m:  # a scale bar in the map's lower left
-            metres = _nice_metres(0.25 * rgb.shape[2] * f * cell_m / px)
+        if cell_m:  # a scale bar in the margin, under the compass
+            metres = _nice_metres((margin - 14) * f * cell_m / px)
             bar = metres * px / (f * cell_m)
-            yb = top + rgb.shape[1] - 8
-            dr.rectangle([4, yb - 3, 8 + bar + 4 + dr.textlength("10 km"), yb + 5], fill=(255, 255, 255))
-            dr.line([(6, yb), (6 + bar, yb)], fill=(0, 0, 0), width=2)
-            dr.line([(6, yb - 3), (6, yb + 3)], fill=(0, 0, 0), width=1)
-            dr.line([(6 + bar, yb - 3), (6 + bar, yb + 3)], fill=(0, 0, 0), width=1)
+            xb, yb = rgb.shape[2] + 8, top + 74
+            dr.line([(xb, yb), (xb + bar, yb)], fill=(0, 0, 0), width=2)
+            dr.line([(xb, yb - 3), (xb, yb + 3)], fill=(0, 0, 0), width=1)
+            dr.line([(xb + bar, yb - 3), (xb + bar, yb + 3)], fill=(0, 0, 0), width=1)
             label = f"{metres / 1000:g} km" if metres >= 1000 else f"{metres:g} m"
-            dr.text((10 + bar, yb - 6), label, fill=(0, 0, 0))
+            dr.text((xb, yb + 5), label, fill=(0, 0, 0))
         y = top + rgb.shape[1] + 4
         x = 2
         for name, state in KEY:
@@ -163,8 +163,8 @@ def episode_frames(ep: Episode, max_px: int = 480) -> np.ndarray:
 
 
 def _compass(dr, wind: tuple[float, float] | None, width: int, top: int) -> None:
-    """North and the wind in the map's upper right: an arrow up marked N, and an arrow the way the
-    wind blows (downwind of the direction it comes from) with its speed."""
+    """North and the wind in the margin right of the map (`width`: its right edge): an arrow up marked
+    N, and an arrow the way the wind blows (downwind of the direction it comes from) with its speed."""
     import math
 
     x, y = width - 14, top + 22
