@@ -98,12 +98,12 @@ def episode_frames(ep: Episode, max_px: int = 480) -> np.ndarray:
         valued = lsc.value.reshape(rows, cols) > 1.0
     r0, r1, c0, c1 = fire_window(ep.frames, np.concatenate([np.asarray(ep.base_rc).reshape(-1, 2),
                                                             np.argwhere(valued)]))
-    px, f = frame_scale(r1 - r0, c1 - c0, max_px, min_px=2)
+    margin = 76  # right of the map: north, the wind and the scale, never over the fire
+    px, f = frame_scale(r1 - r0, c1 - c0, max_px - margin, min_px=2)  # the frame, margin included, in max_px
     rgb = colour_frames(reduce_states(ep.frames[:, r0:r1, c0:c1], f), px)
     edge = _outline(valued[r0:r1, c0:c1], f, px)
     rgb[:, edge] = VALUED
     hours = (ep.scenario.general.slot_minutes / 60.0) if ep.scenario is not None else 1.0
-    margin = 76  # right of the map: north, the wind and the scale, never over the fire
     width = max(rgb.shape[2] + margin, 360)  # and room for the key
     top, bottom = 16, 30
 
