@@ -95,6 +95,15 @@ def profile(costs: dict[str, dict[str, float]], planners: list[str], shift: floa
     return out
 
 
+def _plain_log(axis) -> None:
+    """Plain numbers (0.5, 1, 2, 5) on a log axis instead of powers of ten."""
+    from matplotlib.ticker import FuncFormatter
+
+    fmt = FuncFormatter(lambda v, _: f"{v:g}")
+    axis.set_major_formatter(fmt)
+    axis.set_minor_formatter(fmt)
+
+
 def _profile_svg(prof: dict[str, np.ndarray]) -> str:
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.5, 3.2))
@@ -105,6 +114,8 @@ def _profile_svg(prof: dict[str, np.ndarray]) -> str:
             rho = np.concatenate([[np.mean(r <= 1.0)], np.arange(1, len(r) + 1) / len(r), [1.0]])
             ax.step(tau, rho, where="post", label=p, color=colour(p))
     ax.set_xscale("log")
+    _plain_log(ax.xaxis)
+    ax.tick_params(axis="x", which="minor", labelsize=7)
     ax.set_xlabel("tau: mission cost within tau x the best planner's (log scale)", fontsize=9)
     ax.set_ylabel("share of scenarios", fontsize=9)
     ax.set_ylim(0, 1.02)
@@ -123,7 +134,12 @@ def _paired_svg(costs: dict[str, dict[str, float]], planners: list[str], ref: st
         if len(r):
             ax.plot(np.arange(1, len(r) + 1), r, marker=".", label=p, color=colour(p))
     ax.axhline(1.0, color=colour(ref), lw=1, ls="--", label=f"{ref} (= 1)")
+    from matplotlib.ticker import MaxNLocator
+
     ax.set_yscale("log")
+    _plain_log(ax.yaxis)
+    ax.tick_params(axis="y", which="minor", labelsize=7)
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel("scenarios, sorted by the ratio", fontsize=9)
     ax.set_ylabel(f"mission cost / {ref}'s (log scale)", fontsize=9)
     ax.grid(alpha=0.3, which="both")
