@@ -91,3 +91,23 @@ def test_the_run_report_reads_in_a_browser_at_1280_px(tmp_path, capsys, headless
         colours = im.convert("RGB").resize((128, 140)).getcolors(maxcolors=100_000)
         assert colours is not None and len(colours) > 30
     capsys.readouterr()
+
+
+def test_the_bases_table_adds_up_to_the_run(tmp_path, capsys):
+    import csv
+
+    out = tmp_path / "r"
+    assert main(["run", "--scenario", "sub40-two-fronts", "--planner", "greedy", "--out", str(out)]) == 0
+    page = (out / "report.html").read_text()
+    rows = list(csv.DictReader((out / "sorties.csv").open()))
+    i = page.index('id="bases"')
+    body = page[page.index("<tbody>", i):page.index("</tbody>", i)]
+    cells = [re.findall(r"<t[hd][^>]*>(.*?)</t[hd]>", tr) for tr in re.findall(r"<tr>.*?</tr>", body)]
+    table = {r[0]: r[1:] for r in cells}
+    for base, cells in table.items():
+        flown = [r for r in rows if r["base"] == base and r["depart_min_from_slot_start"]]
+        assert int(cells[1]) == len(flown) and int(cells[2]) == sum(r["delivered"] == "true" for r in flown)
+    assert sum(int(c[1]) for c in table.values()) == json.loads((out / "summary.json").read_text())["sorties"]
+    planned = _text(page, "planned")
+    assert "km/h, from" in planned and "over the" in planned  # the weather file's winds over the slots
+    capsys.readouterr()

@@ -367,12 +367,27 @@ def _briefing(ep: Episode, base: Episode | None, others: tuple = ()) -> str:
     land = f"{lv.instance or 'generated patchy landscape'}, {size}"
     weather = (f"hourly weather from {wv.file}" if wv.file is not None else
                f"constant wind {wv.ws_kmh:g} km/h from {wv.wd_deg:g} degrees, FFMC {wv.ffmc:g}, BUI {wv.bui:g}")
+    winds = [w for w in slot_winds(ep)[:-1] if w is not None] if wv.file is not None else []
+    if winds:  # what the mission's slots saw of the file
+        ws, wd = [w[0] for w in winds], [w[1] for w in winds]
+        weather += (f": wind {min(ws):.0f}-{max(ws):.0f} km/h, from {min(wd):.0f}-{max(wd):.0f} degrees over "
+                    f"the {len(winds)} slots")
     fleet = "; ".join(f"{b.name} (row {b.row}, col {b.col}): {b.drones} drones" for b in scn.bases)
     plan = [("landscape", land), ("weather", weather), ("fleet", fleet),
             ("slots", f"{g.horizon_slots} of {g.slot_minutes:g} min; the fire found {g.detection_delay_minutes:g} "
                       f"min after ignition"),
             ("weights", f"burn {o.burn:g} per unit of value, {o.base:g} per base used a slot, {o.move:g} per metre")]
     planned = "\n".join(f"<tr><th scope=\"row\">{k}</th><td>{html.escape(v)}</td></tr>" for k, v in plan)
+    cell_m = lsc.cell_size_m if lsc is not None else 100.0
+    use = []
+    for b in scn.bases:  # per base: what it flew, and the slots the safety rule closed it
+        flown = [x for sl in ep.slots for x in sl.sorties if x.base == b.name and x.depart_min is not None]
+        km = sum(2.0 * np.hypot(x.row - b.row, x.col - b.col) * cell_m for x in flown) / 1000.0
+        closed = sum(b.name in sl.bases_unsafe for sl in ep.slots)
+        use.append(f"<tr><th scope=\"row\">{html.escape(b.name)}</th><td>{b.drones}</td><td>{len(flown)}</td>"
+                   f"<td>{sum(x.delivered for x in flown)}</td><td>{km:,.1f}</td><td>{closed}</td></tr>")
+    use_heads = "".join(f"<th>{h}</th>" for h in ("base", "drones", "sorties flown", "drops in time",
+                                                    "km flown (there and back)", "slots closed (fire too near)"))
     return f"""<h2>What happened</h2>
 <table id="headline"><thead><tr><th></th>{head}</tr></thead><tbody>
 {rows}
@@ -381,6 +396,10 @@ def _briefing(ep: Episode, base: Episode | None, others: tuple = ()) -> str:
 <h2>What was planned</h2>
 <table id="planned"><tbody>
 {planned}
+</tbody></table>
+<h2>The bases</h2>
+<table id="bases"><thead><tr>{use_heads}</tr></thead><tbody>
+{chr(10).join(use)}
 </tbody></table>"""
 
 
