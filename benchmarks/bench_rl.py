@@ -27,8 +27,8 @@ def main() -> None:
     from sb3_contrib import MaskablePPO
 
     import pyroswarm  # noqa: F401  (registers the env)
-    from pyroswarm.mission.gym import ENV_ID, PlannerPolicy
-    from sb3_maskable_ppo import TRAIN_SEEDS, learned, masked_random, mean_return
+    from pyroswarm.mission.gym import ENV_ID, PlannerPolicy, masked_random, mean_return
+    from sb3_maskable_ppo import TRAIN_SEEDS, learned
 
     ap = argparse.ArgumentParser()
     ap.add_argument("--scenario", default="forest20-c")

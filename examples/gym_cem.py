@@ -19,7 +19,7 @@ import gymnasium
 import numpy as np
 
 import pyroswarm  # noqa: F401  (registers pyroswarm/FireSwarm-v0)
-from pyroswarm.mission.gym import ENV_ID, PlannerPolicy
+from pyroswarm.mission.gym import ENV_ID, PlannerPolicy, masked_random, mean_return
 
 
 def linear_policy(weights: np.ndarray, env) -> Callable[[dict], np.ndarray]:
@@ -46,26 +46,6 @@ def linear_policy(weights: np.ndarray, env) -> Callable[[dict], np.ndarray]:
         return action.reshape(-1)
 
     return act
-
-
-def masked_random(env, rng: np.random.Generator) -> Callable[[dict], np.ndarray]:
-    def act(obs: dict) -> np.ndarray:
-        mask = obs["action_mask"].astype(bool)
-        return np.stack([rng.choice(np.flatnonzero(mask[l]), size=env.unwrapped.s) for l in range(len(mask))])
-
-    return act
-
-
-def mean_return(env, policy, seeds) -> float:
-    total = 0.0
-    for seed in seeds:
-        obs, _ = env.reset(seed=int(seed))
-        done = False
-        while not done:
-            obs, reward, term, trunc, _ = env.step(policy(obs))
-            total += reward
-            done = term or trunc
-    return total / len(seeds)
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -18,29 +18,9 @@ import gymnasium
 import numpy as np
 
 import pyroswarm  # noqa: F401  (registers pyroswarm/FireSwarm-v0)
-from pyroswarm.mission.gym import ENV_ID, PlannerPolicy
+from pyroswarm.mission.gym import ENV_ID, PlannerPolicy, masked_random, mean_return
 
 TRAIN_SEEDS = 10_000  # training episodes draw seeds from 0..TRAIN_SEEDS - 1; the held-out ones lie above
-
-
-def masked_random(env, rng: np.random.Generator) -> Callable[[dict], np.ndarray]:
-    def act(obs: dict) -> np.ndarray:
-        s = env.unwrapped.s
-        return np.concatenate([rng.choice(np.flatnonzero(row), size=s) for row in obs["action_mask"]])
-
-    return act
-
-
-def mean_return(env, policy, seeds) -> float:
-    total = 0.0
-    for seed in seeds:
-        obs, _ = env.reset(seed=int(seed))
-        done = False
-        while not done:
-            obs, reward, term, trunc, _ = env.step(policy(obs))
-            total += reward
-            done = term or trunc
-    return total / len(seeds)
 
 
 def train(scenario: str, timesteps: int, seed: int, n_steps: int = 256):

@@ -213,7 +213,9 @@ class FireSwarmEnv(gym.Env):
         burn cost."""
         if self._obs is None or self.mission.done:
             raise InputError("FireSwarm-v0: step() needs reset() first, and no step after the episode ended")
-        sorties, dropped = self.sorties(np.asarray(action))
+        sorties, per_drone = self.plan_of(np.asarray(action))
+        self.dropped_per_drone = per_drone  # (the per-drone env reads it: each agent's own count)
+        dropped = int(per_drone.sum())
         before = self.mission.burn_cost()
         self._obs, reward, terminated, truncated, info = self.mission.step(sorties)
         out = info["outcome"]
@@ -255,6 +257,11 @@ class FireSwarmEnv(gym.Env):
     def sorties(self, action: np.ndarray) -> tuple[list[Sortie], int]:
         """The plan an action (flat or [drones, sorties_per_drone]) stands for, and how many of its
         sortie choices were dropped."""
+        plan, dropped = self.plan_of(action)
+        return plan, int(dropped.sum())
+
+    def plan_of(self, action: np.ndarray) -> tuple[list[Sortie], np.ndarray]:
+        """`sorties`, with the dropped choices counted per drone (int [drones])."""
         if action.shape == (self.n_drones * self.s,):
             action = action.reshape(self.n_drones, self.s)
         if action.shape != (self.n_drones, self.s):
@@ -264,7 +271,8 @@ class FireSwarmEnv(gym.Env):
         mask = self._action_mask  # the observation's, as the agent saw it
         out: list[Sortie] = []
         # rows past the fleet (a smaller scenario than the spaces'): anything but "no sortie" is dropped
-        dropped = int((action[inst.n_drones:] != self.k).sum())
+        dropped = (action != self.k).sum(axis=1).astype(np.int64)
+        dropped[: inst.n_drones] = 0
         for l in range(inst.n_drones):
             j = int(inst.drone_base[l])
             budget = inst.battery_range_m * inst.battery[l]
@@ -273,12 +281,12 @@ class FireSwarmEnv(gym.Env):
                 if a == self.k:
                     continue
                 if not (0 <= a < self.k) or not mask[l, a] or int(self._listed[a]) in seen:
-                    dropped += 1
+                    dropped[l] += 1
                     continue
                 i = int(self._listed[a])
                 leg = 2.0 * float(inst.dist_m[i, j])
                 if leg > budget + 1e-6:
-                    dropped += 1
+                    dropped[l] += 1
                     continue
                 budget -= leg
                 seen.add(i)
@@ -392,6 +400,30 @@ def draw_fleet(img: np.ndarray, base_rc: np.ndarray, paths: list, rows: int, col
     return img
 
 
+def masked_random(env: gym.Env, rng: np.random.Generator) -> Callable[[dict], np.ndarray]:
+    """A baseline policy: every choice drawn uniformly from what the observation's action mask
+    allows its drone (the flat action; seeded by `rng`)."""
+    s = env.unwrapped.s
+
+    def act(obs: dict) -> np.ndarray:
+        return np.concatenate([rng.choice(np.flatnonzero(row), size=s) for row in obs["action_mask"]])
+
+    return act
+
+
+def mean_return(env: gym.Env, policy: Callable[[dict], np.ndarray], seeds) -> float:
+    """The mean return of `policy` (observation -> action) over one episode per seed of `seeds`."""
+    total = 0.0
+    for seed in seeds:
+        obs, _ = env.reset(seed=int(seed))
+        done = False
+        while not done:
+            obs, reward, term, trunc, _ = env.step(policy(obs))
+            total += reward
+            done = term or trunc
+    return total / len(seeds)
+
+
 class PlannerPolicy:
     """A pyroswarm planner, by name or as a function, as a policy of `FireSwarmEnv`: `policy(obs)`
     plans the env's current slot and returns the matching action (`FireSwarmEnv.action_from_plan`).
@@ -423,4 +455,4 @@ class PlannerPolicy:
         return self.env.action_from_plan(self.last.result)
 
 
-__all__ = ["ENV_ID", "FireSwarmEnv", "PlannerPolicy", "draw_fleet", "make_env"]
+__all__ = ["ENV_ID", "FireSwarmEnv", "PlannerPolicy", "draw_fleet", "make_env", "masked_random", "mean_return"]

@@ -102,9 +102,8 @@ class FireSwarmParallel(ParallelEnv):
         joint = np.full((env.n_drones, env.s), env.k, dtype=np.int64)
         for a, act in actions.items():
             joint[self._index[a]] = np.asarray(act, dtype=np.int64).reshape(env.s)
-        dropped = np.array([env.sorties(np.where(np.arange(env.n_drones)[:, None] == l, joint, env.k))[1]
-                            for l in range(env.n_drones)])
         obs, reward, terminated, truncated, info = env.step(joint)
+        dropped = env.dropped_per_drone  # each agent's own, on the observation it acted on
         live = list(self.agents)
         out, infos = self._split(obs, dropped)
         for a in live:
