@@ -126,6 +126,7 @@ class FireSwarmEnv(gym.Env):
         self._listed = np.zeros(0, dtype=np.int64)  # instance cell indices of the listed targets
         self._action_mask = np.zeros((n, self.k + 1), dtype=np.int8)
         self._paths: list = []  # the last slot's flown sorties, for render()
+        self.dropped_per_drone = np.zeros(n, dtype=np.int64)  # the last step's dropped choices, per drone
 
     # -- scenarios and ignitions of an episode -------------------------------------------------------
     def _draw(self, episode: int) -> MissionEnv:
