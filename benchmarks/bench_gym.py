@@ -1,6 +1,7 @@
 """FireSwarm-v0's step time: the default observation (no planner features) beside
-planner_features=True, and N envs stepped by Gymnasium's synchronous vector env beside N single envs
-in a loop, all in the same run, on the same episode seeds and actions.
+planner_features=True, and N envs stepped by Gymnasium's synchronous vector env and by pyroswarm's
+vector entry point (one batched engine step for all N), all in the same run, on the same episode
+seeds and actions.
 
     python benchmarks/bench_gym.py [--scenario forest20-a] [--steps 200] [--envs 4]
 
@@ -31,13 +32,14 @@ def per_step(make, steps: int, seed: int) -> float:
     return (time.perf_counter() - t0) / steps
 
 
-def vector_per_step(scenario: str, n: int, steps: int, seed: int) -> float:
-    """Seconds per env step of gymnasium.make_vec(..., vectorization_mode="sync") with n envs."""
+def vector_per_step(scenario: str, n: int, steps: int, seed: int, mode: str = "sync") -> float:
+    """Seconds per env step of gymnasium.make_vec(..., vectorization_mode=mode) with n envs: "sync"
+    (Gymnasium's loop over n envs) or "vector_entry_point" (pyroswarm's, the fire spread batched)."""
     import gymnasium
 
     import pyroswarm  # noqa: F401  (registers the env)
 
-    envs = gymnasium.make_vec("pyroswarm/FireSwarm-v0", num_envs=n, vectorization_mode="sync", scenario=scenario)
+    envs = gymnasium.make_vec("pyroswarm/FireSwarm-v0", num_envs=n, vectorization_mode=mode, scenario=scenario)
     rng = np.random.default_rng(seed)
     envs.reset(seed=seed)
     nvec = envs.single_action_space.nvec
@@ -61,6 +63,8 @@ def main() -> None:
         "planner_features=True": lambda: per_step(lambda: FireSwarmEnv(args.scenario, planner_features=True),
                                                   args.steps, 0),
         f"make_vec sync, {args.envs} envs": lambda: vector_per_step(args.scenario, args.envs, args.steps, 0),
+        f"make_vec batched, {args.envs} envs": lambda: vector_per_step(args.scenario, args.envs, args.steps, 0,
+                                                                       "vector_entry_point"),
     }
     got = {name: float(np.median([run() for _ in range(args.repeats)])) for name, run in rows.items()}
     base = got["default (no planner features)"]

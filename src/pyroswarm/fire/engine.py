@@ -189,6 +189,24 @@ class FireState:
                          hfi=self.hfi[idx].copy(), ignited_at=self.ignited_at[idx].copy(), period=self.period,
                          box=self.box)
 
+    @staticmethod
+    def stack(states: Sequence[FireState]) -> FireState:
+        """One state holding copies of the simulations of `states` in order (all at the same period, all
+        with ROS noise or none), so that one `step` advances them together; `take` splits it again.
+        Its box holds every member's box."""
+        if len({s.period for s in states}) != 1 or len({s.noise is None for s in states}) != 1:
+            raise ValueError("FireState.stack: the states must be at one period, with noise in all or none")
+        boxes = [s.box for s in states]
+        box = None if any(b is None for b in boxes) else (min(b[0] for b in boxes), max(b[1] for b in boxes),
+                                                          min(b[2] for b in boxes), max(b[3] for b in boxes))
+        return FireState(status=np.concatenate([s.status for s in states]),
+                         progress=np.concatenate([s.progress for s in states]),
+                         weather=[w for s in states for w in s.weather],
+                         noise=None if states[0].noise is None else np.concatenate([s.noise for s in states]),
+                         hfi=np.concatenate([s.hfi for s in states]),
+                         ignited_at=np.concatenate([s.ignited_at for s in states]), period=states[0].period,
+                         box=box)
+
     def age_hours(self, period_minutes: float = 60.0) -> np.ndarray:
         """float [B, rows, cols]: hours since each burning cell ignited (0 elsewhere)."""
         age = (self.period - self.ignited_at[:, 1:-1, 1:-1]) * (period_minutes / 60.0)

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -246,10 +247,12 @@ class SlotResult:
 
 
 def advance(world: World, state: FireState, battery: np.ndarray, inst: SlotInstance, sorties: list[Sortie],
-            tau: np.ndarray, busy: np.ndarray) -> SlotResult:
+            tau: np.ndarray, busy: np.ndarray, *, spread: bool = True) -> SlotResult:
     """One slot of physics, in place on `state` (simulation 0): fly the sorties with delivery times
-    tau, quench the cells that got all their drops, spread one period, update batteries (batt1, batt2)
-    and overruns (fly1). `MissionEnv.step` and the `rollout` planner's simulations both use it."""
+    tau, quench the cells that got all their drops, spread one period (unless not `spread`: the
+    caller steps the engine, as the vector env does for many missions at once), update batteries
+    (batt1, batt2) and overruns (fly1). `MissionEnv.step` and the `rollout` planner's simulations both
+    use it."""
     s = world.scenario
     f = fly(inst, sorties, tau, busy)
     drops, flown = f.drops, f.flown
@@ -257,7 +260,8 @@ def advance(world: World, state: FireState, battery: np.ndarray, inst: SlotInsta
     out = np.zeros((state.batch, lsc.rows * lsc.cols), dtype=bool)
     out[0, inst.cells[drops >= inst.drops_needed]] = True
     quenched = world.sim.quench(state, out.reshape(state.batch, lsc.rows, lsc.cols))
-    world.sim.step(state)
+    if spread:
+        world.sim.step(state)
     battery = battery - flown / s.fleet.battery_range_m
     low = battery < s.fleet.battery_swap_below
     battery[low] = 1.0
@@ -268,6 +272,16 @@ def advance(world: World, state: FireState, battery: np.ndarray, inst: SlotInsta
 def future_seed(episode_seed: int, slot: int) -> int:
     """The seed of the value of the future's engine runs in a slot of an episode."""
     return int(np.random.SeedSequence([episode_seed, slot]).generate_state(1)[0])
+
+
+class _Pending(NamedTuple):
+    """A slot flown but not yet spread (`MissionEnv.fly` to `MissionEnv.settle`)."""
+
+    plan: PlanResult | list[Sortie]
+    sorties: list[Sortie]
+    before_cost: float
+    burning: int
+    result: SlotResult
 
 
 class MissionEnv:
@@ -416,6 +430,13 @@ class MissionEnv:
                                  f"{inst.battery_range_m * inst.battery[l]:.0f} m")
 
     def step(self, plan: PlanResult | list[Sortie]) -> tuple[Observation, float, bool, bool, dict]:
+        pending = self.fly(plan)
+        self.world.sim.step(self.state)
+        return self.settle(pending)
+
+    def fly(self, plan: PlanResult | list[Sortie]) -> _Pending:
+        """The first half of `step`: check and fly `plan` and put out what it put out, leaving the
+        fire's spread over the slot to the caller (`self.world.sim.step(self.state)`), then `settle`."""
         if self.obs is None or self.done:
             raise InputError("step() needs reset() first, and no step after the episode ended")
         inst = self.obs.instance
@@ -426,11 +447,18 @@ class MissionEnv:
             raise InputError(f"MissionEnv.step: plan must be a PlanResult or a list of Sortie, got {shown(plan)}")
         sorties = list(plan.sorties if isinstance(plan, PlanResult) else plan)
         self.check(sorties)
-        s = self.scenario
         before_cost = self.burn_cost()
         burning = inst.n_cells
         tau = sample_tau(inst.mu, inst.sigma, self.rng, distribution=self.distribution)
-        r = advance(self.world, self.state, self.battery, inst, sorties, tau, self.busy)
+        r = advance(self.world, self.state, self.battery, inst, sorties, tau, self.busy, spread=False)
+        return _Pending(plan, sorties, before_cost, burning, r)
+
+    def settle(self, pending: _Pending) -> tuple[Observation, float, bool, bool, dict]:
+        """The second half of `step`, after the fire spread: the reward, the slot's outcome and the
+        next observation."""
+        plan, sorties, before_cost, burning, r = pending
+        inst = self.obs.instance
+        s = self.scenario
         drops, flown, overrun, quenched, low = r.drops, r.flown, r.overrun, r.quenched, r.swapped
         done = [(g.sortie, g.delivered) for g in r.legs if g.flown]
         lsc = self.world.landscape

@@ -212,16 +212,24 @@ class FireSwarmEnv(gym.Env):
         sorties_per_drone]); info holds this slot's reward parts (`burn`, `bases`, `moves`: weight x
         quantity, their sum minus the reward less the penalty), the dropped choices and the running
         burn cost."""
+        pending = self._fly(action)
+        self.mission.world.sim.step(self.mission.state)
+        return self._settle(pending)
+
+    def _fly(self, action) -> tuple:
+        """`step` up to the fire's spread (`MissionEnv.fly`); `_settle` after it."""
         if self._obs is None or self.mission.done:
             raise InputError("FireSwarm-v0: step() needs reset() first, and no step after the episode ended")
         sorties, per_drone = self.plan_of(np.asarray(action))
         self.dropped_per_drone = per_drone  # (the per-drone env reads it: each agent's own count)
-        dropped = int(per_drone.sum())
-        before = self.mission.burn_cost()
-        self._obs, reward, terminated, truncated, info = self.mission.step(sorties)
+        return self.mission.fly(sorties), int(per_drone.sum())
+
+    def _settle(self, pending: tuple):
+        flown, dropped = pending
+        self._obs, reward, terminated, truncated, info = self.mission.settle(flown)
         out = info["outcome"]
         w = self.mission.scenario.objective
-        burn_added = self.mission.burn_cost() - before
+        burn_added = info["burn_cost"] - flown.before_cost
         penalty = self.invalid_penalty * dropped
         self._paths = out.paths
         info = {"burn_cost": info["burn_cost"], "burn_added": burn_added, "dropped": dropped,
