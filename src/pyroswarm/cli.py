@@ -42,8 +42,16 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
     if args.runs and args.ignition is not None:
         raise InputError("--ignition and --runs exclude each other (give ignitions in the runs file)")
-    settings = EngineSettings(ros_cv=args.ros_cv)
-    landscape = load_instance(args.instance)
+    moisture = None
+    if args.fuel_moisture is not None:
+        if args.fuel_system != "sb40":
+            raise InputError("--fuel-moisture applies to --fuel-system sb40 only (FBP takes its moisture from the "
+                             "weather's FFMC and BUI)")
+        from pyroswarm.fire.sb40 import parse_moisture
+
+        moisture = parse_moisture(args.fuel_moisture, "--fuel-moisture")
+    settings = EngineSettings(ros_cv=args.ros_cv, moisture=moisture)
+    landscape = load_instance(args.instance, fuel_system=args.fuel_system)
     inputs = [landscape.folder, args.runs, args.weather and landscape.resolve(args.weather)]
     check_output_folder(args.out, inputs=inputs)
     if args.runs:
@@ -73,7 +81,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     config = {
         "command": "simulate", "pyroswarm": __version__, "instance": str(args.instance), "hours": args.hours,
         "ros_cv": args.ros_cv, "hold_weather": args.hold_weather, "weather_override": args.weather,
+        "fuel_system": args.fuel_system, "fuel_moisture": moisture.name if moisture is not None else None,
         "grid_numbering": args.grid_numbering, "final_grid": args.final_grid,
+        "burn_probability": args.burn_probability,
         "runs": specs_config(specs),
     }
     # grids, simulate.json and animations swap in as one folder: never new grids beside old GIFs
@@ -86,10 +96,16 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             from pyroswarm.report.animation import write_gifs
 
             write_gifs(tmp, states)
+        bp_files = []
+        if args.burn_probability:
+            from pyroswarm.fire.runs import burn_probability, write_burn_probability
+
+            bp_files = write_burn_probability(tmp, burn_probability(states), landscape, len(specs))
     from pyroswarm.fire.engine import burned_mask
 
     burned = burned_mask(states[:, -1]).reshape(len(specs), -1).sum(1)
-    _log(f"simulated {len(specs)} fire(s) x {args.hours} h in {sim_s:.2f} s; wrote {out / 'Grids'}")
+    _log(f"simulated {len(specs)} fire(s) x {args.hours} h in {sim_s:.2f} s; wrote {out / 'Grids'}"
+         + (f" and {', '.join(bp_files)}" if bp_files else ""))
     for k, (s, b) in enumerate(zip(specs, burned, strict=True)):
         if k < 10 or k == len(specs) - 1:
             print(f"run {k + 1}: ignition {s.ignition}, weather {s.weather or args.weather or 'Weather.csv'}, "
@@ -445,9 +461,18 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=int, default=0, help="seed of random draws (ROS noise, default ignition)")
     s.add_argument("--ros-cv", type=float, default=0.0, metavar="CV",
                    help="Cell2Fire's ROS-CV: rates x (1 + CV |Z|), Z ~ N(0,1) per run (default 0)")
+    s.add_argument("--fuel-system", choices=["fbp", "sb40"], default="fbp",
+                   help="fbp: the grid's codes go through fbp_lookup_table.csv to FBP fuel types; sb40: they are "
+                        "LANDFIRE FBFM40 codes (Scott & Burgan 40, Anderson 1-13), spread by Behave's Rothermel "
+                        "model (default fbp)")
+    s.add_argument("--fuel-moisture", metavar="D?L?",
+                   help="sb40 only: a Scott & Burgan moisture scenario D1L1 .. D4L4 (default D2L2)")
     s.add_argument("--hold-weather", action="store_true",
                    help="repeat the last weather row when the hours outlast the file (default: error)")
     s.add_argument("--gif", action="store_true", help="also write DIR/Animations/AnimationK.gif")
+    s.add_argument("--burn-probability", action="store_true",
+                   help="also write DIR/BurnProbability.asc (.tif with rasterio) and .png: the share of the runs "
+                        "in which each cell burned, in [0, 1]")
     s.add_argument("--grid-numbering", choices=["hours", "cell2fire"], default="hours",
                    help="hours: ForestGridHH is the state after HH hours; cell2fire: as the Cell2Fire binary numbers "
                         "them, ForestGrid00 the ignition and NN the state after NN+1 periods, no file for 1 period "

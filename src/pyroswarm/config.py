@@ -72,6 +72,9 @@ class LandscapeSpec:
     community_value: float = _key(50.0, "float", 0.0, VALUE_MAX)
     # where the clusters grow from, [[row, col], ...], one per community; unset: drawn by the seed
     community_rc: tuple[tuple[int, int], ...] | None = _key(None, "rc")
+    # "fbp": Canadian FBP fuel codes; "sb40": LANDFIRE FBFM40 codes (Scott & Burgan 40, Anderson 13),
+    # spread by Behave's Rothermel model (pyroswarm.fire.sb40)
+    fuel_system: str = _key("fbp", "str")
 
 
 @dataclass(frozen=True)
@@ -81,6 +84,9 @@ class WeatherSpec:
     wd_deg: float | None = _key(None, "float?", 0.0, 360.0)
     ffmc: float = _key(90.0, "float", 0.0, 101.0)
     bui: float = _key(60.0, "float", 0.0, 1000.0)
+    # sb40 only: a Scott & Burgan moisture scenario ("D1L1" .. "D4L4") or a table of the five
+    # fractions (one_hour, ten_hour, hundred_hour, live_herbaceous, live_woody); unset: D2L2
+    fuel_moisture: Any = _key(None, "moisture")
 
 
 @dataclass(frozen=True)
@@ -198,6 +204,11 @@ def _plain(v: Any) -> Any:
     """A value as TOML holds it: tuples as lists, bases as tables."""
     if isinstance(v, Base):
         return {"name": v.name, "row": v.row, "col": v.col, "drones": v.drones}
+    from pyroswarm.fire.sb40 import FuelMoisture
+
+    if isinstance(v, FuelMoisture):
+        return v.name if v.name != "custom" else dict(zip(("one_hour", "ten_hour", "hundred_hour", "live_herbaceous",
+                                                           "live_woody"), v.as_tuple, strict=True))
     if isinstance(v, tuple):
         return [_plain(x) for x in v]
     return v
@@ -324,6 +335,10 @@ def _parse(where: str, value: Any, meta: dict) -> Any:
     """One key's value, checked against its kind and range."""
     kind = meta["kind"]
     hint = f" ({meta['hint']})" if meta["hint"] else ""
+    if kind == "moisture":
+        from pyroswarm.fire.sb40 import parse_moisture
+
+        return parse_moisture(value, where)
     if kind in ("str", "str?"):
         if not isinstance(value, str):
             raise InputError(f"{where}: expected a string, got {_found(value)}")
@@ -465,6 +480,10 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
                           else _parse(where, src[f.name], f.metadata))
         if section == "fleet" and "bases" not in kw:
             kw["bases"] = _bases(path, ())
+        if section == "landscape" and kw.get("fuel_system") == "sb40" and "fuel_types" not in kw:
+            from pyroswarm.fire.sb40 import GENERATOR_TYPES
+
+            kw["fuel_types"] = GENERATOR_TYPES
         sections[ATTR.get(section, section)] = cls(**kw)
     scn = Scenario(path=str(path), **sections)
     _check_consistency(path, scn, {sec: set(raw.get(sec, {})) if isinstance(raw.get(sec), dict) else set()
@@ -489,6 +508,14 @@ def _check_consistency(path: Path, s: Scenario, given: dict[str, set[str]]) -> N
         raise InputError(f"{path}: detection_delay_minutes ({g.detection_delay_minutes:g}) must be a multiple of "
                          f"slot_minutes ({g.slot_minutes:g})")
     lv = s.landscape
+    from pyroswarm.fire.landscape import FUEL_SYSTEMS
+
+    if lv.fuel_system not in FUEL_SYSTEMS:
+        raise InputError(f"{path}: landscape.fuel_system: expected one of {', '.join(map(repr, FUEL_SYSTEMS))}, got "
+                         f"{lv.fuel_system!r}{_did_you_mean(lv.fuel_system, FUEL_SYSTEMS)}")
+    if lv.fuel_system != "sb40" and "fuel_moisture" in given["weather"]:
+        raise InputError(f"{path}: weather.fuel_moisture applies to landscape.fuel_system = \"sb40\" only (FBP takes "
+                         f"its moisture from FFMC and BUI)")
     if (lv.instance is None) == (lv.generator is None):
         raise InputError(f"{path}: landscape: give exactly one of instance or generator")
     if lv.instance is not None:
@@ -500,13 +527,17 @@ def _check_consistency(path: Path, s: Scenario, given: dict[str, set[str]]) -> N
         if lv.generator != "patchy":
             raise InputError(f"{path}: landscape.generator: expected 'patchy', got {lv.generator!r}")
         from pyroswarm.fire.landscape import parse_fuel_name
+        from pyroswarm.fire.sb40 import code_of_name
 
         for ft in lv.fuel_types:
             try:
-                parse_fuel_name(ft)
+                code_of_name(ft) if lv.fuel_system == "sb40" else parse_fuel_name(ft)
             except KeyError:
-                raise InputError(f"{path}: landscape.fuel_types: unknown FBP fuel type {ft!r} (expected names like "
-                                 f"C-2, O-1a, M-1 (50 PC))") from None
+                expected = ("Scott & Burgan names like GR2, SH5, TL3, or Anderson's FM1 .. FM13" if lv.fuel_system ==
+                            "sb40" else "FBP names like C-2, O-1a, M-1 (50 PC)")
+                system = "Scott & Burgan" if lv.fuel_system == "sb40" else "FBP"
+                raise InputError(f"{path}: landscape.fuel_types: unknown {system} fuel type {ft!r} (expected "
+                                 f"{expected})") from None
         if lv.community_rc is not None and "communities" in given["landscape"] \
                 and lv.communities != len(lv.community_rc):
             raise InputError(f"{path}: landscape.communities ({lv.communities}) must be the number of "
@@ -540,6 +571,8 @@ def _toml_value(v, digits: int | None = None) -> str:
         return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_value(x, digits) for x in v) + "]"
+    if isinstance(v, dict):  # an inline table (weather.fuel_moisture's fractions)
+        return "{ " + ", ".join(f"{k} = {_toml_value(x, digits)}" for k, x in v.items()) + " }"
     if isinstance(v, float):
         return repr(v if digits is None else round(v, digits))
     return str(v)
@@ -578,13 +611,15 @@ def scenario_toml(scn: Scenario, comment: str = "") -> str:
         ip = instance_path(scn)
         folder = bundled_instance_dir(inst) if ip == inst and inst in BUNDLED else Path(ip)
         values["landscape"] = {"instance": inst if ip == inst else str(Path(ip).resolve()),
-                               "values": values["landscape"]["values"]}
+                               "values": values["landscape"]["values"],
+                               "fuel_system": values["landscape"]["fuel_system"]}
     if values["weather"]["file"] is not None:
         wp = weather_path(scn, folder)
         # one named in the instance folder stays so (the instance is written in full); any other in full
         inside = folder is not None and not Path(values["weather"]["file"]).is_absolute() and \
             (folder / values["weather"]["file"]).exists() and wp == folder / values["weather"]["file"]
-        values["weather"] = {"file": values["weather"]["file"] if inside else str(wp.resolve())}
+        values["weather"] = {"file": values["weather"]["file"] if inside else str(wp.resolve()),
+                             "fuel_moisture": values["weather"]["fuel_moisture"]}
     where = Path(scn.path).name
     return toml_text(values, values["fleet"]["bases"], comment or f"scenario {scn.name} ({where}) as resolved, "
                                                                  f"every default written out")

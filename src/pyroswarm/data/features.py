@@ -50,7 +50,13 @@ def landscape_channels(lsc: Landscape) -> np.ndarray:
     """float32 [8, rows, cols]: burnable, fuel groups, upslope vector."""
     out = np.zeros((len(LANDSCAPE_CHANNELS), lsc.rows, lsc.cols), dtype=np.float32)
     out[0] = lsc.burnable.reshape(lsc.rows, lsc.cols)
-    group = np.array([_FUEL_GROUP.get(int(f), 0) for f in range(21)])[lsc.fuel].reshape(lsc.rows, lsc.cols)
+    if lsc.fuel_system == "sb40":  # Scott & Burgan groups mapped onto the FBP ones (pyroswarm.fire.sb40)
+        from pyroswarm.fire.sb40 import fuel_group
+
+        table = np.array([fuel_group(f) for f in range(256)])
+    else:
+        table = np.array([_FUEL_GROUP.get(int(f), 0) for f in range(21)])
+    group = table[lsc.fuel].reshape(lsc.rows, lsc.cols)
     for g in range(1, 6):
         out[g] = group == g
     # Cell2Fire's saz is the downslope (aspect) azimuth; upslope points the other way

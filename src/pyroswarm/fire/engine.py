@@ -51,6 +51,8 @@ class EngineSettings:
     hfi_threshold_kw_m :: ... and its head fire intensity >= this
     ros_cv :: Cell2Fire's ROS-CV: each simulation draws Z ~ N(0, 1) once from its seed and multiplies
               every rate by (1 + ros_cv |Z|) (0: deterministic)
+    moisture :: fuel moisture of an sb40 landscape (`pyroswarm.fire.sb40.FuelMoisture`; None: Scott
+                and Burgan's scenario D2L2); FBP landscapes take theirs from the weather's FFMC and BUI
     """
 
     period_minutes: float = 60.0
@@ -58,6 +60,7 @@ class EngineSettings:
     hfi_threshold_kw_m: float = 0.1
     ros_cv: float = 0.0
     fbp: FBPSettings = field(default_factory=FBPSettings)
+    moisture: object | None = None
 
     def __post_init__(self):
         if not self.period_minutes > 0:
@@ -320,9 +323,15 @@ class FireSimulator:
         _, rep = lsc.cell_classes()
         cell = rep[uc]
         w = self._weather_rows[ur]
-        r = fbp_rates(lsc.fuel[cell], lsc.pc_pct[cell], lsc.pdf_pct[cell], lsc.gfl_kg_m2[cell], lsc.curing_pct[cell],
-                      lsc.slope_pct[cell], lsc.aspect_deg[cell], w[:, 0], w[:, 1], w[:, 2], w[:, 3],
-                      self.settings.fbp, lat=lsc.lat, lon=lsc.lon)
+        if lsc.fuel_system == "sb40":
+            from pyroswarm.fire.sb40 import DEFAULT_MOISTURE, parse_moisture, rothermel_rates
+
+            m = parse_moisture(self.settings.moisture if self.settings.moisture is not None else DEFAULT_MOISTURE)
+            r = rothermel_rates(lsc.fuel[cell], lsc.slope_pct[cell], lsc.aspect_deg[cell], w[:, 0], w[:, 1], m)
+        else:
+            r = fbp_rates(lsc.fuel[cell], lsc.pc_pct[cell], lsc.pdf_pct[cell], lsc.gfl_kg_m2[cell],
+                          lsc.curing_pct[cell], lsc.slope_pct[cell], lsc.aspect_deg[cell], w[:, 0], w[:, 1], w[:, 2],
+                          w[:, 3], self.settings.fbp, lat=lsc.lat, lon=lsc.lon)
         self._rosdir[ur, uc] = directional_ros(r.hros, r.fros, r.bros, r.raz_deg, NEIGHBOUR_AZIMUTH_DEG)
         self._hros[ur, uc] = r.hros
         self._hfi[ur, uc] = r.hfi

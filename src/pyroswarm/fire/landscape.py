@@ -31,6 +31,9 @@ FUEL_NAMES: dict[int, str] = {
     19: "NF", 20: "WA",
 }
 NONFUEL_CODES = (19, 20)
+# "fbp": the Canadian FBP system (cffdrs); "sb40": Scott & Burgan's 40 models (LANDFIRE FBFM40) and
+# Anderson's 13, by Behave's Rothermel model (pyroswarm.fire.sb40)
+FUEL_SYSTEMS = ("fbp", "sb40")
 GRASS_CODES = (14, 15)
 
 # Defaults of Cell2Fire's data generator, as seen in the bundled Data.csv files.
@@ -43,6 +46,15 @@ DEFAULT_PDF_PCT = 35.0
 DEFAULT_LAT, DEFAULT_LON = 51.621244, -115.608378
 
 BUNDLED = ("Sub20x20", "Sub40x40", "400cellsC1")
+
+
+def has_fuel(fuel: np.ndarray, fuel_system: str = "fbp") -> np.ndarray:
+    """bool [cell]: which codes of a fuel system's grid burn."""
+    if fuel_system == "sb40":
+        from pyroswarm.fire.sb40 import BURNABLE
+
+        return np.isin(fuel, BURNABLE)
+    return ~np.isin(fuel, NONFUEL_CODES)
 
 
 def parse_fuel_name(name: str) -> tuple[int, float | None, float | None]:
@@ -105,6 +117,9 @@ class Landscape:
     crs_text: str | None = None
     _classes: dict = field(default_factory=dict, repr=False)
     nodata: np.ndarray | None = None
+    # "fbp": `fuel` holds cffdrs FBP codes; "sb40": LANDFIRE FBFM40 / Anderson codes, spread by
+    # Behave's Rothermel model (`pyroswarm.fire.sb40`)
+    fuel_system: str = "fbp"
 
     def __post_init__(self):
         n = self.rows * self.cols
@@ -120,6 +135,9 @@ class Landscape:
             raise InputError(f"landscape {self.name}: nodata must have {n} cells, got shape {self.nodata.shape}")
         if self.cell_size_m <= 0:
             raise InputError(f"landscape {self.name}: cell_size_m must be positive, got {self.cell_size_m}")
+        if self.fuel_system not in FUEL_SYSTEMS:
+            raise InputError(f"landscape {self.name}: fuel_system must be one of {', '.join(FUEL_SYSTEMS)}, got "
+                             f"{self.fuel_system!r}")
 
     @property
     def n_cells(self) -> int:
@@ -128,7 +146,15 @@ class Landscape:
     @property
     def burnable(self) -> np.ndarray:
         """bool [cell]: the cell has fuel."""
-        return ~np.isin(self.fuel, NONFUEL_CODES)
+        return has_fuel(self.fuel, self.fuel_system)
+
+    def fuel_name(self, code: int) -> str:
+        """The name of a fuel code of this landscape's system ('C-2', 'NF'; 'GR2', 'NB1')."""
+        if self.fuel_system == "sb40":
+            from pyroswarm.fire.sb40 import CODE_NAMES
+
+            return CODE_NAMES.get(int(code), str(code))
+        return FUEL_NAMES.get(int(code), str(code))
 
     def cell_id(self, row: int, col: int) -> int:
         """1-based Cell2Fire id of (row, col)."""
@@ -149,7 +175,7 @@ class Landscape:
                 raise InputError(f"{where}: cell {cell_id} (row {r}, col {c}) of {self.name} is NODATA in its "
                                  f"fuel grid (no fuel data); pick a burnable cell")
             raise InputError(f"{where}: cell {cell_id} (row {r}, col {c}) of {self.name} is non-fuel "
-                             f"({FUEL_NAMES[int(self.fuel[cell_id - 1])]}); pick a burnable cell")
+                             f"({self.fuel_name(self.fuel[cell_id - 1])}); pick a burnable cell")
         return cell_id - 1
 
     def cell_classes(self) -> tuple[np.ndarray, np.ndarray]:
@@ -227,7 +253,7 @@ _INTEGER_KEYS = ("ps", "saz", "elev", "cur", "pc", "pdf")
 _WARNED: set[str] = set()  # warnings already printed by this process (a folder is often loaded many times)
 
 
-def load_instance(name_or_dir: str | Path) -> Landscape:
+def load_instance(name_or_dir: str | Path, fuel_system: str = "fbp") -> Landscape:
     """Read a Cell2Fire instance folder as the Cell2Fire binary does, or a bundled instance by name.
 
     Fuel comes from `Forest.asc` through `fbp_lookup_table.csv`. Per-cell inputs come from `Data.csv`
@@ -236,8 +262,11 @@ def load_instance(name_or_dir: str | Path) -> Landscape:
     (or all of them, without Data.csv) comes from `elevation.asc`, `slope.asc`, `saz.asc`, the grids
     Cell2Fire's data generator reads, else flat ground. Percent conifer (M-1/M-2) and dead fir
     (M-3/M-4) come from Data.csv's `pc`/`pdf`, else from the lookup name ('M-1 (25 PC)'), else 0, as
-    the binary reads an empty field. Any grid may be a single-band GeoTIFF instead (`Forest.tif`, ...;
-    read with rasterio, an optional extra); an .asc is taken first where both exist. Other grids in
+    the binary reads an empty field. With fuel_system "sb40" the fuel grid's values are LANDFIRE FBFM40
+    (or Anderson) codes themselves, read from `Forest.asc` or else `fbfm40.asc` (either may be a
+    GeoTIFF), with no lookup table; a NODATA cell is non-burnable. Any grid may be a single-band
+    GeoTIFF instead (`Forest.tif`, ...; read with rasterio, an optional extra); an .asc is taken first
+    where both exist. Other grids in
     the folder are named on stderr as ignored. A value out of its physical range (`DATA_RANGES`), not
     finite, or a grid of another shape than Forest.asc, is an InputError naming the file and cell.
     """
@@ -248,6 +277,10 @@ def load_instance(name_or_dir: str | Path) -> Landscape:
     elif not folder.is_dir():
         raise InputError(f"instance {text!r}: not a folder and not a bundled instance "
                          f"(bundled: {', '.join(BUNDLED)})")
+    if fuel_system not in FUEL_SYSTEMS:
+        raise InputError(f"fuel_system: expected one of {', '.join(FUEL_SYSTEMS)}, got {fuel_system!r}")
+    if fuel_system == "sb40":
+        return _load_sb40(folder, text)
     lookup_path = folder / "fbp_lookup_table.csv"
     found = io.read_grid(folder, "Forest")
     if found is None:
@@ -255,7 +288,7 @@ def load_instance(name_or_dir: str | Path) -> Landscape:
                          f"GeoTIFF Forest.tif) and fbp_lookup_table.csv")
     if not lookup_path.exists():
         raise InputError(f"{lookup_path}: missing; a Cell2Fire instance folder needs Forest.asc and "
-                         f"fbp_lookup_table.csv")
+                         f"fbp_lookup_table.csv (a grid of LANDFIRE FBFM40 codes needs fuel_system sb40)")
     forest_path, forest = found
     lookup = io.read_fbp_lookup(lookup_path)
     rows, cols = forest.data.shape
@@ -294,7 +327,39 @@ def load_instance(name_or_dir: str | Path) -> Landscape:
             pc[mask] = cpc
         if cpdf is not None:
             pdf[mask] = cpdf
-    burnable = ~np.isin(fuel, NONFUEL_CODES)
+    return _with_terrain(folder, text, forest_path, forest, fuel, pc, pdf, nodata, "fbp")
+
+
+def _load_sb40(folder: Path, text: str) -> Landscape:
+    """An instance folder whose fuel grid holds FBFM40 / Anderson codes (`load_instance`)."""
+    from pyroswarm.fire.sb40 import check_codes
+
+    found = io.read_grid(folder, "Forest") or io.read_grid(folder, "fbfm40")
+    if found is None:
+        raise InputError(f"{folder / 'Forest.asc'}: missing; an sb40 instance folder needs a fuel grid of FBFM40 "
+                         f"codes, Forest.asc or fbfm40.asc (or a GeoTIFF Forest.tif / fbfm40.tif)")
+    forest_path, forest = found
+    codes = forest.data.reshape(-1).astype(np.float64)
+    nodata = np.zeros(codes.shape, dtype=bool) if forest.nodata is None else codes == forest.nodata
+    codes = np.where(nodata, 99.0, codes)  # NB9, bare ground: no fuel data burns nowhere
+    cols = forest.data.shape[1]
+    bad = ~np.isfinite(codes) | (codes != np.round(codes))
+    if bad.any():
+        r, c = divmod(int(np.flatnonzero(bad)[0]), cols)
+        raise InputError(f"{forest_path}: fuel codes must be integers, got {codes[r * cols + c]:g} (first at row {r}, "
+                         f"col {c})")
+    check_codes(codes, str(forest_path), cols)
+    n = codes.size
+    return _with_terrain(folder, text, forest_path, forest, codes.astype(np.int16), np.zeros(n), np.zeros(n),
+                         nodata, "sb40")
+
+
+def _with_terrain(folder: Path, text: str, forest_path: Path, forest, fuel: np.ndarray, pc: np.ndarray,
+                  pdf: np.ndarray, nodata: np.ndarray, fuel_system: str) -> Landscape:
+    """The landscape of a fuel grid, with the folder's terrain and per-cell data (`load_instance`)."""
+    rows, cols = forest.data.shape
+    n = rows * cols
+    burnable = has_fuel(fuel, fuel_system)
     gfl = np.full(n, DEFAULT_GFL_KG_M2)
     cur = np.full(n, DEFAULT_CURING_PCT)
     slope = np.zeros(n)
@@ -365,7 +430,8 @@ def load_instance(name_or_dir: str | Path) -> Landscape:
                     cell_size_m=float(forest.cellsize), fuel=fuel, pc_pct=pc, pdf_pct=pdf,
                     gfl_kg_m2=gfl, curing_pct=cur, slope_pct=slope, aspect_deg=aspect, elev_m=elev,
                     value=np.ones(n), lat=lat, lon=lon, folder=folder, xll=float(forest.xll),
-                    yll=float(forest.yll), crs_text=crs, nodata=nodata if nodata.any() else None)
+                    yll=float(forest.yll), crs_text=crs, nodata=nodata if nodata.any() else None,
+                    fuel_system=fuel_system)
     for line in ignored_grids(folder) + ([] if text in BUNDLED else misfits):  # after the load: an error stays one line
         if line not in _WARNED:
             _WARNED.add(line)
@@ -530,14 +596,15 @@ def slope_aspect(elev_m: np.ndarray, cell_size_m: float) -> tuple[np.ndarray, np
 def generate_patchy(rows: int, cols: int, rng: np.random.Generator, *,
                     fuel_types: tuple[str, ...] = ("C-2", "C-3", "O-1a"), nonfuel_fraction: float = 0.1,
                     patch_cells: float = 3.0, relief_m: float = 0.0, cell_size_m: float = 100.0,
-                    name: str | None = None) -> Landscape:
+                    name: str | None = None, fuel_system: str = "fbp") -> Landscape:
     """A seeded synthetic landscape: patchy fuel types, a non-fuel fraction, optional terrain.
 
     Each fuel type gets a smooth random field (correlation length `patch_cells` cells); a cell takes
     the type whose field is largest, which makes patches. Non-fuel cells are the `nonfuel_fraction`
     quantile of another field (so they clump like rock and water). With `relief_m` > 0 a smooth
     elevation surface of that standard deviation gives slope (percent) and aspect (degrees, the
-    downslope azimuth, as GIS aspect rasters give Cell2Fire's `saz`).
+    downslope azimuth, as GIS aspect rasters give Cell2Fire's `saz`). With fuel_system "sb40" the
+    fuel types are Scott & Burgan / Anderson names (GR2, TL3, FM10) and non-fuel cells are NB9.
     """
     if rows < 1 or cols < 1:
         raise InputError(f"generator: rows and cols must be >= 1, got {rows}x{cols}")
@@ -548,7 +615,12 @@ def generate_patchy(rows: int, cols: int, rng: np.random.Generator, *,
     parsed = []
     for ft in fuel_types:
         try:
-            parsed.append(parse_fuel_name(ft))
+            if fuel_system == "sb40":
+                from pyroswarm.fire.sb40 import code_of_name
+
+                parsed.append((code_of_name(ft), 0.0, 0.0))
+            else:
+                parsed.append(parse_fuel_name(ft))
         except KeyError:
             raise InputError(f"generator: unknown fuel type {ft!r} (expected FBP names like C-2, O-1a, "
                              f"M-1 (50 PC))") from None
@@ -560,7 +632,8 @@ def generate_patchy(rows: int, cols: int, rng: np.random.Generator, *,
     pdf = np.array([p[2] if p[2] is not None else DEFAULT_PDF_PCT for p in parsed])[pick]
     if nonfuel_fraction > 0:
         nf_field = _smooth_field(rng, rows, cols, patch_cells).reshape(-1)
-        fuel = np.where(nf_field < np.quantile(nf_field, nonfuel_fraction), 19, fuel).astype(np.int16)
+        fuel = np.where(nf_field < np.quantile(nf_field, nonfuel_fraction), 99 if fuel_system == "sb40" else 19,
+                        fuel).astype(np.int16)
     elev = np.zeros(n)
     slope = np.zeros(n)
     aspect = np.zeros(n)
@@ -571,7 +644,7 @@ def generate_patchy(rows: int, cols: int, rng: np.random.Generator, *,
     return Landscape(name=name or f"patchy-{rows}x{cols}", rows=rows, cols=cols, cell_size_m=cell_size_m,
                      fuel=fuel, pc_pct=pc, pdf_pct=pdf, gfl_kg_m2=np.full(n, DEFAULT_GFL_KG_M2),
                      curing_pct=np.full(n, DEFAULT_CURING_PCT), slope_pct=np.round(slope),
-                     aspect_deg=np.round(aspect), elev_m=elev, value=np.ones(n))
+                     aspect_deg=np.round(aspect), elev_m=elev, value=np.ones(n), fuel_system=fuel_system)
 
 
 VALUE_SUFFIXES = {".asc": "an ESRI ASCII grid", ".tif": "a GeoTIFF raster", ".tiff": "a GeoTIFF raster"}

@@ -138,3 +138,56 @@ def write_run_outputs(out_dir: Path, states: np.ndarray, config: dict,
 
 def specs_config(specs: Sequence[RunSpec]) -> list[dict]:
     return [asdict(s) for s in specs]
+
+
+def burn_probability(states: np.ndarray) -> np.ndarray:
+    """float [rows, cols] in [0, 1]: the share of the runs (states [runs, frames, rows, cols]) in which
+    each cell burned (burning, burned out or quenched at the last frame)."""
+    from pyroswarm.fire.engine import burned_mask
+
+    return burned_mask(states[:, -1]).mean(axis=0)
+
+
+def write_burn_probability(out_dir: Path, bp: np.ndarray, landscape, runs: int) -> list[str]:
+    """`BurnProbability.asc` (an ESRI ASCII grid on the landscape's own corner and cell size, with its
+    .prj copied where it has one), `BurnProbability.tif` where rasterio is installed, and
+    `BurnProbability.png`, a map with its colour scale. Returns the names written."""
+    rows, cols = bp.shape
+    head = (f"ncols {cols}\nnrows {rows}\nxllcorner {landscape.xll:.6f}\nyllcorner {landscape.yll:.6f}\n"
+            f"cellsize {landscape.cell_size_m:g}\nNODATA_value -9999\n")
+    body = "\n".join(" ".join(f"{v:.6g}" for v in row) for row in bp)
+    (out_dir / "BurnProbability.asc").write_text(head + body + "\n")
+    names = ["BurnProbability.asc"]
+    if landscape.crs_text:
+        (out_dir / "BurnProbability.prj").write_text(landscape.crs_text)
+        names.append("BurnProbability.prj")
+    try:
+        import rasterio
+        from rasterio.transform import from_origin
+    except ImportError:
+        rasterio = None
+    if rasterio is not None:
+        size = landscape.cell_size_m
+        corner = from_origin(landscape.xll, landscape.yll + rows * size, size, size)
+        with rasterio.open(out_dir / "BurnProbability.tif", "w", driver="GTiff", height=rows, width=cols, count=1,
+                           dtype="float32", crs=landscape.crs_text or None, transform=corner) as dst:
+            dst.write(bp.astype(np.float32), 1)
+        names.append("BurnProbability.tif")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 5.2), dpi=100)
+    km = landscape.cell_size_m / 1000.0
+    im = ax.imshow(np.ma.masked_where(~landscape.burnable.reshape(rows, cols), bp), cmap="inferno_r", vmin=0, vmax=1,
+                   extent=(0, cols * km, 0, rows * km), interpolation="nearest")
+    ax.set_facecolor("#9aa7b0")  # non-burnable cells
+    ax.set_xlabel("east (km from the west edge)")
+    ax.set_ylabel("north (km from the south edge)")
+    ax.set_title(f"{landscape.name}: burn probability over {runs} run{'s' if runs != 1 else ''}")
+    fig.colorbar(im, ax=ax, label="share of runs in which the cell burned (grey: non-burnable)")
+    fig.tight_layout()
+    fig.savefig(out_dir / "BurnProbability.png")
+    plt.close(fig)
+    return [*names, "BurnProbability.png"]

@@ -50,13 +50,13 @@ def build_world(scn: Scenario) -> World:
 
     if lv.instance is not None:
         try:
-            lsc = load_instance(instance_path(scn))
+            lsc = load_instance(instance_path(scn), fuel_system=lv.fuel_system)
         except InputError as exc:  # the instance's own file and line, after the key that named it
             raise InputError(f"{where}: landscape.instance: {exc}") from None
     else:
         lsc = generate_patchy(lv.rows, lv.cols, np.random.default_rng(lv.seed), fuel_types=lv.fuel_types,
                               nonfuel_fraction=lv.nonfuel_fraction, relief_m=lv.relief_m,
-                              cell_size_m=lv.cell_size_m, name=scn.name)
+                              cell_size_m=lv.cell_size_m, name=scn.name, fuel_system=lv.fuel_system)
     wv = scn.weather
     if wv.file is not None:
         p = weather_path(scn, lsc.folder)
@@ -92,7 +92,8 @@ def build_world(scn: Scenario) -> World:
                              f"cell (a base must be outside the fire)")
         base_rc.append((b.row, b.col))
         drone_base += [j] * b.drones
-    sim = FireSimulator(lsc, EngineSettings(period_minutes=scn.general.slot_minutes, ros_cv=scn.spread.ros_cv))
+    sim = FireSimulator(lsc, EngineSettings(period_minutes=scn.general.slot_minutes, ros_cv=scn.spread.ros_cv,
+                                            moisture=wv.fuel_moisture))
     return World(scn, lsc, weather, tuple(ids), np.array(base_rc), np.array(drone_base, dtype=np.int64), sim)
 
 
