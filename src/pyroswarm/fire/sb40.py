@@ -4,7 +4,7 @@ The fuel codes are LANDFIRE's FBFM40 codes: the 40 models of Scott and Burgan (2
 behavior fuel models", USDA Forest Service RMRS-GTR-153) numbered 101-109 (GR), 121-124 (GS),
 141-149 (SH), 161-165 (TU), 181-189 (TL) and 201-204 (SB), the non-burnable 91-99 (NB), and the 13
 Anderson (1982, INT-GTR-122) models 1-13. The rates come from Behave's own C++ through pyrothermel
-(MIT licence); pyretechnics, whose licence forbids commercial use, is not used.
+(MIT licence); no code of any other implementation is used.
 
 What Behave gives and the engine takes: the head rate of spread and its direction, the backing rate
 (from the ignition point, straight back) and the head fire's fireline intensity and flame length.
