@@ -56,6 +56,25 @@ def test_sampled_tau_has_the_planners_mean_and_covariance(distribution):
     assert np.allclose(np.cov(tau.T), sigma, atol=0.03 * sigma.max())
 
 
+def test_tau_drawn_at_a_few_cells_has_the_full_draws_law_there():
+    """The draws that score plans take times only where sorties fly: the same mean and covariance
+    there as the full draw (and the full draw's own sample of those cells), nan elsewhere."""
+    from pyroswarm.mission.delivery import sample_tau_at
+
+    xy = np.array([[0.0, 0.0], [100.0, 0.0], [250.0, 100.0], [900.0, 900.0], [120.0, 60.0]])
+    mu, sigma = DeliveryModel(3.0, 0.4, 300.0).moments(xy)
+    cells = np.array([0, 2, 4])
+    rng = np.random.default_rng(9)
+    sub = np.stack([sample_tau_at(mu, sigma, cells, rng) for _ in range(60_000)])
+    assert np.isnan(sub[:, [1, 3]]).all() and not np.isnan(sub[:, cells]).any()
+    full = sample_tau(mu, sigma, np.random.default_rng(10), size=60_000)[:, cells]
+    got = sub[:, cells]
+    assert np.allclose(got.mean(axis=0), mu[cells], rtol=0.01)
+    assert np.allclose(np.cov(got.T), sigma[np.ix_(cells, cells)], atol=0.03 * sigma.max())
+    assert np.allclose(np.cov(got.T), np.cov(full.T), atol=0.04 * sigma.max())
+    assert np.isnan(sample_tau_at(mu, sigma, np.array([], dtype=int), rng)).all()
+
+
 def test_sampled_tau_is_seeded():
     mu, sigma = DeliveryModel().moments(np.array([[0.0, 0.0], [100.0, 0.0]]))
     a = sample_tau(mu, sigma, np.random.default_rng(1))

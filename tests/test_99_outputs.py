@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import json
 
+import numpy as np
 import pytest
 
 from pyroswarm.cli import main
@@ -138,3 +139,28 @@ def test_geojson_lonlat_round_trips_to_the_grid(tmp_path):
             x, y = back.transform(lon, lat)
             c, r = (x - lsc.xll) / lsc.cell_size_m, (y - lsc.yll) / lsc.cell_size_m
             assert abs(c - round(c)) < 1e-3 and abs(r - round(r)) < 1e-3  # on a cell corner, to 0.1 m
+
+
+def test_fire_and_arrival_rasters_match_the_episode_and_its_geojson(tmp_path):
+    """fire.tif holds the last frame, arrival.tif the first slot each cell was seen reached (x slot
+    minutes), on the grid's own corner and cell size; the final perimeter's cells are the reached ones."""
+    rasterio = pytest.importorskip("rasterio")
+    from shapely.geometry import Point
+
+    out = _run(tmp_path, "sub40-two-fronts")
+    gj = json.loads((out / "episode.geojson").read_text())
+    slots = list(csv.DictReader((out / "slots.csv").open()))
+    with rasterio.open(out / "fire.tif") as src:
+        fire, t = src.read(1), src.transform
+    with rasterio.open(out / "arrival.tif") as src:
+        arrival, nodata = src.read(1), src.nodata
+    reached = np.isin(fire, (1, 2, 3))
+    assert ((arrival != nodata) == reached).all()  # what the fire reached has an arrival, the rest none
+    assert arrival[reached].min() == 0 and arrival.max() <= len(slots) * 60
+    assert np.isin(fire, (0, 1, 2, 3, 4)).all()
+    footprint = next(shape for f, shape in _polygons(gj, "footprint"))
+    cs = gj["pyroswarm"]["cell_size_m"]
+    for r, c in zip(*np.nonzero(reached), strict=True):  # every reached cell's centre lies in the footprint
+        x, y = t @ (c + 0.5, r + 0.5)
+        assert footprint.contains(Point(x, y)), (r, c)
+    assert footprint.area == pytest.approx(reached.sum() * cs * cs)

@@ -360,7 +360,9 @@ def cmd_run(args: argparse.Namespace) -> int:
                    for name in compare)
     write_run(out, ep, grids=args.grids, inputs=inputs, others=others)
     Console().print(_summary_table([ep], f"{ep.summary['scenario']}, seed {ep.summary['seed']}"))
-    _log(f"wrote {out}/summary.json, slots.csv, sorties.csv, scenario.toml, episode.geojson, episode.gif, report.html")
+    rasters = "".join(f", {n}" for n in ("fire.tif", "arrival.tif") if (out / n).exists())
+    _log(f"wrote {out}/summary.json, slots.csv, sorties.csv, scenario.toml, episode.geojson{rasters}, episode.gif, "
+         "report.html")
     return 0
 
 

@@ -54,6 +54,33 @@ def _copula(mu: np.ndarray, sigma: np.ndarray):
     return m, s, root
 
 
+_SUBSETS: list = []  # [mu, sigma, cells bytes, (m, s, root)] of recent subset draws, newest last
+SUBSET_CACHE = 32
+
+
+def sample_tau_at(mu: np.ndarray, sigma: np.ndarray, cells: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Lognormal delivery times [I] drawn at `cells` only (distinct instance cell indices), nan
+    elsewhere: the joint law of those cells' times is the full draw's (a Gaussian copula's margin on
+    a subset is the copula of its correlation sub-block; r_ik depends on cells i and k alone), at the
+    cost of a k x k eigendecomposition instead of I x I. For the engine runs that score plans
+    (rollout, the engine check), which read a drop's time only where a sortie flies; the mission
+    itself draws every cell (`sample_tau`), so its random stream is unchanged."""
+    out = np.full(mu.shape[0], np.nan)
+    cells = np.asarray(cells, dtype=np.int64)
+    if cells.size == 0:
+        return out
+    key = cells.tobytes()
+    hit = next((e for e in _SUBSETS if e[0] is mu and e[1] is sigma and e[2] == key), None)
+    if hit is None:
+        m, s, _, root = gaussian_correlation(mu[cells], sigma[np.ix_(cells, cells)])
+        hit = [mu, sigma, key, (m, s, root)]
+        _SUBSETS.append(hit)
+        del _SUBSETS[:-SUBSET_CACHE]
+    m, s, root = hit[3]
+    out[cells] = np.exp(m + s * (rng.standard_normal(cells.size) @ root.T))
+    return out
+
+
 def sample_tau(mu: np.ndarray, sigma: np.ndarray, rng: np.random.Generator, size: int | None = None,
                distribution: str = "lognormal") -> np.ndarray:
     """Draw tau [I] (or [size, I]) minutes with mean mu and covariance sigma. `normal` is the Gaussian

@@ -46,7 +46,7 @@ def _base_instance(world, state, battery, busy):
 def simulate(ctx, inst: SlotInstance, sorties: list[Sortie], rng: np.random.Generator,
              noise: float | None) -> float:
     """Realised cost of flying `sorties` now and greedy after, to the horizon, for one draw."""
-    from pyroswarm.mission.delivery import sample_tau
+    from pyroswarm.mission.delivery import sample_tau_at
     from pyroswarm.mission.env import advance
     from pyroswarm.plan.planners import plan_greedy
 
@@ -64,7 +64,8 @@ def simulate(ctx, inst: SlotInstance, sorties: list[Sortie], rng: np.random.Gene
     slot = ctx.slot
     cur, plan = inst, sorties
     while True:
-        tau = sample_tau(cur.mu, cur.sigma, rng)
+        # only the planned cells' times: the slot's full copula would be most of the run's cost
+        tau = sample_tau_at(cur.mu, cur.sigma, np.unique([x.cell for x in plan]), rng)
         r = advance(world, state, battery, cur, plan, tau, busy)
         battery, busy = r.battery, r.busy
         cost += w.base * len({g.sortie.base for g in r.legs if g.flown}) + w.move * float(r.flown.sum())

@@ -525,6 +525,9 @@ def write_run(out: Path, ep: Episode, grids: bool = False, inputs=(), base: Epis
         from pyroswarm.report.geo import episode_geojson
 
         (tmp / "episode.geojson").write_text(dumps(episode_geojson(ep)) + "\n")
+        from pyroswarm.report.geo import write_episode_rasters
+
+        write_episode_rasters(tmp, ep)  # fire.tif, arrival.tif where rasterio is installed
         if ep.scenario is not None:
             from dataclasses import replace
 

@@ -180,3 +180,56 @@ def episode_geojson(ep) -> dict:
     return {"type": "FeatureCollection", "features": feats,
             "pyroswarm": {"coordinates": note, "cell_size_m": cs, "grid_lower_left": [xll, yll],
                           "crs": lsc.crs_text if lsc is not None else None}}
+
+
+def raster_crs(crs_text: str | None):
+    """The landscape's coordinate system as rasterio takes it (WKT, or an ArcInfo .prj through its
+    PROJ string), or None where there is none or it cannot be read."""
+    if not crs_text:
+        return None
+    from rasterio.crs import CRS
+    from rasterio.errors import CRSError
+
+    for text in (crs_text, _arcinfo_proj(crs_text)):
+        if text:
+            try:
+                return CRS.from_user_input(text)
+            except CRSError:
+                continue
+    return None
+
+
+RASTERS = ("fire.tif", "arrival.tif")
+ARRIVAL_NODATA = -1.0
+
+
+def write_episode_rasters(out, ep) -> list[str]:
+    """`fire.tif` (uint8, the cell states at the end: 0 unburned, 1 burning, 2 burned out, 3 put out,
+    4 non-fuel) and `arrival.tif` (float32, minutes after detection at which the cell was first seen
+    burning, slot by slot; -1 where the fire never came) for QGIS and other GIS tools, on the grid's
+    own corner, cell size and coordinate system. Needs rasterio (the geotiff extra): without it
+    nothing is written. Returns the names written."""
+    try:
+        import rasterio
+        from rasterio.transform import from_origin
+    except ImportError:
+        return []
+    lsc = ep.landscape
+    frames = ep.frames
+    rows, cols = frames.shape[1:]
+    cs = lsc.cell_size_m if lsc is not None else 100.0
+    xll, yll = (lsc.xll, lsc.yll) if lsc is not None else (0.0, 0.0)
+    slot_minutes = ep.scenario.general.slot_minutes if ep.scenario is not None else 60.0
+    reached = np.isin(frames, (BURNING, BURNED, QUENCHED))
+    first = np.argmax(reached, axis=0)
+    arrival = np.where(reached.any(axis=0), first * slot_minutes, ARRIVAL_NODATA).astype(np.float32)
+    profile = {"driver": "GTiff", "height": rows, "width": cols, "count": 1,
+               "crs": raster_crs(lsc.crs_text if lsc is not None else None),
+               "transform": from_origin(xll, yll + rows * cs, cs, cs)}
+    with rasterio.open(out / "fire.tif", "w", dtype="uint8", **profile) as dst:
+        dst.write(frames[-1].astype(np.uint8), 1)
+        dst.set_band_description(1, "cell state at the end: 0 unburned 1 burning 2 burned out 3 put out 4 non-fuel")
+    with rasterio.open(out / "arrival.tif", "w", dtype="float32", nodata=ARRIVAL_NODATA, **profile) as dst:
+        dst.write(arrival, 1)
+        dst.set_band_description(1, "minutes after detection the cell was first seen burning")
+    return list(RASTERS)
