@@ -121,7 +121,7 @@ def cmd_dataset(args: argparse.Namespace) -> int:
     from pyroswarm.data.episodes import DataSettings
 
     settings = DataSettings(environments=args.environments, fires=args.fires, quench_variants=args.quench_variants,
-                            kw_per_drop=args.kw_per_drop, quench=args.quench)
+                            kw_per_drop=args.kw_per_drop, quench=args.quench, fuel_system=args.fuel_system)
     from pyroswarm.outputs import check_output_file
     from pyroswarm.parallel import check_backend
 
@@ -501,6 +501,9 @@ def build_parser() -> argparse.ArgumentParser:
                          "a random number of drops, q = drops / ceil(g) (default whole)")
     ds.add_argument("--kw-per-drop", type=float, default=4000.0,
                     help="head fire intensity one drop puts out, kW/m (default 4000)")
+    ds.add_argument("--fuel-system", choices=["fbp", "sb40"], default="fbp",
+                    help="fbp: bundled instances and synthetic FBP landscapes (the shipped data); sb40: synthetic "
+                         "Scott & Burgan landscapes under drawn moisture scenarios (default fbp)")
     ds.add_argument("--workers", type=int, default=2, help="processes, or local Ray CPUs (default 2)")
     _backend_args(ds)
     ds.add_argument("--seed", type=int, default=0, help="seed (default 0)")

@@ -56,6 +56,8 @@ class EnvSpec:
     seed: int = 0
     row0: int = 0
     col0: int = 0
+    fuel_system: str = "fbp"
+    moisture: str | None = None  # sb40: a Scott & Burgan moisture scenario (None: the engine's)
 
 
 @dataclass(frozen=True)
@@ -71,6 +73,8 @@ class DataSettings:
       (q = drops / ceil(g) for a random number of drops)
     real :: Cell2Fire instance folders drawn beside `instances` (the share `mix` covers both)
     window :: side of the crop of a `real` landscape, cells (0: the whole grid)
+    fuel_system :: "fbp" (the shipped data) or "sb40": every environment a synthetic Scott & Burgan
+      landscape under a drawn moisture scenario and constant wind
     history :: chance that a fire has a few of its burning cells put out for good after each hour
       (`history_quench`), so that later pairs start from states holding quenched cells, as a
       mission's slots do (0: never, the shipped data)
@@ -86,6 +90,7 @@ class DataSettings:
     real: tuple[str, ...] = ()
     window: int = 80
     history: float = 0.0
+    fuel_system: str = "fbp"
 
     def __post_init__(self):
         if self.quench not in QUENCH_MODES:
@@ -102,6 +107,8 @@ class DataSettings:
             raise InputError(f"dataset: window must be >= 0, got {self.window}")
         if not 0.0 <= self.history <= 1.0:
             raise InputError(f"dataset: history must be in [0, 1], got {self.history}")
+        if self.fuel_system not in ("fbp", "sb40"):
+            raise InputError(f"dataset: fuel_system must be fbp or sb40, got {self.fuel_system!r}")
 
 
 @lru_cache(maxsize=8)
@@ -146,6 +153,9 @@ def environment_specs(settings: DataSettings, seed: int) -> list[EnvSpec]:
     seeds = np.random.SeedSequence(seed).generate_state(settings.environments)
     for e in range(settings.environments):
         s = int(seeds[e])
+        if settings.fuel_system == "sb40":
+            specs.append(_sb40_spec(e, s, rng))
+            continue
         pool = settings.instances + settings.real
         if rng.random() < settings.mix and pool:
             name = pool[int(rng.integers(len(pool)))]
@@ -167,11 +177,27 @@ def environment_specs(settings: DataSettings, seed: int) -> list[EnvSpec]:
     return specs
 
 
+# a spread of Scott & Burgan models across the six groups, for synthetic sb40 environments
+SB40_DATA_TYPES = ("GR1", "GR2", "GR4", "GR7", "GS1", "GS2", "SH2", "SH5", "SH7", "TU1", "TU2", "TU5", "TL2", "TL3",
+                   "TL8", "SB1", "SB2")
+
+
+def _sb40_spec(e: int, seed: int, rng: np.random.Generator) -> EnvSpec:
+    """A synthetic Scott & Burgan environment: 1-3 models, a drawn moisture scenario, constant wind."""
+    size = int(rng.choice([20, 30, 40]))
+    fuels = tuple(rng.choice(SB40_DATA_TYPES, size=int(rng.integers(1, 4)), replace=False).tolist())
+    moisture = f"D{int(rng.integers(1, 5))}L{int(rng.integers(1, 5))}"
+    wind = {"ws_kmh": float(rng.choice([0, 5, 10, 20, 30])), "wd_deg": float(rng.integers(0, 8) * 45)}
+    ground = {"nonfuel_fraction": float(rng.uniform(0, 0.25)), "relief_m": float(rng.choice([0.0, 0.0, 30.0, 80.0]))}
+    return EnvSpec(e, "patchy", None, rows=size, cols=size, fuel_types=fuels, seed=seed, fuel_system="sb40",
+                   moisture=moisture, **wind, **ground)
+
+
 def build_environment(spec: EnvSpec) -> tuple[Landscape, Weather]:
     if spec.landscape == "patchy":
         lsc = generate_patchy(spec.rows, spec.cols, np.random.default_rng(spec.seed), fuel_types=spec.fuel_types,
                               nonfuel_fraction=spec.nonfuel_fraction, relief_m=spec.relief_m,
-                              name=f"patchy-{spec.index}")
+                              name=f"patchy-{spec.index}", fuel_system=spec.fuel_system)
         return lsc, constant_weather(spec.ws_kmh, spec.wd_deg, spec.ffmc, spec.bui)
     if spec.landscape in BUNDLED:
         lsc = load_instance(spec.landscape)
@@ -229,6 +255,10 @@ def generate_environment(spec: EnvSpec, settings: DataSettings, engine: EngineSe
     rng = np.random.default_rng(spec.seed)
     lsc, weather = build_environment(spec)
     weather = replace(weather, hold_last=True)  # files of 7 rows still give M0..M8
+    if spec.moisture is not None:
+        from pyroswarm.fire.sb40 import parse_moisture
+
+        engine = replace(engine, moisture=parse_moisture(spec.moisture))
     sim = FireSimulator(lsc, engine)
     burnable = np.flatnonzero(lsc.burnable)
     if burnable.size == 0:
