@@ -81,3 +81,32 @@ def test_the_bench_report_reads_in_a_browser_at_1280_px(tmp_path, capsys, headle
         colours = im.convert("RGB").resize((128, 200)).getcolors(maxcolors=100_000)
         assert colours is not None and len(colours) > 30  # a rendered page, not a blank one
     capsys.readouterr()
+
+
+def test_clicking_a_heading_sorts_the_table_in_a_browser(tmp_path, capsys, headless):
+    """The report's own sorter, run by Chromium: a click on a number column's heading orders the rows
+    by its values (data-v), a second click reverses them, and a text column sorts as text."""
+    out = tmp_path / "b"
+    assert main(["bench", "--scenarios", "forest20-a,forest20-c,forest20-b", "--planners", "greedy,none",
+                 "--seeds", "1", "--workers", "1", "--out", str(out)]) == 0
+    page = (out / "report.html").read_text()
+    heads = re.findall(r"<th>(.*?)</th>", page[page.index('id="per-scenario"'):].split("</thead>")[0])
+    assert heads == ["scenario", "greedy", "none"]  # scenario, then each planner's mean mission cost
+    num = 1
+    clicks = f"""<script>
+var t = document.getElementById("per-scenario"), th = t.tHead.rows[0].cells;
+function order() {{ return Array.from(t.tBodies[0].rows).map(function (r) {{
+  return r.cells[{num}].dataset.v || r.cells[{num}].textContent; }}).join("|"); }}
+th[{num}].click(); var up = order(); th[{num}].click(); var down = order(); th[0].click();
+var text = Array.from(t.tBodies[0].rows).map(function (r) {{ return r.cells[0].textContent; }}).join("|");
+document.body.insertAdjacentHTML("beforeend", '<pre id="probe">' + up + "#" + down + "#" + text + "</pre>");
+</script>"""
+    probe_page = tmp_path / "probe.html"
+    probe_page.write_text(page.replace("</body>", clicks + "</body>"))
+    dom = headless(probe_page, tmp_path / "probe.png")
+    up, down, text = re.findall(r'<pre id="probe">(.*?)</pre>', dom)[-1].split("#")  # (the script holds one too)
+    values = [float(v.replace(",", "")) for v in up.split("|")]
+    assert len(values) == 3 and values == sorted(values)
+    assert down.split("|") == up.split("|")[::-1]
+    assert text.split("|") == sorted(text.split("|"))
+    capsys.readouterr()
