@@ -46,6 +46,16 @@ def test_reference_runs_floor(reference, name):
 
 
 @pytest.mark.parametrize("name", ["Sub20x20", "Sub40x40"])
+def test_reference_runs_are_reproduced_exactly(reference, name):
+    """What the README claims: every hourly grid of every run of the real binary, cell for cell."""
+    _, _, frames = _reference_run(reference[name], name)
+    want = reference[name]["grids"].astype(bool)
+    assert frames.shape == want.shape
+    differ = np.argwhere(frames != want)
+    assert differ.size == 0, f"{len(differ)} cells differ, first (run, hour, row, col) {differ[0].tolist()}"
+
+
+@pytest.mark.parametrize("name", ["Sub20x20", "Sub40x40"])
 def test_message_rates_match_cell2fire(reference, name):
     """Each of Cell2Fire's messages carries the sender's ROS toward the receiver: ours is the same."""
     lsc = load_instance(name)
