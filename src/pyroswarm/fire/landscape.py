@@ -46,6 +46,9 @@ DEFAULT_PDF_PCT = 35.0
 DEFAULT_LAT, DEFAULT_LON = 51.621244, -115.608378
 
 BUNDLED = ("Sub20x20", "Sub40x40", "400cellsC1")
+# bundled LANDFIRE clips (fuel_system "sb40"); kept apart from BUNDLED, the Cell2Fire FBP instances that
+# random suites and training data draw from
+BUNDLED_SB40 = ("worcester-vt-lf",)
 
 
 def has_fuel(fuel: np.ndarray, fuel_system: str = "fbp") -> np.ndarray:
@@ -120,6 +123,9 @@ class Landscape:
     # "fbp": `fuel` holds cffdrs FBP codes; "sb40": LANDFIRE FBFM40 / Anderson codes, spread by
     # Behave's Rothermel model (`pyroswarm.fire.sb40`)
     fuel_system: str = "fbp"
+    # sb40 only: the canopy layers an instance folder gives (`CANOPY_GRIDS`), each float [cell] in its
+    # physical unit (cc %, ch and cbh m, cbd kg/m3), 0 where the grid is NODATA; None without any
+    canopy: dict[str, np.ndarray] | None = field(default=None, repr=False)
 
     def __post_init__(self):
         n = self.rows * self.cols
@@ -264,7 +270,9 @@ def load_instance(name_or_dir: str | Path, fuel_system: str = "fbp") -> Landscap
     (M-3/M-4) come from Data.csv's `pc`/`pdf`, else from the lookup name ('M-1 (25 PC)'), else 0, as
     the binary reads an empty field. With fuel_system "sb40" the fuel grid's values are LANDFIRE FBFM40
     (or Anderson) codes themselves, read from `Forest.asc` or else `fbfm40.asc` (either may be a
-    GeoTIFF), with no lookup table; a NODATA cell is non-burnable. Any grid may be a single-band
+    GeoTIFF), with no lookup table; a NODATA cell is non-burnable. An sb40 folder may also give LANDFIRE's
+    layers by their names (`slope`, `aspect`, `elevation`, `CANOPY_GRIDS`), each on the fuel grid's cells
+    and coordinate system, and no grid twice (`_one_grid`). Any grid may be a single-band
     GeoTIFF instead (`Forest.tif`, ...; read with rasterio, an optional extra); an .asc is taken first
     where both exist. Other grids in
     the folder are named on stderr as ignored. A value out of its physical range (`DATA_RANGES`), not
@@ -272,11 +280,11 @@ def load_instance(name_or_dir: str | Path, fuel_system: str = "fbp") -> Landscap
     """
     text = str(name_or_dir)
     folder = Path(text)
-    if isinstance(name_or_dir, str) and text in BUNDLED:  # a bare bundled name: never a folder that shadows it
+    if isinstance(name_or_dir, str) and text in BUNDLED + BUNDLED_SB40:  # a bare bundled name: never a folder
         folder = bundled_instance_dir(text)
     elif not folder.is_dir():
         raise InputError(f"instance {text!r}: not a folder and not a bundled instance "
-                         f"(bundled: {', '.join(BUNDLED)})")
+                         f"(bundled: {', '.join(BUNDLED)}; LANDFIRE, fuel_system sb40: {', '.join(BUNDLED_SB40)})")
     if fuel_system not in FUEL_SYSTEMS:
         raise InputError(f"fuel_system: expected one of {', '.join(FUEL_SYSTEMS)}, got {fuel_system!r}")
     if fuel_system == "sb40":
@@ -330,11 +338,107 @@ def load_instance(name_or_dir: str | Path, fuel_system: str = "fbp") -> Landscap
     return _with_terrain(folder, text, forest_path, forest, fuel, pc, pdf, nodata, "fbp")
 
 
+# An sb40 folder's grids, by the Data.csv column they fill: Cell2Fire's names and LANDFIRE's (`aspect`, as
+# LANDFIRE's Asp product: degrees, the downslope azimuth, the same quantity as Cell2Fire's saz)
+SB40_TERRAIN_STEMS = {"elev": ("elevation",), "ps": ("slope",), "saz": ("saz", "aspect")}
+# LANDFIRE's canopy layers: stem -> (the factor from LANDFIRE's stored integers to the unit, highest value
+# in that unit, meaning and unit). LANDFIRE stores CH and CBH in m x 10 and CBD in kg/m3 x 100 (each
+# product's metadata says so); the grids are read as LANDFIRE distributes them.
+CANOPY_GRIDS: dict[str, tuple[float, float, str]] = {
+    "cc": (1.0, 100.0, "canopy cover, %"),
+    "ch": (0.1, 100.0, "canopy height, m (stored as m x 10)"),
+    "cbh": (0.1, 100.0, "canopy base height, m (stored as m x 10)"),
+    "cbd": (0.01, 2.0, "canopy bulk density, kg/m3 (stored as kg/m3 x 100)"),
+}
+LANDFIRE_FLAT_ASPECT = -1.0  # LANDFIRE's Asp value for slopes of 2 degrees or less
+
+
+def _one_grid(folder: Path, stems: tuple[str, ...]) -> tuple[Path, io.AsciiGrid] | None:
+    """The one grid file of any of `stems` (.asc, .tif, .tiff) in an sb40 folder; two such files (a
+    Cell2Fire and a LANDFIRE name, or an .asc beside a .tif) are an InputError, not a silent pick."""
+    found = [folder / f"{stem}{ext}" for stem in stems for ext in GRID_SUFFIXES if (folder / f"{stem}{ext}").exists()]
+    if len(found) > 1:
+        raise InputError(f"{found[1]}: both {found[0].name} and {found[1].name} give the same grid; keep one of them")
+    if not found:
+        return None
+    p = found[0]
+    return p, (io.read_ascii_grid(p) if p.suffix == ".asc" else io.read_geotiff_grid(p))
+
+
+def _same_crs(a: str, b: str) -> bool:
+    if a == b:
+        return True
+    try:
+        from rasterio.crs import CRS
+
+        return CRS.from_wkt(a) == CRS.from_wkt(b)
+    except Exception:  # noqa: BLE001  (a WKT rasterio cannot parse: the texts differ, so they differ)
+        return False
+
+
+def _check_same_grid(path: Path, grid: io.AsciiGrid, forest_path: Path, forest: io.AsciiGrid) -> None:
+    """InputError unless a grid lies exactly on the fuel grid: shape, cell size, corner and, where both
+    carry one (GeoTIFFs), coordinate system."""
+    rows, cols = forest.data.shape
+    if grid.data.shape != (rows, cols):
+        raise InputError(f"{path}: grid is {grid.data.shape[0]}x{grid.data.shape[1]} (rows x cols), expected "
+                         f"{rows}x{cols} as {forest_path.name}")
+    tol = 1e-6 * forest.cellsize
+    if abs(grid.cellsize - forest.cellsize) > tol or abs(grid.xll - forest.xll) > tol or \
+            abs(grid.yll - forest.yll) > tol:
+        raise InputError(f"{path}: grid has cell size {grid.cellsize:g} and lower-left corner ({grid.xll:.6g}, "
+                         f"{grid.yll:.6g}), expected {forest.cellsize:g} and ({forest.xll:.6g}, {forest.yll:.6g}) "
+                         f"as {forest_path.name}")
+    if (grid.crs_text is None) != (forest.crs_text is None) and path.suffix != ".asc" and \
+            forest_path.suffix != ".asc":
+        has, lacks = (path.name, forest_path.name) if grid.crs_text else (forest_path.name, path.name)
+        raise InputError(f"{path}: {has} has a coordinate system and {lacks} has none; give both the same one")
+    if grid.crs_text is not None and forest.crs_text is not None and not _same_crs(grid.crs_text, forest.crs_text):
+        raise InputError(f"{path}: coordinate system {_crs_name(grid.crs_text)}, expected {_crs_name(forest.crs_text)} "
+                         f"as {forest_path.name}")
+
+
+def _crs_name(wkt: str) -> str:
+    """A coordinate system's short name (EPSG:5070) where rasterio can say, else the WKT's first name."""
+    try:
+        from rasterio.crs import CRS
+
+        crs = CRS.from_wkt(wkt)
+        return crs.to_string() if crs.to_epsg() is not None else repr(wkt.split('"')[1])
+    except Exception:  # noqa: BLE001
+        m = re.search(r'"([^"]*)"', wkt)
+        return repr(m.group(1)) if m else "(unnamed)"
+
+
+def _read_canopy(folder: Path, forest_path: Path, forest: io.AsciiGrid,
+                 burnable: np.ndarray) -> dict[str, np.ndarray] | None:
+    """The canopy layers (`CANOPY_GRIDS`) an sb40 folder gives, in their units; None if it gives none."""
+    out = {}
+    cols = forest.data.shape[1]
+    for stem, (scale, hi, what) in CANOPY_GRIDS.items():
+        found = _one_grid(folder, (stem,))
+        if found is None:
+            continue
+        p, g = found
+        _check_same_grid(p, g, forest_path, forest)
+        vals = g.data.reshape(-1).astype(np.float64)
+        if g.nodata is not None:
+            vals = np.where(vals == g.nodata, 0.0, vals)  # no canopy data: no canopy
+        vals = vals * scale
+        bad = burnable & ((vals < 0) | (vals > hi))
+        if bad.any():
+            r, c = divmod(int(np.flatnonzero(bad)[0]), cols)
+            raise InputError(f"{p}: values must be in 0..{hi / scale:g} ({what}), got {vals[r * cols + c] / scale:g} "
+                             f"at row {r}, col {c}")
+        out[stem] = vals
+    return out or None
+
+
 def _load_sb40(folder: Path, text: str) -> Landscape:
     """An instance folder whose fuel grid holds FBFM40 / Anderson codes (`load_instance`)."""
     from pyroswarm.fire.sb40 import check_codes
 
-    found = io.read_grid(folder, "Forest") or io.read_grid(folder, "fbfm40")
+    found = _one_grid(folder, ("Forest", "fbfm40"))
     if found is None:
         raise InputError(f"{folder / 'Forest.asc'}: missing; an sb40 instance folder needs a fuel grid of FBFM40 "
                          f"codes, Forest.asc or fbfm40.asc (or a GeoTIFF Forest.tif / fbfm40.tif)")
@@ -350,13 +454,28 @@ def _load_sb40(folder: Path, text: str) -> Landscape:
                          f"col {c})")
     check_codes(codes, str(forest_path), cols)
     n = codes.size
-    return _with_terrain(folder, text, forest_path, forest, codes.astype(np.int16), np.zeros(n), np.zeros(n),
-                         nodata, "sb40")
+    fuel = codes.astype(np.int16)
+    grids = {}
+    for key, stems in SB40_TERRAIN_STEMS.items():
+        got = _one_grid(folder, stems)
+        if got is not None:
+            _check_same_grid(*got, forest_path, forest)
+            if key == "saz":  # LANDFIRE's flat mark: as north, as FlamMap reads it (slopes are 2 degrees or less)
+                data = got[1].data
+                got = (got[0], io.AsciiGrid(np.where(data == LANDFIRE_FLAT_ASPECT, 0.0, data), got[1].cellsize,
+                                            got[1].xll, got[1].yll, got[1].nodata, got[1].crs_text))
+        grids[key] = got
+    canopy = _read_canopy(folder, forest_path, forest, has_fuel(fuel, "sb40"))
+    return _with_terrain(folder, text, forest_path, forest, fuel, np.zeros(n), np.zeros(n), nodata, "sb40",
+                         grids=grids, canopy=canopy)
 
 
 def _with_terrain(folder: Path, text: str, forest_path: Path, forest, fuel: np.ndarray, pc: np.ndarray,
-                  pdf: np.ndarray, nodata: np.ndarray, fuel_system: str) -> Landscape:
-    """The landscape of a fuel grid, with the folder's terrain and per-cell data (`load_instance`)."""
+                  pdf: np.ndarray, nodata: np.ndarray, fuel_system: str, grids: dict | None = None,
+                  canopy: dict | None = None) -> Landscape:
+    """The landscape of a fuel grid, with the folder's terrain and per-cell data (`load_instance`).
+    `grids` (sb40): each terrain column's grid, found and checked already (None: none), in place of
+    the Cell2Fire names TERRAIN_GRIDS."""
     rows, cols = forest.data.shape
     n = rows * cols
     burnable = has_fuel(fuel, fuel_system)
@@ -398,7 +517,7 @@ def _with_terrain(folder: Path, text: str, forest_path: Path, forest, fuel: np.n
                 misfits.append(f"{shape[0]}: ignored; Data.csv gives its values, and the grid is "
                                f"{shape[1][0]}x{shape[1][1]}, not {rows}x{cols} as {forest_path.name}")
             continue
-        grid = io.read_grid(folder, stem)
+        grid = io.read_grid(folder, stem) if grids is None else grids.get(key)
         if grid is None:
             continue
         p, g = grid
@@ -426,13 +545,14 @@ def _with_terrain(folder: Path, text: str, forest_path: Path, forest, fuel: np.n
             crs = io.read_input_bytes(prj, "a projection file (.prj)", io.TABLE_BYTES).decode("utf-8", errors="replace")
         except OSError:
             crs = None
-    lsc = Landscape(name=folder.name if text not in BUNDLED else text, rows=rows, cols=cols,
+    lsc = Landscape(name=folder.name if text not in BUNDLED + BUNDLED_SB40 else text, rows=rows, cols=cols,
                     cell_size_m=float(forest.cellsize), fuel=fuel, pc_pct=pc, pdf_pct=pdf,
                     gfl_kg_m2=gfl, curing_pct=cur, slope_pct=slope, aspect_deg=aspect, elev_m=elev,
                     value=np.ones(n), lat=lat, lon=lon, folder=folder, xll=float(forest.xll),
                     yll=float(forest.yll), crs_text=crs, nodata=nodata if nodata.any() else None,
-                    fuel_system=fuel_system)
-    for line in ignored_grids(folder) + ([] if text in BUNDLED else misfits):  # after the load: an error stays one line
+                    fuel_system=fuel_system, canopy=canopy)
+    bundled = text in BUNDLED + BUNDLED_SB40
+    for line in ignored_grids(folder, fuel_system) + ([] if bundled else misfits):  # after the load: one-line errors
         if line not in _WARNED:
             _WARNED.add(line)
             print(f"warning: {line}", file=sys.stderr)
@@ -459,11 +579,13 @@ def _grid_shape(folder: Path, stem: str) -> tuple[Path, tuple[int, int]] | None:
     return None
 
 
-def ignored_grids(folder: Path) -> list[str]:
+def ignored_grids(folder: Path, fuel_system: str = "fbp") -> list[str]:
     """One line per grid file (.asc, .tif, .tiff) of an instance folder that `load_instance` does not
     read: the file and why. A terrain grid whose values Data.csv gives is not listed: it is not read,
     as the Cell2Fire binary does not read it, which docs/fire.md states."""
     read = {"Forest"} | {stem for stem, _ in TERRAIN_GRIDS}
+    if fuel_system == "sb40":  # every sb40 name is read, or two of one grid are refused (`_one_grid`)
+        read |= {"fbfm40", *CANOPY_GRIDS, *(stem for stems in SB40_TERRAIN_STEMS.values() for stem in stems)}
     out = []
     try:
         names = sorted(p.name for p in folder.iterdir() if p.is_file())

@@ -150,9 +150,13 @@ def _point(code: int, slope_pct: float, aspect_deg: float, ws_kmh: float, wd_deg
     one Behave surface run."""
     p = _pyrothermel()
     fm = p.MoistureScenario(*moisture)
-    run = p.PyrothermelRun(p.FuelModel.from_existing(int(code)), fm, float(ws_kmh), wind_input_mode="ten_meter",
-                           wind_direction=float(wd_deg), slope=math.degrees(math.atan(slope_pct / 100.0)),
-                           aspect=float(aspect_deg), canopy_cover=0.0, canopy_height=0.0, canopy_ratio=0.0)
+    # the fuel model in Behave's own US units: pyrothermel 0.1.4 round-trips a metric FuelModel's
+    # surface-area-to-volume ratios wrongly (TL6's 2000 1/ft reads back as 60960 "cm2/cm3"), which
+    # more than doubles some models' rates; in US units it is Behave's built-in model exactly
+    model = p.FuelModel.from_existing(int(code), "us_standard")
+    run = p.PyrothermelRun(model, fm, float(ws_kmh), wind_input_mode="ten_meter", wind_direction=float(wd_deg),
+                           slope=math.degrees(math.atan(slope_pct / 100.0)), aspect=float(aspect_deg),
+                           canopy_cover=0.0, canopy_height=0.0, canopy_ratio=0.0)
     head = run.run_surface_fire_in_direction_of_max_spread()
     azimuth = float(head["direction"]) % 360.0
     back = run.run_surface_fire_in_direction_of_interest(azimuth + 180.0)["spread_rate"]
