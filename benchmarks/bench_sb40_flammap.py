@@ -9,13 +9,15 @@ BTU/ft/s. Relative error = ours / FlamMap's - 1. Each figure is given twice: wit
 holds it (LANDFIRE's whole percent), and with that slope rounded to whole degrees, as a FlamMap landscape
 file (.lcp) stores slope; the second isolates the models from that rounding of the input.
 
-    python benchmarks/bench_sb40_flammap.py
+    python benchmarks/bench_sb40_flammap.py [--download DIR]   (DIR: the whole LANDFIRE download)
 """
 
 from __future__ import annotations
 
+import argparse
 import math
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -32,6 +34,7 @@ FT_TO_M = 0.3048
 BTU_FT_S_TO_KW_M = 1.05505585262 / 0.3048  # kJ per BTU over m per ft
 QUANTITIES = ("ros", "fl", "fli")
 LABELS = {"ros": "head ROS", "fl": "flame length", "fli": "fireline intensity"}
+FOLIAR_MOISTURE = 1.20  # the run log's foliar moisture, 120 %
 
 
 def slope_in_whole_degrees(slope_pct: np.ndarray) -> np.ndarray:
@@ -86,6 +89,28 @@ def direction_error(ours: dict, theirs: dict, cells: np.ndarray) -> float:
     return float(np.median(d))
 
 
+def crown_grids(lsc, slope_pct: np.ndarray, foliar: float = FOLIAR_MOISTURE) -> dict[str, np.ndarray]:
+    """Behave's crown fire per cell (Scott & Reinhardt, `sb40.crown_fire`) from the landscape's canopy
+    layers: fire type (0 none, 1 surface, 2 passive, 3 active), head ROS m/min, intensity kW/m, flame m."""
+    cz = lsc.canopy
+    key = np.stack([lsc.fuel, slope_pct, lsc.aspect_deg, cz["cc"], cz["ch"], cz["cbh"], cz["cbd"]], axis=1)
+    rows, classes = np.unique(key, axis=0, return_inverse=True)
+    got = np.array([sb40.crown_fire(int(r[0]), r[1], r[2], 0.0, 0.0, MOISTURE, r[3], r[4], r[5], r[6], foliar)
+                    for r in rows])
+    classes = classes.reshape(-1)
+    return {"type": got[classes, 0], "ros": got[classes, 1], "fli": got[classes, 2], "fl": got[classes, 3]}
+
+
+def crown_table(ours: dict, theirs: dict, burnable: np.ndarray) -> list[str]:
+    """Cells by FlamMap's fire type (rows) and the engine's (columns), over the burnable cells."""
+    names = {1: "surface", 2: "passive", 3: "active"}
+    lines = ["| FlamMap \\ pyroswarm | " + " | ".join(names.values()) + " |", "|---|---|---|---|"]
+    for t, name in names.items():
+        row = [int(((theirs["type"] == t) & (ours["type"] == u) & burnable).sum()) for u in names]
+        lines.append(f"| {name} | " + " | ".join(map(str, row)) + " |")
+    return lines
+
+
 def table(lsc, ours: dict, theirs: dict, surface: np.ndarray) -> list[str]:
     head = ("| fuel model | cells | ROS median | ROS p90 | flame length median | flame length p90 | intensity median "
             "| intensity p90 |")
@@ -101,9 +126,34 @@ def table(lsc, ours: dict, theirs: dict, surface: np.ndarray) -> list[str]:
     return lines
 
 
-def main() -> int:
-    lsc = load_instance(INSTANCE, fuel_system="sb40")
-    theirs = flammap_grids(lsc)
+# the LANDFIRE files of the full download as pyretechnics keeps them (test/data/landfire_inputs/...)
+DOWNLOAD_FILES = {
+    "fbfm40": "LF2022_FBFM40_230_CONUS/LC22_F40_230.tif", "slope": "LF2020_SlpP_220_CONUS/LC20_SlpP_220.tif",
+    "aspect": "LF2020_Asp_220_CONUS/LC20_Asp_220.tif", "elevation": "LF2020_Elev_220_CONUS/LC20_Elev_220.tif",
+    "cc": "LF2022_CC_230_CONUS/LC22_CC_230.tif", "ch": "LF2022_CH_230_CONUS/LC22_CH_230.tif",
+    "cbh": "LF2022_CBH_230_CONUS/LC22_CBH_230.tif", "cbd": "LF2022_CBD_230_CONUS/LC22_CBD_230.tif",
+}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--download", type=Path, metavar="DIR",
+                    help="the whole 613 x 549 download instead of the bundled clip: a folder holding "
+                         "pyretechnics' landfire_inputs/ and flammap_outputs/ (its test/data)")
+    args = ap.parse_args(argv)
+    with tempfile.TemporaryDirectory() as tmp:
+        if args.download is None:
+            lsc, folder = load_instance(INSTANCE, fuel_system="sb40"), DATA
+        else:  # LANDFIRE's files under the sb40 names, linked into a folder of their own
+            inst = Path(tmp) / "worcester-vt-download"
+            inst.mkdir()
+            for stem, rel in DOWNLOAD_FILES.items():
+                (inst / f"{stem}.tif").symlink_to((args.download / "landfire_inputs" / rel).resolve())
+            lsc, folder = load_instance(inst, fuel_system="sb40"), args.download / "flammap_outputs"
+        return report(lsc, flammap_grids(lsc, folder))
+
+
+def report(lsc, theirs: dict) -> int:
     burnable = lsc.burnable
     types = {t: int(((theirs["type"] == t) & burnable).sum()) for t in (0, 1, 2, 3)}
     surface = np.flatnonzero((theirs["type"] == 1) & burnable & (theirs["ros"] > 0))
@@ -121,6 +171,21 @@ def main() -> int:
         sloped = surface[lsc.slope_pct[surface] > 0]
         print(f"\nhead direction, median |difference| on {len(sloped)} sloped surface cells: "
               f"{direction_error(ours, theirs, sloped):.2f} degrees\n")
+    if lsc.canopy is not None and {"cc", "ch", "cbh", "cbd"} <= set(lsc.canopy):
+        slope = slope_in_whole_degrees(lsc.slope_pct)
+        crown = crown_grids(lsc, slope)
+        print(f"### crown fire type (Scott & Reinhardt from the canopy layers, foliar moisture "
+              f"{FOLIAR_MOISTURE:.0%}; slope in whole degrees)\n")
+        print("\n".join(crown_table(crown, theirs, burnable)))
+        passive = np.flatnonzero((theirs["type"] == 2) & burnable)
+        if passive.size:
+            surf = engine_grids(lsc, slope)
+            a = agreement(crown, theirs, passive)
+            b = agreement(surf, theirs, passive)
+            print(f"\non FlamMap's {passive.size} passive crown fire cells, |relative error| median / p90: "
+                  + ", ".join(f"{LABELS[q]} {a[q][0]:.4f} / {a[q][1]:.4f}" for q in QUANTITIES)
+                  + "; the surface fire alone: "
+                  + ", ".join(f"{LABELS[q]} {b[q][0]:.4f} / {b[q][1]:.4f}" for q in QUANTITIES))
     return 0
 
 

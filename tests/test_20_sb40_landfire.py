@@ -179,3 +179,36 @@ def test_a_canopy_value_out_of_landfires_range_is_refused(tmp_path, capsys):
     d = _folder(tmp_path, "fbfm40.tif", "cbd.tif")
     _rewrite(d / "cbd.tif", data=lambda a: np.where(a > 0, 300, a).astype(a.dtype))
     _refused(capsys, d, r"cbd.tif: values must be in 0..200 \(canopy bulk density")
+
+
+# --- crown fire from the canopy layers (Scott & Reinhardt through Behave)
+
+def test_crown_fire_types_match_flammaps_on_the_clip(flammap):
+    """Both take Van Wagner's initiation criterion, so the fire type agrees cell by cell (measured: on
+    every cell of the clip); the bound leaves room for cells whose surface intensity sits at the
+    threshold, where FlamMap's rounding of the slope can tip them."""
+    bench, lsc, theirs, _ = flammap
+    ours = bench.crown_grids(lsc, bench.slope_in_whole_degrees(lsc.slope_pct))
+    burn = lsc.burnable
+    assert (ours["type"][burn] == theirs["type"][burn]).mean() >= 0.995
+    passive = burn & (theirs["type"] == 2)
+    assert passive.sum() >= 20 and (ours["type"][passive] == 2).mean() >= 0.95
+    # FlamMap (Finney's method) spreads a passive crown fire at the surface rate
+    surf = bench.engine_grids(lsc, bench.slope_in_whole_degrees(lsc.slope_pct))
+    assert bench.agreement(surf, theirs, np.flatnonzero(passive))["ros"][0] < 0.005
+
+
+def test_crown_fire_needs_a_canopy_and_wind_makes_it_active():
+    from pyroswarm.fire.sb40 import _point, crown_fire
+
+    m = FuelMoisture(0.06, 0.08, 0.10, 0.75, 0.60)
+    bare = crown_fire(186, 30.0, 180.0, 20.0, 0.0, m, 0.0, 0.0, 0.0, 0.0)  # LANDFIRE's 0s: no canopy
+    head, _, _, hfi, fl = _point(186, 30.0, 180.0, 20.0, 0.0, m.as_tuple)
+    assert bare == (1, head, hfi, fl)
+    canopy = dict(cc_pct=85.0, ch_m=19.0, cbh_m=0.6, cbd_kg_m3=0.3, foliar_moisture=1.2)
+    calm = crown_fire(186, 0.0, 0.0, 0.0, 0.0, m, **canopy)
+    steep = crown_fire(186, 100.0, 0.0, 0.0, 0.0, m, **canopy)
+    windy = crown_fire(186, 100.0, 0.0, 30.0, 0.0, m, **canopy)
+    assert calm[0] == 1 and steep[0] == 2 and windy[0] == 3
+    assert windy[1] > steep[1] > calm[1] > 0 and windy[2] > steep[2]
+    assert crown_fire(91, 0.0, 0.0, 30.0, 0.0, m, **canopy) == (0, 0.0, 0.0, 0.0)  # NB1 does not burn

@@ -16,7 +16,8 @@ so cell-to-cell spread is Behave's in every direction (tests/test_20_sb40.py che
 neighbour directions against Behave's direction-of-interest runs).
 
 Wind is the weather file's 10-m open wind (WS, WD, as for FBP), taken to midflame by Behave's own
-wind adjustment factor for unsheltered fuel (no canopy layers: surface fire only). Fuel moisture is
+wind adjustment factor for unsheltered fuel: the spread is a surface fire (`crown_fire` gives Behave's
+crown fire over LANDFIRE's canopy layers, cell by cell, which the spread does not use yet). Fuel moisture is
 not in the hourly file: it is one of Scott and Burgan's moisture scenarios or explicit fractions
 (`FuelMoisture`), held for the whole run; the file's FFMC and BUI are not read under this system.
 """
@@ -190,3 +191,49 @@ def flame_length_m(code: int, slope_pct: float, aspect_deg: float, ws_kmh: float
     if int(code) not in set(BURNABLE.tolist()):
         return 0.0
     return _point(int(code), float(slope_pct), float(aspect_deg), float(ws_kmh), float(wd_deg), moisture.as_tuple)[4]
+
+
+# Behave's crown fire types (Scott & Reinhardt 2001) as FlamMap numbers them: 1 surface, 2 passive
+# (torching), 3 active (crowning). A "conditional" crown fire would be active but cannot start here.
+FIRE_TYPES = {"surface": 1, "torching": 2, "crowning": 3, "conditional_crown_fire": 1}
+DEFAULT_FOLIAR_MOISTURE = 1.0  # fraction of dry weight (100 %), pyrothermel's default
+
+
+@lru_cache(maxsize=1 << 16)
+def _crown_point(code: int, slope_pct: float, aspect_deg: float, ws_kmh: float, wd_deg: float,
+                 moisture: tuple[float, ...], cc_pct: float, ch_m: float, cbh_m: float, cbd_kg_m3: float,
+                 foliar: float) -> tuple[int, float, float, float]:
+    """(fire type 1/2/3, final head m/min, fireline intensity kW/m, flame length m) of one Behave crown
+    run (Scott & Reinhardt) over a canopy."""
+    p = _pyrothermel()
+    fm = p.MoistureScenario(*moisture, foliar_moisture=foliar)
+    run = p.PyrothermelRun(p.FuelModel.from_existing(int(code), "us_standard"), fm, float(ws_kmh),
+                           wind_input_mode="ten_meter", wind_direction=float(wd_deg),
+                           slope=math.degrees(math.atan(slope_pct / 100.0)), aspect=float(aspect_deg),
+                           canopy_cover=cc_pct / 100.0, canopy_height=ch_m, canopy_ratio=(ch_m - cbh_m) / ch_m,
+                           canopy_base_height=cbh_m, canopy_bulk_density=cbd_kg_m3)
+    run.run_surface_fire_in_direction_of_max_spread()
+    c = run.run_crown_fire_scott_and_reinhardt()
+    return (FIRE_TYPES[c["fire_type"]], float(c["spread_rate"]) * 1000.0 / 60.0, float(c["fireline_intensity"]),
+            float(c["flame_length"]))
+
+
+def crown_fire(code: int, slope_pct: float, aspect_deg: float, ws_kmh: float, wd_deg: float,
+               moisture: FuelMoisture, cc_pct: float, ch_m: float, cbh_m: float, cbd_kg_m3: float,
+               foliar_moisture: float = DEFAULT_FOLIAR_MOISTURE) -> tuple[int, float, float, float]:
+    """Behave's crown fire at one point (Scott & Reinhardt 2001, Van Wagner's initiation): (fire type 1
+    surface / 2 passive / 3 active, head m/min, fireline intensity kW/m, flame length m). Without a
+    canopy (no cover, height or bulk density) it is the surface fire: Behave would read a base height of
+    0 as a canopy that any flame lights. A non-burnable code gives (0, 0, 0, 0)."""
+    code = int(code)
+    if code not in _BURNABLE_SET:
+        return (0, 0.0, 0.0, 0.0)
+    if cc_pct <= 0 or ch_m <= 0 or cbd_kg_m3 <= 0:
+        head, _, _, hfi, fl = _point(code, float(slope_pct), float(aspect_deg), float(ws_kmh), float(wd_deg),
+                                     moisture.as_tuple)
+        return (1, head, hfi, fl)
+    return _crown_point(code, float(slope_pct), float(aspect_deg), float(ws_kmh), float(wd_deg), moisture.as_tuple,
+                        float(cc_pct), float(ch_m), float(min(cbh_m, ch_m)), float(cbd_kg_m3), float(foliar_moisture))
+
+
+_BURNABLE_SET = frozenset(int(c) for c in BURNABLE)
