@@ -77,6 +77,8 @@ def test_the_bundled_clip_loads_by_name_with_landfire_units():
     with rasterio.open(bundled_instance_dir(CLIP) / "aspect.tif") as src:
         flat = src.read(1).reshape(-1) == -1  # LANDFIRE's mark for 2 degrees of slope or less
     assert flat.any() and (lsc.aspect_deg[flat] == 0).all() and (lsc.slope_pct[flat] <= 4).all()
+    with pytest.raises(InputError, match="fbfm40 grid of LANDFIRE codes needs fuel_system sb40"):
+        load_instance(CLIP)  # FBP's default: no Forest grid and no lookup table
 
 
 @pytest.fixture(scope="module")

@@ -292,8 +292,10 @@ def load_instance(name_or_dir: str | Path, fuel_system: str = "fbp") -> Landscap
     lookup_path = folder / "fbp_lookup_table.csv"
     found = io.read_grid(folder, "Forest")
     if found is None:
+        landfire = any((folder / f"fbfm40{ext}").exists() for ext in GRID_SUFFIXES)
         raise InputError(f"{folder / 'Forest.asc'}: missing; a Cell2Fire instance folder needs Forest.asc (or a "
-                         f"GeoTIFF Forest.tif) and fbp_lookup_table.csv")
+                         f"GeoTIFF Forest.tif) and fbp_lookup_table.csv"
+                         + ("; its fbfm40 grid of LANDFIRE codes needs fuel_system sb40" if landfire else ""))
     if not lookup_path.exists():
         raise InputError(f"{lookup_path}: missing; a Cell2Fire instance folder needs Forest.asc and "
                          f"fbp_lookup_table.csv (a grid of LANDFIRE FBFM40 codes needs fuel_system sb40)")
