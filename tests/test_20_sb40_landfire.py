@@ -92,9 +92,9 @@ def flammap():
 
 def test_flammap_agrees_on_surface_cells_given_its_slopes(flammap):
     """With the slope in whole degrees, as FlamMap's landscape file holds it, the engine's head rate,
-    flame length and intensity are FlamMap's on its surface-fire cells. The measured 90th percentiles
-    are below 0.2 %; the bound of 0.5 % sits well under the 1-2 % that the slope rounding alone makes,
-    so it tells a change in the slope's treatment (or in any unit) from FlamMap's own rounding."""
+    flame length and intensity are FlamMap's on its surface-fire cells. The bound sits above the 90th
+    percentiles measured (benchmarks/results/2026-12-18-sb40-flammap.md) and well under what the slope
+    rounding alone makes, so it tells a change in the slope's treatment (or in any unit) from FlamMap's."""
     bench, lsc, theirs, surface = flammap
     ours = bench.engine_grids(lsc, bench.slope_in_whole_degrees(lsc.slope_pct))
     assert surface.size > 0.9 * lsc.burnable.sum()
@@ -104,8 +104,8 @@ def test_flammap_agrees_on_surface_cells_given_its_slopes(flammap):
 
 
 def test_flammap_agrees_within_the_slope_rounding_as_the_clip_is(flammap):
-    """From LANDFIRE's whole-percent slopes, the median relative error is what rounding the slope to
-    whole degrees makes (measured about 1.4 % for the rate); a factor in any unit would be far above 5 %."""
+    """From LANDFIRE's whole-percent slopes the median relative error is what FlamMap's rounding of the
+    slope to whole degrees makes (a few percent at most); a factor in any unit would be far above 5 %."""
     bench, lsc, theirs, surface = flammap
     a = bench.agreement(bench.engine_grids(lsc), theirs, surface)
     assert a["ros"][0] < 0.05 and a["fli"][0] < 0.05 and a["fl"][0] < 0.05, a
@@ -186,9 +186,8 @@ def test_a_canopy_value_out_of_landfires_range_is_refused(tmp_path, capsys):
 # --- crown fire from the canopy layers (Scott & Reinhardt through Behave)
 
 def test_crown_fire_types_match_flammaps_on_the_clip(flammap):
-    """Both take Van Wagner's initiation criterion, so the fire type agrees cell by cell (measured: on
-    every cell of the clip); the bound leaves room for cells whose surface intensity sits at the
-    threshold, where FlamMap's rounding of the slope can tip them."""
+    """Both take Van Wagner's initiation criterion, so the fire type agrees cell by cell; the bound
+    leaves room for cells whose surface intensity sits at the threshold, where a rounding can tip them."""
     bench, lsc, theirs, _ = flammap
     ours = bench.crown_grids(lsc, bench.slope_in_whole_degrees(lsc.slope_pct))
     burn = lsc.burnable
