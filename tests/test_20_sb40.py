@@ -33,10 +33,12 @@ SLOPES = (0.0, 40.0)  # percent
 
 def behave(code: int, moisture: str, ws: float, slope_pct: float, wd: float = 270.0, aspect: float = 90.0):
     """One Behave run straight through pyrothermel's documented API: head (m/min, azimuth, kW/m) and
-    the run object for directional rates."""
+    the run object for directional rates. The fuel model is built in US units: pyrothermel 0.1.4's
+    metric one holds its surface-to-volume ratios wrongly (tests/test_20_sb40_landfire.py checks the
+    US one against Behave's own built-in models)."""
     m = parse_moisture(moisture)
     run = pyrothermel.PyrothermelRun(
-        pyrothermel.FuelModel.from_existing(code),
+        pyrothermel.FuelModel.from_existing(code, "us_standard"),
         pyrothermel.MoistureScenario(m.one_hour, m.ten_hour, m.hundred_hour, m.live_herbaceous, m.live_woody),
         ws, wind_input_mode="ten_meter", wind_direction=wd, slope=math.degrees(math.atan(slope_pct / 100)),
         aspect=aspect, canopy_cover=0.0, canopy_height=0.0, canopy_ratio=0.0)

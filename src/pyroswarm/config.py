@@ -229,12 +229,12 @@ def instance_path(scn: Scenario) -> str | Path | None:
     of the same name in the working folder never shadows it; write ./NAME for such a folder); any
     other value is a path, as written if absolute, else relative to the scenario file's own folder.
     None without an instance."""
-    from pyroswarm.fire.landscape import BUNDLED
+    from pyroswarm.fire.landscape import BUNDLED, BUNDLED_SB40
 
     inst = scn.landscape.instance
     if inst is None:
         return None
-    if inst in BUNDLED:
+    if inst in BUNDLED + BUNDLED_SB40:
         return inst
     p = Path(inst).expanduser()
     return p if p.is_absolute() else Path(scn.path).parent / p
@@ -264,13 +264,13 @@ def weather_path(scn: Scenario, instance_folder: Path | None) -> Path | None:
 def scenario_inputs(scn: Scenario) -> list[Path]:
     """The files and folders a scenario reads (its own file, the instance folder, the weather and values
     files): an output may not be, hold or lie inside any of them (`pyroswarm.outputs`)."""
-    from pyroswarm.fire.landscape import BUNDLED, bundled_instance_dir
+    from pyroswarm.fire.landscape import BUNDLED, BUNDLED_SB40, bundled_instance_dir
 
     found = [Path(scn.path)]
     inst = instance_path(scn)
     folder = None
     if inst is not None:
-        folder = bundled_instance_dir(inst) if inst in BUNDLED else Path(inst)
+        folder = bundled_instance_dir(inst) if inst in BUNDLED + BUNDLED_SB40 else Path(inst)
         found.append(folder)
     wf = weather_path(scn, folder)
     if wf is not None and wf.exists():
@@ -606,10 +606,10 @@ def scenario_toml(scn: Scenario, comment: str = "") -> str:
         values["landscape"]["values"] = str(grid.resolve())
     folder = None
     if inst is not None:  # keys that do not apply are left out (the file would not load back otherwise)
-        from pyroswarm.fire.landscape import BUNDLED, bundled_instance_dir
+        from pyroswarm.fire.landscape import BUNDLED, BUNDLED_SB40, bundled_instance_dir
 
         ip = instance_path(scn)
-        folder = bundled_instance_dir(inst) if ip == inst and inst in BUNDLED else Path(ip)
+        folder = bundled_instance_dir(inst) if ip == inst and inst in BUNDLED + BUNDLED_SB40 else Path(ip)
         values["landscape"] = {"instance": inst if ip == inst else str(Path(ip).resolve()),
                                "values": values["landscape"]["values"],
                                "fuel_system": values["landscape"]["fuel_system"]}
