@@ -46,7 +46,7 @@ def _base_instance(world, state, battery, busy):
 def simulate(ctx, inst: SlotInstance, sorties: list[Sortie], rng: np.random.Generator,
              noise: float | None) -> float:
     """Realised cost of flying `sorties` now and greedy after, to the horizon, for one draw."""
-    from pyroswarm.mission.delivery import sample_tau_at
+    from pyroswarm.mission.delivery import sample_tau, sample_tau_at
     from pyroswarm.mission.env import advance
     from pyroswarm.plan.planners import plan_greedy
 
@@ -64,8 +64,11 @@ def simulate(ctx, inst: SlotInstance, sorties: list[Sortie], rng: np.random.Gene
     slot = ctx.slot
     cur, plan = inst, sorties
     while True:
-        # only the planned cells' times: the slot's full copula would be most of the run's cost
-        tau = sample_tau_at(cur.mu, cur.sigma, np.unique([x.cell for x in plan]), rng)
+        # this slot: every candidate on the same draw of every cell (common random numbers; its copula
+        # is computed once for all of them). Later slots, where the runs' fires differ anyway: only the
+        # planned cells' times, as the slot's full copula would be most of the run's cost
+        tau = sample_tau(cur.mu, cur.sigma, rng) if cur is inst else \
+            sample_tau_at(cur.mu, cur.sigma, np.unique([x.cell for x in plan]), rng)
         r = advance(world, state, battery, cur, plan, tau, busy)
         battery, busy = r.battery, r.busy
         cost += w.base * len({g.sortie.base for g in r.legs if g.flown}) + w.move * float(r.flown.sum())
