@@ -42,3 +42,20 @@ def test_without_the_flag_nothing_extra_is_written(tmp_path):
                         "--ignition", "155", "--out", str(out)], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert not list(out.glob("BurnProbability*"))
+
+
+@pytest.mark.parametrize("numbering", [[], ["--grid-numbering", "cell2fire", "--final-grid"]])
+def test_grids_final_writes_only_the_last_grid_file_of_all(tmp_path, numbering):
+    """--grids final: the one file --grids all writes last, byte for byte; --grids none: no Grids."""
+    base = [sys.executable, "-m", "pyroswarm", "simulate", "--instance", "Sub20x20", "--hours", "5", "--ignition",
+            "155", *numbering]
+    outs = {}
+    for which in ("all", "final", "none"):
+        outs[which] = tmp_path / which
+        r = subprocess.run([*base, "--grids", which, "--out", str(outs[which])], capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+    every = sorted((outs["all"] / "Grids" / "Grids1").iterdir())
+    only = list((outs["final"] / "Grids" / "Grids1").iterdir())
+    assert len(every) > 1 and [p.name for p in only] == [every[-1].name]
+    assert only[0].read_bytes() == every[-1].read_bytes()
+    assert not (outs["none"] / "Grids").exists() and (outs["none"] / "simulate.json").exists()

@@ -83,7 +83,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         "ros_cv": args.ros_cv, "hold_weather": args.hold_weather, "weather_override": args.weather,
         "fuel_system": args.fuel_system, "fuel_moisture": moisture.name if moisture is not None else None,
         "grid_numbering": args.grid_numbering, "final_grid": args.final_grid,
-        "burn_probability": args.burn_probability,
+        "burn_probability": args.burn_probability, "grids": args.grids,
         "runs": specs_config(specs),
     }
     # grids, simulate.json and animations swap in as one folder: never new grids beside old GIFs
@@ -91,7 +91,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         with progress_bar() as bar:
             task = bar.add_task("writing grids", total=len(specs))
             write_run_outputs(tmp, states, config, on_run=lambda k: bar.advance(task),
-                              numbering=args.grid_numbering, final=args.final_grid)
+                              numbering=args.grid_numbering, final=args.final_grid, grids=args.grids)
         if args.gif:
             from pyroswarm.report.animation import write_gifs
 
@@ -104,8 +104,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from pyroswarm.fire.engine import burned_mask
 
     burned = burned_mask(states[:, -1]).reshape(len(specs), -1).sum(1)
-    _log(f"simulated {len(specs)} fire(s) x {args.hours} h in {sim_s:.2f} s; wrote {out / 'Grids'}"
-         + (f" and {', '.join(bp_files)}" if bp_files else ""))
+    wrote = ([str(out / "Grids")] if args.grids != "none" else []) + bp_files + [str(out / "simulate.json")]
+    _log(f"simulated {len(specs)} fire(s) x {args.hours} h in {sim_s:.2f} s; wrote {', '.join(wrote)}")
     for k, (s, b) in enumerate(zip(specs, burned, strict=True)):
         if k < 10 or k == len(specs) - 1:
             print(f"run {k + 1}: ignition {s.ignition}, weather {s.weather or args.weather or 'Weather.csv'}, "
@@ -472,6 +472,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--hold-weather", action="store_true",
                    help="repeat the last weather row when the hours outlast the file (default: error)")
     s.add_argument("--gif", action="store_true", help="also write DIR/Animations/AnimationK.gif")
+    s.add_argument("--grids", choices=["all", "final", "none"], default="all",
+                   help="all: every hourly grid; final: only each run's last grid file; none: no grids (with "
+                        "--burn-probability, the map alone) (default all)")
     s.add_argument("--burn-probability", action="store_true",
                    help="also write DIR/BurnProbability.asc (.tif with rasterio) and .png: the share of the runs "
                         "in which each cell burned, in [0, 1]")

@@ -533,13 +533,19 @@ def grid_file_numbers(hours: int, numbering: str = "hours", final: bool = False)
     raise InputError(f"grid numbering: expected one of {', '.join(GRID_NUMBERINGS)}, got {numbering!r}")
 
 
-def write_grids(sim_dir: Path, frames: np.ndarray, numbering: str = "hours", final: bool = False) -> None:
+def write_grids(sim_dir: Path, frames: np.ndarray, numbering: str = "hours", final: bool = False,
+                last_only: bool = False) -> None:
     """Write frames[t] (bool [H, W], burning or burned, t = hours 0..T) as `sim_dir/ForestGridNN.csv`,
     NN as `grid_file_numbers` says (byte for byte what the Cell2Fire binary writes, with `cell2fire`;
-    `final` as its `--final-grid`)."""
+    `final` as its `--final-grid`); `last_only`: only the last of those files."""
     sim_dir.mkdir(parents=True, exist_ok=True)
+    numbers = grid_file_numbers(frames.shape[0] - 1, numbering, final)
+    if last_only:
+        numbers = numbers[-1:]
+        frames = frames[[numbers[0][1]]]
+        numbers = [(numbers[0][0], 0)]
     text = forest_grid_bytes(frames)
-    for nn, t in grid_file_numbers(text.shape[0] - 1, numbering, final):
+    for nn, t in numbers:
         (sim_dir / f"ForestGrid{nn:02d}.csv").write_bytes(text[t].tobytes())
 
 

@@ -119,16 +119,20 @@ def simulate_runs(landscape: Landscape, specs: Sequence[RunSpec], weathers: Sequ
 
 def write_run_outputs(out_dir: Path, states: np.ndarray, config: dict,
                       on_run: Callable[[int], None] | None = None, numbering: str = "hours",
-                      final: bool = False) -> None:
+                      final: bool = False, grids: str = "all") -> None:
     """Write `Grids/GridsK/ForestGridNN.csv` (K from 1; NN the hour, or Cell2Fire's own numbering with
     numbering="cell2fire", `io.grid_file_numbers`) and `simulate.json` into `out_dir`, a new folder:
     the caller stages it (`pyroswarm.outputs.staged_output`), so a failure leaves old outputs whole.
+    grids: "all" the hourly grids, "final" only each run's last grid file, "none" no grids (for batch
+    users who want the burn probability or simulate.json only).
     (Animations are the report layer's: `pyroswarm.report.animation.write_gifs`.)"""
     from pyroswarm.fire.engine import burned_mask
 
     burned = burned_mask(states)
     for k in range(burned.shape[0]):
-        io.write_grids(out_dir / "Grids" / f"Grids{k + 1}", burned[k], numbering, final)
+        if grids != "none":
+            io.write_grids(out_dir / "Grids" / f"Grids{k + 1}", burned[k], numbering, final,
+                           last_only=grids == "final")
         if on_run is not None:
             on_run(k)
     from pyroswarm.jsonsafe import dumps
