@@ -213,3 +213,41 @@ def test_crown_fire_needs_a_canopy_and_wind_makes_it_active():
     assert calm[0] == 1 and steep[0] == 2 and windy[0] == 3
     assert windy[1] > steep[1] > calm[1] > 0 and windy[2] > steep[2]
     assert crown_fire(91, 0.0, 0.0, 30.0, 0.0, m, **canopy) == (0, 0.0, 0.0, 0.0)  # NB1 does not burn
+
+
+def test_the_crown_fire_drives_the_engines_spread_where_the_canopy_lets_it():
+    """On the bundled clip, dry and in a strong wind: a class under a canopy that torches or crowns
+    spreads at Behave's crown rate (head and intensity the crown run's), a surface class keeps its
+    surface rate, and the fire with its canopy burns at least as far as without it."""
+    from dataclasses import replace
+
+    from pyroswarm.fire.engine import EngineSettings, FireSimulator
+    from pyroswarm.fire.landscape import load_instance
+    from pyroswarm.fire.sb40 import _point, crown_fire, parse_moisture
+    from pyroswarm.fire.weather import constant_weather
+
+    m = parse_moisture("D1L1")
+    lsc = load_instance(CLIP, fuel_system="sb40")
+    settings = EngineSettings(moisture=m)
+    weather = constant_weather(50.0, 270.0)
+    sim = FireSimulator(lsc, settings)
+    rates = sim.rates(weather, 0)
+    _, rep = lsc.cell_classes()
+    kinds = {1: 0, 2: 0, 3: 0}
+    for c in rep[lsc.burnable[rep]]:
+        point = (float(lsc.slope_pct[c]), float(lsc.aspect_deg[c]), 50.0, 270.0)
+        layers = [float(lsc.canopy[k][c]) for k in ("cc", "ch", "cbh", "cbd")]
+        kind, final, hfi, _ = crown_fire(int(lsc.fuel[c]), *point, m, *layers, foliar_moisture=1.2)
+        kinds[kind] += 1
+        r, col = divmod(int(c), lsc.cols)
+        if kind >= 2:
+            assert rates["hros"][r, col] == pytest.approx(final, rel=1e-5), (c, kind)
+            assert rates["hfi"][r, col] == pytest.approx(hfi, rel=1e-5), (c, kind)
+        else:
+            assert rates["hros"][r, col] == pytest.approx(_point(int(lsc.fuel[c]), *point, m.as_tuple)[0], rel=1e-5)
+    assert kinds[1] > 0 and kinds[2] > 0 and kinds[3] > 0  # surface, passive and active classes all occur
+    bare = FireSimulator(replace(lsc, canopy=None, _classes={}), settings)
+    ign = [lsc.cell_id(50, 20)]
+    with_canopy = sim.run(ign, weather, 4)[0, -1].sum()
+    without = bare.run(ign, weather, 4)[0, -1].sum()
+    assert with_canopy >= without > 0

@@ -327,7 +327,11 @@ class FireSimulator:
             from pyroswarm.fire.sb40 import DEFAULT_MOISTURE, parse_moisture, rothermel_rates
 
             m = parse_moisture(self.settings.moisture if self.settings.moisture is not None else DEFAULT_MOISTURE)
-            r = rothermel_rates(lsc.fuel[cell], lsc.slope_pct[cell], lsc.aspect_deg[cell], w[:, 0], w[:, 1], m)
+            canopy = None
+            if lsc.canopy and all(k in lsc.canopy for k in ("cc", "ch", "cbh", "cbd")):  # crown fire needs all four
+                canopy = {k: lsc.canopy[k][cell] for k in ("cc", "ch", "cbh", "cbd")}
+            r = rothermel_rates(lsc.fuel[cell], lsc.slope_pct[cell], lsc.aspect_deg[cell], w[:, 0], w[:, 1], m,
+                                canopy=canopy, foliar_moisture=self.settings.fbp.fmc_pct / 100.0)
         else:
             r = fbp_rates(lsc.fuel[cell], lsc.pc_pct[cell], lsc.pdf_pct[cell], lsc.gfl_kg_m2[cell],
                           lsc.curing_pct[cell], lsc.slope_pct[cell], lsc.aspect_deg[cell], w[:, 0], w[:, 1], w[:, 2],

@@ -194,8 +194,10 @@ class Landscape:
             # homogeneous 1000x1000 landscape costs two passes, not a 2-D unique over 7 columns
             code = np.zeros(self.n_cells, dtype=np.int64)
             span = 1  # code < span
+            # an sb40 landscape's canopy layers are inputs of its crown fire (pyroswarm.fire.sb40)
+            layers = tuple(self.canopy[k] for k in sorted(self.canopy)) if self.canopy else ()
             for col in (self.fuel, self.pc_pct, self.pdf_pct, self.gfl_kg_m2, self.curing_pct,
-                        self.slope_pct, self.aspect_deg):
+                        self.slope_pct, self.aspect_deg, *layers):
                 if (col == col[0]).all():
                     continue
                 vals, inv = np.unique(col, return_inverse=True)

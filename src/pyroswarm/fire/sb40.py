@@ -166,20 +166,43 @@ def _point(code: int, slope_pct: float, aspect_deg: float, ws_kmh: float, wd_deg
             float(head["fireline_intensity"]), float(head["flame_length"]))
 
 
+# Behave's crown fire types (Scott & Reinhardt 2001) as FlamMap numbers them: 1 surface, 2 passive
+# (torching), 3 active (crowning). A "conditional" crown fire would be active but cannot start here.
+FIRE_TYPES = {"surface": 1, "torching": 2, "crowning": 3, "conditional_crown_fire": 1}
+DEFAULT_FOLIAR_MOISTURE = 1.0  # fraction of dry weight (100 %), pyrothermel's default
+
+
 def rothermel_rates(fuel: np.ndarray, slope_pct: np.ndarray, aspect_deg: np.ndarray, ws_kmh: np.ndarray,
-                    wd_deg: np.ndarray, moisture: FuelMoisture):
+                    wd_deg: np.ndarray, moisture: FuelMoisture, canopy: dict[str, np.ndarray] | None = None,
+                    foliar_moisture: float = DEFAULT_FOLIAR_MOISTURE):
     """Behave's head/flank/back ROS (m/min), head azimuth and head intensity for items (arrays
     [item]), as `pyroswarm.fire.fbp.SpreadRates`; non-burnable items get zero rates. Each distinct
-    input is run once (cached), as the engine's tables hold each (weather row, cell class) once."""
+    input is run once (cached), as the engine's tables hold each (weather row, cell class) once.
+
+    With `canopy` ({"cc", "ch", "cbh", "cbd"}, each [item]: %, m, m, kg/m3), an item under a canopy
+    spreads as Behave's crown run says (`crown_fire`): where the fire torches or crowns, the head
+    rate and intensity are the crown run's final ones, and the back rate is scaled by the same factor
+    (Behave's crown run gives the head fire only, so the fire keeps its surface ellipse's shape).
+    Where the fire stays on the surface nothing changes. The surface wind stays the unsheltered one,
+    as the surface rates the crown run starts from are."""
     from pyroswarm.fire.fbp import SpreadRates
 
     fuel = np.asarray(fuel, dtype=np.int64)
     n = fuel.shape[0]
     out = SpreadRates(*(np.zeros(n) for _ in range(5)))
     cols = [np.broadcast_to(np.asarray(a, dtype=np.float64), (n,)) for a in (slope_pct, aspect_deg, ws_kmh, wd_deg)]
+    layers = None if canopy is None else [np.broadcast_to(np.asarray(canopy[k], dtype=np.float64), (n,))
+                                          for k in ("cc", "ch", "cbh", "cbd")]
     m = moisture.as_tuple
     for k in np.flatnonzero(np.isin(fuel, BURNABLE)):
-        head, back, az, hfi, _ = _point(int(fuel[k]), *(float(c[k]) for c in cols), m)
+        point = tuple(float(c[k]) for c in cols)
+        head, back, az, hfi, _ = _point(int(fuel[k]), *point, m)
+        if layers is not None:
+            kind, final, crown_hfi, _ = crown_fire(int(fuel[k]), *point, moisture, *(float(c[k]) for c in layers),
+                                                   foliar_moisture=foliar_moisture)
+            if kind >= 2 and head > 0:
+                back *= final / head
+                head, hfi = final, crown_hfi
         out.hros[k], out.bros[k], out.raz_deg[k], out.hfi[k] = head, back, az, hfi
         out.fros[k] = math.sqrt(head * back)
     return out
@@ -193,10 +216,6 @@ def flame_length_m(code: int, slope_pct: float, aspect_deg: float, ws_kmh: float
     return _point(int(code), float(slope_pct), float(aspect_deg), float(ws_kmh), float(wd_deg), moisture.as_tuple)[4]
 
 
-# Behave's crown fire types (Scott & Reinhardt 2001) as FlamMap numbers them: 1 surface, 2 passive
-# (torching), 3 active (crowning). A "conditional" crown fire would be active but cannot start here.
-FIRE_TYPES = {"surface": 1, "torching": 2, "crowning": 3, "conditional_crown_fire": 1}
-DEFAULT_FOLIAR_MOISTURE = 1.0  # fraction of dry weight (100 %), pyrothermel's default
 
 
 @lru_cache(maxsize=1 << 16)
