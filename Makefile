@@ -28,17 +28,13 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_fire_fidelity.py
 	$(PY) benchmarks/bench_fire_speed.py
 
-# The shipped default predictors: one dataset, then Convex-NN-S and Convex-NN-SQ (each <= 10 min), for FBP
-# landscapes and again for Scott & Burgan (sb40) ones.
+# The shipped default predictors: one dataset, then Convex-NN-S and Convex-NN-SQ (each <= 10 min).
 MODELS := src/pyroswarm/predict/models
 models: $(STAMP)
 	mkdir -p build $(MODELS)
 	$(VENV)/bin/pyroswarm dataset --environments 75 --fires 8 --quench-variants 2 --seed 2026 --out build/train.npz
 	$(VENV)/bin/pyroswarm train --model s --data build/train.npz --seed 0 --time-budget 540 --out $(MODELS)/convex_nn_s.pt
 	$(VENV)/bin/pyroswarm train --model sq --data build/train.npz --seed 0 --time-budget 540 --out $(MODELS)/convex_nn_sq.pt
-	$(VENV)/bin/pyroswarm dataset --environments 75 --fires 8 --quench-variants 2 --fuel-system sb40 --seed 2027 --out build/train-sb40.npz
-	$(VENV)/bin/pyroswarm train --model s --data build/train-sb40.npz --seed 0 --time-budget 540 --out $(MODELS)/convex_nn_s_sb40.pt
-	$(VENV)/bin/pyroswarm train --model sq --data build/train-sb40.npz --seed 0 --time-budget 540 --out $(MODELS)/convex_nn_sq_sb40.pt
 
 clean:
 	rm -rf $(VENV) build src/*.egg-info .pytest_cache
