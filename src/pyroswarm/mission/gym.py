@@ -282,11 +282,12 @@ class FireSwarmEnv(gym.Env):
         # rows past the fleet (a smaller scenario than the spaces'): anything but "no sortie" is dropped
         dropped = (action != self.k).sum(axis=1).astype(np.int64)
         dropped[: inst.n_drones] = 0
+        rows = action.tolist()
         for l in range(inst.n_drones):
             j = int(inst.drone_base[l])
             budget = inst.battery_range_m * inst.battery[l]
             seen: set[int] = set()
-            for a in (int(v) for v in action[l]):
+            for a in rows[l]:
                 if a == self.k:
                     continue
                 if not (0 <= a < self.k) or not mask[l, a] or int(self._listed[a]) in seen:

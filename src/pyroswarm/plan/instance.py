@@ -195,13 +195,15 @@ def segment_blocked(base_xy: np.ndarray, cell_xy: np.ndarray, burning_rc: np.nda
         return np.zeros((n_i, n_j), dtype=bool)
     length = np.linalg.norm(cell_xy[:, None, :] - base_xy[None, :, :], axis=2)
     steps = int(np.ceil(length.max() / (cell_size_m / 4.0))) + 1
-    t = np.linspace(0.0, 1.0, steps)
-    pts = base_xy[None, :, None, :] + t[None, None, :, None] * (cell_xy[:, None, None, :] - base_xy[None, :, None, :])
-    c = np.clip(np.rint(pts[..., 0] / cell_size_m).astype(int), 0, cols - 1)
-    r = np.clip(np.rint(pts[..., 1] / cell_size_m).astype(int), 0, rows - 1)
-    hit = burning[r, c]
-    own = (r == burning_rc[:, None, None, 0]) & (c == burning_rc[:, None, None, 1])
-    return (hit & ~own).any(axis=2)
+    t = np.linspace(0.0, 1.0, steps)[None, None, :]
+
+    def along(axis: int, size: int) -> np.ndarray:  # [I, J, steps] grid index of the samples on one axis
+        b = base_xy[None, :, None, axis]
+        return np.clip(np.rint((b + t * (cell_xy[:, None, None, axis] - b)) / cell_size_m).astype(int), 0, size - 1)
+
+    flat = along(1, rows) * cols + along(0, cols)
+    own = (burning_rc[:, 0] * cols + burning_rc[:, 1])[:, None, None]
+    return (burning.reshape(-1)[flat] & (flat != own)).any(axis=2)
 
 
 def build_instance(burning: np.ndarray, intensity_kw_m: np.ndarray, cell_size_m: float, base_rc: np.ndarray,
