@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from pyroswarm.progress import progress_bar
+from pyroswarm.stats import groups, mean_ci, n_failed, ran, t975, wilson  # noqa: F401  (bench's tables; tests read them here too)
 
 TABLE1_SCENARIOS = ("forest20-a", "forest20-b", "forest20-c", "forest20-d")
 TABLE1_PLANNERS = ("mip", "mip-ccro", "ga", "greedy", "none")
@@ -43,36 +44,6 @@ def default_planners() -> tuple[list[str], list[str]]:
 COLUMNS = ("scenario", "planner", "seed", "extinguished", "rounds", "burned_cells", "value_lost", "burn_cost", "moves",
            "moves_m", "drops", "sorties_overrun", "battery_swaps", "solve_time_total_s", "solve_time_max_s", "slots",
            "mission_cost", "wall_time_s", "slots_over_time_limit", "failed", "error")
-
-# t_{0.975, df} for df = 1..30; beyond 30 the normal 1.96 is within 2 %.
-_T975 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145, 2.131,
-         2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042)
-
-
-def t975(df: int) -> float:
-    return _T975[df - 1] if 1 <= df <= 30 else 1.96
-
-
-def mean_ci(values) -> tuple[float, float | None] | None:
-    """(mean, half-width of the 95 % t interval); half-width None for a single value (no interval);
-    None if empty."""
-    v = np.asarray([x for x in values if x is not None], dtype=np.float64)
-    if v.size == 0:
-        return None
-    if v.size == 1:
-        return float(v[0]), None
-    return float(v.mean()), t975(v.size - 1) * float(v.std(ddof=1)) / math.sqrt(v.size)
-
-
-def wilson(k: int, n: int) -> tuple[float, float, float]:
-    """(share, low, high): the Wilson score interval at 95 % for k successes in n."""
-    z = 1.96
-    p = k / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    # clipped so the share always lies inside its interval: rounding leaves 6/6's high bound 1e-16 below 1
-    return p, min(p, max(0.0, centre - half)), max(p, min(1.0, centre + half))
-
 
 def _one(task: tuple[str, str, int, float, float, str | None]) -> dict:
     from pyroswarm.config import load_scenario, with_lookahead
@@ -99,30 +70,6 @@ def _fmt(ci, digits=1) -> str:
         return "–"
     m, h = ci
     return f"{m:.{digits}f} (n = 1)" if h is None else f"{m:.{digits}f} ± {h:.{digits}f}"
-
-
-def ran(rows: list[dict]) -> list[dict]:
-    """The rows of episodes that ran to their end (not `failed`): what every table's figures are over."""
-    return [r for r in rows if not r.get("failed")]
-
-
-def n_failed(rows: list[dict], planner: str, scenario: str | None = None) -> int:
-    """How many of a planner's episodes failed (on one scenario as given, or on all)."""
-    return sum(1 for r in rows if r.get("failed") and r["planner"] == planner
-               and (scenario is None or r["scenario_arg"] == scenario))
-
-
-def groups(rows: list[dict], scenarios: list[str], planners: list[str]):
-    """For every (scenario, planner) that ran, in that order: (scenario as given, planner, its episode rows,
-    (episodes extinguished, share, Wilson low, high), planner seconds per slot of each episode). Failed
-    episodes are left out (`ran`)."""
-    rows = ran(rows)
-    for scn in scenarios:
-        for pl in planners:
-            rs = [r for r in rows if r["scenario_arg"] == scn and r["planner"] == pl]
-            if rs:
-                k = sum(1 for r in rs if r["extinguished"])
-                yield scn, pl, rs, (k, *wilson(k, len(rs))), [r["solve_time_total_s"] / max(r["slots"], 1) for r in rs]
 
 
 def table_markdown(rows: list[dict], scenarios: list[str], planners: list[str], seeds: int, command: str) -> str:

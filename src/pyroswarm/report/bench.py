@@ -8,6 +8,7 @@ import html
 import numpy as np
 
 from pyroswarm.report.charts import pyplot, to_svg
+from pyroswarm.stats import groups, mean_ci, ran
 
 # one colour per planner in every report (matplotlib's tab10 by a fixed order); any other planner
 # gets one of the rest by a hash of its name, so it too keeps its colour from report to report
@@ -60,7 +61,6 @@ def _grouped(scenarios: list[str], planners: list[str], values: dict, ylabel: st
 
 def scenario_costs(rows: list[dict], scenarios: list[str], planners: list[str]) -> dict[str, dict[str, float]]:
     """{scenario name: {planner: mean mission cost}} over the episodes that ran."""
-    from pyroswarm.mission.bench import groups
 
     out: dict[str, dict[str, float]] = {}
     for _arg, pl, rs, _, _ in groups(rows, scenarios, planners):
@@ -181,7 +181,6 @@ def comparison_html(rows: list[dict], scenarios: list[str], planners: list[str])
     """The comparison against a reference planner (greedy where it ran, else the first): per planner
     its total cost ratio and win / tie / loss counts, the per-scenario means, the paired ratios and
     the performance profile."""
-    from pyroswarm.mission.bench import ran
 
     costs = scenario_costs(rows, scenarios, planners)
     ran_pl = [p for p in planners if any(p in c for c in costs.values())]
@@ -219,7 +218,6 @@ def comparison_html(rows: list[dict], scenarios: list[str], planners: list[str])
 
 def bench_html(rows: list[dict], scenarios: list[str], planners: list[str], command: str, table_md: str) -> str:
     """The comparison report: containment and each metric per scenario and planner, then table1.md."""
-    from pyroswarm.mission.bench import groups, mean_ci
 
     names = {s: next((r["scenario"] for r in rows if r["scenario_arg"] == s), s) for s in scenarios}
     labels = [names[s] for s in scenarios]
