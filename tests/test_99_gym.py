@@ -17,7 +17,7 @@ from pyroswarm.mission.episode import run_episode
 from pyroswarm.mission.gym import ENV_ID, FireSwarmEnv, PlannerPolicy
 
 BUNDLED = ("forest20-a", "forest20-b", "forest20-c", "forest20-d", "sub40-east-wind", "sub40-two-fronts",
-           "patchy100-eight-fires")
+           "patchy100-eight-fires", "worcester-vt-lf")
 
 
 def _random_scenarios(tmp_path, n=2, seed=31):
