@@ -195,10 +195,11 @@ def rothermel_rates(fuel: np.ndarray, slope_pct: np.ndarray, aspect_deg: np.ndar
                                           for k in ("cc", "ch", "cbh", "cbd")]
     m = moisture.as_tuple
     for k in np.flatnonzero(np.isin(fuel, BURNABLE)):
-        point = tuple(float(c[k]) for c in cols)
-        head, back, az, hfi, _ = _point(int(fuel[k]), *point, m)
+        slope, aspect, ws, wd = (float(c[k]) for c in cols)
+        head, back, az, hfi, _ = _point(int(fuel[k]), slope, aspect, ws, wd, m)
         if layers is not None:
-            kind, final, crown_hfi, _ = crown_fire(int(fuel[k]), *point, moisture, *(float(c[k]) for c in layers),
+            cc, ch, cbh, cbd = (float(c[k]) for c in layers)
+            kind, final, crown_hfi, _ = crown_fire(int(fuel[k]), slope, aspect, ws, wd, moisture, cc, ch, cbh, cbd,
                                                    foliar_moisture=foliar_moisture)
             if kind >= 2 and head > 0:
                 back *= final / head
