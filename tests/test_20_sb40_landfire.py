@@ -243,9 +243,14 @@ def test_the_crown_fire_drives_the_engines_spread_where_the_canopy_lets_it():
         if kind >= 2:
             assert rates["hros"][r, col] == pytest.approx(final, rel=1e-5), (c, kind)
             assert rates["hfi"][r, col] == pytest.approx(hfi, rel=1e-5), (c, kind)
-        else:
-            assert rates["hros"][r, col] == pytest.approx(_point(int(lsc.fuel[c]), *point, m.as_tuple)[0], rel=1e-5)
+        else:  # the surface run under the canopy's sheltered wind
+            assert rates["hros"][r, col] == pytest.approx(_point(int(lsc.fuel[c]), *point, m.as_tuple, *layers[:3])[0],
+                                                          rel=1e-5)
     assert kinds[1] > 0 and kinds[2] > 0 and kinds[3] > 0  # surface, passive and active classes all occur
+    dense = next(int(c) for c in rep if lsc.burnable[c] and lsc.canopy["cc"][c] >= 60 and lsc.canopy["ch"][c] > 5)
+    open_, sheltered = (_point(int(lsc.fuel[dense]), 0.0, 0.0, 30.0, 270.0, m.as_tuple, *cover)[0]
+                        for cover in ((0.0, 0.0, 0.0), [float(lsc.canopy[k][dense]) for k in ("cc", "ch", "cbh")]))
+    assert 0 < sheltered < open_  # a dense canopy slows the surface wind
     bare = FireSimulator(replace(lsc, canopy=None, _classes={}), settings)
     ign = [lsc.cell_id(50, 20)]
     with_canopy = sim.run(ign, weather, 4)[0, -1].sum()

@@ -146,9 +146,11 @@ def _pyrothermel():
 
 @lru_cache(maxsize=1 << 16)
 def _point(code: int, slope_pct: float, aspect_deg: float, ws_kmh: float, wd_deg: float,
-           moisture: tuple[float, ...]) -> tuple[float, float, float, float, float]:
+           moisture: tuple[float, ...], cc_pct: float = 0.0, ch_m: float = 0.0,
+           cbh_m: float = 0.0) -> tuple[float, float, float, float, float]:
     """(head m/min, back m/min, head azimuth deg, head fireline intensity kW/m, flame length m) of
-    one Behave surface run."""
+    one Behave surface run; under a canopy (cover, height, base height) Behave takes the 10-m wind to
+    midflame with its sheltered wind adjustment factor, in the open with the fuel bed's."""
     p = _pyrothermel()
     fm = p.MoistureScenario(*moisture)
     # the fuel model in Behave's own US units: pyrothermel 0.1.4 round-trips a metric FuelModel's
@@ -157,7 +159,8 @@ def _point(code: int, slope_pct: float, aspect_deg: float, ws_kmh: float, wd_deg
     model = p.FuelModel.from_existing(int(code), "us_standard")
     run = p.PyrothermelRun(model, fm, float(ws_kmh), wind_input_mode="ten_meter", wind_direction=float(wd_deg),
                            slope=math.degrees(math.atan(slope_pct / 100.0)), aspect=float(aspect_deg),
-                           canopy_cover=0.0, canopy_height=0.0, canopy_ratio=0.0)
+                           canopy_cover=cc_pct / 100.0, canopy_height=ch_m,
+                           canopy_ratio=(ch_m - min(cbh_m, ch_m)) / ch_m if ch_m > 0 else 0.0)
     head = run.run_surface_fire_in_direction_of_max_spread()
     azimuth = float(head["direction"]) % 360.0
     back = run.run_surface_fire_in_direction_of_interest(azimuth + 180.0)["spread_rate"]
@@ -183,8 +186,8 @@ def rothermel_rates(fuel: np.ndarray, slope_pct: np.ndarray, aspect_deg: np.ndar
     spreads as Behave's crown run says (`crown_fire`): where the fire torches or crowns, the head
     rate and intensity are the crown run's final ones, and the back rate is scaled by the same factor
     (Behave's crown run gives the head fire only, so the fire keeps its surface ellipse's shape).
-    Where the fire stays on the surface nothing changes. The surface wind stays the unsheltered one,
-    as the surface rates the crown run starts from are."""
+    Where the fire stays on the surface it spreads at the surface rate under the canopy's sheltered
+    wind adjustment factor, the surface run the crown run starts from."""
     from pyroswarm.fire.fbp import SpreadRates
 
     fuel = np.asarray(fuel, dtype=np.int64)
@@ -196,9 +199,11 @@ def rothermel_rates(fuel: np.ndarray, slope_pct: np.ndarray, aspect_deg: np.ndar
     m = moisture.as_tuple
     for k in np.flatnonzero(np.isin(fuel, BURNABLE)):
         slope, aspect, ws, wd = (float(c[k]) for c in cols)
-        head, back, az, hfi, _ = _point(int(fuel[k]), slope, aspect, ws, wd, m)
-        if layers is not None:
+        if layers is None:
+            head, back, az, hfi, _ = _point(int(fuel[k]), slope, aspect, ws, wd, m)
+        else:
             cc, ch, cbh, cbd = (float(c[k]) for c in layers)
+            head, back, az, hfi, _ = _point(int(fuel[k]), slope, aspect, ws, wd, m, cc, ch, cbh)
             kind, final, crown_hfi, _ = crown_fire(int(fuel[k]), slope, aspect, ws, wd, moisture, cc, ch, cbh, cbd,
                                                    foliar_moisture=foliar_moisture)
             if kind >= 2 and head > 0:
