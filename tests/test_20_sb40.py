@@ -137,6 +137,7 @@ def test_bad_sb40_inputs_are_one_line_errors(tmp_path):
         generate_patchy(5, 5, np.random.default_rng(0), fuel_types=("GR2", "C-2"), fuel_system="sb40")
 
 
+@pytest.mark.slow
 def test_simulate_and_a_scenario_take_the_fuel_system(tmp_path):
     codes = np.full((12, 12), 122)
     folder = _sb40_folder(tmp_path, codes)

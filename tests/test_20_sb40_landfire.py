@@ -90,6 +90,7 @@ def flammap():
     return bench, lsc, theirs, surface
 
 
+@pytest.mark.slow
 def test_flammap_agrees_on_surface_cells_given_its_slopes(flammap):
     """With the slope in whole degrees, as FlamMap's landscape file holds it, the engine's head rate,
     flame length and intensity are FlamMap's on its surface-fire cells. The bound sits above the 90th
@@ -103,6 +104,7 @@ def test_flammap_agrees_on_surface_cells_given_its_slopes(flammap):
     assert bench.direction_error(ours, theirs, surface[lsc.slope_pct[surface] > 0]) < 0.5
 
 
+@pytest.mark.slow
 def test_flammap_agrees_within_the_slope_rounding_as_the_clip_is(flammap):
     """From LANDFIRE's whole-percent slopes the median relative error is what FlamMap's rounding of the
     slope to whole degrees makes (a few percent at most); a factor in any unit would be far above 5 %."""
@@ -185,6 +187,7 @@ def test_a_canopy_value_out_of_landfires_range_is_refused(tmp_path, capsys):
 
 # --- crown fire from the canopy layers (Scott & Reinhardt through Behave)
 
+@pytest.mark.slow
 def test_crown_fire_types_match_flammaps_on_the_clip(flammap):
     """Both take Van Wagner's initiation criterion, so the fire type agrees cell by cell; the bound
     leaves room for cells whose surface intensity sits at the threshold, where a rounding can tip them."""
@@ -215,6 +218,7 @@ def test_crown_fire_needs_a_canopy_and_wind_makes_it_active():
     assert crown_fire(91, 0.0, 0.0, 30.0, 0.0, m, **canopy) == (0, 0.0, 0.0, 0.0)  # NB1 does not burn
 
 
+@pytest.mark.slow
 def test_the_crown_fire_drives_the_engines_spread_where_the_canopy_lets_it():
     """On the bundled clip, dry and in a strong wind: a class under a canopy that torches or crowns
     spreads at Behave's crown rate (head and intensity the crown run's), a surface class keeps its

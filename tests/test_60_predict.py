@@ -41,6 +41,7 @@ def midpoint_violations(net: ConvPICNN, x: torch.Tensor, ya: torch.Tensor, yb: t
     return int(excess.numel()), float(excess.max())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["s", "sq"])
 def test_convex_in_the_convex_input_untrained_and_trained(kind, trained, tiny_data):
     gen = torch.Generator().manual_seed(5)

@@ -104,6 +104,7 @@ def test_mip_ccro_matches_brute_force(surrogate):
     assert flying >= 8  # most optima do fly drones: the check is not only of empty plans
 
 
+@pytest.mark.slow
 def test_every_planner_passes_the_validator(surrogate):
     """1000 fixed-seed random instances, every planner (about 35 ms an instance for all of them)."""
     from pyroswarm.plan.ga import plan_ga
@@ -187,6 +188,7 @@ def test_ga_is_seeded_and_never_beats_the_optimum(surrogate):
         assert a.objective >= opt.objective - 1e-6
 
 
+@pytest.mark.slow
 def test_benders_equals_mip_ccro(surrogate):
     rng = np.random.default_rng(31)
     done = 0
@@ -725,6 +727,7 @@ def _stopped_after_first_branching(inst, start):
         patterns.time, patterns._Master.generate, patterns.solve_columns = saved, generate, columns
 
 
+@pytest.mark.slow
 def test_branch_and_price_optimum_agrees_with_the_per_drone_model(surrogate):
     """Where the drone-pattern branch and price proves its plan within a gap of 1e-4, the per-drone
     SCIP model alone, solved to 1e-6, agrees within that gap; and the patterns' bound never exceeds
@@ -904,6 +907,7 @@ def _tight_slot(rng, surrogate, *, size: int, fires: tuple[int, int], drones: tu
     return inst
 
 
+@pytest.mark.slow
 def test_the_root_y_dive_gives_plans_and_leaves_the_bound_valid(surrogate, monkeypatch):
     """With the y-dive run at once (not a quarter of the way in) and SCIP over the root's columns
     giving back its start (so that plans come from the tree and the dive), from no plan at all, on

@@ -65,6 +65,7 @@ def test_plan_cli_bad_planner(capsys):
     assert code == 2 and "did you mean 'mip-ccro'" in err and err.count("\n") == 1
 
 
+@pytest.mark.slow
 def test_benders_equals_mip_ccro_on_every_bundled_scenario():
     import numpy as np
 

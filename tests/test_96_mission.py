@@ -196,6 +196,7 @@ def test_a_fire_too_big_for_the_fleet_reaches_the_horizon(tmp_path):
     assert s["burned_cells"] > s["burning_at_detection"]
 
 
+@pytest.mark.slow
 def test_same_seed_same_summary_apart_from_timings(tmp_path):
     scn = load_scenario(scenario_file(tmp_path, "forest20-c"))
     a = run_episode(scn, "mip-ccro", 5).summary
@@ -277,6 +278,7 @@ class _Table(HTMLParser):
             self._cell += data
 
 
+@pytest.mark.slow
 def test_run_cli_writes_the_run_folder_and_the_report_reads_back(tmp_path, capsys):
     out = tmp_path / "run"
     assert main(["run", "--scenario", "forest20-c", "--planner", "mip-ccro", "--seed", "2", "--grids",

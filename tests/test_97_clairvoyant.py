@@ -142,6 +142,7 @@ def test_same_seed_same_clairvoyant_episode():
     pytest.param("forest20-b", 1, 1, id="forest20-b-after-a-greedy-slot"),
     pytest.param("suite:8:1", 0, 0, id="suite8-001-ros-noise"),
 ])
+@pytest.mark.slow
 def test_the_clones_predicted_cost_is_the_realised_cost(tmp_path, scenario, seed, greedy_slots):
     """Clairvoyant's chosen sequence, flown by the real episode, costs exactly what the clone said."""
     if scenario.startswith("suite:"):

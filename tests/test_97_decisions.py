@@ -362,6 +362,7 @@ def test_a_winning_fleet_puts_out_the_last_lit_cell(tmp_path):
     assert not run_episode(str(off), "mip-ccro", 0).summary["extinguished"]
 
 
+@pytest.mark.slow
 def test_a_fire_not_worth_its_flights_flies_less_than_greedy(tmp_path):
     """Scenario 4 of suite 3: one base, a 100x100 fire the 17 drones cannot stop, where flying
     nothing costs less than greedy's fight. mip-ccro burns no more than greedy and flies less, at a
@@ -476,6 +477,7 @@ def test_rollout_picks_the_candidate_with_the_lowest_mean_cost():
     assert costs[names.index("none")] > costs[0]
 
 
+@pytest.mark.slow
 def test_bench_suite_writes_tables_and_the_drawn_files(tmp_path, capsys):
     out = tmp_path / "bench"
     assert main(["bench", "--suite", "random:2:3", "--planners", "greedy,none", "--seeds", "1", "--workers", "1",

@@ -63,6 +63,7 @@ def test_cli_rejects_an_unreachable_ray_address_at_once(tmp_path, capsys):
     assert not (tmp_path / "b").exists()
 
 
+@pytest.mark.slow
 def test_ray_and_process_benches_give_the_same_episodes(tmp_path):
     """A local 2-CPU Ray, started and stopped by the run, against the process pool."""
     pytest.importorskip("ray")
@@ -77,6 +78,7 @@ def test_ray_and_process_benches_give_the_same_episodes(tmp_path):
     assert not ray.is_initialized()  # the run's own Ray is stopped after it
 
 
+@pytest.mark.slow
 def test_ray_dataset_equals_the_process_dataset():
     pytest.importorskip("ray")
     from pyroswarm.data.dataset import make_dataset

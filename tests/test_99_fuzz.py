@@ -97,6 +97,7 @@ NOISE = st.one_of(st.binary(max_size=300), st.text(max_size=300).map(str.encode)
 
 @pytest.mark.parametrize("victim", ["Forest.asc", "Data.csv", "elevation.asc", "fbp_lookup_table.csv",
                                     "Weathers/Weather1.csv"])
+@pytest.mark.slow
 @FUZZ
 @given(data=st.data())
 def test_any_instance_file_loads_or_fails_in_one_line(tmp_path_factory, victim, data):

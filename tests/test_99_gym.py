@@ -221,6 +221,7 @@ def test_the_example_training_loop_runs(capsys):
     assert "random (masked)" in out and "greedy planner" in out and "CEM final mean" in out
 
 
+@pytest.mark.slow
 def test_the_maskable_ppo_example_trains_and_compares(capsys):
     """examples/sb3_maskable_ppo.py for a few hundred steps: it trains, and prints the three policies."""
     pytest.importorskip("sb3_contrib")

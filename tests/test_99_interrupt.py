@@ -28,6 +28,7 @@ def interrupt_after(cmd, after: float):
     return p.returncode, time.perf_counter() - sent, out, err
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("after", [3.0, 9.0])  # in the drone-pattern phase; in SCIP's solves
 def test_ctrl_c_during_planning_exits_130_at_once(after):
     cmd = [sys.executable, "-m", "pyroswarm", "plan", "--scenario", "patchy100-eight-fires", "--planner", "mip-ccro",
@@ -39,6 +40,7 @@ def test_ctrl_c_during_planning_exits_130_at_once(after):
     assert out == ""  # no plan printed
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("after", [0.5, 2.0, 6.0])  # loading; the first slots; a 300-cell slot's solve
 def test_ctrl_c_during_a_run_exits_130_within_2_s_and_keeps_the_old_output(after, tmp_path):
     out = tmp_path / "run"
@@ -56,6 +58,7 @@ def test_ctrl_c_during_a_run_exits_130_within_2_s_and_keeps_the_old_output(after
     assert sorted(x.name for x in out.iterdir()) == [MANIFEST, "keep.txt"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_bench_stops_on_a_signal_and_leaves_no_worker(sig, tmp_path):
     """bench on 2 worker processes: the signal to the parent alone ends it (exit 130) within 2 s,

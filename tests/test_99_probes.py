@@ -174,6 +174,7 @@ def without(modules: str, *argv: str, cwd=None):
                           timeout=300)
 
 
+@pytest.mark.slow
 def test_planning_needs_neither_torch_nor_pygad(tmp_path):
     """torch and PyGAD are extras: plan and run with the shipped surrogate work without them, and the
     commands that need them say which extra to install, in one line."""

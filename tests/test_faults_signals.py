@@ -174,6 +174,7 @@ PROBES = [pytest.param(c, s, m, id=f"{c}-{s}-{m}") for m in ("start", "ready", "
      pytest.param("bench", "SIGINT", "writing", id="bench-SIGINT-writing")]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("command", "signame", "moment"), PROBES)
 def test_a_signal_at_any_moment_exits_130_within_2_s_and_keeps_outputs_whole(command, signame, moment, tmp_path,
                                                                            earlier):
@@ -356,6 +357,7 @@ def test_the_parent_watch_ends_a_worker_where_the_kernel_does_not():
     assert not alive
 
 
+@pytest.mark.slow
 def test_ray_bench_exits_130_on_sigterm(tmp_path):
     """ray.init puts in a SIGTERM handler of its own (sys.exit(15)); the command keeps its own, so
     SIGTERM ends a Ray bench as any other: 130, within 2 s, no output."""

@@ -57,6 +57,7 @@ def test_the_report_compares_against_greedy_whatever_the_order(tmp_path, capsys,
     capsys.readouterr()
 
 
+@pytest.mark.slow
 def test_the_bench_report_reads_in_a_browser_at_1280_px(tmp_path, capsys, headless):
     """Headless Chromium: the comparison is real tables (not Markdown in a <pre>), sortable, with the
     charts' axes labelled; the page renders at 1280 px."""
@@ -83,6 +84,7 @@ def test_the_bench_report_reads_in_a_browser_at_1280_px(tmp_path, capsys, headle
     capsys.readouterr()
 
 
+@pytest.mark.slow
 def test_clicking_a_heading_sorts_the_table_in_a_browser(tmp_path, capsys, headless):
     """The report's own sorter, run by Chromium: a click on a number column's heading orders the rows
     by its values (data-v), a second click reverses them, and a text column sorts as text."""

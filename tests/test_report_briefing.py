@@ -6,6 +6,8 @@ from __future__ import annotations
 import json
 import re
 
+import pytest
+
 from pyroswarm.cli import main
 
 
@@ -73,6 +75,7 @@ def test_the_forecasts_largest_miss_is_said():
     assert "no forecast" in _miss_text(SimpleNamespace(slots=slots[2:]))
 
 
+@pytest.mark.slow
 def test_the_run_report_reads_in_a_browser_at_1280_px(tmp_path, capsys, headless):
     from PIL import Image
 
