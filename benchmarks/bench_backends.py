@@ -30,8 +30,9 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args()
     n = len(SCENARIOS) * len(PLANNERS) * args.seeds
-    print(f"{n} episodes: {', '.join(SCENARIOS)} x {', '.join(PLANNERS)} x {args.seeds} seeds, "
-          f"{args.workers} workers\n")
+    print(
+        f"{n} episodes: {', '.join(SCENARIOS)} x {', '.join(PLANNERS)} x {args.seeds} seeds, {args.workers} workers\n"
+    )
     walls, rows = {}, {}
     with tempfile.TemporaryDirectory() as tmp:
         for backend in ("process", "ray"):

@@ -61,17 +61,26 @@ def measure(size: int, folder: Path, sur, time_limit: float) -> str:
     x, t_feat = timed(lambda: features(world.sim, state.take([0]))[0])
     _, t_full = timed(lambda: sur.epigraph(x, burning, world.landscape.value))
     _, t_epi = timed(lambda: sur.epigraph_near(x, burning, world.landscape.value, state.ever_ignited()[0]))
-    _, t_fut = timed(lambda: future_damage(world.sim, state.take([0]), world.landscape.value,
-                                           int(scn.general.horizon_slots) - 1,
-                                           samples=scn.objective.future_samples))
+    _, t_fut = timed(
+        lambda: future_damage(
+            world.sim,
+            state.take([0]),
+            world.landscape.value,
+            int(scn.general.horizon_slots) - 1,
+            samples=scn.objective.future_samples,
+        )
+    )
     inst, t_inst = timed(lambda: slot_instance(world, state, np.ones(n), np.ones(n, dtype=bool), sur))
     res, t_plan = timed(lambda: PLANNERS["mip-ccro"](inst, time_limit=time_limit, gap=0.01))
-    ep = SimpleNamespace(frames=np.repeat(state.cells()[0][None], 13, axis=0), base_rc=world.base_rc, slots=[],
-                         scenario=scn)
+    ep = SimpleNamespace(
+        frames=np.repeat(state.cells()[0][None], 13, axis=0), base_rc=world.base_rc, slots=[], scenario=scn
+    )
     _, t_gif = timed(lambda: episode_frames(ep))
     gap = "–" if res.gap is None else f"{100 * res.gap:.2f} %"
-    return (f"| {size}x{size} | {n} | {len(burning)} | {t_feat:.2f} s | {t_epi:.2f} s ({t_full:.2f} s) | "
-            f"{t_fut:.2f} s | {t_inst:.2f} s | {t_plan:.1f} s ({res.status.value}) | {gap} | {t_gif:.2f} s |")
+    return (
+        f"| {size}x{size} | {n} | {len(burning)} | {t_feat:.2f} s | {t_epi:.2f} s ({t_full:.2f} s) | "
+        f"{t_fut:.2f} s | {t_inst:.2f} s | {t_plan:.1f} s ({res.status.value}) | {gap} | {t_gif:.2f} s |"
+    )
 
 
 def main() -> None:
@@ -80,8 +89,10 @@ def main() -> None:
     ap.add_argument("--sizes", default="100,500")
     args = ap.parse_args()
     sur = default_surrogate()
-    print("| landscape | drones | burning cells | features | epigraph: fire's window (whole grid) | "
-          "value of the future | instance (all) | mip-ccro | gap | GIF frames (13 slots) |")
+    print(
+        "| landscape | drones | burning cells | features | epigraph: fire's window (whole grid) | "
+        "value of the future | instance (all) | mip-ccro | gap | GIF frames (13 slots) |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as tmp:
         for size in (int(s) for s in args.sizes.split(",")):

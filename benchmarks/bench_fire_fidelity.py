@@ -51,8 +51,10 @@ def main() -> None:
                 theirs = float(row["ros_m_per_min"])
                 rel.append(abs(ours - theirs) / max(abs(theirs), 1e-9))
         rel = np.array(rel)
-        print(f"  message ROS: {rel.size} messages, relative difference median {np.median(rel):.1e}, "
-              f"max {rel.max():.1e} (Cell2Fire prints 6 significant digits)\n")
+        print(
+            f"  message ROS: {rel.size} messages, relative difference median {np.median(rel):.1e}, "
+            f"max {rel.max():.1e} (Cell2Fire prints 6 significant digits)\n"
+        )
 
 
 if __name__ == "__main__":

@@ -54,6 +54,7 @@ def main() -> None:
     def single_cold():
         for i in range(k):
             FireSimulator(lsc).run([ign[i]], weathers[i], 8)  # FBP computed afresh for every run
+
     t = best_of(single_cold, 1)
     print(f"{'single, one run per call, FBP computed per run':58s} {k / t:9.0f}   {PEER_PER_S:.0f}/s")
 
@@ -63,27 +64,33 @@ def main() -> None:
     def single_warm():
         for i in range(k):
             sim.run([ign[i]], weathers[i], 8)
+
     t = best_of(single_warm)
     print(f"{'single, one run per call, FBP cached':58s} {k / t:9.0f}   {PEER_PER_S:.0f}/s")
 
     def batch_cold():
         FireSimulator(lsc).run(ign, weathers, 8)
+
     t = best_of(batch_cold)
     print(f"{'batched, all runs in one call, FBP included':58s} {n / t:9.0f}   {PEER_PER_S:.0f}/s")
 
     def hundred():
         FireSimulator(lsc).run(ign[:100], weathers[:100], 8)
+
     t = best_of(hundred)
-    print(f"{'100 runs in one call, FBP included, no output (seconds)':58s} {t:9.3f}   "
-          f"{PEER_100_S} s (the binary, same case)")
+    print(
+        f"{'100 runs in one call, FBP included, no output (seconds)':58s} {t:9.3f}   "
+        f"{PEER_100_S} s (the binary, same case)"
+    )
 
     with tempfile.TemporaryDirectory() as tmp:
+
         def batch_grids():
             states = FireSimulator(lsc).run_states(ign, weathers, 8)
             write_run_outputs(Path(tmp), states, {"runs": n})
+
         t = best_of(batch_grids, 2)
-    print(f"{'batched, FBP included, writing 9 hourly CSV grids per run':58s} {n / t:9.0f}   "
-          f"{PEER_GRIDS_PER_S:.0f}/s")
+    print(f"{'batched, FBP included, writing 9 hourly CSV grids per run':58s} {n / t:9.0f}   {PEER_GRIDS_PER_S:.0f}/s")
 
     print("\nHomogeneous C-2, flat, wind 20 km/h from the west, 8 h, one ignition in the centre\n")
     print(f"{'landscape':58s} {'seconds':>9s}   peer")
@@ -93,6 +100,7 @@ def main() -> None:
         def big(size=size, w=w):
             L = homogeneous(size, size, "C-2")
             FireSimulator(L).run([L.cell_id(size // 2, size // 2)], w, 8)
+
         t = best_of(big)
         print(f"{f'{size}x{size} (landscape build + FBP + 8 periods)':58s} {t:9.3f}   {peer}")
 

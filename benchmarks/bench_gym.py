@@ -60,11 +60,13 @@ def main() -> None:
     args = ap.parse_args()
     rows = {
         "default (no planner features)": lambda: per_step(lambda: FireSwarmEnv(args.scenario), args.steps, 0),
-        "planner_features=True": lambda: per_step(lambda: FireSwarmEnv(args.scenario, planner_features=True),
-                                                  args.steps, 0),
+        "planner_features=True": lambda: per_step(
+            lambda: FireSwarmEnv(args.scenario, planner_features=True), args.steps, 0
+        ),
         f"make_vec sync, {args.envs} envs": lambda: vector_per_step(args.scenario, args.envs, args.steps, 0),
-        f"make_vec batched, {args.envs} envs": lambda: vector_per_step(args.scenario, args.envs, args.steps, 0,
-                                                                       "vector_entry_point"),
+        f"make_vec batched, {args.envs} envs": lambda: vector_per_step(
+            args.scenario, args.envs, args.steps, 0, "vector_entry_point"
+        ),
     }
     got = {name: float(np.median([run() for _ in range(args.repeats)])) for name, run in rows.items()}
     base = got["default (no planner features)"]

@@ -74,8 +74,10 @@ def timed_load(folder: Path, fast: bool) -> float:
     if fast:
         load_instance(folder)
     else:
-        with mock.patch.object(io, "_fast_grid_body", return_value=None), \
-                mock.patch.object(io, "FAST_CSV_BYTES", 1 << 62):
+        with (
+            mock.patch.object(io, "_fast_grid_body", return_value=None),
+            mock.patch.object(io, "FAST_CSV_BYTES", 1 << 62),
+        ):
             load_instance(folder)
     return time.perf_counter() - t0
 
@@ -83,8 +85,12 @@ def timed_load(folder: Path, fast: bool) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--sizes", default="200,1000")
-    ap.add_argument("--slow-up-to", type=int, default=1000,
-                    help="time the line-by-line readers only up to this size (5000x5000 would take minutes)")
+    ap.add_argument(
+        "--slow-up-to",
+        type=int,
+        default=1000,
+        help="time the line-by-line readers only up to this size (5000x5000 would take minutes)",
+    )
     args = ap.parse_args()
     sizes = [int(s) for s in args.sizes.split(",")]
     print("| landscape | load, line by line (before) | load, now | `simulate` 8 h, process wall | peak memory | peer |")
@@ -96,8 +102,21 @@ def main() -> None:
             slow = f"{timed_load(folder, fast=False):.2f} s" if n <= args.slow_up_to else "–"
             fast = min(timed_load(folder, fast=True) for _ in range(2 if n <= 1000 else 1))
             ign = (n // 2) * n + n // 2 + 1
-            args_k = [["simulate", "--instance", str(folder), "--hours", "8", "--ignition", str(ign),
-                       "--hold-weather", "--out", str(Path(tmp) / f"out{n}_{k}")] for k in range(2 if n <= 1000 else 1)]
+            args_k = [
+                [
+                    "simulate",
+                    "--instance",
+                    str(folder),
+                    "--hours",
+                    "8",
+                    "--ignition",
+                    str(ign),
+                    "--hold-weather",
+                    "--out",
+                    str(Path(tmp) / f"out{n}_{k}"),
+                ]
+                for k in range(2 if n <= 1000 else 1)
+            ]
             runs = [run_cli(a) for a in args_k]
             wall, mem = min(runs)
             peer = f"Cell2Fire {PEER_1000_S[0]}-{PEER_1000_S[1]} s (quoted)" if n == 1000 else ""

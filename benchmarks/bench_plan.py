@@ -52,8 +52,10 @@ def main() -> None:
     w = read_weather(lsc.resolve("Weathers/Weather45.csv"), hold_last=True)
     base_rc = np.array([[2, 2], [37, 37], [2, 37]])
     drone_base = np.arange(args.drones) % 3
-    print(f"Sub40x40, ignition 820, Weathers/Weather45.csv; 3 bases, {args.drones} drones; gap 0.1 %, "
-          f"time limit {args.time_limit:g} s\n")
+    print(
+        f"Sub40x40, ignition 820, Weathers/Weather45.csv; 3 bases, {args.drones} drones; gap 0.1 %, "
+        f"time limit {args.time_limit:g} s\n"
+    )
     names = ("mip-ccro", "mip", "greedy")
     print(f"{'hours':>5} {'burning':>7} {'z vars':>6} {'epigraph':>8} | " + " | ".join(f"{n:>22}" for n in names))
     st = sim.start([820], w)
@@ -64,26 +66,45 @@ def main() -> None:
         te = time.perf_counter()
         ep = sur.epigraph(x, np.flatnonzero(burning.reshape(-1)), lsc.value)
         te = time.perf_counter() - te
-        inst = build_instance(burning, st.intensity()[0], lsc.cell_size_m, base_rc, ("A", "B", "C"), drone_base,
-                              np.ones(args.drones), np.ones(args.drones, dtype=bool), slot_minutes=60,
-                              speed_m_per_min=900, battery_range_m=30000, kw_per_drop=KW_PER_DROP, safe_distance_m=300,
-                              risk=0.05, delivery=DeliveryModel(3.0, 0.4, 300.0), weights=Weights(10.0, 2.0, 0.0005),
-                              epigraph=ep)
+        inst = build_instance(
+            burning,
+            st.intensity()[0],
+            lsc.cell_size_m,
+            base_rc,
+            ("A", "B", "C"),
+            drone_base,
+            np.ones(args.drones),
+            np.ones(args.drones, dtype=bool),
+            slot_minutes=60,
+            speed_m_per_min=900,
+            battery_range_m=30000,
+            kw_per_drop=KW_PER_DROP,
+            safe_distance_m=300,
+            risk=0.05,
+            delivery=DeliveryModel(3.0, 0.4, 300.0),
+            weights=Weights(10.0, 2.0, 0.0005),
+            epigraph=ep,
+        )
         inst = with_future(inst, sim, st, lsc.value, base_rc, args.objective)
         cells = []
         for name in ("mip-ccro", "mip", "greedy"):
             t0 = time.perf_counter()
             r = PLANNERS[name](inst, time_limit=args.time_limit, gap=1e-3)
             dt = time.perf_counter() - t0
-            bad = check_plan(inst, r.sorties, chance=name != "mip",
-                             sortie_cap=plain_mip_cap(inst) if name == "mip" else None)
+            bad = check_plan(
+                inst, r.sorties, chance=name != "mip", sortie_cap=plain_mip_cap(inst) if name == "mip" else None
+            )
             cells.append(f"{dt:6.2f} s obj {r.objective:7.2f}{' !' if bad else ''}")
         print(f"{h:5d} {inst.n_cells:7d} {ep.n_z:6d} {te:7.3f}s | " + " | ".join(f"{c:>22}" for c in cells))
     if args.sweep != "none":
-        sweep(args.time_limit, args.seeds, SWEEPS[args.sweep], baselines=not args.no_baselines,
-              objective=args.objective, only=only)
-
-
+        sweep(
+            args.time_limit,
+            args.seeds,
+            SWEEPS[args.sweep],
+            baselines=not args.no_baselines,
+            objective=args.objective,
+            only=only,
+        )
 
 
 FUTURE_SLOTS = 11  # a 12-slot scenario's window
@@ -105,8 +126,7 @@ def with_future(inst, sim, st, value, base_rc, objective: str):
     return replace(inst, future=future, quenched_value=value[cells])
 
 
-def synthetic_instance(rng, n_cells: int, n_drones: int, n_bases: int, sur, size: int = 40,
-                       objective: str = "mission"):
+def synthetic_instance(rng, n_cells: int, n_drones: int, n_bases: int, sur, size: int = 40, objective: str = "mission"):
     """A real engine fire with about n_cells burning cells: a seeded patchy landscape (40x40, or 60x60
     past 100 cells) under a 20 km/h wind, ignited at several cells and burned until that many burn
     (or the hour with the most burning cells); bases on random cells outside the fire, real features."""
@@ -130,11 +150,25 @@ def synthetic_instance(rng, n_cells: int, n_drones: int, n_bases: int, sur, size
     far = np.argwhere(~st.burned_or_burning()[0])
     base_rc = far[rng.choice(len(far), size=n_bases, replace=False)]
     ep = sur.epigraph(features(sim, st)[0], np.flatnonzero(burning.reshape(-1)), lsc.value)
-    inst = build_instance(burning, st.intensity()[0], lsc.cell_size_m, base_rc, tuple(f"B{k}" for k in range(n_bases)),
-                          np.arange(n_drones) % n_bases, np.ones(n_drones), np.ones(n_drones, dtype=bool),
-                          slot_minutes=60, speed_m_per_min=900, battery_range_m=30000, kw_per_drop=KW_PER_DROP,
-                          safe_distance_m=300, risk=0.05, delivery=DeliveryModel(3.0, 0.4, 300.0),
-                          weights=Weights(10.0, 2.0, 0.0005), epigraph=ep)
+    inst = build_instance(
+        burning,
+        st.intensity()[0],
+        lsc.cell_size_m,
+        base_rc,
+        tuple(f"B{k}" for k in range(n_bases)),
+        np.arange(n_drones) % n_bases,
+        np.ones(n_drones),
+        np.ones(n_drones, dtype=bool),
+        slot_minutes=60,
+        speed_m_per_min=900,
+        battery_range_m=30000,
+        kw_per_drop=KW_PER_DROP,
+        safe_distance_m=300,
+        risk=0.05,
+        delivery=DeliveryModel(3.0, 0.4, 300.0),
+        weights=Weights(10.0, 2.0, 0.0005),
+        epigraph=ep,
+    )
     return with_future(inst, sim, st, lsc.value, base_rc, objective)
 
 
@@ -153,17 +187,30 @@ def pattern_phase(time_limit: float, seeds: list[int], configs: list[tuple[int, 
             p = pattern_plan(inst, start, time_limit=time_limit, gap=1e-3, seed=s)
             dt = time.perf_counter() - t0
             obj = score(inst, order_sorties(inst, p.pairs)).objective
-            print(f"  seed {s}: {dt:.2f} s, proven {p.proven}, gap {(obj - p.bound) / abs(p.bound):.4%}, "
-                  f"plan {obj:.1f}, root LP {p.lp:.1f}, {p.nodes} nodes, {p.rounds} LP rounds", flush=True)
+            print(
+                f"  seed {s}: {dt:.2f} s, proven {p.proven}, gap {(obj - p.bound) / abs(p.bound):.4%}, "
+                f"plan {obj:.1f}, root LP {p.lp:.1f}, {p.nodes} nodes, {p.rounds} LP rounds",
+                flush=True,
+            )
 
 
-def sweep(time_limit: float, seeds: int, configs: list[tuple[int, int, int]], baselines: bool = True,
-          objective: str = "mission", only: list[int] | None = None) -> None:
+def sweep(
+    time_limit: float,
+    seeds: int,
+    configs: list[tuple[int, int, int]],
+    baselines: bool = True,
+    objective: str = "mission",
+    only: list[int] | None = None,
+) -> None:
     sur = default_surrogate()
-    print(f"\nEngine fires on seeded patchy landscapes, random bases outside the fire, {seeds} seeds each, gap 0.1 %, "
-          f"limit {time_limit:g} s, objective {objective}; GA gets mip-ccro's wall-clock time\n")
-    print("| cells (asked / got) | drones | bases | mip-ccro median / p90 / p95 s | of which local-search start, "
-          "median / max s | benders median / p90 s | GA gap to mip-ccro, median | sorties (mip-ccro) |")
+    print(
+        f"\nEngine fires on seeded patchy landscapes, random bases outside the fire, {seeds} seeds each, gap 0.1 %, "
+        f"limit {time_limit:g} s, objective {objective}; GA gets mip-ccro's wall-clock time\n"
+    )
+    print(
+        "| cells (asked / got) | drones | bases | mip-ccro median / p90 / p95 s | of which local-search start, "
+        "median / max s | benders median / p90 s | GA gap to mip-ccro, median | sorties (mip-ccro) |"
+    )
     print("|---|---|---|---|---|---|---|---|")
     for n_cells, n_drones, n_bases in configs:
         tm, tb, tls, gaps, got, flown = [], [], [], [], [], []
@@ -178,24 +225,32 @@ def sweep(time_limit: float, seeds: int, configs: list[tuple[int, int, int]], ba
             got.append(inst.n_cells)
             flown.append(len(a.sorties))
             tm.append(a.runtime_s)
-            print(f"  seed {s}: {inst.n_cells} cells, mip-ccro {a.status} {a.runtime_s:.2f} s, gap "
-                  f"{a.gap if a.gap is not None else float('nan'):.4f}", flush=True)
+            print(
+                f"  seed {s}: {inst.n_cells} cells, mip-ccro {a.status} {a.runtime_s:.2f} s, gap "
+                f"{a.gap if a.gap is not None else float('nan'):.4f}",
+                flush=True,
+            )
             tb.append(b.runtime_s)
             gaps.append((g.objective - a.objective) / max(abs(a.objective), 1e-9))
-        print(f"| {n_cells} / {int(np.median(got))} | {n_drones} | {n_bases} | {np.median(tm):.2f} / "
-              f"{np.percentile(tm, 90):.2f} / {np.percentile(tm, 95):.2f} | {np.median(tls):.2f} / {max(tls):.2f} | "
-              f"{np.median(tb):.2f} / "
-              f"{np.percentile(tb, 90):.2f} | "
-              f"{100 * np.median(gaps):.1f} % | {int(np.median(flown))} |", flush=True)
-        print(f"  mip-ccro over all {len(tm)} slots: {sum(tm):.1f} s; over 5 s: {sum(t > 5.0 for t in tm)}; "
-              f"at the limit: {sum(t >= time_limit for t in tm)}", flush=True)
+        print(
+            f"| {n_cells} / {int(np.median(got))} | {n_drones} | {n_bases} | {np.median(tm):.2f} / "
+            f"{np.percentile(tm, 90):.2f} / {np.percentile(tm, 95):.2f} | {np.median(tls):.2f} / {max(tls):.2f} | "
+            f"{np.median(tb):.2f} / "
+            f"{np.percentile(tb, 90):.2f} | "
+            f"{100 * np.median(gaps):.1f} % | {int(np.median(flown))} |",
+            flush=True,
+        )
+        print(
+            f"  mip-ccro over all {len(tm)} slots: {sum(tm):.1f} s; over 5 s: {sum(t > 5.0 for t in tm)}; "
+            f"at the limit: {sum(t >= time_limit for t in tm)}",
+            flush=True,
+        )
 
 
 SWEEPS = {
     "goal": [(100, 20, 3)],
     "small": [(10, 20, 3), (50, 20, 3), (100, 20, 3)],
-    "full": [(10, 20, 3), (50, 20, 3), (100, 20, 3), (200, 20, 3), (50, 5, 3), (50, 50, 3), (50, 20, 1),
-             (50, 20, 8)],
+    "full": [(10, 20, 3), (50, 20, 3), (100, 20, 3), (200, 20, 3), (50, 5, 3), (50, 50, 3), (50, 20, 1), (50, 20, 8)],
 }
 
 

@@ -82,10 +82,18 @@ def main() -> None:
     ap.add_argument("--window", type=int, default=80, help="side of a real landscape's crop, cells")
     ap.add_argument("--cells", type=int, default=12, help="decisive cells tried per fire and hour (at most)")
     ap.add_argument("--only-real", action="store_true", help="skip the Sub20x20 / Sub40x40 tables")
-    ap.add_argument("--mission", default="", help="scenario files, comma-separated: mip-ccro's predicted C_t+1 "
-                    "against the slot's, slot by slot, with the shipped encoding and with quenched_as_nonfuel")
-    ap.add_argument("--train-data", default="", help="a training dataset file: with --real, how many cells of "
-                    "the real landscapes have features outside its range")
+    ap.add_argument(
+        "--mission",
+        default="",
+        help="scenario files, comma-separated: mip-ccro's predicted C_t+1 "
+        "against the slot's, slot by slot, with the shipped encoding and with quenched_as_nonfuel",
+    )
+    ap.add_argument(
+        "--train-data",
+        default="",
+        help="a training dataset file: with --real, how many cells of "
+        "the real landscapes have features outside its range",
+    )
     args = ap.parse_args()
     torch.set_num_threads(2)
     models = {"s": load_model(args.model_s), "sq": load_model(args.model_sq)}
@@ -98,9 +106,11 @@ def main() -> None:
         return
     data = {}
     for name in ("Sub20x20", "Sub40x40"):
-        data[name, "engine"] = make_dataset(DataSettings(environments=args.envs, fires=8, quench_variants=2, mix=1.0,
-                                                         instances=(name,)), seed=HELDOUT_SEED,
-                                            workers=args.workers)
+        data[name, "engine"] = make_dataset(
+            DataSettings(environments=args.envs, fires=8, quench_variants=2, mix=1.0, instances=(name,)),
+            seed=HELDOUT_SEED,
+            workers=args.workers,
+        )
         data[name, "cell2fire"] = reference_dataset(name)
     print("All cells (the paper's Table 2): sensitivity | specificity | precision | accuracy\n")
     print("| model, data | sensitivity | specificity | precision | accuracy | frontier sens. / prec. / IoU |")
@@ -113,43 +123,69 @@ def main() -> None:
                 sc = evaluate(models[kind], data[name, src], quenched=False)
                 f = sc["frontier"]
                 beats = all(sc["all"][k] >= paper[k] for k in KEYS)
-                print(row(f"pyroswarm Convex-NN-{kind.upper()}, {name} held-out {src}", sc["all"],
-                          f"{f['sensitivity']:.4f} / {f['precision']:.4f} / {f['iou']:.4f}"
-                          f"{'' if beats else ' (below the paper on some metric)'}"))
+                print(
+                    row(
+                        f"pyroswarm Convex-NN-{kind.upper()}, {name} held-out {src}",
+                        sc["all"],
+                        f"{f['sensitivity']:.4f} / {f['precision']:.4f} / {f['iou']:.4f}"
+                        f"{'' if beats else ' (below the paper on some metric)'}",
+                    )
+                )
                 if kind == "s":
                     p = sc["persistence"]
-                    print(row(f"persistence, {name} {src}", p["all"],
-                              f"{p['frontier']['sensitivity']:.4f} / {p['frontier']['precision']:.4f} / "
-                              f"{p['frontier']['iou']:.4f}"))
+                    print(
+                        row(
+                            f"persistence, {name} {src}",
+                            p["all"],
+                            f"{p['frontier']['sensitivity']:.4f} / {p['frontier']['precision']:.4f} / "
+                            f"{p['frontier']['iou']:.4f}",
+                        )
+                    )
     print("\nConvex-NN-SQ on held-out engine pairs with random quenching (all pairs, quenched and not):\n")
     print("| data | sensitivity | specificity | precision | accuracy | frontier sens. / prec.; C_t+1 error |")
     print("|---|---|---|---|---|---|")
     for name in ("Sub20x20", "Sub40x40"):
         sc = evaluate(models["sq"], data[name, "engine"], quenched=True)
         bc = sc["burn_cost"]
-        print(row(f"{name} held-out engine", sc["all"],
-                  f"{sc['frontier']['sensitivity']:.4f} / {sc['frontier']['precision']:.4f}; mean |error| "
-                  f"{bc['mean_abs_error']:.2f} cells of {bc['mean_true']:.1f} "
-                  f"({100 * bc['mean_abs_relative_error']:.1f} %), bias {bc['mean_error']:+.2f}"))
+        print(
+            row(
+                f"{name} held-out engine",
+                sc["all"],
+                f"{sc['frontier']['sensitivity']:.4f} / {sc['frontier']['precision']:.4f}; mean |error| "
+                f"{bc['mean_abs_error']:.2f} cells of {bc['mean_true']:.1f} "
+                f"({100 * bc['mean_abs_relative_error']:.1f} %), bias {bc['mean_error']:+.2f}",
+            )
+        )
     print("\nSpeed (2 cores; a lone map at 1 torch thread, batches at 2; best of 3):")
     x, q, *_ = next(batches(data["Sub40x40", "engine"], 64))
     for kind, m in models.items():
         torch.set_num_threads(1)
         m.predict(x[:1], q[:1])
-        one = min(_timed(lambda i, m=m: m.predict(x[i % len(x):i % len(x) + 1], q[i % len(x):i % len(x) + 1]), 100)
-                  for _ in range(3))
+        one = min(
+            _timed(lambda i, m=m: m.predict(x[i % len(x) : i % len(x) + 1], q[i % len(x) : i % len(x) + 1]), 100)
+            for _ in range(3)
+        )
         torch.set_num_threads(2)
         many = min(_timed(lambda i, m=m: m.predict(x, q), 1) for _ in range(3)) / len(x)
-        print(f"  Convex-NN-{kind.upper()}: inference {one:.2f} ms per 40x40 map alone, {many:.2f} ms per map in a "
-              f"batch of {len(x)} (goal <= 2 ms); trained in {m.meta.get('train_seconds')} s over "
-              f"{m.meta.get('epochs')} epochs (goal <= 600 s)")
+        print(
+            f"  Convex-NN-{kind.upper()}: inference {one:.2f} ms per 40x40 map alone, {many:.2f} ms per map in a "
+            f"batch of {len(x)} (goal <= 2 ms); trained in {m.meta.get('train_seconds')} s over "
+            f"{m.meta.get('epochs')} epochs (goal <= 600 s)"
+        )
 
 
 def real_settings(name: str, args) -> DataSettings:
     """Held-out engine environments on one landscape: a real folder (crops) or a bundled instance."""
     if Path(name).is_dir():
-        return DataSettings(environments=args.real_envs, fires=8, quench_variants=2, mix=1.0, instances=(),
-                            real=(name,), window=args.window)
+        return DataSettings(
+            environments=args.real_envs,
+            fires=8,
+            quench_variants=2,
+            mix=1.0,
+            instances=(),
+            real=(name,),
+            window=args.window,
+        )
     return DataSettings(environments=args.real_envs, fires=8, quench_variants=2, mix=1.0, instances=(name,))
 
 
@@ -160,7 +196,7 @@ def front_cells(burning: np.ndarray, open_: np.ndarray) -> np.ndarray:
     pad[1:-1, 1:-1] = open_
     near = np.zeros_like(burning)
     for dr, dc in NEIGHBOURS:
-        near |= pad[1 + dr:1 + dr + h, 1 + dc:1 + dc + w]
+        near |= pad[1 + dr : 1 + dr + h, 1 + dc : 1 + dc + w]
     return np.flatnonzero(burning & near)
 
 
@@ -186,8 +222,9 @@ def walk(model, settings: DataSettings, seed: int, cells: int, history: bool, en
     (`history_quench`), as drones do in a mission, so later states hold cells quenched earlier (the
     shipped training pairs never do). encode: features through `quenched_as_nonfuel`."""
     rng = np.random.default_rng(seed)
-    out: dict[str, list] = {k: [] for k in ("pred_total", "true_total", "pred_new", "true_new", "pred", "true",
-                                            "group", "quenched")}
+    out: dict[str, list] = {
+        k: [] for k in ("pred_total", "true_total", "pred_new", "true_new", "pred", "true", "group", "quenched")
+    }
     g = 0
     for spec in environment_specs(settings, seed):
         lsc, weather = build_environment(spec)
@@ -231,16 +268,20 @@ def walk(model, settings: DataSettings, seed: int, cells: int, history: bool, en
             if history:
                 sim.quench(state, history_quench(state, 0.7, rng))
             sim.step(state)
-    return {k: np.concatenate(v) if k in ("pred", "true", "group") else np.asarray(v, dtype=np.float64)
-            for k, v in out.items()}
+    return {
+        k: np.concatenate(v) if k in ("pred", "true", "group") else np.asarray(v, dtype=np.float64)
+        for k, v in out.items()
+    }
 
 
 def ratio_row(label: str, d: dict[str, np.ndarray]) -> str:
     tot = d["pred_total"] / np.maximum(d["true_total"], 1e-9)
     keep = d["true_new"] > 0
     new = d["pred_new"][keep] / d["true_new"][keep]
-    return (f"| {label} | {len(tot)} | {d['quenched'].mean():.1f} | {tot.mean():.2f} | {np.median(tot):.2f} | "
-            f"{tot.max():.2f} | {new.mean():.2f} | {np.median(new):.2f} | {new.max():.2f} |")
+    return (
+        f"| {label} | {len(tot)} | {d['quenched'].mean():.1f} | {tot.mean():.2f} | {np.median(tot):.2f} | "
+        f"{tot.max():.2f} | {new.mean():.2f} | {np.median(new):.2f} | {new.max():.2f} |"
+    )
 
 
 def spearman(a: np.ndarray, b: np.ndarray) -> float:
@@ -250,6 +291,7 @@ def spearman(a: np.ndarray, b: np.ndarray) -> float:
     try:
         from scipy.stats import spearmanr
     except ImportError:
+
         def rank(v):
             order = np.argsort(v, kind="stable")
             r = np.empty(len(v))
@@ -257,6 +299,7 @@ def spearman(a: np.ndarray, b: np.ndarray) -> float:
             for u in np.unique(v):  # ties share their mean rank
                 r[v == u] = r[v == u].mean()
             return r
+
         return float(np.corrcoef(rank(a), rank(b))[0, 1])
     return float(spearmanr(a, b).statistic)
 
@@ -271,15 +314,18 @@ def decisive_row(label: str, d: dict[str, np.ndarray]) -> str:
         pr, tr = d["pred"][d["group"] == g], d["true"][d["group"] == g]
         if len(tr) > 1 and tr.min() < tr.max():
             got.append(tr[np.argmin(pr)] / tr.min())
-    return (f"| {label} | {len(err)} | {d['true'].mean():+.2f} | {d['pred'].mean():+.2f} | {np.abs(err).mean():.2f} | "
-            f"{err.mean():+.2f} | {spearman(d['pred'], d['true']):.3f} | "
-            f"{(np.median(within) if within.size else float('nan')):.3f} ({within.size}) | "
-            f"{(np.mean(got) if got else float('nan')):.3f} ({len(got)}) |")
+    return (
+        f"| {label} | {len(err)} | {d['true'].mean():+.2f} | {d['pred'].mean():+.2f} | {np.abs(err).mean():.2f} | "
+        f"{err.mean():+.2f} | {spearman(d['pred'], d['true']):.3f} | "
+        f"{(np.median(within) if within.size else float('nan')):.3f} ({within.size}) | "
+        f"{(np.mean(got) if got else float('nan')):.3f} ({len(got)}) |"
+    )
 
 
 def feature_ranges(train: Dataset, data: dict[str, Dataset], label: dict[str, str]) -> None:
     """Per channel, the share of burnable cells of each landscape's pairs outside the 0.1-99.9 %
     range of the training pairs' burnable cells (the fuel-group one-hots only say which group)."""
+
     def stacks(ds):
         out = []
         for x, *_ in batches(ds, 64, quenched=False):
@@ -288,10 +334,15 @@ def feature_ranges(train: Dataset, data: dict[str, Dataset], label: dict[str, st
 
     ref = stacks(train)
     lo, hi = np.percentile(ref, 0.1, axis=1), np.percentile(ref, 99.9, axis=1)
-    chans = [c for c in range(len(CHANNELS)) if CHANNELS[c] not in ("burnable", "conifer", "deciduous", "mixedwood",
-                                                                     "grass", "slash")]
-    print("\nFeatures outside the training data's range (0.1-99.9 percentiles over its burnable cells), share of "
-          "the burnable cells of each landscape's pairs, %\n")
+    chans = [
+        c
+        for c in range(len(CHANNELS))
+        if CHANNELS[c] not in ("burnable", "conifer", "deciduous", "mixedwood", "grass", "slash")
+    ]
+    print(
+        "\nFeatures outside the training data's range (0.1-99.9 percentiles over its burnable cells), share of "
+        "the burnable cells of each landscape's pairs, %\n"
+    )
     print("| landscape | " + " | ".join(CHANNELS[c] for c in chans) + " |")
     print("|---|" + "---|" * len(chans))
     for n, ds in data.items():
@@ -314,24 +365,34 @@ def mission_section(scenario: str, model_sq: str) -> None:
     surrogate = "default" if model_sq == "sq" else ConvexSurrogate.load(surrogate_path(model_sq))
     shipped = feat.features
     runs = {}
-    for name, fn in (("shipped", shipped), ("no fuel", lambda sim, st: quenched_as_nonfuel(shipped(sim, st),
-                                                                                            st.cells()))):
+    for name, fn in (
+        ("shipped", shipped),
+        ("no fuel", lambda sim, st: quenched_as_nonfuel(shipped(sim, st), st.cells())),
+    ):
         feat.features = fn  # world.slot_instance imports it at each call
         try:
             runs[name] = run_episode(scenario, "mip-ccro", 0, surrogate=surrogate).slots
         finally:
             feat.features = shipped
-    print(f"\nmip-ccro on {Path(scenario).name}: predicted C_t+1 of the plan / the slot's, quenched cells as "
-          f"shipped (burned) and as no fuel\n")
-    print("| slot | burning | put out before the slot | actual C_t+1 | shipped: predicted | ratio | "
-          "no fuel: predicted | ratio | same plan (cells put out) |")
+    print(
+        f"\nmip-ccro on {Path(scenario).name}: predicted C_t+1 of the plan / the slot's, quenched cells as "
+        f"shipped (burned) and as no fuel\n"
+    )
+    print(
+        "| slot | burning | put out before the slot | actual C_t+1 | shipped: predicted | ratio | "
+        "no fuel: predicted | ratio | same plan (cells put out) |"
+    )
     print("|---|---|---|---|---|---|---|---|---|")
     before = 0
     for a, b in zip(runs["shipped"], runs["no fuel"], strict=False):
+
         def ratio(x, s=a):
             return f"{x.predicted_next:.1f} | {x.predicted_next / max(s.actual_next, 1e-9):.2f}"
-        print(f"| {a.slot} | {a.burning} | {before} | {a.actual_next:.1f} | {ratio(a)} | {ratio(b, b)} | "
-              f"{'yes' if a.quenched == b.quenched and a.actual_next == b.actual_next else 'no'} |")
+
+        print(
+            f"| {a.slot} | {a.burning} | {before} | {a.actual_next:.1f} | {ratio(a)} | {ratio(b, b)} | "
+            f"{'yes' if a.quenched == b.quenched and a.actual_next == b.actual_next else 'no'} |"
+        )
         before += a.quenched
 
 
@@ -343,41 +404,68 @@ def real_section(models: dict, real: list[str], args) -> None:
     names = [*real, "Sub40x40"]
     data = {n: make_dataset(real_settings(n, args), seed=HELDOUT_SEED, workers=args.workers) for n in names}
     label = {n: Path(n).name if Path(n).is_dir() else f"{n} (bundled, for comparison)" for n in names}
-    print(f"Real landscapes: {args.real_envs} environments per landscape (crops of {args.window}x{args.window} "
-          f"cells on the real folders), 8 fires each, seed {HELDOUT_SEED}; unquenched pairs\n")
-    print("| model, landscape (pairs) | sensitivity | specificity | precision | accuracy | "
-          "frontier sens. / prec. / IoU |")
+    print(
+        f"Real landscapes: {args.real_envs} environments per landscape (crops of {args.window}x{args.window} "
+        f"cells on the real folders), 8 fires each, seed {HELDOUT_SEED}; unquenched pairs\n"
+    )
+    print(
+        "| model, landscape (pairs) | sensitivity | specificity | precision | accuracy | frontier sens. / prec. / IoU |"
+    )
     print("|---|---|---|---|---|---|")
     for n in names:
         for kind in ("s", "sq"):
             sc = evaluate(models[kind], data[n], quenched=False)
             f = sc["frontier"]
-            print(row(f"Convex-NN-{kind.upper()}, {label[n]} ({unquenched_pairs(data[n])})", sc["all"],
-                      f"{f['sensitivity']:.4f} / {f['precision']:.4f} / {f['iou']:.4f}"))
+            print(
+                row(
+                    f"Convex-NN-{kind.upper()}, {label[n]} ({unquenched_pairs(data[n])})",
+                    sc["all"],
+                    f"{f['sensitivity']:.4f} / {f['precision']:.4f} / {f['iou']:.4f}",
+                )
+            )
         p = sc["persistence"]
-        print(row(f"persistence, {label[n]}", p["all"], f"{p['frontier']['sensitivity']:.4f} / "
-                  f"{p['frontier']['precision']:.4f} / {p['frontier']['iou']:.4f}"))
+        print(
+            row(
+                f"persistence, {label[n]}",
+                p["all"],
+                f"{p['frontier']['sensitivity']:.4f} / {p['frontier']['precision']:.4f} / {p['frontier']['iou']:.4f}",
+            )
+        )
     if args.train_data:
         from pyroswarm.data.dataset import load_dataset
 
         feature_ranges(load_dataset(args.train_data), data, label)
-    cases = (("fresh states", False, False), ("quench history", True, False),
-             ("quench history, quenched cells as no fuel", True, True))
-    walks = {(n, c[0]): walk(models["sq"], real_settings(n, args), HELDOUT_SEED, args.cells, c[1], c[2])
-             for n in names for c in cases}
-    print("\nConvex-NN-SQ: predicted / engine C_t+1 at each fire and hour, no quenching in the hour (total; new "
-          "burn = the cells never ignited before)\n")
-    print("| landscape, states | fire-hours | cells quenched earlier, mean | total: mean | median | max | "
-          "new burn: mean | median | max |")
+    cases = (
+        ("fresh states", False, False),
+        ("quench history", True, False),
+        ("quench history, quenched cells as no fuel", True, True),
+    )
+    walks = {
+        (n, c[0]): walk(models["sq"], real_settings(n, args), HELDOUT_SEED, args.cells, c[1], c[2])
+        for n in names
+        for c in cases
+    }
+    print(
+        "\nConvex-NN-SQ: predicted / engine C_t+1 at each fire and hour, no quenching in the hour (total; new "
+        "burn = the cells never ignited before)\n"
+    )
+    print(
+        "| landscape, states | fire-hours | cells quenched earlier, mean | total: mean | median | max | "
+        "new burn: mean | median | max |"
+    )
     print("|---|---|---|---|---|---|---|---|---|")
     for n in names:
         for c in cases:
             print(ratio_row(f"{label[n]}, {c[0]}", walks[n, c[0]]))
-    print(f"\nConvex-NN-SQ on decisive cells: change in C_t+1 from quenching one front cell (up to {args.cells} "
-          f"a fire and hour), predicted against the engine\n")
-    print("| landscape, states | cells | engine change, mean | predicted, mean | mean abs. error | bias | "
-          "Spearman pooled | Spearman within a fire-hour, median (fire-hours) | best saving captured by the "
-          "predicted best cell, mean (fire-hours with a choice) |")
+    print(
+        f"\nConvex-NN-SQ on decisive cells: change in C_t+1 from quenching one front cell (up to {args.cells} "
+        f"a fire and hour), predicted against the engine\n"
+    )
+    print(
+        "| landscape, states | cells | engine change, mean | predicted, mean | mean abs. error | bias | "
+        "Spearman pooled | Spearman within a fire-hour, median (fire-hours) | best saving captured by the "
+        "predicted best cell, mean (fire-hours with a choice) |"
+    )
     print("|---|---|---|---|---|---|---|---|---|")
     for n in names:
         for c in cases:

@@ -29,11 +29,15 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--models", default="", help="more model files, comma-separated (labelled by file name)")
     args = ap.parse_args()
-    data = {fs: make_dataset(DataSettings(environments=args.envs, fuel_system=fs), args.seed, workers=args.workers)
-            for fs in ("fbp", "sb40")}
+    data = {
+        fs: make_dataset(DataSettings(environments=args.envs, fuel_system=fs), args.seed, workers=args.workers)
+        for fs in ("fbp", "sb40")
+    }
     print(f"held-out data, seed {args.seed}: " + ", ".join(f"{fs} {ds.n_pairs} pairs" for fs, ds in data.items()))
-    print("| model | model file | fires | all-cell sens. / spec. / prec. / acc. | frontier sens. / prec. / IoU "
-          "| C_t+1 mean abs. relative error |")
+    print(
+        "| model | model file | fires | all-cell sens. / spec. / prec. / acc. | frontier sens. / prec. / IoU "
+        "| C_t+1 mean abs. relative error |"
+    )
     print("|---|---|---|---|---|---|")
     paths = [("shipped (FBP fires)", MODELS / "convex_nn_s.pt"), ("shipped (FBP fires)", MODELS / "convex_nn_sq.pt")]
     paths += [(Path(p).name, Path(p)) for p in args.models.split(",") if p]
@@ -44,9 +48,11 @@ def main() -> None:
             r = evaluate(model, ds, quenched=kind == "sq")
             a, f = r["all"], r["frontier"]
             burn = r.get("burn_cost", {}).get("mean_abs_relative_error")
-            print(f"| Convex-NN-{kind.upper()} | {trained} | {fs} | {a['sensitivity']:.4f} / {a['specificity']:.4f}"
-                  f" / {a['precision']:.4f} / {a['accuracy']:.4f} | {f['sensitivity']:.4f} / {f['precision']:.4f} "
-                  f"/ {f['iou']:.4f} | {'–' if burn is None else f'{100 * burn:.1f} %'} |")
+            print(
+                f"| Convex-NN-{kind.upper()} | {trained} | {fs} | {a['sensitivity']:.4f} / {a['specificity']:.4f}"
+                f" / {a['precision']:.4f} / {a['accuracy']:.4f} | {f['sensitivity']:.4f} / {f['precision']:.4f} "
+                f"/ {f['iou']:.4f} | {'–' if burn is None else f'{100 * burn:.1f} %'} |"
+            )
 
 
 if __name__ == "__main__":

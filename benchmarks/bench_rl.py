@@ -42,21 +42,32 @@ def main() -> None:
     rng = np.random.default_rng(args.seed)
     held_out = TRAIN_SEEDS + rng.permutation(TRAIN_SEEDS)[: args.episodes]
     ev = gymnasium.make(ENV_ID, scenario=args.scenario)
-    rows = [("random (masked)", mean_return(ev, masked_random(ev, rng), held_out)),
-            ("greedy planner", mean_return(ev, PlannerPolicy(ev, "greedy"), held_out)),
-            ("mip-ccro planner", mean_return(ev, PlannerPolicy(ev, "mip-ccro"), held_out))]
+    rows = [
+        ("random (masked)", mean_return(ev, masked_random(ev, rng), held_out)),
+        ("greedy planner", mean_return(ev, PlannerPolicy(ev, "greedy"), held_out)),
+        ("mip-ccro planner", mean_return(ev, PlannerPolicy(ev, "mip-ccro"), held_out)),
+    ]
     env = gymnasium.make(ENV_ID, scenario=args.scenario)
     env.reset(seed=args.seed % TRAIN_SEEDS)
-    model = MaskablePPO("MultiInputPolicy", env, n_steps=args.n_steps, batch_size=min(64, args.n_steps),
-                        seed=args.seed, device="cpu", verbose=0)
+    model = MaskablePPO(
+        "MultiInputPolicy",
+        env,
+        n_steps=args.n_steps,
+        batch_size=min(64, args.n_steps),
+        seed=args.seed,
+        device="cpu",
+        verbose=0,
+    )
     t0, done = time.perf_counter(), 0
     while done < args.timesteps:
         model.learn(args.every, reset_num_timesteps=False)
         done += args.every
         rows.append((f"MaskablePPO after {done} steps", mean_return(ev, learned(model, ev), held_out)))
         print(f"  {rows[-1][0]}: {rows[-1][1]:.1f} ({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
-    print(f"{args.scenario}: mean return over {args.episodes} held-out episodes (higher is better); "
-          f"training {time.perf_counter() - t0:.0f} s")
+    print(
+        f"{args.scenario}: mean return over {args.episodes} held-out episodes (higher is better); "
+        f"training {time.perf_counter() - t0:.0f} s"
+    )
     for name, value in rows:
         print(f"| {name} | {value:.1f} |")
 

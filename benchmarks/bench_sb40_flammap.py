@@ -46,9 +46,13 @@ def flammap_grids(lsc, folder: Path = DATA) -> dict[str, np.ndarray]:
     """FlamMap's grids on the landscape's cells (flat [cell]), in m/min, m, kW/m, degrees and its fire
     type (0 none, 1 surface, 2 passive crown, 3 active crown). The clip must lie on the landscape."""
     out = {}
-    for key, name, factor in (("ros", "ROS_ch_hr", CH_PER_H_TO_M_PER_MIN), ("fl", "FL_ft", FT_TO_M),
-                              ("fli", "FLI_BTU_ft-s", BTU_FT_S_TO_KW_M), ("type", "fire_type", 1.0),
-                              ("dir", "max_spread_direction_radians", 180.0 / math.pi)):
+    for key, name, factor in (
+        ("ros", "ROS_ch_hr", CH_PER_H_TO_M_PER_MIN),
+        ("fl", "FL_ft", FT_TO_M),
+        ("fli", "FLI_BTU_ft-s", BTU_FT_S_TO_KW_M),
+        ("type", "fire_type", 1.0),
+        ("dir", "max_spread_direction_radians", 180.0 / math.pi),
+    ):
         g = io.read_geotiff_grid(folder / f"{name}.tif")
         if g.data.shape != (lsc.rows, lsc.cols) or abs(g.xll - lsc.xll) > 1e-3 or abs(g.yll - lsc.yll) > 1e-3:
             raise SystemExit(f"{folder / name}.tif does not lie on {lsc.name}'s grid")
@@ -69,8 +73,12 @@ def engine_grids(lsc, slope_pct: np.ndarray | None = None) -> dict[str, np.ndarr
     fuel = lsc.fuel[reps]
     zeros = np.zeros(len(reps))
     r = sb40.rothermel_rates(fuel, slope[reps], lsc.aspect_deg[reps], zeros, zeros, MOISTURE)
-    fl = np.array([sb40.flame_length_m(int(fuel[k]), float(slope[reps[k]]), float(lsc.aspect_deg[reps[k]]), 0.0, 0.0,
-                                       MOISTURE) for k in range(len(reps))])
+    fl = np.array(
+        [
+            sb40.flame_length_m(int(fuel[k]), float(slope[reps[k]]), float(lsc.aspect_deg[reps[k]]), 0.0, 0.0, MOISTURE)
+            for k in range(len(reps))
+        ]
+    )
     return {"ros": r.hros[classes], "fl": fl[classes], "fli": r.hfi[classes], "dir": r.raz_deg[classes]}
 
 
@@ -95,8 +103,9 @@ def crown_grids(lsc, slope_pct: np.ndarray, foliar: float = FOLIAR_MOISTURE) -> 
     cz = lsc.canopy
     key = np.stack([lsc.fuel, slope_pct, lsc.aspect_deg, cz["cc"], cz["ch"], cz["cbh"], cz["cbd"]], axis=1)
     rows, classes = np.unique(key, axis=0, return_inverse=True)
-    got = np.array([sb40.crown_fire(int(r[0]), r[1], r[2], 0.0, 0.0, MOISTURE, r[3], r[4], r[5], r[6], foliar)
-                    for r in rows])
+    got = np.array(
+        [sb40.crown_fire(int(r[0]), r[1], r[2], 0.0, 0.0, MOISTURE, r[3], r[4], r[5], r[6], foliar) for r in rows]
+    )
     classes = classes.reshape(-1)
     return {"type": got[classes, 0], "ros": got[classes, 1], "fli": got[classes, 2], "fl": got[classes, 3]}
 
@@ -112,34 +121,48 @@ def crown_table(ours: dict, theirs: dict, burnable: np.ndarray) -> list[str]:
 
 
 def table(lsc, ours: dict, theirs: dict, surface: np.ndarray) -> list[str]:
-    head = ("| fuel model | cells | ROS median | ROS p90 | flame length median | flame length p90 | intensity median "
-            "| intensity p90 |")
+    head = (
+        "| fuel model | cells | ROS median | ROS p90 | flame length median | flame length p90 | intensity median "
+        "| intensity p90 |"
+    )
     lines = [head, "|---|---|---|---|---|---|---|---|"]
     for code in np.unique(lsc.fuel[surface]):
         cells = surface[lsc.fuel[surface] == code]
         a = agreement(ours, theirs, cells)
-        lines.append(f"| {lsc.fuel_name(code)} ({code}) | {len(cells)} | "
-                     + " | ".join(f"{a[q][0]:.4f} | {a[q][1]:.4f}" for q in QUANTITIES) + " |")
+        lines.append(
+            f"| {lsc.fuel_name(code)} ({code}) | {len(cells)} | "
+            + " | ".join(f"{a[q][0]:.4f} | {a[q][1]:.4f}" for q in QUANTITIES)
+            + " |"
+        )
     a = agreement(ours, theirs, surface)
-    lines.append(f"| **all** | {len(surface)} | " + " | ".join(f"{a[q][0]:.4f} | {a[q][1]:.4f}" for q in QUANTITIES)
-                 + " |")
+    lines.append(
+        f"| **all** | {len(surface)} | " + " | ".join(f"{a[q][0]:.4f} | {a[q][1]:.4f}" for q in QUANTITIES) + " |"
+    )
     return lines
 
 
 # the LANDFIRE files of the full download as pyretechnics keeps them (test/data/landfire_inputs/...)
 DOWNLOAD_FILES = {
-    "fbfm40": "LF2022_FBFM40_230_CONUS/LC22_F40_230.tif", "slope": "LF2020_SlpP_220_CONUS/LC20_SlpP_220.tif",
-    "aspect": "LF2020_Asp_220_CONUS/LC20_Asp_220.tif", "elevation": "LF2020_Elev_220_CONUS/LC20_Elev_220.tif",
-    "cc": "LF2022_CC_230_CONUS/LC22_CC_230.tif", "ch": "LF2022_CH_230_CONUS/LC22_CH_230.tif",
-    "cbh": "LF2022_CBH_230_CONUS/LC22_CBH_230.tif", "cbd": "LF2022_CBD_230_CONUS/LC22_CBD_230.tif",
+    "fbfm40": "LF2022_FBFM40_230_CONUS/LC22_F40_230.tif",
+    "slope": "LF2020_SlpP_220_CONUS/LC20_SlpP_220.tif",
+    "aspect": "LF2020_Asp_220_CONUS/LC20_Asp_220.tif",
+    "elevation": "LF2020_Elev_220_CONUS/LC20_Elev_220.tif",
+    "cc": "LF2022_CC_230_CONUS/LC22_CC_230.tif",
+    "ch": "LF2022_CH_230_CONUS/LC22_CH_230.tif",
+    "cbh": "LF2022_CBH_230_CONUS/LC22_CBH_230.tif",
+    "cbd": "LF2022_CBD_230_CONUS/LC22_CBD_230.tif",
 }
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--download", type=Path, metavar="DIR",
-                    help="the whole 613 x 549 download instead of the bundled clip: a folder holding "
-                         "pyretechnics' landfire_inputs/ and flammap_outputs/ (its test/data)")
+    ap.add_argument(
+        "--download",
+        type=Path,
+        metavar="DIR",
+        help="the whole 613 x 549 download instead of the bundled clip: a folder holding "
+        "pyretechnics' landfire_inputs/ and flammap_outputs/ (its test/data)",
+    )
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         if args.download is None:
@@ -157,35 +180,46 @@ def report(lsc, theirs: dict) -> int:
     burnable = lsc.burnable
     types = {t: int(((theirs["type"] == t) & burnable).sum()) for t in (0, 1, 2, 3)}
     surface = np.flatnonzero((theirs["type"] == 1) & burnable & (theirs["ros"] > 0))
-    print(f"{lsc.name}: {lsc.rows}x{lsc.cols} cells of {lsc.cell_size_m:g} m, {int(burnable.sum())} burnable; "
-          f"FlamMap's fire type on them: {types[1]} surface, {types[2]} passive crown, {types[3]} active crown, "
-          f"{types[0]} none")
-    print(f"moisture {MOISTURE.as_tuple} (1-h, 10-h, 100-h, herbaceous, woody), wind 0; relative error = ours / "
-          f"FlamMap - 1, |.| median and 90th percentile over FlamMap's surface-fire cells\n")
-    for label, slope in (("slope as the clip holds it (whole percent)", None),
-                         ("slope rounded to whole degrees, as FlamMap's .lcp holds it", slope_in_whole_degrees(
-                             lsc.slope_pct))):
+    print(
+        f"{lsc.name}: {lsc.rows}x{lsc.cols} cells of {lsc.cell_size_m:g} m, {int(burnable.sum())} burnable; "
+        f"FlamMap's fire type on them: {types[1]} surface, {types[2]} passive crown, {types[3]} active crown, "
+        f"{types[0]} none"
+    )
+    print(
+        f"moisture {MOISTURE.as_tuple} (1-h, 10-h, 100-h, herbaceous, woody), wind 0; relative error = ours / "
+        f"FlamMap - 1, |.| median and 90th percentile over FlamMap's surface-fire cells\n"
+    )
+    for label, slope in (
+        ("slope as the clip holds it (whole percent)", None),
+        ("slope rounded to whole degrees, as FlamMap's .lcp holds it", slope_in_whole_degrees(lsc.slope_pct)),
+    ):
         ours = engine_grids(lsc, slope)
         print(f"### {label}\n")
         print("\n".join(table(lsc, ours, theirs, surface)))
         sloped = surface[lsc.slope_pct[surface] > 0]
-        print(f"\nhead direction, median |difference| on {len(sloped)} sloped surface cells: "
-              f"{direction_error(ours, theirs, sloped):.2f} degrees\n")
+        print(
+            f"\nhead direction, median |difference| on {len(sloped)} sloped surface cells: "
+            f"{direction_error(ours, theirs, sloped):.2f} degrees\n"
+        )
     if lsc.canopy is not None and {"cc", "ch", "cbh", "cbd"} <= set(lsc.canopy):
         slope = slope_in_whole_degrees(lsc.slope_pct)
         crown = crown_grids(lsc, slope)
-        print(f"### crown fire type (Scott & Reinhardt from the canopy layers, foliar moisture "
-              f"{FOLIAR_MOISTURE:.0%}; slope in whole degrees)\n")
+        print(
+            f"### crown fire type (Scott & Reinhardt from the canopy layers, foliar moisture "
+            f"{FOLIAR_MOISTURE:.0%}; slope in whole degrees)\n"
+        )
         print("\n".join(crown_table(crown, theirs, burnable)))
         passive = np.flatnonzero((theirs["type"] == 2) & burnable)
         if passive.size:
             surf = engine_grids(lsc, slope)
             a = agreement(crown, theirs, passive)
             b = agreement(surf, theirs, passive)
-            print(f"\non FlamMap's {passive.size} passive crown fire cells, |relative error| median / p90: "
-                  + ", ".join(f"{LABELS[q]} {a[q][0]:.4f} / {a[q][1]:.4f}" for q in QUANTITIES)
-                  + "; the surface fire alone: "
-                  + ", ".join(f"{LABELS[q]} {b[q][0]:.4f} / {b[q][1]:.4f}" for q in QUANTITIES))
+            print(
+                f"\non FlamMap's {passive.size} passive crown fire cells, |relative error| median / p90: "
+                + ", ".join(f"{LABELS[q]} {a[q][0]:.4f} / {a[q][1]:.4f}" for q in QUANTITIES)
+                + "; the surface fire alone: "
+                + ", ".join(f"{LABELS[q]} {b[q][0]:.4f} / {b[q][1]:.4f}" for q in QUANTITIES)
+            )
     return 0
 
 

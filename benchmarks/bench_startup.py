@@ -33,8 +33,10 @@ def main() -> None:
         rows = [
             ("python -c 'import numpy' (the floor)", [sys.executable, "-c", "import numpy"]),
             ("pyroswarm --help", CLI + ["--help"]),
-            ("pyroswarm simulate --instance Sub40x40 --hours 7 (grids written)",
-             CLI + ["simulate", "--instance", "Sub40x40", "--hours", "7", "--out", str(Path(tmp) / "o")]),
+            (
+                "pyroswarm simulate --instance Sub40x40 --hours 7 (grids written)",
+                CLI + ["simulate", "--instance", "Sub40x40", "--hours", "7", "--out", str(Path(tmp) / "o")],
+            ),
         ]
         print(f"| command (stderr a pipe, least of {n}) | process wall |")
         print("|---|---|")

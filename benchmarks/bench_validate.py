@@ -44,8 +44,15 @@ def main() -> None:
     flown = dict.fromkeys(names, 0)
     t0 = time.perf_counter()
     for k in range(args.instances):
-        inst = random_instance(rng, sur, fires=(0, 7), drones=(0, 5), bases=(1, 3),
-                               burn=float(rng.choice([1.0, 30.0, 300.0])), future=k % 2 == 1)
+        inst = random_instance(
+            rng,
+            sur,
+            fires=(0, 7),
+            drones=(0, 5),
+            bases=(1, 3),
+            burn=float(rng.choice([1.0, 30.0, 300.0])),
+            future=k % 2 == 1,
+        )
         for name in names:
             if name == "ga":
                 res = plan_ga(inst, time_limit=20, generations=8, population=16, seed=k)

@@ -57,9 +57,15 @@ class Ctx:
         return p
 
     def popen(self, *args, env=None, **kw):
-        return subprocess.Popen([sys.executable, "-m", "pyroswarm", *map(str, args)], cwd=self.root,
-                                env={**self.env, **(env or {})}, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                text=True, **kw)
+        return subprocess.Popen(
+            [sys.executable, "-m", "pyroswarm", *map(str, args)],
+            cwd=self.root,
+            env={**self.env, **(env or {})},
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            **kw,
+        )
 
     def run(self, *args, timeout=60.0, env=None, stdin=None):
         def limit():  # a runaway read must not take the machine's memory
@@ -79,9 +85,12 @@ class Ctx:
 
 
 def snapshot(folder: Path) -> dict:
-    return {str(p.relative_to(folder)): (p.read_bytes() if p.is_file() and not p.is_fifo() and not p.is_socket()
-                                         else p.stat().st_mode)
-            for p in sorted(folder.rglob("*"))}
+    return {
+        str(p.relative_to(folder)): (
+            p.read_bytes() if p.is_file() and not p.is_fifo() and not p.is_socket() else p.stat().st_mode
+        )
+        for p in sorted(folder.rglob("*"))
+    }
 
 
 def one_error(rc, err, codes=(2,)) -> str | None:
@@ -134,8 +143,11 @@ def simulate_out_user_folder(ctx):
 @probe("data loss")
 def bench_out_user_folder(ctx):
     f = _user_folder(ctx)
-    return _kept(ctx, f, ["bench", "--scenarios", "forest20-c", "--planners", "none", "--seeds", "1", "--workers", "1",
-                          "--out", f])
+    return _kept(
+        ctx,
+        f,
+        ["bench", "--scenarios", "forest20-c", "--planners", "none", "--seeds", "1", "--workers", "1", "--out", f],
+    )
 
 
 @probe("data loss")
@@ -163,15 +175,17 @@ def bench_out_the_folder_of_its_scenarios(ctx):
     d.mkdir()
     scn = d / "mine.toml"
     scn.write_text((ctx.src / "pyroswarm" / "scenarios" / "forest20-c.toml").read_text())
-    return _kept(ctx, d, ["bench", "--scenarios", scn, "--planners", "none", "--seeds", "1", "--workers", "1",
-                          "--out", d])
+    return _kept(
+        ctx, d, ["bench", "--scenarios", scn, "--planners", "none", "--seeds", "1", "--workers", "1", "--out", d]
+    )
 
 
 @probe("data loss")
 def nested_outputs_at_once(ctx):
     """A long run writing `o` and a simulate writing `o/sub` at the same time: the second is refused."""
-    p = ctx.popen("run", "--scenario", "patchy100-eight-fires", "--planner", "mip-ccro", "--time-limit", "5",
-                  "--out", "o")
+    p = ctx.popen(
+        "run", "--scenario", "patchy100-eight-fires", "--planner", "mip-ccro", "--time-limit", "5", "--out", "o"
+    )
     time.sleep(2.5)
     rc, _, err, _ = ctx.run(*SIM, "--instance", "Sub20x20", "--out", "o/sub")
     p.send_signal(signal.SIGINT)
@@ -183,11 +197,13 @@ def nested_outputs_at_once(ctx):
 def second_writer_with_another_tmpdir(ctx):
     other = ctx.root / "tmp2"
     other.mkdir()
-    p = ctx.popen("run", "--scenario", "patchy100-eight-fires", "--planner", "mip-ccro", "--time-limit", "5",
-                  "--out", "o")
+    p = ctx.popen(
+        "run", "--scenario", "patchy100-eight-fires", "--planner", "mip-ccro", "--time-limit", "5", "--out", "o"
+    )
     time.sleep(2.5)
-    rc, _, err, _ = ctx.run("run", "--scenario", "forest20-c", "--planner", "greedy", "--out", "o",
-                            env={"TMPDIR": str(other)})
+    rc, _, err, _ = ctx.run(
+        "run", "--scenario", "forest20-c", "--planner", "greedy", "--out", "o", env={"TMPDIR": str(other)}
+    )
     p.send_signal(signal.SIGINT)
     p.communicate(timeout=30)
     return one_error(rc, err)
@@ -195,12 +211,27 @@ def second_writer_with_another_tmpdir(ctx):
 
 @probe("results kept")
 def bench_all_contained_writes_its_report(ctx):
-    rc, _, err, _ = ctx.run("bench", "--scenarios", "forest20-a", "--planners", "greedy", "--seeds", "6",
-                            "--workers", "1", "--out", "b", timeout=300)
+    rc, _, err, _ = ctx.run(
+        "bench",
+        "--scenarios",
+        "forest20-a",
+        "--planners",
+        "greedy",
+        "--seeds",
+        "6",
+        "--workers",
+        "1",
+        "--out",
+        "b",
+        timeout=300,
+    )
     if rc != 0 or "Traceback" in err:
         return f"exit {rc}: {err.strip().splitlines()[-1][:100] if err.strip() else ''}"
-    return None if (ctx.root / "b" / "episodes.csv").exists() and (ctx.root / "b" / "report.html").exists() \
+    return (
+        None
+        if (ctx.root / "b" / "episodes.csv").exists() and (ctx.root / "b" / "report.html").exists()
         else "episodes.csv or report.html missing"
+    )
 
 
 def _fifo(ctx, name="pipe") -> Path:
@@ -330,8 +361,14 @@ def _header(key, value):
     return edit
 
 
-for _k, _v in (("ncols", "nan"), ("nrows", "inf"), ("cellsize", "nan"), ("cellsize", "inf"), ("cellsize", "1e300"),
-               ("xllcorner", "nan")):
+for _k, _v in (
+    ("ncols", "nan"),
+    ("nrows", "inf"),
+    ("cellsize", "nan"),
+    ("cellsize", "inf"),
+    ("cellsize", "1e300"),
+    ("xllcorner", "nan"),
+):
     probe("headers")(lambda ctx, k=_k, v=_v: _instance_fault(ctx, _header(k, v)))
     PROBES[-1] = (PROBES[-1][0], f"header_{_k}_{_v}", PROBES[-1][2])
 
@@ -398,8 +435,9 @@ def speed_1e_300(ctx):
 @probe("arithmetic")
 def kw_per_drop_1e_300(ctx):
     """Inside the old documented range; overflowed the drop count, so `none` 'extinguished' the fire."""
-    scn = ctx.scenario(lambda t: t.replace(_line_of(ctx, "intensity_kw_per_m_per_drop"),
-                                           "intensity_kw_per_m_per_drop = 1e-300"))
+    scn = ctx.scenario(
+        lambda t: t.replace(_line_of(ctx, "intensity_kw_per_m_per_drop"), "intensity_kw_per_m_per_drop = 1e-300")
+    )
     rc, _, err, _ = ctx.run("run", "--scenario", scn, "--planner", "none", "--out", "o")
     if rc == 0:
         s = json.loads((ctx.root / "o" / "summary.json").read_text())
@@ -414,8 +452,9 @@ def base_name_with_newline(ctx):
         return "probe broken: no base named NW"
     rc, _, err, _ = ctx.run("run", "--scenario", scn, "--planner", "greedy", "--out", "o")
     if rc == 0:
-        rc2, _, err2, _ = ctx.run("run", "--scenario", ctx.root / "o" / "scenario.toml", "--planner", "greedy",
-                                  "--out", "o2")
+        rc2, _, err2, _ = ctx.run(
+            "run", "--scenario", ctx.root / "o" / "scenario.toml", "--planner", "greedy", "--out", "o2"
+        )
         return None if rc2 == 0 else "the run's scenario.toml does not load back"
     return one_error(rc, err)
 
@@ -486,8 +525,11 @@ def elevation_of_another_shape_unread(ctx):
     rc, _, err, _ = ctx.run(*SIM, "--instance", inst, "--out", "o")
     if rc != 0:
         return f"exit {rc}"
-    return None if any("elevation.asc" in line and "ignored" in line for line in err.splitlines()) \
+    return (
+        None
+        if any("elevation.asc" in line and "ignored" in line for line in err.splitlines())
         else "not named on stderr"
+    )
 
 
 @probe("silent changes")
@@ -517,15 +559,29 @@ def ignition_95_7(ctx):
 
 @probe("silent changes")
 def bench_planners_twice(ctx):
-    rc, _, err, _ = ctx.run("bench", "--scenarios", "forest20-c", "--planners", "none,none", "--seeds", "1",
-                            "--workers", "1", "--out", "b")
+    rc, _, err, _ = ctx.run(
+        "bench", "--scenarios", "forest20-c", "--planners", "none,none", "--seeds", "1", "--workers", "1", "--out", "b"
+    )
     return one_error(rc, err)
 
 
 @probe("silent changes")
 def bench_seed_past_2_32(ctx):
-    rc, _, err, _ = ctx.run("bench", "--scenarios", "forest20-c", "--planners", "none", "--seeds", "3",
-                            "--seed", str(2**32 - 2), "--workers", "1", "--out", "b")
+    rc, _, err, _ = ctx.run(
+        "bench",
+        "--scenarios",
+        "forest20-c",
+        "--planners",
+        "none",
+        "--seeds",
+        "3",
+        "--seed",
+        str(2**32 - 2),
+        "--workers",
+        "1",
+        "--out",
+        "b",
+    )
     return one_error(rc, err)
 
 
@@ -618,27 +674,33 @@ def _umask() -> int:
 API = {
     "gym_scenario_123": "import gymnasium, pyroswarm; gymnasium.make('pyroswarm/FireSwarm-v0', scenario=123)",
     "solve_none": "from pyroswarm.plan import solve; solve(None, 'greedy')",
-    "solve_time_limit_nan": ("import numpy as np\nfrom pyroswarm.config import load_scenario\n"
-                             "from pyroswarm.mission import world as W\n"
-                             "from pyroswarm.plan import solve\n"
-                             "w = W.build_world(load_scenario('forest20-c')); n = len(w.drone_base)\n"
-                             "i = W.slot_instance(w, W.ignite(w), np.ones(n), np.ones(n, dtype=bool),"
-                             " W.default_surrogate())\n"
-                             "solve(i, 'greedy', time_limit=float('nan'))"),
-    "run_episode_seed_text": ("from pyroswarm.mission.episode import run_episode\n"
-                              "run_episode('forest20-c', 'greedy', 'x')"),
+    "solve_time_limit_nan": (
+        "import numpy as np\nfrom pyroswarm.config import load_scenario\n"
+        "from pyroswarm.mission import world as W\n"
+        "from pyroswarm.plan import solve\n"
+        "w = W.build_world(load_scenario('forest20-c')); n = len(w.drone_base)\n"
+        "i = W.slot_instance(w, W.ignite(w), np.ones(n), np.ones(n, dtype=bool),"
+        " W.default_surrogate())\n"
+        "solve(i, 'greedy', time_limit=float('nan'))"
+    ),
+    "run_episode_seed_text": (
+        "from pyroswarm.mission.episode import run_episode\nrun_episode('forest20-c', 'greedy', 'x')"
+    ),
 }
 
 
 def _api(code):
     def fn(ctx):
         script = code + "\n"
-        wrapped = ("from pyroswarm.errors import InputError\ntry:\n" + "".join(f"    {line}\n" for line in
-                                                                              script.splitlines())
-                   + "except InputError as e:\n    print('InputError:', e); raise SystemExit(2)\n"
-                   "raise SystemExit(0)\n")
-        p = subprocess.run([sys.executable, "-c", wrapped], cwd=ctx.root, env=ctx.env, capture_output=True, text=True,
-                           timeout=60)
+        wrapped = (
+            "from pyroswarm.errors import InputError\ntry:\n"
+            + "".join(f"    {line}\n" for line in script.splitlines())
+            + "except InputError as e:\n    print('InputError:', e); raise SystemExit(2)\n"
+            "raise SystemExit(0)\n"
+        )
+        p = subprocess.run(
+            [sys.executable, "-c", wrapped], cwd=ctx.root, env=ctx.env, capture_output=True, text=True, timeout=60
+        )
         if p.returncode == 2:
             return None
         return f"exit {p.returncode}: {(p.stderr.strip().splitlines() or [''])[-1][:100]}"

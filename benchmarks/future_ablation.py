@@ -43,8 +43,7 @@ import pyroswarm.mission.future as fut
 ORIGINAL = fut.slot_future
 
 
-def _ablated(*, contain: bool = True, fight: bool = True, holdover_x_slots: bool = True,
-             always_winning: bool = False):
+def _ablated(*, contain: bool = True, fight: bool = True, holdover_x_slots: bool = True, always_winning: bool = False):
     """A slot_future with the named rules switched off; with every flag at its default it is
     fut.slot_future written out (the constants are read from the module, so they can be patched too)."""
 
@@ -86,8 +85,11 @@ VARIANTS: dict[str, tuple] = {
     "e": ("mip-ccro", "no holdover floor", {"slot_future": _no_holdover(ORIGINAL)}),
     "f": ("mip-ccro", "holdover once where winning", {"slot_future": _ablated(holdover_x_slots=False)}),
     "g": ("mip-ccro", "candidate: d + floor x slots_left", {"slot_future": _ablated(always_winning=True)}),
-    "h": ("mip-ccro", "candidate: d + floor once",
-          {"slot_future": _ablated(always_winning=True, holdover_x_slots=False)}),
+    "h": (
+        "mip-ccro",
+        "candidate: d + floor once",
+        {"slot_future": _ablated(always_winning=True, holdover_x_slots=False)},
+    ),
     "nocheck": ("mip-ccro", "full stack, no engine check of the plan", {}, NO_CHECK),
     "bn": ("mip-ccro", "b, no engine check", {"CONTAIN_SLOTS": 0}, NO_CHECK),
     "cn": ("mip-ccro", "c, no engine check", {"slot_future": _ablated(fight=False)}, NO_CHECK),
@@ -131,14 +133,25 @@ def run(paths: list[Path], variants: list[str], seeds: int, out_csv: Path, time_
                     t0 = time.perf_counter()
                     with patched(attrs):
                         s = run_episode(scenario_of(p, *objective), planner, seed, time_limit=time_limit).summary
-                    row = {"variant": v, "scenario": p.stem, "seed": seed, "mission_cost": float(s["mission_cost"]),
-                           "extinguished": bool(s["extinguished"]), "burn_cost": float(s["burn_cost"]),
-                           "moves": float(s["moves"]), "wall_time_s": time.perf_counter() - t0}
+                    row = {
+                        "variant": v,
+                        "scenario": p.stem,
+                        "seed": seed,
+                        "mission_cost": float(s["mission_cost"]),
+                        "extinguished": bool(s["extinguished"]),
+                        "burn_cost": float(s["burn_cost"]),
+                        "moves": float(s["moves"]),
+                        "wall_time_s": time.perf_counter() - t0,
+                    }
                     w.writerow(row)
                     fh.flush()
                     rows.append(row)
-                    print(f"{p.stem} seed {seed} {v:8s} cost {row['mission_cost']:12.1f} "
-                          f"out {row['extinguished']!s:5s} {row['wall_time_s']:6.1f} s", file=sys.stderr, flush=True)
+                    print(
+                        f"{p.stem} seed {seed} {v:8s} cost {row['mission_cost']:12.1f} "
+                        f"out {row['extinguished']!s:5s} {row['wall_time_s']:6.1f} s",
+                        file=sys.stderr,
+                        flush=True,
+                    )
     return rows
 
 
@@ -158,8 +171,15 @@ def read_rows(path: Path) -> list[dict]:
     if not path.exists():
         return []
     with path.open(newline="") as fh:
-        return [{**r, "seed": int(r["seed"]), "mission_cost": float(r["mission_cost"]),
-                 "extinguished": r["extinguished"] == "True"} for r in csv.DictReader(fh)]
+        return [
+            {
+                **r,
+                "seed": int(r["seed"]),
+                "mission_cost": float(r["mission_cost"]),
+                "extinguished": r["extinguished"] == "True",
+            }
+            for r in csv.DictReader(fh)
+        ]
 
 
 def table(rows: list[dict], variants: list[str]) -> str:
@@ -180,9 +200,13 @@ def table(rows: list[dict], variants: list[str]) -> str:
         return {s: sum(by[v][k]["mission_cost"] for k in common if k[0] == s) for s in scen}
 
     ref = per_scenario("full") if "full" in present else None
-    out = [f"{len(scen)} scenarios, {len(common)} episodes per variant.", "",
-           "| variant | what | total mission cost | / full | / greedy | / rollout | scenarios worse > 1 % | "
-           "better > 1 % | extinguished |", "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
+    out = [
+        f"{len(scen)} scenarios, {len(common)} episodes per variant.",
+        "",
+        "| variant | what | total mission cost | / full | / greedy | / rollout | scenarios worse > 1 % | "
+        "better > 1 % | extinguished |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
     for v in present:
         if ref is not None and v != "full":
             mine = per_scenario(v)
@@ -192,8 +216,10 @@ def table(rows: list[dict], variants: list[str]) -> str:
         else:
             wb = "- | -"
         ext = sum(by[v][k]["extinguished"] for k in common)
-        out.append(f"| {v} | {VARIANTS[v][1]} | {total[v]:,.0f} | {ratio(v, 'full')} | {ratio(v, 'greedy')} | "
-                   f"{ratio(v, 'rollout')} | {wb} | {ext}/{len(common)} |")
+        out.append(
+            f"| {v} | {VARIANTS[v][1]} | {total[v]:,.0f} | {ratio(v, 'full')} | {ratio(v, 'greedy')} | "
+            f"{ratio(v, 'rollout')} | {wb} | {ext}/{len(common)} |"
+        )
     return "\n".join(out)
 
 
@@ -214,13 +240,21 @@ def write_cases(spec: str, out: Path) -> list[Path]:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--suite", default="random:16:4401", help="random:N:SEED or values:N:SEED")
-    ap.add_argument("--cases", default=None, help="instead of --suite, single suite scenarios SEED:K,... "
-                    "(draw_scenario(SEED, K) of the random kind), e.g. the failures the rules were added for")
+    ap.add_argument(
+        "--cases",
+        default=None,
+        help="instead of --suite, single suite scenarios SEED:K,... "
+        "(draw_scenario(SEED, K) of the random kind), e.g. the failures the rules were added for",
+    )
     ap.add_argument("--seeds", type=int, default=2, help="episode seeds 0..K-1 per scenario")
     ap.add_argument("--variants", default=",".join(VARIANTS), help="comma-separated, of: " + ",".join(VARIANTS))
     ap.add_argument("--time-limit", type=float, default=30.0, help="seconds per slot (run_episode's default)")
-    ap.add_argument("--out", type=Path, default=None, help="folder for the scenario files and episodes.csv "
-                    "(default: a temporary one); an existing one resumes")
+    ap.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="folder for the scenario files and episodes.csv (default: a temporary one); an existing one resumes",
+    )
     ap.add_argument("--table-only", action="store_true", help="print the table of --out's episodes, run nothing")
     a = ap.parse_args(argv)
     variants = [v.strip() for v in a.variants.split(",") if v.strip()]

@@ -32,8 +32,9 @@ def train(scenario: str, timesteps: int, seed: int, n_steps: int = 256):
 
     env = gymnasium.make(ENV_ID, scenario=scenario)
     env.reset(seed=seed % TRAIN_SEEDS)  # seeds the env's own generator: later resets draw from it
-    model = MaskablePPO("MultiInputPolicy", env, n_steps=n_steps, batch_size=min(64, n_steps), seed=seed,
-                        device="cpu", verbose=0)
+    model = MaskablePPO(
+        "MultiInputPolicy", env, n_steps=n_steps, batch_size=min(64, n_steps), seed=seed, device="cpu", verbose=0
+    )
     return model.learn(timesteps)
 
 
@@ -57,9 +58,11 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     held_out = TRAIN_SEEDS + rng.permutation(TRAIN_SEEDS)[: args.episodes]
     model = train(args.scenario, args.timesteps, args.seed, args.n_steps)
     env = gymnasium.make(ENV_ID, scenario=args.scenario)
-    out = {"random (masked)": mean_return(env, masked_random(env, rng), held_out),
-           "greedy planner": mean_return(env, PlannerPolicy(env, "greedy"), held_out),
-           f"MaskablePPO ({args.timesteps} steps)": mean_return(env, learned(model, env), held_out)}
+    out = {
+        "random (masked)": mean_return(env, masked_random(env, rng), held_out),
+        "greedy planner": mean_return(env, PlannerPolicy(env, "greedy"), held_out),
+        f"MaskablePPO ({args.timesteps} steps)": mean_return(env, learned(model, env), held_out),
+    }
     print(f"{args.scenario}: mean return over {args.episodes} held-out episodes (higher is better)")
     for name, value in out.items():
         print(f"  {name:<28} {value:10.1f}")

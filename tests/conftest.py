@@ -46,19 +46,42 @@ def headless():
     import subprocess
     import tempfile
 
-    browser = next((shutil.which(n) for n in ("chromium", "chromium-browser", "google-chrome") if shutil.which(n)),
-                   None)
+    browser = next(
+        (shutil.which(n) for n in ("chromium", "chromium-browser", "google-chrome") if shutil.which(n)), None
+    )
     if browser is None:
         pytest.skip("no Chromium on this machine (.ci/run installs Debian's chromium)")
 
     def render(page, shot, width=1280, height=2000) -> str:
-        flags = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                 "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+        flags = [
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+        ]
         with tempfile.TemporaryDirectory() as profile:
-            dom = subprocess.run([browser, *flags, f"--user-data-dir={profile}", "--dump-dom", page.as_uri()],
-                                 capture_output=True, text=True, timeout=120).stdout
-            subprocess.run([browser, *flags, f"--user-data-dir={profile}", f"--window-size={width},{height}",
-                            f"--screenshot={shot}", page.as_uri()], capture_output=True, timeout=120)
+            dom = subprocess.run(
+                [browser, *flags, f"--user-data-dir={profile}", "--dump-dom", page.as_uri()],
+                capture_output=True,
+                text=True,
+                timeout=120,
+            ).stdout
+            subprocess.run(
+                [
+                    browser,
+                    *flags,
+                    f"--user-data-dir={profile}",
+                    f"--window-size={width},{height}",
+                    f"--screenshot={shot}",
+                    page.as_uri(),
+                ],
+                capture_output=True,
+                timeout=120,
+            )
         return dom
 
     return render

@@ -92,8 +92,11 @@ def test_ascii_grid_fast_path_equals_the_line_by_line_parse(tmp_path):
         rows, cols = int(rng.integers(1, 30)), int(rng.integers(1, 30))
         vals = np.round(rng.normal(0, 1000, size=(rows, cols)), int(rng.integers(0, 4)))
         vals[rng.random((rows, cols)) < 0.1] = -9999
-        text = (f"ncols {cols}\nnrows {rows}\nxllcorner 0\nyllcorner 0\ncellsize 30\nNODATA_value -9999\n"
-                + "\n".join(" ".join(f"{v:g}" for v in r) for r in vals) + ("\n" if k % 2 else ""))
+        text = (
+            f"ncols {cols}\nnrows {rows}\nxllcorner 0\nyllcorner 0\ncellsize 30\nNODATA_value -9999\n"
+            + "\n".join(" ".join(f"{v:g}" for v in r) for r in vals)
+            + ("\n" if k % 2 else "")
+        )
         p = tmp_path / f"g{k}.asc"
         p.write_text(text.replace("\n", "\r\n") if k % 3 == 0 else text)
         fast, slow = io.read_ascii_grid(p), _slow_grid(p)
@@ -106,8 +109,9 @@ def test_ascii_grid_fast_path_equals_the_line_by_line_parse(tmp_path):
         io.read_ascii_grid(p)
 
 
-@pytest.mark.parametrize("parser, newline, last", [("numpy", "\n", "\n"), ("numpy", "\r\n", ""),
-                                                  ("pandas", "\n", "\n")])
+@pytest.mark.parametrize(
+    "parser, newline, last", [("numpy", "\n", "\n"), ("numpy", "\r\n", ""), ("pandas", "\n", "\n")]
+)
 def test_numeric_columns_fast_path_equals_the_line_by_line_parse(tmp_path, monkeypatch, parser, newline, last):
     from pyroswarm.fire.landscape import _read_data_csv
 
@@ -115,9 +119,18 @@ def test_numeric_columns_fast_path_equals_the_line_by_line_parse(tmp_path, monke
     n = 300
     lines = ["fueltype,lat,mon,lon,elev,ps,saz,gfl,cur,time"]
     for k in range(n):
-        f = [("C1", "NF", "O1a")[k % 3], "" if k % 13 == 0 else "51.6", "", "-115.6",
-             f"{rng.uniform(1000, 2000):.1f}", "" if k % 7 == 0 else f"{rng.uniform(0, 40):.0f}",
-             f"{rng.uniform(0, 360):.0f}", "" if k % 2 else "0.35", "" if k % 5 else "60", "20"]
+        f = [
+            ("C1", "NF", "O1a")[k % 3],
+            "" if k % 13 == 0 else "51.6",
+            "",
+            "-115.6",
+            f"{rng.uniform(1000, 2000):.1f}",
+            "" if k % 7 == 0 else f"{rng.uniform(0, 40):.0f}",
+            f"{rng.uniform(0, 360):.0f}",
+            "" if k % 2 else "0.35",
+            "" if k % 5 else "60",
+            "20",
+        ]
         if k % 17 == 0:
             f[0] = ""  # an empty first field
         if k % 11 == 0:

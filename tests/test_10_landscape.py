@@ -10,8 +10,9 @@ from pyroswarm.fire import io
 from pyroswarm.fire.landscape import generate_patchy, homogeneous, load_instance, parse_fuel_name, slope_aspect
 
 
-@pytest.mark.parametrize(("name", "shape", "nonfuel"), [("Sub20x20", (20, 20), 93), ("Sub40x40", (40, 40), 156),
-                                                        ("400cellsC1", (20, 20), 0)])
+@pytest.mark.parametrize(
+    ("name", "shape", "nonfuel"), [("Sub20x20", (20, 20), 93), ("Sub40x40", (40, 40), 156), ("400cellsC1", (20, 20), 0)]
+)
 def test_bundled_instances(name, shape, nonfuel):
     lsc = load_instance(name)
     assert (lsc.rows, lsc.cols) == shape and lsc.cell_size_m == 100
@@ -54,8 +55,11 @@ def test_fuel_code_missing_from_lookup(instance_copy):
     folder = instance_copy("Sub20x20")
     lines = (folder / "fbp_lookup_table.csv").read_text().splitlines()
     (folder / "fbp_lookup_table.csv").write_text("\n".join(l for l in lines if not l.startswith("2,")) + "\n")
-    with pytest.raises(InputError, match=r"Forest.asc: fuel code 2 \(first at row \d+, col \d+\) is not in "
-                                         r"fbp_lookup_table.csv"):
+    with pytest.raises(
+        InputError,
+        match=r"Forest.asc: fuel code 2 \(first at row \d+, col \d+\) is not in "
+        r"fbp_lookup_table.csv",
+    ):
         load_instance(folder)
 
 
@@ -64,10 +68,18 @@ def test_unknown_instance_name():
         load_instance("Sub30x30")
 
 
-@pytest.mark.parametrize(("name", "expected"), [("C-2", (2, None, None)), ("O1a", (14, None, None)),
-                                                ("M-1 (25 PC)", (10, 25.0, None)),
-                                                ("M-3/M-4 (05 PDF)", (12, None, 5.0)), ("Non-fuel", (19, None, None)),
-                                                ("NF", (19, None, None)), ("D-1/D-2", (8, None, None))])
+@pytest.mark.parametrize(
+    ("name", "expected"),
+    [
+        ("C-2", (2, None, None)),
+        ("O1a", (14, None, None)),
+        ("M-1 (25 PC)", (10, 25.0, None)),
+        ("M-3/M-4 (05 PDF)", (12, None, 5.0)),
+        ("Non-fuel", (19, None, None)),
+        ("NF", (19, None, None)),
+        ("D-1/D-2", (8, None, None)),
+    ],
+)
 def test_parse_fuel_name(name, expected):
     assert parse_fuel_name(name) == expected
 
@@ -82,12 +94,15 @@ def test_ignition_checks():
 
 
 def test_generator_is_seeded_and_honours_its_settings():
-    a = generate_patchy(60, 50, np.random.default_rng(3), fuel_types=("C-2", "O-1a", "C-3"), nonfuel_fraction=0.2,
-                        relief_m=50)
-    b = generate_patchy(60, 50, np.random.default_rng(3), fuel_types=("C-2", "O-1a", "C-3"), nonfuel_fraction=0.2,
-                        relief_m=50)
-    c = generate_patchy(60, 50, np.random.default_rng(4), fuel_types=("C-2", "O-1a", "C-3"), nonfuel_fraction=0.2,
-                        relief_m=50)
+    a = generate_patchy(
+        60, 50, np.random.default_rng(3), fuel_types=("C-2", "O-1a", "C-3"), nonfuel_fraction=0.2, relief_m=50
+    )
+    b = generate_patchy(
+        60, 50, np.random.default_rng(3), fuel_types=("C-2", "O-1a", "C-3"), nonfuel_fraction=0.2, relief_m=50
+    )
+    c = generate_patchy(
+        60, 50, np.random.default_rng(4), fuel_types=("C-2", "O-1a", "C-3"), nonfuel_fraction=0.2, relief_m=50
+    )
     assert np.array_equal(a.fuel, b.fuel) and np.array_equal(a.slope_pct, b.slope_pct)
     assert not np.array_equal(a.fuel, c.fuel)
     assert set(np.unique(a.fuel)) == {2, 3, 14, 19}
@@ -124,8 +139,17 @@ def _to_geotiff(asc, tif, *, bands=1, cell=None, dtype="float32"):
     rows, cols = g.data.shape
     cx, cy = cell or (g.cellsize, g.cellsize)
     transform = Affine(cx, 0.0, g.xll, 0.0, -cy, g.yll + rows * cy)  # north-up: x = col, y = -row
-    with rasterio.open(tif, "w", driver="GTiff", height=rows, width=cols, count=bands, dtype=dtype,
-                       transform=transform, nodata=g.nodata) as dst:
+    with rasterio.open(
+        tif,
+        "w",
+        driver="GTiff",
+        height=rows,
+        width=cols,
+        count=bands,
+        dtype=dtype,
+        transform=transform,
+        nodata=g.nodata,
+    ) as dst:
         for b in range(1, bands + 1):
             dst.write(g.data.astype(dtype), b)
 
@@ -166,7 +190,7 @@ def test_fractional_fuel_codes_are_refused(instance_copy):
     folder = instance_copy("Sub20x20")
     text = (folder / "Forest.asc").read_text().splitlines()
     header = [l for l in text if l.split() and l.split()[0].lower() in io._HEADER_KEYS]
-    body = text[len(header):]
+    body = text[len(header) :]
     body[3] = " ".join(["2.5"] + body[3].split()[1:])
     (folder / "Forest.asc").write_text("\n".join(header + body) + "\n")
     with pytest.raises(InputError, match=r"Forest.asc: fuel codes must be integers, got 2.5 \(first at row 3, col 0\)"):

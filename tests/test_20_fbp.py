@@ -42,8 +42,20 @@ def c2_by_hand(ws: float, ffmc: float, bui: float, m_constant: float) -> dict[st
 def test_c2_matches_hand_computed_fbp(ws, ffmc, bui, match):
     code = parse_fuel_name("C-2")[0]
     one = np.ones(1)
-    r = fbp_rates(np.array([code]), 50 * one, 35 * one, 0.35 * one, 60 * one, 0 * one, 0 * one,
-                  ws * one, 270 * one, ffmc * one, bui * one, FBPSettings(match_cell2fire=match))
+    r = fbp_rates(
+        np.array([code]),
+        50 * one,
+        35 * one,
+        0.35 * one,
+        60 * one,
+        0 * one,
+        0 * one,
+        ws * one,
+        270 * one,
+        ffmc * one,
+        bui * one,
+        FBPSettings(match_cell2fire=match),
+    )
     want = c2_by_hand(ws, ffmc, bui, 147.2 if match else 250.0 * 59.5 / 101.0)
     for key in ("hros", "bros", "fros", "hfi"):
         assert getattr(r, key)[0] == pytest.approx(want[key], rel=2e-3), key
@@ -77,8 +89,19 @@ def test_fbp_matches_cell2fire_trace(name):
     rows = _trace_rows(name)
     col = lambda k: np.array([float(r[k] or 0) for r in rows])  # noqa: E731
     fuel = np.array([parse_fuel_name(r["fuel_type"])[0] for r in rows])
-    r = fbp_rates(fuel, np.full(len(rows), 50.0), np.full(len(rows), 35.0), col("gfl"), col("cur"), col("ps"),
-                  col("saz_deg"), col("ws_kmh"), col("waz_deg"), col("ffmc"), col("bui"))
+    r = fbp_rates(
+        fuel,
+        np.full(len(rows), 50.0),
+        np.full(len(rows), 35.0),
+        col("gfl"),
+        col("cur"),
+        col("ps"),
+        col("saz_deg"),
+        col("ws_kmh"),
+        col("waz_deg"),
+        col("ffmc"),
+        col("bui"),
+    )
     for ours, theirs in ((r.hros, "hros"), (r.bros, "bros"), (r.fros, "fros"), (r.hfi, "hfi")):
         assert np.allclose(ours, col(theirs), rtol=6e-5), theirs  # 6 significant digits printed
     # Cell2Fire prints raz as the bearing the wind comes from; pyroswarm's is where the head goes

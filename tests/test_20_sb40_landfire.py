@@ -38,14 +38,30 @@ def _builtin(code: int, ws_kmh: float, slope_deg: float, aspect: float, wd: floa
     models, species = behave_core.FuelModels(), behave_core.SpeciesMasterTable()  # the run holds references
     run = behave_core.BehaveRun(models, species)
     frac = units.FractionUnits.Fraction
-    run.surface.updateSurfaceInputs(int(code), *m.as_tuple, frac, ws_kmh, units.SpeedUnits.KilometersPerHour,
-                                    modes.WindHeightInputMode.TenMeter, wd,
-                                    modes.WindAndSpreadOrientationMode.RelativeToNorth, slope_deg,
-                                    units.SlopeUnits.Degrees, aspect, 0.0, frac, 0.0, units.LengthUnits.Meters,
-                                    0.0, frac)
+    run.surface.updateSurfaceInputs(
+        int(code),
+        *m.as_tuple,
+        frac,
+        ws_kmh,
+        units.SpeedUnits.KilometersPerHour,
+        modes.WindHeightInputMode.TenMeter,
+        wd,
+        modes.WindAndSpreadOrientationMode.RelativeToNorth,
+        slope_deg,
+        units.SlopeUnits.Degrees,
+        aspect,
+        0.0,
+        frac,
+        0.0,
+        units.LengthUnits.Meters,
+        0.0,
+        frac,
+    )
     run.surface.doSurfaceRunInDirectionOfMaxSpread()
-    out = (run.surface.getSpreadRate(units.SpeedUnits.MetersPerMinute),
-           run.surface.getFirelineIntensity(units.FirelineIntensityUnits.KilowattsPerMeter))
+    out = (
+        run.surface.getSpreadRate(units.SpeedUnits.MetersPerMinute),
+        run.surface.getFirelineIntensity(units.FirelineIntensityUnits.KilowattsPerMeter),
+    )
     del run  # before the tables it points into
     return out
 
@@ -56,8 +72,14 @@ def test_the_rates_are_behaves_built_in_fuel_models():
     wrongly and would be off by up to a factor of 3 here.)"""
     m = FuelMoisture(0.06, 0.08, 0.10, 0.75, 0.60)
     for ws in (0.0, 20.0):
-        r = rothermel_rates(BURNABLE, np.full(BURNABLE.size, 100 * math.tan(math.radians(15.0))),
-                            np.full(BURNABLE.size, 200.0), np.full(BURNABLE.size, ws), np.full(BURNABLE.size, 250.0), m)
+        r = rothermel_rates(
+            BURNABLE,
+            np.full(BURNABLE.size, 100 * math.tan(math.radians(15.0))),
+            np.full(BURNABLE.size, 200.0),
+            np.full(BURNABLE.size, ws),
+            np.full(BURNABLE.size, 250.0),
+            m,
+        )
         for k, code in enumerate(BURNABLE):
             head, hfi = _builtin(int(code), ws, 15.0, 200.0, 250.0, m)
             assert r.hros[k] == pytest.approx(head, rel=1e-9), (int(code), ws)
@@ -115,6 +137,7 @@ def test_flammap_agrees_within_the_slope_rounding_as_the_clip_is(flammap):
 
 # --- the LANDFIRE raster names of an instance folder and their faults
 
+
 def _folder(tmp_path, *names) -> Path:
     d = tmp_path / "lf"
     d.mkdir(parents=True)
@@ -137,8 +160,19 @@ def _rewrite(path: Path, data=None, **profile):
 def _refused(capsys, folder: Path, fragment: str):
     with pytest.raises(InputError, match=fragment):
         load_instance(folder, fuel_system="sb40")
-    code = main(["simulate", "--instance", str(folder), "--fuel-system", "sb40", "--hours", "1",
-                 "--out", str(folder.parent / "out")])
+    code = main(
+        [
+            "simulate",
+            "--instance",
+            str(folder),
+            "--fuel-system",
+            "sb40",
+            "--hours",
+            "1",
+            "--out",
+            str(folder.parent / "out"),
+        ]
+    )
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and fragment.split(" ")[0] in err, err
 
@@ -186,6 +220,7 @@ def test_a_canopy_value_out_of_landfires_range_is_refused(tmp_path, capsys):
 
 
 # --- crown fire from the canopy layers (Scott & Reinhardt through Behave)
+
 
 @pytest.mark.slow
 def test_crown_fire_types_match_flammaps_on_the_clip(flammap):
@@ -248,12 +283,15 @@ def test_the_crown_fire_drives_the_engines_spread_where_the_canopy_lets_it():
             assert rates["hros"][r, col] == pytest.approx(final, rel=1e-5), (c, kind)
             assert rates["hfi"][r, col] == pytest.approx(hfi, rel=1e-5), (c, kind)
         else:  # the surface run under the canopy's sheltered wind
-            assert rates["hros"][r, col] == pytest.approx(_point(int(lsc.fuel[c]), *point, m.as_tuple, *layers[:3])[0],
-                                                          rel=1e-5)
+            assert rates["hros"][r, col] == pytest.approx(
+                _point(int(lsc.fuel[c]), *point, m.as_tuple, *layers[:3])[0], rel=1e-5
+            )
     assert kinds[1] > 0 and kinds[2] > 0 and kinds[3] > 0  # surface, passive and active classes all occur
     dense = next(int(c) for c in rep if lsc.burnable[c] and lsc.canopy["cc"][c] >= 60 and lsc.canopy["ch"][c] > 5)
-    open_, sheltered = (_point(int(lsc.fuel[dense]), 0.0, 0.0, 30.0, 270.0, m.as_tuple, *cover)[0]
-                        for cover in ((0.0, 0.0, 0.0), [float(lsc.canopy[k][dense]) for k in ("cc", "ch", "cbh")]))
+    open_, sheltered = (
+        _point(int(lsc.fuel[dense]), 0.0, 0.0, 30.0, 270.0, m.as_tuple, *cover)[0]
+        for cover in ((0.0, 0.0, 0.0), [float(lsc.canopy[k][dense]) for k in ("cc", "ch", "cbh")])
+    )
     assert 0 < sheltered < open_  # a dense canopy slows the surface wind
     bare = FireSimulator(replace(lsc, canopy=None, _classes={}), settings)
     ign = [lsc.cell_id(50, 20)]

@@ -20,8 +20,25 @@ def test_burn_probability_is_the_share_of_runs_that_burned_each_cell(tmp_path):
     runs = tmp_path / "runs.csv"
     runs.write_text("ignition,weather,seed\n155,,0\n219,,1\n279,,2\n")
     out = tmp_path / "bp"
-    r = subprocess.run([sys.executable, "-m", "pyroswarm", "simulate", "--instance", "Sub20x20", "--hours", "4",
-                        "--runs", str(runs), "--burn-probability", "--out", str(out)], capture_output=True, text=True)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pyroswarm",
+            "simulate",
+            "--instance",
+            "Sub20x20",
+            "--hours",
+            "4",
+            "--runs",
+            str(runs),
+            "--burn-probability",
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stderr
     grid = read_ascii_grid(out / "BurnProbability.asc")
     finals = np.stack([_final_grid(out, k, 4) for k in (1, 2, 3)])
@@ -38,8 +55,24 @@ def test_burn_probability_is_the_share_of_runs_that_burned_each_cell(tmp_path):
 
 def test_without_the_flag_nothing_extra_is_written(tmp_path):
     out = tmp_path / "plain"
-    r = subprocess.run([sys.executable, "-m", "pyroswarm", "simulate", "--instance", "Sub20x20", "--hours", "2",
-                        "--ignition", "155", "--out", str(out)], capture_output=True, text=True)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pyroswarm",
+            "simulate",
+            "--instance",
+            "Sub20x20",
+            "--hours",
+            "2",
+            "--ignition",
+            "155",
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stderr
     assert not list(out.glob("BurnProbability*"))
 
@@ -47,8 +80,19 @@ def test_without_the_flag_nothing_extra_is_written(tmp_path):
 @pytest.mark.parametrize("numbering", [[], ["--grid-numbering", "cell2fire", "--final-grid"]])
 def test_grids_final_writes_only_the_last_grid_file_of_all(tmp_path, numbering):
     """--grids final: the one file --grids all writes last, byte for byte; --grids none: no Grids."""
-    base = [sys.executable, "-m", "pyroswarm", "simulate", "--instance", "Sub20x20", "--hours", "5", "--ignition",
-            "155", *numbering]
+    base = [
+        sys.executable,
+        "-m",
+        "pyroswarm",
+        "simulate",
+        "--instance",
+        "Sub20x20",
+        "--hours",
+        "5",
+        "--ignition",
+        "155",
+        *numbering,
+    ]
     outs = {}
     for which in ("all", "final", "none"):
         outs[which] = tmp_path / which

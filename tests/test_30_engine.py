@@ -79,11 +79,14 @@ def test_message_rates_match_cell2fire(reference, name):
 M1_REFERENCE = Path(__file__).parent / "data" / "cell2fire-reference-m1"  # see its SOURCE.md
 
 
-@pytest.mark.parametrize(("name", "drop"), [
-    pytest.param("dogrib-m1", (), id="dogrib-grids-only"),
-    pytest.param("gnp-fire2-m1", (), id="gnp-fire2-data-csv"),
-    pytest.param("gnp-fire2-m1", ("Data.csv",), id="gnp-fire2-grids-only"),
-])
+@pytest.mark.parametrize(
+    ("name", "drop"),
+    [
+        pytest.param("dogrib-m1", (), id="dogrib-grids-only"),
+        pytest.param("gnp-fire2-m1", (), id="gnp-fire2-data-csv"),
+        pytest.param("gnp-fire2-m1", ("Data.csv",), id="gnp-fire2-grids-only"),
+    ],
+)
 def test_mixedwood_reference_runs_are_identical(tmp_path, name, drop):
     """Real M-1 landscapes: every hourly grid of the binary's 16 runs, with a lookup name without
     '(NN PC)' and an empty pc field read as 0 % conifer; at 50 % the same runs differ."""
@@ -128,12 +131,13 @@ def test_burned_never_unburns_and_nonfuel_never_burns():
     sim = FireSimulator(lsc)
     rng = np.random.default_rng(1)
     ign = [int(c) + 1 for c in rng.choice(np.flatnonzero(lsc.burnable), size=16, replace=False)]
-    weathers = [constant_weather(ws, wd) for ws, wd in zip(rng.uniform(0, 40, 16), rng.uniform(0, 360, 16),
-                                                           strict=True)]
+    weathers = [
+        constant_weather(ws, wd) for ws, wd in zip(rng.uniform(0, 40, 16), rng.uniform(0, 360, 16), strict=True)
+    ]
     states = sim.run_states(ign, weathers, 24)
     burned = (states == BURNING) | (states == BURNED)
     assert (burned[:, 1:] >= burned[:, :-1]).all()
-    out = (states == BURNED)
+    out = states == BURNED
     assert (out[:, 1:] >= out[:, :-1]).all()  # burned out stays burned out
     nf = ~lsc.burnable.reshape(50, 50)
     assert (states[:, :, nf] == NONFUEL).all() and not (states[:, :, ~nf] == NONFUEL).any()
@@ -283,9 +287,23 @@ def test_simulate_writes_byte_identical_cell2fire_grids(tmp_path, reference):
     ref = reference["Sub40x40"]
     for k in range(3):
         out = tmp_path / f"sim{k}"
-        code = main(["simulate", "--instance", "Sub40x40", "--hours", "8", "--ignition",
-                     str(int(ref["ignition_cell"][k])), "--weather", str(ref["weather_file"][k]),
-                     "--grid-numbering", "cell2fire", "--out", str(out)])
+        code = main(
+            [
+                "simulate",
+                "--instance",
+                "Sub40x40",
+                "--hours",
+                "8",
+                "--ignition",
+                str(int(ref["ignition_cell"][k])),
+                "--weather",
+                str(ref["weather_file"][k]),
+                "--grid-numbering",
+                "cell2fire",
+                "--out",
+                str(out),
+            ]
+        )
         assert code == 0
         ours = sorted((out / "Grids" / "Grids1").glob("*.csv"))
         theirs = sorted((RAW / f"sim{k}" / "Grids" / "Grids1").glob("*.csv"))
@@ -301,9 +319,27 @@ def test_final_grid_is_the_binarys_final_grid_file(tmp_path, reference):
 
     ref = reference["Sub40x40"]
     out = tmp_path / "sim0"
-    assert main(["simulate", "--instance", "Sub40x40", "--hours", "8", "--ignition", str(int(ref["ignition_cell"][0])),
-                 "--weather", str(ref["weather_file"][0]), "--grid-numbering", "cell2fire", "--final-grid",
-                 "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                "--instance",
+                "Sub40x40",
+                "--hours",
+                "8",
+                "--ignition",
+                str(int(ref["ignition_cell"][0])),
+                "--weather",
+                str(ref["weather_file"][0]),
+                "--grid-numbering",
+                "cell2fire",
+                "--final-grid",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     ours = sorted(p.name for p in (out / "Grids" / "Grids1").glob("*.csv"))
     assert ours == [f"ForestGrid{n:02d}.csv" for n in range(9)]
     final = REFERENCE / "raw-grids-final" / "sim0" / "Grids" / "Grids1" / "ForestGrid08.csv"

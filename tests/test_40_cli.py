@@ -21,15 +21,31 @@ def run(capsys, *args):
 
 def test_simulate_single_run_writes_cell2fire_grids(tmp_path, capsys, reference):
     ref = reference["Sub40x40"]
-    code, out, err = run(capsys, "simulate", "--instance", "Sub40x40", "--hours", 8, "--ignition",
-                         ref["ignition_cell"][0], "--weather", ref["weather_file"][0], "--seed", 1,
-                         "--out", tmp_path, "--gif")
+    code, out, err = run(
+        capsys,
+        "simulate",
+        "--instance",
+        "Sub40x40",
+        "--hours",
+        8,
+        "--ignition",
+        ref["ignition_cell"][0],
+        "--weather",
+        ref["weather_file"][0],
+        "--seed",
+        1,
+        "--out",
+        tmp_path,
+        "--gif",
+    )
     assert code == 0, err
     files = sorted(p.name for p in (tmp_path / "Grids" / "Grids1").iterdir())
     assert files == [f"ForestGrid{t:02d}.csv" for t in range(9)]
     for t in range(9):
-        assert np.array_equal(io.read_forest_grid(tmp_path / "Grids" / "Grids1" / f"ForestGrid{t:02d}.csv"),
-                              ref["grids"][0, t].astype(bool))
+        assert np.array_equal(
+            io.read_forest_grid(tmp_path / "Grids" / "Grids1" / f"ForestGrid{t:02d}.csv"),
+            ref["grids"][0, t].astype(bool),
+        )
     assert (tmp_path / "Animations" / "Animation1.gif").stat().st_size > 1000
     import imageio.v3 as iio
 
@@ -44,10 +60,15 @@ def test_simulate_single_run_writes_cell2fire_grids(tmp_path, capsys, reference)
 def test_simulate_batch_reproduces_all_reference_runs(tmp_path, capsys, reference):
     ref = reference["Sub20x20"]
     runs = tmp_path / "runs.csv"
-    runs.write_text("ignition,weather,seed\n" + "".join(
-        f"{c},{w},{s}\n" for c, w, s in zip(ref["ignition_cell"], ref["weather_file"], ref["seed"], strict=True)))
-    code, _, err = run(capsys, "simulate", "--instance", "Sub20x20", "--hours", 8, "--runs", runs,
-                       "--seed", 0, "--out", tmp_path / "o")
+    runs.write_text(
+        "ignition,weather,seed\n"
+        + "".join(
+            f"{c},{w},{s}\n" for c, w, s in zip(ref["ignition_cell"], ref["weather_file"], ref["seed"], strict=True)
+        )
+    )
+    code, _, err = run(
+        capsys, "simulate", "--instance", "Sub20x20", "--hours", 8, "--runs", runs, "--seed", 0, "--out", tmp_path / "o"
+    )
     assert code == 0, err
     for k in range(len(ref["seed"])):
         for t in (0, 4, 8):
@@ -59,8 +80,22 @@ def test_simulate_same_seed_same_grids_with_noise(tmp_path, capsys):
     outs = []
     for k, seed in enumerate((4, 4, 5, 6, 7)):
         d = tmp_path / str(k)
-        code, _, err = run(capsys, "simulate", "--instance", "400cellsC1", "--hours", 6, "--ignition", 210,
-                           "--ros-cv", 1.0, "--seed", seed, "--out", d)
+        code, _, err = run(
+            capsys,
+            "simulate",
+            "--instance",
+            "400cellsC1",
+            "--hours",
+            6,
+            "--ignition",
+            210,
+            "--ros-cv",
+            1.0,
+            "--seed",
+            seed,
+            "--out",
+            d,
+        )
         assert code == 0, err
         outs.append((d / "Grids" / "Grids1" / "ForestGrid06.csv").read_text())
     assert outs[0] == outs[1]
@@ -106,10 +141,13 @@ def test_fuel_missing_from_lookup(tmp_path, capsys, instance_copy):
     assert "fuel code 31" in msg and "fbp_lookup_table.csv" in msg
 
 
-@pytest.mark.parametrize(("content", "fragment"), [
-    ("Scenario,datetime,WS,FFMC,BUI\nJCB,x,10,90,60\n", "lacks column(s) WD"),
-    ("Scenario,datetime,WS,WD,FFMC,BUI\nJCB,x,10,270,ninety,60\n", "bad.csv:2: column FFMC must be a number"),
-])
+@pytest.mark.parametrize(
+    ("content", "fragment"),
+    [
+        ("Scenario,datetime,WS,FFMC,BUI\nJCB,x,10,90,60\n", "lacks column(s) WD"),
+        ("Scenario,datetime,WS,WD,FFMC,BUI\nJCB,x,10,270,ninety,60\n", "bad.csv:2: column FFMC must be a number"),
+    ],
+)
 def test_bad_weather(tmp_path, capsys, content, fragment):
     w = tmp_path / "bad.csv"
     w.write_text(content)
@@ -127,8 +165,19 @@ def test_ignition_out_of_range_and_on_nonfuel(tmp_path, capsys):
 def test_more_hours_than_weather_rows(tmp_path, capsys):
     msg = _bad(tmp_path, capsys, "simulate", "--instance", "Sub40x40", "--hours", 9, "--ignition", 1065)
     assert "Sub40x40/Weather.csv: has 7 hourly rows, which cover 7 h of fire" in msg and "--hold-weather" in msg
-    code, _, err = run(capsys, "simulate", "--instance", "Sub40x40", "--hours", 9, "--ignition", 1065,
-                       "--hold-weather", "--out", tmp_path / "held")
+    code, _, err = run(
+        capsys,
+        "simulate",
+        "--instance",
+        "Sub40x40",
+        "--hours",
+        9,
+        "--ignition",
+        1065,
+        "--hold-weather",
+        "--out",
+        tmp_path / "held",
+    )
     assert code == 0, err
     assert (tmp_path / "held" / "Grids" / "Grids1" / "ForestGrid09.csv").exists()
 
@@ -148,8 +197,11 @@ def test_bad_runs_file(tmp_path, capsys):
 
 def test_console_script_exit_code_and_help(tmp_path):
     exe = [sys.executable, "-m", "pyroswarm.cli"]
-    r = subprocess.run([*exe, "simulate", "--instance", "Nowhere", "--hours", "2", "--out", str(tmp_path)],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        [*exe, "simulate", "--instance", "Nowhere", "--hours", "2", "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
     r = subprocess.run([*exe, "simulate", "--help"], capture_output=True, text=True)
     assert r.returncode == 0 and "--runs" in r.stdout

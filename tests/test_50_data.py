@@ -137,8 +137,10 @@ def test_grids_folder_as_data(tmp_path):
         (c2f / f"Grids{k}").mkdir(parents=True)
         shutil.copy(tmp_path / "Grids" / f"Grids{k}" / "ForestGrid00.csv", c2f / f"Grids{k}" / "ForestGrid00.csv")
         for h in range(2, 9):
-            shutil.copy(tmp_path / "Grids" / f"Grids{k}" / f"ForestGrid{h:02d}.csv",
-                        c2f / f"Grids{k}" / f"ForestGrid{h - 1:02d}.csv")
+            shutil.copy(
+                tmp_path / "Grids" / f"Grids{k}" / f"ForestGrid{h:02d}.csv",
+                c2f / f"Grids{k}" / f"ForestGrid{h - 1:02d}.csv",
+            )
     c = grids_dataset(lsc, runs, tmp_path / "c2f", numbering="cell2fire")
     assert c.n_pairs == 12 and c.meta["numbering"] == "cell2fire"
     for env, ref in zip(c.envs, ds.envs, strict=True):

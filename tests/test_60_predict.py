@@ -26,8 +26,10 @@ def tiny_data():
 @pytest.fixture(scope="module")
 def trained(tiny_data):
     torch.set_num_threads(2)
-    return {k: train_model(tiny_data, k, seed=0, max_epochs=5, patience=5, batch_size=16, hidden_u=12, hidden_z=6)
-            for k in ("s", "sq")}
+    return {
+        k: train_model(tiny_data, k, seed=0, max_epochs=5, patience=5, batch_size=16, hidden_u=12, hidden_z=6)
+        for k in ("s", "sq")
+    }
 
 
 def midpoint_violations(net: ConvPICNN, x: torch.Tensor, ya: torch.Tensor, yb: torch.Tensor) -> tuple[int, float]:
@@ -52,8 +54,11 @@ def test_convex_in_the_convex_input_untrained_and_trained(kind, trained, tiny_da
     checked = 0
     for net in nets:
         for trial in range(5):
-            x = torch.randn((4, in_x, 16, 16), generator=gen, dtype=torch.float64) if trial < 4 \
+            x = (
+                torch.randn((4, in_x, 16, 16), generator=gen, dtype=torch.float64)
+                if trial < 4
                 else torch.from_numpy(fx_real).double()
+            )
             shape = (x.shape[0], in_y, *x.shape[2:])
             ya = torch.rand(shape, generator=gen, dtype=torch.float64) * 3 - 1
             yb = torch.rand(shape, generator=gen, dtype=torch.float64) * 3 - 1
@@ -71,9 +76,15 @@ def test_a_nonconvex_net_is_caught():
             w.weight.copy_(-w.weight.abs() * 5)
     gen = torch.Generator().manual_seed(0)
     x = torch.randn((8, 3, 10, 10), generator=gen, dtype=torch.float64)
-    worst = max(midpoint_violations(net, x, torch.rand((8, 1, 10, 10), generator=gen, dtype=torch.float64) * 4 - 2,
-                                    torch.rand((8, 1, 10, 10), generator=gen, dtype=torch.float64) * 4 - 2)[1]
-                for _ in range(5))
+    worst = max(
+        midpoint_violations(
+            net,
+            x,
+            torch.rand((8, 1, 10, 10), generator=gen, dtype=torch.float64) * 4 - 2,
+            torch.rand((8, 1, 10, 10), generator=gen, dtype=torch.float64) * 4 - 2,
+        )[1]
+        for _ in range(5)
+    )
     assert worst > 1e-6
 
 
@@ -153,5 +164,6 @@ def test_epigraph_on_the_window_around_the_fire_equals_the_whole_grids():
     near = sur.epigraph_near(x, q, lsc.value, st.ever_ignited()[0])
     assert near.n_z == full.n_z and np.array_equal(np.sort(near.z_cell), np.sort(full.z_cell))
     qs = np.random.default_rng(0).integers(0, 2, (len(q), 6)).astype(float)
-    assert np.allclose(full.const + full.obj @ full.forward(qs), near.const + near.obj @ near.forward(qs),
-                       rtol=0, atol=1e-9)
+    assert np.allclose(
+        full.const + full.obj @ full.forward(qs), near.const + near.obj @ near.forward(qs), rtol=0, atol=1e-9
+    )

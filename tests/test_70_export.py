@@ -93,8 +93,13 @@ def _lp_minimum(ep, lin, cost, lo, hi):
     a = coo_matrix((ep.a_vals, (ep.a_rows, ep.a_cols)), shape=(nz, nz)).toarray()
     b = coo_matrix((ep.b_vals, (ep.b_rows, ep.b_cols)), shape=(nz, nq)).toarray()
     a_ub = hstack([coo_matrix(b), coo_matrix(a - np.eye(nz))]) if nz else np.zeros((0, nq))
-    res = linprog(np.concatenate([lin + cost, ep.obj]), A_ub=a_ub, b_ub=-ep.c,
-                  bounds=list(zip(lo, hi, strict=True)) + [(0, None)] * nz, method="highs")
+    res = linprog(
+        np.concatenate([lin + cost, ep.obj]),
+        A_ub=a_ub,
+        b_ub=-ep.c,
+        bounds=list(zip(lo, hi, strict=True)) + [(0, None)] * nz,
+        method="highs",
+    )
     assert res.status == 0
     return res.fun + ep.const
 
@@ -118,8 +123,9 @@ def test_reduced_epigraph_is_the_same_function_and_the_same_lp(net_and_surrogate
             q = lo + (hi - lo) * np.where(rng.random(14) < 0.5, rng.random(14), rng.random(14) < 0.5)
             assert red.value(q) + lin @ q == pytest.approx(ep.value(q), rel=1e-10, abs=1e-10)
         cost = rng.normal(0, 2.0, 14)
-        assert _lp_minimum(red, lin, cost, lo, hi) == pytest.approx(_lp_minimum(ep, np.zeros(14), cost, lo, hi),
-                                                                    rel=1e-7, abs=1e-7)
+        assert _lp_minimum(red, lin, cost, lo, hi) == pytest.approx(
+            _lp_minimum(ep, np.zeros(14), cost, lo, hi), rel=1e-7, abs=1e-7
+        )
     fixed = (rng.random(14) < 0.5).astype(float)
     red, lin = ep.reduced(fixed, fixed)
     assert red.n_z == 0 and red.const + lin @ fixed == pytest.approx(ep.value(fixed), rel=1e-10)
@@ -131,16 +137,20 @@ def test_planner_side_does_not_import_torch():
     import subprocess
     import sys
 
-    code = ("import sys\n"
-            "import pyroswarm.plan, pyroswarm.mission.env, pyroswarm.mission.gym\n"
-            "from pyroswarm.mission.episode import run_episode\n"
-            "run_episode('forest20-c', 'mip-ccro', 1)\n"
-            "print(sorted(m for m in ('torch', 'pygad') if m in sys.modules))\n")
+    code = (
+        "import sys\n"
+        "import pyroswarm.plan, pyroswarm.mission.env, pyroswarm.mission.gym\n"
+        "from pyroswarm.mission.episode import run_episode\n"
+        "run_episode('forest20-c', 'mip-ccro', 1)\n"
+        "print(sorted(m for m in ('torch', 'pygad') if m in sys.modules))\n"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
-    code = ("import sys\nfrom pyroswarm.cli import main\n"
-            "main(['simulate', '--instance', 'Sub20x20', '--hours', '2', '--ignition', '95', '--out', sys.argv[1]])\n"
-            "print(sorted(m for m in ('torch', 'pyscipopt', 'pygad', 'gymnasium', 'ray') if m in sys.modules))\n")
+    code = (
+        "import sys\nfrom pyroswarm.cli import main\n"
+        "main(['simulate', '--instance', 'Sub20x20', '--hours', '2', '--ignition', '95', '--out', sys.argv[1]])\n"
+        "print(sorted(m for m in ('torch', 'pyscipopt', 'pygad', 'gymnasium', 'ray') if m in sys.modules))\n"
+    )
     import tempfile
 
     with tempfile.TemporaryDirectory() as tmp:

@@ -18,13 +18,44 @@ def run(capsys, *args):
 
 def test_dataset_train_evaluate(tmp_path, capsys, reference):
     data = tmp_path / "d.npz"
-    code, out, err = run(capsys, "dataset", "--environments", 3, "--fires", 2, "--quench-variants", 1,
-                         "--workers", 1, "--seed", 1, "--out", data)
+    code, out, err = run(
+        capsys,
+        "dataset",
+        "--environments",
+        3,
+        "--fires",
+        2,
+        "--quench-variants",
+        1,
+        "--workers",
+        1,
+        "--seed",
+        1,
+        "--out",
+        data,
+    )
     assert code == 0, err
     assert data.exists() and "3 environments" in out
     model = tmp_path / "m.pt"
-    code, out, err = run(capsys, "train", "--model", "sq", "--data", data, "--epochs", 1, "--hidden-u", 8,
-                         "--hidden-z", 4, "--seed", 0, "--json", "--out", model)
+    code, out, err = run(
+        capsys,
+        "train",
+        "--model",
+        "sq",
+        "--data",
+        data,
+        "--epochs",
+        1,
+        "--hidden-u",
+        8,
+        "--hidden-z",
+        4,
+        "--seed",
+        0,
+        "--json",
+        "--out",
+        model,
+    )
     assert code == 0, err
     scores = json.loads(out.strip().splitlines()[-1])
     assert set(scores) >= {"all", "frontier", "persistence"} and "iou" in scores["frontier"]
@@ -39,10 +70,22 @@ def test_dataset_train_evaluate(tmp_path, capsys, reference):
     for k in range(3):
         io.write_grids(tmp_path / "g" / "Grids" / f"Grids{k + 1}", ref["grids"][k].astype(bool))
     runs = tmp_path / "runs.csv"
-    runs.write_text("ignition,weather\n" + "".join(f"{ref['ignition_cell'][k]},{ref['weather_file'][k]}\n"
-                                                 for k in range(3)))
-    code, out, err = run(capsys, "evaluate", "--model", model, "--instance", "Sub20x20", "--runs", runs,
-                         "--grids", tmp_path / "g", "--json")
+    runs.write_text(
+        "ignition,weather\n" + "".join(f"{ref['ignition_cell'][k]},{ref['weather_file'][k]}\n" for k in range(3))
+    )
+    code, out, err = run(
+        capsys,
+        "evaluate",
+        "--model",
+        model,
+        "--instance",
+        "Sub20x20",
+        "--runs",
+        runs,
+        "--grids",
+        tmp_path / "g",
+        "--json",
+    )
     assert code == 0, err
     # persistence over all cells is what the reference README says it is for these grids (0.972 on all 20)
     assert 0.9 < json.loads(out)["persistence"]["all"]["accuracy"] < 1.0
@@ -71,12 +114,25 @@ def test_predict_bad_input(tmp_path, capsys):
 
 def test_train_writes_model_and_surrogate_as_a_pair_or_not_at_all(tmp_path, capsys, monkeypatch):
     data = tmp_path / "d.npz"
-    code, _, err = run(capsys, "dataset", "--environments", 2, "--fires", 1, "--quench-variants", 1,
-                       "--workers", 1, "--seed", 2, "--out", data)
+    code, _, err = run(
+        capsys,
+        "dataset",
+        "--environments",
+        2,
+        "--fires",
+        1,
+        "--quench-variants",
+        1,
+        "--workers",
+        1,
+        "--seed",
+        2,
+        "--out",
+        data,
+    )
     assert code == 0, err
     model = tmp_path / "m.pt"
-    args = ("train", "--model", "sq", "--data", data, "--epochs", 1, "--hidden-u", 4, "--hidden-z", 2,
-            "--out", model)
+    args = ("train", "--model", "sq", "--data", data, "--epochs", 1, "--hidden-u", 4, "--hidden-z", 2, "--out", model)
     code, _, err = run(capsys, *args)
     assert code == 0, err
     pair = {p.name: p.read_bytes() for p in (model, tmp_path / "m.surrogate.npz")}

@@ -31,8 +31,9 @@ def surrogate():
     return ConvexSurrogate.from_model(SpreadModel("sq", net, {}))
 
 
-def random_instance(rng, surrogate, *, size=8, fires=(2, 5), drones=(1, 3), bases=(1, 2), slot=30.0, burn=1.0,
-                    future=False):
+def random_instance(
+    rng, surrogate, *, size=8, fires=(2, 5), drones=(1, 3), bases=(1, 2), slot=30.0, burn=1.0, future=False
+):
     """A random slot; with `future`, the default objective's linear terms too (a random value of the
     future per cell, some 0, and quenched cells counted as burned)."""
     burning = np.zeros((size, size), dtype=bool)
@@ -56,11 +57,27 @@ def random_instance(rng, surrogate, *, size=8, fires=(2, 5), drones=(1, 3), base
     if future:
         fut = np.where(rng.random(cells.size) < 0.3, 0.0, rng.uniform(0.0, 5.0, cells.size))
         qv = np.ones(cells.size)
-    return build_instance(burning, intensity, 100.0, base_rc, tuple("ABCD"[:nb]), drone_base, battery, available,
-                          slot_minutes=slot, speed_m_per_min=300.0, battery_range_m=6000.0, kw_per_drop=4000.0,
-                          safe_distance_m=150.0, risk=0.1, delivery=DeliveryModel(3.0, 0.5, 200.0),
-                          weights=Weights(burn=burn, base=0.3, move=0.0005), epigraph=ep, future=fut,
-                          quenched_value=qv)
+    return build_instance(
+        burning,
+        intensity,
+        100.0,
+        base_rc,
+        tuple("ABCD"[:nb]),
+        drone_base,
+        battery,
+        available,
+        slot_minutes=slot,
+        speed_m_per_min=300.0,
+        battery_range_m=6000.0,
+        kw_per_drop=4000.0,
+        safe_distance_m=150.0,
+        risk=0.1,
+        delivery=DeliveryModel(3.0, 0.5, 200.0),
+        weights=Weights(burn=burn, base=0.3, move=0.0005),
+        epigraph=ep,
+        future=fut,
+        quenched_value=qv,
+    )
 
 
 def brute_force(inst):
@@ -82,8 +99,14 @@ def tiny_cases(rng, surrogate, count, burns=(1.0, 30.0, 300.0), future=None):
     (k, inst, best); the value-of-the-future terms on every second one unless `future` is given."""
     k = 0
     while k < count:
-        inst = random_instance(rng, surrogate, fires=(2, 4), drones=(1, 3), burn=float(rng.choice(burns)),
-                               future=k % 2 == 1 if future is None else future)
+        inst = random_instance(
+            rng,
+            surrogate,
+            fires=(2, 4),
+            drones=(1, 3),
+            burn=float(rng.choice(burns)),
+            future=k % 2 == 1 if future is None else future,
+        )
         best, n = brute_force(inst)
         if n == 0 or n > 12:
             continue
@@ -193,8 +216,15 @@ def test_benders_equals_mip_ccro(surrogate):
     rng = np.random.default_rng(31)
     done = 0
     while done < 20:
-        inst = random_instance(rng, surrogate, fires=(3, 6), drones=(2, 5), bases=(2, 4),
-                               burn=float(rng.choice([5.0, 50.0, 300.0])), future=done % 2 == 1)
+        inst = random_instance(
+            rng,
+            surrogate,
+            fires=(3, 6),
+            drones=(2, 5),
+            bases=(2, 4),
+            burn=float(rng.choice([5.0, 50.0, 300.0])),
+            future=done % 2 == 1,
+        )
         if not inst.usable().any():
             continue
         mono = PLANNERS["mip-ccro"](inst, time_limit=30, gap=0.0)
@@ -217,8 +247,9 @@ def test_relaxation_cuts_bound_the_slot_value_at_every_base_set(surrogate):
         if not inst.usable().any() or inst.base_safe.sum() < 2:
             continue
         safe = np.flatnonzero(inst.base_safe)
-        subsets = [np.isin(np.arange(inst.n_bases), s) for r in range(len(safe) + 1)
-                   for s in itertools.combinations(safe, r)]
+        subsets = [
+            np.isin(np.arange(inst.n_bases), s) for r in range(len(safe) + 1) for s in itertools.combinations(safe, r)
+        ]
         q = []
         for b in subsets:
             res = solve_slot(inst, "q", fixed_bases=b, gap=0.0)
@@ -311,8 +342,11 @@ def test_whole_cell_rule_in_validator_score_and_heuristics(surrogate):
         usable = inst.usable()
         genome = rng.random(int(usable.sum())) < 0.6
         greedy = [(s.drone, s.cell) for s in plan_greedy(inst).sorties]
-        for sorties in (plan_greedy(inst).sorties, order_sorties(inst, repair(inst, np.argwhere(usable), genome)),
-                        order_sorties(inst, improve_plan(inst, greedy))):
+        for sorties in (
+            plan_greedy(inst).sorties,
+            order_sorties(inst, repair(inst, np.argwhere(usable), genome)),
+            order_sorties(inst, improve_plan(inst, greedy)),
+        ):
             drops = np.bincount([s.cell for s in sorties], minlength=inst.n_cells)
             assert np.all((drops == 0) | (drops == inst.drops_needed)), k
         # a plan with one drop short on a cell needing two
@@ -355,9 +389,15 @@ def test_local_search_never_worsens_and_stays_feasible(surrogate):
     better = 0
     for k in range(300):
         big = k % 3 == 0
-        inst = random_instance(rng, surrogate, size=12 if big else 8, fires=(4, 14) if big else (0, 6),
-                               drones=(2, 6) if big else (0, 4), burn=float(rng.choice([1.0, 30.0, 300.0])),
-                               future=k % 2 == 1)
+        inst = random_instance(
+            rng,
+            surrogate,
+            size=12 if big else 8,
+            fires=(4, 14) if big else (0, 6),
+            drones=(2, 6) if big else (0, 4),
+            burn=float(rng.choice([1.0, 30.0, 300.0])),
+            future=k % 2 == 1,
+        )
         start = plan_greedy(inst)
         pairs = improve_plan(inst, [(s.drone, s.cell) for s in start.sorties])
         assert pairs == improve_plan(inst, [(s.drone, s.cell) for s in start.sorties])  # deterministic
@@ -422,8 +462,9 @@ def test_y_dive_returns_valid_whole_cell_plans(surrogate):
     rng = np.random.default_rng(19)
     plans = 0
     for k in range(40):
-        inst = random_instance(rng, surrogate, size=12, fires=(8, 16), drones=(4, 8), bases=(2, 3), burn=30.0,
-                               future=True)
+        inst = random_instance(
+            rng, surrogate, size=12, fires=(8, 16), drones=(4, 8), bases=(2, 3), burn=30.0, future=True
+        )
         m = pyscipopt.Model()
         m.hideOutput()
         _set_params(m, 20.0, 1e-3, 0, None)
@@ -436,8 +477,9 @@ def test_y_dive_returns_valid_whole_cell_plans(surrogate):
             ones = [i for i, v in aux["y"].items() if v.getLPSol() > 1 - 1e-6]
         except Exception:  # noqa: BLE001 - no root LP (solved in presolve)
             continue
-        plan = _y_dive(pyscipopt, inst, aux, chance=True, sortie_cap=None, fixed_bases=None, time_limit=20.0,
-                       gap=1e-3, params=None)
+        plan = _y_dive(
+            pyscipopt, inst, aux, chance=True, sortie_cap=None, fixed_bases=None, time_limit=20.0, gap=1e-3, params=None
+        )
         if plan is None:
             continue
         sorties = order_sorties(inst, plan)
@@ -614,8 +656,17 @@ def test_pattern_plan_is_feasible_and_never_worse_than_its_start(surrogate):
     rng = np.random.default_rng(12)
     better = 0
     for k in range(40):
-        inst = random_instance(rng, surrogate, size=14, fires=(10, 24), drones=(4, 10), bases=(2, 3),
-                               burn=float(rng.choice([30.0, 300.0])), future=True, slot=float(rng.choice([20.0, 30.0])))
+        inst = random_instance(
+            rng,
+            surrogate,
+            size=14,
+            fires=(10, 24),
+            drones=(4, 10),
+            bases=(2, 3),
+            burn=float(rng.choice([30.0, 300.0])),
+            future=True,
+            slot=float(rng.choice([20.0, 30.0])),
+        )
         inst.battery[:] = 1.0  # interchangeable drones per base, as at a mission's start
         start = [(s.drone, s.cell) for s in polished_start(inst)]
         fixed = None
@@ -676,11 +727,27 @@ def test_a_base_flying_few_of_its_drones_pays_its_whole_cost_in_the_bound(surrog
     intensity = np.full((6, 6), 1000.0)  # one drop a cell
     cells = np.flatnonzero(burning.reshape(-1))
     ep = surrogate.epigraph(np.random.default_rng(5).normal(size=(N_CH, 6, 6)), cells)
-    inst = build_instance(burning, intensity, 100.0, np.array([[0, 0]]), ("A",), np.zeros(12, dtype=np.int64),
-                          np.ones(12), np.ones(12, dtype=bool), slot_minutes=30.0, speed_m_per_min=300.0,
-                          battery_range_m=6000.0, kw_per_drop=4000.0, safe_distance_m=150.0, risk=0.1,
-                          delivery=DeliveryModel(3.0, 0.5, 200.0), weights=Weights(burn=50.0, base=5.0, move=0.0005),
-                          epigraph=ep, future=np.full(2, 3.0), quenched_value=np.ones(2))
+    inst = build_instance(
+        burning,
+        intensity,
+        100.0,
+        np.array([[0, 0]]),
+        ("A",),
+        np.zeros(12, dtype=np.int64),
+        np.ones(12),
+        np.ones(12, dtype=bool),
+        slot_minutes=30.0,
+        speed_m_per_min=300.0,
+        battery_range_m=6000.0,
+        kw_per_drop=4000.0,
+        safe_distance_m=150.0,
+        risk=0.1,
+        delivery=DeliveryModel(3.0, 0.5, 200.0),
+        weights=Weights(burn=50.0, base=5.0, move=0.0005),
+        epigraph=ep,
+        future=np.full(2, 3.0),
+        quenched_value=np.ones(2),
+    )
     from pyroswarm.plan.scip import solve_slot
 
     best = solve_slot(inst, "mip-ccro", time_limit=30.0, gap=1e-9, patterns=False).objective  # the per-drone model
@@ -742,8 +809,9 @@ def test_branch_and_price_optimum_agrees_with_the_per_drone_model(surrogate):
     rng = np.random.default_rng(41)
     proven = nodes = fixed = 0
     for _ in range(12):
-        inst = random_instance(rng, surrogate, size=12, fires=(8, 14), drones=(4, 7), bases=(2, 3), burn=300.0,
-                               future=True, slot=20.0)
+        inst = random_instance(
+            rng, surrogate, size=12, fires=(8, 14), drones=(4, 7), bases=(2, 3), burn=300.0, future=True, slot=20.0
+        )
         inst.battery[:] = 1.0
         start = [(s.drone, s.cell) for s in polished_start(inst)]
         info = pattern_plan(inst, start, time_limit=20.0, gap=1e-4)
@@ -762,8 +830,9 @@ def test_branch_and_price_optimum_agrees_with_the_per_drone_model(surrogate):
     rng = np.random.default_rng(7)
     open_children = 0
     for _ in range(8):
-        inst = random_instance(rng, surrogate, size=16, fires=(18, 26), drones=(6, 9), bases=(2, 3), burn=300.0,
-                               future=True, slot=20.0)
+        inst = random_instance(
+            rng, surrogate, size=16, fires=(18, 26), drones=(6, 9), bases=(2, 3), burn=300.0, future=True, slot=20.0
+        )
         inst.battery[:] = 1.0
         start = [(s.drone, s.cell) for s in polished_start(inst)]
         short, outs = _stopped_after_first_branching(inst, start)
@@ -795,11 +864,26 @@ def _far_slot(rng, surrogate, base_rc, drone_base, future=False):
     ep = surrogate.epigraph(rng.normal(size=(N_CH, 10, 10)), cells)
     extra = dict(future=rng.uniform(0.0, 5.0, len(cells)), quenched_value=np.ones(len(cells))) if future else {}
     n = len(drone_base)
-    return build_instance(burning, intensity, 100.0, np.asarray(base_rc), tuple("ABCD"[:len(base_rc)]),
-                          np.asarray(drone_base, dtype=np.int64), np.ones(n), np.ones(n, dtype=bool),
-                          slot_minutes=40.0, speed_m_per_min=600.0, battery_range_m=20000.0, kw_per_drop=4000.0,
-                          safe_distance_m=150.0, risk=0.1, delivery=DeliveryModel(3.0, 0.5, 200.0),
-                          weights=Weights(burn=50.0, base=5.0, move=0.0005), epigraph=ep, **extra)
+    return build_instance(
+        burning,
+        intensity,
+        100.0,
+        np.asarray(base_rc),
+        tuple("ABCD"[: len(base_rc)]),
+        np.asarray(drone_base, dtype=np.int64),
+        np.ones(n),
+        np.ones(n, dtype=bool),
+        slot_minutes=40.0,
+        speed_m_per_min=600.0,
+        battery_range_m=20000.0,
+        kw_per_drop=4000.0,
+        safe_distance_m=150.0,
+        risk=0.1,
+        delivery=DeliveryModel(3.0, 0.5, 200.0),
+        weights=Weights(burn=50.0, base=5.0, move=0.0005),
+        epigraph=ep,
+        **extra,
+    )
 
 
 def _one_class(inst):
@@ -811,7 +895,7 @@ def _one_class(inst):
     c = _Class(inst, drones, np.flatnonzero(usable[:, drones[0]]))
     assert c.enumerate(10**6)
     ptr, idx = c.inc.indptr, c.inc.indices
-    return c, [tuple(sorted(int(i) for i in c.cells[idx[ptr[p]:ptr[p + 1]]])) for p in range(c.inc.shape[0])]
+    return c, [tuple(sorted(int(i) for i in c.cells[idx[ptr[p] : ptr[p + 1]]])) for p in range(c.inc.shape[0])]
 
 
 def test_partial_pricing_loses_nothing(surrogate, monkeypatch):
@@ -880,8 +964,11 @@ def test_each_branching_splits_the_whole_ys_of_its_node_in_two():
             continue
 
         def holds(z, lo, hi, grp, groups=groups):
-            return bool((z >= lo).all() and (z <= hi).all()
-                        and all(grp[0][k] - 1e-9 <= z[g].sum() <= grp[1][k] + 1e-9 for k, g in enumerate(groups)))
+            return bool(
+                (z >= lo).all()
+                and (z <= hi).all()
+                and all(grp[0][k] - 1e-9 <= z[g].sum() <= grp[1][k] + 1e-9 for k, g in enumerate(groups))
+            )
 
         kids = _branch(yc, lo, hi, (gl.copy(), gu.copy()), groups, need)
         assert len(kids) == 2
@@ -900,8 +987,9 @@ def test_each_branching_splits_the_whole_ys_of_its_node_in_two():
 def _tight_slot(rng, surrogate, *, size: int, fires: tuple[int, int], drones: tuple[int, int], slot: float):
     """A random slot of 1-2 bases with full batteries whose cells need at least 1-4 drops each (drawn):
     tight packings, and several cells sharing a drop count."""
-    inst = random_instance(rng, surrogate, size=size, fires=fires, drones=drones, bases=(1, 2), burn=300.0,
-                           future=True, slot=slot)
+    inst = random_instance(
+        rng, surrogate, size=size, fires=fires, drones=drones, bases=(1, 2), burn=300.0, future=True, slot=slot
+    )
     inst.battery[:] = 1.0
     inst.drops_needed[:] = np.maximum(inst.drops_needed, rng.integers(1, 5, inst.n_cells))
     return inst
@@ -1060,7 +1148,7 @@ def test_the_leaf_dive_gives_valid_plans_for_its_y_and_restores_the_master(surro
                 assert sorted({s.cell for s in sorties}) == cells
                 floored += calls[0] >= 3
             model = master.h.getLp()
-            assert (np.asarray(model.col_lower_)[master.n0:] == 0.0).all()
-            assert (np.asarray(model.col_upper_)[master.n0:] >= 1e30).all()
+            assert (np.asarray(model.col_lower_)[master.n0 :] == 0.0).all()
+            assert (np.asarray(model.col_upper_)[master.n0 :] >= 1e30).all()
     assert plans >= 40 and at_optimum >= 16 and fractional >= 3, (plans, at_optimum, fractional)
     assert floors >= 2 and floored >= 1, (floors, floored)  # 3 and 3 when written

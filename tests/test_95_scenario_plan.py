@@ -26,19 +26,26 @@ def test_bundled_scenario_loads_with_every_section(scenario_text):
     assert w.ignitions == (820,) and len(w.drone_base) == 12
 
 
-@pytest.mark.parametrize(("edit", "fragment"), [
-    (lambda t: t.replace("horizon_slots = 12", "horizon_slot = 12"),
-     "unknown key horizon_slot (did you mean 'horizon_slots'?)"),
-    (lambda t: t.replace("risk = 0.05", "risk = \"low\""), "safety.risk: expected a number, got str 'low'"),
-    (lambda t: t.replace("risk = 0.05", "risk = 1.5"), "safety.risk: expected a number in (0, 1), got 1.5"),
-    (lambda t: t.replace("[delivery]", "[delivry]"), "unknown key delivry (did you mean 'delivery'?)"),
-    (lambda t: t.replace("row = 39", "row = 45"), "fleet.bases[1] (B) at row 45, col 39 is off the 40x40 grid"),
-    (lambda t: t.replace("cells = [820]", "cells = [1]"), "cell 1 (row 0, col 0) of Sub40x40 is non-fuel"),
-    (lambda t: t.replace("cells = [820]", "cells = [99999]"), "cell 99999 is out of range"),
-    (lambda t: t.replace("drones = 6\n[[fleet.bases]]", "drones = 6\ndrone = 1\n[[fleet.bases]]"),
-     "fleet.bases[0]: unknown key drone (did you mean 'drones'?)"),
-    (lambda t: t + "\n[[[broken", "not valid TOML"),
-])
+@pytest.mark.parametrize(
+    ("edit", "fragment"),
+    [
+        (
+            lambda t: t.replace("horizon_slots = 12", "horizon_slot = 12"),
+            "unknown key horizon_slot (did you mean 'horizon_slots'?)",
+        ),
+        (lambda t: t.replace("risk = 0.05", 'risk = "low"'), "safety.risk: expected a number, got str 'low'"),
+        (lambda t: t.replace("risk = 0.05", "risk = 1.5"), "safety.risk: expected a number in (0, 1), got 1.5"),
+        (lambda t: t.replace("[delivery]", "[delivry]"), "unknown key delivry (did you mean 'delivery'?)"),
+        (lambda t: t.replace("row = 39", "row = 45"), "fleet.bases[1] (B) at row 45, col 39 is off the 40x40 grid"),
+        (lambda t: t.replace("cells = [820]", "cells = [1]"), "cell 1 (row 0, col 0) of Sub40x40 is non-fuel"),
+        (lambda t: t.replace("cells = [820]", "cells = [99999]"), "cell 99999 is out of range"),
+        (
+            lambda t: t.replace("drones = 6\n[[fleet.bases]]", "drones = 6\ndrone = 1\n[[fleet.bases]]"),
+            "fleet.bases[0]: unknown key drone (did you mean 'drones'?)",
+        ),
+        (lambda t: t + "\n[[[broken", "not valid TOML"),
+    ],
+)
 def test_bad_scenarios(tmp_path, scenario_text, edit, fragment):
     p = tmp_path / "s.toml"
     p.write_text(edit(scenario_text))

@@ -281,8 +281,10 @@ class _Table(HTMLParser):
 @pytest.mark.slow
 def test_run_cli_writes_the_run_folder_and_the_report_reads_back(tmp_path, capsys):
     out = tmp_path / "run"
-    assert main(["run", "--scenario", "forest20-c", "--planner", "mip-ccro", "--seed", "2", "--grids",
-                 "--out", str(out)]) == 0
+    assert (
+        main(["run", "--scenario", "forest20-c", "--planner", "mip-ccro", "--seed", "2", "--grids", "--out", str(out)])
+        == 0
+    )
     summary = json.loads((out / "summary.json").read_text())
     assert set(SUMMARY_KEYS) <= set(summary) and summary["seed"] == 2 and summary["planner"] == "mip-ccro"
     rows = list(csv.DictReader((out / "slots.csv").open()))
@@ -302,16 +304,45 @@ def test_run_cli_writes_the_run_folder_and_the_report_reads_back(tmp_path, capsy
     if browser is None:
         pytest.skip("no Chromium on this machine (.ci/run installs Debian's chromium)")
     with tempfile.TemporaryDirectory() as profile:
-        dom = subprocess.run([browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
-                              "--no-first-run", "--disable-background-networking", "--disable-component-update",
-                              "--disable-sync",
-                              f"--user-data-dir={profile}", "--dump-dom", (out / "report.html").as_uri()],
-                             capture_output=True, text=True, timeout=120).stdout
+        dom = subprocess.run(
+            [
+                browser,
+                "--headless",
+                "--no-sandbox",
+                "--disable-gpu",
+                "--disable-quic",
+                "--no-first-run",
+                "--disable-background-networking",
+                "--disable-component-update",
+                "--disable-sync",
+                f"--user-data-dir={profile}",
+                "--dump-dom",
+                (out / "report.html").as_uri(),
+            ],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        ).stdout
         shot = tmp_path / "report.png"
-        subprocess.run([browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                        "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                        f"--user-data-dir={profile}", "--window-size=1000,2600", f"--screenshot={shot}",
-                        (out / "report.html").as_uri()], capture_output=True, timeout=120)
+        subprocess.run(
+            [
+                browser,
+                "--headless",
+                "--no-sandbox",
+                "--disable-gpu",
+                "--disable-quic",
+                "--no-first-run",
+                "--disable-background-networking",
+                "--disable-component-update",
+                "--disable-sync",
+                f"--user-data-dir={profile}",
+                "--window-size=1000,2600",
+                f"--screenshot={shot}",
+                (out / "report.html").as_uri(),
+            ],
+            capture_output=True,
+            timeout=120,
+        )
     from PIL import Image
 
     with Image.open(shot) as im:  # the page rendered: a full-size screenshot, not a blank one
@@ -343,11 +374,14 @@ def test_run_list_shows_every_bundled_scenario(capsys):
         assert about and about.split()[0] in out and "#" not in about
 
 
-@pytest.mark.parametrize(("edit", "fragment"), [
-    (dict(horizon_slots=None), None),
-    (dict(risk="\"low\""), "safety.risk: expected a number, got str 'low'"),
-    (dict(ros_cv=-1), "spread.ros_cv: expected a number in [0, 5], got -1"),
-])
+@pytest.mark.parametrize(
+    ("edit", "fragment"),
+    [
+        (dict(horizon_slots=None), None),
+        (dict(risk='"low"'), "safety.risk: expected a number, got str 'low'"),
+        (dict(ros_cv=-1), "spread.ros_cv: expected a number in [0, 5], got -1"),
+    ],
+)
 def test_run_cli_bad_scenarios_exit_2_with_one_line(tmp_path, capsys, edit, fragment):
     if fragment is None:  # unknown key with a did-you-mean
         text = bundled_scenarios()["forest20-a"].read_text().replace("horizon_slots", "horizon_slot")
@@ -379,8 +413,12 @@ def test_run_cli_base_off_grid_and_nonfuel_ignition(tmp_path, capsys):
 
 
 def test_demo_prints_the_table_against_none(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "pyroswarm", "demo", "--out", str(tmp_path / "demo")],
-                       capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        [sys.executable, "-m", "pyroswarm", "demo", "--out", str(tmp_path / "demo")],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 0, r.stderr
     assert "mip-ccro" in r.stdout and "none" in r.stdout and "saved" in r.stdout
     assert (tmp_path / "demo" / "report.html").exists()
@@ -406,8 +444,21 @@ def test_confidence_intervals_against_textbook_values():
 
 def test_bench_writes_csv_and_table(tmp_path, capsys):
     out = tmp_path / "bench"
-    code = main(["bench", "--scenarios", "forest20-c", "--planners", "greedy,none", "--seeds", "2", "--workers", "2",
-                 "--out", str(out)])
+    code = main(
+        [
+            "bench",
+            "--scenarios",
+            "forest20-c",
+            "--planners",
+            "greedy,none",
+            "--seeds",
+            "2",
+            "--workers",
+            "2",
+            "--out",
+            str(out),
+        ]
+    )
     assert code == 0
     rows = list(csv.DictReader((out / "episodes.csv").open()))
     assert [(r["planner"], r["seed"]) for r in rows] == [("greedy", "0"), ("greedy", "1"), ("none", "0"), ("none", "1")]
@@ -455,6 +506,7 @@ def test_episode_frames_frame_the_fire_on_a_big_landscape():
     big = np.full((2, 3000, 3000), UNBURNED, dtype=np.uint8)
     big[:, 0, 0] = BURNED
     big[:, 2999, 2999] = BURNING  # a fire spanning the grid: reduced, not cropped
-    out = episode_frames(SimpleNamespace(frames=big, base_rc=np.zeros((0, 2), int), slots=[], scenario=None),
-                         max_px=480)
+    out = episode_frames(
+        SimpleNamespace(frames=big, base_rc=np.zeros((0, 2), int), slots=[], scenario=None), max_px=480
+    )
     assert max(out.shape[1:3]) <= 480 + 46 and (out[1] == STATE_COLOURS[BURNING]).all(axis=-1).any()

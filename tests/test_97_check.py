@@ -25,8 +25,11 @@ def _scenario(tmp_path, name: str, line: str):
 
     src = bundled_scenarios()[name].read_text()
     p = tmp_path / f"{name}.toml"
-    p.write_text(src.replace("[objective]\n", f"[objective]\n{line}\n", 1) if "[objective]" in src
-                 else src + f"\n[objective]\n{line}\n")
+    p.write_text(
+        src.replace("[objective]\n", f"[objective]\n{line}\n", 1)
+        if "[objective]" in src
+        else src + f"\n[objective]\n{line}\n"
+    )
     return p
 
 
@@ -53,8 +56,14 @@ def test_the_check_flies_the_cheapest_candidate_by_its_own_runs(name, seed):
     assert check_plan(inst, plan) == []
     names = list(means)
     assert names[0] == "mip-ccro"
-    cands = rollout._unique([("mip-ccro", model), ("greedy", rollout._greedy(inst)),
-                             *rollout._minus(inst, model, rollout.CHECK_MINUS), ("none", [])])
+    cands = rollout._unique(
+        [
+            ("mip-ccro", model),
+            ("greedy", rollout._greedy(inst)),
+            *rollout._minus(inst, model, rollout.CHECK_MINUS),
+            ("none", []),
+        ]
+    )
     assert [n for n, _ in cands] == names
     costs = _costs_by_hand(ctx, inst, cands, seed, 2)
     first = costs[0]
@@ -81,8 +90,9 @@ def test_no_check_without_samples_in_the_paper_mode_or_outside_a_mission(tmp_pat
     obs, _ = env.reset(seed=0)
     assert obs.instance.context.check_samples == 2
     bare = replace(obs.instance, context=None)
-    assert _pairs(plan_mip_ccro(bare, time_limit=30.0, seed=0).sorties) == \
-        _pairs(solve_mip_ccro(bare, time_limit=30.0, seed=0).sorties)
+    assert _pairs(plan_mip_ccro(bare, time_limit=30.0, seed=0).sorties) == _pairs(
+        solve_mip_ccro(bare, time_limit=30.0, seed=0).sorties
+    )
 
 
 def test_the_checked_episode_is_seeded_and_never_dearer_than_its_candidates_say():
@@ -115,10 +125,21 @@ def test_the_over_all_tables_give_total_cost_and_compute_ratios():
     for scn in ("a", "b", "c"):
         for pl in ("mip-ccro", "greedy-threat", "rollout"):
             for seed in range(2):
-                rows.append({"scenario": scn, "scenario_arg": scn, "planner": pl, "seed": seed,
-                             "extinguished": bool(rng.random() < 0.5), "burn_cost": float(rng.uniform(1, 50)),
-                             "moves": float(rng.uniform(0, 100)), "mission_cost": float(rng.uniform(10, 900)),
-                             "solve_time_total_s": 1.0, "slots": 3, "wall_time_s": float(rng.uniform(0.1, 9))})
+                rows.append(
+                    {
+                        "scenario": scn,
+                        "scenario_arg": scn,
+                        "planner": pl,
+                        "seed": seed,
+                        "extinguished": bool(rng.random() < 0.5),
+                        "burn_cost": float(rng.uniform(1, 50)),
+                        "moves": float(rng.uniform(0, 100)),
+                        "mission_cost": float(rng.uniform(10, 900)),
+                        "solve_time_total_s": 1.0,
+                        "slots": 3,
+                        "wall_time_s": float(rng.uniform(0.1, 9)),
+                    }
+                )
     md = summary_markdown(rows, ["a", "b", "c"], ["mip-ccro", "greedy-threat", "rollout"])
     for ref in ("greedy-threat", "rollout"):
         table = md.split(f"against {ref}")[1].split("###")[0]
@@ -128,10 +149,10 @@ def test_the_over_all_tables_give_total_cost_and_compute_ratios():
         def total(pl, key):
             return sum(np.mean([r[key] for r in rows if r["planner"] == pl and r["scenario"] == s]) for s in "abc")
 
-        assert float(cells[-2]) == pytest.approx(total("mip-ccro", "mission_cost") / total(ref, "mission_cost"),
-                                                 abs=5e-4)
-        assert float(cells[-1]) == pytest.approx(total("mip-ccro", "wall_time_s") / total(ref, "wall_time_s"),
-                                                 abs=5e-3)
+        assert float(cells[-2]) == pytest.approx(
+            total("mip-ccro", "mission_cost") / total(ref, "mission_cost"), abs=5e-4
+        )
+        assert float(cells[-1]) == pytest.approx(total("mip-ccro", "wall_time_s") / total(ref, "wall_time_s"), abs=5e-3)
 
 
 def test_repeated_draws_from_one_instance_reuse_its_copula_and_draw_the_same():
@@ -156,8 +177,10 @@ def test_repeated_draws_from_one_instance_reuse_its_copula_and_draw_the_same():
             assert np.array_equal(got, uncached(mu, sigma, seed))
     mu, sigma = mats[0]
     same_values = (mu.copy(), sigma.copy() * 2.0)  # other arrays: recomputed, not served the kept copula
-    assert not np.allclose(delivery.sample_tau(*same_values, np.random.default_rng(1)),
-                           delivery.sample_tau(mu, sigma, np.random.default_rng(1)))
+    assert not np.allclose(
+        delivery.sample_tau(*same_values, np.random.default_rng(1)),
+        delivery.sample_tau(mu, sigma, np.random.default_rng(1)),
+    )
 
 
 def test_past_its_deadline_the_check_runs_only_the_first_draw():
@@ -166,7 +189,13 @@ def test_past_its_deadline_the_check_runs_only_the_first_draw():
     inst, ctx = obs.instance, obs.instance.context
     model = solve_mip_ccro(inst, time_limit=30.0, seed=0).sorties
     _, _, late = rollout.check(ctx, inst, model, seed=0, samples=2, deadline=0.0)
-    cands = rollout._unique([("mip-ccro", model), ("greedy", rollout._greedy(inst)),
-                             *rollout._minus(inst, model, rollout.CHECK_MINUS), ("none", [])])
+    cands = rollout._unique(
+        [
+            ("mip-ccro", model),
+            ("greedy", rollout._greedy(inst)),
+            *rollout._minus(inst, model, rollout.CHECK_MINUS),
+            ("none", []),
+        ]
+    )
     first = _costs_by_hand(ctx, inst, cands, 0, 1)[0]
     assert np.allclose([late[n] for n, _ in cands], first)

@@ -136,12 +136,15 @@ def test_same_seed_same_clairvoyant_episode():
     assert {k: v for k, v in a.items() if k not in TIMING_KEYS} == {k: v for k, v in b.items() if k not in TIMING_KEYS}
 
 
-@pytest.mark.parametrize(("scenario", "seed", "greedy_slots"), [
-    pytest.param("forest20-a", 0, 0, id="forest20-a-first-slot"),
-    pytest.param("forest20-d", 2, 0, id="forest20-d-first-slot"),
-    pytest.param("forest20-b", 1, 1, id="forest20-b-after-a-greedy-slot"),
-    pytest.param("suite:8:1", 0, 0, id="suite8-001-ros-noise"),
-])
+@pytest.mark.parametrize(
+    ("scenario", "seed", "greedy_slots"),
+    [
+        pytest.param("forest20-a", 0, 0, id="forest20-a-first-slot"),
+        pytest.param("forest20-d", 2, 0, id="forest20-d-first-slot"),
+        pytest.param("forest20-b", 1, 1, id="forest20-b-after-a-greedy-slot"),
+        pytest.param("suite:8:1", 0, 0, id="suite8-001-ros-noise"),
+    ],
+)
 @pytest.mark.slow
 def test_the_clones_predicted_cost_is_the_realised_cost(tmp_path, scenario, seed, greedy_slots):
     """Clairvoyant's chosen sequence, flown by the real episode, costs exactly what the clone said."""
@@ -165,13 +168,16 @@ def test_the_clones_predicted_cost_is_the_realised_cost(tmp_path, scenario, seed
     assert cost == pytest.approx(kept["predicted"], rel=1e-12, abs=1e-9)
 
 
-@pytest.mark.parametrize(("scenario", "seed"), [
-    pytest.param("forest20-a", 1, id="forest20-a"),
-    pytest.param("forest20-b", 0, id="forest20-b"),
-    pytest.param("forest20-c", 0, id="forest20-c"),
-    pytest.param("forest20-d", 1, id="forest20-d"),
-    pytest.param("suite:8:0", 1, id="suite8-000"),
-])
+@pytest.mark.parametrize(
+    ("scenario", "seed"),
+    [
+        pytest.param("forest20-a", 1, id="forest20-a"),
+        pytest.param("forest20-b", 0, id="forest20-b"),
+        pytest.param("forest20-c", 0, id="forest20-c"),
+        pytest.param("forest20-d", 1, id="forest20-d"),
+        pytest.param("suite:8:0", 1, id="suite8-000"),
+    ],
+)
 def test_never_worse_than_greedy_every_plan_valid(tmp_path, scenario, seed):
     """Greedy's whole episode is clairvoyant's first incumbent and the incumbent is a candidate every
     slot, so the realised cost is at most the first prediction, which is at most greedy's."""
@@ -243,8 +249,9 @@ def test_valid_plans_are_every_plan_or_none(tmp_path, cap):
     if cap < len(want):
         assert got is None
     else:
-        assert sorted(sorted((s.drone, s.cell) for s in q) for q in got) == \
-            sorted(sorted((s.drone, s.cell) for s in q) for q in want)
+        assert sorted(sorted((s.drone, s.cell) for s in q) for q in got) == sorted(
+            sorted((s.drone, s.cell) for s in q) for q in want
+        )
 
 
 # -- where it refuses to run, and the bench's regret ---------------------------------------------------
@@ -260,24 +267,47 @@ def test_clairvoyant_needs_the_mission(capsys):
     assert len(err) == 1 and "clairvoyant" in err[0] and "pyroswarm run" in err[0]
 
 
-@pytest.mark.parametrize(("cost", "ref", "want"), [
-    pytest.param(110.0, 100.0, 0.1, id="worse"),
-    pytest.param(90.0, 100.0, -0.1, id="better"),
-    pytest.param(0.0, 0.0, 0.0, id="both-zero"),
-    pytest.param(1.0, 0.0, np.inf, id="reference-zero"),
-])
+@pytest.mark.parametrize(
+    ("cost", "ref", "want"),
+    [
+        pytest.param(110.0, 100.0, 0.1, id="worse"),
+        pytest.param(90.0, 100.0, -0.1, id="better"),
+        pytest.param(0.0, 0.0, 0.0, id="both-zero"),
+        pytest.param(1.0, 0.0, np.inf, id="reference-zero"),
+    ],
+)
 def test_regret_is_relative_to_the_reference(cost, ref, want):
     assert regret(cost, ref) == pytest.approx(want)
 
 
 def test_regret_table_per_scenario_and_in_total():
-    episodes = [("a", "clairvoyant", 0, 100.0), ("a", "clairvoyant", 1, 300.0), ("a", "greedy", 0, 250.0),
-                ("a", "greedy", 1, 250.0), ("b", "clairvoyant", 0, 50.0), ("b", "greedy", 0, 40.0)]
-    rows = [{"scenario_arg": s, "scenario": s, "planner": p, "seed": k, "extinguished": True, "burn_cost": 1.0,
-             "moves": 1.0, "mission_cost": c} for s, p, k, c in episodes]
+    episodes = [
+        ("a", "clairvoyant", 0, 100.0),
+        ("a", "clairvoyant", 1, 300.0),
+        ("a", "greedy", 0, 250.0),
+        ("a", "greedy", 1, 250.0),
+        ("b", "clairvoyant", 0, 50.0),
+        ("b", "greedy", 0, 40.0),
+    ]
+    rows = [
+        {
+            "scenario_arg": s,
+            "scenario": s,
+            "planner": p,
+            "seed": k,
+            "extinguished": True,
+            "burn_cost": 1.0,
+            "moves": 1.0,
+            "mission_cost": c,
+        }
+        for s, p, k, c in episodes
+    ]
     md = regret_markdown(rows, ["a", "b"], ["greedy", "clairvoyant"])
-    lines = {line.split("|")[1].strip(): [x.strip() for x in line.split("|")[2:-1]] for line in md.splitlines()
-             if line.startswith("| ") and "---" not in line}
+    lines = {
+        line.split("|")[1].strip(): [x.strip() for x in line.split("|")[2:-1]]
+        for line in md.splitlines()
+        if line.startswith("| ") and "---" not in line
+    }
     assert lines["a"] == ["200.0", "+25.0%"]
     assert lines["b"] == ["50.0", "-20.0%"]
     assert lines["**total**"] == ["–", "+16.0%"]  # (250 + 40) / (200 + 50) - 1
@@ -287,14 +317,30 @@ def test_bench_reports_regret_to_clairvoyant(tmp_path, capsys):
     tiny = tmp_path / "tiny.toml"
     tiny.write_text(tiny_toml(3, 2, 3, "C-6", 11, 12000, 2500))
     out = tmp_path / "bench"
-    assert main(["bench", "--scenarios", f"forest20-c,{tiny}", "--planners", "greedy,clairvoyant", "--seeds", "1",
-                 "--workers", "1", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "bench",
+                "--scenarios",
+                f"forest20-c,{tiny}",
+                "--planners",
+                "greedy,clairvoyant",
+                "--seeds",
+                "1",
+                "--workers",
+                "1",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     capsys.readouterr()
     md = (out / "table1.md").read_text()
     assert "Over all 2 scenarios, against clairvoyant" in md and "### Regret to clairvoyant" in md
     rows = list(csv.DictReader((out / "episodes.csv").open()))
     cost = {(r["scenario"], r["planner"]): float(r["mission_cost"]) for r in rows}
-    table = md[md.index("### Regret to clairvoyant"):]
+    table = md[md.index("### Regret to clairvoyant") :]
     for name in ("forest20-c", "tiny-3-2-C-6"):
         want = (cost[name, "greedy"] - cost[name, "clairvoyant"]) / cost[name, "clairvoyant"]
         line = next(x for x in table.splitlines() if x.startswith(f"| {name} |"))
@@ -306,8 +352,24 @@ def test_a_one_scenario_bench_reports_its_regret_to_clairvoyant_too(tmp_path, ca
     tiny = tmp_path / "tiny.toml"
     tiny.write_text(tiny_toml(3, 2, 3, "C-6", 11, 12000, 2500))
     out = tmp_path / "bench"
-    assert main(["bench", "--scenarios", str(tiny), "--planners", "none,clairvoyant", "--seeds", "1",
-                 "--workers", "1", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "bench",
+                "--scenarios",
+                str(tiny),
+                "--planners",
+                "none,clairvoyant",
+                "--seeds",
+                "1",
+                "--workers",
+                "1",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     capsys.readouterr()
     md = (out / "table1.md").read_text()
     assert "### Regret to clairvoyant" in md and "Over all" not in md

@@ -33,8 +33,9 @@ def scenario_with(tmp_path, base, section: str, line: str):
 def drawn(seed: int, k: int) -> str:
     """Scenario k of random suite `seed` without the communities the suite may give it: the fire and
     fleet these tests were written for (the communities come from a stream of their own)."""
-    return "".join(line for line in draw_scenario(seed, k).toml.splitlines(keepends=True)
-                   if not line.startswith("communit"))
+    return "".join(
+        line for line in draw_scenario(seed, k).toml.splitlines(keepends=True) if not line.startswith("communit")
+    )
 
 
 def model_only(tmp_path, toml: str) -> Path:
@@ -78,7 +79,7 @@ def test_future_damage_is_the_lone_cell_run_by_hand(scenario):
     st = state.status[0]
     for k, c in enumerate(cells):
         r, col = divmod(int(c), world.landscape.cols)
-        nb = st[r:r + 3, col:col + 3]
+        nb = st[r : r + 3, col : col + 3]
         assert front[c] == bool((nb == UNBURNED).any())
         if not front[c]:
             assert d[k] == 0.0
@@ -111,8 +112,12 @@ def test_holdover_floors_the_front_cells_at_their_cheapest_open_neighbour(scenar
     least = np.full(cells.size, np.nan)
     for k, c in enumerate(cells):
         r, col = divmod(int(c), cols)
-        open_ = [value[(r + dr - 1) * cols + col + dc - 1] for dr in range(3) for dc in range(3)
-                 if (dr, dc) != (1, 1) and st[r + dr, col + dc] == UNBURNED]
+        open_ = [
+            value[(r + dr - 1) * cols + col + dc - 1]
+            for dr in range(3)
+            for dc in range(3)
+            if (dr, dc) != (1, 1) and st[r + dr, col + dc] == UNBURNED
+        ]
         if open_:
             least[k] = min(open_)
     front = np.isfinite(least)
@@ -161,8 +166,12 @@ def _fleet_by_hand(world, st, capacity: int):
         for c in range(cols):
             if status[r, c] != BURNING:
                 continue
-            if not any(0 <= r + a < rows and 0 <= c + b < cols and status[r + a, c + b] == UNBURNED
-                       for a in (-1, 0, 1) for b in (-1, 0, 1) if a or b):
+            if not any(
+                0 <= r + a < rows and 0 <= c + b < cols and status[r + a, c + b] == UNBURNED
+                for a in (-1, 0, 1)
+                for b in (-1, 0, 1)
+                if a or b
+            ):
                 continue
             dist = [math.hypot(r - br, c - bc) * world.landscape.cell_size_m for br, bc in world.base_rc]
             if 2 * min(dist) <= s.fleet.battery_range_m:
@@ -183,8 +192,9 @@ def _fleet_of(world, state, inst):
     from pyroswarm.mission.future import FleetModel
     from pyroswarm.plan.feasibility import greedy_pairs
 
-    return FleetModel.for_slot(world.sim, inst, world.base_rc, world.scenario.drops.intensity_kw_per_m_per_drop,
-                               len(greedy_pairs(inst)))
+    return FleetModel.for_slot(
+        world.sim, inst, world.base_rc, world.scenario.drops.intensity_kw_per_m_per_drop, len(greedy_pairs(inst))
+    )
 
 
 @pytest.mark.parametrize(("suite", "k", "slots"), [(3, 4, 0), (3, 4, 3), (1, 5, 0), (0, 2, 1)])
@@ -257,8 +267,10 @@ def test_fought_damage_is_the_flipped_run_by_hand(tmp_path, monkeypatch, chunk):
     assert np.all(fut.fought_damage(world.sim, state.take([0]), value, 0, fleet) == 0.0)
 
 
-@pytest.mark.parametrize(("suite", "k", "pays", "out"), [(3, 4, False, False), (3, 21, False, False),
-                                                    (1, 5, True, True), (7, 13, False, True)])
+@pytest.mark.parametrize(
+    ("suite", "k", "pays", "out"),
+    [(3, 4, False, False), (3, 21, False, False), (1, 5, True, True), (7, 13, False, True)],
+)
 def test_fight_pays_compares_the_weighted_costs_by_hand(tmp_path, suite, k, pays, out):
     """The fleet model fighting to the window's end against nothing flying, each run written out:
     burn weight x burn added + base weight x bases a slot + move weight x metres; and the share of the
@@ -301,9 +313,18 @@ def test_fight_pays_compares_the_weighted_costs_by_hand(tmp_path, suite, k, pays
     assert got[3] == pytest.approx(put_out / len(noise)) and (got[3] >= 0.5) is out
 
 
-@pytest.mark.parametrize(("scenario", "drones"), [("sub40-east-wind", None), ("forest20-d", None), ("forest20-d", 1),
-                                                 ("patchy100-eight-fires", None), ((3, 4), None), ((1, 5), None),
-                                                 ((7, 13), None)])
+@pytest.mark.parametrize(
+    ("scenario", "drones"),
+    [
+        ("sub40-east-wind", None),
+        ("forest20-d", None),
+        ("forest20-d", 1),
+        ("patchy100-eight-fires", None),
+        ((3, 4), None),
+        ((1, 5), None),
+        ((7, 13), None),
+    ],
+)
 def test_the_value_of_the_future_is_weighed_by_what_the_fleet_can_do(tmp_path, scenario, drones):
     """rho = greedy's drops / the drops the fire needs. A fleet that could put the fire out within
     CONTAIN_SLOTS slots at that rate keeps d (its holdover floor counted for every slot of the
@@ -312,20 +333,19 @@ def test_the_value_of_the_future_is_weighed_by_what_the_fleet_can_do(tmp_path, s
     from pyroswarm.mission.future import CONTAIN_SLOTS, fight_pays, fought_damage, least_open_value
     from pyroswarm.plan.feasibility import greedy_pairs
 
-    world = (_suite_world(tmp_path, *scenario) if isinstance(scenario, tuple)
-             else build_world(load_scenario(scenario)))
+    world = _suite_world(tmp_path, *scenario) if isinstance(scenario, tuple) else build_world(load_scenario(scenario))
     state = ignite(world, 0)
     n = len(world.drone_base)
     o, left, value = world.scenario.objective, world.scenario.general.horizon_slots - 1, world.landscape.value
-    d = future_damage(world.sim, state.take([0]), value, left, samples=o.future_samples, seed=0,
-                      holdover=o.holdover)
+    d = future_damage(world.sim, state.take([0]), value, left, samples=o.future_samples, seed=0, holdover=o.holdover)
     available = np.arange(n) < (drones or n)
     inst = slot_instance(world, state, np.ones(n), available, None, seed=0)
     rho = min(1.0, len(greedy_pairs(inst)) / inst.drops_needed.sum())
     branch = "winning"
     if CONTAIN_SLOTS * rho >= 1.0:  # the holdover's floor once for every slot of the window
-        d_won = future_damage(world.sim, state.take([0]), value, left, samples=o.future_samples, seed=0,
-                              holdover=o.holdover * left)
+        d_won = future_damage(
+            world.sim, state.take([0]), value, left, samples=o.future_samples, seed=0, holdover=o.holdover * left
+        )
         assert np.array_equal(inst.future, d_won)
     else:
         fleet = _fleet_of(world, state, inst)
@@ -338,8 +358,9 @@ def test_the_value_of_the_future_is_weighed_by_what_the_fleet_can_do(tmp_path, s
             f = np.minimum(fought_damage(world.sim, state.take([0]), value, left, fleet, samples=o.future_samples), d)
             cells = np.flatnonzero(state.burning()[0].reshape(-1))
             front = np.flatnonzero(front_cells(state).reshape(-1))
-            f[np.searchsorted(cells, front)] = np.maximum(f[np.searchsorted(cells, front)],
-                                                          o.holdover * least_open_value(state, value, front))
+            f[np.searchsorted(cells, front)] = np.maximum(
+                f[np.searchsorted(cells, front)], o.holdover * least_open_value(state, value, front)
+            )
             assert np.allclose(inst.future, f) and inst.future.sum() < d.sum()
     expect = {"sub40-east-wind": "winning", (3, 4): "economize", (1, 5): "fight", (7, 13): "economize"}
     if drones is None and scenario in expect:
@@ -480,8 +501,24 @@ def test_rollout_picks_the_candidate_with_the_lowest_mean_cost():
 @pytest.mark.slow
 def test_bench_suite_writes_tables_and_the_drawn_files(tmp_path, capsys):
     out = tmp_path / "bench"
-    assert main(["bench", "--suite", "random:2:3", "--planners", "greedy,none", "--seeds", "1", "--workers", "1",
-                 "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "bench",
+                "--suite",
+                "random:2:3",
+                "--planners",
+                "greedy,none",
+                "--seeds",
+                "1",
+                "--workers",
+                "1",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     md = (out / "table1.md").read_text()
     assert "--suite random:2:3" in md and "--time-limit" in md
     assert "Over all 2 scenarios, against greedy" in md and "regret to greedy" in md
@@ -506,8 +543,11 @@ def test_mission_cost_is_the_weighted_outcome():
     w = load_scenario("forest20-b").objective
     env = MissionEnv("forest20-b")
     _, info = env.reset(seed=3)
-    want = (w.burn * (ep.summary["burn_cost"] - info["burn_cost"])
-            + w.base * sum(s.bases_active for s in ep.slots) + w.move * sum(s.distance_m for s in ep.slots))
+    want = (
+        w.burn * (ep.summary["burn_cost"] - info["burn_cost"])
+        + w.base * sum(s.bases_active for s in ep.slots)
+        + w.move * sum(s.distance_m for s in ep.slots)
+    )
     assert ep.summary["mission_cost"] == pytest.approx(want)
 
 
@@ -528,8 +568,26 @@ def test_bench_lookahead_override_reproduces_the_paper_objective(tmp_path, capsy
     moves = {}
     for la in ("slot", "mission"):
         out = tmp_path / la
-        assert main(["bench", "--scenarios", str(path), "--planners", "mip-ccro", "--seeds", "1", "--workers", "1",
-                     "--lookahead", la, "--out", str(out)]) == 0
+        assert (
+            main(
+                [
+                    "bench",
+                    "--scenarios",
+                    str(path),
+                    "--planners",
+                    "mip-ccro",
+                    "--seeds",
+                    "1",
+                    "--workers",
+                    "1",
+                    "--lookahead",
+                    la,
+                    "--out",
+                    str(out),
+                ]
+            )
+            == 0
+        )
         moves[la] = float(next(csv.DictReader((out / "episodes.csv").open()))["moves"])
         assert f"--lookahead {la}" in (out / "table1.md").read_text()
     assert moves["slot"] == 0.0 and moves["mission"] > 0.0
@@ -546,8 +604,24 @@ def test_run_takes_the_lookahead_override(tmp_path, capsys):
     moves = {}
     for la in ("slot", "mission"):
         out = tmp_path / f"run-{la}"
-        assert main(["run", "--scenario", str(path), "--planner", "mip-ccro", "--lookahead", la, "--seed", "0",
-                     "--out", str(out)]) == 0
+        assert (
+            main(
+                [
+                    "run",
+                    "--scenario",
+                    str(path),
+                    "--planner",
+                    "mip-ccro",
+                    "--lookahead",
+                    la,
+                    "--seed",
+                    "0",
+                    "--out",
+                    str(out),
+                ]
+            )
+            == 0
+        )
         moves[la] = json.loads((out / "summary.json").read_text())["moves"]
     assert moves["slot"] == 0.0 and moves["mission"] > 0.0
     capsys.readouterr()

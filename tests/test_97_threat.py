@@ -62,12 +62,15 @@ def _relaxed(ros_dir, sends, ignites, source, progress, hops_max=40):
     return best
 
 
-@pytest.mark.parametrize("ros, edge, diag", [
-    pytest.param(2.5, 1, 1, id="every-hop-one-period"),
-    pytest.param(2.0, 1, 2, id="diagonal-two-periods"),
-    pytest.param(CELL / L / 2.5, 3, 4, id="slow-3-and-4"),
-    pytest.param(CELL / L / 4.0, 4, 6, id="slow-4-and-6"),
-])
+@pytest.mark.parametrize(
+    "ros, edge, diag",
+    [
+        pytest.param(2.5, 1, 1, id="every-hop-one-period"),
+        pytest.param(2.0, 1, 2, id="diagonal-two-periods"),
+        pytest.param(CELL / L / 2.5, 3, 4, id="slow-3-and-4"),
+        pytest.param(CELL / L / 4.0, 4, 6, id="slow-4-and-6"),
+    ],
+)
 @pytest.mark.parametrize("source", [pytest.param((0, 0), id="corner"), pytest.param((1, 2), id="inner")])
 def test_arrival_on_a_uniform_4x4_is_the_octile_count_by_hand(ros, edge, diag, source):
     """Uniform ROS r: an edge hop takes ceil(100 / 60r) periods, a diagonal ceil(141.4 / 60r), so the
@@ -150,18 +153,35 @@ def _two_fires(wd_deg: float, base_rc: tuple[int, int], value_block: float = 20.
     threat = fire_threat(sim, state, lsc.value)
     burning = state.burning()[0]
     d = np.hypot(*(np.argwhere(burning) - np.array(base_rc)).T) * CELL
-    inst = build_instance(burning, state.intensity()[0], CELL, np.array([base_rc]), ("base",), np.array([0]),
-                          np.ones(1), np.ones(1, dtype=bool), slot_minutes=L, speed_m_per_min=300.0,
-                          battery_range_m=2.0 * d.max() + d.min(), kw_per_drop=1e6, safe_distance_m=150.0,
-                          risk=0.1, delivery=DeliveryModel(3.0, 0.4, 300.0), threat=threat)
+    inst = build_instance(
+        burning,
+        state.intensity()[0],
+        CELL,
+        np.array([base_rc]),
+        ("base",),
+        np.array([0]),
+        np.ones(1),
+        np.ones(1, dtype=bool),
+        slot_minutes=L,
+        speed_m_per_min=300.0,
+        battery_range_m=2.0 * d.max() + d.min(),
+        kw_per_drop=1e6,
+        safe_distance_m=150.0,
+        risk=0.1,
+        delivery=DeliveryModel(3.0, 0.4, 300.0),
+        threat=threat,
+    )
     order = np.argsort(inst.cells)
     return inst, int(order[0]), int(order[1])  # A's flat index is the smaller
 
 
-@pytest.mark.parametrize("wd, base, threatening", [
-    pytest.param(270.0, (0, 23), "A", id="west-wind-A-upwind-of-the-block-base-by-B"),
-    pytest.param(90.0, (11, 0), "B", id="east-wind-B-upwind-of-the-block-base-by-A"),
-])
+@pytest.mark.parametrize(
+    "wd, base, threatening",
+    [
+        pytest.param(270.0, (0, 23), "A", id="west-wind-A-upwind-of-the-block-base-by-B"),
+        pytest.param(90.0, (11, 0), "B", id="east-wind-B-upwind-of-the-block-base-by-A"),
+    ],
+)
 def test_the_fire_upwind_of_the_valued_block_is_served_first(wd, base, threatening):
     inst, a, b = _two_fires(wd, base)
     hot, other = (a, b) if threatening == "A" else (b, a)
@@ -187,33 +207,51 @@ def _bare(burning, intensity=20000.0, drones=1, base=(0, 0), battery_range_m=1e5
     grid = np.zeros((10, 10), dtype=bool)
     for r, c in burning:
         grid[r, c] = True
-    return build_instance(grid, np.full((10, 10), intensity), CELL, np.array([base]), ("base",),
-                          np.zeros(drones, dtype=np.int64), np.ones(drones), np.ones(drones, dtype=bool),
-                          slot_minutes=L, speed_m_per_min=300.0, battery_range_m=battery_range_m, kw_per_drop=1e6,
-                          safe_distance_m=0.0, risk=0.1)
+    return build_instance(
+        grid,
+        np.full((10, 10), intensity),
+        CELL,
+        np.array([base]),
+        ("base",),
+        np.zeros(drones, dtype=np.int64),
+        np.ones(drones),
+        np.ones(drones, dtype=bool),
+        slot_minutes=L,
+        speed_m_per_min=300.0,
+        battery_range_m=battery_range_m,
+        kw_per_drop=1e6,
+        safe_distance_m=0.0,
+        risk=0.1,
+    )
 
 
 BLOCK = [(r, c) for r in (4, 5, 6) for c in (4, 5, 6)]
 
 
-@pytest.mark.parametrize("cells, open_sides", [
-    pytest.param([(5, 5)], [8], id="lone-cell"),
-    pytest.param([(5, 5), (5, 6)], [7, 7], id="pair"),
-    pytest.param([(5, 5), (5, 7)], [7, 7], id="gap-of-two-read-as-the-spacing"),
-    pytest.param(BLOCK, [5, 3, 5, 3, 0, 3, 5, 3, 5], id="3x3-block-centre-closed"),
-])
+@pytest.mark.parametrize(
+    "cells, open_sides",
+    [
+        pytest.param([(5, 5)], [8], id="lone-cell"),
+        pytest.param([(5, 5), (5, 6)], [7, 7], id="pair"),
+        pytest.param([(5, 5), (5, 7)], [7, 7], id="gap-of-two-read-as-the-spacing"),
+        pytest.param(BLOCK, [5, 3, 5, 3, 0, 3, 5, 3, 5], id="3x3-block-centre-closed"),
+    ],
+)
 def test_proxy_is_drops_times_open_sides(cells, open_sides):
     inst = _bare(cells, intensity=2.5e6)  # 3 drops a cell
     order = np.argsort([r * 10 + c for r, c in cells])
     np.testing.assert_array_equal(proxy_threat(inst), 3.0 * np.array(open_sides)[order])
 
 
-@pytest.mark.parametrize("threat, served", [
-    pytest.param([1.0, 5.0, 2.0], 1, id="highest"),
-    pytest.param([9.0, 0.0, 2.0], 0, id="highest-is-nearest"),
-    pytest.param([2.0, 2.0, 2.0], 0, id="tie-nearest"),
-    pytest.param([0.0, 0.0, 3.0], 2, id="highest-is-farthest"),
-])
+@pytest.mark.parametrize(
+    "threat, served",
+    [
+        pytest.param([1.0, 5.0, 2.0], 1, id="highest"),
+        pytest.param([9.0, 0.0, 2.0], 0, id="highest-is-nearest"),
+        pytest.param([2.0, 2.0, 2.0], 0, id="tie-nearest"),
+        pytest.param([0.0, 0.0, 3.0], 2, id="highest-is-farthest"),
+    ],
+)
 def test_a_lone_drone_flies_to_the_given_threat_first(threat, served):
     # cells 283, 608 and 854 m from the base; the battery holds the farthest round trip, no two sorties
     inst = _bare([(2, 2), (1, 6), (8, 3)], battery_range_m=1710.0)
@@ -276,9 +314,14 @@ def test_every_plan_on_bundled_slots_is_valid_and_serves_the_top_servable_cell(s
         assert res.status in (Status.HEURISTIC, Status.NOTHING_TO_DO)
         usable = inst.usable()
         # the first cell in threat order that enough fresh drones could each fly alone is served
-        first = next((int(i) for i in threat_order(inst, inst.threat)
-                      if sum(fits(inst, int(l), [int(i)]) for l in np.flatnonzero(usable[i])) >= inst.drops_needed[i]),
-                     None)
+        first = next(
+            (
+                int(i)
+                for i in threat_order(inst, inst.threat)
+                if sum(fits(inst, int(l), [int(i)]) for l in np.flatnonzero(usable[i])) >= inst.drops_needed[i]
+            ),
+            None,
+        )
         if first is not None:
             assert first in {s.cell for s in res.sorties}
             served_any += 1
@@ -311,8 +354,24 @@ def test_plan_run_and_bench_take_greedy_threat(tmp_path, capsys):
     assert main(["run", "--scenario", "forest20-c", "--planner", "greedy-threat", "--out", str(tmp_path / "run")]) == 0
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert summary["planner"] == "greedy-threat" and summary["mission_cost"] > 0
-    assert main(["bench", "--scenarios", "forest20-c", "--planners", "greedy,greedy-threat", "--seeds", "2",
-                 "--workers", "1", "--out", str(tmp_path / "bench")]) == 0
+    assert (
+        main(
+            [
+                "bench",
+                "--scenarios",
+                "forest20-c",
+                "--planners",
+                "greedy,greedy-threat",
+                "--seeds",
+                "2",
+                "--workers",
+                "1",
+                "--out",
+                str(tmp_path / "bench"),
+            ]
+        )
+        == 0
+    )
     rows = list(csv.DictReader((tmp_path / "bench" / "episodes.csv").open()))
     assert sorted(r["planner"] for r in rows) == ["greedy", "greedy", "greedy-threat", "greedy-threat"]
     assert "greedy-threat" in (tmp_path / "bench" / "table1.md").read_text()

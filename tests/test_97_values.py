@@ -30,21 +30,44 @@ def asc_text(v: np.ndarray, nodata: float | None = -9999.0) -> str:
     return head + "\n".join(" ".join(repr(float(x)) for x in row) for row in v) + "\n"
 
 
-def scenario_values(values: str | None = None, *, nonfuel: float = 0.0, seed: int = 0, communities: int = 0,
-                    ignition=((6, 8), (23, 8)), base=(15, 24), drones: int = 2, horizon: int = 3, ws: float = 10.0,
-                    **land) -> tuple[dict, list[dict]]:
+def scenario_values(
+    values: str | None = None,
+    *,
+    nonfuel: float = 0.0,
+    seed: int = 0,
+    communities: int = 0,
+    ignition=((6, 8), (23, 8)),
+    base=(15, 24),
+    drones: int = 2,
+    horizon: int = 3,
+    ws: float = 10.0,
+    **land,
+) -> tuple[dict, list[dict]]:
     """A generated 30x30 scenario as (values, bases) for toml_text: two fires on the west side, wind from
     the west, one base east of both."""
-    landscape = {"generator": "patchy", "rows": N, "cols": N, "fuel_types": ["C-2"], "nonfuel_fraction": nonfuel,
-                 "seed": seed, **land}
+    landscape = {
+        "generator": "patchy",
+        "rows": N,
+        "cols": N,
+        "fuel_types": ["C-2"],
+        "nonfuel_fraction": nonfuel,
+        "seed": seed,
+        **land,
+    }
     if values is not None:
         landscape["values"] = values
     if communities:
         landscape["communities"] = communities
-    return ({"": {"name": "valued", "detection_delay_minutes": 120, "horizon_slots": horizon},
-             "landscape": landscape, "weather": {"ws_kmh": ws, "wd_deg": 270.0},
-             "ignition": {"rc": [list(p) for p in ignition]}, "fleet": {}},
-            [{"name": "A", "row": base[0], "col": base[1], "drones": drones}])
+    return (
+        {
+            "": {"name": "valued", "detection_delay_minutes": 120, "horizon_slots": horizon},
+            "landscape": landscape,
+            "weather": {"ws_kmh": ws, "wd_deg": 270.0},
+            "ignition": {"rc": [list(p) for p in ignition]},
+            "fleet": {},
+        },
+        [{"name": "A", "row": base[0], "col": base[1], "drones": drones}],
+    )
 
 
 def write_scenario(folder, values, bases, name: str = "s.toml"):
@@ -60,12 +83,17 @@ def burned_mask(frames: np.ndarray) -> np.ndarray:
 
 
 # -- a values file counts as burn cost --------------------------------------------------------------
-@pytest.mark.parametrize("draw", [pytest.param(0, id="integers-0-5"), pytest.param(1, id="fractions"),
-                                  pytest.param(2, id="zeros-and-hundreds")])
+@pytest.mark.parametrize(
+    "draw",
+    [pytest.param(0, id="integers-0-5"), pytest.param(1, id="fractions"), pytest.param(2, id="zeros-and-hundreds")],
+)
 def test_value_lost_is_the_sum_of_the_burned_cells_values(draw, tmp_path):
     rng = np.random.default_rng(draw)
-    v = [rng.integers(0, 6, (N, N)).astype(float), rng.uniform(0.0, 3.0, (N, N)),
-         np.where(rng.random((N, N)) < 0.3, 100.0, 0.0)][draw]
+    v = [
+        rng.integers(0, 6, (N, N)).astype(float),
+        rng.uniform(0.0, 3.0, (N, N)),
+        np.where(rng.random((N, N)) < 0.3, 100.0, 0.0),
+    ][draw]
     (tmp_path / "v.asc").write_text(asc_text(v))
     p = write_scenario(tmp_path, *scenario_values("v.asc"))
     ep = run_episode(str(p), "greedy", 1)
@@ -94,8 +122,24 @@ def test_summary_csv_and_report_carry_value_lost(tmp_path, capsys):
     again = load_scenario(out / "scenario.toml")
     assert np.array_equal(build_world(again).landscape.value, v.reshape(-1))
     bench = tmp_path / "bench"
-    assert main(["bench", "--scenarios", str(p), "--planners", "greedy", "--seeds", "1", "--workers", "1",
-                 "--out", str(bench)]) == 0
+    assert (
+        main(
+            [
+                "bench",
+                "--scenarios",
+                str(p),
+                "--planners",
+                "greedy",
+                "--seeds",
+                "1",
+                "--workers",
+                "1",
+                "--out",
+                str(bench),
+            ]
+        )
+        == 0
+    )
     rows = list(csv.DictReader((bench / "episodes.csv").open()))
     assert float(rows[0]["value_lost"]) == pytest.approx(float(rows[0]["burn_cost"]))
     assert float(rows[0]["value_lost"]) == pytest.approx(s["value_lost"])
@@ -152,12 +196,24 @@ def test_a_geotiff_values_grid_reads_as_its_ascii_twin(tmp_path):
     from affine import Affine
 
     v = np.arange(N * N, dtype=np.float64).reshape(N, N) % 7
-    with rasterio.open(tmp_path / "v.tif", "w", driver="GTiff", height=N, width=N, count=1, dtype="float64",
-                       transform=Affine(100.0, 0.0, 0.0, 0.0, -100.0, N * 100.0)) as dst:
+    with rasterio.open(
+        tmp_path / "v.tif",
+        "w",
+        driver="GTiff",
+        height=N,
+        width=N,
+        count=1,
+        dtype="float64",
+        transform=Affine(100.0, 0.0, 0.0, 0.0, -100.0, N * 100.0),
+    ) as dst:
         dst.write(v, 1)
     (tmp_path / "v.asc").write_text(asc_text(v))
-    got = [build_world(load_scenario(write_scenario(tmp_path, *scenario_values(f"v.{ext}"), name=f"{ext}.toml")))
-           .landscape.value for ext in ("tif", "asc")]
+    got = [
+        build_world(
+            load_scenario(write_scenario(tmp_path, *scenario_values(f"v.{ext}"), name=f"{ext}.toml"))
+        ).landscape.value
+        for ext in ("tif", "asc")
+    ]
     assert np.array_equal(got[0], got[1]) and np.array_equal(got[0], v.reshape(-1))
 
 
@@ -256,12 +312,15 @@ def _four_connected(cells: list[tuple[int, int]]) -> bool:
     return len(seen) == len(cells)
 
 
-@pytest.mark.parametrize(("seed", "count", "cells", "value", "nonfuel"), [
-    pytest.param(0, 1, 9, 50.0, 0.0, id="one-of-9"),
-    pytest.param(3, 3, 9, 50.0, 0.1, id="three-of-9-patchy"),
-    pytest.param(7, 4, 5, 12.5, 0.15, id="four-of-5"),
-    pytest.param(11, 2, 25, 1000.0, 0.0, id="two-of-25-at-the-cap"),
-])
+@pytest.mark.parametrize(
+    ("seed", "count", "cells", "value", "nonfuel"),
+    [
+        pytest.param(0, 1, 9, 50.0, 0.0, id="one-of-9"),
+        pytest.param(3, 3, 9, 50.0, 0.1, id="three-of-9-patchy"),
+        pytest.param(7, 4, 5, 12.5, 0.15, id="four-of-5"),
+        pytest.param(11, 2, 25, 1000.0, 0.0, id="two-of-25-at-the-cap"),
+    ],
+)
 def test_communities_are_placed_as_asked(seed, count, cells, value, nonfuel, tmp_path):
     kw = dict(seed=seed, communities=count, community_cells=cells, community_value=value, nonfuel=nonfuel)
     world = _valued_world(tmp_path, **kw)
@@ -290,12 +349,21 @@ def test_communities_go_on_top_of_a_values_file(tmp_path):
     assert (v == 50.0).sum() == 18 and (v == 3.0).sum() == N * N - 18
 
 
-@pytest.mark.parametrize(("edit", "fragment"), [
-    pytest.param(dict(communities=40, community_cells=50), "landscape.communities: no room for 40 clusters of 50",
-                 id="no-room"),
-    pytest.param(dict(communities=1, community_cells=N * N), "landscape.communities: no room for 1 clusters",
-                 id="bigger-than-the-map"),
-])
+@pytest.mark.parametrize(
+    ("edit", "fragment"),
+    [
+        pytest.param(
+            dict(communities=40, community_cells=50),
+            "landscape.communities: no room for 40 clusters of 50",
+            id="no-room",
+        ),
+        pytest.param(
+            dict(communities=1, community_cells=N * N),
+            "landscape.communities: no room for 1 clusters",
+            id="bigger-than-the-map",
+        ),
+    ],
+)
 def test_communities_without_room_are_an_error(edit, fragment, tmp_path, capsys):
     p = write_scenario(tmp_path, *scenario_values(**edit))
     code = main(["run", "--scenario", str(p), "--planner", "greedy", "--out", str(tmp_path / "out")])
@@ -313,8 +381,9 @@ def test_communities_need_a_generated_landscape(tmp_path):
 
 
 # -- the planner sees values ------------------------------------------------------------------------
-@pytest.mark.parametrize("valued_fire", [pytest.param("north", id="north-fire-threatens"),
-                                         pytest.param("south", id="south-fire-threatens")])
+@pytest.mark.parametrize(
+    "valued_fire", [pytest.param("north", id="north-fire-threatens"), pytest.param("south", id="south-fire-threatens")]
+)
 def test_mip_ccro_fights_the_fire_that_threatens_value(valued_fire, tmp_path):
     """Two like fires, north (row 6) and south (row 23), wind from the west; one base east of both with
     too few drones for both. A cluster worth 100 a cell downwind of one fire draws the first slot's
@@ -410,13 +479,16 @@ def test_community_rc_grows_each_cluster_from_its_cell(tmp_path):
     assert (value[near] == 30.0).sum() == 5  # the first cluster is compact around its cell
 
 
-@pytest.mark.parametrize("rc, extra, fragment", [
-    ([[2, 2]], {"communities": 2}, "landscape.communities (2) must be the number"),
-    ([[2, 99]], {}, "landscape.community_rc [2, 99] is off the"),
-    ([[2, 2], [2, 3]], {}, "landscape.community_rc [2, 3] is within"),
-    ([[2, 2], [2, 2]], {}, "is given twice"),
-    ([[2, -1]], {}, "count from 0"),
-])
+@pytest.mark.parametrize(
+    "rc, extra, fragment",
+    [
+        ([[2, 2]], {"communities": 2}, "landscape.communities (2) must be the number"),
+        ([[2, 99]], {}, "landscape.community_rc [2, 99] is off the"),
+        ([[2, 2], [2, 3]], {}, "landscape.community_rc [2, 3] is within"),
+        ([[2, 2], [2, 2]], {}, "is given twice"),
+        ([[2, -1]], {}, "count from 0"),
+    ],
+)
 def test_bad_community_rc_is_a_one_line_error(rc, extra, fragment, tmp_path, capsys):
     p = _rc_scenario(tmp_path, rc, **extra)
     assert main(["run", "--scenario", str(p), "--planner", "none", "--out", str(tmp_path / "o")]) == 2
@@ -427,8 +499,24 @@ def test_bad_community_rc_is_a_one_line_error(rc, extra, fragment, tmp_path, cap
 
 def test_bench_takes_a_values_suite(tmp_path, capsys):
     out = tmp_path / "bench"
-    assert main(["bench", "--suite", "values:1:4", "--planners", "none", "--seeds", "1", "--workers", "1",
-                 "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "bench",
+                "--suite",
+                "values:1:4",
+                "--planners",
+                "none",
+                "--seeds",
+                "1",
+                "--workers",
+                "1",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     rows = list(csv.DictReader((out / "episodes.csv").open()))
     assert len(rows) == 1 and float(rows[0]["value_lost"]) > float(rows[0]["burned_cells"]) - 1e-9
     assert [p.name for p in (out / "suite").glob("*.toml")] == ["values4-000.toml"]

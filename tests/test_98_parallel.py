@@ -27,8 +27,10 @@ def _fails(task):
 
 def _rows(path):
     """episodes.csv without its timing columns."""
-    return [{k: v for k, v in r.items() if not k.startswith("solve_time") and k != "wall_time_s"}
-            for r in csv.DictReader(path.open())]
+    return [
+        {k: v for k, v in r.items() if not k.startswith("solve_time") and k != "wall_time_s"}
+        for r in csv.DictReader(path.open())
+    ]
 
 
 def test_process_backend_keeps_task_order_and_reports_each_result():
@@ -56,8 +58,23 @@ def test_backend_arguments_are_checked(monkeypatch):
 
 def test_cli_rejects_an_unreachable_ray_address_at_once(tmp_path, capsys):
     pytest.importorskip("ray")
-    code = main(["bench", "--scenarios", "forest20-c", "--planners", "none", "--seeds", "1", "--backend", "ray",
-                 "--address", "127.0.0.1:1", "--out", str(tmp_path / "b")])
+    code = main(
+        [
+            "bench",
+            "--scenarios",
+            "forest20-c",
+            "--planners",
+            "none",
+            "--seeds",
+            "1",
+            "--backend",
+            "ray",
+            "--address",
+            "127.0.0.1:1",
+            "--out",
+            str(tmp_path / "b"),
+        ]
+    )
     err = capsys.readouterr().err
     assert code == 2 and "--address 127.0.0.1:1" in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "b").exists()
@@ -67,8 +84,17 @@ def test_cli_rejects_an_unreachable_ray_address_at_once(tmp_path, capsys):
 def test_ray_and_process_benches_give_the_same_episodes(tmp_path):
     """A local 2-CPU Ray, started and stopped by the run, against the process pool."""
     pytest.importorskip("ray")
-    args = ["bench", "--scenarios", "forest20-c,sub40-east-wind", "--planners", "mip-ccro,greedy", "--seeds", "2",
-            "--workers", "2"]
+    args = [
+        "bench",
+        "--scenarios",
+        "forest20-c,sub40-east-wind",
+        "--planners",
+        "mip-ccro,greedy",
+        "--seeds",
+        "2",
+        "--workers",
+        "2",
+    ]
     assert main(args + ["--out", str(tmp_path / "proc")]) == 0
     assert main(args + ["--backend", "ray", "--out", str(tmp_path / "ray")]) == 0
     a, b = _rows(tmp_path / "proc" / "episodes.csv"), _rows(tmp_path / "ray" / "episodes.csv")

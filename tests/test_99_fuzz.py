@@ -16,8 +16,12 @@ from hypothesis import strategies as st
 from pyroswarm.config import SECTIONS, load_scenario, scenario_toml, toml_text
 from pyroswarm.errors import InputError
 
-FUZZ = settings(max_examples=150, deadline=None, derandomize=True,
-                suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+FUZZ = settings(
+    max_examples=150,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+)
 
 ANY_VALUE = st.one_of(
     st.floats(allow_nan=True, allow_infinity=True),
@@ -35,21 +39,33 @@ def key_values(section: str):
         kind, hi = f.metadata["kind"], f.metadata["hi"] or 10
         if kind == "bases":
             continue
-        near = (st.floats(min_value=-10.0, max_value=2.0 * hi) if kind in ("float", "float?") else
-                st.integers(min_value=-2, max_value=int(2 * hi)) if kind == "int" else st.just(f.default))
+        near = (
+            st.floats(min_value=-10.0, max_value=2.0 * hi)
+            if kind in ("float", "float?")
+            else st.integers(min_value=-2, max_value=int(2 * hi))
+            if kind == "int"
+            else st.just(f.default)
+        )
         options[f.name] = st.one_of(near, ANY_VALUE)
     return st.fixed_dictionaries({}, optional=options)
 
 
-BASE = st.fixed_dictionaries({"name": st.sampled_from(["A", "B", "A "]), "row": st.integers(-1, 25),
-                              "col": st.integers(-1, 25), "drones": st.integers(-1, 12)})
+BASE = st.fixed_dictionaries(
+    {
+        "name": st.sampled_from(["A", "B", "A "]),
+        "row": st.integers(-1, 25),
+        "col": st.integers(-1, 25),
+        "drones": st.integers(-1, 12),
+    }
+)
 GOOD_BASES = [{"name": "NW", "row": 0, "col": 0, "drones": 6}, {"name": "SE", "row": 19, "col": 19, "drones": 6}]
 
 
 def scenario_values():
     """(edits per section, bases) on top of forest20-a."""
     edits = st.sets(st.sampled_from(list(SECTIONS)), max_size=3).flatmap(
-        lambda secs: st.fixed_dictionaries({s: key_values(s) for s in secs}))
+        lambda secs: st.fixed_dictionaries({s: key_values(s) for s in secs})
+    )
     return st.tuples(edits, st.one_of(st.just(GOOD_BASES), st.lists(BASE, max_size=3)))
 
 
@@ -95,8 +111,9 @@ def test_any_scenario_file_loads_valid_or_fails_in_one_line(tmp_path_factory, ca
 NOISE = st.one_of(st.binary(max_size=300), st.text(max_size=300).map(str.encode))
 
 
-@pytest.mark.parametrize("victim", ["Forest.asc", "Data.csv", "elevation.asc", "fbp_lookup_table.csv",
-                                    "Weathers/Weather1.csv"])
+@pytest.mark.parametrize(
+    "victim", ["Forest.asc", "Data.csv", "elevation.asc", "fbp_lookup_table.csv", "Weathers/Weather1.csv"]
+)
 @pytest.mark.slow
 @FUZZ
 @given(data=st.data())

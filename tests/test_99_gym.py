@@ -16,8 +16,16 @@ from pyroswarm.errors import InputError
 from pyroswarm.mission.episode import run_episode
 from pyroswarm.mission.gym import ENV_ID, FireSwarmEnv, PlannerPolicy
 
-BUNDLED = ("forest20-a", "forest20-b", "forest20-c", "forest20-d", "sub40-east-wind", "sub40-two-fronts",
-           "patchy100-eight-fires", "worcester-vt-lf")
+BUNDLED = (
+    "forest20-a",
+    "forest20-b",
+    "forest20-c",
+    "forest20-d",
+    "sub40-east-wind",
+    "sub40-two-fronts",
+    "patchy100-eight-fires",
+    "worcester-vt-lf",
+)
 
 
 def _random_scenarios(tmp_path, n=2, seed=31):
@@ -133,14 +141,18 @@ def test_render_draws_bases_and_sorties():
 
 def test_registration_works_whichever_is_imported_first():
     for first, second in (("pyroswarm", "gymnasium"), ("gymnasium", "pyroswarm")):
-        code = (f"import {first}, {second}\n"
-                f"env = gymnasium.make('{ENV_ID}', scenario='forest20-c')\n"
-                f"print(env.reset(seed=1)[1]['episode_seed'])")
+        code = (
+            f"import {first}, {second}\n"
+            f"env = gymnasium.make('{ENV_ID}', scenario='forest20-c')\n"
+            f"print(env.reset(seed=1)[1]['episode_seed'])"
+        )
         out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
         assert out.strip() == "1", (first, second)
     # Gymnasium's own way without importing pyroswarm: the module named in the id
-    code = (f"import gymnasium\nenv = gymnasium.make('pyroswarm:{ENV_ID}', scenario='forest20-c')\n"
-            f"print(env.reset(seed=1)[1]['episode_seed'])")
+    code = (
+        f"import gymnasium\nenv = gymnasium.make('pyroswarm:{ENV_ID}', scenario='forest20-c')\n"
+        f"print(env.reset(seed=1)[1]['episode_seed'])"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "1"
 

@@ -25,22 +25,47 @@ BOM = b"\xef\xbb\xbf"
 HEADER_KEYS = ("ncols", "nrows", "xllcorner", "yllcorner", "cellsize", "NODATA_value")
 GRIDS = ("Forest.asc", "elevation.asc", "slope.asc", "saz.asc")
 # the terrain grids are read only where Data.csv lacks their columns: their probes drop Data.csv
-DROP = {"Forest.asc": (), "elevation.asc": ("Data.csv",), "slope.asc": ("Data.csv",), "saz.asc": ("Data.csv",),
-        "fbp_lookup_table.csv": (), "Weather.csv": (), "Ignitions.csv": (), "IgnitionPoints.csv": ("Ignitions.csv",),
-        "Data.csv": ()}
+DROP = {
+    "Forest.asc": (),
+    "elevation.asc": ("Data.csv",),
+    "slope.asc": ("Data.csv",),
+    "saz.asc": ("Data.csv",),
+    "fbp_lookup_table.csv": (),
+    "Weather.csv": (),
+    "Ignitions.csv": (),
+    "IgnitionPoints.csv": ("Ignitions.csv",),
+    "Data.csv": (),
+}
 
 
 def header_values(key: str) -> list[tuple[str, str, str]]:
     """(label, value written, outcome) for one header key of a 20x20 grid of 100 m cells."""
-    out = [("nan", "nan", ERROR), ("inf", "inf", ERROR), ("-inf", "-inf", ERROR), ("text", "twenty", ERROR),
-           ("empty", "", ERROR), ("two-values", "1 2", ERROR)]
+    out = [
+        ("nan", "nan", ERROR),
+        ("inf", "inf", ERROR),
+        ("-inf", "-inf", ERROR),
+        ("text", "twenty", ERROR),
+        ("empty", "", ERROR),
+        ("two-values", "1 2", ERROR),
+    ]
     if key in ("ncols", "nrows"):
-        out += [("negative", "-20", ERROR), ("zero", "0", ERROR), ("huge", "1e300", ERROR),
-                ("past-cell-cap", "1e9", ERROR), ("fraction", "20.5", ERROR), ("one-more", "21", ERROR),
-                ("integer-as-float", "20.0", SAME)]
+        out += [
+            ("negative", "-20", ERROR),
+            ("zero", "0", ERROR),
+            ("huge", "1e300", ERROR),
+            ("past-cell-cap", "1e9", ERROR),
+            ("fraction", "20.5", ERROR),
+            ("one-more", "21", ERROR),
+            ("integer-as-float", "20.0", SAME),
+        ]
     elif key == "cellsize":
-        out += [("negative", "-100", ERROR), ("zero", "0", ERROR), ("huge", "1e300", ERROR),
-                ("past-100km", "100001", ERROR), ("integer-as-float", "100.0", SAME)]
+        out += [
+            ("negative", "-100", ERROR),
+            ("zero", "0", ERROR),
+            ("huge", "1e300", ERROR),
+            ("past-100km", "100001", ERROR),
+            ("integer-as-float", "100.0", SAME),
+        ]
     else:  # a corner or the nodata marker: any finite number is a valid one, and changes no cell here
         out += [("negative", "-5", SAME), ("huge", "1e300", SAME), ("fraction", "0.5", SAME)]
     return out
@@ -66,11 +91,20 @@ def set_body(text: str, value: str, line_no: int = 10, col: int = 4) -> str:
 
 
 def body_values(grid: str) -> list[tuple[str, str, str]]:
-    out = [("nan", "nan", ERROR), ("inf", "inf", ERROR), ("-inf", "-inf", ERROR), ("text", "x", ERROR),
-           ("empty", "", ERROR)]
+    out = [
+        ("nan", "nan", ERROR),
+        ("inf", "inf", ERROR),
+        ("-inf", "-inf", ERROR),
+        ("text", "x", ERROR),
+        ("empty", "", ERROR),
+    ]
     if grid == "Forest.asc":  # fuel codes: integers in the lookup table
-        out += [("negative", "-2", ERROR), ("huge", "1e300", ERROR), ("fraction", "2.5", ERROR),
-                ("not-in-lookup", "77", ERROR)]
+        out += [
+            ("negative", "-2", ERROR),
+            ("huge", "1e300", ERROR),
+            ("fraction", "2.5", ERROR),
+            ("not-in-lookup", "77", ERROR),
+        ]
     return out
 
 
@@ -85,13 +119,21 @@ def csv_cell(text: str, line_no: int, column: str, value: str) -> str:
 
 
 NUMBER_BAD = [("nan", "nan"), ("inf", "inf"), ("-inf", "-inf"), ("text", "fast"), ("empty", "")]
-WEATHER = {"WS": [("negative", "-1"), ("huge", "1e300"), ("past-300", "300.5")],
-           "WD": [("negative", "-1"), ("huge", "1e300"), ("past-360", "720")],
-           "FFMC": [("negative", "-1"), ("huge", "1e300"), ("past-101", "101.5")],
-           "BUI": [("negative", "-1"), ("huge", "1e300"), ("past-1000", "1000.5")]}
+WEATHER = {
+    "WS": [("negative", "-1"), ("huge", "1e300"), ("past-300", "300.5")],
+    "WD": [("negative", "-1"), ("huge", "1e300"), ("past-360", "720")],
+    "FFMC": [("negative", "-1"), ("huge", "1e300"), ("past-101", "101.5")],
+    "BUI": [("negative", "-1"), ("huge", "1e300"), ("past-1000", "1000.5")],
+}
 WEATHER_SAME = {"WS": "21.0", "WD": "225.0", "FFMC": "90.0", "BUI": "60.0"}  # row 2's values, as floats
-IGNITION_BAD = [("negative", "-5"), ("zero", "0"), ("huge", "1e300"), ("past-grid", "401"), ("fraction", "381.5"),
-                ("fraction-low", "380.9")]
+IGNITION_BAD = [
+    ("negative", "-5"),
+    ("zero", "0"),
+    ("huge", "1e300"),
+    ("past-grid", "401"),
+    ("fraction", "381.5"),
+    ("fraction-low", "380.9"),
+]
 LOOKUP_BAD = [("negative", "-2"), ("huge", "1e300"), ("fraction", "2.5"), ("duplicate", "1")]
 
 
@@ -100,31 +142,58 @@ def probes():
     for grid in GRIDS:
         for key in HEADER_KEYS:
             for label, value, outcome in header_values(key):
-                yield pytest.param(grid, lambda t, k=key, v=value: set_header(t, k, v), outcome,
-                                   id=f"{grid}-{key}-{label}")
+                yield pytest.param(
+                    grid, lambda t, k=key, v=value: set_header(t, k, v), outcome, id=f"{grid}-{key}-{label}"
+                )
         for label, value, outcome in body_values(grid):
             yield pytest.param(grid, lambda t, v=value: set_body(t, v), outcome, id=f"{grid}-body-{label}")
         yield pytest.param(grid, lambda t: t.rstrip("\n").rsplit("\n", 1)[0] + "\n", ERROR, id=f"{grid}-row-missing")
-        yield pytest.param(grid, lambda t: t.rstrip("\n") + "\n" + t.rstrip("\n").rsplit("\n", 1)[1] + "\n", ERROR,
-                           id=f"{grid}-row-extra")
+        yield pytest.param(
+            grid,
+            lambda t: t.rstrip("\n") + "\n" + t.rstrip("\n").rsplit("\n", 1)[1] + "\n",
+            ERROR,
+            id=f"{grid}-row-extra",
+        )
     for label, value in NUMBER_BAD + LOOKUP_BAD:
-        yield pytest.param("fbp_lookup_table.csv", lambda t, v=value: csv_cell(t, 3, "grid_value", v), ERROR,
-                           id=f"fbp_lookup_table.csv-grid_value-{label}")
-    yield pytest.param("fbp_lookup_table.csv", lambda t: csv_cell(t, 3, "grid_value", "2.0"), SAME,
-                       id="fbp_lookup_table.csv-grid_value-integer-as-float")
+        yield pytest.param(
+            "fbp_lookup_table.csv",
+            lambda t, v=value: csv_cell(t, 3, "grid_value", v),
+            ERROR,
+            id=f"fbp_lookup_table.csv-grid_value-{label}",
+        )
+    yield pytest.param(
+        "fbp_lookup_table.csv",
+        lambda t: csv_cell(t, 3, "grid_value", "2.0"),
+        SAME,
+        id="fbp_lookup_table.csv-grid_value-integer-as-float",
+    )
     for label, value in (("empty", ""), ("unknown", "Z-9"), ("number", "2")):
-        yield pytest.param("fbp_lookup_table.csv", lambda t, v=value: csv_cell(t, 3, "fuel_type", v), ERROR,
-                           id=f"fbp_lookup_table.csv-fuel_type-{label}")
-    yield pytest.param("fbp_lookup_table.csv", lambda t: t.replace("grid_value", "value", 1), ERROR,
-                       id="fbp_lookup_table.csv-no-grid_value-column")
+        yield pytest.param(
+            "fbp_lookup_table.csv",
+            lambda t, v=value: csv_cell(t, 3, "fuel_type", v),
+            ERROR,
+            id=f"fbp_lookup_table.csv-fuel_type-{label}",
+        )
+    yield pytest.param(
+        "fbp_lookup_table.csv",
+        lambda t: t.replace("grid_value", "value", 1),
+        ERROR,
+        id="fbp_lookup_table.csv-no-grid_value-column",
+    )
     for col, extra in WEATHER.items():
         for label, value in NUMBER_BAD + extra:
-            yield pytest.param("Weather.csv", lambda t, c=col, v=value: csv_cell(t, 3, c, v), ERROR,
-                               id=f"Weather.csv-{col}-{label}")
-        yield pytest.param("Weather.csv", lambda t, c=col: csv_cell(t, 2, c, WEATHER_SAME[c]), SAME,
-                           id=f"Weather.csv-{col}-as-float")
-        yield pytest.param("Weather.csv", lambda t, c=col: t.replace(f",{c},", ",XX,", 1), ERROR,
-                           id=f"Weather.csv-{col}-column-missing")
+            yield pytest.param(
+                "Weather.csv", lambda t, c=col, v=value: csv_cell(t, 3, c, v), ERROR, id=f"Weather.csv-{col}-{label}"
+            )
+        yield pytest.param(
+            "Weather.csv", lambda t, c=col: csv_cell(t, 2, c, WEATHER_SAME[c]), SAME, id=f"Weather.csv-{col}-as-float"
+        )
+        yield pytest.param(
+            "Weather.csv",
+            lambda t, c=col: t.replace(f",{c},", ",XX,", 1),
+            ERROR,
+            id=f"Weather.csv-{col}-column-missing",
+        )
     yield pytest.param("Weather.csv", lambda t: t.split("\n", 1)[0] + "\n", ERROR, id="Weather.csv-no-rows")
     for name in ("Ignitions.csv", "IgnitionPoints.csv"):
         for label, value in NUMBER_BAD + IGNITION_BAD:
@@ -137,9 +206,16 @@ def probes():
         yield pytest.param(name, "crlf", SAME, id=f"{name}-crlf")
         yield pytest.param(name, "bom+crlf", SAME, id=f"{name}-bom-crlf")
     # a weather file whose first column is one that is read: the mark would have hidden it
-    yield pytest.param("Weather.csv", lambda t: "WS,WD,FFMC,BUI\n" + "\n".join(
-        ",".join(r.split(",")[i] for i in (5, 6, 7, 11)) for r in t.strip().split("\n")[1:]) + "\n", "bom-first",
-        id="Weather.csv-bom-first-column-read")
+    yield pytest.param(
+        "Weather.csv",
+        lambda t: (
+            "WS,WD,FFMC,BUI\n"
+            + "\n".join(",".join(r.split(",")[i] for i in (5, 6, 7, 11)) for r in t.strip().split("\n")[1:])
+            + "\n"
+        ),
+        "bom-first",
+        id="Weather.csv-bom-first-column-read",
+    )
 
 
 PROBES = list(probes())

@@ -13,8 +13,13 @@ import pytest
 
 def spawn(cmd):
     """The command in a child that takes Ctrl-C as a terminal would (background jobs ignore SIGINT)."""
-    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    return subprocess.Popen(
+        cmd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
 
 
 def interrupt_after(cmd, after: float):
@@ -31,8 +36,18 @@ def interrupt_after(cmd, after: float):
 @pytest.mark.slow
 @pytest.mark.parametrize("after", [3.0, 9.0])  # in the drone-pattern phase; in SCIP's solves
 def test_ctrl_c_during_planning_exits_130_at_once(after):
-    cmd = [sys.executable, "-m", "pyroswarm", "plan", "--scenario", "patchy100-eight-fires", "--planner", "mip-ccro",
-           "--time-limit", "12"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "pyroswarm",
+        "plan",
+        "--scenario",
+        "patchy100-eight-fires",
+        "--planner",
+        "mip-ccro",
+        "--time-limit",
+        "12",
+    ]
     code, took, out, err = interrupt_after(cmd, after)
     assert code == 130, (out, err)
     assert took < 3.0
@@ -49,8 +64,20 @@ def test_ctrl_c_during_a_run_exits_130_within_2_s_and_keeps_the_old_output(after
     from pyroswarm.outputs import MANIFEST, write_manifest
 
     write_manifest(out)  # an earlier result of pyroswarm's own
-    cmd = [sys.executable, "-m", "pyroswarm", "run", "--scenario", "patchy100-eight-fires", "--planner", "mip-ccro",
-           "--time-limit", "5", "--out", str(out)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "pyroswarm",
+        "run",
+        "--scenario",
+        "patchy100-eight-fires",
+        "--planner",
+        "mip-ccro",
+        "--time-limit",
+        "5",
+        "--out",
+        str(out),
+    ]
     code, took, _, err = interrupt_after(cmd, after)
     assert code == 130 and took < 2.0, err
     assert err.strip().splitlines()[-1] == "pyroswarm: interrupted" and "Traceback" not in err
@@ -65,8 +92,22 @@ def test_bench_stops_on_a_signal_and_leaves_no_worker(sig, tmp_path):
     its workers are gone (they die at once on the parent's SIGTERM, even inside a SCIP solve), and
     the output folder was never written."""
     out = tmp_path / "bench"
-    cmd = [sys.executable, "-m", "pyroswarm", "bench", "--scenarios", "forest20-a", "--planners", "mip-ccro",
-           "--seeds", "40", "--workers", "2", "--out", str(out)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "pyroswarm",
+        "bench",
+        "--scenarios",
+        "forest20-a",
+        "--planners",
+        "mip-ccro",
+        "--seeds",
+        "40",
+        "--workers",
+        "2",
+        "--out",
+        str(out),
+    ]
     p = spawn(cmd)
     deadline = time.time() + 30
     workers: list[str] = []

@@ -26,8 +26,7 @@ time.sleep(60)
 
 
 def holder(path, kind="folder", env=None):
-    p = subprocess.Popen([sys.executable, "-c", HOLD, str(path), kind], stdout=subprocess.PIPE, text=True,
-                         env=env)
+    p = subprocess.Popen([sys.executable, "-c", HOLD, str(path), kind], stdout=subprocess.PIPE, text=True, env=env)
     assert p.stdout.readline().strip() == "locked"
     return p
 
@@ -48,8 +47,9 @@ def test_a_second_writer_is_refused_and_the_first_keeps_its_folder(tmp_path, cap
         assert len(err.strip().splitlines()) == 1
         assert sorted(x.name for x in out.iterdir()) == before
         # a different folder is not locked
-        code = main(["simulate", "--instance", "Sub20x20", "--hours", "1", "--ignition", "95",
-                     "--out", str(tmp_path / "other")])
+        code = main(
+            ["simulate", "--instance", "Sub20x20", "--hours", "1", "--ignition", "95", "--out", str(tmp_path / "other")]
+        )
         assert code == 0, capsys.readouterr().err
     finally:
         p.kill()
@@ -85,8 +85,11 @@ def test_the_lock_is_released_on_exit_and_leaves_nothing_behind(tmp_path):
     assert list(tmp_path.iterdir()) == []  # nothing was written next to the output
 
 
-@pytest.mark.parametrize(("held", "wanted"), [("o", "o/sub"), ("o/sub", "o"), ("o/a/b", "o")],
-                         ids=["inside-a-held-folder", "holding-a-held-folder", "holding-a-deeper-one"])
+@pytest.mark.parametrize(
+    ("held", "wanted"),
+    [("o", "o/sub"), ("o/sub", "o"), ("o/a/b", "o")],
+    ids=["inside-a-held-folder", "holding-a-held-folder", "holding-a-deeper-one"],
+)
 def test_nested_outputs_are_refused_while_either_is_written(held, wanted, tmp_path, capsys):
     p = holder(tmp_path / held)
     try:

@@ -32,8 +32,11 @@ def test_sorties_csv_accounts_for_every_planned_sortie(tmp_path):
         assert int(r["cell"]) - 1 == int(r["row"]) * cols + int(r["col"])  # 1-based Cell2Fire ids
         assert r["base"] in {b.name for b in scn.bases}
         if r["depart_min_from_slot_start"]:
-            assert (float(r["depart_min_from_slot_start"]) <= float(r["drop_min_from_slot_start"])
-                    <= float(r["return_min_from_slot_start"]))
+            assert (
+                float(r["depart_min_from_slot_start"])
+                <= float(r["drop_min_from_slot_start"])
+                <= float(r["return_min_from_slot_start"])
+            )
         reason = r["reason"]
         if r["delivered"] == "true":
             assert reason == "put out" if r["cell_put_out"] == "true" else reason.startswith("wasted")

@@ -60,21 +60,40 @@ def test_module_path_planner_runs_in_plan_run_and_bench(plugin, tmp_path, capsys
     assert main(["run", "--scenario", "forest20-c", "--planner", name, "--out", str(tmp_path / "run")]) == 0
     assert json.loads((tmp_path / "run" / "summary.json").read_text())["planner"] == name
     assert "nearest_only" in (tmp_path / "run" / "report.html").read_text()
-    assert main(["bench", "--scenarios", "forest20-c", "--planners", f"greedy,{name}", "--seeds", "2",
-                 "--workers", "1", "--out", str(tmp_path / "bench")]) == 0
+    assert (
+        main(
+            [
+                "bench",
+                "--scenarios",
+                "forest20-c",
+                "--planners",
+                f"greedy,{name}",
+                "--seeds",
+                "2",
+                "--workers",
+                "1",
+                "--out",
+                str(tmp_path / "bench"),
+            ]
+        )
+        == 0
+    )
     rows = list(csv.DictReader((tmp_path / "bench" / "episodes.csv").open()))
     mine = [r for r in rows if r["planner"] == name]
     greedy = [r for r in rows if r["planner"] == "greedy"]
     assert len(mine) == 2 and [r["burn_cost"] for r in mine] == [r["burn_cost"] for r in greedy]
 
 
-@pytest.mark.parametrize(("spec", "fragment"), [
-    ("no_such_module_xyz:f", "cannot import no_such_module_xyz (ModuleNotFoundError"),
-    ("my_planners:missing", "my_planners has no 'missing'"),
-    ("my_planners:VALUE", "expected a function"),
-    ("my_planners:", "expected package.module:function"),
-    ("greedi", "did you mean 'greedy'"),
-])
+@pytest.mark.parametrize(
+    ("spec", "fragment"),
+    [
+        ("no_such_module_xyz:f", "cannot import no_such_module_xyz (ModuleNotFoundError"),
+        ("my_planners:missing", "my_planners has no 'missing'"),
+        ("my_planners:VALUE", "expected a function"),
+        ("my_planners:", "expected package.module:function"),
+        ("greedi", "did you mean 'greedy'"),
+    ],
+)
 def test_bad_planner_names_are_one_line_errors(plugin, spec, fragment, capsys):
     code = main(["plan", "--scenario", "forest20-c", "--planner", spec])
     err = capsys.readouterr().err
@@ -109,8 +128,9 @@ def test_entry_point_planner_is_found_by_name(plugin, tmp_path, monkeypatch, cap
     dist = tmp_path / "my_planners_pkg-1.0.dist-info"
     dist.mkdir()
     (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: my-planners-pkg\nVersion: 1.0\n")
-    (dist / "entry_points.txt").write_text("[pyroswarm.planners]\nnearest = my_planners:nearest_only\n"
-                                          "broken = my_planners:gone\n")
+    (dist / "entry_points.txt").write_text(
+        "[pyroswarm.planners]\nnearest = my_planners:nearest_only\nbroken = my_planners:gone\n"
+    )
     fn = get_planner("nearest")
     assert fn.__name__ == "nearest_only"
     with pytest.raises(InputError, match=r"planner 'broken' \(entry point my_planners:gone\): cannot load it"):

@@ -14,8 +14,10 @@ PROBES = [
     (["simulate", "--instance", "Sub20x20", "--hours", "-3"], "--hours must be in 0..10000"),
     (["simulate", "--instance", "Sub20x20", "--hours", "1000000"], "--hours must be in 0..10000"),
     (["simulate", "--instance", "Sub20x20", "--hours", "2", "--ros-cv", "nan"], "--ros-cv must be a finite number"),
-    (["plan", "--scenario", "forest20-c", "--planner", "greedy", "--time-limit", "inf"],
-     "--time-limit must be a finite number"),
+    (
+        ["plan", "--scenario", "forest20-c", "--planner", "greedy", "--time-limit", "inf"],
+        "--time-limit must be a finite number",
+    ),
     (["plan", "--scenario", "forest20-c", "--planner", "greedy", "--time-limit", "0"], "--time-limit must be > 0"),
     (["plan", "--scenario", "forest20-c", "--planner", "greedy", "--gap", "-0.1"], "--gap must be in [0, 1)"),
     (["plan", "--scenario", "forest20-c", "--planner", "greedy", "--gap", "2"], "--gap must be in [0, 1)"),
@@ -27,8 +29,10 @@ PROBES = [
     (["dataset", "--kw-per-drop", "-4000", "--out", "d.npz"], "--kw-per-drop must be > 0"),
     (["train", "--model", "s", "--data", "d.npz", "--layers", "0", "--out", "m.pt"], "--layers must be in 1.."),
     (["train", "--model", "s", "--data", "d.npz", "--hidden-u", "0", "--out", "m.pt"], "--hidden-u must be in 1.."),
-    (["train", "--model", "s", "--data", "d.npz", "--time-budget", "inf", "--out", "m.pt"],
-     "--time-budget must be a finite number"),
+    (
+        ["train", "--model", "s", "--data", "d.npz", "--time-budget", "inf", "--out", "m.pt"],
+        "--time-budget must be a finite number",
+    ),
 ]
 
 
@@ -49,8 +53,9 @@ BINARY = bytes(range(256)) * 4  # not UTF-8 text
 def test_binary_instance_files_are_one_line_errors(victim, instance_copy, tmp_path, capsys):
     folder = instance_copy("Sub20x20")
     (folder / victim).write_bytes(BINARY)
-    code = main(["simulate", "--instance", str(folder), "--hours", "2", "--ignition", "95",
-                 "--out", str(tmp_path / "out")])
+    code = main(
+        ["simulate", "--instance", str(folder), "--hours", "2", "--ignition", "95", "--out", str(tmp_path / "out")]
+    )
     err = capsys.readouterr().err
     assert code == 2 and victim in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
     assert not (tmp_path / "out").exists()
@@ -63,18 +68,35 @@ def test_binary_scenario_and_runs_files_are_one_line_errors(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "s.toml: not a UTF-8 text file" in err and len(err.strip().splitlines()) == 1
     (tmp_path / "runs.csv").write_bytes(BINARY)
-    assert main(["simulate", "--instance", "Sub20x20", "--hours", "2", "--runs", str(tmp_path / "runs.csv"),
-                 "--out", str(tmp_path / "o")]) == 2
+    assert (
+        main(
+            [
+                "simulate",
+                "--instance",
+                "Sub20x20",
+                "--hours",
+                "2",
+                "--runs",
+                str(tmp_path / "runs.csv"),
+                "--out",
+                str(tmp_path / "o"),
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err
     assert "runs.csv" in err and len(err.strip().splitlines()) == 1 and not (tmp_path / "o").exists()
 
 
-@pytest.mark.parametrize("command", [
-    ["simulate", "--instance", "Sub20x20", "--hours", "2", "--ignition", "95"],
-    ["run", "--scenario", "forest20-c", "--planner", "greedy"],
-    ["bench", "--scenarios", "forest20-c", "--planners", "none", "--seeds", "1", "--workers", "1"],
-    ["demo"],
-])
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["simulate", "--instance", "Sub20x20", "--hours", "2", "--ignition", "95"],
+        ["run", "--scenario", "forest20-c", "--planner", "greedy"],
+        ["bench", "--scenarios", "forest20-c", "--planners", "none", "--seeds", "1", "--workers", "1"],
+        ["demo"],
+    ],
+)
 def test_out_that_is_a_file_or_unwritable_is_refused_before_any_work(command, tmp_path, capsys):
     victim = tmp_path / "results"
     victim.write_text("keep me\n")
@@ -108,8 +130,22 @@ def test_output_limits_and_the_flag_past_them(tmp_path, monkeypatch, capsys):
     assert len(list((tmp_path / "o" / "Grids" / "Grids1").iterdir())) == 6
     # the default limits refuse what would have written a million files
     monkeypatch.undo()
-    assert main(["simulate", "--instance", "Sub20x20", "--hours", "10000", "--runs", str(many_runs(tmp_path)),
-                 "--out", str(tmp_path / "p")]) == 2
+    assert (
+        main(
+            [
+                "simulate",
+                "--instance",
+                "Sub20x20",
+                "--hours",
+                "10000",
+                "--runs",
+                str(many_runs(tmp_path)),
+                "--out",
+                str(tmp_path / "p"),
+            ]
+        )
+        == 2
+    )
     assert "would write 1,000,100 grid files" in capsys.readouterr().err
 
 
@@ -170,8 +206,9 @@ def without(modules: str, *argv: str, cwd=None):
     import subprocess
     import sys
 
-    return subprocess.run([sys.executable, "-c", BLOCKED, modules, *argv], capture_output=True, text=True, cwd=cwd,
-                          timeout=300)
+    return subprocess.run(
+        [sys.executable, "-c", BLOCKED, modules, *argv], capture_output=True, text=True, cwd=cwd, timeout=300
+    )
 
 
 @pytest.mark.slow
@@ -216,12 +253,18 @@ def test_a_terrain_column_missing_from_data_csv_comes_from_its_grid(instance_cop
         load_instance(folder)
 
 
-@pytest.mark.parametrize(("argv", "fragment"), [
-    (["bench", "--scenarios", "forest20-a", "--planners", ""], "--planners: expected comma-separated names, got ''"),
-    (["bench", "--scenarios", "forest20-a,,", "--planners", "none"], "--scenarios: expected comma-separated names"),
-    (["bench", "--scenarios", "", "--planners", "none"], "--scenarios: expected comma-separated names"),
-    (["run", "--scenario", "", "--planner", "none"], "scenario: expected a file path or a bundled scenario name"),
-])
+@pytest.mark.parametrize(
+    ("argv", "fragment"),
+    [
+        (
+            ["bench", "--scenarios", "forest20-a", "--planners", ""],
+            "--planners: expected comma-separated names, got ''",
+        ),
+        (["bench", "--scenarios", "forest20-a,,", "--planners", "none"], "--scenarios: expected comma-separated names"),
+        (["bench", "--scenarios", "", "--planners", "none"], "--scenarios: expected comma-separated names"),
+        (["run", "--scenario", "", "--planner", "none"], "scenario: expected a file path or a bundled scenario name"),
+    ],
+)
 def test_empty_names_are_errors_not_defaults(argv, fragment, tmp_path, capsys):
     assert main(argv + ["--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err

@@ -24,8 +24,16 @@ def base_values(generated: bool = False) -> tuple[dict, list[dict]]:
     values = load_scenario("forest20-a").values()
     bases = values["fleet"].pop("bases")
     if generated:
-        values["landscape"] = {"generator": "patchy", "rows": 20, "cols": 20, "cell_size_m": 100.0,
-                               "fuel_types": ["C-2"], "nonfuel_fraction": 0.0, "relief_m": 0.0, "seed": 0}
+        values["landscape"] = {
+            "generator": "patchy",
+            "rows": 20,
+            "cols": 20,
+            "cell_size_m": 100.0,
+            "fuel_types": ["C-2"],
+            "nonfuel_fraction": 0.0,
+            "relief_m": 0.0,
+            "seed": 0,
+        }
     else:
         values["landscape"] = {"instance": "Sub20x20"}
     return values, bases
@@ -65,26 +73,44 @@ EDITS = [
     ("name-hidden", lambda v, b: v[""].update(name=".hidden"), "name: expected letters"),
     ("instance-number", lambda v, b: v["landscape"].update(instance=5), "landscape.instance: expected a string"),
     ("instance-missing", lambda v, b: v["landscape"].update(instance="NoSuchForest"), "NoSuchForest"),
-    ("instance-empty", lambda v, b: v["landscape"].update(instance=""),  # "" would name the working folder
-     "landscape.instance: expected a non-empty string, got ''"),
-    ("instance-and-generator", lambda v, b: v["landscape"].update(generator="patchy"),
-     "landscape: give exactly one of instance or generator"),
+    (
+        "instance-empty",
+        lambda v, b: v["landscape"].update(instance=""),  # "" would name the working folder
+        "landscape.instance: expected a non-empty string, got ''",
+    ),
+    (
+        "instance-and-generator",
+        lambda v, b: v["landscape"].update(generator="patchy"),
+        "landscape: give exactly one of instance or generator",
+    ),
     ("no-landscape", lambda v, b: v.update(landscape={}), "landscape: give exactly one of instance or generator"),
     ("instance-with-rows", lambda v, b: v["landscape"].update(rows=30), "landscape.rows applies to a generated"),
-    ("instance-with-fuels", lambda v, b: v["landscape"].update(fuel_types=["C-2"]),
-     "landscape.fuel_types applies to a generated"),
+    (
+        "instance-with-fuels",
+        lambda v, b: v["landscape"].update(fuel_types=["C-2"]),
+        "landscape.fuel_types applies to a generated",
+    ),
     ("lookahead-unknown", lambda v, b: v["objective"].update(lookahead="day"), "objective.lookahead: expected one of"),
     ("lookahead-number", lambda v, b: v["objective"].update(lookahead=3), "objective.lookahead: expected a string"),
-    ("weather-file-and-wind", lambda v, b: v["weather"].update(file="Weathers/Weather1.csv"),
-     "weather: give file, or ws_kmh and wd_deg for constant weather, not both"),
+    (
+        "weather-file-and-wind",
+        lambda v, b: v["weather"].update(file="Weathers/Weather1.csv"),
+        "weather: give file, or ws_kmh and wd_deg for constant weather, not both",
+    ),
     ("weather-no-direction", lambda v, b: v["weather"].pop("wd_deg"), "weather: give file, or ws_kmh and wd_deg"),
     ("weather-nothing", lambda v, b: v.update(weather={}), "weather: give file, or ws_kmh and wd_deg"),
     ("weather-file-number", lambda v, b: v.update(weather={"file": 5}), "weather.file: expected a string"),
     ("weather-file-empty", lambda v, b: v.update(weather={"file": " "}), "weather.file: expected a non-empty string"),
-    ("weather-file-missing", lambda v, b: v.update(weather={"file": "Weathers/none.csv"}),
-     "weather.file 'Weathers/none.csv' not found"),
-    ("weather-file-and-ffmc", lambda v, b: v.update(weather={"file": "Weathers/Weather1.csv", "ffmc": 80.0}),
-     "weather.ffmc applies to constant weather only"),
+    (
+        "weather-file-missing",
+        lambda v, b: v.update(weather={"file": "Weathers/none.csv"}),
+        "weather.file 'Weathers/none.csv' not found",
+    ),
+    (
+        "weather-file-and-ffmc",
+        lambda v, b: v.update(weather={"file": "Weathers/Weather1.csv", "ffmc": 80.0}),
+        "weather.ffmc applies to constant weather only",
+    ),
     ("ignition-both", lambda v, b: v["ignition"].update(rc=[[4, 14]]), "ignition: give exactly one of cells or rc"),
     ("ignition-none", lambda v, b: v.update(ignition={}), "ignition: give exactly one of cells or rc"),
     ("cells-empty", lambda v, b: v["ignition"].update(cells=[]), "ignition.cells: expected a non-empty list"),
@@ -98,17 +124,32 @@ EDITS = [
     ("cells-nonfuel", lambda v, b: v["ignition"].update(cells=[1]), "ignition"),
     ("rc-short", lambda v, b: v.update(ignition={"rc": [[1]]}), "ignition.rc: expected [[row, col], ...]"),
     ("rc-negative", lambda v, b: v.update(ignition={"rc": [[-1, 2]]}), "ignition.rc: rows and columns count from 0"),
-    ("rc-twice", lambda v, b: v.update(ignition={"rc": [[4, 14], [4, 14]]}),
-     "ignition.rc: cell [4, 14] is given twice"),
+    (
+        "rc-twice",
+        lambda v, b: v.update(ignition={"rc": [[4, 14], [4, 14]]}),
+        "ignition.rc: cell [4, 14] is given twice",
+    ),
     ("rc-text", lambda v, b: v.update(ignition={"rc": "x"}), "ignition.rc: expected a non-empty list"),
     ("rc-off-grid", lambda v, b: v.update(ignition={"rc": [[40, 2]]}), "ignition.rc [40, 2] is off the 20x20 grid"),
     ("fuel-unknown", lambda v, b: v["landscape"].update(fuel_types=["Z-9"]), "unknown FBP fuel type 'Z-9'", True),
-    ("fuel-empty", lambda v, b: v["landscape"].update(fuel_types=[]), "landscape.fuel_types: expected a non-empty",
-     True),
-    ("fuel-number", lambda v, b: v["landscape"].update(fuel_types=[2]), "landscape.fuel_types: expected a non-empty",
-     True),
-    ("generator-unknown", lambda v, b: v["landscape"].update(generator="hex"), "landscape.generator: expected 'patchy'",
-     True),
+    (
+        "fuel-empty",
+        lambda v, b: v["landscape"].update(fuel_types=[]),
+        "landscape.fuel_types: expected a non-empty",
+        True,
+    ),
+    (
+        "fuel-number",
+        lambda v, b: v["landscape"].update(fuel_types=[2]),
+        "landscape.fuel_types: expected a non-empty",
+        True,
+    ),
+    (
+        "generator-unknown",
+        lambda v, b: v["landscape"].update(generator="hex"),
+        "landscape.generator: expected 'patchy'",
+        True,
+    ),
     ("bases-none", lambda v, b: b.clear(), "fleet.bases: expected at least one"),
     ("base-name-twice", lambda v, b: b[1].update(name=b[0]["name"]), "fleet.bases[1].name: base 'NW' is named twice"),
     ("base-same-cell", lambda v, b: b[1].update(row=b[0]["row"], col=b[0]["col"]), "are both at row 0, col 0"),
@@ -122,16 +163,27 @@ EDITS = [
     ("base-unknown-key", lambda v, b: b[0].update(drone=1), "fleet.bases[0]: unknown key drone (did you mean"),
     ("base-off-grid", lambda v, b: b[1].update(row=45), "fleet.bases[1] (SE) at row 45, col 19 is off the 20x20"),
     ("base-on-ignition", lambda v, b: b[1].update(row=4, col=14), "is on an ignition cell"),
-    ("delay-not-multiple", lambda v, b: v[""].update(detection_delay_minutes=90.0),
-     "detection_delay_minutes (90) must be a multiple of slot_minutes (60)"),
-    ("delivery-longer-than-slot", lambda v, b: v["delivery"].update(mean_minutes=60.0),
-     "delivery.mean_minutes (60) must be below slot_minutes (60)"),
+    (
+        "delay-not-multiple",
+        lambda v, b: v[""].update(detection_delay_minutes=90.0),
+        "detection_delay_minutes (90) must be a multiple of slot_minutes (60)",
+    ),
+    (
+        "delivery-longer-than-slot",
+        lambda v, b: v["delivery"].update(mean_minutes=60.0),
+        "delivery.mean_minutes (60) must be below slot_minutes (60)",
+    ),
     ("unknown-top-key", lambda v, b: v[""].update(horizon_slot=3), "unknown key horizon_slot (did you mean"),
 ]
 for _section in SECTIONS:
     if _section:
-        EDITS.append((f"unknown-key-{_section}", lambda v, b, s=_section: v[s].update(colour=1),
-                      f"unknown key {_section}.colour"))
+        EDITS.append(
+            (
+                f"unknown-key-{_section}",
+                lambda v, b, s=_section: v[s].update(colour=1),
+                f"unknown key {_section}.colour",
+            )
+        )
 
 
 def write(tmp_path, values, bases) -> str:

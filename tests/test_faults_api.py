@@ -91,9 +91,16 @@ def test_solve_names_the_bad_argument(kw, name, inst):
     _one_line_naming(exc, name)
 
 
-@pytest.mark.parametrize("name", [pytest.param(None, id="none"), pytest.param(3, id="int"),
-                                  pytest.param("", id="empty"), pytest.param("   ", id="blank"),
-                                  pytest.param(b"greedy", id="bytes")])
+@pytest.mark.parametrize(
+    "name",
+    [
+        pytest.param(None, id="none"),
+        pytest.param(3, id="int"),
+        pytest.param("", id="empty"),
+        pytest.param("   ", id="blank"),
+        pytest.param(b"greedy", id="bytes"),
+    ],
+)
 def test_get_planner_wants_a_name(name):
     with pytest.raises(InputError, match="planner") as exc:
         get_planner(name)
@@ -166,18 +173,32 @@ def test_mission_env_names_the_bad_argument(kw, name):
     _one_line_naming(exc, name)
 
 
-@pytest.mark.parametrize("seed", [pytest.param(-1, id="negative"), pytest.param(1.5, id="float"),
-                                  pytest.param("1", id="str"), pytest.param(2**32, id="too-big"),
-                                  pytest.param(NAN, id="nan")])
+@pytest.mark.parametrize(
+    "seed",
+    [
+        pytest.param(-1, id="negative"),
+        pytest.param(1.5, id="float"),
+        pytest.param("1", id="str"),
+        pytest.param(2**32, id="too-big"),
+        pytest.param(NAN, id="nan"),
+    ],
+)
 def test_mission_env_reset_checks_the_seed(seed, env):
     with pytest.raises(InputError, match="seed") as exc:
         env.reset(seed=seed)
     _one_line_naming(exc, "seed")
 
 
-@pytest.mark.parametrize("plan", [pytest.param(None, id="none"), pytest.param(5, id="int"),
-                                  pytest.param([1, 2], id="list-of-ints"), pytest.param("plan", id="str"),
-                                  pytest.param({"sorties": []}, id="dict")])
+@pytest.mark.parametrize(
+    "plan",
+    [
+        pytest.param(None, id="none"),
+        pytest.param(5, id="int"),
+        pytest.param([1, 2], id="list-of-ints"),
+        pytest.param("plan", id="str"),
+        pytest.param({"sorties": []}, id="dict"),
+    ],
+)
 def test_mission_env_step_checks_the_plan(plan):
     e = MissionEnv("forest20-a", surrogate=None)
     e.reset(seed=0)
@@ -213,8 +234,9 @@ def test_gymnasium_make_names_the_bad_argument(kw, name):
     _one_line_naming(exc, name)
 
 
-@pytest.mark.parametrize("mode", [pytest.param("human", id="human"), pytest.param(1, id="int"),
-                                  pytest.param("rgb", id="unknown")])
+@pytest.mark.parametrize(
+    "mode", [pytest.param("human", id="human"), pytest.param(1, id="int"), pytest.param("rgb", id="unknown")]
+)
 def test_fire_swarm_env_checks_the_render_mode(mode):
     """(gymnasium.make looks at render_mode itself first; the class checks it for direct use.)"""
     with pytest.raises(InputError, match="render_mode") as exc:
@@ -222,8 +244,15 @@ def test_fire_swarm_env_checks_the_render_mode(mode):
     _one_line_naming(exc, "render_mode")
 
 
-@pytest.mark.parametrize("seed", [pytest.param(-1, id="negative"), pytest.param(1.5, id="float"),
-                                  pytest.param("x", id="str"), pytest.param(2**32, id="too-big")])
+@pytest.mark.parametrize(
+    "seed",
+    [
+        pytest.param(-1, id="negative"),
+        pytest.param(1.5, id="float"),
+        pytest.param("x", id="str"),
+        pytest.param(2**32, id="too-big"),
+    ],
+)
 def test_gym_reset_checks_the_seed(seed, gym_env):
     with pytest.raises(InputError, match="seed") as exc:
         gym_env.reset(seed=seed)
@@ -251,8 +280,15 @@ def test_planner_policy_names_the_bad_argument(kw, name, gym_env):
 # -- good calls still work --------------------------------------------------------------------------
 def test_solve_takes_every_good_kind_of_argument(inst):
     ref = solve(inst, "greedy")
-    for kw in ({"time_limit": 1}, {"time_limit": np.float64(0.5)}, {"gap": 0}, {"gap": 0.999},
-               {"seed": 2**32 - 1}, {"seed": np.int64(7)}, {"seed": 0}):
+    for kw in (
+        {"time_limit": 1},
+        {"time_limit": np.float64(0.5)},
+        {"gap": 0},
+        {"gap": 0.999},
+        {"seed": 2**32 - 1},
+        {"seed": np.int64(7)},
+        {"seed": 0},
+    ):
         assert solve(inst, "greedy", **kw).sorties == ref.sorties, kw
     assert isinstance(solve(inst, plan_greedy), PlanResult)  # a function as the planner
 
@@ -278,8 +314,7 @@ def test_mission_env_step_takes_a_plan_or_a_list_of_sorties():
 
 
 def test_gymnasium_make_takes_a_path_and_numpy_sizes():
-    env = gymnasium.make(pyroswarm.GYM_ENV_ID, scenario=SCENARIO_FILE, max_targets=np.int64(8),
-                         sorties_per_drone=2)
+    env = gymnasium.make(pyroswarm.GYM_ENV_ID, scenario=SCENARIO_FILE, max_targets=np.int64(8), sorties_per_drone=2)
     obs, info = env.reset(seed=np.int64(4))
     assert obs["targets"].shape == (8, 5) and info["episode_seed"] == 4
     env.close()

@@ -27,8 +27,24 @@ def test_an_all_contained_bench_writes_its_report(tmp_path, capsys):
     """6/6 episodes contained gave a Wilson bound 1e-16 below the share, and matplotlib's refusal of
     the negative error bar lost the whole bench."""
     out = tmp_path / "b"
-    assert main(["bench", "--scenarios", "forest20-a", "--planners", "greedy", "--seeds", "6", "--workers", "1",
-                 "--out", str(out)]) == 0, capsys.readouterr().err
+    assert (
+        main(
+            [
+                "bench",
+                "--scenarios",
+                "forest20-a",
+                "--planners",
+                "greedy",
+                "--seeds",
+                "6",
+                "--workers",
+                "1",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    ), capsys.readouterr().err
     rows = list(csv.DictReader((out / "episodes.csv").open()))
     assert len(rows) == 6 and all(r["extinguished"] == "True" for r in rows)
     assert "<svg" in (out / "report.html").read_text()
@@ -84,8 +100,19 @@ def _episodes_seen(log) -> set[int]:
 
 def _stopped_bench(tmp_path, monkeypatch, seeds: int, fail: int) -> list[str]:
     """Run a bench of the flaky planner that is interrupted in episode `fail`; its argv, to run it again."""
-    argv = ["bench", "--scenarios", "forest20-c", "--planners", "flaky_planner:flaky", "--seeds", str(seeds),
-            "--workers", "1", "--out", str(tmp_path / "b")]
+    argv = [
+        "bench",
+        "--scenarios",
+        "forest20-c",
+        "--planners",
+        "flaky_planner:flaky",
+        "--seeds",
+        str(seeds),
+        "--workers",
+        "1",
+        "--out",
+        str(tmp_path / "b"),
+    ]
     monkeypatch.setenv("PYROSWARM_TEST_FAIL", str(fail))
     assert main(argv) == 130
     return argv
@@ -112,8 +139,17 @@ def test_a_bench_that_stops_keeps_its_episodes_and_resumes(flaky, tmp_path, caps
 
 def test_the_journal_of_another_bench_is_not_resumed(flaky, tmp_path, capsys, monkeypatch):
     out = tmp_path / "b"
-    base = ["bench", "--scenarios", "forest20-c", "--planners", "flaky_planner:flaky", "--workers", "1",
-            "--out", str(out)]
+    base = [
+        "bench",
+        "--scenarios",
+        "forest20-c",
+        "--planners",
+        "flaky_planner:flaky",
+        "--workers",
+        "1",
+        "--out",
+        str(out),
+    ]
     monkeypatch.setenv("PYROSWARM_TEST_FAIL", "1")
     assert main(base + ["--seeds", "3"]) == 130
     monkeypatch.delenv("PYROSWARM_TEST_FAIL")
@@ -136,19 +172,22 @@ def test_a_journal_row_cut_short_by_a_kill_is_run_again(flaky, tmp_path, capsys,
     assert [r["seed"] for r in csv.DictReader((out / "episodes.csv").open())] == ["0", "1", "2"]
 
 
-@pytest.mark.parametrize(("extra", "fragment"), [
-    (["--planners", "none,none"], "--planners: none given more than once"),
-    (["--planners", "none,greedy,none"], "--planners: none given more than once"),
-    (["--scenarios", "forest20-c,forest20-c"], "--scenarios: forest20-c given more than once"),
-    (["--seed", str(2**32 - 2), "--seeds", "3"], "runs seeds up to 4294967296, past the largest seed"),
-])
+@pytest.mark.parametrize(
+    ("extra", "fragment"),
+    [
+        (["--planners", "none,none"], "--planners: none given more than once"),
+        (["--planners", "none,greedy,none"], "--planners: none given more than once"),
+        (["--scenarios", "forest20-c,forest20-c"], "--scenarios: forest20-c given more than once"),
+        (["--seed", str(2**32 - 2), "--seeds", "3"], "runs seeds up to 4294967296, past the largest seed"),
+    ],
+)
 def test_bench_arguments_that_would_count_wrong(extra, fragment, tmp_path, capsys):
     argv = ["bench", "--scenarios", "forest20-c", "--planners", "none", "--seeds", "1", "--out", str(tmp_path / "b")]
     for k in range(0, len(extra), 2):
         if extra[k] in argv:
             argv[argv.index(extra[k]) + 1] = extra[k + 1]
         else:
-            argv += extra[k:k + 2]
+            argv += extra[k : k + 2]
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert fragment in err and len(err.strip().splitlines()) == 1, err

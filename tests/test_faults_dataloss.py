@@ -75,8 +75,10 @@ def test_a_folder_pyroswarm_wrote_is_replaced_whole(tmp_path, capsys):
     out = tmp_path / "res"
     runs = tmp_path / "runs.csv"
     runs.write_text("ignition,weather\n95,Weather.csv\n96,Weather.csv\n97,Weather.csv\n")
-    assert main(["simulate", "--instance", "Sub20x20", "--hours", "2", "--runs", str(runs), "--gif",
-                 "--out", str(out)]) == 0
+    assert (
+        main(["simulate", "--instance", "Sub20x20", "--hours", "2", "--runs", str(runs), "--gif", "--out", str(out)])
+        == 0
+    )
     assert (out / "Animations" / "Animation3.gif").exists()
     assert main(SIM + ["--out", str(out)]) == 0  # one run, no GIFs: nothing of the three runs may remain
     names = sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file())
@@ -142,8 +144,9 @@ OVERLAPS = [
 
 @pytest.mark.parametrize(("make", "fragment"), [(m, f) for _, m, f in OVERLAPS], ids=[i for i, _, _ in OVERLAPS])
 @pytest.mark.parametrize("command", ["run", "simulate", "bench"])
-def test_an_output_may_not_overlap_an_input_or_the_working_folder(command, make, fragment, tmp_path, capsys,
-                                                                   monkeypatch):
+def test_an_output_may_not_overlap_an_input_or_the_working_folder(
+    command, make, fragment, tmp_path, capsys, monkeypatch
+):
     root = tmp_path / "work"
     root.mkdir()
     inst = _copy_instance(root)
@@ -156,9 +159,11 @@ def test_an_output_may_not_overlap_an_input_or_the_working_folder(command, make,
     out = make(case)
     if command == "simulate" and make(case) == scen.parent:
         fragment = "holds files pyroswarm did not write"  # simulate reads no scenario: the folder is a user's
-    argv = {"run": ["run", "--scenario", str(scen), "--planner", "greedy"],
-            "simulate": ["simulate", "--instance", str(inst), "--hours", "1", "--ignition", "95"],
-            "bench": ["bench", "--scenarios", str(scen), "--planners", "none", "--seeds", "1", "--workers", "1"]}
+    argv = {
+        "run": ["run", "--scenario", str(scen), "--planner", "greedy"],
+        "simulate": ["simulate", "--instance", str(inst), "--hours", "1", "--ignition", "95"],
+        "bench": ["bench", "--scenarios", str(scen), "--planners", "none", "--seeds", "1", "--workers", "1"],
+    }
     before = snapshot(tmp_path)
     code = main(argv[command] + ["--out", str(out)])
     err = capsys.readouterr().err
@@ -192,17 +197,23 @@ def _specials(tmp_path):
     link.symlink_to(tmp_path / "target.json")
     folder = tmp_path / "folder"
     folder.mkdir()
-    return {"fifo": (fifo, "is a FIFO"), "socket": (sock_path, "is a socket"),
-            "symlink": (link, "symbolic link"), "folder": (folder, "is a folder")}
+    return {
+        "fifo": (fifo, "is a FIFO"),
+        "socket": (sock_path, "is a socket"),
+        "symlink": (link, "symbolic link"),
+        "folder": (folder, "is a folder"),
+    }
 
 
 @pytest.mark.parametrize("kind", ["fifo", "socket", "symlink", "folder"])
 @pytest.mark.parametrize("command", ["plan", "dataset", "train"])
 def test_file_outputs_refuse_special_files_before_any_work(command, kind, tmp_path, capsys):
     path, fragment = _specials(tmp_path)[kind]
-    argv = {"plan": ["plan", "--scenario", "forest20-c", "--planner", "mip-ccro"],
-            "dataset": ["dataset", "--environments", "1", "--fires", "1"],
-            "train": ["train", "--model", "s", "--data", str(tmp_path / "none.npz")]}[command]
+    argv = {
+        "plan": ["plan", "--scenario", "forest20-c", "--planner", "mip-ccro"],
+        "dataset": ["dataset", "--environments", "1", "--fires", "1"],
+        "train": ["train", "--model", "s", "--data", str(tmp_path / "none.npz")],
+    }[command]
     refused(capsys, argv + ["--out", str(path)], fragment)
     assert (tmp_path / "target.json").read_text() == "{}"
     if kind == "fifo":
@@ -276,8 +287,10 @@ def test_an_interrupt_while_the_gifs_are_written_keeps_the_old_output_whole(tmp_
     import pyroswarm.report.animation as animation
 
     monkeypatch.setattr(animation, "write_gifs", interrupted)
-    assert main(["simulate", "--instance", "Sub20x20", "--hours", "3", "--ignition", "96", "--gif",
-                 "--out", str(out)]) == 130
+    assert (
+        main(["simulate", "--instance", "Sub20x20", "--hours", "3", "--ignition", "96", "--gif", "--out", str(out)])
+        == 130
+    )
     assert snapshot(out) == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["res"]
 
@@ -285,8 +298,10 @@ def test_an_interrupt_while_the_gifs_are_written_keeps_the_old_output_whole(tmp_
 def test_files_added_during_a_run_keep_both_the_files_and_the_new_result(tmp_path):
     out = tmp_path / "res"
     out.mkdir()
-    with pytest.raises(Exception, match="files were added to it during the run") as info, \
-            outputs.staged_output(out) as tmp:
+    with (
+        pytest.raises(Exception, match="files were added to it during the run") as info,
+        outputs.staged_output(out) as tmp,
+    ):
         (tmp / "new.txt").write_text("new result")
         (out / "theirs.txt").write_text("a user's file, saved while the run went on")
     assert (out / "theirs.txt").exists()

@@ -61,10 +61,12 @@ def write_scenario(path: Path, values: dict, bases: list[dict]) -> Path:
 
 # -- special files: pipes, devices, folders ------------------------------------------------------
 
+
 def run_child(argv: list[str], cwd: Path) -> subprocess.CompletedProcess:
     """The command in a child process: a read that blocks raises TimeoutExpired (the child killed)."""
-    return subprocess.run([sys.executable, "-m", "pyroswarm", *argv], cwd=cwd, capture_output=True, text=True,
-                          timeout=60)
+    return subprocess.run(
+        [sys.executable, "-m", "pyroswarm", *argv], cwd=cwd, capture_output=True, text=True, timeout=60
+    )
 
 
 def _instance(tmp: Path, drop: tuple[str, ...] = ()) -> Path:
@@ -100,8 +102,11 @@ def _instance_file(name: str, drop: tuple[str, ...] = (), ignition: str | None =
 
 def _runs_file(tmp: Path, kind: str):
     _replace(tmp / "runs.csv", kind)
-    return simulate(Path("Sub20x20"), tmp / "out", "--runs", str(tmp / "runs.csv"), ignition=None), tmp / "out", \
-        "runs.csv"
+    return (
+        simulate(Path("Sub20x20"), tmp / "out", "--runs", str(tmp / "runs.csv"), ignition=None),
+        tmp / "out",
+        "runs.csv",
+    )
 
 
 def _runs_weather(tmp: Path, kind: str):
@@ -119,8 +124,11 @@ def _weather_option(tmp: Path, kind: str):
 
 def _scenario_file(tmp: Path, kind: str):
     _replace(tmp / "s.toml", kind)
-    return ["run", "--scenario", str(tmp / "s.toml"), "--planner", "greedy", "--out", str(tmp / "out")], \
-        tmp / "out", "s.toml"
+    return (
+        ["run", "--scenario", str(tmp / "s.toml"), "--planner", "greedy", "--out", str(tmp / "out")],
+        tmp / "out",
+        "s.toml",
+    )
 
 
 def _scenario_weather(tmp: Path, kind: str):
@@ -226,6 +234,7 @@ def test_weather_built_in_code_is_checked_too():
 
 # -- byte order marks ------------------------------------------------------------------------------
 
+
 @pytest.fixture(scope="module")
 def clean_grids(tmp_path_factory):
     """name of an instance variant -> the Grids simulate writes on the untouched variant."""
@@ -257,8 +266,9 @@ BOM_FILES = [
 
 
 @pytest.mark.parametrize(("name", "drop", "ignition"), BOM_FILES)
-def test_a_byte_order_mark_is_accepted_in_every_instance_file(name, drop, ignition, instance_copy, tmp_path,
-                                                              capsys, clean_grids):
+def test_a_byte_order_mark_is_accepted_in_every_instance_file(
+    name, drop, ignition, instance_copy, tmp_path, capsys, clean_grids
+):
     folder = instance_copy("Sub20x20", drop=drop)
     p = folder / name
     p.write_bytes(BOM + p.read_bytes())
@@ -268,8 +278,9 @@ def test_a_byte_order_mark_is_accepted_in_every_instance_file(name, drop, igniti
 
 def test_a_byte_order_mark_is_accepted_in_runs_and_scenario_files(tmp_path, capsys, clean_grids):
     (tmp_path / "runs.csv").write_bytes(BOM + b"ignition,weather\n95,\n")
-    assert main(simulate(Path("Sub20x20"), tmp_path / "out", "--runs", str(tmp_path / "runs.csv"),
-                         ignition=None)) == 0, capsys.readouterr().err
+    assert (
+        main(simulate(Path("Sub20x20"), tmp_path / "out", "--runs", str(tmp_path / "runs.csv"), ignition=None)) == 0
+    ), capsys.readouterr().err
     assert grids(tmp_path / "out") == clean_grids()
     values, bases = scenario_values()
     path = write_scenario(tmp_path / "s.toml", values, bases)
@@ -289,6 +300,7 @@ def test_a_byte_order_mark_inside_a_file_is_still_an_error(instance_copy, tmp_pa
 
 
 # -- grid headers and bodies -----------------------------------------------------------------------
+
 
 def _edit_header(text: str, key: str, value: str) -> str:
     lines = text.split("\n")
@@ -339,13 +351,17 @@ def test_a_header_key_given_twice_is_an_error(instance_copy, tmp_path, capsys):
     assert "Forest.asc:2: header ncols is given twice (lines 1 and 2)" in one_line(capsys.readouterr().err)
 
 
-BODY = [(grid, token) for grid in ("Forest.asc", "elevation.asc", "slope.asc", "saz.asc")
-        for token in ("nan", "NaN", "inf", "-inf", "Infinity")]
+BODY = [
+    (grid, token)
+    for grid in ("Forest.asc", "elevation.asc", "slope.asc", "saz.asc")
+    for token in ("nan", "NaN", "inf", "-inf", "Infinity")
+]
 
 
 @pytest.mark.parametrize(("grid", "token"), BODY, ids=[f"{g}-{t}" for g, t in BODY])
-def test_a_value_that_is_not_finite_in_a_grid_body_names_file_line_and_cell(grid, token, instance_copy, tmp_path,
-                                                                             capsys):
+def test_a_value_that_is_not_finite_in_a_grid_body_names_file_line_and_cell(
+    grid, token, instance_copy, tmp_path, capsys
+):
     folder = instance_copy("Sub20x20", drop=("Data.csv",))
     p = folder / grid
     lines = p.read_text().split("\n")
@@ -367,21 +383,33 @@ def _geotiff(asc: Path, tif: Path, data: np.ndarray, nodata: float | None, dtype
     g = io.read_ascii_grid(asc)
     rows, cols = data.shape
     transform = Affine(g.cellsize, 0.0, g.xll, 0.0, -g.cellsize, g.yll + rows * g.cellsize)
-    with rasterio.open(tif, "w", driver="GTiff", height=rows, width=cols, count=1, dtype=dtype,
-                       transform=transform, nodata=nodata) as dst:
+    with rasterio.open(
+        tif, "w", driver="GTiff", height=rows, width=cols, count=1, dtype=dtype, transform=transform, nodata=nodata
+    ) as dst:
         dst.write(data.astype(dtype), 1)
 
 
 GEOTIFF = [
     pytest.param("Forest", np.nan, np.nan, None, id="Forest-nan-marked-nodata-nan"),
-    pytest.param("Forest", np.nan, -9999.0, "Forest.tif: values must be finite numbers, got nan (first at row 3, "
-                 "col 4", id="Forest-nan-nodata-9999"),
+    pytest.param(
+        "Forest",
+        np.nan,
+        -9999.0,
+        "Forest.tif: values must be finite numbers, got nan (first at row 3, col 4",
+        id="Forest-nan-nodata-9999",
+    ),
     pytest.param("Forest", np.inf, np.nan, "Forest.tif: values must be finite numbers, got inf", id="Forest-inf"),
-    pytest.param("Forest", np.nan, None, "Forest.tif: values must be finite numbers, got nan",
-                 id="Forest-nan-no-nodata"),
+    pytest.param(
+        "Forest", np.nan, None, "Forest.tif: values must be finite numbers, got nan", id="Forest-nan-no-nodata"
+    ),
     pytest.param("elevation", np.nan, np.nan, None, id="elevation-nan-marked-nodata-nan"),
-    pytest.param("elevation", -np.inf, -9999.0, "elevation.tif: values must be finite numbers, got -inf",
-                 id="elevation-minus-inf"),
+    pytest.param(
+        "elevation",
+        -np.inf,
+        -9999.0,
+        "elevation.tif: values must be finite numbers, got -inf",
+        id="elevation-minus-inf",
+    ),
     pytest.param("slope", np.nan, -9999.0, "slope.tif: values must be finite numbers, got nan", id="slope-nan"),
 ]
 
@@ -417,6 +445,7 @@ def test_geotiff_values_that_are_not_finite(stem, value, nodata, fragment, insta
 
 # -- integer codes and ids -------------------------------------------------------------------------
 
+
 def _lookup_edit(text: str, line: int, cell: int, value: str) -> str:
     lines = text.split("\n")
     cells = lines[line - 1].split(",")
@@ -426,20 +455,33 @@ def _lookup_edit(text: str, line: int, cell: int, value: str) -> str:
 
 
 CODES = [
-    pytest.param(lambda t: _lookup_edit(t, 3, 0, "1"), "fbp_lookup_table.csv:3: grid_value 1 is given twice "
-                 "(lines 2 and 3)", id="lookup-duplicate"),
-    pytest.param(lambda t: t + "2,2,Boreal Spruce,C-3,1,1,1,1,1,1\n",
-                 "grid_value 2 is given twice (lines 3 and", id="lookup-duplicate-last"),
-    pytest.param(lambda t: _lookup_edit(t, 3, 0, "2.9"), "fbp_lookup_table.csv:3: grid_value must be an integer "
-                 "fuel code, got '2.9'", id="lookup-2.9"),
-    pytest.param(lambda t: _lookup_edit(t, 3, 0, "nan"), "grid_value must be an integer fuel code, got 'nan'",
-                 id="lookup-nan"),
-    pytest.param(lambda t: _lookup_edit(t, 3, 0, "inf"), "grid_value must be an integer fuel code, got 'inf'",
-                 id="lookup-inf"),
-    pytest.param(lambda t: _lookup_edit(t, 3, 0, ""), "grid_value must be an integer fuel code, got ''",
-                 id="lookup-empty"),
-    pytest.param(lambda t: _lookup_edit(t, 3, 0, "two"), "grid_value must be an integer fuel code, got 'two'",
-                 id="lookup-text"),
+    pytest.param(
+        lambda t: _lookup_edit(t, 3, 0, "1"),
+        "fbp_lookup_table.csv:3: grid_value 1 is given twice (lines 2 and 3)",
+        id="lookup-duplicate",
+    ),
+    pytest.param(
+        lambda t: t + "2,2,Boreal Spruce,C-3,1,1,1,1,1,1\n",
+        "grid_value 2 is given twice (lines 3 and",
+        id="lookup-duplicate-last",
+    ),
+    pytest.param(
+        lambda t: _lookup_edit(t, 3, 0, "2.9"),
+        "fbp_lookup_table.csv:3: grid_value must be an integer fuel code, got '2.9'",
+        id="lookup-2.9",
+    ),
+    pytest.param(
+        lambda t: _lookup_edit(t, 3, 0, "nan"), "grid_value must be an integer fuel code, got 'nan'", id="lookup-nan"
+    ),
+    pytest.param(
+        lambda t: _lookup_edit(t, 3, 0, "inf"), "grid_value must be an integer fuel code, got 'inf'", id="lookup-inf"
+    ),
+    pytest.param(
+        lambda t: _lookup_edit(t, 3, 0, ""), "grid_value must be an integer fuel code, got ''", id="lookup-empty"
+    ),
+    pytest.param(
+        lambda t: _lookup_edit(t, 3, 0, "two"), "grid_value must be an integer fuel code, got 'two'", id="lookup-text"
+    ),
 ]
 
 
@@ -454,14 +496,18 @@ def test_fuel_lookup_codes_are_integers_given_once(edit, fragment, instance_copy
 
 
 IDS = [
-    pytest.param("Ignitions.csv", "1,95.7\n", "Ignitions.csv:2: Ncell must be an integer cell id, got '95.7'",
-                 id="Ncell-95.7"),
-    pytest.param("Ignitions.csv", "1,nan\n", "Ignitions.csv:2: Ncell must be an integer cell id, got 'nan'",
-                 id="Ncell-nan"),
-    pytest.param("Ignitions.csv", "1,\n", "Ignitions.csv:2: Ncell must be an integer cell id, got ''",
-                 id="Ncell-empty"),
-    pytest.param("Ignitions.csv", "1,1e400\n", "Ignitions.csv:2: Ncell must be an integer cell id, got '1e400'",
-                 id="Ncell-inf"),
+    pytest.param(
+        "Ignitions.csv", "1,95.7\n", "Ignitions.csv:2: Ncell must be an integer cell id, got '95.7'", id="Ncell-95.7"
+    ),
+    pytest.param(
+        "Ignitions.csv", "1,nan\n", "Ignitions.csv:2: Ncell must be an integer cell id, got 'nan'", id="Ncell-nan"
+    ),
+    pytest.param(
+        "Ignitions.csv", "1,\n", "Ignitions.csv:2: Ncell must be an integer cell id, got ''", id="Ncell-empty"
+    ),
+    pytest.param(
+        "Ignitions.csv", "1,1e400\n", "Ignitions.csv:2: Ncell must be an integer cell id, got '1e400'", id="Ncell-inf"
+    ),
 ]
 
 
@@ -473,8 +519,9 @@ def test_ignition_ids_are_integers(name, row, fragment, instance_copy, tmp_path,
     assert fragment in one_line(capsys.readouterr().err)
 
 
-@pytest.mark.parametrize(("cell", "ok"), [("95.7", False), ("95.5", False), ("1e1000", False), ("95.0", True),
-                                          ("95", True), (" 95 ", True)])
+@pytest.mark.parametrize(
+    ("cell", "ok"), [("95.7", False), ("95.5", False), ("1e1000", False), ("95.0", True), ("95", True), (" 95 ", True)]
+)
 def test_run_list_ignitions_are_integers(cell, ok, tmp_path, capsys, clean_grids):
     (tmp_path / "runs.csv").write_text(f"ignition,weather\n{cell},\n")
     code = main(simulate(Path("Sub20x20"), tmp_path / "out", "--runs", str(tmp_path / "runs.csv"), ignition=None))
@@ -505,18 +552,40 @@ def test_scenario_ignition_cells_are_toml_integers(cells, tmp_path, capsys):
     assert f"{path}: ignition.cells: expected integer cell ids" in one_line(capsys.readouterr().err)
 
 
-@pytest.mark.parametrize(("text", "want"), [("2", 2), ("2.0", 2), (" -3 ", -3), ("1e3", 1000), ("2.9", None),
-                                            ("nan", None), ("inf", None), ("", None), ("x", None), ("0x10", None),
-                                            ("1e300", None), (str(2**64), None), (str(2**63 - 1), 2**63 - 1)])
+@pytest.mark.parametrize(
+    ("text", "want"),
+    [
+        ("2", 2),
+        ("2.0", 2),
+        (" -3 ", -3),
+        ("1e3", 1000),
+        ("2.9", None),
+        ("nan", None),
+        ("inf", None),
+        ("", None),
+        ("x", None),
+        ("0x10", None),
+        ("1e300", None),
+        (str(2**64), None),
+        (str(2**63 - 1), 2**63 - 1),
+    ],
+)
 def test_parse_integer(text, want):
     assert io.parse_integer(text) == want
 
 
 # -- weather ranges --------------------------------------------------------------------------------
 
-WEATHER = [(col, v) for col, values in (("WD", ("720", "-1", "360.5", "-0.001")), ("WS", ("-1", "300.5", "1e9")),
-                                         ("FFMC", ("101.5", "-1")), ("BUI", ("-0.5", "1001")))
-           for v in values]
+WEATHER = [
+    (col, v)
+    for col, values in (
+        ("WD", ("720", "-1", "360.5", "-0.001")),
+        ("WS", ("-1", "300.5", "1e9")),
+        ("FFMC", ("101.5", "-1")),
+        ("BUI", ("-0.5", "1001")),
+    )
+    for v in values
+]
 
 
 @pytest.mark.parametrize(("col", "value"), WEATHER, ids=[f"{c}={v}" for c, v in WEATHER])
@@ -541,8 +610,18 @@ def test_weather_at_the_ends_of_its_ranges_is_accepted(instance_copy, tmp_path, 
     assert main(simulate(folder, tmp_path / "out")) == 0, capsys.readouterr().err
 
 
-@pytest.mark.parametrize(("key", "value"), [("wd_deg", 720.0), ("wd_deg", -1.0), ("ws_kmh", -1.0),
-                                            ("ws_kmh", 301.0), ("ffmc", 102.0), ("bui", -1.0), ("bui", 1001.0)])
+@pytest.mark.parametrize(
+    ("key", "value"),
+    [
+        ("wd_deg", 720.0),
+        ("wd_deg", -1.0),
+        ("ws_kmh", -1.0),
+        ("ws_kmh", 301.0),
+        ("ffmc", 102.0),
+        ("bui", -1.0),
+        ("bui", 1001.0),
+    ],
+)
 def test_constant_weather_keys_out_of_range(key, value, tmp_path, capsys):
     values, bases = scenario_values()
     values["weather"][key] = value
@@ -582,6 +661,7 @@ def test_toml_nested_past_the_parser_is_one_line(text, tmp_path, capsys):
 
 # -- control characters in names -------------------------------------------------------------------
 
+
 def _set_string(text: str, old: str, new_escaped: str) -> str:
     assert old in text, old
     return text.replace(old, new_escaped, 1)
@@ -596,16 +676,27 @@ NAMES = [
     pytest.param('name = "NW"', 'name = "N\\u0000W"', "fleet.bases[0].name: expected printable text", id="base-nul"),
     pytest.param('name = "NW"', 'name = "N\\u007fW"', "fleet.bases[0].name: expected printable text", id="base-del"),
     pytest.param('name = "NW"', 'name = "N\\u001bW"', "fleet.bases[0].name: expected printable text", id="base-esc"),
-    pytest.param('name = "NW"', 'name = "N\\u200bW"', "fleet.bases[0].name: expected printable text",
-                 id="base-zero-width-space"),
-    pytest.param('name = "NW"', 'name = "N\\u2028W"', "fleet.bases[0].name: expected printable text",
-                 id="base-line-separator"),
-    pytest.param('name = "NW"', 'name = "N\\u0085W"', "fleet.bases[0].name: expected printable text",
-                 id="base-next-line"),
-    pytest.param('instance = "Sub20x20"', 'instance = "Sub20x20\\n"', "landscape.instance: expected printable text",
-                 id="instance-newline"),
-    pytest.param('lookahead = "mission"', 'lookahead = "mission\\u0007"', "objective.lookahead: expected printable",
-                 id="lookahead-bell"),
+    pytest.param(
+        'name = "NW"', 'name = "N\\u200bW"', "fleet.bases[0].name: expected printable text", id="base-zero-width-space"
+    ),
+    pytest.param(
+        'name = "NW"', 'name = "N\\u2028W"', "fleet.bases[0].name: expected printable text", id="base-line-separator"
+    ),
+    pytest.param(
+        'name = "NW"', 'name = "N\\u0085W"', "fleet.bases[0].name: expected printable text", id="base-next-line"
+    ),
+    pytest.param(
+        'instance = "Sub20x20"',
+        'instance = "Sub20x20\\n"',
+        "landscape.instance: expected printable text",
+        id="instance-newline",
+    ),
+    pytest.param(
+        'lookahead = "mission"',
+        'lookahead = "mission\\u0007"',
+        "objective.lookahead: expected printable",
+        id="lookahead-bell",
+    ),
     pytest.param("[safety]", '[safety]\n"risk\\nx" = 1', "unknown key safety.'risk\\nx'", id="key-newline"),
 ]
 
@@ -642,8 +733,9 @@ def test_a_printable_base_name_round_trips_through_the_run_folder(tmp_path, caps
     bases[0]["name"] = 'Nörd "Ost" \\ 北'
     values[""]["horizon_slots"] = 1
     path = write_scenario(tmp_path / "s.toml", values, bases)
-    assert main(["run", "--scenario", str(path), "--planner", "greedy", "--out", str(tmp_path / "out")]) == 0, \
+    assert main(["run", "--scenario", str(path), "--planner", "greedy", "--out", str(tmp_path / "out")]) == 0, (
         capsys.readouterr().err
+    )
     back = load_scenario(tmp_path / "out" / "scenario.toml")
     assert back.bases[0].name == bases[0]["name"] and back.bases == load_scenario(path).bases
 
@@ -673,18 +765,27 @@ def test_a_tiny_drop_leaves_a_fire_burning_under_planner_none():
     from pyroswarm.mission.episode import run_episode
 
     scn = load_scenario("forest20-a")
-    scn = replace(scn, drops=replace(scn.drops, intensity_kw_per_m_per_drop=1e-300),
-                  general=replace(scn.general, horizon_slots=2))
+    scn = replace(
+        scn, drops=replace(scn.drops, intensity_kw_per_m_per_drop=1e-300), general=replace(scn.general, horizon_slots=2)
+    )
     ep = run_episode(MissionEnv(scn), "none", 0)
     assert not ep.summary["extinguished"] and ep.summary["burned_cells"] > 0
 
 
 SCIP_KEYS = [
-    ("safety", "risk", 5e-324), ("safety", "risk", 1e-7), ("safety", "risk", 0.6), ("safety", "risk", 0.0),
-    ("fleet", "speed_m_per_min", 1e-300), ("fleet", "speed_m_per_min", 0.5),
-    ("fleet", "battery_range_m", 1e-300), ("landscape", "cell_size_m", 1e-300),
-    ("drops", "intensity_kw_per_m_per_drop", 1e-300), ("drops", "intensity_kw_per_m_per_drop", 0.5),
-    ("objective", "burn", 1e9), ("objective", "holdover", 1e7), ("objective", "move", 1001.0),
+    ("safety", "risk", 5e-324),
+    ("safety", "risk", 1e-7),
+    ("safety", "risk", 0.6),
+    ("safety", "risk", 0.0),
+    ("fleet", "speed_m_per_min", 1e-300),
+    ("fleet", "speed_m_per_min", 0.5),
+    ("fleet", "battery_range_m", 1e-300),
+    ("landscape", "cell_size_m", 1e-300),
+    ("drops", "intensity_kw_per_m_per_drop", 1e-300),
+    ("drops", "intensity_kw_per_m_per_drop", 0.5),
+    ("objective", "burn", 1e9),
+    ("objective", "holdover", 1e7),
+    ("objective", "move", 1001.0),
     ("objective", "base", 1e9),
 ]
 
@@ -701,10 +802,14 @@ def test_values_that_trap_the_solver_are_refused_at_load(section, key, value, tm
     assert not (tmp_path / "p.json").exists()
 
 
-@pytest.mark.parametrize(("section", "key", "value", "named"), [
-    ("safety", "risk", 5e-324, "safety.risk"), ("fleet", "speed_m_per_min", 1e-300, "fleet.speed_m_per_min"),
-    ("delivery", "mean_minutes", np.inf, "delivery.mean_minutes"),
-])
+@pytest.mark.parametrize(
+    ("section", "key", "value", "named"),
+    [
+        ("safety", "risk", 5e-324, "safety.risk"),
+        ("fleet", "speed_m_per_min", 1e-300, "fleet.speed_m_per_min"),
+        ("delivery", "mean_minutes", np.inf, "delivery.mean_minutes"),
+    ],
+)
 @pytest.mark.parametrize("planner", ["mip-ccro", "mip", "benders"])
 def test_a_slot_the_solver_would_refuse_names_the_key(section, key, value, named, planner):
     """Past the scenario's checks (a Scenario built in code): the slot's numbers are checked before SCIP."""
@@ -762,10 +867,14 @@ def test_delivery_without_spread_plans(planner, tmp_path, capsys):
 
 BENCH = [
     pytest.param(["--planners", "greedy,greedy"], "--planners: greedy given more than once", id="planner-twice"),
-    pytest.param(["--scenarios", "forest20-a,forest20-a"], "--scenarios: forest20-a given more than once",
-                 id="scenario-twice"),
-    pytest.param(["--seed", str(2**32 - 10), "--seeds", "11"], f"runs seeds up to {2**32}, past the largest seed",
-                 id="seeds-past-32-bits"),
+    pytest.param(
+        ["--scenarios", "forest20-a,forest20-a"], "--scenarios: forest20-a given more than once", id="scenario-twice"
+    ),
+    pytest.param(
+        ["--seed", str(2**32 - 10), "--seeds", "11"],
+        f"runs seeds up to {2**32}, past the largest seed",
+        id="seeds-past-32-bits",
+    ),
     pytest.param(["--seed", str(2**32 - 1), "--seeds", "2"], "past the largest seed", id="last-seed-plus-one"),
 ]
 
@@ -782,8 +891,26 @@ def test_bench_names_once_and_seeds_within_32_bits(argv, fragment, tmp_path, cap
 
 def test_the_last_32_bit_seed_is_a_bench_seed(tmp_path, capsys):
     out = tmp_path / "bench"
-    assert main(["bench", "--scenarios", "forest20-a", "--planners", "none", "--seed", str(2**32 - 1), "--seeds", "1",
-                 "--workers", "1", "--out", str(out)]) == 0, capsys.readouterr().err
+    assert (
+        main(
+            [
+                "bench",
+                "--scenarios",
+                "forest20-a",
+                "--planners",
+                "none",
+                "--seed",
+                str(2**32 - 1),
+                "--seeds",
+                "1",
+                "--workers",
+                "1",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    ), capsys.readouterr().err
     assert str(2**32 - 1) in (out / "episodes.csv").read_text()
 
 

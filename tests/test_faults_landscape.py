@@ -22,8 +22,7 @@ NONFUEL_CELL = 4  # a non-fuel cell of Sub20x20
 
 def _simulate(folder, tmp_path, capsys, ignition=CELL):
     out = tmp_path / "out"
-    code = main(["simulate", "--instance", str(folder), "--hours", "2", "--ignition", str(ignition),
-                 "--out", str(out)])
+    code = main(["simulate", "--instance", str(folder), "--hours", "2", "--ignition", str(ignition), "--out", str(out)])
     return code, capsys.readouterr().err, out
 
 
@@ -71,6 +70,7 @@ def _set_fuel_name(folder, grid_value, name):
 
 # -- Data.csv values: each column pyroswarm reads, not finite or out of its range -------------------------
 
+
 def _value_probes():
     out = []
     for key, (lo, hi, _) in DATA_RANGES.items():
@@ -117,8 +117,9 @@ def _reshape_grid(path, rows, cols):
     """The grid cut (or its last row repeated) to rows x cols, with its header to match."""
     g = io.read_ascii_grid(path)
     data = np.vstack([g.data] + [g.data[-1:]] * max(0, rows - g.data.shape[0]))[:rows, :cols]
-    head = (f"ncols {cols}\nnrows {rows}\nxllcorner {g.xll}\nyllcorner {g.yll}\ncellsize {g.cellsize}\n"
-            f"NODATA_value -9999\n")
+    head = (
+        f"ncols {cols}\nnrows {rows}\nxllcorner {g.xll}\nyllcorner {g.yll}\ncellsize {g.cellsize}\nNODATA_value -9999\n"
+    )
     path.write_text(head + "\n".join(" ".join(f"{v:g}" for v in r) for r in data) + "\n")
 
 
@@ -128,8 +129,9 @@ def test_terrain_grid_of_another_shape(instance_copy, tmp_path, capsys, stem, ro
     folder = instance_copy("Sub20x20", drop=("Data.csv",))
     _reshape_grid(folder / f"{stem}.asc", rows, cols)
     code, err, out = _simulate(folder, tmp_path, capsys)
-    _assert_one_line_error(code, err, out, f"{folder / (stem + '.asc')}: grid is {rows}x{cols} (rows x cols), "
-                                           f"expected 20x20 as Forest.asc")
+    _assert_one_line_error(
+        code, err, out, f"{folder / (stem + '.asc')}: grid is {rows}x{cols} (rows x cols), expected 20x20 as Forest.asc"
+    )
 
 
 @pytest.mark.parametrize("stem", ["elevation", "slope", "saz"])
@@ -138,19 +140,34 @@ def test_terrain_grid_value_not_finite(instance_copy, tmp_path, capsys, stem, te
     folder = instance_copy("Sub20x20", drop=("Data.csv",))
     _set_grid_cell(folder / f"{stem}.asc", ROW, COL, text)
     code, err, out = _simulate(folder, tmp_path, capsys)
-    _assert_one_line_error(code, err, out, f"{folder / (stem + '.asc')}: values must be finite numbers",
-                           f"row {ROW}, col {COL}")
+    _assert_one_line_error(
+        code, err, out, f"{folder / (stem + '.asc')}: values must be finite numbers", f"row {ROW}, col {COL}"
+    )
 
 
-@pytest.mark.parametrize(("stem", "text"), [("slope", "-80"), ("slope", "20000"), ("saz", "400"), ("saz", "-1"),
-                                            ("elevation", "20000"), ("elevation", "-600")])
+@pytest.mark.parametrize(
+    ("stem", "text"),
+    [
+        ("slope", "-80"),
+        ("slope", "20000"),
+        ("saz", "400"),
+        ("saz", "-1"),
+        ("elevation", "20000"),
+        ("elevation", "-600"),
+    ],
+)
 def test_terrain_grid_value_out_of_range(instance_copy, tmp_path, capsys, stem, text):
     folder = instance_copy("Sub20x20", drop=("Data.csv",))
     _set_grid_cell(folder / f"{stem}.asc", ROW, COL, text)
     lo, hi, _ = DATA_RANGES[GRID_KEY[stem]]
     code, err, out = _simulate(folder, tmp_path, capsys)
-    _assert_one_line_error(code, err, out, f"{folder / (stem + '.asc')}: values must be in {lo:g}..{hi:g}",
-                           f"got {text} at row {ROW}, col {COL}")
+    _assert_one_line_error(
+        code,
+        err,
+        out,
+        f"{folder / (stem + '.asc')}: values must be in {lo:g}..{hi:g}",
+        f"got {text} at row {ROW}, col {COL}",
+    )
 
 
 def test_grid_shape_does_not_matter_where_data_csv_gives_the_column(instance_copy):
@@ -160,6 +177,7 @@ def test_grid_shape_does_not_matter_where_data_csv_gives_the_column(instance_cop
 
 
 # -- NODATA ----------------------------------------------------------------------------------------------
+
 
 def test_ignition_on_a_nodata_cell_says_nodata(instance_copy, tmp_path, capsys):
     folder = instance_copy("Sub20x20")
@@ -177,18 +195,38 @@ def test_ignition_on_a_nonfuel_cell_says_nonfuel(instance_copy, tmp_path, capsys
 
 # -- values outside the ranges that Cell2Fire's own instances hold, accepted ------------------------------
 
-@pytest.mark.parametrize(("cell", "fields", "check"), [
-    pytest.param(CELL, {"ps": "0", "saz": "-1"}, lambda lsc: lsc.aspect_deg[CELL - 1] == -1, id="flat-saz=-1"),
-    pytest.param(CELL, {"ps": "0", "saz": "65535"}, lambda lsc: lsc.slope_pct[CELL - 1] == 0, id="flat-saz=65535"),
-    pytest.param(NONFUEL_CELL, {"ps": "-9999", "saz": "-9999", "elev": "-9999"},
-                 lambda lsc: not lsc.burnable[NONFUEL_CELL - 1], id="nonfuel-cell-nodata-values"),
-    pytest.param(CELL, {"ps": "12.7", "saz": "359.9"},
-                 lambda lsc: (lsc.slope_pct[CELL - 1], lsc.aspect_deg[CELL - 1]) == (12, 359), id="integer-part"),
-    pytest.param(CELL, {"cur": "", "gfl": "", "pc": "", "pdf": ""},
-                 lambda lsc: (lsc.curing_pct[CELL - 1], lsc.gfl_kg_m2[CELL - 1]) == (60, 0.35), id="blanks-default"),
-    pytest.param(CELL, {"ps": "10000", "saz": "360", "cur": "100", "pc": "0"},
-                 lambda lsc: lsc.slope_pct[CELL - 1] == 10000, id="range-ends"),
-])
+
+@pytest.mark.parametrize(
+    ("cell", "fields", "check"),
+    [
+        pytest.param(CELL, {"ps": "0", "saz": "-1"}, lambda lsc: lsc.aspect_deg[CELL - 1] == -1, id="flat-saz=-1"),
+        pytest.param(CELL, {"ps": "0", "saz": "65535"}, lambda lsc: lsc.slope_pct[CELL - 1] == 0, id="flat-saz=65535"),
+        pytest.param(
+            NONFUEL_CELL,
+            {"ps": "-9999", "saz": "-9999", "elev": "-9999"},
+            lambda lsc: not lsc.burnable[NONFUEL_CELL - 1],
+            id="nonfuel-cell-nodata-values",
+        ),
+        pytest.param(
+            CELL,
+            {"ps": "12.7", "saz": "359.9"},
+            lambda lsc: (lsc.slope_pct[CELL - 1], lsc.aspect_deg[CELL - 1]) == (12, 359),
+            id="integer-part",
+        ),
+        pytest.param(
+            CELL,
+            {"cur": "", "gfl": "", "pc": "", "pdf": ""},
+            lambda lsc: (lsc.curing_pct[CELL - 1], lsc.gfl_kg_m2[CELL - 1]) == (60, 0.35),
+            id="blanks-default",
+        ),
+        pytest.param(
+            CELL,
+            {"ps": "10000", "saz": "360", "cur": "100", "pc": "0"},
+            lambda lsc: lsc.slope_pct[CELL - 1] == 10000,
+            id="range-ends",
+        ),
+    ],
+)
 def test_unusual_values_that_load(instance_copy, cell, fields, check):
     folder = instance_copy("Sub20x20")
     for key, text in fields.items():
@@ -206,25 +244,60 @@ def test_sloped_cell_needs_an_azimuth_in_range(instance_copy):
 
 # -- grids Cell2Fire does not read: named on stderr, the run goes on --------------------------------------
 
-@pytest.mark.parametrize(("setup", "name", "fragment"), [
-    pytest.param(lambda f: (f / "saz.asc").rename(f / "aspect.asc"), "aspect.asc",
-                 "reads the slope azimuth from saz.asc",
-                 id="aspect-only"),
-    pytest.param(lambda f: (f / "aspect.asc").write_bytes((f / "saz.asc").read_bytes()), "aspect.asc",
-                 "copy it to saz.asc", id="aspect-beside-saz"),
-    pytest.param(lambda f: (f / "cur.asc").write_bytes((f / "slope.asc").read_bytes()), "cur.asc",
-                 "Data.csv's cur column", id="cur"),
-    pytest.param(lambda f: (f / "curing.asc").write_bytes((f / "slope.asc").read_bytes()), "curing.asc",
-                 "Data.csv's cur column", id="curing"),
-    pytest.param(lambda f: (f / "cbh.asc").write_bytes((f / "slope.asc").read_bytes()), "cbh.asc",
-                 "not a grid Cell2Fire reads", id="unknown-asc"),
-    pytest.param(lambda f: (f / "fuel_moisture.tif").write_bytes(b"II*\x00"), "fuel_moisture.tif",
-                 "not a grid Cell2Fire reads", id="unknown-tif"),
-    pytest.param(lambda f: (f / "Forest.tif").write_bytes(b"II*\x00"), "Forest.tif", "Forest.asc is read instead",
-                 id="tif-beside-asc"),
-    pytest.param(lambda f: (f / "slope_missing.asc").write_bytes((f / "slope.asc").read_bytes()), "slope_missing.asc",
-                 "not a grid Cell2Fire reads", id="renamed-grid"),
-])
+
+@pytest.mark.parametrize(
+    ("setup", "name", "fragment"),
+    [
+        pytest.param(
+            lambda f: (f / "saz.asc").rename(f / "aspect.asc"),
+            "aspect.asc",
+            "reads the slope azimuth from saz.asc",
+            id="aspect-only",
+        ),
+        pytest.param(
+            lambda f: (f / "aspect.asc").write_bytes((f / "saz.asc").read_bytes()),
+            "aspect.asc",
+            "copy it to saz.asc",
+            id="aspect-beside-saz",
+        ),
+        pytest.param(
+            lambda f: (f / "cur.asc").write_bytes((f / "slope.asc").read_bytes()),
+            "cur.asc",
+            "Data.csv's cur column",
+            id="cur",
+        ),
+        pytest.param(
+            lambda f: (f / "curing.asc").write_bytes((f / "slope.asc").read_bytes()),
+            "curing.asc",
+            "Data.csv's cur column",
+            id="curing",
+        ),
+        pytest.param(
+            lambda f: (f / "cbh.asc").write_bytes((f / "slope.asc").read_bytes()),
+            "cbh.asc",
+            "not a grid Cell2Fire reads",
+            id="unknown-asc",
+        ),
+        pytest.param(
+            lambda f: (f / "fuel_moisture.tif").write_bytes(b"II*\x00"),
+            "fuel_moisture.tif",
+            "not a grid Cell2Fire reads",
+            id="unknown-tif",
+        ),
+        pytest.param(
+            lambda f: (f / "Forest.tif").write_bytes(b"II*\x00"),
+            "Forest.tif",
+            "Forest.asc is read instead",
+            id="tif-beside-asc",
+        ),
+        pytest.param(
+            lambda f: (f / "slope_missing.asc").write_bytes((f / "slope.asc").read_bytes()),
+            "slope_missing.asc",
+            "not a grid Cell2Fire reads",
+            id="renamed-grid",
+        ),
+    ],
+)
 @pytest.mark.parametrize("data_csv", [True, False], ids=["with-data-csv", "grids-only"])
 def test_grid_not_read_is_named(instance_copy, tmp_path, capsys, setup, name, fragment, data_csv):
     folder = instance_copy("Sub20x20", drop=() if data_csv else ("Data.csv",))
@@ -259,21 +332,25 @@ def test_grids_a_folder_reads_are_not_named(instance_copy, tmp_path, capsys):
 
 # -- mixedwood: percent conifer / dead fir ----------------------------------------------------------------
 
-@pytest.mark.parametrize(("name", "fields", "fuel", "pc", "pdf"), [
-    pytest.param("M-1", {}, 10, 0, 0, id="M-1"),
-    pytest.param("M-2", {}, 11, 0, 0, id="M-2"),
-    pytest.param("M-1/M-2", {}, 10, 0, 0, id="M-1/M-2"),
-    pytest.param("M-1 (25 PC)", {}, 10, 25, 0, id="M-1-25PC"),
-    pytest.param("M-1/M-2 (40 PC)", {}, 10, 40, 0, id="M-1/M-2-40PC"),
-    pytest.param("M-1", {"pc": "30"}, 10, 30, 0, id="M-1+data-pc"),
-    pytest.param("M-1 (25 PC)", {"pc": "30"}, 10, 30, 0, id="data-pc-first"),
-    pytest.param("M-1 (25 PC)", {"pc": ""}, 10, 25, 0, id="empty-pc-takes-name"),
-    pytest.param("M-1", {"pc": "12.9"}, 10, 12, 0, id="pc-integer-part"),
-    pytest.param("M-3", {}, 12, 0, 0, id="M-3"),
-    pytest.param("M-3/M-4 (15 PDF)", {}, 12, 0, 15, id="M-3/M-4-15PDF"),
-    pytest.param("M-4", {"pdf": "20"}, 13, 0, 20, id="M-4+data-pdf"),
-    pytest.param("M-3 (05 PDF)", {"pdf": "60"}, 12, 0, 60, id="data-pdf-first"),
-])
+
+@pytest.mark.parametrize(
+    ("name", "fields", "fuel", "pc", "pdf"),
+    [
+        pytest.param("M-1", {}, 10, 0, 0, id="M-1"),
+        pytest.param("M-2", {}, 11, 0, 0, id="M-2"),
+        pytest.param("M-1/M-2", {}, 10, 0, 0, id="M-1/M-2"),
+        pytest.param("M-1 (25 PC)", {}, 10, 25, 0, id="M-1-25PC"),
+        pytest.param("M-1/M-2 (40 PC)", {}, 10, 40, 0, id="M-1/M-2-40PC"),
+        pytest.param("M-1", {"pc": "30"}, 10, 30, 0, id="M-1+data-pc"),
+        pytest.param("M-1 (25 PC)", {"pc": "30"}, 10, 30, 0, id="data-pc-first"),
+        pytest.param("M-1 (25 PC)", {"pc": ""}, 10, 25, 0, id="empty-pc-takes-name"),
+        pytest.param("M-1", {"pc": "12.9"}, 10, 12, 0, id="pc-integer-part"),
+        pytest.param("M-3", {}, 12, 0, 0, id="M-3"),
+        pytest.param("M-3/M-4 (15 PDF)", {}, 12, 0, 15, id="M-3/M-4-15PDF"),
+        pytest.param("M-4", {"pdf": "20"}, 13, 0, 20, id="M-4+data-pdf"),
+        pytest.param("M-3 (05 PDF)", {"pdf": "60"}, 12, 0, 60, id="data-pdf-first"),
+    ],
+)
 def test_mixedwood_shares(instance_copy, tmp_path, capsys, name, fields, fuel, pc, pdf):
     folder = instance_copy("Sub20x20")
     _set_fuel_name(folder, 3, name)  # cell 95 and every other C-3 cell
@@ -303,8 +380,9 @@ def test_pc_changes_the_m1_spread(instance_copy):
     assert burned[1] > burned[0]
 
 
-@pytest.mark.parametrize("name", ["pc_pct", "pdf_pct", "gfl_kg_m2", "curing_pct", "slope_pct", "aspect_deg",
-                                  "elev_m", "value"])
+@pytest.mark.parametrize(
+    "name", ["pc_pct", "pdf_pct", "gfl_kg_m2", "curing_pct", "slope_pct", "aspect_deg", "elev_m", "value"]
+)
 def test_a_landscape_built_in_code_must_be_finite(name):
     from dataclasses import replace
 
@@ -324,8 +402,17 @@ def _write_tif(path, data, nodata, like):
 
     g = io.read_ascii_grid(like)
     transform = Affine(g.cellsize, 0.0, g.xll, 0.0, -g.cellsize, g.yll + data.shape[0] * g.cellsize)
-    with rasterio.open(path, "w", driver="GTiff", height=data.shape[0], width=data.shape[1], count=1,
-                       dtype="float32", transform=transform, nodata=nodata) as dst:
+    with rasterio.open(
+        path,
+        "w",
+        driver="GTiff",
+        height=data.shape[0],
+        width=data.shape[1],
+        count=1,
+        dtype="float32",
+        transform=transform,
+        nodata=nodata,
+    ) as dst:
         dst.write(data.astype("float32"), 1)
 
 
@@ -355,8 +442,9 @@ def test_a_forest_geotiff_nodata_of_nan_is_nodata(instance_copy, tmp_path, capsy
 
 
 @pytest.mark.parametrize("stem", ["elevation", "slope", "saz"])
-def test_a_terrain_grid_of_another_shape_is_named_where_data_csv_gives_its_values(stem, instance_copy, tmp_path,
-                                                                                capsys):
+def test_a_terrain_grid_of_another_shape_is_named_where_data_csv_gives_its_values(
+    stem, instance_copy, tmp_path, capsys
+):
     """Sub20x20's Data.csv gives every terrain column, so its grids are not read; one of another shape
     is named on stderr (not an error: Cell2Fire's own Sub40x40 has such grids), and the fire is the same."""
     from pyroswarm.cli import main
@@ -368,8 +456,12 @@ def test_a_terrain_grid_of_another_shape_is_named_where_data_csv_gives_its_value
     body = [" ".join(line.split()[:-1]) for line in lines[6:] if line.strip()]
     (folder / f"{stem}.asc").write_text("\n".join(head + body) + "\n")
     capsys.readouterr()
-    assert main(["simulate", "--instance", str(folder), "--hours", "1", "--ignition", "95",
-                 "--out", str(tmp_path / "out")]) == 0
+    assert (
+        main(
+            ["simulate", "--instance", str(folder), "--hours", "1", "--ignition", "95", "--out", str(tmp_path / "out")]
+        )
+        == 0
+    )
     err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("warning:")]
     assert len(err) == 1 and f"{stem}.asc: ignored; Data.csv gives its values, and the grid is 20x19" in err[0], err
     assert np.array_equal(load_instance(folder).slope_pct, clean.slope_pct)

@@ -27,12 +27,33 @@ def _args(command: str, out: Path) -> list[str]:
     if command == "simulate":
         runs = out.parent / "runs.csv"
         runs.write_text(RUNS_CSV)
-        return ["simulate", "--instance", "Sub40x40", "--hours", "24", "--hold-weather", "--runs", str(runs),
-                "--out", str(out)]
+        return [
+            "simulate",
+            "--instance",
+            "Sub40x40",
+            "--hours",
+            "24",
+            "--hold-weather",
+            "--runs",
+            str(runs),
+            "--out",
+            str(out),
+        ]
     if command == "run":
         return ["run", "--scenario", "sub40-two-fronts", "--planner", "greedy", "--out", str(out)]
-    return ["bench", "--scenarios", "forest20-a", "--planners", "greedy", "--seeds", "6", "--workers", "2",
-            "--out", str(out)]
+    return [
+        "bench",
+        "--scenarios",
+        "forest20-a",
+        "--planners",
+        "greedy",
+        "--seeds",
+        "6",
+        "--workers",
+        "2",
+        "--out",
+        str(out),
+    ]
 
 
 def _complete(command: str, out: Path) -> bool:
@@ -43,14 +64,18 @@ def _complete(command: str, out: Path) -> bool:
         return "simulate.json" in names and len(grids) == 120 * 25
     if command == "run":
         return {"summary.json", "slots.csv", "sorties.csv", "episode.geojson"} <= names
-    return {"episodes.csv", "summary.csv", "table1.md"} <= names and \
-        len((out / "episodes.csv").read_text().splitlines()) == 7
+    return {"episodes.csv", "summary.csv", "table1.md"} <= names and len(
+        (out / "episodes.csv").read_text().splitlines()
+    ) == 7
 
 
 def _tree(folder: Path) -> dict[str, str]:
     """Every file under folder: relative path -> digest of its bytes."""
-    return {str(p.relative_to(folder)): hashlib.sha1(p.read_bytes()).hexdigest()
-            for p in sorted(folder.rglob("*")) if p.is_file()}
+    return {
+        str(p.relative_to(folder)): hashlib.sha1(p.read_bytes()).hexdigest()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file()
+    }
 
 
 @pytest.fixture(scope="module")
@@ -60,8 +85,9 @@ def earlier(tmp_path_factory):
     for command in ("simulate", "run", "bench"):
         base = tmp_path_factory.mktemp(f"earlier-{command}")
         out = base / "out"
-        done = subprocess.run([sys.executable, "-m", "pyroswarm", *_args(command, out)], capture_output=True,
-                              text=True, timeout=120)
+        done = subprocess.run(
+            [sys.executable, "-m", "pyroswarm", *_args(command, out)], capture_output=True, text=True, timeout=120
+        )
         assert done.returncode == 0 and _complete(command, out), done.stderr
         made[command] = out
     return made
@@ -94,8 +120,9 @@ class Child:
 
     def __init__(self, args: list[str], script: bool = False):
         start = [str(SCRIPT)] if script else [sys.executable, "-m", "pyroswarm"]
-        self.p = subprocess.Popen([*start, *args], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                                  preexec_fn=_default_signals)
+        self.p = subprocess.Popen(
+            [*start, *args], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, preexec_fn=_default_signals
+        )
         self.lines: list[str] = []
         self.reader = threading.Thread(target=self._read, daemon=True)
         self.reader.start()
@@ -167,17 +194,23 @@ def _moment_writing(child: Child, out: Path):
     return ready
 
 
-PROBES = [pytest.param(c, s, m, id=f"{c}-{s}-{m}") for m in ("start", "ready", "work")
-          for c in ("simulate", "run", "bench") for s in SIGNALS] + \
-    [pytest.param("simulate", "SIGTERM", "writing", id="simulate-SIGTERM-writing"),
-     pytest.param("run", "SIGHUP", "writing", id="run-SIGHUP-writing"),
-     pytest.param("bench", "SIGINT", "writing", id="bench-SIGINT-writing")]
+PROBES = [
+    pytest.param(c, s, m, id=f"{c}-{s}-{m}")
+    for m in ("start", "ready", "work")
+    for c in ("simulate", "run", "bench")
+    for s in SIGNALS
+] + [
+    pytest.param("simulate", "SIGTERM", "writing", id="simulate-SIGTERM-writing"),
+    pytest.param("run", "SIGHUP", "writing", id="run-SIGHUP-writing"),
+    pytest.param("bench", "SIGINT", "writing", id="bench-SIGINT-writing"),
+]
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize(("command", "signame", "moment"), PROBES)
-def test_a_signal_at_any_moment_exits_130_within_2_s_and_keeps_outputs_whole(command, signame, moment, tmp_path,
-                                                                           earlier):
+def test_a_signal_at_any_moment_exits_130_within_2_s_and_keeps_outputs_whole(
+    command, signame, moment, tmp_path, earlier
+):
     """start: 20 ms after the start, while Python itself may still be starting (the one window where the
     system's default applies: the process dies by the signal before any of pyroswarm runs); ready: the
     moment the command's handler is in place; work: during the simulation, the slots, the episodes;
@@ -231,8 +264,13 @@ def test_a_hangup_already_ignored_stays_ignored(tmp_path):
         _default_signals()
         signal.signal(signal.SIGHUP, signal.SIG_IGN)
 
-    p = subprocess.Popen([sys.executable, "-m", "pyroswarm", *_args("run", out)], stdout=subprocess.DEVNULL,
-                         stderr=subprocess.PIPE, text=True, preexec_fn=ignore_hup)
+    p = subprocess.Popen(
+        [sys.executable, "-m", "pyroswarm", *_args("run", out)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=ignore_hup,
+    )
     deadline = time.monotonic() + 30
     while not _caught(p.pid, signal.SIGTERM) and time.monotonic() < deadline and p.poll() is None:
         time.sleep(0.005)
@@ -251,8 +289,13 @@ def test_a_hangup_after_the_terminal_is_gone_exits_130(tmp_path):
 
     master, slave = pty.openpty()
     out = tmp_path / "out"
-    p = subprocess.Popen([sys.executable, "-m", "pyroswarm", *_args("run", out)], stdin=subprocess.DEVNULL,
-                         stdout=subprocess.DEVNULL, stderr=slave, preexec_fn=_default_signals)
+    p = subprocess.Popen(
+        [sys.executable, "-m", "pyroswarm", *_args("run", out)],
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        stderr=slave,
+        preexec_fn=_default_signals,
+    )
     os.close(slave)
     seen = b""
     deadline = time.monotonic() + 30
@@ -302,13 +345,27 @@ def test_pool_workers_die_with_a_parent_killed_outright(command, tmp_path):
     parent-death signal), within a few seconds, instead of running on for minutes."""
     out = tmp_path / "out"
     if command == "bench":
-        args = ["bench", "--scenarios", "forest20-a", "--planners", "mip-ccro", "--seeds", "40", "--workers", "2",
-                "--out", str(out)]
+        args = [
+            "bench",
+            "--scenarios",
+            "forest20-a",
+            "--planners",
+            "mip-ccro",
+            "--seeds",
+            "40",
+            "--workers",
+            "2",
+            "--out",
+            str(out),
+        ]
     else:
-        args = ["dataset", "--environments", "40", "--fires", "4", "--workers", "2",
-                "--out", str(out / "d.npz")]
-    p = subprocess.Popen([sys.executable, "-m", "pyroswarm", *args], stdout=subprocess.DEVNULL,
-                         stderr=subprocess.PIPE, preexec_fn=_default_signals)
+        args = ["dataset", "--environments", "40", "--fires", "4", "--workers", "2", "--out", str(out / "d.npz")]
+    p = subprocess.Popen(
+        [sys.executable, "-m", "pyroswarm", *args],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        preexec_fn=_default_signals,
+    )
     deadline = time.monotonic() + 60
     workers: list[int] = []
     while len(workers) < 2 and time.monotonic() < deadline and p.poll() is None:
@@ -363,8 +420,23 @@ def test_ray_bench_exits_130_on_sigterm(tmp_path):
     SIGTERM ends a Ray bench as any other: 130, within 2 s, no output."""
     pytest.importorskip("ray")
     out = tmp_path / "out"
-    child = Child(["bench", "--scenarios", "forest20-a", "--planners", "greedy", "--seeds", "30", "--workers", "2",
-                   "--backend", "ray", "--out", str(out)])
+    child = Child(
+        [
+            "bench",
+            "--scenarios",
+            "forest20-a",
+            "--planners",
+            "greedy",
+            "--seeds",
+            "30",
+            "--workers",
+            "2",
+            "--backend",
+            "ray",
+            "--out",
+            str(out),
+        ]
+    )
     child.wait_for(lambda: any(line.startswith("bench: ") for line in child.lines), timeout=120)
     code, took, err = child.signal_and_wait(signal.SIGTERM)
     assert code == 130 and took < 2.0, err

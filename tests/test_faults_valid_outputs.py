@@ -22,6 +22,7 @@ RUN_FILES = ("summary.json", "slots.csv", "sorties.csv", "episode.geojson")
 
 def strict(text: str):
     """json.loads that refuses NaN, Infinity and -Infinity, as JSON itself does."""
+
     def refuse(name: str):
         raise ValueError(f"not JSON: {name}")
 
@@ -41,8 +42,7 @@ def _numbers(obj):
 
 
 def pyroswarm(*args: str, **kw) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "pyroswarm", *args], capture_output=True, text=True, timeout=300,
-                          **kw)
+    return subprocess.run([sys.executable, "-m", "pyroswarm", *args], capture_output=True, text=True, timeout=300, **kw)
 
 
 @pytest.fixture(scope="module")
@@ -87,8 +87,11 @@ NESTED = [
     pytest.param("NaN", "NaN", id="the-string-NaN"),
     pytest.param(None, None, id="none"),
     pytest.param([1.0, NAN, [INF, {"a": -INF}]], [1.0, None, [None, {"a": None}]], id="nested-list"),
-    pytest.param({"gap": NAN, "rounds": None, "inner": {"x": (INF, 2)}}, {"gap": None, "rounds": None,
-                                                                          "inner": {"x": [None, 2]}}, id="nested-dict"),
+    pytest.param(
+        {"gap": NAN, "rounds": None, "inner": {"x": (INF, 2)}},
+        {"gap": None, "rounds": None, "inner": {"x": [None, 2]}},
+        id="nested-dict",
+    ),
     pytest.param((NAN, 1), [None, 1], id="tuple"),
     pytest.param(np.float64("nan"), None, id="numpy-float64-nan"),
     pytest.param(np.float32("inf"), None, id="numpy-float32-inf"),
@@ -160,8 +163,14 @@ def _closed_stdout(*args: str, env=None) -> subprocess.CompletedProcess:
     r, w = os.pipe()
     os.close(r)
     try:
-        return subprocess.run([sys.executable, "-m", "pyroswarm", *args], stdout=w, stderr=subprocess.PIPE,
-                              text=True, timeout=300, env=env)
+        return subprocess.run(
+            [sys.executable, "-m", "pyroswarm", *args],
+            stdout=w,
+            stderr=subprocess.PIPE,
+            text=True,
+            timeout=300,
+            env=env,
+        )
     finally:
         os.close(w)
 
@@ -210,12 +219,21 @@ def test_printing_never_depends_on_the_streams_encoding(encoding, tmp_path):
     """A path the encoding cannot write (a weather file named with a CJK character), printed on stdout
     and stderr: exit 0, no traceback, the character as a backslash escape."""
     weather = tmp_path / "wx_\u706b.csv"
-    shutil.copy(Path(__file__).resolve().parent.parent / "src" / "pyroswarm" / "fire" / "instances" / "Sub20x20"
-                / "Weather.csv", weather)
+    shutil.copy(
+        Path(__file__).resolve().parent.parent
+        / "src"
+        / "pyroswarm"
+        / "fire"
+        / "instances"
+        / "Sub20x20"
+        / "Weather.csv",
+        weather,
+    )
     out = tmp_path / "out_\u706b"
     env = {**os.environ, "PYTHONIOENCODING": encoding}
-    done = pyroswarm("simulate", "--instance", "Sub20x20", "--hours", "3", "--weather", str(weather), "--out",
-                     str(out), env=env)
+    done = pyroswarm(
+        "simulate", "--instance", "Sub20x20", "--hours", "3", "--weather", str(weather), "--out", str(out), env=env
+    )
     assert done.returncode == 0, done.stderr
     assert "Traceback" not in done.stderr
     assert "wx_\\u706b.csv" in done.stdout and "out_\\u706b" in done.stderr
@@ -225,8 +243,15 @@ def test_printing_never_depends_on_the_streams_encoding(encoding, tmp_path):
 def test_an_error_message_with_any_character_is_printed(tmp_path):
     """A one-line error naming a path the encoding cannot write is still that one line, exit 2."""
     env = {**os.environ, "PYTHONIOENCODING": "ascii"}
-    done = pyroswarm("run", "--scenario", str(tmp_path / "missing_\u706b.toml"), "--planner", "greedy", "--out",
-                     str(tmp_path / "o"),
-                     env=env)
+    done = pyroswarm(
+        "run",
+        "--scenario",
+        str(tmp_path / "missing_\u706b.toml"),
+        "--planner",
+        "greedy",
+        "--out",
+        str(tmp_path / "o"),
+        env=env,
+    )
     assert done.returncode == 2 and "Traceback" not in done.stderr
     assert "missing_\\u706b.toml" in done.stderr and len(done.stderr.strip().splitlines()) == 1

@@ -22,11 +22,15 @@ def test_plan_takes_the_scenarios_seed_and_plans_runs_first_slot(tmp_path, capsy
     assert code == 0, err
     planned = {(s["drone"], s["cell"]) for s in json.loads(out)["sorties"]}
     assert run(capsys, "run", "--scenario", "sub40-two-fronts", "--planner", "greedy", "--out", tmp_path / "r")[0] == 0
-    flown = {(int(r["drone"]), int(r["cell"])) for r in csv.DictReader((tmp_path / "r" / "sorties.csv").open())
-             if r["slot"] == "0"}
+    flown = {
+        (int(r["drone"]), int(r["cell"]))
+        for r in csv.DictReader((tmp_path / "r" / "sorties.csv").open())
+        if r["slot"] == "0"
+    }
     assert planned and planned == flown
-    code, out, _ = run(capsys, "plan", "--scenario", "sub40-two-fronts", "--planner", "greedy", "--json",
-                       "--seed", 12345)
+    code, out, _ = run(
+        capsys, "plan", "--scenario", "sub40-two-fronts", "--planner", "greedy", "--json", "--seed", 12345
+    )
     assert code == 0
 
 
@@ -49,8 +53,10 @@ def test_a_run_folders_scenario_file_flies_the_episode_again(tmp_path, capsys):
     """scenario.toml records the run's planner and seed: `run --scenario` on it alone reruns it."""
     from pyroswarm.mission.episode import TIMING_KEYS
 
-    assert run(capsys, "run", "--scenario", "forest20-c", "--planner", "greedy", "--seed", 7,
-               "--out", tmp_path / "a")[0] == 0
+    assert (
+        run(capsys, "run", "--scenario", "forest20-c", "--planner", "greedy", "--seed", 7, "--out", tmp_path / "a")[0]
+        == 0
+    )
     text = (tmp_path / "a" / "scenario.toml").read_text()
     assert 'planner = "greedy"' in text and "seed = 7" in text
     code, _, err = run(capsys, "run", "--scenario", tmp_path / "a" / "scenario.toml", "--out", tmp_path / "b")
@@ -67,8 +73,10 @@ def test_a_run_folders_scenario_file_flies_the_episode_again(tmp_path, capsys):
 def test_sorties_csv_says_whose_rows_they_are_and_what_its_minutes_count_from(tmp_path, capsys):
     import csv
 
-    assert run(capsys, "run", "--scenario", "forest20-a", "--planner", "greedy", "--seed", 4,
-               "--out", tmp_path / "r")[0] == 0
+    assert (
+        run(capsys, "run", "--scenario", "forest20-a", "--planner", "greedy", "--seed", 4, "--out", tmp_path / "r")[0]
+        == 0
+    )
     rows = list(csv.DictReader((tmp_path / "r" / "sorties.csv").open()))
     assert rows and {(r["scenario"], r["planner"], r["seed"]) for r in rows} == {("forest20-a", "greedy", "4")}
     assert {"depart_min_from_slot_start", "drop_min_from_slot_start", "return_min_from_slot_start"} <= set(rows[0])

@@ -22,7 +22,7 @@ from pyroswarm.plan.result import score
 
 SCENARIO = "forest20-c"
 
-PLUGIN = '''
+PLUGIN = """
 import time
 
 from pyroswarm.plan import PlanResult, Sortie, Status
@@ -77,7 +77,7 @@ def slow_first_slot(instance, *, time_limit, gap, seed):
     if _slot(instance) == 0:
         time.sleep(1.1 * time_limit + 1.2)
     return plan_greedy(instance)
-'''
+"""
 
 # plug-in function -> (the slot it fails in, what its one-line error says)
 BROKEN = {
@@ -108,8 +108,9 @@ def _instance():
     w = build_world(scn)
     n = len(w.drone_base)
     # plan's first slot: run's slot 0 (the scenario's seed, and the value of the future's draws of slot 0)
-    return slot_instance(w, ignite(w), np.ones(n), np.ones(n, dtype=bool), default_surrogate(),
-                         seed=future_seed(scn.general.seed, 0))
+    return slot_instance(
+        w, ignite(w), np.ones(n), np.ones(n, dtype=bool), default_surrogate(), seed=future_seed(scn.general.seed, 0)
+    )
 
 
 def _one_line_error(err: str, name: str, slot: int, fragment: str) -> None:
@@ -144,8 +145,21 @@ def test_bench_keeps_going_with_failed_rows(plugin, fn, tmp_path, capsys):
     name = f"{plugin}:{fn}"
     slot, fragment = BROKEN[fn]
     out = tmp_path / "bench"
-    code = main(["bench", "--scenarios", SCENARIO, "--planners", f"greedy,{name}", "--seeds", "2", "--workers", "1",
-                 "--out", str(out)])
+    code = main(
+        [
+            "bench",
+            "--scenarios",
+            SCENARIO,
+            "--planners",
+            f"greedy,{name}",
+            "--seeds",
+            "2",
+            "--workers",
+            "1",
+            "--out",
+            str(out),
+        ]
+    )
     err = capsys.readouterr().err
     assert code == 0, err
     rows = list(csv.DictReader((out / "episodes.csv").open()))
@@ -169,27 +183,43 @@ def test_bench_counts_a_plugin_that_fails_some_episodes(tmp_path, monkeypatch, c
     from pyroswarm.config import bundled_scenarios
 
     assert "forest20-a" in bundled_scenarios()
-    fails_on_c = textwrap.dedent('''
+    fails_on_c = textwrap.dedent("""
         from pyroswarm.plan.planners import plan_greedy
 
         def picky(instance, *, time_limit, gap, seed):
             if instance.context.world.scenario.general.name == "forest20-c":
                 raise RuntimeError("not this forest")
             return plan_greedy(instance)
-    ''')
+    """)
     (tmp_path / "picky_plugin.py").write_text(fails_on_c)
     monkeypatch.syspath_prepend(str(tmp_path))
     monkeypatch.delitem(sys.modules, "picky_plugin", raising=False)
     out = tmp_path / "bench"
-    assert main(["bench", "--scenarios", f"forest20-a,{SCENARIO}", "--planners", "greedy,picky_plugin:picky",
-                 "--seeds", "1", "--workers", "1", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "bench",
+                "--scenarios",
+                f"forest20-a,{SCENARIO}",
+                "--planners",
+                "greedy,picky_plugin:picky",
+                "--seeds",
+                "1",
+                "--workers",
+                "1",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     capsys.readouterr()
     rows = {(r["scenario"], r["planner"]): r for r in csv.DictReader((out / "episodes.csv").open())}
     assert rows["forest20-a", "picky_plugin:picky"]["failed"] == "False"
     assert rows["forest20-a", "picky_plugin:picky"]["burn_cost"] == rows["forest20-a", "greedy"]["burn_cost"]
     assert rows[SCENARIO, "picky_plugin:picky"]["failed"] == "True"
     md = (out / "table1.md").read_text()
-    over_all = md[md.index("### Over all"):]
+    over_all = md[md.index("### Over all") :]
     line = next(x for x in over_all.splitlines() if x.startswith("| picky_plugin:picky |"))
     assert [c.strip() for c in line.strip("|").split("|")][:3] == ["picky_plugin:picky", "1", "1"]
 
@@ -222,10 +252,12 @@ def test_check_result_re_scores_and_refuses_what_is_broken():
     assert got.objective == pytest.approx(res.objective) and got.claimed_objective == -5.0
     assert lie.objective == -5.0  # the planner's own object is left as it was
     s0 = res.sorties[0]
-    for sorties, fragment in [([Sortie(s0.drone, s0.base, s0.cell, -1)], "order -1"),
-                              ([Sortie(s0.drone, s0.base, 1.5, 0)], "cell 1.5 is not an integer index"),
-                              ([Sortie(True, s0.base, s0.cell, 0)], "drone True is not an integer index"),
-                              ([(s0.drone, s0.base, s0.cell, 0)], "sortie 0 is a tuple")]:
+    for sorties, fragment in [
+        ([Sortie(s0.drone, s0.base, s0.cell, -1)], "order -1"),
+        ([Sortie(s0.drone, s0.base, 1.5, 0)], "cell 1.5 is not an integer index"),
+        ([Sortie(True, s0.base, s0.cell, 0)], "drone True is not an integer index"),
+        ([(s0.drone, s0.base, s0.cell, 0)], "sortie 0 is a tuple"),
+    ]:
         with pytest.raises(PlannerError, match=fragment):
             check_result("p", inst, PlanResult("p", Status.HEURISTIC, sorties))
     with pytest.raises(PlannerError, match="status 'great'"):
@@ -298,8 +330,22 @@ def test_overrun_threshold():
 def test_a_planner_past_its_time_limit_is_flagged(plugin, tmp_path, capsys):
     """It sleeps past a tiny limit in slot 0 only: that slot is flagged, the others not."""
     run = tmp_path / "run"
-    assert main(["run", "--scenario", SCENARIO, "--planner", f"{plugin}:slow_first_slot", "--time-limit", "0.01",
-                 "--out", str(run)]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "--scenario",
+                SCENARIO,
+                "--planner",
+                f"{plugin}:slow_first_slot",
+                "--time-limit",
+                "0.01",
+                "--out",
+                str(run),
+            ]
+        )
+        == 0
+    )
     slots = list(csv.DictReader((run / "slots.csv").open()))
     assert len(slots) > 1
     assert [r["over_time_limit"] for r in slots] == ["true"] + ["false"] * (len(slots) - 1)
@@ -341,8 +387,19 @@ def test_a_resumed_bench_runs_its_failed_episodes_again(tmp_path, monkeypatch, c
     monkeypatch.setenv("PYROSWARM_TEST_LOG", str(log))
     monkeypatch.setenv("PYROSWARM_TEST_BREAK", "1")
     out = tmp_path / "bench"
-    argv = ["bench", "--scenarios", SCENARIO, "--planners", "resumable_plugin:once", "--seeds", "3", "--workers", "1",
-            "--out", str(out)]
+    argv = [
+        "bench",
+        "--scenarios",
+        SCENARIO,
+        "--planners",
+        "resumable_plugin:once",
+        "--seeds",
+        "3",
+        "--workers",
+        "1",
+        "--out",
+        str(out),
+    ]
     assert main(argv) == 130 and not out.exists()
     journal = list(csv.DictReader((tmp_path / ".bench.pyroswarm-bench" / "episodes.csv").open()))
     assert [(r["seed"], r["failed"]) for r in journal] == [("0", "False"), ("1", "True")]

@@ -41,8 +41,9 @@ def test_crop_takes_the_window_and_clips_at_the_edge():
 
 
 def test_folders_by_path_give_cropped_environments_around_fuel():
-    settings = DataSettings(environments=3, fires=2, quench_variants=1, mix=1.0, instances=(), real=(FOLDER,),
-                            window=16)
+    settings = DataSettings(
+        environments=3, fires=2, quench_variants=1, mix=1.0, instances=(), real=(FOLDER,), window=16
+    )
     specs = environment_specs(settings, seed=4)
     lsc = load_instance(FOLDER)
     for spec in specs:
@@ -83,8 +84,9 @@ def test_history_gives_pairs_that_start_from_quenched_cells():
     spec = environment_specs(DataSettings(environments=1, mix=1.0, instances=("Sub40x40",)), seed=11)[0]
 
     def saved_at_t(history):
-        env = generate_environment(spec, DataSettings(environments=1, fires=6, quench_variants=0, history=history),
-                                   EngineSettings())
+        env = generate_environment(
+            spec, DataSettings(environments=1, fires=6, quench_variants=0, history=history), EngineSettings()
+        )
         burned = env["state"][:, 1] > 0.5  # burned or quenched at t
         return int((burned & ~env["y0"]).sum())  # quenched: in the burned channel, 0 in the target
 

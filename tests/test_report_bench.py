@@ -31,23 +31,44 @@ def test_each_planner_keeps_its_colour():
 
 def _cells(page: str, table_id: str) -> list[list[str]]:
     i = page.index(f'id="{table_id}"')
-    body = page[page.index("<tbody>", i):page.index("</tbody>", i)]
-    return [[re.sub("<[^>]+>", "", c) for c in re.findall(r"<td[^>]*>.*?</td>", row)]
-            for row in re.findall(r"<tr>.*?</tr>", body, flags=re.S)]
+    body = page[page.index("<tbody>", i) : page.index("</tbody>", i)]
+    return [
+        [re.sub("<[^>]+>", "", c) for c in re.findall(r"<td[^>]*>.*?</td>", row)]
+        for row in re.findall(r"<tr>.*?</tr>", body, flags=re.S)
+    ]
 
 
 @pytest.mark.parametrize("order", [("greedy", "none", "greedy-threat"), ("none", "greedy-threat", "greedy")])
 def test_the_report_compares_against_greedy_whatever_the_order(tmp_path, capsys, order):
     out = tmp_path / "b"
-    assert main(["bench", "--scenarios", "forest20-a,forest20-c", "--planners", ",".join(order), "--seeds", "2",
-                 "--workers", "1", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "bench",
+                "--scenarios",
+                "forest20-a,forest20-c",
+                "--planners",
+                ",".join(order),
+                "--seeds",
+                "2",
+                "--workers",
+                "1",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     page = (out / "report.html").read_text()
     assert 'class="sortable"' in page and "<script>" in page and "bench --scenarios" in page
     rows = {r[0]: r for r in _cells(page, "overall")}
     assert set(rows) == set(order)
     eps = list(csv.DictReader((out / "episodes.csv").open()))
-    mean = {(s, p): np.mean([float(r["mission_cost"]) for r in eps if r["scenario"] == s and r["planner"] == p])
-            for s in ("forest20-a", "forest20-c") for p in order}
+    mean = {
+        (s, p): np.mean([float(r["mission_cost"]) for r in eps if r["scenario"] == s and r["planner"] == p])
+        for s in ("forest20-a", "forest20-c")
+        for p in order
+    }
     for p in order:  # the counts follow from the per-scenario means
         w = sum(mean[(s, p)] < mean[(s, "greedy")] * (1 - TIE) for s in ("forest20-a", "forest20-c"))
         assert int(rows[p][5]) == w and int(rows[p][5]) + int(rows[p][6]) + int(rows[p][7]) == 2
@@ -64,14 +85,30 @@ def test_the_bench_report_reads_in_a_browser_at_1280_px(tmp_path, capsys, headle
     from PIL import Image
 
     out = tmp_path / "b"
-    assert main(["bench", "--scenarios", "forest20-a,forest20-c,forest20-b", "--planners", "greedy,none",
-                 "--seeds", "1", "--workers", "1", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "bench",
+                "--scenarios",
+                "forest20-a,forest20-c,forest20-b",
+                "--planners",
+                "greedy,none",
+                "--seeds",
+                "1",
+                "--workers",
+                "1",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     dom = headless(out / "report.html", tmp_path / "bench.png")
     i = dom.index('id="overall"')
-    overall = dom[i:dom.index("</table>", i)]
+    overall = dom[i : dom.index("</table>", i)]
     assert overall.count("<tr>") == 1 + 2 and "wins vs greedy" in overall
-    per = dom[dom.index('id="per-scenario"'):]
-    assert per[:per.index("</table>")].count("<tr>") == 1 + 3
+    per = dom[dom.index('id="per-scenario"') :]
+    assert per[: per.index("</table>")].count("<tr>") == 1 + 3
     assert dom.count('class="sortable"') == 2 and "<script>" in dom
     svgs = re.findall(r"<svg.*?</svg>", dom, flags=re.S)
     profile_svg = next(s for s in svgs if "share of scenarios" in s)  # the profile's axis, in the chart itself
@@ -89,10 +126,26 @@ def test_clicking_a_heading_sorts_the_table_in_a_browser(tmp_path, capsys, headl
     """The report's own sorter, run by Chromium: a click on a number column's heading orders the rows
     by its values (data-v), a second click reverses them, and a text column sorts as text."""
     out = tmp_path / "b"
-    assert main(["bench", "--scenarios", "forest20-a,forest20-c,forest20-b", "--planners", "greedy,none",
-                 "--seeds", "1", "--workers", "1", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "bench",
+                "--scenarios",
+                "forest20-a,forest20-c,forest20-b",
+                "--planners",
+                "greedy,none",
+                "--seeds",
+                "1",
+                "--workers",
+                "1",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     page = (out / "report.html").read_text()
-    heads = re.findall(r"<th>(.*?)</th>", page[page.index('id="per-scenario"'):].split("</thead>")[0])
+    heads = re.findall(r"<th>(.*?)</th>", page[page.index('id="per-scenario"') :].split("</thead>")[0])
     assert heads == ["scenario", "greedy", "none"]  # scenario, then each planner's mean mission cost
     num = 1
     clicks = f"""<script>

@@ -13,7 +13,7 @@ from pyroswarm.cli import main
 
 def _text(html: str, table_id: str) -> str:
     i = html.index(f'id="{table_id}"')
-    return re.sub(r"\s+", " ", re.sub("<[^>]+>", " ", html[i:html.index("</table>", i)]))
+    return re.sub(r"\s+", " ", re.sub("<[^>]+>", " ", html[i : html.index("</table>", i)]))
 
 
 def test_the_report_opens_with_the_outcome_beside_no_drones(tmp_path, capsys):
@@ -24,11 +24,11 @@ def test_the_report_opens_with_the_outcome_beside_no_drones(tmp_path, capsys):
     head = _text(page, "headline")
     assert page.index('id="headline"') < page.index('id="summary"')  # first, before the file's keys
     assert "no drones" in head and f"{s['mission_cost']:,.1f}" in head
-    ha = 100.0 ** 2 / 1e4  # Sub40x40: 100 m cells
+    ha = 100.0**2 / 1e4  # Sub40x40: 100 m cells
     assert f"{s['burned_cells'] * ha:,.1f} ha" in head and "contained yes" in head
     planned = _text(page, "planned")
     assert "40 x 40 cells of 100 m" in planned and "8 drones" in planned and "180 min after ignition" in planned
-    saved = re.sub("<[^>]+>", "", page[page.index('id="saved"'):page.index("</p>", page.index('id="saved"'))])
+    saved = re.sub("<[^>]+>", "", page[page.index('id="saved"') : page.index("</p>", page.index('id="saved"'))])
     assert "ha" in saved and "value saved" in saved
     capsys.readouterr()
 
@@ -52,14 +52,42 @@ def test_the_report_has_a_map_per_slot_with_wind_north_and_scale(tmp_path, capsy
 
 def test_compare_puts_other_planners_beside_it(tmp_path, capsys):
     out = tmp_path / "r"
-    assert main(["run", "--scenario", "forest20-c", "--planner", "greedy", "--compare", "none,greedy-threat",
-                 "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "--scenario",
+                "forest20-c",
+                "--planner",
+                "greedy",
+                "--compare",
+                "none,greedy-threat",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     page = (out / "report.html").read_text()
     i = page.index('id="headline"')
-    head = page[i:page.index("</thead>", i)]
+    head = page[i : page.index("</thead>", i)]
     assert head.index(">greedy<") < head.index(">none<") < head.index(">greedy-threat<") < head.index("no drones")
-    assert main(["run", "--scenario", "forest20-c", "--planner", "greedy", "--compare", "nosuch",
-                 "--out", str(tmp_path / "x")]) == 2
+    assert (
+        main(
+            [
+                "run",
+                "--scenario",
+                "forest20-c",
+                "--planner",
+                "greedy",
+                "--compare",
+                "nosuch",
+                "--out",
+                str(tmp_path / "x"),
+            ]
+        )
+        == 2
+    )
     assert "nosuch" in capsys.readouterr().err and not (tmp_path / "x").exists()
 
 
@@ -68,9 +96,11 @@ def test_the_forecasts_largest_miss_is_said():
 
     from pyroswarm.report.episode import _miss_text
 
-    slots = [SimpleNamespace(slot=0, predicted_next=12.0, actual_next=10.0),
-             SimpleNamespace(slot=1, predicted_next=5.0, actual_next=10.0),
-             SimpleNamespace(slot=2, predicted_next=None, actual_next=3.0)]
+    slots = [
+        SimpleNamespace(slot=0, predicted_next=12.0, actual_next=10.0),
+        SimpleNamespace(slot=1, predicted_next=5.0, actual_next=10.0),
+        SimpleNamespace(slot=2, predicted_next=None, actual_next=3.0),
+    ]
     assert _miss_text(SimpleNamespace(slots=slots)) == "The forecast's largest miss was -50 % (slot 1)."
     assert "no forecast" in _miss_text(SimpleNamespace(slots=slots[2:]))
 
@@ -85,8 +115,8 @@ def test_the_run_report_reads_in_a_browser_at_1280_px(tmp_path, capsys, headless
     dom = headless(out / "report.html", tmp_path / "run.png", 1280, 1400)
     first = dom.index("<h2>")
     assert dom[first:].startswith("<h2>What happened</h2>")  # the outcome first
-    head = dom[dom.index('id="headline"'):]
-    head = head[:head.index("</table>")]
+    head = dom[dom.index('id="headline"') :]
+    head = head[: head.index("</table>")]
     assert "no drones" in head and "ha (" in head and f"{s['mission_cost']:,.1f}" in head
     assert dom.count('<figure class="map">') == s["slots"] + 1
     with Image.open(tmp_path / "run.png") as im:  # the first screen, as a reader sees it at 1280 px
@@ -104,7 +134,7 @@ def test_the_bases_table_adds_up_to_the_run(tmp_path, capsys):
     page = (out / "report.html").read_text()
     rows = list(csv.DictReader((out / "sorties.csv").open()))
     i = page.index('id="bases"')
-    body = page[page.index("<tbody>", i):page.index("</tbody>", i)]
+    body = page[page.index("<tbody>", i) : page.index("</tbody>", i)]
     cells = [re.findall(r"<t[hd][^>]*>(.*?)</t[hd]>", tr) for tr in re.findall(r"<tr>.*?</tr>", body)]
     table = {r[0]: r[1:] for r in cells}
     for base, cells in table.items():

@@ -70,12 +70,14 @@ def test_a_broken_slot_file_is_one_line(tmp_path, capsys):
 
 
 def test_instances_writes_every_slot_and_plan_replays_a_runs_slot(tmp_path, capsys):
-    code, _, err = run(capsys, "instances", "--scenario", "forest20-a", "--planner", "greedy", "--seed", 3,
-                       "--out", tmp_path / "ins")
+    code, _, err = run(
+        capsys, "instances", "--scenario", "forest20-a", "--planner", "greedy", "--seed", 3, "--out", tmp_path / "ins"
+    )
     assert code == 0, err
     slots = sorted((tmp_path / "ins").glob("slot-*.json"))
-    code, _, err = run(capsys, "run", "--scenario", "forest20-a", "--planner", "greedy", "--seed", 3,
-                       "--out", tmp_path / "run")
+    code, _, err = run(
+        capsys, "run", "--scenario", "forest20-a", "--planner", "greedy", "--seed", 3, "--out", tmp_path / "run"
+    )
     assert code == 0, err
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert len(slots) == len(summary["status"])  # one file per planned slot
@@ -111,4 +113,3 @@ def test_plan_slot_errors_name_what_is_wrong(tmp_path, capsys):
     csv.write_text("\n".join([lines[0]] + [ln for ln in lines[1:] if ln.split(",")[slot] != "0"]) + "\n")
     code, _, err = run(capsys, "plan", "--run", tmp_path / "r", "--slot", 1, "--planner", "greedy")
     assert code == 2 and "slots.csv says" in err
-

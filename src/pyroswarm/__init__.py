@@ -15,8 +15,11 @@ def _gym_register() -> None:
         # the factory wraps the env in a TimeLimit of its scenario's horizon, so env.spec.max_episode_steps
         # is the scenario's (a registered number could not be: it differs between scenarios)
         # make_vec's default: N missions whose fire spreads in one batched engine step
-        register(id=GYM_ENV_ID, entry_point="pyroswarm.mission.gym:make_env",
-                 vector_entry_point="pyroswarm.mission.vector:make_vec_env")
+        register(
+            id=GYM_ENV_ID,
+            entry_point="pyroswarm.mission.gym:make_env",
+            vector_entry_point="pyroswarm.mission.vector:make_vec_env",
+        )
 
 
 def _register_gymnasium_env() -> None:

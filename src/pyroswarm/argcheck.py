@@ -53,8 +53,9 @@ def seed(where: str, value: Any, name: str = "seed", allow_none: bool = False) -
         raise _fail(where, name, f"an integer in 0..{SEED_MAX}{extra}", value) from None
 
 
-def number(where: str, name: str, value: Any, lo: float, hi: float, *, lo_open: bool = False,
-           hi_open: bool = False) -> float:
+def number(
+    where: str, name: str, value: Any, lo: float, hi: float, *, lo_open: bool = False, hi_open: bool = False
+) -> float:
     """value as a finite float in the range from lo to hi (either end open)."""
     left, right = "(" if lo_open else "[", ")" if hi_open else "]"
     expected = f"a finite number in {left}{lo:g}, {hi:g}{right}"

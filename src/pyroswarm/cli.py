@@ -45,8 +45,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     moisture = None
     if args.fuel_moisture is not None:
         if args.fuel_system != "sb40":
-            raise InputError("--fuel-moisture applies to --fuel-system sb40 only (FBP takes its moisture from the "
-                             "weather's FFMC and BUI)")
+            raise InputError(
+                "--fuel-moisture applies to --fuel-system sb40 only (FBP takes its moisture from the "
+                "weather's FFMC and BUI)"
+            )
         from pyroswarm.fire.sb40 import parse_moisture
 
         moisture = parse_moisture(args.fuel_moisture, "--fuel-moisture")
@@ -66,32 +68,49 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     files = len(specs) * (args.hours + 1)
     size = files * landscape.rows * landscape.cols  # bytes of the cell states kept in memory
     if not args.no_limits and (files > MAX_GRID_FILES or size > MAX_STATE_BYTES):
-        raise InputError(f"{len(specs)} run(s) x {args.hours + 1} hourly grids would write {files:,} grid files "
-                         f"and hold {size / 1e9:.1f} GB of cell states (limits {MAX_GRID_FILES:,} files, "
-                         f"{MAX_STATE_BYTES / 1e9:g} GB); fewer --hours or runs, or --no-limits to go past them")
+        raise InputError(
+            f"{len(specs)} run(s) x {args.hours + 1} hourly grids would write {files:,} grid files "
+            f"and hold {size / 1e9:.1f} GB of cell states (limits {MAX_GRID_FILES:,} files, "
+            f"{MAX_STATE_BYTES / 1e9:g} GB); fewer --hours or runs, or --no-limits to go past them"
+        )
     weathers = load_weathers(landscape, specs, args.weather, args.hold_weather)
     t0 = time.perf_counter()
     with progress_bar() as bar:
-        task = bar.add_task(f"simulating {len(specs)} fire(s) on {landscape.name}",
-                            total=args.hours * ((len(specs) + 511) // 512))
-        states = simulate_runs(landscape, specs, weathers, args.hours, settings,
-                               on_period=lambda t: bar.advance(task))
+        task = bar.add_task(
+            f"simulating {len(specs)} fire(s) on {landscape.name}", total=args.hours * ((len(specs) + 511) // 512)
+        )
+        states = simulate_runs(landscape, specs, weathers, args.hours, settings, on_period=lambda t: bar.advance(task))
     sim_s = time.perf_counter() - t0
     out = Path(args.out)
     config = {
-        "command": "simulate", "pyroswarm": __version__, "instance": str(args.instance), "hours": args.hours,
-        "ros_cv": args.ros_cv, "hold_weather": args.hold_weather, "weather_override": args.weather,
-        "fuel_system": args.fuel_system, "fuel_moisture": moisture.name if moisture is not None else None,
-        "grid_numbering": args.grid_numbering, "final_grid": args.final_grid,
-        "burn_probability": args.burn_probability, "grids": args.grids,
+        "command": "simulate",
+        "pyroswarm": __version__,
+        "instance": str(args.instance),
+        "hours": args.hours,
+        "ros_cv": args.ros_cv,
+        "hold_weather": args.hold_weather,
+        "weather_override": args.weather,
+        "fuel_system": args.fuel_system,
+        "fuel_moisture": moisture.name if moisture is not None else None,
+        "grid_numbering": args.grid_numbering,
+        "final_grid": args.final_grid,
+        "burn_probability": args.burn_probability,
+        "grids": args.grids,
         "runs": specs_config(specs),
     }
     # grids, simulate.json and animations swap in as one folder: never new grids beside old GIFs
     with staged_output(out, inputs=inputs, command="simulate") as tmp:
         with progress_bar() as bar:
             task = bar.add_task("writing grids", total=len(specs))
-            write_run_outputs(tmp, states, config, on_run=lambda k: bar.advance(task),
-                              numbering=args.grid_numbering, final=args.final_grid, grids=args.grids)
+            write_run_outputs(
+                tmp,
+                states,
+                config,
+                on_run=lambda k: bar.advance(task),
+                numbering=args.grid_numbering,
+                final=args.final_grid,
+                grids=args.grids,
+            )
         if args.gif:
             from pyroswarm.report.animation import write_gifs
 
@@ -108,8 +127,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     _log(f"simulated {len(specs)} fire(s) x {args.hours} h in {sim_s:.2f} s; wrote {', '.join(wrote)}")
     for k, (s, b) in enumerate(zip(specs, burned, strict=True)):
         if k < 10 or k == len(specs) - 1:
-            print(f"run {k + 1}: ignition {s.ignition}, weather {s.weather or args.weather or 'Weather.csv'}, "
-                  f"burned {int(b)} cells after {args.hours} h")
+            print(
+                f"run {k + 1}: ignition {s.ignition}, weather {s.weather or args.weather or 'Weather.csv'}, "
+                f"burned {int(b)} cells after {args.hours} h"
+            )
         elif k == 10:
             print("...")
     return 0
@@ -120,8 +141,14 @@ def cmd_dataset(args: argparse.Namespace) -> int:
     from pyroswarm.data.dataset import make_dataset
     from pyroswarm.data.episodes import DataSettings
 
-    settings = DataSettings(environments=args.environments, fires=args.fires, quench_variants=args.quench_variants,
-                            kw_per_drop=args.kw_per_drop, quench=args.quench, fuel_system=args.fuel_system)
+    settings = DataSettings(
+        environments=args.environments,
+        fires=args.fires,
+        quench_variants=args.quench_variants,
+        kw_per_drop=args.kw_per_drop,
+        quench=args.quench,
+        fuel_system=args.fuel_system,
+    )
     from pyroswarm.outputs import check_output_file
     from pyroswarm.parallel import check_backend
 
@@ -130,8 +157,14 @@ def cmd_dataset(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     with progress_bar() as bar:
         task = bar.add_task("simulating environments", total=settings.environments)
-        ds = make_dataset(settings, args.seed, workers=args.workers, on_env=lambda: bar.advance(task),
-                          backend=args.backend, address=args.address)
+        ds = make_dataset(
+            settings,
+            args.seed,
+            workers=args.workers,
+            on_env=lambda: bar.advance(task),
+            backend=args.backend,
+            address=args.address,
+        )
     ds.save(args.out)
     print(f"wrote {args.out}: {len(ds.envs)} environments, {ds.n_pairs} pairs ({time.perf_counter() - t0:.1f} s)")
     return 0
@@ -143,8 +176,10 @@ def _need_torch(command: str) -> None:
     import importlib.util
 
     if importlib.util.find_spec("torch") is None:
-        raise InputError(f"{command} needs PyTorch, which is not installed: pip install 'pyroswarm[train]' "
-                         f"(the CPU build: torch==2.13.0)")
+        raise InputError(
+            f"{command} needs PyTorch, which is not installed: pip install 'pyroswarm[train]' "
+            f"(the CPU build: torch==2.13.0)"
+        )
 
 
 def cmd_train(args: argparse.Namespace) -> int:
@@ -162,16 +197,29 @@ def cmd_train(args: argparse.Namespace) -> int:
         task = bar.add_task(f"training Convex-NN-{args.model.upper()}", total=args.epochs)
 
         def on_epoch(epoch, train_loss, val_loss):
-            bar.update(task, completed=epoch,
-                       description=f"training Convex-NN-{args.model.upper()} (val loss {val_loss:.5f})")
+            bar.update(
+                task, completed=epoch, description=f"training Convex-NN-{args.model.upper()} (val loss {val_loss:.5f})"
+            )
             _log(f"epoch {epoch}: train loss {train_loss:.5f}, validation loss {val_loss:.5f}")
 
-        model = train_model(ds, args.model, args.seed, max_epochs=args.epochs, patience=args.patience,
-                            time_budget_s=args.time_budget, hidden_u=args.hidden_u, hidden_z=args.hidden_z,
-                            layers=args.layers, on_epoch=on_epoch)
+        model = train_model(
+            ds,
+            args.model,
+            args.seed,
+            max_epochs=args.epochs,
+            patience=args.patience,
+            time_budget_s=args.time_budget,
+            hidden_u=args.hidden_u,
+            hidden_z=args.hidden_z,
+            layers=args.layers,
+            on_epoch=on_epoch,
+        )
     _save_model_pair(model, Path(args.out))
-    _print_scores(model.meta["validation"], args.json, title=f"validation ({model.meta['epochs']} epochs, "
-                                                             f"{model.meta['train_seconds']} s)")
+    _print_scores(
+        model.meta["validation"],
+        args.json,
+        title=f"validation ({model.meta['epochs']} epochs, {model.meta['train_seconds']} s)",
+    )
     _log(f"wrote {args.out}")
     return 0
 
@@ -245,21 +293,30 @@ def _print_scores(scores: dict, as_json: bool, title: str) -> None:
         table.add_column(k[:4] + "." if k != "IoU new" else k, justify="right")
     for cells in ("all", "frontier"):
         for who, sc in (("model", scores[cells]), ("persistence", scores["persistence"][cells])):
-            table.add_row(cells, who, *(f"{sc[k]:.4f}" if k in sc else "" for k in
-                                        ("sensitivity", "specificity", "precision", "accuracy", "iou")))
+            table.add_row(
+                cells,
+                who,
+                *(
+                    f"{sc[k]:.4f}" if k in sc else ""
+                    for k in ("sensitivity", "specificity", "precision", "accuracy", "iou")
+                ),
+            )
     Console().print(table)
     if "burn_cost" in scores:
         bc = scores["burn_cost"]
-        print(f"burn cost C_t+1: mean absolute error {bc['mean_abs_error']:.3f} cells "
-              f"(mean true {bc['mean_true']:.2f}, mean error {bc['mean_error']:+.3f})")
+        print(
+            f"burn cost C_t+1: mean absolute error {bc['mean_abs_error']:.3f} cells "
+            f"(mean true {bc['mean_true']:.2f}, mean error {bc['mean_error']:+.3f})"
+        )
 
 
 DEMO_SCENARIO = "forest20-a"
 
 
 # -- run / demo -----------------------------------------------------------------------------------
-def _episode(scenario: str, planner: str, seed, time_limit: float, gap: float, label: str,
-             lookahead: str | None = None):
+def _episode(
+    scenario: str, planner: str, seed, time_limit: float, gap: float, label: str, lookahead: str | None = None
+):
     """One episode with a per-slot progress bar on stderr."""
     from pyroswarm.config import load_scenario, with_lookahead
     from pyroswarm.mission.env import MissionEnv
@@ -275,8 +332,10 @@ def _episode(scenario: str, planner: str, seed, time_limit: float, gap: float, l
         task = prog.add_task(f"{label} {scn.general.name} / {planner}", total=scn.general.horizon_slots)
 
         def tick(o):
-            line = (f"{label} {scn.general.name} / {planner}: slot {o.slot}, {o.burning} burning, {o.drops} drops, "
-                    f"{o.status}, {o.solve_time_s:.2f} s")
+            line = (
+                f"{label} {scn.general.name} / {planner}: slot {o.slot}, {o.burning} burning, {o.drops} drops, "
+                f"{o.status}, {o.solve_time_s:.2f} s"
+            )
             prog.update(task, advance=1, description=line)
             if not prog.console.is_terminal:
                 _log(line)  # no live bar when stderr is a file or a pipe: one line per slot instead
@@ -288,16 +347,32 @@ def _summary_table(eps, title: str):
     from rich import box
     from rich.table import Table
 
-    table = Table(title=title, caption="moves in cells flown; solve s = the slowest slot's plan",
-                  box=box.SIMPLE_HEAD, padding=(0, 1), pad_edge=False, collapse_padding=True, show_edge=False)
+    table = Table(
+        title=title,
+        caption="moves in cells flown; solve s = the slowest slot's plan",
+        box=box.SIMPLE_HEAD,
+        padding=(0, 1),
+        pad_edge=False,
+        collapse_padding=True,
+        show_edge=False,
+    )
     for col in ("planner", "out", "rounds", "burned", "cost", "moves", "drops", "overrun", "swaps", "solve s"):
         table.add_column(col, justify="right", no_wrap=True)
     for e in eps:
         s = e.summary
         rounds = "-" if s["rounds"] is None else str(s["rounds"])
-        table.add_row(s["planner"], "yes" if s["extinguished"] else "no", rounds,
-                      str(s["burned_cells"]), f"{s['burn_cost']:.1f}", f"{s['moves']:.1f}", str(s["drops"]),
-                      str(s["sorties_overrun"]), str(s["battery_swaps"]), f"{max(s['solve_time_s'], default=0.0):.2f}")
+        table.add_row(
+            s["planner"],
+            "yes" if s["extinguished"] else "no",
+            rounds,
+            str(s["burned_cells"]),
+            f"{s['burn_cost']:.1f}",
+            f"{s['moves']:.1f}",
+            str(s["drops"]),
+            str(s["sorties_overrun"]),
+            str(s["battery_swaps"]),
+            f"{max(s['solve_time_s'], default=0.0):.2f}",
+        )
     return table
 
 
@@ -328,10 +403,14 @@ def cmd_run(args: argparse.Namespace) -> int:
             scn = load_scenario(name)
             lv, ig = scn.landscape, scn.ignition
             fire = f"cells {list(ig.cells)}" if ig.cells is not None else f"rc {[list(p) for p in ig.rc]}"
-            table.add_row(name, _about(path), lv.instance or f"patchy {lv.rows}x{lv.cols}",
-                          f"{fire}, found after {scn.general.detection_delay_minutes:g} min",
-                          f"{len(scn.bases)} / {sum(b.drones for b in scn.bases)}",
-                          f"{scn.general.slot_minutes:g} min x {scn.general.horizon_slots}")
+            table.add_row(
+                name,
+                _about(path),
+                lv.instance or f"patchy {lv.rows}x{lv.cols}",
+                f"{fire}, found after {scn.general.detection_delay_minutes:g} min",
+                f"{len(scn.bases)} / {sum(b.drones for b in scn.bases)}",
+                f"{scn.general.slot_minutes:g} min x {scn.general.horizon_slots}",
+            )
         Console().print(table)
         return 0
     if args.scenario is None:
@@ -342,27 +421,31 @@ def cmd_run(args: argparse.Namespace) -> int:
     scn = load_scenario(args.scenario)
     if args.planner is None:  # a run folder's scenario.toml names the planner it was flown with
         if scn.general.planner is None:
-            raise InputError(f"give --planner (the scenario {args.scenario} names none at its top level, key "
-                             "planner)")
+            raise InputError(f"give --planner (the scenario {args.scenario} names none at its top level, key planner)")
         args.planner = scn.general.planner
     inputs = scenario_inputs(scn)
     label = args.planner.replace(":", "-").replace("/", "-")  # a module:function planner names no subfolder
     seed = scn.general.seed if args.seed is None else args.seed
-    out = check_output_folder(f"runs/{scn.general.name}-{label}-{seed}" if args.out is None else args.out,
-                              inputs=inputs)  # before any work, the default folder too
+    out = check_output_folder(
+        f"runs/{scn.general.name}-{label}-{seed}" if args.out is None else args.out, inputs=inputs
+    )  # before any work, the default folder too
     compare = _name_list("--compare", args.compare) or []
     from pyroswarm.plan.planners import get_planner
 
     for name in compare:  # bad names fail before any work
         get_planner(name)
     ep = _episode(args.scenario, args.planner, args.seed, args.time_limit, args.gap, "run", args.lookahead)
-    others = tuple(_episode(args.scenario, name, args.seed, args.time_limit, args.gap, "compare", args.lookahead)
-                   for name in compare)
+    others = tuple(
+        _episode(args.scenario, name, args.seed, args.time_limit, args.gap, "compare", args.lookahead)
+        for name in compare
+    )
     write_run(out, ep, grids=args.grids, inputs=inputs, others=others)
     Console().print(_summary_table([ep], f"{ep.summary['scenario']}, seed {ep.summary['seed']}"))
     rasters = "".join(f", {n}" for n in ("fire.tif", "arrival.tif") if (out / n).exists())
-    _log(f"wrote {out}/summary.json, slots.csv, sorties.csv, scenario.toml, episode.geojson{rasters}, episode.gif, "
-         "report.html")
+    _log(
+        f"wrote {out}/summary.json, slots.csv, sorties.csv, scenario.toml, episode.geojson{rasters}, episode.gif, "
+        "report.html"
+    )
     return 0
 
 
@@ -383,10 +466,14 @@ def cmd_demo(args: argparse.Namespace) -> int:
     s, b = ep.summary, base.summary
     Console().print(_summary_table([ep, base], f"{s['scenario']}, seed {s['seed']}: drones (mip-ccro) vs none"))
     saved = b["burned_cells"] - s["burned_cells"]
-    print(f"mip-ccro: {s['burned_cells']} cells burned vs {b['burned_cells']} with no drones ({saved:+d} saved), "
-          f"{s['moves']:.1f} cells flown; {time.perf_counter() - t0:.1f} s")
-    print(f"run folder: {out} (summary.json, slots.csv, sorties.csv, scenario.toml, episode.geojson, episode.gif, "
-          "report.html)")
+    print(
+        f"mip-ccro: {s['burned_cells']} cells burned vs {b['burned_cells']} with no drones ({saved:+d} saved), "
+        f"{s['moves']:.1f} cells flown; {time.perf_counter() - t0:.1f} s"
+    )
+    print(
+        f"run folder: {out} (summary.json, slots.csv, sorties.csv, scenario.toml, episode.geojson, episode.gif, "
+        "report.html)"
+    )
     return 0
 
 
@@ -415,31 +502,52 @@ def cmd_bench(args: argparse.Namespace) -> int:
             _log(f"bench: left out of the default planners: {why}")
     last = args.seed + args.seeds - 1
     if last > SEED_MAX:
-        raise InputError(f"--seed {args.seed} with --seeds {args.seeds} runs seeds up to {last}, past the largest "
-                         f"seed {SEED_MAX}")
+        raise InputError(
+            f"--seed {args.seed} with --seeds {args.seeds} runs seeds up to {last}, past the largest seed {SEED_MAX}"
+        )
     from pyroswarm.outputs import check_output_folder
 
     inputs = [p for n in names or () for p in scenario_inputs(load_scenario(n))]
     out = check_output_folder(args.out, inputs=inputs)
-    md = run_bench(out, names, planners, args.seeds, seed0=args.seed, workers=args.workers,
-                   time_limit=args.time_limit, gap=args.gap, suite=args.suite, lookahead=args.lookahead,
-                   backend=args.backend, address=args.address)
+    md = run_bench(
+        out,
+        names,
+        planners,
+        args.seeds,
+        seed0=args.seed,
+        workers=args.workers,
+        time_limit=args.time_limit,
+        gap=args.gap,
+        suite=args.suite,
+        lookahead=args.lookahead,
+        backend=args.backend,
+        address=args.address,
+    )
     print(md)
     _log(f"wrote {out}/episodes.csv, summary.csv, table1.md and report.html")
     return 0
 
 
 # -- parser ---------------------------------------------------------------------------------------
-_PLANNER_HELP = ("mip, mip-ccro, benders, ga, greedy, greedy-threat, none, rollout, a planner an installed package "
-                 "declares (entry points 'pyroswarm.planners'), or your own function as package.module:function")
+_PLANNER_HELP = (
+    "mip, mip-ccro, benders, ga, greedy, greedy-threat, none, rollout, a planner an installed package "
+    "declares (entry points 'pyroswarm.planners'), or your own function as package.module:function"
+)
 
 
 def _backend_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--backend", choices=["process", "ray"], default="process",
-                   help="where tasks run: a process pool here, or Ray (pip install 'pyroswarm[ray]'); the "
-                        "results are the same (default process)")
-    p.add_argument("--address", metavar="auto|HOST:PORT",
-                   help="with --backend ray: join this Ray cluster (default: start a local Ray for the run)")
+    p.add_argument(
+        "--backend",
+        choices=["process", "ray"],
+        default="process",
+        help="where tasks run: a process pool here, or Ray (pip install 'pyroswarm[ray]'); the "
+        "results are the same (default process)",
+    )
+    p.add_argument(
+        "--address",
+        metavar="auto|HOST:PORT",
+        help="with --backend ray: join this Ray cluster (default: start a local Ray for the run)",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -447,111 +555,200 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"pyroswarm {__version__}")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    s = sub.add_parser("simulate", help="simulate fire spread on a Cell2Fire instance",
-                       description="Simulate fire spread with pyroswarm's Cell2Fire-style engine and write "
-                                   "Cell2Fire-style hourly grids DIR/Grids/GridsK/ForestGridHH.csv "
-                                   "(HH = 00..H, 00 = the ignition; 1 = burning or burned).")
-    s.add_argument("--instance", required=True, metavar="NAME_OR_DIR",
-                   help="bundled instance (Sub20x20, Sub40x40, 400cellsC1) or a Cell2Fire instance folder")
+    s = sub.add_parser(
+        "simulate",
+        help="simulate fire spread on a Cell2Fire instance",
+        description="Simulate fire spread with pyroswarm's Cell2Fire-style engine and write "
+        "Cell2Fire-style hourly grids DIR/Grids/GridsK/ForestGridHH.csv "
+        "(HH = 00..H, 00 = the ignition; 1 = burning or burned).",
+    )
+    s.add_argument(
+        "--instance",
+        required=True,
+        metavar="NAME_OR_DIR",
+        help="bundled instance (Sub20x20, Sub40x40, 400cellsC1) or a Cell2Fire instance folder",
+    )
     s.add_argument("--hours", type=int, required=True, metavar="H", help="fire periods (hours) to simulate")
-    s.add_argument("--ignition", type=int, metavar="CELL",
-                   help="1-based Cell2Fire cell id (default: the instance's Ignitions.csv, else random)")
-    s.add_argument("--weather", metavar="FILE",
-                   help="weather CSV, relative to the instance folder or a path (default: Weather.csv)")
-    s.add_argument("--runs", metavar="FILE.csv",
-                   help="batch: CSV with columns ignition,weather[,seed]; row K goes to Grids/GridsK")
+    s.add_argument(
+        "--ignition",
+        type=int,
+        metavar="CELL",
+        help="1-based Cell2Fire cell id (default: the instance's Ignitions.csv, else random)",
+    )
+    s.add_argument(
+        "--weather",
+        metavar="FILE",
+        help="weather CSV, relative to the instance folder or a path (default: Weather.csv)",
+    )
+    s.add_argument(
+        "--runs", metavar="FILE.csv", help="batch: CSV with columns ignition,weather[,seed]; row K goes to Grids/GridsK"
+    )
     s.add_argument("--seed", type=int, default=0, help="seed of random draws (ROS noise, default ignition)")
-    s.add_argument("--ros-cv", type=float, default=0.0, metavar="CV",
-                   help="Cell2Fire's ROS-CV: rates x (1 + CV |Z|), Z ~ N(0,1) per run (default 0)")
-    s.add_argument("--fuel-system", choices=["fbp", "sb40"], default="fbp",
-                   help="fbp: the grid's codes go through fbp_lookup_table.csv to FBP fuel types; sb40: they are "
-                        "LANDFIRE FBFM40 codes (Scott & Burgan 40, Anderson 1-13), spread by Behave's Rothermel "
-                        "model (default fbp)")
-    s.add_argument("--fuel-moisture", metavar="D?L?",
-                   help="sb40 only: a Scott & Burgan moisture scenario D1L1 .. D4L4 (default D2L2)")
-    s.add_argument("--hold-weather", action="store_true",
-                   help="repeat the last weather row when the hours outlast the file (default: error)")
+    s.add_argument(
+        "--ros-cv",
+        type=float,
+        default=0.0,
+        metavar="CV",
+        help="Cell2Fire's ROS-CV: rates x (1 + CV |Z|), Z ~ N(0,1) per run (default 0)",
+    )
+    s.add_argument(
+        "--fuel-system",
+        choices=["fbp", "sb40"],
+        default="fbp",
+        help="fbp: the grid's codes go through fbp_lookup_table.csv to FBP fuel types; sb40: they are "
+        "LANDFIRE FBFM40 codes (Scott & Burgan 40, Anderson 1-13), spread by Behave's Rothermel "
+        "model (default fbp)",
+    )
+    s.add_argument(
+        "--fuel-moisture",
+        metavar="D?L?",
+        help="sb40 only: a Scott & Burgan moisture scenario D1L1 .. D4L4 (default D2L2)",
+    )
+    s.add_argument(
+        "--hold-weather",
+        action="store_true",
+        help="repeat the last weather row when the hours outlast the file (default: error)",
+    )
     s.add_argument("--gif", action="store_true", help="also write DIR/Animations/AnimationK.gif")
-    s.add_argument("--grids", choices=["all", "final", "none"], default="all",
-                   help="all: every hourly grid; final: only each run's last grid file; none: no grids (with "
-                        "--burn-probability, the map alone) (default all)")
-    s.add_argument("--burn-probability", action="store_true",
-                   help="also write DIR/BurnProbability.asc (.tif with rasterio) and .png: the share of the runs "
-                        "in which each cell burned, in [0, 1]")
-    s.add_argument("--grid-numbering", choices=["hours", "cell2fire"], default="hours",
-                   help="hours: ForestGridHH is the state after HH hours; cell2fire: as the Cell2Fire binary numbers "
-                        "them, ForestGrid00 the ignition and NN the state after NN+1 periods, no file for 1 period "
-                        "(default hours)")
-    s.add_argument("--final-grid", action="store_true",
-                   help="with --grid-numbering cell2fire: also write the final state in the file numbered one past "
-                        "the last hourly grid, as the Cell2Fire binary's --final-grid does (with hours numbering the "
-                        "last grid is the final state already)")
-    s.add_argument("--no-limits", action="store_true",
-                   help=f"go past the limits of {MAX_GRID_FILES:,} grid files and {MAX_STATE_BYTES / 1e9:g} GB of "
-                        "cell states")
+    s.add_argument(
+        "--grids",
+        choices=["all", "final", "none"],
+        default="all",
+        help="all: every hourly grid; final: only each run's last grid file; none: no grids (with "
+        "--burn-probability, the map alone) (default all)",
+    )
+    s.add_argument(
+        "--burn-probability",
+        action="store_true",
+        help="also write DIR/BurnProbability.asc (.tif with rasterio) and .png: the share of the runs "
+        "in which each cell burned, in [0, 1]",
+    )
+    s.add_argument(
+        "--grid-numbering",
+        choices=["hours", "cell2fire"],
+        default="hours",
+        help="hours: ForestGridHH is the state after HH hours; cell2fire: as the Cell2Fire binary numbers "
+        "them, ForestGrid00 the ignition and NN the state after NN+1 periods, no file for 1 period "
+        "(default hours)",
+    )
+    s.add_argument(
+        "--final-grid",
+        action="store_true",
+        help="with --grid-numbering cell2fire: also write the final state in the file numbered one past "
+        "the last hourly grid, as the Cell2Fire binary's --final-grid does (with hours numbering the "
+        "last grid is the final state already)",
+    )
+    s.add_argument(
+        "--no-limits",
+        action="store_true",
+        help=f"go past the limits of {MAX_GRID_FILES:,} grid files and {MAX_STATE_BYTES / 1e9:g} GB of cell states",
+    )
     s.add_argument("--out", required=True, metavar="DIR", help="output folder")
     s.set_defaults(func=cmd_simulate)
 
-    ds = sub.add_parser("dataset", help="generate training pairs with the fire engine",
-                        description="Generate (Map_t, q_t) -> Map_t+1 pairs: environments of bundled and "
-                                    "synthetic landscapes, random ignitions, hourly M0..M8, random quenching.")
+    ds = sub.add_parser(
+        "dataset",
+        help="generate training pairs with the fire engine",
+        description="Generate (Map_t, q_t) -> Map_t+1 pairs: environments of bundled and "
+        "synthetic landscapes, random ignitions, hourly M0..M8, random quenching.",
+    )
     ds.add_argument("--environments", type=int, default=75, help="environments (default 75, as the paper)")
     ds.add_argument("--fires", type=int, default=8, help="random ignitions per environment (default 8)")
-    ds.add_argument("--quench-variants", type=int, default=2,
-                    help="randomly quenched copies of each pair, for Convex-NN-SQ (default 2)")
-    ds.add_argument("--quench", choices=["whole", "partial"], default="whole",
-                    help="whole: quenched cells get all their drops (q = 1), as the planner decides; partial: "
-                         "a random number of drops, q = drops / ceil(g) (default whole)")
-    ds.add_argument("--kw-per-drop", type=float, default=4000.0,
-                    help="head fire intensity one drop puts out, kW/m (default 4000)")
-    ds.add_argument("--fuel-system", choices=["fbp", "sb40"], default="fbp",
-                    help="fbp: bundled instances and synthetic FBP landscapes (the shipped data); sb40: synthetic "
-                         "Scott & Burgan landscapes under drawn moisture scenarios (default fbp)")
+    ds.add_argument(
+        "--quench-variants",
+        type=int,
+        default=2,
+        help="randomly quenched copies of each pair, for Convex-NN-SQ (default 2)",
+    )
+    ds.add_argument(
+        "--quench",
+        choices=["whole", "partial"],
+        default="whole",
+        help="whole: quenched cells get all their drops (q = 1), as the planner decides; partial: "
+        "a random number of drops, q = drops / ceil(g) (default whole)",
+    )
+    ds.add_argument(
+        "--kw-per-drop", type=float, default=4000.0, help="head fire intensity one drop puts out, kW/m (default 4000)"
+    )
+    ds.add_argument(
+        "--fuel-system",
+        choices=["fbp", "sb40"],
+        default="fbp",
+        help="fbp: bundled instances and synthetic FBP landscapes (the shipped data); sb40: synthetic "
+        "Scott & Burgan landscapes under drawn moisture scenarios (default fbp)",
+    )
     ds.add_argument("--workers", type=int, default=2, help="processes, or local Ray CPUs (default 2)")
     _backend_args(ds)
     ds.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     ds.add_argument("--out", required=True, metavar="FILE.npz", help="dataset file to write")
     ds.set_defaults(func=cmd_dataset)
 
-    tr = sub.add_parser("train", help="train Convex-NN-S or Convex-NN-SQ",
-                        description="Train an input-convex spread predictor on a dataset file.")
+    tr = sub.add_parser(
+        "train",
+        help="train Convex-NN-S or Convex-NN-SQ",
+        description="Train an input-convex spread predictor on a dataset file.",
+    )
     tr.add_argument("--model", required=True, choices=["s", "sq"], help="s: Convex-NN-S; sq: Convex-NN-SQ")
     tr.add_argument("--data", required=True, metavar="FILE", help="dataset file from `pyroswarm dataset`")
     tr.add_argument("--epochs", type=int, default=30, help="most epochs (default 30)")
     tr.add_argument("--patience", type=int, default=4, help="early-stopping patience in epochs (default 4)")
-    tr.add_argument("--time-budget", type=float, default=540.0, metavar="SECONDS",
-                    help="stop after the epoch that passes this (default 540)")
+    tr.add_argument(
+        "--time-budget",
+        type=float,
+        default=540.0,
+        metavar="SECONDS",
+        help="stop after the epoch that passes this (default 540)",
+    )
     tr.add_argument("--hidden-u", type=int, default=32, help="channels of the feature path (default 32)")
-    tr.add_argument("--hidden-z", type=int, default=4,
-                    help="channels of the convex path (default 4; fewer make a smaller MIP epigraph)")
+    tr.add_argument(
+        "--hidden-z",
+        type=int,
+        default=4,
+        help="channels of the convex path (default 4; fewer make a smaller MIP epigraph)",
+    )
     tr.add_argument("--layers", type=int, default=2, help="layers of the convex path (default 2)")
     tr.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     tr.add_argument("--json", action="store_true", help="print the validation scores as one JSON line")
     tr.add_argument("--out", required=True, metavar="MODEL", help="model file to write")
     tr.set_defaults(func=cmd_train)
 
-    ev = sub.add_parser("evaluate", help="score a predictor (Table 2 metrics)",
-                        description="Score a predictor on a dataset file, or on Cell2Fire-style grids.")
-    ev.add_argument("--model", required=True, metavar="MODEL",
-                    help="s or sq for the shipped default models, or a model file")
+    ev = sub.add_parser(
+        "evaluate",
+        help="score a predictor (Table 2 metrics)",
+        description="Score a predictor on a dataset file, or on Cell2Fire-style grids.",
+    )
+    ev.add_argument(
+        "--model", required=True, metavar="MODEL", help="s or sq for the shipped default models, or a model file"
+    )
     ev.add_argument("--data", metavar="FILE", help="dataset file")
     ev.add_argument("--instance", metavar="NAME_OR_DIR", help="instance of the grids")
     ev.add_argument("--runs", metavar="RUNS.csv", help="runs CSV (ignition,weather) of the grids")
     ev.add_argument("--grids", metavar="DIR", help="folder holding Grids/GridsK/ForestGridHH.csv")
-    ev.add_argument("--grid-numbering", choices=["hours", "cell2fire"], default="hours",
-                    help="hours: ForestGridHH is the state after HH hours (pyroswarm simulate); cell2fire: the "
-                         "Cell2Fire binary's numbering, ForestGrid00 the ignition and NN the state after NN+1 "
-                         "periods (default hours)")
+    ev.add_argument(
+        "--grid-numbering",
+        choices=["hours", "cell2fire"],
+        default="hours",
+        help="hours: ForestGridHH is the state after HH hours (pyroswarm simulate); cell2fire: the "
+        "Cell2Fire binary's numbering, ForestGrid00 the ignition and NN the state after NN+1 "
+        "periods (default hours)",
+    )
     ev.add_argument("--json", action="store_true", help="print one JSON line")
-    ev.add_argument("--seed", type=int, default=0,
-                    help="no effect (scoring draws nothing at random); accepted as every command takes --seed")
+    ev.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        help="no effect (scoring draws nothing at random); accepted as every command takes --seed",
+    )
     ev.set_defaults(func=cmd_evaluate)
 
-    pl = sub.add_parser("plan", help="plan one slot: a scenario's first, a run's slot K, or a slot file",
-                        description="Build the first slot of a scenario (ignition, then the detection delay of "
-                                    "free burn), or slot K of a run folder's episode (its recorded plans flown "
-                                    "again up to K), or read a slot file of `pyroswarm instances`, and plan it "
-                                    "with one planner.")
+    pl = sub.add_parser(
+        "plan",
+        help="plan one slot: a scenario's first, a run's slot K, or a slot file",
+        description="Build the first slot of a scenario (ignition, then the detection delay of "
+        "free burn), or slot K of a run folder's episode (its recorded plans flown "
+        "again up to K), or read a slot file of `pyroswarm instances`, and plan it "
+        "with one planner.",
+    )
     pl.add_argument("--scenario", metavar="FILE_OR_NAME", help="scenario TOML or bundled name: its first slot")
     pl.add_argument("--run", metavar="DIR", help="a run folder of `pyroswarm run`: its slot --slot")
     pl.add_argument("--slot", type=int, metavar="K", help="with --run: the slot to plan (default 0)")
@@ -559,16 +756,20 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--planner", required=True, metavar="NAME", help=_PLANNER_HELP)
     pl.add_argument("--time-limit", type=float, metavar="SECONDS", help="solver time limit (default 30)")
     pl.add_argument("--gap", type=float, default=1e-3, help="relative optimality gap to stop at (default 0.001)")
-    pl.add_argument("--seed", type=int,
-                    help="seed (default: the scenario's, as run uses; with --run, the one run's planner had)")
+    pl.add_argument(
+        "--seed", type=int, help="seed (default: the scenario's, as run uses; with --run, the one run's planner had)"
+    )
     pl.add_argument("--json", action="store_true", help="print one JSON line")
     pl.add_argument("--out", metavar="FILE.json", help="also write the plan, as --json prints it, to this file")
     pl.set_defaults(func=cmd_plan)
 
-    ins = sub.add_parser("instances", help="write every slot of one episode as data files",
-                         description="Fly one episode with --planner and write each slot's instance as "
-                                     "slot-NNN.json + slot-NNN.npz (docs/plan.md, \"Slot instances as data\") "
-                                     "and slot-NNN.cip, the slot's MIP+CCRO model in SCIP's format.")
+    ins = sub.add_parser(
+        "instances",
+        help="write every slot of one episode as data files",
+        description="Fly one episode with --planner and write each slot's instance as "
+        'slot-NNN.json + slot-NNN.npz (docs/plan.md, "Slot instances as data") '
+        "and slot-NNN.cip, the slot's MIP+CCRO model in SCIP's format.",
+    )
     ins.add_argument("--scenario", required=True, metavar="FILE_OR_NAME", help="scenario TOML or bundled name")
     ins.add_argument("--planner", required=True, metavar="NAME", help=_PLANNER_HELP)
     ins.add_argument("--seed", type=int, help="episode seed (default: the scenario's seed)")
@@ -577,50 +778,81 @@ def build_parser() -> argparse.ArgumentParser:
     ins.add_argument("--gap", type=float, default=1e-3, help="relative optimality gap (default 0.001)")
     ins.set_defaults(func=cmd_instances)
 
-    r = sub.add_parser("run", help="run a closed-loop mission (slot by slot) and write its report",
-                       description="Ignite, let the fire burn for the detection delay, then plan, fly, quench and "
-                                   "spread slot by slot until nothing burns or the horizon ends. Writes "
-                                   "summary.json, slots.csv, sorties.csv, scenario.toml, episode.geojson, "
-                                   "episode.gif and report.html into --out.")
+    r = sub.add_parser(
+        "run",
+        help="run a closed-loop mission (slot by slot) and write its report",
+        description="Ignite, let the fire burn for the detection delay, then plan, fly, quench and "
+        "spread slot by slot until nothing burns or the horizon ends. Writes "
+        "summary.json, slots.csv, sorties.csv, scenario.toml, episode.geojson, "
+        "episode.gif and report.html into --out.",
+    )
     r.add_argument("--scenario", metavar="FILE_OR_NAME", help="scenario TOML or bundled name (see --list)")
-    r.add_argument("--compare", metavar="A,B", help="also fly these planners on the same scenario and seed and "
-                                                    "show them beside it in report.html's headline")
+    r.add_argument(
+        "--compare",
+        metavar="A,B",
+        help="also fly these planners on the same scenario and seed and show them beside it in report.html's headline",
+    )
     r.add_argument("--planner", metavar="NAME", help=_PLANNER_HELP)
-    r.add_argument("--lookahead", choices=["mission", "slot"],
-                   help="override the scenario's objective.lookahead (slot: the paper's one-slot objective)")
+    r.add_argument(
+        "--lookahead",
+        choices=["mission", "slot"],
+        help="override the scenario's objective.lookahead (slot: the paper's one-slot objective)",
+    )
     r.add_argument("--seed", type=int, help="episode seed (default: the scenario's seed)")
     r.add_argument("--out", metavar="DIR", help="run folder (default runs/SCENARIO-PLANNER-SEED)")
-    r.add_argument("--time-limit", type=float, default=30.0, metavar="SECONDS",
-                   help="per-slot solver limit (default 30)")
+    r.add_argument(
+        "--time-limit", type=float, default=30.0, metavar="SECONDS", help="per-slot solver limit (default 30)"
+    )
     r.add_argument("--gap", type=float, default=1e-3, help="relative optimality gap (default 0.001)")
-    r.add_argument("--grids", action="store_true",
-                   help="also write Grids/Grids1/ForestGridNN.csv, Cell2Fire-style: the fire at each slot's "
-                        "observation (NN = slot), then at the end")
+    r.add_argument(
+        "--grids",
+        action="store_true",
+        help="also write Grids/Grids1/ForestGridNN.csv, Cell2Fire-style: the fire at each slot's "
+        "observation (NN = slot), then at the end",
+    )
     r.add_argument("--list", action="store_true", help="list the bundled scenarios and stop")
     r.set_defaults(func=cmd_run)
 
-    d = sub.add_parser("demo", help="run the bundled demo mission",
-                       description=f"Run the default scenario ({DEMO_SCENARIO}) with mip-ccro and the shipped "
-                                   "predictor, compare it with no drones, and write the run folder.")
+    d = sub.add_parser(
+        "demo",
+        help="run the bundled demo mission",
+        description=f"Run the default scenario ({DEMO_SCENARIO}) with mip-ccro and the shipped "
+        "predictor, compare it with no drones, and write the run folder.",
+    )
     d.add_argument("--seed", type=int, help="episode seed (default: the scenario's)")
     d.add_argument("--out", default="runs/demo", metavar="DIR", help="output folder (default runs/demo)")
     d.set_defaults(func=cmd_demo)
 
-    bn = sub.add_parser("bench", help="reproduce Table 1: scenarios x planners x seeds",
-                        description="Run every scenario with every planner over N seeds in a process pool or on "
-                                    "Ray; write episodes.csv and table1.md (means with 95 % confidence intervals).")
-    bn.add_argument("--scenarios", metavar="A,B",
-                    help="comma-separated scenario names or files (default forest20-a..d; none with --suite)")
-    bn.add_argument("--suite", metavar="random:N[:SEED]",
-                    help="add N scenarios drawn at random from SEED (default 0): bundled and generated landscapes, "
-                         "fires, fleets and weights (docs/missions.md); values:N[:SEED] draws only scenarios with "
-                         "values at risk (communities); their files are written to OUT/suite/")
-    bn.add_argument("--lookahead", choices=["mission", "slot"],
-                    help="override every scenario's objective.lookahead: slot = the paper's one-slot objective "
-                         "(default: as each scenario says)")
-    bn.add_argument("--planners", metavar="A,B",
-                    help="comma-separated planners, as --planner of run (default mip,mip-ccro,ga,greedy,none, "
-                         "less any this installation lacks)")
+    bn = sub.add_parser(
+        "bench",
+        help="reproduce Table 1: scenarios x planners x seeds",
+        description="Run every scenario with every planner over N seeds in a process pool or on "
+        "Ray; write episodes.csv and table1.md (means with 95 % confidence intervals).",
+    )
+    bn.add_argument(
+        "--scenarios",
+        metavar="A,B",
+        help="comma-separated scenario names or files (default forest20-a..d; none with --suite)",
+    )
+    bn.add_argument(
+        "--suite",
+        metavar="random:N[:SEED]",
+        help="add N scenarios drawn at random from SEED (default 0): bundled and generated landscapes, "
+        "fires, fleets and weights (docs/missions.md); values:N[:SEED] draws only scenarios with "
+        "values at risk (communities); their files are written to OUT/suite/",
+    )
+    bn.add_argument(
+        "--lookahead",
+        choices=["mission", "slot"],
+        help="override every scenario's objective.lookahead: slot = the paper's one-slot objective "
+        "(default: as each scenario says)",
+    )
+    bn.add_argument(
+        "--planners",
+        metavar="A,B",
+        help="comma-separated planners, as --planner of run (default mip,mip-ccro,ga,greedy,none, "
+        "less any this installation lacks)",
+    )
     bn.add_argument("--seeds", type=int, default=30, help="episodes per scenario and planner (default 30)")
     bn.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
     bn.add_argument("--workers", type=int, default=None, help="processes, or local Ray CPUs (default: CPU count)")
@@ -638,12 +870,23 @@ MAX_GRID_FILES = 100_000  # simulate: grid files written in all, unless --no-lim
 MAX_STATE_BYTES = 4e9  # simulate: cell states held in memory (one byte per cell and hour), unless --no-limits
 # option -> (lowest, highest, whether the lowest itself is allowed): what every subcommand checks first
 _BOUNDS = {
-    "seed": (0, SEED_MAX, True), "time_limit": (0.0, 1e7, False), "gap": (0.0, 1.0, True),
-    "hours": (0, MAX_HOURS, True), "ros_cv": (0.0, 10.0, True), "seeds": (1, 1_000_000, True),
-    "workers": (1, 4096, True), "environments": (1, 1_000_000, True), "fires": (1, 10_000, True),
-    "quench_variants": (0, 1000, True), "kw_per_drop": (0.0, 1e7, False), "epochs": (1, 100_000, True),
-    "patience": (1, 100_000, True), "time_budget": (0.0, 1e7, False), "hidden_u": (1, 4096, True),
-    "hidden_z": (1, 4096, True), "layers": (1, 64, True),
+    "seed": (0, SEED_MAX, True),
+    "time_limit": (0.0, 1e7, False),
+    "gap": (0.0, 1.0, True),
+    "hours": (0, MAX_HOURS, True),
+    "ros_cv": (0.0, 10.0, True),
+    "seeds": (1, 1_000_000, True),
+    "workers": (1, 4096, True),
+    "environments": (1, 1_000_000, True),
+    "fires": (1, 10_000, True),
+    "quench_variants": (0, 1000, True),
+    "kw_per_drop": (0.0, 1e7, False),
+    "epochs": (1, 100_000, True),
+    "patience": (1, 100_000, True),
+    "time_budget": (0.0, 1e7, False),
+    "hidden_u": (1, 4096, True),
+    "hidden_z": (1, 4096, True),
+    "layers": (1, 64, True),
 }
 
 
@@ -662,11 +905,17 @@ def check_numbers(args: argparse.Namespace) -> None:
         upper_open = key == "gap"  # a relative gap of 1 or more proves nothing
         above = v >= hi if upper_open else v > hi
         if below or above:
+
             def num(x) -> str:
                 return str(x) if isinstance(x, int) else f"{x:g}"
 
-            rng = (f"in [{num(lo)}, {num(hi)})" if upper_open else
-                   f"in {num(lo)}..{num(hi)}" if lo_ok else f"> {num(lo)} and at most {num(hi)}")
+            rng = (
+                f"in [{num(lo)}, {num(hi)})"
+                if upper_open
+                else f"in {num(lo)}..{num(hi)}"
+                if lo_ok
+                else f"> {num(lo)} and at most {num(hi)}"
+            )
             raise InputError(f"{flag} must be {rng}, got {num(v)}")
 
 
@@ -743,8 +992,7 @@ def _main(argv: list[str] | None) -> int:
         process.say("pyroswarm: interrupted")
         return 130
     except MemoryError:
-        process.say(f"pyroswarm {args.command}: error: out of memory (a smaller landscape, fewer runs or fewer "
-                    "hours)")
+        process.say(f"pyroswarm {args.command}: error: out of memory (a smaller landscape, fewer runs or fewer hours)")
         return 2
     except OSError as exc:  # disk full, a folder made read-only mid-run: staged outputs were not swapped in
         if isinstance(exc, BrokenPipeError) and process.stdout_broken():
@@ -753,8 +1001,7 @@ def _main(argv: list[str] | None) -> int:
             process.say("pyroswarm: interrupted")
             return 130
         where = f": {exc.filename}" if exc.filename else ""
-        process.say(f"pyroswarm {args.command}: error: {exc.strerror or exc}{where} (earlier outputs are as they "
-                    "were)")
+        process.say(f"pyroswarm {args.command}: error: {exc.strerror or exc}{where} (earlier outputs are as they were)")
         return 2
     finally:
         _release_outputs()

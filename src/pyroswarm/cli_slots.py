@@ -28,8 +28,10 @@ def cmd_plan(args: argparse.Namespace) -> int:
     get_planner(args.planner)  # bad names fail before any work
     given = [k for k in ("scenario", "run", "instance") if getattr(args, k)]
     if len(given) != 1:
-        raise InputError("plan: give one of --scenario, --run (with --slot) or --instance, got "
-                         f"{', '.join('--' + k for k in given) or 'none'}")
+        raise InputError(
+            "plan: give one of --scenario, --run (with --slot) or --instance, got "
+            f"{', '.join('--' + k for k in given) or 'none'}"
+        )
     if args.slot is not None and not args.run:
         raise InputError("--slot needs --run (a run folder whose episode holds the slot)")
     slot, where = 0, "first slot"
@@ -65,8 +67,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
         world = build_world(scn)
         state = ignite(world, seed)
         n = len(world.drone_base)
-        inst = slot_instance(world, state, np.ones(n), np.ones(n, dtype=bool), default_surrogate(),
-                             seed=future_seed(seed, 0))
+        inst = slot_instance(
+            world, state, np.ones(n), np.ones(n, dtype=bool), default_surrogate(), seed=future_seed(seed, 0)
+        )
     elif args.run:
         seed = int(run_summary["seed"]) + slot if args.seed is None else args.seed  # what run's planner had there
     else:
@@ -83,7 +86,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         head = f"planner {args.planner!r}: "
         text = str(exc)
         if text.startswith(head):
-            exc.args = (f"planner {args.planner!r}, slot {slot} of {scn_name}: {text[len(head):]}",)
+            exc.args = (f"planner {args.planner!r}, slot {slot} of {scn_name}: {text[len(head) :]}",)
         raise
     wall = time.perf_counter() - t0
     late = over_time_limit(wall, limit)
@@ -111,14 +114,21 @@ def cmd_plan(args: argparse.Namespace) -> int:
     for col in ("drone", "base", "cell", "order", "distance m"):
         table.add_column(col, justify="right")
     for srt, row in zip(res.sorties, out["sorties"], strict=True):
-        table.add_row(str(row["drone"]), row["base"], str(row["cell"]), str(row["order"]),
-                      f"{inst.dist_m[srt.cell, srt.base]:.0f}")
+        table.add_row(
+            str(row["drone"]),
+            row["base"],
+            str(row["cell"]),
+            str(row["order"]),
+            f"{inst.dist_m[srt.cell, srt.base]:.0f}",
+        )
     Console().print(table)
     gap = "" if res.gap is None else f", gap {res.gap:.2%}"
     late = f" (over its time limit of {limit:g} s)" if late else ""
-    print(f"status {res.status}{gap}; objective {res.objective:.3f} = burn {res.burn:.3f} + bases {res.base:.3f} "
-          f"+ moves {res.move:.3f}; predicted burn C_t+1 {res.predicted_burn:.2f}; {res.runtime_s:.2f} s{late}"
-          + (f"; {res.reason}" if res.reason else ""))
+    print(
+        f"status {res.status}{gap}; objective {res.objective:.3f} = burn {res.burn:.3f} + bases {res.base:.3f} "
+        f"+ moves {res.move:.3f}; predicted burn C_t+1 {res.predicted_burn:.2f}; {res.runtime_s:.2f} s{late}"
+        + (f"; {res.reason}" if res.reason else "")
+    )
     return 0
 
 

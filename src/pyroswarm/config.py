@@ -29,13 +29,32 @@ VALUE_MAX = 1000.0  # the most a cell may be worth, in units of an ordinary fuel
 NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")  # a name is part of default output paths (runs/NAME-...)
 
 
-def _key(default: Any, kind: str, lo: float | None = None, hi: float | None = None, *,
-         open_lo: bool = False, open_hi: bool = False, hint: str = "", probability: bool = False) -> Any:
+def _key(
+    default: Any,
+    kind: str,
+    lo: float | None = None,
+    hi: float | None = None,
+    *,
+    open_lo: bool = False,
+    open_hi: bool = False,
+    hint: str = "",
+    probability: bool = False,
+) -> Any:
     """A key's field: its default, its kind and its range. Kinds: int, float (ints accepted), str,
     str? / float? (no default), strs (a list of strings), cells, rc, bases. With probability, a value
     outside (0, 1) is refused as no probability first, then the range applies."""
-    return field(default=default, metadata={"kind": kind, "lo": lo, "hi": hi, "open_lo": open_lo, "open_hi": open_hi,
-                                            "hint": hint, "probability": probability})
+    return field(
+        default=default,
+        metadata={
+            "kind": kind,
+            "lo": lo,
+            "hi": hi,
+            "open_lo": open_lo,
+            "open_hi": open_hi,
+            "hint": hint,
+            "probability": probability,
+        },
+    )
 
 
 @dataclass(frozen=True)
@@ -156,10 +175,18 @@ class SpreadSpec:
     ros_cv: float = _key(0.0, "float", 0.0, 5.0)
 
 
-SECTIONS: dict[str, type] = {"": General, "landscape": LandscapeSpec, "weather": WeatherSpec,
-                             "ignition": IgnitionSpec, "fleet": FleetSpec, "drops": DropsSpec,
-                             "delivery": DeliverySpec, "objective": ObjectiveSpec, "safety": SafetySpec,
-                             "spread": SpreadSpec}
+SECTIONS: dict[str, type] = {
+    "": General,
+    "landscape": LandscapeSpec,
+    "weather": WeatherSpec,
+    "ignition": IgnitionSpec,
+    "fleet": FleetSpec,
+    "drops": DropsSpec,
+    "delivery": DeliverySpec,
+    "objective": ObjectiveSpec,
+    "safety": SafetySpec,
+    "spread": SpreadSpec,
+}
 ATTR = {"": "general"}  # the Scenario attribute of a section: its name, but "general" for the top level
 BASE_KEYS = {"name": str, "row": int, "col": int, "drones": int}
 
@@ -207,8 +234,13 @@ def _plain(v: Any) -> Any:
     from pyroswarm.fire.sb40 import FuelMoisture
 
     if isinstance(v, FuelMoisture):
-        return v.name if v.name != "custom" else dict(zip(("one_hour", "ten_hour", "hundred_hour", "live_herbaceous",
-                                                           "live_woody"), v.as_tuple, strict=True))
+        return (
+            v.name
+            if v.name != "custom"
+            else dict(
+                zip(("one_hour", "ten_hour", "hundred_hour", "live_herbaceous", "live_woody"), v.as_tuple, strict=True)
+            )
+        )
     if isinstance(v, tuple):
         return [_plain(x) for x in v]
     return v
@@ -255,8 +287,10 @@ def weather_path(scn: Scenario, instance_folder: Path | None) -> Path | None:
     theirs = instance_folder / p if instance_folder is not None else None
     if theirs is not None and theirs.exists():
         if mine.exists() and mine.resolve() != theirs.resolve():
-            raise InputError(f"{scn.path}: weather.file {wf!r} names two files, {mine} (beside the scenario) and "
-                             f"{theirs} (in the instance); give an absolute path or rename one")
+            raise InputError(
+                f"{scn.path}: weather.file {wf!r} names two files, {mine} (beside the scenario) and "
+                f"{theirs} (in the instance); give an absolute path or rename one"
+            )
         return theirs
     return mine
 
@@ -296,8 +330,11 @@ def _did_you_mean(word: str, options) -> str:
 
 
 def _found(value: Any) -> str:
-    return f"{type(value).__name__} {value!r}" if not isinstance(value, (int, float)) or isinstance(value, bool) \
+    return (
+        f"{type(value).__name__} {value!r}"
+        if not isinstance(value, (int, float)) or isinstance(value, bool)
         else repr(value)
+    )
 
 
 def _range_text(meta: dict, integer: bool) -> str:
@@ -364,8 +401,11 @@ def _parse(where: str, value: Any, meta: dict) -> Any:
             raise InputError(f"{where}: expected a non-empty list of [row, col] pairs, got {_found(value)}")
         pairs = []
         for pair in value:
-            if not (isinstance(pair, list) and len(pair) == 2 and all(isinstance(v, int) and not isinstance(v, bool)
-                                                                      for v in pair)):
+            if not (
+                isinstance(pair, list)
+                and len(pair) == 2
+                and all(isinstance(v, int) and not isinstance(v, bool) for v in pair)
+            ):
                 raise InputError(f"{where}: expected [[row, col], ...] of integers, got {pair!r}")
             if min(pair) < 0:
                 raise InputError(f"{where}: rows and columns count from 0, got {pair!r}")
@@ -407,8 +447,9 @@ def _read(name_or_path: str | Path) -> tuple[Path, dict]:
     if not path.exists():
         bundled = bundled_scenarios()
         if text not in bundled:
-            raise InputError(f"scenario {text!r}: no such file and no bundled scenario of that name"
-                             f"{_did_you_mean(text, bundled)}")
+            raise InputError(
+                f"scenario {text!r}: no such file and no bundled scenario of that name{_did_you_mean(text, bundled)}"
+            )
         path = bundled[text]
     from pyroswarm.fire.io import TOML_BYTES, read_input_text
 
@@ -419,8 +460,9 @@ def _read(name_or_path: str | Path) -> tuple[Path, dict]:
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{path}: not valid TOML ({exc})") from None
     except RecursionError:  # tomllib parses nested arrays and inline tables recursively
-        raise InputError(f"{path}: arrays or inline tables nested too deeply to read (no scenario key nests more "
-                         f"than two levels)") from None
+        raise InputError(
+            f"{path}: arrays or inline tables nested too deeply to read (no scenario key nests more than two levels)"
+        ) from None
 
 
 def _bases(path: Path, value: Any) -> tuple[Base, ...]:
@@ -451,8 +493,10 @@ def _bases(path: Path, value: Any) -> tuple[Base, ...]:
             if other.name == b["name"]:
                 raise InputError(f"{at}.name: base {b['name']!r} is named twice (names must be unique)")
             if (other.row, other.col) == (row, col):
-                raise InputError(f"{at}: bases {other.name!r} and {b['name']!r} are both at row {row}, col {col} "
-                                 f"(merge them into one base)")
+                raise InputError(
+                    f"{at}: bases {other.name!r} and {b['name']!r} are both at row {row}, col {col} "
+                    f"(merge them into one base)"
+                )
         out.append(Base(b["name"], row, col, drones))
     return tuple(out)
 
@@ -469,15 +513,18 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         allowed = names | (set(SECTIONS) - {""} if section == "" else set())
         for key in src:
             if key not in allowed:
-                raise InputError(f"{path}: unknown key {(section + '.') if section else ''}{_shown(key)}"
-                                 f"{_did_you_mean(key, allowed)}")
+                raise InputError(
+                    f"{path}: unknown key {(section + '.') if section else ''}{_shown(key)}"
+                    f"{_did_you_mean(key, allowed)}"
+                )
         kw = {}
         for f in fields(cls):
             if f.name not in src:
                 continue
             where = f"{path}: {section + '.' if section else ''}{f.name}"
-            kw[f.name] = (_bases(path, src[f.name]) if f.metadata["kind"] == "bases"
-                          else _parse(where, src[f.name], f.metadata))
+            kw[f.name] = (
+                _bases(path, src[f.name]) if f.metadata["kind"] == "bases" else _parse(where, src[f.name], f.metadata)
+            )
         if section == "fleet" and "bases" not in kw:
             kw["bases"] = _bases(path, ())
         if section == "landscape" and kw.get("fuel_system") == "sb40" and "fuel_types" not in kw:
@@ -486,13 +533,25 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
             kw["fuel_types"] = GENERATOR_TYPES
         sections[ATTR.get(section, section)] = cls(**kw)
     scn = Scenario(path=str(path), **sections)
-    _check_consistency(path, scn, {sec: set(raw.get(sec, {})) if isinstance(raw.get(sec), dict) else set()
-                                   for sec in SECTIONS if sec})
+    _check_consistency(
+        path, scn, {sec: set(raw.get(sec, {})) if isinstance(raw.get(sec), dict) else set() for sec in SECTIONS if sec}
+    )
     return scn
 
 
-GENERATOR_KEYS = ("rows", "cols", "cell_size_m", "fuel_types", "nonfuel_fraction", "relief_m", "seed", "communities",
-                  "community_cells", "community_value", "community_rc")
+GENERATOR_KEYS = (
+    "rows",
+    "cols",
+    "cell_size_m",
+    "fuel_types",
+    "nonfuel_fraction",
+    "relief_m",
+    "seed",
+    "communities",
+    "community_cells",
+    "community_value",
+    "community_rc",
+)
 CONSTANT_WEATHER_KEYS = ("ffmc", "bui")
 
 
@@ -501,28 +560,37 @@ def _check_consistency(path: Path, s: Scenario, given: dict[str, set[str]]) -> N
     would be ignored is an error, not a silent no-op)."""
     g = s.general
     if not NAME_RE.fullmatch(g.name):  # (match's $ would let a trailing newline through)
-        raise InputError(f"{path}: name: expected letters, digits, '.', '_' or '-' (it names output folders), "
-                         f"got {g.name!r}")
+        raise InputError(
+            f"{path}: name: expected letters, digits, '.', '_' or '-' (it names output folders), got {g.name!r}"
+        )
     steps = g.detection_delay_minutes / g.slot_minutes
     if abs(steps - round(steps)) > 1e-9:
-        raise InputError(f"{path}: detection_delay_minutes ({g.detection_delay_minutes:g}) must be a multiple of "
-                         f"slot_minutes ({g.slot_minutes:g})")
+        raise InputError(
+            f"{path}: detection_delay_minutes ({g.detection_delay_minutes:g}) must be a multiple of "
+            f"slot_minutes ({g.slot_minutes:g})"
+        )
     lv = s.landscape
     from pyroswarm.fire.landscape import FUEL_SYSTEMS
 
     if lv.fuel_system not in FUEL_SYSTEMS:
-        raise InputError(f"{path}: landscape.fuel_system: expected one of {', '.join(map(repr, FUEL_SYSTEMS))}, got "
-                         f"{lv.fuel_system!r}{_did_you_mean(lv.fuel_system, FUEL_SYSTEMS)}")
+        raise InputError(
+            f"{path}: landscape.fuel_system: expected one of {', '.join(map(repr, FUEL_SYSTEMS))}, got "
+            f"{lv.fuel_system!r}{_did_you_mean(lv.fuel_system, FUEL_SYSTEMS)}"
+        )
     if lv.fuel_system != "sb40" and "fuel_moisture" in given["weather"]:
-        raise InputError(f"{path}: weather.fuel_moisture applies to landscape.fuel_system = \"sb40\" only (FBP takes "
-                         f"its moisture from FFMC and BUI)")
+        raise InputError(
+            f'{path}: weather.fuel_moisture applies to landscape.fuel_system = "sb40" only (FBP takes '
+            f"its moisture from FFMC and BUI)"
+        )
     if (lv.instance is None) == (lv.generator is None):
         raise InputError(f"{path}: landscape: give exactly one of instance or generator")
     if lv.instance is not None:
         for key in GENERATOR_KEYS:
             if key in given["landscape"]:
-                raise InputError(f"{path}: landscape.{key} applies to a generated landscape only, and instance is "
-                                 f"set (its files give the grid)")
+                raise InputError(
+                    f"{path}: landscape.{key} applies to a generated landscape only, and instance is "
+                    f"set (its files give the grid)"
+                )
     if lv.generator is not None:
         if lv.generator != "patchy":
             raise InputError(f"{path}: landscape.generator: expected 'patchy', got {lv.generator!r}")
@@ -533,23 +601,35 @@ def _check_consistency(path: Path, s: Scenario, given: dict[str, set[str]]) -> N
             try:
                 code_of_name(ft) if lv.fuel_system == "sb40" else parse_fuel_name(ft)
             except KeyError:
-                expected = ("Scott & Burgan names like GR2, SH5, TL3, or Anderson's FM1 .. FM13" if lv.fuel_system ==
-                            "sb40" else "FBP names like C-2, O-1a, M-1 (50 PC)")
+                expected = (
+                    "Scott & Burgan names like GR2, SH5, TL3, or Anderson's FM1 .. FM13"
+                    if lv.fuel_system == "sb40"
+                    else "FBP names like C-2, O-1a, M-1 (50 PC)"
+                )
                 system = "Scott & Burgan" if lv.fuel_system == "sb40" else "FBP"
-                raise InputError(f"{path}: landscape.fuel_types: unknown {system} fuel type {ft!r} (expected "
-                                 f"{expected})") from None
-        if lv.community_rc is not None and "communities" in given["landscape"] \
-                and lv.communities != len(lv.community_rc):
-            raise InputError(f"{path}: landscape.communities ({lv.communities}) must be the number of "
-                             f"landscape.community_rc cells ({len(lv.community_rc)}), or left out")
+                raise InputError(
+                    f"{path}: landscape.fuel_types: unknown {system} fuel type {ft!r} (expected {expected})"
+                ) from None
+        if (
+            lv.community_rc is not None
+            and "communities" in given["landscape"]
+            and lv.communities != len(lv.community_rc)
+        ):
+            raise InputError(
+                f"{path}: landscape.communities ({lv.communities}) must be the number of "
+                f"landscape.community_rc cells ({len(lv.community_rc)}), or left out"
+            )
     w = s.weather
     if w.file is not None and (w.ws_kmh is not None or w.wd_deg is not None):
-        raise InputError(f"{path}: weather: give file, or ws_kmh and wd_deg for constant weather, not both "
-                         f"(the file would override the wind)")
+        raise InputError(
+            f"{path}: weather: give file, or ws_kmh and wd_deg for constant weather, not both "
+            f"(the file would override the wind)"
+        )
     for key in CONSTANT_WEATHER_KEYS:
         if w.file is not None and key in given["weather"]:
-            raise InputError(f"{path}: weather.{key} applies to constant weather only, and file is set (its rows "
-                             f"give {key.upper()})")
+            raise InputError(
+                f"{path}: weather.{key} applies to constant weather only, and file is set (its rows give {key.upper()})"
+            )
     if w.file is None and (w.ws_kmh is None or w.wd_deg is None):
         raise InputError(f"{path}: weather: give file, or ws_kmh and wd_deg for constant weather")
     ig = s.ignition
@@ -557,11 +637,14 @@ def _check_consistency(path: Path, s: Scenario, given: dict[str, set[str]]) -> N
         raise InputError(f"{path}: ignition: give exactly one of cells or rc")
     o = s.objective
     if o.lookahead not in LOOKAHEADS:
-        raise InputError(f"{path}: objective.lookahead: expected one of {', '.join(map(repr, LOOKAHEADS))}, got "
-                         f"{o.lookahead!r}")
+        raise InputError(
+            f"{path}: objective.lookahead: expected one of {', '.join(map(repr, LOOKAHEADS))}, got {o.lookahead!r}"
+        )
     if s.delivery.mean_minutes >= g.slot_minutes:
-        raise InputError(f"{path}: delivery.mean_minutes ({s.delivery.mean_minutes:g}) must be below slot_minutes "
-                         f"({g.slot_minutes:g}): no drop would fit in a slot")
+        raise InputError(
+            f"{path}: delivery.mean_minutes ({s.delivery.mean_minutes:g}) must be below slot_minutes "
+            f"({g.slot_minutes:g}): no drop would fit in a slot"
+        )
 
 
 def _toml_value(v, digits: int | None = None) -> str:
@@ -587,8 +670,9 @@ def toml_text(values: dict[str, dict[str, Any]], bases: list[dict], comment: str
     for section, keys in values.items():
         if section == "":
             continue
-        lines += ["", f"[{section}]"] + [f"{k} = {_toml_value(v, digits)}" for k, v in keys.items()
-                                          if v is not None and k != "bases"]
+        lines += ["", f"[{section}]"] + [
+            f"{k} = {_toml_value(v, digits)}" for k, v in keys.items() if v is not None and k != "bases"
+        ]
         if section == "fleet":
             for b in bases:
                 lines += ["[[fleet.bases]]"] + [f"{k} = {_toml_value(v, digits)}" for k, v in b.items()]
@@ -610,16 +694,27 @@ def scenario_toml(scn: Scenario, comment: str = "") -> str:
 
         ip = instance_path(scn)
         folder = bundled_instance_dir(inst) if ip == inst and inst in BUNDLED + BUNDLED_SB40 else Path(ip)
-        values["landscape"] = {"instance": inst if ip == inst else str(Path(ip).resolve()),
-                               "values": values["landscape"]["values"],
-                               "fuel_system": values["landscape"]["fuel_system"]}
+        values["landscape"] = {
+            "instance": inst if ip == inst else str(Path(ip).resolve()),
+            "values": values["landscape"]["values"],
+            "fuel_system": values["landscape"]["fuel_system"],
+        }
     if values["weather"]["file"] is not None:
         wp = weather_path(scn, folder)
         # one named in the instance folder stays so (the instance is written in full); any other in full
-        inside = folder is not None and not Path(values["weather"]["file"]).is_absolute() and \
-            (folder / values["weather"]["file"]).exists() and wp == folder / values["weather"]["file"]
-        values["weather"] = {"file": values["weather"]["file"] if inside else str(wp.resolve()),
-                             "fuel_moisture": values["weather"]["fuel_moisture"]}
+        inside = (
+            folder is not None
+            and not Path(values["weather"]["file"]).is_absolute()
+            and (folder / values["weather"]["file"]).exists()
+            and wp == folder / values["weather"]["file"]
+        )
+        values["weather"] = {
+            "file": values["weather"]["file"] if inside else str(wp.resolve()),
+            "fuel_moisture": values["weather"]["fuel_moisture"],
+        }
     where = Path(scn.path).name
-    return toml_text(values, values["fleet"]["bases"], comment or f"scenario {scn.name} ({where}) as resolved, "
-                                                                 f"every default written out")
+    return toml_text(
+        values,
+        values["fleet"]["bases"],
+        comment or f"scenario {scn.name} ({where}) as resolved, every default written out",
+    )

@@ -110,8 +110,10 @@ def lock_output(path: str | Path, option: str = "--out") -> None:
     try:
         own = _flock(key, exclusive=True)
         if own is None:
-            raise InputError(f"{option} {path}: another pyroswarm process{_holder(key)} is writing it or "
-                             f"something inside it; wait for it to end or give another {option}")
+            raise InputError(
+                f"{option} {path}: another pyroswarm process{_holder(key)} is writing it or "
+                f"something inside it; wait for it to end or give another {option}"
+            )
         held.append(own)
         if os.access(own[1], os.W_OK):
             os.ftruncate(own[0], 0)
@@ -119,8 +121,10 @@ def lock_output(path: str | Path, option: str = "--out") -> None:
         for parent in Path(key).parents:
             got = _flock(str(parent), exclusive=False)
             if got is None:
-                raise InputError(f"{option} {path}: lies inside {parent}, which another pyroswarm process"
-                                 f"{_holder(str(parent))} is writing; wait for it to end or give another {option}")
+                raise InputError(
+                    f"{option} {path}: lies inside {parent}, which another pyroswarm process"
+                    f"{_holder(str(parent))} is writing; wait for it to end or give another {option}"
+                )
             held.append(got)
     except BaseException:
         for fd, _ in held:
@@ -156,14 +160,17 @@ def _overlap(out: Path, inputs: list[Path], option: str, shown: str) -> None:
     """Refuse an output that is, contains or lies inside an input, or is or contains the working folder."""
     cwd = _resolved(os.getcwd())
     if out == cwd or out in cwd.parents:
-        raise InputError(f"{option} {shown}: is {'' if out == cwd else 'a folder holding '}the working folder; "
-                         "give a new folder for the results")
+        raise InputError(
+            f"{option} {shown}: is {'' if out == cwd else 'a folder holding '}the working folder; "
+            "give a new folder for the results"
+        )
     for inp in inputs:
         if out == inp:
             raise InputError(f"{option} {shown}: is an input of this command; give another path for the results")
         if out in inp.parents:
-            raise InputError(f"{option} {shown}: holds {inp}, an input of this command; give another path for the "
-                             "results")
+            raise InputError(
+                f"{option} {shown}: holds {inp}, an input of this command; give another path for the results"
+            )
         if inp in out.parents:
             raise InputError(f"{option} {shown}: lies inside {inp}, an input of this command; give a path outside it")
 
@@ -205,8 +212,10 @@ def _refuse_foreign(p: Path, option: str) -> None:
     extra = foreign_files(p)
     if extra:
         names = ", ".join(extra[:_SHOWN]) + (f" and {len(extra) - _SHOWN} more" if len(extra) > _SHOWN else "")
-        raise InputError(f"{option} {p}: holds files pyroswarm did not write ({names}); pyroswarm replaces only "
-                         f"an empty folder or one it wrote (listed in its {MANIFEST}): give a new or empty folder")
+        raise InputError(
+            f"{option} {p}: holds files pyroswarm did not write ({names}); pyroswarm replaces only "
+            f"an empty folder or one it wrote (listed in its {MANIFEST}): give a new or empty folder"
+        )
 
 
 def _writable_parent(p: Path, option: str) -> None:
@@ -231,8 +240,9 @@ def _given(path: str | Path, option: str, kind: str) -> Path:
     return p
 
 
-def check_output_folder(path: str | Path, option: str = "--out", lock: bool = True,
-                        inputs: Iterable[str | Path | None] = ()) -> Path:
+def check_output_folder(
+    path: str | Path, option: str = "--out", lock: bool = True, inputs: Iterable[str | Path | None] = ()
+) -> Path:
     """An output folder a command may write (module docstring), checked before any work; with lock,
     locked for this process (`lock_output`) and cleared of stale staging. One InputError otherwise."""
     p = _given(path, option, "folder")
@@ -260,15 +270,24 @@ def check_output_file(path: str | Path, option: str = "--out", inputs: Iterable[
     if p.exists():
         mode = p.stat().st_mode
         if not stat.S_ISREG(mode):
-            kind = ("a FIFO" if stat.S_ISFIFO(mode) else "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode)
-                    else "a socket" if stat.S_ISSOCK(mode) else "not a regular file")
+            kind = (
+                "a FIFO"
+                if stat.S_ISFIFO(mode)
+                else "a device"
+                if stat.S_ISCHR(mode) or stat.S_ISBLK(mode)
+                else "a socket"
+                if stat.S_ISSOCK(mode)
+                else "not a regular file"
+            )
             raise InputError(f"{option} {p}: is {kind}, expected a regular file or a new path")
     _writable_parent(p, option)
     out = _resolved(p)
     for inp in _input_paths(inputs):
         if out == inp or inp in out.parents:
-            raise InputError(f"{option} {p}: is {'an input' if out == inp else 'inside ' + str(inp) + ', an input'} "
-                             "of this command; give another path for the result")
+            raise InputError(
+                f"{option} {p}: is {'an input' if out == inp else 'inside ' + str(inp) + ', an input'} "
+                "of this command; give another path for the result"
+            )
     lock_output(p, option)
     clean_stale(p)
     return p
@@ -364,8 +383,9 @@ def write_manifest(folder: Path, command: str | None = None) -> None:
 
 
 @contextmanager
-def staged_output(final: str | Path, inputs: Iterable[str | Path | None] = (), command: str | None = None,
-                  keep_on_error: bool = False) -> Iterator[Path]:
+def staged_output(
+    final: str | Path, inputs: Iterable[str | Path | None] = (), command: str | None = None, keep_on_error: bool = False
+) -> Iterator[Path]:
     """Yield a fresh hidden staging folder next to `final`; on success it gets its manifest and
     replaces `final` whole (module docstring). On any error the staging folder is removed (kept,
     with keep_on_error) and `final` is left as it was, so a failed run never leaves a half-written
@@ -407,8 +427,10 @@ def swap_in(tmp: Path, final: Path) -> None:
     if final.exists():
         extra = foreign_files(final) if final.is_dir() and not final.is_symlink() else [final.name]
         if extra:
-            raise InputError(f"{final}: files were added to it during the run ({', '.join(extra[:_SHOWN])}); it is "
-                             f"left as it is, and the new result is in {tmp}")
+            raise InputError(
+                f"{final}: files were added to it during the run ({', '.join(extra[:_SHOWN])}); it is "
+                f"left as it is, and the new result is in {tmp}"
+            )
     old = _stage_name(final, "old")
     with _signals_held():
         if final.exists():

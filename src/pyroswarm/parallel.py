@@ -56,9 +56,15 @@ def _ray():
     return ray
 
 
-def run_tasks(fn: Callable[[Any], Any], tasks: Sequence[Any], *, backend: str = "process",
-              workers: int | None = None, address: str | None = None,
-              on_result: Callable[[int, Any], None] | None = None) -> list:
+def run_tasks(
+    fn: Callable[[Any], Any],
+    tasks: Sequence[Any],
+    *,
+    backend: str = "process",
+    workers: int | None = None,
+    address: str | None = None,
+    on_result: Callable[[int, Any], None] | None = None,
+) -> list:
     """fn(task) for every task, results in task order; on_result(k, result) as task k finishes.
     fn must be a module-level function (workers import it by name).
 
@@ -85,8 +91,7 @@ def run_tasks(fn: Callable[[Any], Any], tasks: Sequence[Any], *, backend: str = 
             for k, t in enumerate(tasks):
                 done(k, fn(t))
         return results
-    pool = ProcessPoolExecutor(max_workers=min(workers, len(tasks)), initializer=_worker_start,
-                               initargs=(os.getpid(),))
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(tasks)), initializer=_worker_start, initargs=(os.getpid(),))
     try:
         futs = {pool.submit(fn, t): k for k, t in enumerate(tasks)}
         for f in as_completed(futs):

@@ -9,8 +9,38 @@ import math
 import numpy as np
 
 # t_{0.975, df} for df = 1..30; beyond 30 the normal 1.96 is within 2 %.
-_T975 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145, 2.131,
-         2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042)
+_T975 = (
+    12.706,
+    4.303,
+    3.182,
+    2.776,
+    2.571,
+    2.447,
+    2.365,
+    2.306,
+    2.262,
+    2.228,
+    2.201,
+    2.179,
+    2.160,
+    2.145,
+    2.131,
+    2.120,
+    2.110,
+    2.101,
+    2.093,
+    2.086,
+    2.080,
+    2.074,
+    2.069,
+    2.064,
+    2.060,
+    2.056,
+    2.052,
+    2.048,
+    2.045,
+    2.042,
+)
 
 
 def t975(df: int) -> float:
@@ -45,8 +75,11 @@ def ran(rows: list[dict]) -> list[dict]:
 
 def n_failed(rows: list[dict], planner: str, scenario: str | None = None) -> int:
     """How many of a planner's episodes failed (on one scenario as given, or on all)."""
-    return sum(1 for r in rows if r.get("failed") and r["planner"] == planner
-               and (scenario is None or r["scenario_arg"] == scenario))
+    return sum(
+        1
+        for r in rows
+        if r.get("failed") and r["planner"] == planner and (scenario is None or r["scenario_arg"] == scenario)
+    )
 
 
 def groups(rows: list[dict], scenarios: list[str], planners: list[str]):

@@ -63,15 +63,28 @@ def transform_features(x: np.ndarray, k: int) -> np.ndarray:
 
 def transform_landscape(lsc: Landscape, k: int) -> Landscape:
     """The landscape seen through transform k (aspects turned with it)."""
+
     def grid(a):
         return transform_maps(a.reshape(lsc.rows, lsc.cols), k).reshape(-1)
 
     rows, cols = (lsc.rows, lsc.cols) if k % 2 == 0 else (lsc.cols, lsc.rows)
-    return replace(lsc, name=f"{lsc.name}~d{k}", rows=rows, cols=cols, fuel=grid(lsc.fuel),
-                   pc_pct=grid(lsc.pc_pct), pdf_pct=grid(lsc.pdf_pct), gfl_kg_m2=grid(lsc.gfl_kg_m2),
-                   curing_pct=grid(lsc.curing_pct), slope_pct=grid(lsc.slope_pct),
-                   aspect_deg=grid(transform_azimuth(lsc.aspect_deg, k)), elev_m=grid(lsc.elev_m),
-                   value=grid(lsc.value), nodata=None if lsc.nodata is None else grid(lsc.nodata), _classes={})
+    return replace(
+        lsc,
+        name=f"{lsc.name}~d{k}",
+        rows=rows,
+        cols=cols,
+        fuel=grid(lsc.fuel),
+        pc_pct=grid(lsc.pc_pct),
+        pdf_pct=grid(lsc.pdf_pct),
+        gfl_kg_m2=grid(lsc.gfl_kg_m2),
+        curing_pct=grid(lsc.curing_pct),
+        slope_pct=grid(lsc.slope_pct),
+        aspect_deg=grid(transform_azimuth(lsc.aspect_deg, k)),
+        elev_m=grid(lsc.elev_m),
+        value=grid(lsc.value),
+        nodata=None if lsc.nodata is None else grid(lsc.nodata),
+        _classes={},
+    )
 
 
 def transform_weather(w: Weather, k: int) -> Weather:

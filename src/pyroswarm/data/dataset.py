@@ -66,8 +66,9 @@ def load_dataset(path: str | Path) -> Dataset:
         with open_npz(path, "pyroswarm dataset") as d:
             meta = json.loads(str(d["meta"]))
             if meta.get("format") != FORMAT:
-                raise InputError(f"{path}: not a pyroswarm dataset (format {meta.get('format')!r}, "
-                                 f"expected {FORMAT!r})")
+                raise InputError(
+                    f"{path}: not a pyroswarm dataset (format {meta.get('format')!r}, expected {FORMAT!r})"
+                )
             n = meta["environments"]
             envs = [{k: d[f"e{e}/{k}"] for k in ARRAYS} for e in range(n)]
     except InputError:
@@ -82,9 +83,15 @@ def _work(args):
     return generate_environment(spec, settings, engine)
 
 
-def make_dataset(settings: DataSettings, seed: int, engine: EngineSettings | None = None, workers: int = 2,
-                 on_env: Callable[[], None] | None = None, backend: str = "process",
-                 address: str | None = None) -> Dataset:
+def make_dataset(
+    settings: DataSettings,
+    seed: int,
+    engine: EngineSettings | None = None,
+    workers: int = 2,
+    on_env: Callable[[], None] | None = None,
+    backend: str = "process",
+    address: str | None = None,
+) -> Dataset:
     """Generate every environment of `settings` (seeded) on `workers` processes, or on Ray
     (`pyroswarm.parallel.run_tasks`: the same environments either way)."""
     from pyroswarm.parallel import run_tasks
@@ -92,14 +99,30 @@ def make_dataset(settings: DataSettings, seed: int, engine: EngineSettings | Non
     engine = engine or EngineSettings()
     specs = environment_specs(settings, seed)
     jobs = [(s, settings, engine) for s in specs]
-    envs = run_tasks(_work, jobs, backend=backend, workers=workers, address=address,
-                     on_result=(lambda k, env: on_env()) if on_env else None)
-    meta = {"format": FORMAT, "pyroswarm": __version__, "seed": seed, "settings": asdict(settings),
-            "engine": {"period_minutes": engine.period_minutes, "ros_cv": engine.ros_cv,
-                       "ros_threshold_m_min": engine.ros_threshold_m_min,
-                       "hfi_threshold_kw_m": engine.hfi_threshold_kw_m},
-            "channels": list(CHANNELS), "environments": len(envs), "specs": [asdict(s) for s in specs],
-            "pairs": int(sum(len(e["period"]) for e in envs))}
+    envs = run_tasks(
+        _work,
+        jobs,
+        backend=backend,
+        workers=workers,
+        address=address,
+        on_result=(lambda k, env: on_env()) if on_env else None,
+    )
+    meta = {
+        "format": FORMAT,
+        "pyroswarm": __version__,
+        "seed": seed,
+        "settings": asdict(settings),
+        "engine": {
+            "period_minutes": engine.period_minutes,
+            "ros_cv": engine.ros_cv,
+            "ros_threshold_m_min": engine.ros_threshold_m_min,
+            "hfi_threshold_kw_m": engine.hfi_threshold_kw_m,
+        },
+        "channels": list(CHANNELS),
+        "environments": len(envs),
+        "specs": [asdict(s) for s in specs],
+        "pairs": int(sum(len(e["period"]) for e in envs)),
+    }
     from pyroswarm.jsonsafe import dumps
 
     return Dataset(envs, json.loads(dumps(meta)))  # JSON-normal, as a loaded file has it
@@ -111,8 +134,9 @@ def env_features(env: dict[str, np.ndarray], idx: np.ndarray) -> np.ndarray:
     return assemble(env["state"][idx].astype(np.float32), env["land"], env["weather"][per].astype(np.float32))
 
 
-def batches(ds: Dataset, batch_size: int, rng: np.random.Generator | None = None, augment: bool = False,
-            quenched: bool = True) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
+def batches(
+    ds: Dataset, batch_size: int, rng: np.random.Generator | None = None, augment: bool = False, quenched: bool = True
+) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
     """Yield (x [B,C,H,W], q [B,H,W], y [B,H,W], y0 [B,H,W], value [B,H,W]) per environment chunk.
 
     With `rng`, environments and pairs are shuffled; with `augment`, each batch goes through a random
@@ -127,7 +151,7 @@ def batches(ds: Dataset, batch_size: int, rng: np.random.Generator | None = None
             idx = idx[~(env["q"].reshape(len(idx), -1) > 0).any(axis=1)]
         if rng is not None:
             idx = rng.permutation(idx)
-        chunks += [(e, idx[i:i + batch_size]) for i in range(0, len(idx), batch_size)]
+        chunks += [(e, idx[i : i + batch_size]) for i in range(0, len(idx), batch_size)]
     if rng is not None:
         chunks = [chunks[i] for i in rng.permutation(len(chunks))]
     for e, idx in chunks:
@@ -142,4 +166,3 @@ def batches(ds: Dataset, batch_size: int, rng: np.random.Generator | None = None
             x = transform_features(x, k)
             q, y, y0, v = (transform_maps(a, k) for a in (q, y, y0, v))
         yield x, q, y, y0, v
-

@@ -96,8 +96,10 @@ class DataSettings:
         if self.quench not in QUENCH_MODES:
             raise InputError(f"dataset: quench must be one of {', '.join(QUENCH_MODES)}, got {self.quench!r}")
         if self.environments < 1 or self.fires < 1 or self.quench_variants < 0:
-            raise InputError(f"dataset: environments and fires must be >= 1 and quench_variants >= 0, got "
-                             f"{self.environments}, {self.fires}, {self.quench_variants}")
+            raise InputError(
+                f"dataset: environments and fires must be >= 1 and quench_variants >= 0, got "
+                f"{self.environments}, {self.fires}, {self.quench_variants}"
+            )
         if self.kw_per_drop <= 0:
             raise InputError(f"dataset: kw_per_drop must be positive, got {self.kw_per_drop}")
         for name in self.instances:
@@ -124,13 +126,25 @@ def crop(lsc: Landscape, row0: int, col0: int, rows: int, cols: int) -> Landscap
     def part(a):
         return np.ascontiguousarray(a.reshape(lsc.rows, lsc.cols)[row0:r1, col0:c1]).reshape(-1)
 
-    return replace(lsc, name=f"{lsc.name}[{row0}:{r1},{col0}:{c1}]", rows=r1 - row0, cols=c1 - col0,
-                   fuel=part(lsc.fuel), pc_pct=part(lsc.pc_pct), pdf_pct=part(lsc.pdf_pct),
-                   gfl_kg_m2=part(lsc.gfl_kg_m2), curing_pct=part(lsc.curing_pct), slope_pct=part(lsc.slope_pct),
-                   aspect_deg=part(lsc.aspect_deg), elev_m=part(lsc.elev_m), value=part(lsc.value),
-                   nodata=None if lsc.nodata is None else part(lsc.nodata),
-                   xll=lsc.xll + col0 * lsc.cell_size_m, yll=lsc.yll + (lsc.rows - r1) * lsc.cell_size_m,
-                   _classes={})
+    return replace(
+        lsc,
+        name=f"{lsc.name}[{row0}:{r1},{col0}:{c1}]",
+        rows=r1 - row0,
+        cols=c1 - col0,
+        fuel=part(lsc.fuel),
+        pc_pct=part(lsc.pc_pct),
+        pdf_pct=part(lsc.pdf_pct),
+        gfl_kg_m2=part(lsc.gfl_kg_m2),
+        curing_pct=part(lsc.curing_pct),
+        slope_pct=part(lsc.slope_pct),
+        aspect_deg=part(lsc.aspect_deg),
+        elev_m=part(lsc.elev_m),
+        value=part(lsc.value),
+        nodata=None if lsc.nodata is None else part(lsc.nodata),
+        xll=lsc.xll + col0 * lsc.cell_size_m,
+        yll=lsc.yll + (lsc.rows - r1) * lsc.cell_size_m,
+        _classes={},
+    )
 
 
 def _real_spec(e: int, folder: str, window: int, seed: int, rng: np.random.Generator) -> EnvSpec:
@@ -167,19 +181,53 @@ def environment_specs(settings: DataSettings, seed: int) -> list[EnvSpec]:
             specs.append(EnvSpec(e, name, w, seed=s))
         else:
             size = int(rng.choice([20, 30, 40]))
-            fuels = tuple(rng.choice(["C-1", "C-2", "C-3", "C-4", "C-6", "D-1", "M-1 (50 PC)", "O-1a", "O-1b",
-                                      "S-1"], size=int(rng.integers(1, 4)), replace=False).tolist())
-            specs.append(EnvSpec(e, "patchy", None, ws_kmh=float(rng.choice([0, 5, 10, 20, 30, 40])),
-                                 wd_deg=float(rng.integers(0, 8) * 45), ffmc=float(rng.uniform(85, 94)),
-                                 bui=float(rng.uniform(30, 120)), rows=size, cols=size, fuel_types=fuels,
-                                 nonfuel_fraction=float(rng.uniform(0, 0.25)),
-                                 relief_m=float(rng.choice([0.0, 0.0, 30.0, 80.0])), seed=s))
+            fuels = tuple(
+                rng.choice(
+                    ["C-1", "C-2", "C-3", "C-4", "C-6", "D-1", "M-1 (50 PC)", "O-1a", "O-1b", "S-1"],
+                    size=int(rng.integers(1, 4)),
+                    replace=False,
+                ).tolist()
+            )
+            specs.append(
+                EnvSpec(
+                    e,
+                    "patchy",
+                    None,
+                    ws_kmh=float(rng.choice([0, 5, 10, 20, 30, 40])),
+                    wd_deg=float(rng.integers(0, 8) * 45),
+                    ffmc=float(rng.uniform(85, 94)),
+                    bui=float(rng.uniform(30, 120)),
+                    rows=size,
+                    cols=size,
+                    fuel_types=fuels,
+                    nonfuel_fraction=float(rng.uniform(0, 0.25)),
+                    relief_m=float(rng.choice([0.0, 0.0, 30.0, 80.0])),
+                    seed=s,
+                )
+            )
     return specs
 
 
 # a spread of Scott & Burgan models across the six groups, for synthetic sb40 environments
-SB40_DATA_TYPES = ("GR1", "GR2", "GR4", "GR7", "GS1", "GS2", "SH2", "SH5", "SH7", "TU1", "TU2", "TU5", "TL2", "TL3",
-                   "TL8", "SB1", "SB2")
+SB40_DATA_TYPES = (
+    "GR1",
+    "GR2",
+    "GR4",
+    "GR7",
+    "GS1",
+    "GS2",
+    "SH2",
+    "SH5",
+    "SH7",
+    "TU1",
+    "TU2",
+    "TU5",
+    "TL2",
+    "TL3",
+    "TL8",
+    "SB1",
+    "SB2",
+)
 
 
 def _sb40_spec(e: int, seed: int, rng: np.random.Generator) -> EnvSpec:
@@ -189,15 +237,33 @@ def _sb40_spec(e: int, seed: int, rng: np.random.Generator) -> EnvSpec:
     moisture = f"D{int(rng.integers(1, 5))}L{int(rng.integers(1, 5))}"
     wind = {"ws_kmh": float(rng.choice([0, 5, 10, 20, 30])), "wd_deg": float(rng.integers(0, 8) * 45)}
     ground = {"nonfuel_fraction": float(rng.uniform(0, 0.25)), "relief_m": float(rng.choice([0.0, 0.0, 30.0, 80.0]))}
-    return EnvSpec(e, "patchy", None, rows=size, cols=size, fuel_types=fuels, seed=seed, fuel_system="sb40",
-                   moisture=moisture, **wind, **ground)
+    return EnvSpec(
+        e,
+        "patchy",
+        None,
+        rows=size,
+        cols=size,
+        fuel_types=fuels,
+        seed=seed,
+        fuel_system="sb40",
+        moisture=moisture,
+        **wind,
+        **ground,
+    )
 
 
 def build_environment(spec: EnvSpec) -> tuple[Landscape, Weather]:
     if spec.landscape == "patchy":
-        lsc = generate_patchy(spec.rows, spec.cols, np.random.default_rng(spec.seed), fuel_types=spec.fuel_types,
-                              nonfuel_fraction=spec.nonfuel_fraction, relief_m=spec.relief_m,
-                              name=f"patchy-{spec.index}", fuel_system=spec.fuel_system)
+        lsc = generate_patchy(
+            spec.rows,
+            spec.cols,
+            np.random.default_rng(spec.seed),
+            fuel_types=spec.fuel_types,
+            nonfuel_fraction=spec.nonfuel_fraction,
+            relief_m=spec.relief_m,
+            name=f"patchy-{spec.index}",
+            fuel_system=spec.fuel_system,
+        )
         return lsc, constant_weather(spec.ws_kmh, spec.wd_deg, spec.ffmc, spec.bui)
     if spec.landscape in BUNDLED:
         lsc = load_instance(spec.landscape)
@@ -209,8 +275,7 @@ def build_environment(spec: EnvSpec) -> tuple[Landscape, Weather]:
     return full, weather
 
 
-def random_quench(state: FireState, kw_per_drop: float, rng: np.random.Generator,
-                  whole: bool = False) -> np.ndarray:
+def random_quench(state: FireState, kw_per_drop: float, rng: np.random.Generator, whole: bool = False) -> np.ndarray:
     """float32 [B, rows, cols] quench fractions q = drops / ceil(g): for each simulation, a random share
     of its burning cells gets a uniform number of drops in 1..ceil(g), or with `whole` all ceil(g)
     (q = 1, the cell is put out)."""
@@ -265,8 +330,11 @@ def generate_environment(spec: EnvSpec, settings: DataSettings, engine: EngineSe
         raise InputError(f"environment {spec.index}: landscape has no burnable cell")
     ign = (rng.choice(burnable, size=settings.fires) + 1).tolist()
     state = sim.start(ign, weather)
-    out = {"land": landscape_channels(lsc), "value": lsc.value.reshape(lsc.rows, lsc.cols).astype(np.float32),
-           "weather": np.stack([weather_channels(sim, weather, t) for t in range(HOURS)]).astype(np.float16)}
+    out = {
+        "land": landscape_channels(lsc),
+        "value": lsc.value.reshape(lsc.rows, lsc.cols).astype(np.float32),
+        "weather": np.stack([weather_channels(sim, weather, t) for t in range(HOURS)]).astype(np.float16),
+    }
     parts: dict[str, list[np.ndarray]] = {"state": [], "period": [], "q": [], "y": [], "y0": []}
     for t in range(HOURS):
         live = np.flatnonzero(state.any_burning())

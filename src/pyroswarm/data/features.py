@@ -32,18 +32,40 @@ from pyroswarm.fire.weather import Weather
 STATE_CHANNELS = ("burning", "burned")
 DETAIL_CHANNELS = ("age_h", "intensity", "arrival")
 LANDSCAPE_CHANNELS = ("burnable", "conifer", "deciduous", "mixedwood", "grass", "slash", "slope_e", "slope_n")
-WEATHER_CHANNELS = ("hros", "hfi", *(f"reach_{d}" for d in ("n", "ne", "e", "se", "s", "sw", "w", "nw")),
-                    "wind_e", "wind_n")
+WEATHER_CHANNELS = (
+    "hros",
+    "hfi",
+    *(f"reach_{d}" for d in ("n", "ne", "e", "se", "s", "sw", "w", "nw")),
+    "wind_e",
+    "wind_n",
+)
 CHANNELS = STATE_CHANNELS + DETAIL_CHANNELS + LANDSCAPE_CHANNELS + WEATHER_CHANNELS
 N_CHANNELS = len(CHANNELS)
 
 # channel index groups used by the dihedral transforms
 REACH = [CHANNELS.index(f"reach_{d}") for d in ("n", "ne", "e", "se", "s", "sw", "w", "nw")]
-VECTORS = [(CHANNELS.index("slope_e"), CHANNELS.index("slope_n")),
-           (CHANNELS.index("wind_e"), CHANNELS.index("wind_n"))]
+VECTORS = [(CHANNELS.index("slope_e"), CHANNELS.index("slope_n")), (CHANNELS.index("wind_e"), CHANNELS.index("wind_n"))]
 
-_FUEL_GROUP = {1: 1, 2: 1, 3: 1, 4: 1, 5: 1, 6: 1, 7: 1, 8: 2, 9: 2, 10: 3, 11: 3, 12: 3, 13: 3, 14: 4, 15: 4,
-               16: 5, 17: 5, 18: 5}
+_FUEL_GROUP = {
+    1: 1,
+    2: 1,
+    3: 1,
+    4: 1,
+    5: 1,
+    6: 1,
+    7: 1,
+    8: 2,
+    9: 2,
+    10: 3,
+    11: 3,
+    12: 3,
+    13: 3,
+    14: 4,
+    15: 4,
+    16: 5,
+    17: 5,
+    18: 5,
+}
 
 
 def landscape_channels(lsc: Landscape) -> np.ndarray:
@@ -101,7 +123,7 @@ def arrival(burning: np.ndarray, age_h: np.ndarray, reach: np.ndarray) -> np.nda
     src = np.where(burning[:, None] > 0, np.minimum((age_h[:, None] + 1.0) * reach, 2.0), 0.0)
     out = np.zeros((b, h + 2, w + 2), dtype=np.float32)
     for k, (dr, dc) in enumerate(NEIGHBOURS):
-        win = out[:, 1 + dr:1 + dr + h, 1 + dc:1 + dc + w]
+        win = out[:, 1 + dr : 1 + dr + h, 1 + dc : 1 + dc + w]
         np.maximum(win, src[:, k], out=win)
     return out[:, 1:-1, 1:-1] * (burning == 0)
 

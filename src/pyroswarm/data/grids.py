@@ -31,12 +31,13 @@ def _burning(frames: np.ndarray, burnable: np.ndarray) -> np.ndarray:
     open_[:, 1:-1, 1:-1] = burnable & ~frames
     has = np.zeros(frames.shape, dtype=bool)
     for dr, dc in NEIGHBOURS:
-        has |= open_[:, 1 + dr:1 + dr + h, 1 + dc:1 + dc + w]
+        has |= open_[:, 1 + dr : 1 + dr + h, 1 + dc : 1 + dc + w]
     return frames & has
 
 
-def read_run_frames(grids_dir: Path, k: int, shape: tuple[int, int],
-                    numbering: str = "hours") -> tuple[np.ndarray, np.ndarray]:
+def read_run_frames(
+    grids_dir: Path, k: int, shape: tuple[int, int], numbering: str = "hours"
+) -> tuple[np.ndarray, np.ndarray]:
     """The frames of run k and the hour of each. `hours`: ForestGridHH.csv is the state after HH
     hours, as `pyroswarm simulate` writes. `cell2fire`: as the Cell2Fire binary numbers its --grids
     output, ForestGrid00 is the ignition and ForestGridNN (NN >= 1) the state after NN + 1 periods;
@@ -47,8 +48,9 @@ def read_run_frames(grids_dir: Path, k: int, shape: tuple[int, int],
         raise InputError(f"{folder}: expected ForestGrid00.csv, ForestGrid01.csv, ... (at least two hours)")
     frames = np.stack([io.read_forest_grid(p) for p in files])
     if frames.shape[1:] != shape:
-        raise InputError(f"{files[0]}: grid is {frames.shape[1]}x{frames.shape[2]}, the instance is "
-                         f"{shape[0]}x{shape[1]}")
+        raise InputError(
+            f"{files[0]}: grid is {frames.shape[1]}x{frames.shape[2]}, the instance is {shape[0]}x{shape[1]}"
+        )
     nums = np.array([int(re.sub(r"\D", "", p.stem) or 0) for p in files])
     hour_of = {nn: t for nn, t in io.grid_file_numbers(int(nums.max()) + 1, numbering)}
     return frames, np.array([hour_of[int(n)] for n in nums])
@@ -83,10 +85,24 @@ def grids_dataset(lsc: Landscape, runs_csv: str | Path, grids_dir: str | Path, n
             state[n, 1] = frames[i] & ~burning[i]
             state[n, 2] = np.where(burning[i], np.minimum((t - first) / 8.0, 1.0), 0.0)
             state[n, 3] = np.where(burning[i], wch[n, 1], 0.0)  # log1p(hfi)/10 at the hour's weather
-        envs.append({"land": land, "value": lsc.value.reshape(lsc.rows, lsc.cols).astype(np.float32),
-                     "weather": wch.astype(np.float16), "state": state.astype(np.float16),
-                     "period": t_of.astype(np.int8), "q": np.zeros((pair.size, lsc.rows, lsc.cols), np.float16),
-                     "y": frames[pair + 1], "y0": frames[pair]})
-    meta = {"format": FORMAT, "source": "cell2fire-grids", "numbering": numbering, "instance": lsc.name,
-            "environments": len(envs), "pairs": int(sum(len(e["period"]) for e in envs))}
+        envs.append(
+            {
+                "land": land,
+                "value": lsc.value.reshape(lsc.rows, lsc.cols).astype(np.float32),
+                "weather": wch.astype(np.float16),
+                "state": state.astype(np.float16),
+                "period": t_of.astype(np.int8),
+                "q": np.zeros((pair.size, lsc.rows, lsc.cols), np.float16),
+                "y": frames[pair + 1],
+                "y0": frames[pair],
+            }
+        )
+    meta = {
+        "format": FORMAT,
+        "source": "cell2fire-grids",
+        "numbering": numbering,
+        "instance": lsc.name,
+        "environments": len(envs),
+        "pairs": int(sum(len(e["period"]) for e in envs)),
+    }
     return Dataset(envs, meta)

@@ -14,7 +14,19 @@ from pyroswarm.fire.landscape import Landscape, generate_patchy, homogeneous, lo
 from pyroswarm.fire.weather import Weather, constant_weather, read_weather
 
 __all__ = [
-    "BURNED", "BURNING", "NONFUEL", "QUENCHED", "UNBURNED", "EngineSettings", "FireSimulator", "FireState",
-    "Landscape", "Weather", "constant_weather", "generate_patchy", "homogeneous", "load_instance",
+    "BURNED",
+    "BURNING",
+    "NONFUEL",
+    "QUENCHED",
+    "UNBURNED",
+    "EngineSettings",
+    "FireSimulator",
+    "FireState",
+    "Landscape",
+    "Weather",
+    "constant_weather",
+    "generate_patchy",
+    "homogeneous",
+    "load_instance",
     "read_weather",
 ]

@@ -138,8 +138,9 @@ def fit_fire_ellipse(hros: np.ndarray, fros: np.ndarray, bros: np.ndarray) -> tu
     return semi_x, semi_y
 
 
-def directional_ros(hros: np.ndarray, fros: np.ndarray, bros: np.ndarray, raz_deg: np.ndarray,
-                    azimuth_deg: np.ndarray) -> np.ndarray:
+def directional_ros(
+    hros: np.ndarray, fros: np.ndarray, bros: np.ndarray, raz_deg: np.ndarray, azimuth_deg: np.ndarray
+) -> np.ndarray:
     """ROS (m/min) from the ignition point toward each azimuth: Cell2Fire's elliptical spread.
 
     With the fitted semi-axes a (head axis) and b (`fit_fire_ellipse`), e = sqrt(a^2 - b^2) / a and,
@@ -186,11 +187,16 @@ class FireState:
         """A new state holding copies of simulations `index` (repeats allowed), e.g. to try several
         quench plans on one fire."""
         idx = np.asarray(index, dtype=np.int64)
-        return FireState(status=self.status[idx].copy(), progress=self.progress[idx].copy(),
-                         weather=[self.weather[i] for i in idx],
-                         noise=None if self.noise is None else self.noise[idx].copy(),
-                         hfi=self.hfi[idx].copy(), ignited_at=self.ignited_at[idx].copy(), period=self.period,
-                         box=self.box)
+        return FireState(
+            status=self.status[idx].copy(),
+            progress=self.progress[idx].copy(),
+            weather=[self.weather[i] for i in idx],
+            noise=None if self.noise is None else self.noise[idx].copy(),
+            hfi=self.hfi[idx].copy(),
+            ignited_at=self.ignited_at[idx].copy(),
+            period=self.period,
+            box=self.box,
+        )
 
     @staticmethod
     def stack(states: Sequence[FireState]) -> FireState:
@@ -200,15 +206,26 @@ class FireState:
         if len({s.period for s in states}) != 1 or len({s.noise is None for s in states}) != 1:
             raise ValueError("FireState.stack: the states must be at one period, with noise in all or none")
         boxes = [s.box for s in states]
-        box = None if any(b is None for b in boxes) else (min(b[0] for b in boxes), max(b[1] for b in boxes),
-                                                          min(b[2] for b in boxes), max(b[3] for b in boxes))
-        return FireState(status=np.concatenate([s.status for s in states]),
-                         progress=np.concatenate([s.progress for s in states]),
-                         weather=[w for s in states for w in s.weather],
-                         noise=None if states[0].noise is None else np.concatenate([s.noise for s in states]),
-                         hfi=np.concatenate([s.hfi for s in states]),
-                         ignited_at=np.concatenate([s.ignited_at for s in states]), period=states[0].period,
-                         box=box)
+        box = (
+            None
+            if any(b is None for b in boxes)
+            else (
+                min(b[0] for b in boxes),
+                max(b[1] for b in boxes),
+                min(b[2] for b in boxes),
+                max(b[3] for b in boxes),
+            )
+        )
+        return FireState(
+            status=np.concatenate([s.status for s in states]),
+            progress=np.concatenate([s.progress for s in states]),
+            weather=[w for s in states for w in s.weather],
+            noise=None if states[0].noise is None else np.concatenate([s.noise for s in states]),
+            hfi=np.concatenate([s.hfi for s in states]),
+            ignited_at=np.concatenate([s.ignited_at for s in states]),
+            period=states[0].period,
+            box=box,
+        )
 
     def age_hours(self, period_minutes: float = 60.0) -> np.ndarray:
         """float [B, rows, cols]: hours since each burning cell ignited (0 elsewhere)."""
@@ -330,12 +347,33 @@ class FireSimulator:
             canopy = None
             if lsc.canopy and all(k in lsc.canopy for k in ("cc", "ch", "cbh", "cbd")):  # crown fire needs all four
                 canopy = {k: lsc.canopy[k][cell] for k in ("cc", "ch", "cbh", "cbd")}
-            r = rothermel_rates(lsc.fuel[cell], lsc.slope_pct[cell], lsc.aspect_deg[cell], w[:, 0], w[:, 1], m,
-                                canopy=canopy, foliar_moisture=self.settings.fbp.fmc_pct / 100.0)
+            r = rothermel_rates(
+                lsc.fuel[cell],
+                lsc.slope_pct[cell],
+                lsc.aspect_deg[cell],
+                w[:, 0],
+                w[:, 1],
+                m,
+                canopy=canopy,
+                foliar_moisture=self.settings.fbp.fmc_pct / 100.0,
+            )
         else:
-            r = fbp_rates(lsc.fuel[cell], lsc.pc_pct[cell], lsc.pdf_pct[cell], lsc.gfl_kg_m2[cell],
-                          lsc.curing_pct[cell], lsc.slope_pct[cell], lsc.aspect_deg[cell], w[:, 0], w[:, 1], w[:, 2],
-                          w[:, 3], self.settings.fbp, lat=lsc.lat, lon=lsc.lon)
+            r = fbp_rates(
+                lsc.fuel[cell],
+                lsc.pc_pct[cell],
+                lsc.pdf_pct[cell],
+                lsc.gfl_kg_m2[cell],
+                lsc.curing_pct[cell],
+                lsc.slope_pct[cell],
+                lsc.aspect_deg[cell],
+                w[:, 0],
+                w[:, 1],
+                w[:, 2],
+                w[:, 3],
+                self.settings.fbp,
+                lat=lsc.lat,
+                lon=lsc.lon,
+            )
         self._rosdir[ur, uc] = directional_ros(r.hros, r.fros, r.bros, r.raz_deg, NEIGHBOUR_AZIMUTH_DEG)
         self._hros[ur, uc] = r.hros
         self._hfi[ur, uc] = r.hfi
@@ -347,12 +385,19 @@ class FireSimulator:
         u = int(self._rows_for([weather], period)[0])
         self._ensure(np.full(self.n_classes, u), np.arange(self.n_classes))
         cls = self._class_pad[1:-1, 1:-1]
-        return {"hros": self._hros[u][cls], "hfi": self._hfi[u][cls],
-                "ros_dir": np.moveaxis(self._rosdir[u][cls], -1, 0)}
+        return {
+            "hros": self._hros[u][cls],
+            "hfi": self._hfi[u][cls],
+            "ros_dir": np.moveaxis(self._rosdir[u][cls], -1, 0),
+        }
 
     # -- simulation --------------------------------------------------------------------------
-    def start(self, ignitions: Sequence[int | Sequence[int]], weather: Weather | Sequence[Weather],
-              seeds: Sequence[int] | int | None = None) -> FireState:
+    def start(
+        self,
+        ignitions: Sequence[int | Sequence[int]],
+        weather: Weather | Sequence[Weather],
+        seeds: Sequence[int] | int | None = None,
+    ) -> FireState:
         """Ignite B simulations. ignitions[b]: a 1-based cell id or a list of them.
 
         weather: one Weather for all, or one per simulation. seeds: one per simulation (or one base
@@ -393,8 +438,9 @@ class FireSimulator:
         progress = np.zeros((b, lsc.rows + 2, lsc.cols + 2, 8), dtype=np.float32)
         w = lsc.cols + 2
         box = (int(ign_i.min() // w), int(ign_i.max() // w) + 1, int((ign_i % w).min()), int((ign_i % w).max()) + 1)
-        return FireState(status=status, progress=progress, weather=weathers, noise=noise, hfi=hfi,
-                         ignited_at=ignited, box=box)
+        return FireState(
+            status=status, progress=progress, weather=weathers, noise=noise, hfi=hfi, ignited_at=ignited, box=box
+        )
 
     def step(self, state: FireState) -> None:
         """Advance every simulation of `state` by one fire period (in place).
@@ -443,8 +489,12 @@ class FireSimulator:
             w = state.status.shape[2]
             r, c = ht[ok] // w, ht[ok] % w
             r0, r1, c0, c1 = state.box
-            state.box = (min(r0, int(r.min())), max(r1, int(r.max()) + 1), min(c0, int(c.min())),
-                         max(c1, int(c.max()) + 1))
+            state.box = (
+                min(r0, int(r.min())),
+                max(r1, int(r.max()) + 1),
+                min(c0, int(c.min())),
+                max(c1, int(c.max()) + 1),
+            )
         # burn-out: no unburned neighbour left
         done = ~(st[sb[:, None], tgt] == UNBURNED).any(axis=1)
         st[sb[done], sc[done]] = BURNED
@@ -464,9 +514,14 @@ class FireSimulator:
         inner[hit] = QUENCHED
         return int(hit.sum())
 
-    def run_states(self, ignitions: Sequence[int | Sequence[int]], weather: Weather | Sequence[Weather],
-                   hours: int, seeds: Sequence[int] | int | None = None,
-                   on_period: Callable[[int], None] | None = None) -> np.ndarray:
+    def run_states(
+        self,
+        ignitions: Sequence[int | Sequence[int]],
+        weather: Weather | Sequence[Weather],
+        hours: int,
+        seeds: Sequence[int] | int | None = None,
+        on_period: Callable[[int], None] | None = None,
+    ) -> np.ndarray:
         """Simulate `hours` fire periods; returns the cell states uint8 [B, hours + 1, rows, cols]
         (frame 0 = ignition). `on_period(t)` is called after each period (for progress bars)."""
         if hours < 0:
@@ -484,8 +539,13 @@ class FireSimulator:
                 on_period(t)
         return frames
 
-    def run(self, ignitions: Sequence[int | Sequence[int]], weather: Weather | Sequence[Weather], hours: int,
-            seeds: Sequence[int] | int | None = None) -> np.ndarray:
+    def run(
+        self,
+        ignitions: Sequence[int | Sequence[int]],
+        weather: Weather | Sequence[Weather],
+        hours: int,
+        seeds: Sequence[int] | int | None = None,
+    ) -> np.ndarray:
         """Like `run_states`, but bool [B, hours + 1, rows, cols]: True where burning or burned
         (Cell2Fire's ForestGrid convention)."""
         return burned_mask(self.run_states(ignitions, weather, hours, seeds))

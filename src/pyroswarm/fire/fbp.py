@@ -86,10 +86,22 @@ def length_to_breadth(wsv_kmh: np.ndarray, fuel: np.ndarray) -> np.ndarray:
     return np.where(grass, lb_grass, lb)
 
 
-def fbp_rates(fuel: np.ndarray, pc_pct: np.ndarray, pdf_pct: np.ndarray, gfl_kg_m2: np.ndarray,
-              curing_pct: np.ndarray, slope_pct: np.ndarray, aspect_deg: np.ndarray,
-              ws_kmh: np.ndarray, wd_deg: np.ndarray, ffmc: np.ndarray, bui: np.ndarray,
-              settings: FBPSettings = FBPSettings(), lat: float = 51.6, lon: float = -115.6) -> SpreadRates:
+def fbp_rates(
+    fuel: np.ndarray,
+    pc_pct: np.ndarray,
+    pdf_pct: np.ndarray,
+    gfl_kg_m2: np.ndarray,
+    curing_pct: np.ndarray,
+    slope_pct: np.ndarray,
+    aspect_deg: np.ndarray,
+    ws_kmh: np.ndarray,
+    wd_deg: np.ndarray,
+    ffmc: np.ndarray,
+    bui: np.ndarray,
+    settings: FBPSettings = FBPSettings(),
+    lat: float = 51.6,
+    lon: float = -115.6,
+) -> SpreadRates:
     """FBP head/flank/back ROS, spread azimuth and head intensity for items (all arrays [item]).
 
     Non-fuel items get zero rates. Weather arrays give each item its own weather.
@@ -111,10 +123,25 @@ def fbp_rates(fuel: np.ndarray, pc_pct: np.ndarray, pdf_pct: np.ndarray, gfl_kg_
     if settings.match_cell2fire:
         ff = cell2fire_ffmc(ff)
     model = FBP()
-    model.initialize(fuel_type=fuel[idx], wx_date=20000101, lat=lat, long=lon, elevation=0.0,
-                     slope=sel(slope_pct), aspect=sel(aspect_deg), ws=sel(ws_kmh), wd=sel(wd_deg), ffmc=ff,
-                     bui=sel(bui), pc=sel(pc_pct), pdf=sel(pdf_pct), gfl=sel(gfl_kg_m2), gcf=sel(curing_pct),
-                     fmc=settings.fmc_pct, out_request=["hros", "bros", "hfi", "raz", "wsv"])
+    model.initialize(
+        fuel_type=fuel[idx],
+        wx_date=20000101,
+        lat=lat,
+        long=lon,
+        elevation=0.0,
+        slope=sel(slope_pct),
+        aspect=sel(aspect_deg),
+        ws=sel(ws_kmh),
+        wd=sel(wd_deg),
+        ffmc=ff,
+        bui=sel(bui),
+        pc=sel(pc_pct),
+        pdf=sel(pdf_pct),
+        gfl=sel(gfl_kg_m2),
+        gcf=sel(curing_pct),
+        fmc=settings.fmc_pct,
+        out_request=["hros", "bros", "hfi", "raz", "wsv"],
+    )
     hros, bros, hfi, raz, wsv = (np.nan_to_num(np.asarray(v, dtype=np.float64)) for v in model.runFBP())
     lb = length_to_breadth(wsv, fuel[idx])
     out.hros[idx] = hros

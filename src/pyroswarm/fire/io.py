@@ -39,8 +39,10 @@ class AsciiGrid:
 
 def not_text(path: Path, exc: UnicodeDecodeError) -> InputError:
     """The one-line error for a file that should be text and is not (binary, or not UTF-8)."""
-    return InputError(f"{path}: not a UTF-8 text file (byte 0x{exc.object[exc.start]:02x} at offset {exc.start}); "
-                      "expected a text file")
+    return InputError(
+        f"{path}: not a UTF-8 text file (byte 0x{exc.object[exc.start]:02x} at offset {exc.start}); "
+        "expected a text file"
+    )
 
 
 # Size limits of what one input read takes, so a wrong path (a disk image, /dev/zero) is a one-line
@@ -97,8 +99,10 @@ def read_input_bytes(path: str | Path, what: str, limit: int) -> bytes:
         if not stat.S_ISREG(st.st_mode):
             raise InputError(f"{path}: expected {what} (a regular file), found {_kind_text(st.st_mode)}")
         if st.st_size > limit:
-            raise InputError(f"{path}: {what} is {_size_text(st.st_size)}, past the limit of {_size_text(limit)} "
-                             f"for this kind of file")
+            raise InputError(
+                f"{path}: {what} is {_size_text(st.st_size)}, past the limit of {_size_text(limit)} "
+                f"for this kind of file"
+            )
         chunks, total = [], 0
         while True:  # the file may grow while read: stop one byte past the limit
             chunk = os.read(fd, min(1 << 24, limit + 1 - total))
@@ -107,8 +111,9 @@ def read_input_bytes(path: str | Path, what: str, limit: int) -> bytes:
             chunks.append(chunk)
             total += len(chunk)
             if total > limit:
-                raise InputError(f"{path}: {what} is larger than the limit of {_size_text(limit)} for this "
-                                 f"kind of file")
+                raise InputError(
+                    f"{path}: {what} is larger than the limit of {_size_text(limit)} for this kind of file"
+                )
     except OSError as exc:
         raise InputError(f"{path}: cannot read {what} ({exc.strerror or exc})") from None
     finally:
@@ -205,20 +210,26 @@ def read_ascii_grid(path: str | Path) -> AsciiGrid:
         i += 1
     for key in ("ncols", "nrows", "cellsize"):
         if key not in header:
-            raise InputError(f"{path}: ASCII grid header lacks '{key}' (expected ncols, nrows, xllcorner, "
-                             f"yllcorner, cellsize, NODATA_value)")
+            raise InputError(
+                f"{path}: ASCII grid header lacks '{key}' (expected ncols, nrows, xllcorner, "
+                f"yllcorner, cellsize, NODATA_value)"
+            )
     for key in ("ncols", "nrows"):
         v = header[key]
         if v != int(v) or v < 1:
             raise InputError(f"{path}:{at[key]}: {key} must be a positive integer, got {v:g}")
     if header["ncols"] * header["nrows"] > GRID_CELLS:  # (floats: a huge header value stays short in the message)
-        raise InputError(f"{path}: {header['nrows']:g} rows x {header['ncols']:g} columns is "
-                         f"{header['ncols'] * header['nrows']:.3g} cells, past the limit of {GRID_CELLS:.0e}")
+        raise InputError(
+            f"{path}: {header['nrows']:g} rows x {header['ncols']:g} columns is "
+            f"{header['ncols'] * header['nrows']:.3g} cells, past the limit of {GRID_CELLS:.0e}"
+        )
     ncols, nrows = int(header["ncols"]), int(header["nrows"])
     cellsize = header["cellsize"]
     if not 0 < cellsize <= CELLSIZE_MAX:
-        raise InputError(f"{path}:{at['cellsize']}: cellsize must be positive and at most {CELLSIZE_MAX:g} "
-                         f"(map units), got {cellsize:g}")
+        raise InputError(
+            f"{path}:{at['cellsize']}: cellsize must be positive and at most {CELLSIZE_MAX:g} "
+            f"(map units), got {cellsize:g}"
+        )
     xll, yll, nodata = header.get("xllcorner", 0.0), header.get("yllcorner", 0.0), header.get("nodata_value")
     fast = _fast_grid_body(text, i, nrows, ncols)
     if fast is not None and np.isfinite(fast).all():
@@ -229,8 +240,7 @@ def read_ascii_grid(path: str | Path) -> AsciiGrid:
         if not parts:
             continue
         if len(parts) != ncols:
-            raise InputError(f"{path}:{j + 1}: expected {ncols} values in grid row {len(rows) + 1}, "
-                             f"got {len(parts)}")
+            raise InputError(f"{path}:{j + 1}: expected {ncols} values in grid row {len(rows) + 1}, got {len(parts)}")
         try:
             row = [float(p) for p in parts]
         except ValueError:
@@ -238,8 +248,10 @@ def read_ascii_grid(path: str | Path) -> AsciiGrid:
             raise InputError(f"{path}:{j + 1}: grid values must be numbers, got {bad!r}") from None
         if not all(map(math.isfinite, row)):
             c = next(k for k, v in enumerate(row) if not math.isfinite(v))
-            raise InputError(f"{path}: values must be finite numbers, got {row[c]} (first at row {len(rows)}, col {c}, "
-                             f"line {j + 1}; mark a missing cell with the NODATA_value)")
+            raise InputError(
+                f"{path}: values must be finite numbers, got {row[c]} (first at row {len(rows)}, col {c}, "
+                f"line {j + 1}; mark a missing cell with the NODATA_value)"
+            )
         rows.append(row)
     if len(rows) != nrows:
         raise InputError(f"{path}: expected {nrows} grid rows (nrows), got {len(rows)}")
@@ -254,8 +266,10 @@ def read_geotiff_grid(path: str | Path) -> AsciiGrid:
     try:
         import rasterio
     except ImportError:
-        raise InputError(f"{path}: reading GeoTIFF needs rasterio, which is not installed: "
-                         f"pip install 'pyroswarm[geotiff]' (or convert the raster to an ESRI ASCII .asc)") from None
+        raise InputError(
+            f"{path}: reading GeoTIFF needs rasterio, which is not installed: "
+            f"pip install 'pyroswarm[geotiff]' (or convert the raster to an ESRI ASCII .asc)"
+        ) from None
     from rasterio.errors import RasterioError
 
     check_input_file(path, "a GeoTIFF raster")  # GDAL would block on a named pipe
@@ -267,8 +281,9 @@ def read_geotiff_grid(path: str | Path) -> AsciiGrid:
             if t.b != 0 or t.d != 0:
                 raise InputError(f"{path}: expected a north-up raster (no rotation), got transform {tuple(t)[:6]}")
             if not (t.a > 0 and t.e < 0 and abs(t.a + t.e) <= 1e-6 * t.a):
-                raise InputError(f"{path}: expected square cells, north up, got a cell of {t.a:g} x {-t.e:g} "
-                                 f"(map units)")
+                raise InputError(
+                    f"{path}: expected square cells, north up, got a cell of {t.a:g} x {-t.e:g} (map units)"
+                )
             data = src.read(1).astype(np.float64)
             nodata = None if src.nodata is None else float(src.nodata)
             xll, yll = float(t.c), float(t.f + t.e * src.height)
@@ -289,8 +304,10 @@ def read_geotiff_grid(path: str | Path) -> AsciiGrid:
     bad = ~np.isfinite(data)
     if bad.any():
         r, c = (int(x) for x in np.argwhere(bad)[0])
-        raise InputError(f"{path}: values must be finite numbers, got {data[r, c]} (first at row {r}, col {c}; mark "
-                         f"a missing cell with the band's nodata value)")
+        raise InputError(
+            f"{path}: values must be finite numbers, got {data[r, c]} (first at row {r}, col {c}; mark "
+            f"a missing cell with the band's nodata value)"
+        )
     return AsciiGrid(data, float(t.a), xll, yll, nodata, crs)
 
 
@@ -324,8 +341,9 @@ def _is_number(text: str) -> bool:
     return True
 
 
-def read_csv_rows(path: str | Path, what: str = "a CSV table",
-                  limit: int = GRID_BYTES) -> tuple[list[str], list[tuple[int, list[str]]]]:
+def read_csv_rows(
+    path: str | Path, what: str = "a CSV table", limit: int = GRID_BYTES
+) -> tuple[list[str], list[tuple[int, list[str]]]]:
     """Read a CSV file: (header, [(line number, cells)]), skipping empty lines. `what` names the
     file's kind in errors; a file past `limit` bytes, or not a regular file, is refused."""
     path = Path(path)
@@ -350,8 +368,9 @@ FAST_CSV_BYTES = 1 << 16
 PANDAS_CSV_BYTES = 8 << 20
 
 
-def read_numeric_columns(path: str | Path, keys: tuple[str, ...],
-                         reject: tuple[bytes, ...] = ()) -> tuple[int, dict[str, np.ndarray]] | None:
+def read_numeric_columns(
+    path: str | Path, keys: tuple[str, ...], reject: tuple[bytes, ...] = ()
+) -> tuple[int, dict[str, np.ndarray]] | None:
     """Rows and the named numeric columns (header names matched case- and space-insensitively; empty
     fields are nan) of a CSV file past FAST_CSV_BYTES, parsed by numpy or pandas (above); None for a
     small file, or when the fast parser fails or finds a value that is not a number: the caller then
@@ -365,7 +384,7 @@ def read_numeric_columns(path: str | Path, keys: tuple[str, ...],
         return None
     raw = read_input_bytes(path, "a CSV table", GRID_BYTES)
     if raw.startswith(_BOM):
-        raw = raw[len(_BOM):]
+        raw = raw[len(_BOM) :]
     start = raw.find(b"\n") + 1  # the header's names are not values
     if any(raw.find(word, start) >= 0 for word in reject):
         return None
@@ -375,8 +394,14 @@ def read_numeric_columns(path: str | Path, keys: tuple[str, ...],
         import pandas as pd
 
         want = set(keys)
-        df = pd.read_csv(io.BytesIO(raw), usecols=lambda c: c.strip().lower() in want, dtype=np.float64,
-                         index_col=False, skip_blank_lines=True, engine="c")
+        df = pd.read_csv(
+            io.BytesIO(raw),
+            usecols=lambda c: c.strip().lower() in want,
+            dtype=np.float64,
+            index_col=False,
+            skip_blank_lines=True,
+            engine="c",
+        )
     except (OSError, ValueError):  # pandas' ParserError is a ValueError
         return None
     return len(df), {c.strip().lower(): df[c].to_numpy(dtype=np.float64) for c in df.columns}
@@ -417,8 +442,9 @@ def _numpy_columns(raw: bytes, keys: tuple[str, ...]) -> tuple[int, dict[str, np
         body = body.replace(b"\n,", b"\nnan,")
     if not cols:
         return sum(1 for line in body.split(b"\n") if line.strip()), {}
-    data = np.loadtxt(io.BytesIO(body), delimiter=",", usecols=list(cols.values()), dtype=np.float64,
-                      comments=None, ndmin=2)
+    data = np.loadtxt(
+        io.BytesIO(body), delimiter=",", usecols=list(cols.values()), dtype=np.float64, comments=None, ndmin=2
+    )
     return data.shape[0], {name: data[:, k].copy() for k, name in enumerate(cols)}
 
 
@@ -434,21 +460,28 @@ def read_fbp_lookup(path: str | Path) -> dict[int, str]:
     first: dict[int, int] = {}  # grid value -> line that gives it
     for line, cells in rows:
         if max(gi, fi) >= len(cells):
-            raise InputError(f"{path}:{line}: expected an integer grid_value and a fuel_type, got {len(cells)} "
-                             f"field(s)")
+            raise InputError(
+                f"{path}:{line}: expected an integer grid_value and a fuel_type, got {len(cells)} field(s)"
+            )
         code = parse_integer(cells[gi])
         if code is None:
             raise InputError(f"{path}:{line}: grid_value must be an integer fuel code, got {cells[gi]!r}")
         if code in first:
-            raise InputError(f"{path}:{line}: grid_value {code} is given twice (lines {first[code]} and {line}); "
-                             f"each fuel code needs one fuel_type")
+            raise InputError(
+                f"{path}:{line}: grid_value {code} is given twice (lines {first[code]} and {line}); "
+                f"each fuel code needs one fuel_type"
+            )
         table[code], first[code] = cells[fi], line
     return table
 
 
 # the weather columns read, with their ranges: what the FBP system takes (FFMC 101 is its ceiling)
-WEATHER_RANGES = {"WS": (0.0, 300.0, "km/h"), "WD": (0.0, 360.0, "degrees the wind blows from"),
-                  "FFMC": (0.0, 101.0, "Fine Fuel Moisture Code"), "BUI": (0.0, 1000.0, "Buildup Index")}
+WEATHER_RANGES = {
+    "WS": (0.0, 300.0, "km/h"),
+    "WD": (0.0, 360.0, "degrees the wind blows from"),
+    "FFMC": (0.0, 101.0, "Fine Fuel Moisture Code"),
+    "BUI": (0.0, 1000.0, "Buildup Index"),
+}
 
 
 def read_weather_table(path: str | Path) -> dict[str, np.ndarray]:
@@ -460,8 +493,10 @@ def read_weather_table(path: str | Path) -> dict[str, np.ndarray]:
     need = tuple(WEATHER_RANGES)
     missing = [c for c in need if c not in upper]
     if missing:
-        raise InputError(f"{path}: weather file lacks column(s) {', '.join(missing)} "
-                         f"(expected {', '.join(need)}; found {', '.join(header)})")
+        raise InputError(
+            f"{path}: weather file lacks column(s) {', '.join(missing)} "
+            f"(expected {', '.join(need)}; found {', '.join(header)})"
+        )
     if not rows:
         raise InputError(f"{path}: weather file has a header but no rows")
     out = {c: np.empty(len(rows)) for c in need}
@@ -533,8 +568,9 @@ def grid_file_numbers(hours: int, numbering: str = "hours", final: bool = False)
     raise InputError(f"grid numbering: expected one of {', '.join(GRID_NUMBERINGS)}, got {numbering!r}")
 
 
-def write_grids(sim_dir: Path, frames: np.ndarray, numbering: str = "hours", final: bool = False,
-                last_only: bool = False) -> None:
+def write_grids(
+    sim_dir: Path, frames: np.ndarray, numbering: str = "hours", final: bool = False, last_only: bool = False
+) -> None:
     """Write frames[t] (bool [H, W], burning or burned, t = hours 0..T) as `sim_dir/ForestGridNN.csv`,
     NN as `grid_file_numbers` says (byte for byte what the Cell2Fire binary writes, with `cell2fire`;
     `final` as its `--final-grid`); `last_only`: only the last of those files."""

@@ -21,14 +21,48 @@ from pyroswarm.fire import io
 
 # cffdrs-fire's numeric FBP fuel codes (cffdrs.cffbps documentation of `fuel_type`).
 FUEL_CODES: dict[str, int] = {
-    "C1": 1, "C2": 2, "C3": 3, "C4": 4, "C5": 5, "C6": 6, "C7": 7, "D1": 8, "D2": 9,
-    "M1": 10, "M2": 11, "M3": 12, "M4": 13, "O1A": 14, "O1B": 15, "S1": 16, "S2": 17, "S3": 18,
-    "NF": 19, "WA": 20,
+    "C1": 1,
+    "C2": 2,
+    "C3": 3,
+    "C4": 4,
+    "C5": 5,
+    "C6": 6,
+    "C7": 7,
+    "D1": 8,
+    "D2": 9,
+    "M1": 10,
+    "M2": 11,
+    "M3": 12,
+    "M4": 13,
+    "O1A": 14,
+    "O1B": 15,
+    "S1": 16,
+    "S2": 17,
+    "S3": 18,
+    "NF": 19,
+    "WA": 20,
 }
 FUEL_NAMES: dict[int, str] = {
-    1: "C-1", 2: "C-2", 3: "C-3", 4: "C-4", 5: "C-5", 6: "C-6", 7: "C-7", 8: "D-1", 9: "D-2",
-    10: "M-1", 11: "M-2", 12: "M-3", 13: "M-4", 14: "O-1a", 15: "O-1b", 16: "S-1", 17: "S-2", 18: "S-3",
-    19: "NF", 20: "WA",
+    1: "C-1",
+    2: "C-2",
+    3: "C-3",
+    4: "C-4",
+    5: "C-5",
+    6: "C-6",
+    7: "C-7",
+    8: "D-1",
+    9: "D-2",
+    10: "M-1",
+    11: "M-2",
+    12: "M-3",
+    13: "M-4",
+    14: "O-1a",
+    15: "O-1b",
+    16: "S-1",
+    17: "S-2",
+    18: "S-3",
+    19: "NF",
+    20: "WA",
 }
 NONFUEL_CODES = (19, 20)
 # "fbp": the Canadian FBP system (cffdrs); "sb40": Scott & Burgan's 40 models (LANDFIRE FBFM40) and
@@ -129,8 +163,17 @@ class Landscape:
 
     def __post_init__(self):
         n = self.rows * self.cols
-        for name in ("fuel", "pc_pct", "pdf_pct", "gfl_kg_m2", "curing_pct", "slope_pct", "aspect_deg",
-                     "elev_m", "value"):
+        for name in (
+            "fuel",
+            "pc_pct",
+            "pdf_pct",
+            "gfl_kg_m2",
+            "curing_pct",
+            "slope_pct",
+            "aspect_deg",
+            "elev_m",
+            "value",
+        ):
             arr = getattr(self, name)
             if arr.shape != (n,):
                 raise InputError(f"landscape {self.name}: {name} must have {n} cells, got shape {arr.shape}")
@@ -142,8 +185,9 @@ class Landscape:
         if self.cell_size_m <= 0:
             raise InputError(f"landscape {self.name}: cell_size_m must be positive, got {self.cell_size_m}")
         if self.fuel_system not in FUEL_SYSTEMS:
-            raise InputError(f"landscape {self.name}: fuel_system must be one of {', '.join(FUEL_SYSTEMS)}, got "
-                             f"{self.fuel_system!r}")
+            raise InputError(
+                f"landscape {self.name}: fuel_system must be one of {', '.join(FUEL_SYSTEMS)}, got {self.fuel_system!r}"
+            )
 
     @property
     def n_cells(self) -> int:
@@ -173,15 +217,18 @@ class Landscape:
     def check_ignition(self, cell_id: int, where: str = "ignition") -> int:
         """Validate a 1-based ignition id; returns the 0-based flat index."""
         if not 1 <= cell_id <= self.n_cells:
-            raise InputError(f"{where}: cell {cell_id} is out of range for {self.name} "
-                             f"(expected 1..{self.n_cells})")
+            raise InputError(f"{where}: cell {cell_id} is out of range for {self.name} (expected 1..{self.n_cells})")
         if not self.burnable[cell_id - 1]:
             r, c = self.rc(cell_id)
             if self.nodata is not None and self.nodata[cell_id - 1]:
-                raise InputError(f"{where}: cell {cell_id} (row {r}, col {c}) of {self.name} is NODATA in its "
-                                 f"fuel grid (no fuel data); pick a burnable cell")
-            raise InputError(f"{where}: cell {cell_id} (row {r}, col {c}) of {self.name} is non-fuel "
-                             f"({self.fuel_name(self.fuel[cell_id - 1])}); pick a burnable cell")
+                raise InputError(
+                    f"{where}: cell {cell_id} (row {r}, col {c}) of {self.name} is NODATA in its "
+                    f"fuel grid (no fuel data); pick a burnable cell"
+                )
+            raise InputError(
+                f"{where}: cell {cell_id} (row {r}, col {c}) of {self.name} is non-fuel "
+                f"({self.fuel_name(self.fuel[cell_id - 1])}); pick a burnable cell"
+            )
         return cell_id - 1
 
     def cell_classes(self) -> tuple[np.ndarray, np.ndarray]:
@@ -196,8 +243,16 @@ class Landscape:
             span = 1  # code < span
             # an sb40 landscape's canopy layers are inputs of its crown fire (pyroswarm.fire.sb40)
             layers = tuple(self.canopy[k] for k in sorted(self.canopy)) if self.canopy else ()
-            for col in (self.fuel, self.pc_pct, self.pdf_pct, self.gfl_kg_m2, self.curing_pct,
-                        self.slope_pct, self.aspect_deg, *layers):
+            for col in (
+                self.fuel,
+                self.pc_pct,
+                self.pdf_pct,
+                self.gfl_kg_m2,
+                self.curing_pct,
+                self.slope_pct,
+                self.aspect_deg,
+                *layers,
+            ):
                 if (col == col[0]).all():
                     continue
                 vals, inv = np.unique(col, return_inverse=True)
@@ -285,8 +340,10 @@ def load_instance(name_or_dir: str | Path, fuel_system: str = "fbp") -> Landscap
     if isinstance(name_or_dir, str) and text in BUNDLED + BUNDLED_SB40:  # a bare bundled name: never a folder
         folder = bundled_instance_dir(text)
     elif not folder.is_dir():
-        raise InputError(f"instance {text!r}: not a folder and not a bundled instance "
-                         f"(bundled: {', '.join(BUNDLED)}; LANDFIRE, fuel_system sb40: {', '.join(BUNDLED_SB40)})")
+        raise InputError(
+            f"instance {text!r}: not a folder and not a bundled instance "
+            f"(bundled: {', '.join(BUNDLED)}; LANDFIRE, fuel_system sb40: {', '.join(BUNDLED_SB40)})"
+        )
     if fuel_system not in FUEL_SYSTEMS:
         raise InputError(f"fuel_system: expected one of {', '.join(FUEL_SYSTEMS)}, got {fuel_system!r}")
     if fuel_system == "sb40":
@@ -295,12 +352,16 @@ def load_instance(name_or_dir: str | Path, fuel_system: str = "fbp") -> Landscap
     found = io.read_grid(folder, "Forest")
     if found is None:
         landfire = any((folder / f"fbfm40{ext}").exists() for ext in GRID_SUFFIXES)
-        raise InputError(f"{folder / 'Forest.asc'}: missing; a Cell2Fire instance folder needs Forest.asc (or a "
-                         f"GeoTIFF Forest.tif) and fbp_lookup_table.csv"
-                         + ("; its fbfm40 grid of LANDFIRE codes needs fuel_system sb40" if landfire else ""))
+        raise InputError(
+            f"{folder / 'Forest.asc'}: missing; a Cell2Fire instance folder needs Forest.asc (or a "
+            f"GeoTIFF Forest.tif) and fbp_lookup_table.csv"
+            + ("; its fbfm40 grid of LANDFIRE codes needs fuel_system sb40" if landfire else "")
+        )
     if not lookup_path.exists():
-        raise InputError(f"{lookup_path}: missing; a Cell2Fire instance folder needs Forest.asc and "
-                         f"fbp_lookup_table.csv (a grid of LANDFIRE FBFM40 codes needs fuel_system sb40)")
+        raise InputError(
+            f"{lookup_path}: missing; a Cell2Fire instance folder needs Forest.asc and "
+            f"fbp_lookup_table.csv (a grid of LANDFIRE FBFM40 codes needs fuel_system sb40)"
+        )
     forest_path, forest = found
     lookup = io.read_fbp_lookup(lookup_path)
     rows, cols = forest.data.shape
@@ -320,20 +381,23 @@ def load_instance(name_or_dir: str | Path, fuel_system: str = "fbp") -> Landscap
             raise InputError(f"{forest_path}: fuel codes must be integers, got {value:g} (first at row {r}, col {c})")
         if abs(value) > io.INT_MAX:
             r, c = divmod(int(np.flatnonzero(mask)[0]), cols)
-            raise InputError(f"{forest_path}: fuel code {value:g} (first at row {r}, col {c}) is not a code of "
-                             f"{lookup_path.name} (codes are integers below 2**63)")
+            raise InputError(
+                f"{forest_path}: fuel code {value:g} (first at row {r}, col {c}) is not a code of "
+                f"{lookup_path.name} (codes are integers below 2**63)"
+            )
         iv = int(value)
         if iv not in lookup:
             first = int(np.flatnonzero(mask)[0])
             r, c = divmod(first, cols)
-            raise InputError(f"{forest_path}: fuel code {iv} (first at row {r}, col {c}) is not in "
-                             f"{lookup_path.name}")
+            raise InputError(f"{forest_path}: fuel code {iv} (first at row {r}, col {c}) is not in {lookup_path.name}")
         try:
             code, cpc, cpdf = parse_fuel_name(lookup[iv])
         except KeyError:
-            raise InputError(f"{lookup_path}: fuel type {lookup[iv]!r} of grid value {iv} is not an FBP "
-                             f"fuel type (expected C-1..C-7, D-1, D-2, M-1..M-4, O-1a, O-1b, S-1..S-3, "
-                             f"Non-fuel)") from None
+            raise InputError(
+                f"{lookup_path}: fuel type {lookup[iv]!r} of grid value {iv} is not an FBP "
+                f"fuel type (expected C-1..C-7, D-1, D-2, M-1..M-4, O-1a, O-1b, S-1..S-3, "
+                f"Non-fuel)"
+            ) from None
         fuel[mask] = code
         if cpc is not None:
             pc[mask] = cpc
@@ -385,21 +449,29 @@ def _check_same_grid(path: Path, grid: io.AsciiGrid, forest_path: Path, forest: 
     carry one (GeoTIFFs), coordinate system."""
     rows, cols = forest.data.shape
     if grid.data.shape != (rows, cols):
-        raise InputError(f"{path}: grid is {grid.data.shape[0]}x{grid.data.shape[1]} (rows x cols), expected "
-                         f"{rows}x{cols} as {forest_path.name}")
+        raise InputError(
+            f"{path}: grid is {grid.data.shape[0]}x{grid.data.shape[1]} (rows x cols), expected "
+            f"{rows}x{cols} as {forest_path.name}"
+        )
     tol = 1e-6 * forest.cellsize
-    if abs(grid.cellsize - forest.cellsize) > tol or abs(grid.xll - forest.xll) > tol or \
-            abs(grid.yll - forest.yll) > tol:
-        raise InputError(f"{path}: grid has cell size {grid.cellsize:g} and lower-left corner ({grid.xll:.6g}, "
-                         f"{grid.yll:.6g}), expected {forest.cellsize:g} and ({forest.xll:.6g}, {forest.yll:.6g}) "
-                         f"as {forest_path.name}")
-    if (grid.crs_text is None) != (forest.crs_text is None) and path.suffix != ".asc" and \
-            forest_path.suffix != ".asc":
+    if (
+        abs(grid.cellsize - forest.cellsize) > tol
+        or abs(grid.xll - forest.xll) > tol
+        or abs(grid.yll - forest.yll) > tol
+    ):
+        raise InputError(
+            f"{path}: grid has cell size {grid.cellsize:g} and lower-left corner ({grid.xll:.6g}, "
+            f"{grid.yll:.6g}), expected {forest.cellsize:g} and ({forest.xll:.6g}, {forest.yll:.6g}) "
+            f"as {forest_path.name}"
+        )
+    if (grid.crs_text is None) != (forest.crs_text is None) and path.suffix != ".asc" and forest_path.suffix != ".asc":
         has, lacks = (path.name, forest_path.name) if grid.crs_text else (forest_path.name, path.name)
         raise InputError(f"{path}: {has} has a coordinate system and {lacks} has none; give both the same one")
     if grid.crs_text is not None and forest.crs_text is not None and not _same_crs(grid.crs_text, forest.crs_text):
-        raise InputError(f"{path}: coordinate system {_crs_name(grid.crs_text)}, expected {_crs_name(forest.crs_text)} "
-                         f"as {forest_path.name}")
+        raise InputError(
+            f"{path}: coordinate system {_crs_name(grid.crs_text)}, expected {_crs_name(forest.crs_text)} "
+            f"as {forest_path.name}"
+        )
 
 
 def _crs_name(wkt: str) -> str:
@@ -414,8 +486,9 @@ def _crs_name(wkt: str) -> str:
         return repr(m.group(1)) if m else "(unnamed)"
 
 
-def _read_canopy(folder: Path, forest_path: Path, forest: io.AsciiGrid,
-                 burnable: np.ndarray) -> dict[str, np.ndarray] | None:
+def _read_canopy(
+    folder: Path, forest_path: Path, forest: io.AsciiGrid, burnable: np.ndarray
+) -> dict[str, np.ndarray] | None:
     """The canopy layers (`CANOPY_GRIDS`) an sb40 folder gives, in their units; None if it gives none."""
     out = {}
     cols = forest.data.shape[1]
@@ -432,8 +505,10 @@ def _read_canopy(folder: Path, forest_path: Path, forest: io.AsciiGrid,
         bad = burnable & ((vals < 0) | (vals > hi))
         if bad.any():
             r, c = divmod(int(np.flatnonzero(bad)[0]), cols)
-            raise InputError(f"{p}: values must be in 0..{hi / scale:g} ({what}), got {vals[r * cols + c] / scale:g} "
-                             f"at row {r}, col {c}")
+            raise InputError(
+                f"{p}: values must be in 0..{hi / scale:g} ({what}), got {vals[r * cols + c] / scale:g} "
+                f"at row {r}, col {c}"
+            )
         out[stem] = vals
     return out or None
 
@@ -444,8 +519,10 @@ def _load_sb40(folder: Path, text: str) -> Landscape:
 
     found = _one_grid(folder, ("Forest", "fbfm40"))
     if found is None:
-        raise InputError(f"{folder / 'Forest.asc'}: missing; an sb40 instance folder needs a fuel grid of FBFM40 "
-                         f"codes, Forest.asc or fbfm40.asc (or a GeoTIFF Forest.tif / fbfm40.tif)")
+        raise InputError(
+            f"{folder / 'Forest.asc'}: missing; an sb40 instance folder needs a fuel grid of FBFM40 "
+            f"codes, Forest.asc or fbfm40.asc (or a GeoTIFF Forest.tif / fbfm40.tif)"
+        )
     forest_path, forest = found
     codes = forest.data.reshape(-1).astype(np.float64)
     nodata = np.zeros(codes.shape, dtype=bool) if forest.nodata is None else codes == forest.nodata
@@ -454,8 +531,9 @@ def _load_sb40(folder: Path, text: str) -> Landscape:
     bad = ~np.isfinite(codes) | (codes != np.round(codes))
     if bad.any():
         r, c = divmod(int(np.flatnonzero(bad)[0]), cols)
-        raise InputError(f"{forest_path}: fuel codes must be integers, got {codes[r * cols + c]:g} (first at row {r}, "
-                         f"col {c})")
+        raise InputError(
+            f"{forest_path}: fuel codes must be integers, got {codes[r * cols + c]:g} (first at row {r}, col {c})"
+        )
     check_codes(codes, str(forest_path), cols)
     n = codes.size
     fuel = codes.astype(np.int16)
@@ -466,17 +544,37 @@ def _load_sb40(folder: Path, text: str) -> Landscape:
             _check_same_grid(*got, forest_path, forest)
             if key == "saz":  # LANDFIRE's flat mark: as north, as FlamMap reads it (slopes are 2 degrees or less)
                 data = got[1].data
-                got = (got[0], io.AsciiGrid(np.where(data == LANDFIRE_FLAT_ASPECT, 0.0, data), got[1].cellsize,
-                                            got[1].xll, got[1].yll, got[1].nodata, got[1].crs_text))
+                got = (
+                    got[0],
+                    io.AsciiGrid(
+                        np.where(data == LANDFIRE_FLAT_ASPECT, 0.0, data),
+                        got[1].cellsize,
+                        got[1].xll,
+                        got[1].yll,
+                        got[1].nodata,
+                        got[1].crs_text,
+                    ),
+                )
         grids[key] = got
     canopy = _read_canopy(folder, forest_path, forest, has_fuel(fuel, "sb40"))
-    return _with_terrain(folder, text, forest_path, forest, fuel, np.zeros(n), np.zeros(n), nodata, "sb40",
-                         grids=grids, canopy=canopy)
+    return _with_terrain(
+        folder, text, forest_path, forest, fuel, np.zeros(n), np.zeros(n), nodata, "sb40", grids=grids, canopy=canopy
+    )
 
 
-def _with_terrain(folder: Path, text: str, forest_path: Path, forest, fuel: np.ndarray, pc: np.ndarray,
-                  pdf: np.ndarray, nodata: np.ndarray, fuel_system: str, grids: dict | None = None,
-                  canopy: dict | None = None) -> Landscape:
+def _with_terrain(
+    folder: Path,
+    text: str,
+    forest_path: Path,
+    forest,
+    fuel: np.ndarray,
+    pc: np.ndarray,
+    pdf: np.ndarray,
+    nodata: np.ndarray,
+    fuel_system: str,
+    grids: dict | None = None,
+    canopy: dict | None = None,
+) -> Landscape:
     """The landscape of a fuel grid, with the folder's terrain and per-cell data (`load_instance`).
     `grids` (sb40): each terrain column's grid, found and checked already (None: none), in place of
     the Cell2Fire names TERRAIN_GRIDS."""
@@ -518,24 +616,29 @@ def _with_terrain(folder: Path, text: str, forest_path: Path, forest, fuel: np.n
             if shape is not None and shape[1] != (rows, cols):
                 # Cell2Fire's own Sub40x40 ships 20x20 slope and saz grids beside its 40x40 forest, so this
                 # is a warning, not an error: the grid is not read either way
-                misfits.append(f"{shape[0]}: ignored; Data.csv gives its values, and the grid is "
-                               f"{shape[1][0]}x{shape[1][1]}, not {rows}x{cols} as {forest_path.name}")
+                misfits.append(
+                    f"{shape[0]}: ignored; Data.csv gives its values, and the grid is "
+                    f"{shape[1][0]}x{shape[1][1]}, not {rows}x{cols} as {forest_path.name}"
+                )
             continue
         grid = io.read_grid(folder, stem) if grids is None else grids.get(key)
         if grid is None:
             continue
         p, g = grid
         if g.data.shape != (rows, cols):
-            raise InputError(f"{p}: grid is {g.data.shape[0]}x{g.data.shape[1]} (rows x cols), expected "
-                             f"{rows}x{cols} as {forest_path.name}")
+            raise InputError(
+                f"{p}: grid is {g.data.shape[0]}x{g.data.shape[1]} (rows x cols), expected "
+                f"{rows}x{cols} as {forest_path.name}"
+            )
         vals = g.data.reshape(-1)
         if g.nodata is not None:
             vals = np.where(vals == g.nodata, 0.0, vals)
         bad = ~np.isfinite(vals)
         if bad.any():
             r, c = divmod(int(np.flatnonzero(bad)[0]), cols)
-            raise InputError(f"{p}: values must be finite numbers, got {vals[r * cols + c]} (first at row {r}, "
-                             f"col {c})")
+            raise InputError(
+                f"{p}: values must be finite numbers, got {vals[r * cols + c]} (first at row {r}, col {c})"
+            )
         arrays[key][:] = vals
         read_grids[key] = p
     _check_ranges(data_path, given, read_grids, arrays, burnable, cols)
@@ -549,12 +652,30 @@ def _with_terrain(folder: Path, text: str, forest_path: Path, forest, fuel: np.n
             crs = io.read_input_bytes(prj, "a projection file (.prj)", io.TABLE_BYTES).decode("utf-8", errors="replace")
         except OSError:
             crs = None
-    lsc = Landscape(name=folder.name if text not in BUNDLED + BUNDLED_SB40 else text, rows=rows, cols=cols,
-                    cell_size_m=float(forest.cellsize), fuel=fuel, pc_pct=pc, pdf_pct=pdf,
-                    gfl_kg_m2=gfl, curing_pct=cur, slope_pct=slope, aspect_deg=aspect, elev_m=elev,
-                    value=np.ones(n), lat=lat, lon=lon, folder=folder, xll=float(forest.xll),
-                    yll=float(forest.yll), crs_text=crs, nodata=nodata if nodata.any() else None,
-                    fuel_system=fuel_system, canopy=canopy)
+    lsc = Landscape(
+        name=folder.name if text not in BUNDLED + BUNDLED_SB40 else text,
+        rows=rows,
+        cols=cols,
+        cell_size_m=float(forest.cellsize),
+        fuel=fuel,
+        pc_pct=pc,
+        pdf_pct=pdf,
+        gfl_kg_m2=gfl,
+        curing_pct=cur,
+        slope_pct=slope,
+        aspect_deg=aspect,
+        elev_m=elev,
+        value=np.ones(n),
+        lat=lat,
+        lon=lon,
+        folder=folder,
+        xll=float(forest.xll),
+        yll=float(forest.yll),
+        crs_text=crs,
+        nodata=nodata if nodata.any() else None,
+        fuel_system=fuel_system,
+        canopy=canopy,
+    )
     bundled = text in BUNDLED + BUNDLED_SB40
     for line in ignored_grids(folder, fuel_system) + ([] if bundled else misfits):  # after the load: one-line errors
         if line not in _WARNED:
@@ -601,21 +722,25 @@ def ignored_grids(folder: Path, fuel_system: str = "fbp") -> list[str]:
         if suffix not in GRID_SUFFIXES or name.startswith("."):
             continue
         if stem in read:
-            taken = next((folder / f"{stem}{ext}" for ext in GRID_SUFFIXES if (folder / f"{stem}{ext}").exists()),
-                         None)
+            taken = next((folder / f"{stem}{ext}" for ext in GRID_SUFFIXES if (folder / f"{stem}{ext}").exists()), None)
             if taken is not None and not taken.samefile(path):
                 out.append(f"{path}: ignored; {taken.name} is read instead")
             elif suffix != path.suffix:  # 'slope.ASC': read_grid looks for the lower-case suffix
                 out.append(f"{path}: ignored; name it {stem}{suffix} to have it read")
             continue
-        why = IGNORED_GRIDS.get(stem.lower(), "not a grid Cell2Fire reads (it reads Forest, elevation, slope "
-                                              "and saz)")
+        why = IGNORED_GRIDS.get(stem.lower(), "not a grid Cell2Fire reads (it reads Forest, elevation, slope and saz)")
         out.append(f"{path}: ignored; {why}")
     return out
 
 
-def _check_ranges(data_path: Path, given: dict[str, np.ndarray], read_grids: dict[str, Path],
-                  arrays: dict[str, np.ndarray], burnable: np.ndarray, cols: int) -> None:
+def _check_ranges(
+    data_path: Path,
+    given: dict[str, np.ndarray],
+    read_grids: dict[str, Path],
+    arrays: dict[str, np.ndarray],
+    burnable: np.ndarray,
+    cols: int,
+) -> None:
     """InputError for the first value out of DATA_RANGES, in Data.csv (naming its line) or in a grid
     (naming row and col). The slope azimuth of a flat cell is not checked: GIS aspect rasters mark flat
     ground -1 (or 65535), Cell2Fire's own instances carry that, and no rate depends on it."""
@@ -681,23 +806,34 @@ def _read_data_csv(path: Path, n: int) -> dict[str, np.ndarray]:
                 except ValueError:
                     raise InputError(f"{path}:{line}: column {key} must be a number, got {text!r}") from None
                 if not np.isfinite(vals[k]):
-                    raise InputError(f"{path}:{line}: column {key} must be a finite number "
-                                     f"({DATA_RANGES[key][2]}), got {text!r}")
+                    raise InputError(
+                        f"{path}:{line}: column {key} must be a finite number ({DATA_RANGES[key][2]}), got {text!r}"
+                    )
         out[key] = vals
     return out
 
 
-def homogeneous(rows: int, cols: int, fuel: str = "C-2", cell_size_m: float = 100.0,
-                name: str | None = None) -> Landscape:
+def homogeneous(
+    rows: int, cols: int, fuel: str = "C-2", cell_size_m: float = 100.0, name: str | None = None
+) -> Landscape:
     """A flat landscape of one fuel type."""
     code, pc, pdf = parse_fuel_name(fuel)
     n = rows * cols
-    return Landscape(name=name or f"homogeneous-{fuel}-{rows}x{cols}", rows=rows, cols=cols,
-                     cell_size_m=cell_size_m, fuel=np.full(n, code, dtype=np.int16),
-                     pc_pct=np.full(n, pc if pc is not None else DEFAULT_PC_PCT),
-                     pdf_pct=np.full(n, pdf if pdf is not None else DEFAULT_PDF_PCT),
-                     gfl_kg_m2=np.full(n, DEFAULT_GFL_KG_M2), curing_pct=np.full(n, DEFAULT_CURING_PCT),
-                     slope_pct=np.zeros(n), aspect_deg=np.zeros(n), elev_m=np.zeros(n), value=np.ones(n))
+    return Landscape(
+        name=name or f"homogeneous-{fuel}-{rows}x{cols}",
+        rows=rows,
+        cols=cols,
+        cell_size_m=cell_size_m,
+        fuel=np.full(n, code, dtype=np.int16),
+        pc_pct=np.full(n, pc if pc is not None else DEFAULT_PC_PCT),
+        pdf_pct=np.full(n, pdf if pdf is not None else DEFAULT_PDF_PCT),
+        gfl_kg_m2=np.full(n, DEFAULT_GFL_KG_M2),
+        curing_pct=np.full(n, DEFAULT_CURING_PCT),
+        slope_pct=np.zeros(n),
+        aspect_deg=np.zeros(n),
+        elev_m=np.zeros(n),
+        value=np.ones(n),
+    )
 
 
 def _smooth_field(rng: np.random.Generator, rows: int, cols: int, scale_cells: float) -> np.ndarray:
@@ -719,10 +855,19 @@ def slope_aspect(elev_m: np.ndarray, cell_size_m: float) -> tuple[np.ndarray, np
     return slope, np.degrees(np.arctan2(east, north)) % 360.0
 
 
-def generate_patchy(rows: int, cols: int, rng: np.random.Generator, *,
-                    fuel_types: tuple[str, ...] = ("C-2", "C-3", "O-1a"), nonfuel_fraction: float = 0.1,
-                    patch_cells: float = 3.0, relief_m: float = 0.0, cell_size_m: float = 100.0,
-                    name: str | None = None, fuel_system: str = "fbp") -> Landscape:
+def generate_patchy(
+    rows: int,
+    cols: int,
+    rng: np.random.Generator,
+    *,
+    fuel_types: tuple[str, ...] = ("C-2", "C-3", "O-1a"),
+    nonfuel_fraction: float = 0.1,
+    patch_cells: float = 3.0,
+    relief_m: float = 0.0,
+    cell_size_m: float = 100.0,
+    name: str | None = None,
+    fuel_system: str = "fbp",
+) -> Landscape:
     """A seeded synthetic landscape: patchy fuel types, a non-fuel fraction, optional terrain.
 
     Each fuel type gets a smooth random field (correlation length `patch_cells` cells); a cell takes
@@ -748,8 +893,9 @@ def generate_patchy(rows: int, cols: int, rng: np.random.Generator, *,
             else:
                 parsed.append(parse_fuel_name(ft))
         except KeyError:
-            raise InputError(f"generator: unknown fuel type {ft!r} (expected FBP names like C-2, O-1a, "
-                             f"M-1 (50 PC))") from None
+            raise InputError(
+                f"generator: unknown fuel type {ft!r} (expected FBP names like C-2, O-1a, M-1 (50 PC))"
+            ) from None
     n = rows * cols
     fields = np.stack([_smooth_field(rng, rows, cols, patch_cells) for _ in parsed])
     pick = np.argmax(fields, axis=0).reshape(-1)
@@ -758,8 +904,9 @@ def generate_patchy(rows: int, cols: int, rng: np.random.Generator, *,
     pdf = np.array([p[2] if p[2] is not None else DEFAULT_PDF_PCT for p in parsed])[pick]
     if nonfuel_fraction > 0:
         nf_field = _smooth_field(rng, rows, cols, patch_cells).reshape(-1)
-        fuel = np.where(nf_field < np.quantile(nf_field, nonfuel_fraction), 99 if fuel_system == "sb40" else 19,
-                        fuel).astype(np.int16)
+        fuel = np.where(
+            nf_field < np.quantile(nf_field, nonfuel_fraction), 99 if fuel_system == "sb40" else 19, fuel
+        ).astype(np.int16)
     elev = np.zeros(n)
     slope = np.zeros(n)
     aspect = np.zeros(n)
@@ -767,10 +914,22 @@ def generate_patchy(rows: int, cols: int, rng: np.random.Generator, *,
         z = _smooth_field(rng, rows, cols, max(patch_cells * 3, 4.0)) * relief_m + 1000.0
         slope, aspect = slope_aspect(z, cell_size_m)
         slope, aspect, elev = slope.reshape(-1), aspect.reshape(-1), z.reshape(-1)
-    return Landscape(name=name or f"patchy-{rows}x{cols}", rows=rows, cols=cols, cell_size_m=cell_size_m,
-                     fuel=fuel, pc_pct=pc, pdf_pct=pdf, gfl_kg_m2=np.full(n, DEFAULT_GFL_KG_M2),
-                     curing_pct=np.full(n, DEFAULT_CURING_PCT), slope_pct=np.round(slope),
-                     aspect_deg=np.round(aspect), elev_m=elev, value=np.ones(n), fuel_system=fuel_system)
+    return Landscape(
+        name=name or f"patchy-{rows}x{cols}",
+        rows=rows,
+        cols=cols,
+        cell_size_m=cell_size_m,
+        fuel=fuel,
+        pc_pct=pc,
+        pdf_pct=pdf,
+        gfl_kg_m2=np.full(n, DEFAULT_GFL_KG_M2),
+        curing_pct=np.full(n, DEFAULT_CURING_PCT),
+        slope_pct=np.round(slope),
+        aspect_deg=np.round(aspect),
+        elev_m=elev,
+        value=np.ones(n),
+        fuel_system=fuel_system,
+    )
 
 
 VALUE_SUFFIXES = {".asc": "an ESRI ASCII grid", ".tif": "a GeoTIFF raster", ".tiff": "a GeoTIFF raster"}
@@ -785,28 +944,35 @@ def read_values(path: str | Path, lsc: Landscape, value_max: float = 1000.0) -> 
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix not in VALUE_SUFFIXES:
-        raise InputError(f"{path}: expected an ESRI ASCII grid (.asc) or a GeoTIFF (.tif), got a file named "
-                         f"{path.name!r}")
+        raise InputError(
+            f"{path}: expected an ESRI ASCII grid (.asc) or a GeoTIFF (.tif), got a file named {path.name!r}"
+        )
     io.check_input_file(path, VALUE_SUFFIXES[suffix])  # refuses a pipe or folder before any open
     grid = io.read_ascii_grid(path) if suffix == ".asc" else io.read_geotiff_grid(path)
     if grid.data.shape != (lsc.rows, lsc.cols):
-        raise InputError(f"{path}: values grid is {grid.data.shape[0]}x{grid.data.shape[1]} (rows x cols), "
-                         f"expected {lsc.rows}x{lsc.cols} as the landscape {lsc.name}")
+        raise InputError(
+            f"{path}: values grid is {grid.data.shape[0]}x{grid.data.shape[1]} (rows x cols), "
+            f"expected {lsc.rows}x{lsc.cols} as the landscape {lsc.name}"
+        )
     vals = grid.data.reshape(-1).astype(np.float64)
     if grid.nodata is not None:
         missing = vals == grid.nodata
         bad = missing & lsc.burnable
         if bad.any():
             r, c = lsc.rc(int(np.flatnonzero(bad)[0]) + 1)
-            raise InputError(f"{path}: NODATA at row {r}, col {c}, a cell with fuel; give every burnable cell a "
-                             f"value (NODATA is read as 0 on non-fuel cells only)")
+            raise InputError(
+                f"{path}: NODATA at row {r}, col {c}, a cell with fuel; give every burnable cell a "
+                f"value (NODATA is read as 0 on non-fuel cells only)"
+            )
         vals = np.where(missing, 0.0, vals)
     bad = ~np.isfinite(vals) | (vals < 0) | (vals > value_max)
     if bad.any():
         k = int(np.flatnonzero(bad)[0])
         r, c = lsc.rc(k + 1)
-        raise InputError(f"{path}: values must be numbers in [0, {value_max:g}] (units of an ordinary fuel cell), "
-                         f"got {vals[k]:g} at row {r}, col {c}")
+        raise InputError(
+            f"{path}: values must be numbers in [0, {value_max:g}] (units of an ordinary fuel cell), "
+            f"got {vals[k]:g} at row {r}, col {c}"
+        )
     return vals
 
 
@@ -822,14 +988,25 @@ def _centre(lsc: Landscape, centres, k: int, open_: np.ndarray, cells: int) -> i
         raise InputError(f"landscape.community_rc [{r}, {c}] is off the {lsc.rows}x{lsc.cols} grid")
     s = r * lsc.cols + c
     if not open_[s]:
-        why = ("has no fuel" if not lsc.burnable[s] else
-               f"is within {COMMUNITY_MIN_DISTANCE:g} cells of an ignition or beside an earlier community")
+        why = (
+            "has no fuel"
+            if not lsc.burnable[s]
+            else f"is within {COMMUNITY_MIN_DISTANCE:g} cells of an ignition or beside an earlier community"
+        )
         raise InputError(f"landscape.community_rc [{r}, {c}] {why}: a community grows from an open burnable cell")
     return s
 
 
-def place_communities(lsc: Landscape, ignitions, count: int, cells: int, value: float, seed: int,
-                      base: np.ndarray | None = None, centres=None) -> np.ndarray:
+def place_communities(
+    lsc: Landscape,
+    ignitions,
+    count: int,
+    cells: int,
+    value: float,
+    seed: int,
+    base: np.ndarray | None = None,
+    centres=None,
+) -> np.ndarray:
     """float [cell]: `base` (default lsc.value) with `count` clusters of `cells` burnable cells set to
     `value` each. Clusters are drawn from `seed` (the landscape's generator seed, on a stream of its
     own): each grows from a random seed cell by taking, one at a time, the open cell nearest that seed
@@ -859,9 +1036,11 @@ def place_communities(lsc: Landscape, ignitions, count: int, cells: int, value: 
         else:
             starts = np.flatnonzero(open_)
         if starts is not None and starts.size == 0:
-            raise InputError(f"landscape.communities: no room for {count} clusters of {cells} burnable cells at "
-                             f"least {COMMUNITY_MIN_DISTANCE:g} cells from every ignition and apart from each "
-                             f"other on the {rows}x{cols} landscape (placed {placed}); ask for fewer or smaller")
+            raise InputError(
+                f"landscape.communities: no room for {count} clusters of {cells} burnable cells at "
+                f"least {COMMUNITY_MIN_DISTANCE:g} cells from every ignition and apart from each "
+                f"other on the {rows}x{cols} landscape (placed {placed}); ask for fewer or smaller"
+            )
         if starts is not None:
             s = int(rng.choice(starts))
             sr, sc = divmod(s, cols)
@@ -876,8 +1055,10 @@ def place_communities(lsc: Landscape, ignitions, count: int, cells: int, value: 
                     seen.add(j)
                     heapq.heappush(heap, ((nr - sr) ** 2 + (nc - sc) ** 2, tie[j], j))
         if len(cluster) < cells and centres is not None:
-            raise InputError(f"landscape.community_rc: the open burnable patch around row {sr}, col {sc} has "
-                             f"{len(cluster)} cells, fewer than community_cells ({cells})")
+            raise InputError(
+                f"landscape.community_rc: the open burnable patch around row {sr}, col {sc} has "
+                f"{len(cluster)} cells, fewer than community_cells ({cells})"
+            )
         if len(cluster) < cells:
             # the seed's open patch is smaller than a cluster (growth took all of it): closed for good
             open_[cluster] = False
@@ -885,6 +1066,6 @@ def place_communities(lsc: Landscape, ignitions, count: int, cells: int, value: 
         out[cluster] = value
         for k in cluster:  # the cluster and its ring are closed to later clusters
             r, c = divmod(k, cols)
-            open_.reshape(rows, cols)[max(0, r - 1):r + 2, max(0, c - 1):c + 2] = False
+            open_.reshape(rows, cols)[max(0, r - 1) : r + 2, max(0, c - 1) : c + 2] = False
         placed += 1
     return out

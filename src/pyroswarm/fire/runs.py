@@ -78,14 +78,17 @@ def read_runs_csv(path: str | Path, landscape: Landscape, base_seed: int) -> lis
             if not 0 <= seed < 2**32:
                 raise InputError(f"{path}:{line}: seed must be in 0..{2**32 - 1}, got {seed}")
         elif seed >= 2**32:
-            raise InputError(f"{path}:{line}: the default seed, --seed + the row's index ({seed}), is past "
-                             f"{2**32 - 1}; give a smaller --seed or a seed column")
+            raise InputError(
+                f"{path}:{line}: the default seed, --seed + the row's index ({seed}), is past "
+                f"{2**32 - 1}; give a smaller --seed or a seed column"
+            )
         specs.append(RunSpec(ign, cell(wi) or None, seed))
     return specs
 
 
-def load_weathers(landscape: Landscape, specs: Sequence[RunSpec], override: str | None,
-                  hold_last: bool) -> list[Weather]:
+def load_weathers(
+    landscape: Landscape, specs: Sequence[RunSpec], override: str | None, hold_last: bool
+) -> list[Weather]:
     """Read each run's weather once per distinct file."""
     cache: dict[str, Weather] = {}
     out = []
@@ -102,8 +105,14 @@ def load_weathers(landscape: Landscape, specs: Sequence[RunSpec], override: str 
     return out
 
 
-def simulate_runs(landscape: Landscape, specs: Sequence[RunSpec], weathers: Sequence[Weather], hours: int,
-                  settings: EngineSettings, on_period: Callable[[int], None] | None = None) -> np.ndarray:
+def simulate_runs(
+    landscape: Landscape,
+    specs: Sequence[RunSpec],
+    weathers: Sequence[Weather],
+    hours: int,
+    settings: EngineSettings,
+    on_period: Callable[[int], None] | None = None,
+) -> np.ndarray:
     """Run every spec, batched in chunks; states uint8 [run, hours + 1, rows, cols]."""
     sim = FireSimulator(landscape, settings)
     for w in weathers:  # check every run's weather covers the hours before any work
@@ -111,15 +120,28 @@ def simulate_runs(landscape: Landscape, specs: Sequence[RunSpec], weathers: Sequ
             w.row_for_period(hours - 1, settings.period_minutes)
     parts = []
     for lo in range(0, len(specs), CHUNK):
-        chunk = specs[lo:lo + CHUNK]
-        parts.append(sim.run_states([s.ignition for s in chunk], list(weathers[lo:lo + CHUNK]), hours,
-                                    seeds=[s.seed for s in chunk], on_period=on_period))
+        chunk = specs[lo : lo + CHUNK]
+        parts.append(
+            sim.run_states(
+                [s.ignition for s in chunk],
+                list(weathers[lo : lo + CHUNK]),
+                hours,
+                seeds=[s.seed for s in chunk],
+                on_period=on_period,
+            )
+        )
     return np.concatenate(parts)
 
 
-def write_run_outputs(out_dir: Path, states: np.ndarray, config: dict,
-                      on_run: Callable[[int], None] | None = None, numbering: str = "hours",
-                      final: bool = False, grids: str = "all") -> None:
+def write_run_outputs(
+    out_dir: Path,
+    states: np.ndarray,
+    config: dict,
+    on_run: Callable[[int], None] | None = None,
+    numbering: str = "hours",
+    final: bool = False,
+    grids: str = "all",
+) -> None:
     """Write `Grids/GridsK/ForestGridNN.csv` (K from 1; NN the hour, or Cell2Fire's own numbering with
     numbering="cell2fire", `io.grid_file_numbers`) and `simulate.json` into `out_dir`, a new folder:
     the caller stages it (`pyroswarm.outputs.staged_output`), so a failure leaves old outputs whole.
@@ -131,8 +153,7 @@ def write_run_outputs(out_dir: Path, states: np.ndarray, config: dict,
     burned = burned_mask(states)
     for k in range(burned.shape[0]):
         if grids != "none":
-            io.write_grids(out_dir / "Grids" / f"Grids{k + 1}", burned[k], numbering, final,
-                           last_only=grids == "final")
+            io.write_grids(out_dir / "Grids" / f"Grids{k + 1}", burned[k], numbering, final, last_only=grids == "final")
         if on_run is not None:
             on_run(k)
     from pyroswarm.jsonsafe import dumps
@@ -157,8 +178,10 @@ def write_burn_probability(out_dir: Path, bp: np.ndarray, landscape, runs: int) 
     .prj copied where it has one), `BurnProbability.tif` where rasterio is installed, and
     `BurnProbability.png`, a map with its colour scale. Returns the names written."""
     rows, cols = bp.shape
-    head = (f"ncols {cols}\nnrows {rows}\nxllcorner {landscape.xll:.6f}\nyllcorner {landscape.yll:.6f}\n"
-            f"cellsize {landscape.cell_size_m:g}\nNODATA_value -9999\n")
+    head = (
+        f"ncols {cols}\nnrows {rows}\nxllcorner {landscape.xll:.6f}\nyllcorner {landscape.yll:.6f}\n"
+        f"cellsize {landscape.cell_size_m:g}\nNODATA_value -9999\n"
+    )
     body = "\n".join(" ".join(f"{v:.6g}" for v in row) for row in bp)
     (out_dir / "BurnProbability.asc").write_text(head + body + "\n")
     names = ["BurnProbability.asc"]
@@ -173,8 +196,17 @@ def write_burn_probability(out_dir: Path, bp: np.ndarray, landscape, runs: int) 
     if rasterio is not None:
         size = landscape.cell_size_m
         corner = from_origin(landscape.xll, landscape.yll + rows * size, size, size)
-        with rasterio.open(out_dir / "BurnProbability.tif", "w", driver="GTiff", height=rows, width=cols, count=1,
-                           dtype="float32", crs=landscape.crs_text or None, transform=corner) as dst:
+        with rasterio.open(
+            out_dir / "BurnProbability.tif",
+            "w",
+            driver="GTiff",
+            height=rows,
+            width=cols,
+            count=1,
+            dtype="float32",
+            crs=landscape.crs_text or None,
+            transform=corner,
+        ) as dst:
             dst.write(bp.astype(np.float32), 1)
         names.append("BurnProbability.tif")
     import matplotlib
@@ -184,8 +216,14 @@ def write_burn_probability(out_dir: Path, bp: np.ndarray, landscape, runs: int) 
 
     fig, ax = plt.subplots(figsize=(6.4, 5.2), dpi=100)
     km = landscape.cell_size_m / 1000.0
-    im = ax.imshow(np.ma.masked_where(~landscape.burnable.reshape(rows, cols), bp), cmap="inferno_r", vmin=0, vmax=1,
-                   extent=(0, cols * km, 0, rows * km), interpolation="nearest")
+    im = ax.imshow(
+        np.ma.masked_where(~landscape.burnable.reshape(rows, cols), bp),
+        cmap="inferno_r",
+        vmin=0,
+        vmax=1,
+        extent=(0, cols * km, 0, rows * km),
+        interpolation="nearest",
+    )
     ax.set_facecolor("#9aa7b0")  # non-burnable cells
     ax.set_xlabel("east (km from the west edge)")
     ax.set_ylabel("north (km from the south edge)")

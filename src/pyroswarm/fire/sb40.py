@@ -105,9 +105,11 @@ def parse_moisture(value, where: str = "fuel_moisture") -> FuelMoisture:
     if isinstance(value, str):
         m = re.fullmatch(r"\s*[dD]([1-4])\s*[lL]([1-4])\s*", value)
         if not m:
-            raise InputError(f"{where}: expected a Scott & Burgan moisture scenario D1L1 .. D4L4 (dead D1 very "
-                             f"low .. D4 high, live L1 cured .. L4 green) or a table of {', '.join(MOISTURE_KEYS)}, "
-                             f"got {value!r}")
+            raise InputError(
+                f"{where}: expected a Scott & Burgan moisture scenario D1L1 .. D4L4 (dead D1 very "
+                f"low .. D4 high, live L1 cured .. L4 green) or a table of {', '.join(MOISTURE_KEYS)}, "
+                f"got {value!r}"
+            )
         d, live = int(m.group(1)), int(m.group(2))
         return FuelMoisture(*DEAD_SCENARIOS[d], *LIVE_SCENARIOS[live], name=f"D{d}L{live}")
     if isinstance(value, dict):
@@ -120,8 +122,10 @@ def parse_moisture(value, where: str = "fuel_moisture") -> FuelMoisture:
             return FuelMoisture(*(value[k] for k in MOISTURE_KEYS))
         except InputError as exc:
             raise InputError(f"{where}: {exc}") from None
-    raise InputError(f"{where}: expected a moisture scenario name such as {DEFAULT_MOISTURE!r} or a table of "
-                     f"{', '.join(MOISTURE_KEYS)}, got {value!r}")
+    raise InputError(
+        f"{where}: expected a moisture scenario name such as {DEFAULT_MOISTURE!r} or a table of "
+        f"{', '.join(MOISTURE_KEYS)}, got {value!r}"
+    )
 
 
 def check_codes(codes: np.ndarray, where: str, cols: int) -> None:
@@ -130,24 +134,35 @@ def check_codes(codes: np.ndarray, where: str, cols: int) -> None:
     if not known.all():
         k = int(np.flatnonzero(~known)[0])
         r, c = divmod(k, cols)
-        raise InputError(f"{where}: fuel code {codes[k]:g} (first at row {r}, col {c}) is not an FBFM40 code "
-                         f"(91-93, 98, 99 non-burnable; 101-109 GR, 121-124 GS, 141-149 SH, 161-165 TU, "
-                         f"181-189 TL, 201-204 SB) nor an Anderson model 1-13")
+        raise InputError(
+            f"{where}: fuel code {codes[k]:g} (first at row {r}, col {c}) is not an FBFM40 code "
+            f"(91-93, 98, 99 non-burnable; 101-109 GR, 121-124 GS, 141-149 SH, 161-165 TU, "
+            f"181-189 TL, 201-204 SB) nor an Anderson model 1-13"
+        )
 
 
 def _pyrothermel():
     try:
         import pyrothermel
     except ImportError:
-        raise InputError("fuel_system sb40 needs pyrothermel (Behave's Rothermel model): "
-                         "pip install 'pyroswarm[sb40]'") from None
+        raise InputError(
+            "fuel_system sb40 needs pyrothermel (Behave's Rothermel model): pip install 'pyroswarm[sb40]'"
+        ) from None
     return pyrothermel
 
 
 @lru_cache(maxsize=1 << 16)
-def _point(code: int, slope_pct: float, aspect_deg: float, ws_kmh: float, wd_deg: float,
-           moisture: tuple[float, ...], cc_pct: float = 0.0, ch_m: float = 0.0,
-           cbh_m: float = 0.0) -> tuple[float, float, float, float, float]:
+def _point(
+    code: int,
+    slope_pct: float,
+    aspect_deg: float,
+    ws_kmh: float,
+    wd_deg: float,
+    moisture: tuple[float, ...],
+    cc_pct: float = 0.0,
+    ch_m: float = 0.0,
+    cbh_m: float = 0.0,
+) -> tuple[float, float, float, float, float]:
     """(head m/min, back m/min, head azimuth deg, head fireline intensity kW/m, flame length m) of
     one Behave surface run; under a canopy (cover, height, base height) Behave takes the 10-m wind to
     midflame with its sheltered wind adjustment factor, in the open with the fuel bed's."""
@@ -157,16 +172,29 @@ def _point(code: int, slope_pct: float, aspect_deg: float, ws_kmh: float, wd_deg
     # surface-area-to-volume ratios wrongly (TL6's 2000 1/ft reads back as 60960 "cm2/cm3"), which
     # more than doubles some models' rates; in US units it is Behave's built-in model exactly
     model = p.FuelModel.from_existing(int(code), "us_standard")
-    run = p.PyrothermelRun(model, fm, float(ws_kmh), wind_input_mode="ten_meter", wind_direction=float(wd_deg),
-                           slope=math.degrees(math.atan(slope_pct / 100.0)), aspect=float(aspect_deg),
-                           canopy_cover=cc_pct / 100.0, canopy_height=ch_m,
-                           canopy_ratio=(ch_m - min(cbh_m, ch_m)) / ch_m if ch_m > 0 else 0.0)
+    run = p.PyrothermelRun(
+        model,
+        fm,
+        float(ws_kmh),
+        wind_input_mode="ten_meter",
+        wind_direction=float(wd_deg),
+        slope=math.degrees(math.atan(slope_pct / 100.0)),
+        aspect=float(aspect_deg),
+        canopy_cover=cc_pct / 100.0,
+        canopy_height=ch_m,
+        canopy_ratio=(ch_m - min(cbh_m, ch_m)) / ch_m if ch_m > 0 else 0.0,
+    )
     head = run.run_surface_fire_in_direction_of_max_spread()
     azimuth = float(head["direction"]) % 360.0
     back = run.run_surface_fire_in_direction_of_interest(azimuth + 180.0)["spread_rate"]
     to_m_min = 1000.0 / 60.0  # pyrothermel's metric rates are km/h
-    return (float(head["spread_rate"]) * to_m_min, float(back) * to_m_min, azimuth,
-            float(head["fireline_intensity"]), float(head["flame_length"]))
+    return (
+        float(head["spread_rate"]) * to_m_min,
+        float(back) * to_m_min,
+        azimuth,
+        float(head["fireline_intensity"]),
+        float(head["flame_length"]),
+    )
 
 
 # Behave's crown fire types (Scott & Reinhardt 2001) as FlamMap numbers them: 1 surface, 2 passive
@@ -175,9 +203,16 @@ FIRE_TYPES = {"surface": 1, "torching": 2, "crowning": 3, "conditional_crown_fir
 DEFAULT_FOLIAR_MOISTURE = 1.0  # fraction of dry weight (100 %), pyrothermel's default
 
 
-def rothermel_rates(fuel: np.ndarray, slope_pct: np.ndarray, aspect_deg: np.ndarray, ws_kmh: np.ndarray,
-                    wd_deg: np.ndarray, moisture: FuelMoisture, canopy: dict[str, np.ndarray] | None = None,
-                    foliar_moisture: float = DEFAULT_FOLIAR_MOISTURE):
+def rothermel_rates(
+    fuel: np.ndarray,
+    slope_pct: np.ndarray,
+    aspect_deg: np.ndarray,
+    ws_kmh: np.ndarray,
+    wd_deg: np.ndarray,
+    moisture: FuelMoisture,
+    canopy: dict[str, np.ndarray] | None = None,
+    foliar_moisture: float = DEFAULT_FOLIAR_MOISTURE,
+):
     """Behave's head/flank/back ROS (m/min), head azimuth and head intensity for items (arrays
     [item]), as `pyroswarm.fire.fbp.SpreadRates`; non-burnable items get zero rates. Each distinct
     input is run once (cached), as the engine's tables hold each (weather row, cell class) once.
@@ -194,8 +229,11 @@ def rothermel_rates(fuel: np.ndarray, slope_pct: np.ndarray, aspect_deg: np.ndar
     n = fuel.shape[0]
     out = SpreadRates(*(np.zeros(n) for _ in range(5)))
     cols = [np.broadcast_to(np.asarray(a, dtype=np.float64), (n,)) for a in (slope_pct, aspect_deg, ws_kmh, wd_deg)]
-    layers = None if canopy is None else [np.broadcast_to(np.asarray(canopy[k], dtype=np.float64), (n,))
-                                          for k in ("cc", "ch", "cbh", "cbd")]
+    layers = (
+        None
+        if canopy is None
+        else [np.broadcast_to(np.asarray(canopy[k], dtype=np.float64), (n,)) for k in ("cc", "ch", "cbh", "cbd")]
+    )
     m = moisture.as_tuple
     for k in np.flatnonzero(np.isin(fuel, BURNABLE)):
         slope, aspect, ws, wd = (float(c[k]) for c in cols)
@@ -204,8 +242,9 @@ def rothermel_rates(fuel: np.ndarray, slope_pct: np.ndarray, aspect_deg: np.ndar
         else:
             cc, ch, cbh, cbd = (float(c[k]) for c in layers)
             head, back, az, hfi, _ = _point(int(fuel[k]), slope, aspect, ws, wd, m, cc, ch, cbh)
-            kind, final, crown_hfi, _ = crown_fire(int(fuel[k]), slope, aspect, ws, wd, moisture, cc, ch, cbh, cbd,
-                                                   foliar_moisture=foliar_moisture)
+            kind, final, crown_hfi, _ = crown_fire(
+                int(fuel[k]), slope, aspect, ws, wd, moisture, cc, ch, cbh, cbd, foliar_moisture=foliar_moisture
+            )
             if kind >= 2 and head > 0:
                 back *= final / head
                 head, hfi = final, crown_hfi
@@ -214,38 +253,70 @@ def rothermel_rates(fuel: np.ndarray, slope_pct: np.ndarray, aspect_deg: np.ndar
     return out
 
 
-def flame_length_m(code: int, slope_pct: float, aspect_deg: float, ws_kmh: float, wd_deg: float,
-                   moisture: FuelMoisture) -> float:
+def flame_length_m(
+    code: int, slope_pct: float, aspect_deg: float, ws_kmh: float, wd_deg: float, moisture: FuelMoisture
+) -> float:
     """Behave's head fire flame length (m) at one point (0 for a non-burnable code)."""
     if int(code) not in set(BURNABLE.tolist()):
         return 0.0
     return _point(int(code), float(slope_pct), float(aspect_deg), float(ws_kmh), float(wd_deg), moisture.as_tuple)[4]
 
 
-
-
 @lru_cache(maxsize=1 << 16)
-def _crown_point(code: int, slope_pct: float, aspect_deg: float, ws_kmh: float, wd_deg: float,
-                 moisture: tuple[float, ...], cc_pct: float, ch_m: float, cbh_m: float, cbd_kg_m3: float,
-                 foliar: float) -> tuple[int, float, float, float]:
+def _crown_point(
+    code: int,
+    slope_pct: float,
+    aspect_deg: float,
+    ws_kmh: float,
+    wd_deg: float,
+    moisture: tuple[float, ...],
+    cc_pct: float,
+    ch_m: float,
+    cbh_m: float,
+    cbd_kg_m3: float,
+    foliar: float,
+) -> tuple[int, float, float, float]:
     """(fire type 1/2/3, final head m/min, fireline intensity kW/m, flame length m) of one Behave crown
     run (Scott & Reinhardt) over a canopy."""
     p = _pyrothermel()
     fm = p.MoistureScenario(*moisture, foliar_moisture=foliar)
-    run = p.PyrothermelRun(p.FuelModel.from_existing(int(code), "us_standard"), fm, float(ws_kmh),
-                           wind_input_mode="ten_meter", wind_direction=float(wd_deg),
-                           slope=math.degrees(math.atan(slope_pct / 100.0)), aspect=float(aspect_deg),
-                           canopy_cover=cc_pct / 100.0, canopy_height=ch_m, canopy_ratio=(ch_m - cbh_m) / ch_m,
-                           canopy_base_height=cbh_m, canopy_bulk_density=cbd_kg_m3)
+    run = p.PyrothermelRun(
+        p.FuelModel.from_existing(int(code), "us_standard"),
+        fm,
+        float(ws_kmh),
+        wind_input_mode="ten_meter",
+        wind_direction=float(wd_deg),
+        slope=math.degrees(math.atan(slope_pct / 100.0)),
+        aspect=float(aspect_deg),
+        canopy_cover=cc_pct / 100.0,
+        canopy_height=ch_m,
+        canopy_ratio=(ch_m - cbh_m) / ch_m,
+        canopy_base_height=cbh_m,
+        canopy_bulk_density=cbd_kg_m3,
+    )
     run.run_surface_fire_in_direction_of_max_spread()
     c = run.run_crown_fire_scott_and_reinhardt()
-    return (FIRE_TYPES[c["fire_type"]], float(c["spread_rate"]) * 1000.0 / 60.0, float(c["fireline_intensity"]),
-            float(c["flame_length"]))
+    return (
+        FIRE_TYPES[c["fire_type"]],
+        float(c["spread_rate"]) * 1000.0 / 60.0,
+        float(c["fireline_intensity"]),
+        float(c["flame_length"]),
+    )
 
 
-def crown_fire(code: int, slope_pct: float, aspect_deg: float, ws_kmh: float, wd_deg: float,
-               moisture: FuelMoisture, cc_pct: float, ch_m: float, cbh_m: float, cbd_kg_m3: float,
-               foliar_moisture: float = DEFAULT_FOLIAR_MOISTURE) -> tuple[int, float, float, float]:
+def crown_fire(
+    code: int,
+    slope_pct: float,
+    aspect_deg: float,
+    ws_kmh: float,
+    wd_deg: float,
+    moisture: FuelMoisture,
+    cc_pct: float,
+    ch_m: float,
+    cbh_m: float,
+    cbd_kg_m3: float,
+    foliar_moisture: float = DEFAULT_FOLIAR_MOISTURE,
+) -> tuple[int, float, float, float]:
     """Behave's crown fire at one point (Scott & Reinhardt 2001, Van Wagner's initiation): (fire type 1
     surface / 2 passive / 3 active, head m/min, fireline intensity kW/m, flame length m). Without a
     canopy (no cover, height or bulk density) it is the surface fire: Behave would read a base height of
@@ -254,11 +325,23 @@ def crown_fire(code: int, slope_pct: float, aspect_deg: float, ws_kmh: float, wd
     if code not in _BURNABLE_SET:
         return (0, 0.0, 0.0, 0.0)
     if cc_pct <= 0 or ch_m <= 0 or cbd_kg_m3 <= 0:
-        head, _, _, hfi, fl = _point(code, float(slope_pct), float(aspect_deg), float(ws_kmh), float(wd_deg),
-                                     moisture.as_tuple)
+        head, _, _, hfi, fl = _point(
+            code, float(slope_pct), float(aspect_deg), float(ws_kmh), float(wd_deg), moisture.as_tuple
+        )
         return (1, head, hfi, fl)
-    return _crown_point(code, float(slope_pct), float(aspect_deg), float(ws_kmh), float(wd_deg), moisture.as_tuple,
-                        float(cc_pct), float(ch_m), float(min(cbh_m, ch_m)), float(cbd_kg_m3), float(foliar_moisture))
+    return _crown_point(
+        code,
+        float(slope_pct),
+        float(aspect_deg),
+        float(ws_kmh),
+        float(wd_deg),
+        moisture.as_tuple,
+        float(cc_pct),
+        float(ch_m),
+        float(min(cbh_m, ch_m)),
+        float(cbd_kg_m3),
+        float(foliar_moisture),
+    )
 
 
 _BURNABLE_SET = frozenset(int(c) for c in BURNABLE)

@@ -41,8 +41,9 @@ class Weather:
             arr = np.asarray(arr, dtype=np.float64)
             bad = np.flatnonzero((arr < lo) | (arr > hi) | ~np.isfinite(arr))
             if bad.size:
-                raise InputError(f"weather {self.source}: row {bad[0] + 1}: {name} must be in [{lo:g}, {hi:g}], "
-                                 f"got {arr[bad[0]]:g}")
+                raise InputError(
+                    f"weather {self.source}: row {bad[0] + 1}: {name} must be in [{lo:g}, {hi:g}], got {arr[bad[0]]:g}"
+                )
 
     @property
     def n_rows(self) -> int:
@@ -57,10 +58,12 @@ class Weather:
         `hold_last`, which repeats the last row.
         """
         if period * period_minutes >= self.n_rows * WEATHER_PERIOD_MINUTES and not self.hold_last:
-            raise InputError(f"weather {self.source}: has {self.n_rows} hourly rows, which cover "
-                             f"{self.n_rows * WEATHER_PERIOD_MINUTES / 60:g} h of fire; fire period {period + 1} "
-                             f"(ending at {(period + 1) * period_minutes / 60:g} h) is past that (simulate "
-                             f"fewer hours, or hold the last row with --hold-weather)")
+            raise InputError(
+                f"weather {self.source}: has {self.n_rows} hourly rows, which cover "
+                f"{self.n_rows * WEATHER_PERIOD_MINUTES / 60:g} h of fire; fire period {period + 1} "
+                f"(ending at {(period + 1) * period_minutes / 60:g} h) is past that (simulate "
+                f"fewer hours, or hold the last row with --hold-weather)"
+            )
         row = max(0, math.ceil(period * period_minutes / WEATHER_PERIOD_MINUTES - 1e-9) - 1)
         return min(row, self.n_rows - 1)
 
@@ -75,13 +78,18 @@ def read_weather(path: str | Path, hold_last: bool = False, label: str | None = 
 
     `label` names the file in messages (default: the path)."""
     t = io.read_weather_table(path)
-    return Weather(t["WS"], t["WD"] % 360.0, t["FFMC"], t["BUI"], source=label or str(path),
-                   hold_last=hold_last)
+    return Weather(t["WS"], t["WD"] % 360.0, t["FFMC"], t["BUI"], source=label or str(path), hold_last=hold_last)
 
 
 def constant_weather(ws_kmh: float, wd_deg: float, ffmc: float = 90.0, bui: float = 60.0) -> Weather:
     """Constant weather (the last row is held for any number of hours); wd_deg is taken modulo 360
     (the values must be finite and WS, FFMC, BUI in the ranges of `io.WEATHER_RANGES`)."""
     one = lambda v: np.array([float(v)])  # noqa: E731
-    return Weather(one(ws_kmh), one(wd_deg % 360.0), one(ffmc), one(bui),
-                   source=f"constant(ws={ws_kmh:g} km/h, wd={wd_deg:g} deg)", hold_last=True)
+    return Weather(
+        one(ws_kmh),
+        one(wd_deg % 360.0),
+        one(ffmc),
+        one(bui),
+        source=f"constant(ws={ws_kmh:g} km/h, wd={wd_deg:g} deg)",
+        hold_last=True,
+    )

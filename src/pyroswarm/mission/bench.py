@@ -41,9 +41,32 @@ def default_planners() -> tuple[list[str], list[str]]:
         except InputError as exc:
             left.append(str(exc))
     return ok, left
-COLUMNS = ("scenario", "planner", "seed", "extinguished", "rounds", "burned_cells", "value_lost", "burn_cost", "moves",
-           "moves_m", "drops", "sorties_overrun", "battery_swaps", "solve_time_total_s", "solve_time_max_s", "slots",
-           "mission_cost", "wall_time_s", "slots_over_time_limit", "failed", "error")
+
+
+COLUMNS = (
+    "scenario",
+    "planner",
+    "seed",
+    "extinguished",
+    "rounds",
+    "burned_cells",
+    "value_lost",
+    "burn_cost",
+    "moves",
+    "moves_m",
+    "drops",
+    "sorties_overrun",
+    "battery_swaps",
+    "solve_time_total_s",
+    "solve_time_max_s",
+    "slots",
+    "mission_cost",
+    "wall_time_s",
+    "slots_over_time_limit",
+    "failed",
+    "error",
+)
+
 
 def _one(task: tuple[str, str, int, float, float, str | None]) -> dict:
     from pyroswarm.config import load_scenario, with_lookahead
@@ -55,8 +78,14 @@ def _one(task: tuple[str, str, int, float, float, str | None]) -> dict:
     try:
         s = run_episode(scn, planner, seed, time_limit=time_limit, gap=gap).summary
     except SolverError as exc:  # the planner's failure is this episode's result, not the bench's end
-        return {"scenario": scn.general.name, "planner": planner, "seed": seed, "failed": True,
-                "error": " ".join(str(exc).split()), "scenario_arg": scenario}
+        return {
+            "scenario": scn.general.name,
+            "planner": planner,
+            "seed": seed,
+            "failed": True,
+            "error": " ".join(str(exc).split()),
+            "scenario_arg": scenario,
+        }
     row = {k: s[k] for k in COLUMNS if k in s}
     row["failed"] = False
     row["solve_time_total_s"] = float(sum(s["solve_time_s"]))
@@ -73,13 +102,18 @@ def _fmt(ci, digits=1) -> str:
 
 
 def table_markdown(rows: list[dict], scenarios: list[str], planners: list[str], seeds: int, command: str) -> str:
-    out = [f"Produced by `{command}` ({seeds} seeds per cell; mean ± 95 % CI half-width, none for one value; "
-           "rounds over the extinguished episodes only; mission cost = the scenario's weights times what "
-           "happened (burn x burn cost added, base x bases used per slot, move x metres flown); containment = "
-           "share of episodes extinguished within the horizon, Wilson 95 % interval; failed = episodes whose "
-           "planner failed, left out of the figures).", ""]
-    out.append("| scenario | planner | moves (cells) | rounds | burn cost (value lost) | mission cost | "
-               "solve time / slot (s) | containment | failed |")
+    out = [
+        f"Produced by `{command}` ({seeds} seeds per cell; mean ± 95 % CI half-width, none for one value; "
+        "rounds over the extinguished episodes only; mission cost = the scenario's weights times what "
+        "happened (burn x burn cost added, base x bases used per slot, move x metres flown); containment = "
+        "share of episodes extinguished within the horizon, Wilson 95 % interval; failed = episodes whose "
+        "planner failed, left out of the figures).",
+        "",
+    ]
+    out.append(
+        "| scenario | planner | moves (cells) | rounds | burn cost (value lost) | mission cost | "
+        "solve time / slot (s) | containment | failed |"
+    )
     out.append("|---|---|---|---|---|---|---|---|---|")
     done = {(scn, pl): (rs, c, per_slot) for scn, pl, rs, c, per_slot in groups(rows, scenarios, planners)}
     for scn in scenarios:
@@ -91,16 +125,26 @@ def table_markdown(rows: list[dict], scenarios: list[str], planners: list[str], 
                     out.append(f"| {name} | {pl} | – | – | – | – | – | – | {bad} of {bad} |")
                 continue
             rs, (_, share, lo, hi), per_slot = done[scn, pl]
-            out.append(f"| {rs[0]['scenario']} | {pl} | {_fmt(mean_ci(r['moves'] for r in rs))} | "
-                       f"{_fmt(mean_ci(r['rounds'] for r in rs), 2)} | {_fmt(mean_ci(r['burn_cost'] for r in rs))} | "
-                       f"{_fmt(mean_ci(r['mission_cost'] for r in rs))} | "
-                       f"{_fmt(mean_ci(per_slot), 3)} | {share:.0%} ({lo:.0%}–{hi:.0%}) | "
-                       f"{bad} of {bad + len(rs)} |")
+            out.append(
+                f"| {rs[0]['scenario']} | {pl} | {_fmt(mean_ci(r['moves'] for r in rs))} | "
+                f"{_fmt(mean_ci(r['rounds'] for r in rs), 2)} | {_fmt(mean_ci(r['burn_cost'] for r in rs))} | "
+                f"{_fmt(mean_ci(r['mission_cost'] for r in rs))} | "
+                f"{_fmt(mean_ci(per_slot), 3)} | {share:.0%} ({lo:.0%}–{hi:.0%}) | "
+                f"{bad} of {bad + len(rs)} |"
+            )
     return "\n".join(out) + "\n"
 
 
-SUMMARY_COLUMNS = ("scenario", "planner", "episodes", "failed", "contained", "containment", "containment_low",
-                   "containment_high")
+SUMMARY_COLUMNS = (
+    "scenario",
+    "planner",
+    "episodes",
+    "failed",
+    "contained",
+    "containment",
+    "containment_low",
+    "containment_high",
+)
 SUMMARY_METRICS = ("burn_cost", "moves", "mission_cost", "rounds", "solve_time_per_slot_s")
 
 
@@ -133,10 +177,14 @@ def _scenario_means(rows: list[dict], scn: str, pl: str) -> dict | None:
     rs = [r for r in ran(rows) if r["scenario_arg"] == scn and r["planner"] == pl]
     if not rs:
         return None
-    return {"contained": sum(1 for r in rs if r["extinguished"]), "n": len(rs),
-            "burn": float(np.mean([r["burn_cost"] for r in rs])), "moves": float(np.mean([r["moves"] for r in rs])),
-            "cost": float(np.mean([r["mission_cost"] for r in rs])),
-            "wall": float(np.mean([r.get("wall_time_s") or 0.0 for r in rs]))}
+    return {
+        "contained": sum(1 for r in rs if r["extinguished"]),
+        "n": len(rs),
+        "burn": float(np.mean([r["burn_cost"] for r in rs])),
+        "moves": float(np.mean([r["moves"] for r in rs])),
+        "cost": float(np.mean([r["mission_cost"] for r in rs])),
+        "wall": float(np.mean([r.get("wall_time_s") or 0.0 for r in rs])),
+    }
 
 
 def summary_markdown(rows: list[dict], scenarios: list[str], planners: list[str]) -> str:
@@ -162,11 +210,15 @@ def regret_markdown(rows: list[dict], scenarios: list[str], planners: list[str],
     cost, one row per scenario where both ran, and in total (sum of the scenario means over the sum of
     ref's, minus 1)."""
     others = [p for p in planners if p != ref]
-    out = [f"### Regret to {ref}", "",
-           f"(mission cost − {ref}'s) / {ref}'s, each over the scenario's mean mission cost; total: Σ of the "
-           f"scenario means over Σ of {ref}'s, − 1.", "",
-           f"| scenario | {ref} mission cost | " + " | ".join(f"{p} regret" for p in others) + " |",
-           "|---|---|" + "---|" * len(others)]
+    out = [
+        f"### Regret to {ref}",
+        "",
+        f"(mission cost − {ref}'s) / {ref}'s, each over the scenario's mean mission cost; total: Σ of the "
+        f"scenario means over Σ of {ref}'s, − 1.",
+        "",
+        f"| scenario | {ref} mission cost | " + " | ".join(f"{p} regret" for p in others) + " |",
+        "|---|---|" + "---|" * len(others),
+    ]
     sums = {p: 0.0 for p in others}
     ref_sum = {p: 0.0 for p in others}
     for scn in scenarios:
@@ -195,13 +247,17 @@ def _summary(rows: list[dict], scenarios: list[str], planners: list[str], ref: s
     the relative excess of its mean burn over the reference's, and of its mean mission cost (the
     weighted objective every planner minimizes: `mission_cost` of summary.json)."""
     out = [f"### Over all {len(scenarios)} scenarios{f', against {ref}' if ref else ''}", ""]
-    head = ("| planner | episodes | failed | containment | burn cost (value lost) | moves (cells) | mission cost | "
-            "solve time / slot (s) |")
+    head = (
+        "| planner | episodes | failed | containment | burn cost (value lost) | moves (cells) | mission cost | "
+        "solve time / slot (s) |"
+    )
     sep = "|---|---|---|---|---|---|---|---|"
     if ref:
-        head += (f" contains ≥ {ref} | burn ≤ {ref} × 1.05 + 1 | flies ≤ {ref} | burn regret to {ref} (mean, 95 % CI) |"
-                 f" Σ burn / Σ {ref} burn | cost regret to {ref} | Σ moves / Σ {ref} moves |"
-                 f" Σ cost / Σ {ref} cost | compute / {ref}'s |")
+        head += (
+            f" contains ≥ {ref} | burn ≤ {ref} × 1.05 + 1 | flies ≤ {ref} | burn regret to {ref} (mean, 95 % CI) |"
+            f" Σ burn / Σ {ref} burn | cost regret to {ref} | Σ moves / Σ {ref} moves |"
+            f" Σ cost / Σ {ref} cost | compute / {ref}'s |"
+        )
         sep += "---|---|---|---|---|---|---|---|---|"
     out += [head, sep]
     for pl in planners:
@@ -214,10 +270,12 @@ def _summary(rows: list[dict], scenarios: list[str], planners: list[str], ref: s
         k = sum(1 for r in rs if r["extinguished"])
         share, lo, hi = wilson(k, len(rs))
         per_slot = [r["solve_time_total_s"] / max(r["slots"], 1) for r in rs]
-        line = (f"| {pl} | {len(rs)} | {bad} | {share:.0%} ({lo:.0%}–{hi:.0%}) | "
-                f"{_fmt(mean_ci(r['burn_cost'] for r in rs))} | "
-                f"{_fmt(mean_ci(r['moves'] for r in rs))} | {_fmt(mean_ci(r['mission_cost'] for r in rs))} | "
-                f"{_fmt(mean_ci(per_slot), 3)} |")
+        line = (
+            f"| {pl} | {len(rs)} | {bad} | {share:.0%} ({lo:.0%}–{hi:.0%}) | "
+            f"{_fmt(mean_ci(r['burn_cost'] for r in rs))} | "
+            f"{_fmt(mean_ci(r['moves'] for r in rs))} | {_fmt(mean_ci(r['mission_cost'] for r in rs))} | "
+            f"{_fmt(mean_ci(per_slot), 3)} |"
+        )
         if ref:
             c_ok = b_ok = m_ok = 0
             regret, mine, theirs, cregret, mv, mv_ref = [], 0.0, 0.0, [], 0.0, 0.0
@@ -242,19 +300,32 @@ def _summary(rows: list[dict], scenarios: list[str], planners: list[str], ref: s
                 wall += a["wall"]
                 wall_ref += b["wall"]
             rg, cg = mean_ci(regret), mean_ci(cregret)
-            line += (f" {c_ok}/{n} | {b_ok}/{n} | {m_ok}/{n} | "
-                     f"{_pct(rg)} | {mine / theirs if theirs > 0 else float('nan'):.3f} | {_pct(cg)} | "
-                     f"{mv / mv_ref if mv_ref > 0 else float('nan'):.3f} | "
-                     f"{cost / cost_ref if cost_ref > 0 else float('nan'):.3f} | "
-                     f"{wall / wall_ref if wall_ref > 0 else float('nan'):.2f} |")
+            line += (
+                f" {c_ok}/{n} | {b_ok}/{n} | {m_ok}/{n} | "
+                f"{_pct(rg)} | {mine / theirs if theirs > 0 else float('nan'):.3f} | {_pct(cg)} | "
+                f"{mv / mv_ref if mv_ref > 0 else float('nan'):.3f} | "
+                f"{cost / cost_ref if cost_ref > 0 else float('nan'):.3f} | "
+                f"{wall / wall_ref if wall_ref > 0 else float('nan'):.2f} |"
+            )
         out.append(line)
     return "\n".join(out) + "\n"
 
 
-def run_bench(out: Path, scenarios: list[str] | None, planners: list[str], seeds: int, *, seed0: int = 0,
-              workers: int | None = None, time_limit: float = 30.0, gap: float = 1e-3,
-              backend: str = "process", address: str | None = None,
-              suite: str | None = None, lookahead: str | None = None) -> str:
+def run_bench(
+    out: Path,
+    scenarios: list[str] | None,
+    planners: list[str],
+    seeds: int,
+    *,
+    seed0: int = 0,
+    workers: int | None = None,
+    time_limit: float = 30.0,
+    gap: float = 1e-3,
+    backend: str = "process",
+    address: str | None = None,
+    suite: str | None = None,
+    lookahead: str | None = None,
+) -> str:
     """Run the bench; with suite = 'random:N[:SEED]' (or 'values:N[:SEED]', scenarios with values at risk
     only) the suite's N scenario files are drawn (added to
     `scenarios`, which then default to none) and written to out/suite/; `lookahead` overrides every
@@ -265,8 +336,15 @@ def run_bench(out: Path, scenarios: list[str] | None, planners: list[str], seeds
     from pyroswarm.parallel import check_backend
 
     check_backend(backend, address)
-    how = {"seed0": seed0, "workers": workers, "time_limit": time_limit, "gap": gap, "lookahead": lookahead,
-           "backend": backend, "address": address}
+    how = {
+        "seed0": seed0,
+        "workers": workers,
+        "time_limit": time_limit,
+        "gap": gap,
+        "lookahead": lookahead,
+        "backend": backend,
+        "address": address,
+    }
     if suite is None:
         return _run(out, scenarios, planners, seeds, suite=None, suite_dir=None, **how)
     from pyroswarm.mission.suite import parse_suite, write_suite
@@ -280,9 +358,22 @@ def run_bench(out: Path, scenarios: list[str] | None, planners: list[str], seeds
         shutil.rmtree(suite_dir, ignore_errors=True)
 
 
-def _run(out: Path, scenarios: list[str] | None, planners: list[str], seeds: int, *, seed0: int, workers: int | None,
-         time_limit: float, gap: float, suite: str | None, suite_dir: Path | None, lookahead: str | None,
-         backend: str, address: str | None) -> str:
+def _run(
+    out: Path,
+    scenarios: list[str] | None,
+    planners: list[str],
+    seeds: int,
+    *,
+    seed0: int,
+    workers: int | None,
+    time_limit: float,
+    gap: float,
+    suite: str | None,
+    suite_dir: Path | None,
+    lookahead: str | None,
+    backend: str,
+    address: str | None,
+) -> str:
 
     from pyroswarm.config import load_scenario, scenario_toml, with_lookahead
     from pyroswarm.plan.planners import get_planner
@@ -295,10 +386,12 @@ def _run(out: Path, scenarios: list[str] | None, planners: list[str], seeds: int
         texts.append(scenario_toml(with_lookahead(load_scenario(s), lookahead)))
     tasks = [(s, p, seed0 + k, time_limit, gap, lookahead) for s in scenarios for p in planners for k in range(seeds)]
     named = [s for s in scenarios if suite_dir is None or not s.startswith(str(suite_dir))]
-    command = (f"pyroswarm bench{f' --scenarios {chr(44).join(named)}' if named else ''}"
-               f"{f' --suite {suite}' if suite else ''} --planners {','.join(planners)} --seeds {seeds}"
-               f"{'' if seed0 == 0 else f' --seed {seed0}'} --time-limit {time_limit:g} --gap {gap:g}"
-               f"{f' --lookahead {lookahead}' if lookahead else ''}")
+    command = (
+        f"pyroswarm bench{f' --scenarios {chr(44).join(named)}' if named else ''}"
+        f"{f' --suite {suite}' if suite else ''} --planners {','.join(planners)} --seeds {seeds}"
+        f"{'' if seed0 == 0 else f' --seed {seed0}'} --time-limit {time_limit:g} --gap {gap:g}"
+        f"{f' --lookahead {lookahead}' if lookahead else ''}"
+    )
     from pyroswarm.parallel import run_tasks
 
     journal = Journal(Path(out), command, texts)
@@ -308,8 +401,10 @@ def _run(out: Path, scenarios: list[str] | None, planners: list[str], seeds: int
         rows[k] = row
     todo = [k for k in range(len(tasks)) if rows[k] is None]
     if len(todo) < len(tasks):
-        print(f"bench: resuming from {journal.folder}: {len(tasks) - len(todo)} of {len(tasks)} episodes "
-              "already run", file=sys.stderr)
+        print(
+            f"bench: resuming from {journal.folder}: {len(tasks) - len(todo)} of {len(tasks)} episodes already run",
+            file=sys.stderr,
+        )
     t0 = time.perf_counter()
     with progress_bar() as prog:
         finished = len(tasks) - len(todo)
@@ -329,8 +424,7 @@ def _run(out: Path, scenarios: list[str] | None, planners: list[str], seeds: int
                 print(f"bench: {finished}/{len(tasks)} episodes, {time.perf_counter() - t0:.0f} s", file=sys.stderr)
 
         try:
-            run_tasks(_one, [tasks[k] for k in todo], backend=backend, workers=workers, address=address,
-                      on_result=done)
+            run_tasks(_one, [tasks[k] for k in todo], backend=backend, workers=workers, address=address, on_result=done)
         except BaseException:
             journal.stopped(rows)
             raise
@@ -338,9 +432,11 @@ def _run(out: Path, scenarios: list[str] | None, planners: list[str], seeds: int
     for pl in planners:  # the bench ran to its end; a failing planner is said once, with its first error
         bad = [r for r in rows if r.get("failed") and r["planner"] == pl]
         if bad:
-            print(f"bench: warning: {len(bad)} of {sum(r['planner'] == pl for r in rows)} episodes of planner "
-                  f"{pl!r} failed (episodes.csv's failed and error columns); first: {bad[0]['error']}",
-                  file=sys.stderr)
+            print(
+                f"bench: warning: {len(bad)} of {sum(r['planner'] == pl for r in rows)} episodes of planner "
+                f"{pl!r} failed (episodes.csv's failed and error columns); first: {bad[0]['error']}",
+                file=sys.stderr,
+            )
     try:
         return _write(out, rows, scenarios, planners, seeds, command, suite_dir, journal)
     except BaseException:
@@ -348,12 +444,21 @@ def _run(out: Path, scenarios: list[str] | None, planners: list[str], seeds: int
         raise
 
 
-def _write(out: Path, rows: list[dict], scenarios: list[str], planners: list[str], seeds: int, command: str,
-           suite_dir: Path | None, journal: Journal) -> str:
+def _write(
+    out: Path,
+    rows: list[dict],
+    scenarios: list[str],
+    planners: list[str],
+    seeds: int,
+    command: str,
+    suite_dir: Path | None,
+    journal: Journal,
+) -> str:
     """The bench's output folder from its rows, staged and swapped in whole; then the journal goes."""
     import shutil
 
     from pyroswarm.outputs import staged_output
+
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=COLUMNS, extrasaction="ignore", lineterminator="\n")
     w.writeheader()
@@ -362,6 +467,7 @@ def _write(out: Path, rows: list[dict], scenarios: list[str], planners: list[str
     md = ""
     with staged_output(Path(out), command="bench") as tmp:
         (tmp / "episodes.csv").write_text(buf.getvalue())
+
         # the reports are made from episodes.csv's rows: one that fails is a warning, never a lost bench
         def tables() -> str:
             text = table_markdown(rows, scenarios, planners, seeds, command)
@@ -391,17 +497,28 @@ def _report(path: Path, make) -> str | None:
     try:
         text = make()
     except Exception as exc:  # a report's bug must not cost the episodes already run
-        print(f"bench: warning: {path.name} not written ({type(exc).__name__}: {exc}); episodes.csv is complete",
-              file=sys.stderr)
+        print(
+            f"bench: warning: {path.name} not written ({type(exc).__name__}: {exc}); episodes.csv is complete",
+            file=sys.stderr,
+        )
         return None
     path.write_text(text)
     return text
 
 
 # how episodes.csv's columns read back from the journal (csv gives text)
-_KINDS = {"seed": int, "rounds": int, "burned_cells": int, "drops": int, "sorties_overrun": int,
-          "battery_swaps": int, "slots": int, "slots_over_time_limit": int, "extinguished": lambda s: s == "True",
-          "failed": lambda s: s == "True"}
+_KINDS = {
+    "seed": int,
+    "rounds": int,
+    "burned_cells": int,
+    "drops": int,
+    "sorties_overrun": int,
+    "battery_swaps": int,
+    "slots": int,
+    "slots_over_time_limit": int,
+    "extinguished": lambda s: s == "True",
+    "failed": lambda s: s == "True",
+}
 
 
 class Journal:
@@ -439,8 +556,16 @@ class Journal:
                 for raw in csv.DictReader(fh):
                     try:
                         k = int(raw.pop("task"))
-                        row = {c: (None if raw[c] == "" else _KINDS.get(c, float)(raw[c]) if c not in
-                                   ("scenario", "planner", "error") else raw[c]) for c in COLUMNS}
+                        row = {
+                            c: (
+                                None
+                                if raw[c] == ""
+                                else _KINDS.get(c, float)(raw[c])
+                                if c not in ("scenario", "planner", "error")
+                                else raw[c]
+                            )
+                            for c in COLUMNS
+                        }
                     except (KeyError, ValueError, TypeError):
                         continue  # a row cut short by a kill: run that episode again
                     if 0 <= k < n_tasks and not row["failed"]:  # a failed episode is tried again
@@ -459,8 +584,9 @@ class Journal:
         path = self.folder / "episodes.csv"
         new = not path.exists() or path.stat().st_size == 0
         self._fh = path.open("a", newline="")
-        self._writer = csv.DictWriter(self._fh, fieldnames=("task",) + COLUMNS, extrasaction="ignore",
-                                      lineterminator="\n")
+        self._writer = csv.DictWriter(
+            self._fh, fieldnames=("task",) + COLUMNS, extrasaction="ignore", lineterminator="\n"
+        )
         if new:
             self._writer.writeheader()
         elif not path.read_bytes().endswith(b"\n"):
@@ -485,8 +611,11 @@ class Journal:
         self.close()
         kept = sum(r is not None for r in rows)
         if kept and (self.folder / "episodes.csv").exists():
-            print(f"bench: stopped; {kept} of {len(rows)} episodes are kept in {self.folder / 'episodes.csv'}; "
-                  "the same command resumes from them", file=sys.stderr)
+            print(
+                f"bench: stopped; {kept} of {len(rows)} episodes are kept in {self.folder / 'episodes.csv'}; "
+                "the same command resumes from them",
+                file=sys.stderr,
+            )
 
     def discard(self) -> None:
         import shutil

@@ -82,12 +82,34 @@ class Clone:
         """The episode behind `inst` (its MissionContext), at this slot's start; `inst` itself is the
         slot's instance (the physics of any instance of the same state is the same)."""
         ctx = inst.context
-        return cls(ctx.world, ctx.state.take([0]), ctx.battery.copy(), ctx.busy.copy(), ctx.generator(), ctx.slot,
-                   ctx.distribution, ctx.seed, ctx.surrogate, inst=inst)
+        return cls(
+            ctx.world,
+            ctx.state.take([0]),
+            ctx.battery.copy(),
+            ctx.busy.copy(),
+            ctx.generator(),
+            ctx.slot,
+            ctx.distribution,
+            ctx.seed,
+            ctx.surrogate,
+            inst=inst,
+        )
 
     def copy(self) -> Clone:
-        return Clone(self.world, self.state.take([0]), self.battery.copy(), self.busy.copy(), copy.deepcopy(self.rng),
-                     self.slot, self.distribution, self.seed, self.surrogate, self.cost, self.done, self.inst)
+        return Clone(
+            self.world,
+            self.state.take([0]),
+            self.battery.copy(),
+            self.busy.copy(),
+            copy.deepcopy(self.rng),
+            self.slot,
+            self.distribution,
+            self.seed,
+            self.surrogate,
+            self.cost,
+            self.done,
+            self.inst,
+        )
 
     def full_instance(self) -> SlotInstance:
         """This slot's instance as the episode would build it (predictor, value of the future with the
@@ -96,8 +118,15 @@ class Clone:
         from pyroswarm.mission.world import slot_instance
 
         n = len(self.battery)
-        return slot_instance(self.world, self.state, self.battery, np.ones(n, dtype=bool), self.surrogate,
-                             busy_minutes=self.busy, seed=future_seed(self.seed, self.slot))
+        return slot_instance(
+            self.world,
+            self.state,
+            self.battery,
+            np.ones(n, dtype=bool),
+            self.surrogate,
+            busy_minutes=self.busy,
+            seed=future_seed(self.seed, self.slot),
+        )
 
     def instance(self) -> SlotInstance:
         """This slot's instance without predictor or value of the future: the geometry, the fleet and
@@ -297,12 +326,15 @@ def plan_clairvoyant(inst: SlotInstance, time_limit: float = 30.0, gap: float = 
 
     t0 = time.perf_counter()
     if inst.n_cells == 0:
-        return PlanResult.from_plan("clairvoyant", Status.NOTHING_TO_DO, inst, [], runtime_s=0.0,
-                                    reason="no burning cell")
+        return PlanResult.from_plan(
+            "clairvoyant", Status.NOTHING_TO_DO, inst, [], runtime_s=0.0, reason="no burning cell"
+        )
     ctx = inst.context
     if ctx is None or getattr(ctx, "rng_state", None) is None:
-        raise InputError("planner clairvoyant flies clones of the episode with its own future draws: run it with "
-                         "`pyroswarm run` or `bench`, not on a single slot")
+        raise InputError(
+            "planner clairvoyant flies clones of the episode with its own future draws: run it with "
+            "`pyroswarm run` or `bench`, not on a single slot"
+        )
     root = Clone.of(inst)
     search = _Search(root, t0, min(time_limit, BUDGET_S))
     scored: dict[frozenset, tuple[float, list[Plan], str]] = {}
@@ -376,9 +408,20 @@ def plan_clairvoyant(inst: SlotInstance, time_limit: float = 30.0, gap: float = 
     nxt = root.copy()
     nxt.fly(seq[0])
     if memo is not None:
-        memo[MEMO_KEY] = {"slot": root.slot, "predicted": cost, "sequence": seq, "plans": seq[1:],
-                          "fingerprint": nxt.fingerprint()}
+        memo[MEMO_KEY] = {
+            "slot": root.slot,
+            "predicted": cost,
+            "sequence": seq,
+            "plans": seq[1:],
+            "fingerprint": nxt.fingerprint(),
+        }
     capped = f"; stopped at the {search.limit:g} s cap" if search.capped else ""
-    return PlanResult.from_plan("clairvoyant", Status.HEURISTIC, inst, seq[0], runtime_s=time.perf_counter() - t0,
-                                reason=f"{NOT_REAL}; from {name}, {search.runs} clone runs, predicted mission cost "
-                                       f"to the end {cost:.1f}{capped}")
+    return PlanResult.from_plan(
+        "clairvoyant",
+        Status.HEURISTIC,
+        inst,
+        seq[0],
+        runtime_s=time.perf_counter() - t0,
+        reason=f"{NOT_REAL}; from {name}, {search.runs} clone runs, predicted mission cost "
+        f"to the end {cost:.1f}{capped}",
+    )

@@ -81,8 +81,13 @@ def sample_tau_at(mu: np.ndarray, sigma: np.ndarray, cells: np.ndarray, rng: np.
     return out
 
 
-def sample_tau(mu: np.ndarray, sigma: np.ndarray, rng: np.random.Generator, size: int | None = None,
-               distribution: str = "lognormal") -> np.ndarray:
+def sample_tau(
+    mu: np.ndarray,
+    sigma: np.ndarray,
+    rng: np.random.Generator,
+    size: int | None = None,
+    distribution: str = "lognormal",
+) -> np.ndarray:
     """Draw tau [I] (or [size, I]) minutes with mean mu and covariance sigma. `normal` is the Gaussian
     with those moments, truncated at 0 (a stress case for the Chebyshev bound, slightly biased up)."""
     n = mu.shape[0]

@@ -72,16 +72,18 @@ class MissionContext:
         (`pyroswarm.mission.rollout.check`): (the plan to fly, what won, mean cost per candidate)."""
         from pyroswarm.mission.rollout import check
 
-        return check(self, inst, plan, seed=seed, samples=self.check_samples if samples is None else samples,
-                     deadline=deadline)
+        return check(
+            self, inst, plan, seed=seed, samples=self.check_samples if samples is None else samples, deadline=deadline
+        )
 
     def generator(self) -> np.random.Generator:
         """A new generator in the episode's own state at this slot's start: it draws exactly the
         delivery times the episode will draw from this slot on, if the same cells burn. The env's own
         generator is not touched, so looking at the future changes nothing for anyone."""
         if self.rng_state is None:
-            raise InputError("MissionContext.generator: this context carries no generator state (made outside "
-                             "MissionEnv)")
+            raise InputError(
+                "MissionContext.generator: this context carries no generator state (made outside MissionEnv)"
+            )
         bits = getattr(np.random, self.rng_state["bit_generator"])()
         bits.state = self.rng_state
         return np.random.Generator(bits)
@@ -119,8 +121,9 @@ class SortieRecord:
     reason: str
 
 
-def sortie_records(slot: int, inst: SlotInstance, legs: list[Leg], drops: np.ndarray, cols: int,
-                   base_names: tuple[str, ...]) -> list[SortieRecord]:
+def sortie_records(
+    slot: int, inst: SlotInstance, legs: list[Leg], drops: np.ndarray, cols: int, base_names: tuple[str, ...]
+) -> list[SortieRecord]:
     """The legs of a slot as records, each with the reason it did or did not help."""
     out = []
     for g in legs:
@@ -136,8 +139,23 @@ def sortie_records(slot: int, inst: SlotInstance, legs: list[Leg], drops: np.nda
             why = "put out"
         else:
             why = f"wasted: the cell got {got} of the {need} drops it needs"
-        out.append(SortieRecord(slot, x.drone, base_names[x.base], flat + 1, flat // cols, flat % cols, x.order,
-                                g.depart, g.drop, g.back, g.delivered, put_out, why))
+        out.append(
+            SortieRecord(
+                slot,
+                x.drone,
+                base_names[x.base],
+                flat + 1,
+                flat // cols,
+                flat % cols,
+                x.order,
+                g.depart,
+                g.drop,
+                g.back,
+                g.delivered,
+                put_out,
+                why,
+            )
+        )
     return out
 
 
@@ -246,8 +264,17 @@ class SlotResult:
     swapped: np.ndarray
 
 
-def advance(world: World, state: FireState, battery: np.ndarray, inst: SlotInstance, sorties: list[Sortie],
-            tau: np.ndarray, busy: np.ndarray, *, spread: bool = True) -> SlotResult:
+def advance(
+    world: World,
+    state: FireState,
+    battery: np.ndarray,
+    inst: SlotInstance,
+    sorties: list[Sortie],
+    tau: np.ndarray,
+    busy: np.ndarray,
+    *,
+    spread: bool = True,
+) -> SlotResult:
     """One slot of physics, in place on `state` (simulation 0): fly the sorties with delivery times
     tau, quench the cells that got all their drops, spread one period (unless not `spread`: the
     caller steps the engine, as the vector env does for many missions at once), update batteries
@@ -290,8 +317,14 @@ class MissionEnv:
     the slot's realised cost: burn weight x value of newly ignited cells + base weight x bases used +
     move weight x metres flown."""
 
-    def __init__(self, scenario: Scenario | str | Path, surrogate: ConvexSurrogate | None | str = "default",
-                 delivery_distribution: str = "lognormal", *, planner_features: bool = True):
+    def __init__(
+        self,
+        scenario: Scenario | str | Path,
+        surrogate: ConvexSurrogate | None | str = "default",
+        delivery_distribution: str = "lognormal",
+        *,
+        planner_features: bool = True,
+    ):
         """scenario: a bundled name, a TOML file or a loaded Scenario; surrogate: "default" (the bundled
         predictor), None or a ConvexSurrogate; delivery_distribution: "lognormal" or "normal";
         planner_features: False leaves the predictor's epigraph, the value of the future and the threat
@@ -330,19 +363,45 @@ class MissionEnv:
 
     def _instance_obs(self, full: bool) -> Observation:
         if full:
-            inst = slot_instance(self.world, self.state, self.battery, np.ones(len(self.battery), dtype=bool),
-                                 self.surrogate, busy_minutes=self.busy, seed=future_seed(self.seed, self.slot))
+            inst = slot_instance(
+                self.world,
+                self.state,
+                self.battery,
+                np.ones(len(self.battery), dtype=bool),
+                self.surrogate,
+                busy_minutes=self.busy,
+                seed=future_seed(self.seed, self.slot),
+            )
         else:  # what checking and flying a plan need: no predictor, no value of the future, no threat
-            inst = slot_instance(self.world, self.state, self.battery, np.ones(len(self.battery), dtype=bool),
-                                 None, busy_minutes=self.busy, lookahead="slot", threat=False)
+            inst = slot_instance(
+                self.world,
+                self.state,
+                self.battery,
+                np.ones(len(self.battery), dtype=bool),
+                None,
+                busy_minutes=self.busy,
+                lookahead="slot",
+                threat=False,
+            )
         # one copy of the fire and fleet serves the policy and the mission context (the rollout copies
         # it again before it simulates)
         state, battery, busy = self.state.take([0]), self.battery.copy(), self.busy.copy()
         # the generator's state is read, never advanced: every planner's episode draws as before
-        inst = replace(inst, context=MissionContext(self.world, state, battery, busy, self.slot, self.seed,
-                                                    rng_state=self.rng.bit_generator.state,
-                                                    distribution=self.distribution, memo=self.memo,
-                                                    surrogate=self.surrogate))
+        inst = replace(
+            inst,
+            context=MissionContext(
+                self.world,
+                state,
+                battery,
+                busy,
+                self.slot,
+                self.seed,
+                rng_state=self.rng.bit_generator.state,
+                distribution=self.distribution,
+                memo=self.memo,
+                surrogate=self.surrogate,
+            ),
+        )
         return Observation(self.slot, state, battery, busy, inst)
 
     def ever_burned(self) -> np.ndarray:
@@ -381,10 +440,14 @@ class MissionEnv:
         without a base on it (InputError naming `where` otherwise)."""
         lsc = self.world.landscape
         cells = [cells] if isinstance(cells, int | np.integer) and not isinstance(cells, bool) else cells
-        if not isinstance(cells, list | tuple | np.ndarray) or len(cells) == 0 or not all(
-                isinstance(c, int | np.integer) and not isinstance(c, bool) for c in cells):
-            raise InputError(f"{where}: ignition must be a cell id or a non-empty list of cell ids (1-based ints), "
-                             f"got {cells!r}")
+        if (
+            not isinstance(cells, list | tuple | np.ndarray)
+            or len(cells) == 0
+            or not all(isinstance(c, int | np.integer) and not isinstance(c, bool) for c in cells)
+        ):
+            raise InputError(
+                f"{where}: ignition must be a cell id or a non-empty list of cell ids (1-based ints), got {cells!r}"
+            )
         cells = [int(c) for c in cells]
         if len(set(cells)) != len(cells):
             raise InputError(f"{where}: ignition cells must differ, got {cells}")
@@ -409,25 +472,30 @@ class MissionEnv:
 
         for s in sorties:
             if (s.drone, s.order) in seen:
-                raise InputError(f"plan: drone {s.drone} has two sorties with order {s.order} (each sortie of a "
-                                 "drone needs its own place in the drone's sequence)")
+                raise InputError(
+                    f"plan: drone {s.drone} has two sorties with order {s.order} (each sortie of a "
+                    "drone needs its own place in the drone's sequence)"
+                )
             seen.add((s.drone, s.order))
             if not 0 <= s.drone < inst.n_drones:
                 raise InputError(f"plan: sortie by drone {s.drone}, the fleet has drones 0..{inst.n_drones - 1}")
             if not 0 <= s.cell < inst.n_cells:
-                raise InputError(f"plan: sortie to cell index {s.cell}, the slot has {inst.n_cells} burning "
-                                 "cells")
+                raise InputError(f"plan: sortie to cell index {s.cell}, the slot has {inst.n_cells} burning cells")
             if s.base != int(inst.drone_base[s.drone]):
-                raise InputError(f"plan: drone {s.drone} flies from base {s.base}, its home is "
-                                 f"{inst.drone_base[s.drone]}")
+                raise InputError(
+                    f"plan: drone {s.drone} flies from base {s.base}, its home is {inst.drone_base[s.drone]}"
+                )
             if not usable[s.cell, s.drone]:
-                raise InputError(f"plan: drone {s.drone} cannot bomb {where(s.cell)} (busy, unsafe base, or path "
-                                 "over the fire)")
+                raise InputError(
+                    f"plan: drone {s.drone} cannot bomb {where(s.cell)} (busy, unsafe base, or path over the fire)"
+                )
             per_drone[s.drone] = per_drone.get(s.drone, 0.0) + 2.0 * float(inst.dist_m[s.cell, s.base])
         for l, dist in per_drone.items():
             if dist > inst.battery_range_m * inst.battery[l] + 1e-6:
-                raise InputError(f"plan: drone {l} would fly {dist:.0f} m on a battery good for "
-                                 f"{inst.battery_range_m * inst.battery[l]:.0f} m")
+                raise InputError(
+                    f"plan: drone {l} would fly {dist:.0f} m on a battery good for "
+                    f"{inst.battery_range_m * inst.battery[l]:.0f} m"
+                )
 
     def step(self, plan: PlanResult | list[Sortie]) -> tuple[Observation, float, bool, bool, dict]:
         pending = self.fly(plan)
@@ -440,8 +508,9 @@ class MissionEnv:
         if self.obs is None or self.done:
             raise InputError("step() needs reset() first, and no step after the episode ended")
         inst = self.obs.instance
-        if not isinstance(plan, PlanResult | list | tuple) or \
-                not all(isinstance(x, Sortie) for x in (plan.sorties if isinstance(plan, PlanResult) else plan)):
+        if not isinstance(plan, PlanResult | list | tuple) or not all(
+            isinstance(x, Sortie) for x in (plan.sorties if isinstance(plan, PlanResult) else plan)
+        ):
             from pyroswarm.argcheck import shown
 
             raise InputError(f"MissionEnv.step: plan must be a PlanResult or a list of Sortie, got {shown(plan)}")
@@ -475,20 +544,38 @@ class MissionEnv:
         brc = self.world.base_rc
         cols = lsc.cols
         outcome = SlotOutcome(
-            slot=self.slot - 1, burning=burning,
+            slot=self.slot - 1,
+            burning=burning,
             predicted_next=plan.predicted_burn if isinstance(plan, PlanResult) else None,
-            actual_next=actual_next, sorties_planned=len(sorties), sorties_flown=len(done),
-            drops=int(drops.sum()), drops_lost=sum(1 for _, ok in done if not ok), overrun=overrun,
-            quenched=quenched, distance_m=dist, bases_active=bases_used,
+            actual_next=actual_next,
+            sorties_planned=len(sorties),
+            sorties_flown=len(done),
+            drops=int(drops.sum()),
+            drops_lost=sum(1 for _, ok in done if not ok),
+            overrun=overrun,
+            quenched=quenched,
+            distance_m=dist,
+            bases_active=bases_used,
             battery_min=float(self.battery.min()) if len(self.battery) else 1.0,
             battery_mean=float(self.battery.mean()) if len(self.battery) else 1.0,
-            busy_drones=int((self.busy > 0).sum()), swaps=int(low.sum()), status=status,
+            busy_drones=int((self.busy > 0).sum()),
+            swaps=int(low.sum()),
+            status=status,
             solve_time_s=float(plan.runtime_s) if isinstance(plan, PlanResult) else 0.0,
             gap=plan.gap if isinstance(plan, PlanResult) else None,
             sorties=sortie_records(self.slot - 1, inst, r.legs, drops, cols, inst.base_names),
             bases_unsafe=[inst.base_names[j] for j in np.flatnonzero(~inst.base_safe)],
-            paths=[(int(brc[x.base][0]), int(brc[x.base][1]), int(inst.cells[x.cell]) // cols,
-                    int(inst.cells[x.cell]) % cols, ok) for x, ok in done])
+            paths=[
+                (
+                    int(brc[x.base][0]),
+                    int(brc[x.base][1]),
+                    int(inst.cells[x.cell]) // cols,
+                    int(inst.cells[x.cell]) % cols,
+                    ok,
+                )
+                for x, ok in done
+            ],
+        )
         terminated = self.burning_now == 0
         truncated = not terminated and self.slot >= s.general.horizon_slots
         self.done = terminated or truncated

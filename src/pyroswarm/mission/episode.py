@@ -16,8 +16,23 @@ from pyroswarm.mission.env import MissionEnv, SlotOutcome
 from pyroswarm.plan.checked import resolve, run_checked
 from pyroswarm.predict.export import ConvexSurrogate
 
-SUMMARY_KEYS = ("scenario", "planner", "seed", "extinguished", "rounds", "burned_cells", "value_lost", "burn_cost",
-                "moves", "moves_m", "drops", "sorties_overrun", "battery_swaps", "solve_time_s", "status")
+SUMMARY_KEYS = (
+    "scenario",
+    "planner",
+    "seed",
+    "extinguished",
+    "rounds",
+    "burned_cells",
+    "value_lost",
+    "burn_cost",
+    "moves",
+    "moves_m",
+    "drops",
+    "sorties_overrun",
+    "battery_swaps",
+    "solve_time_s",
+    "status",
+)
 # Planner options a mission passes by default (`run_episode(options=...)` adds or overrides them): the
 # GA runs on a generation budget, its time limit only a cap, so that one seed gives one episode.
 MISSION_OPTIONS: dict[str, dict] = {"ga": {"generations": 60}}
@@ -34,8 +49,11 @@ class PlannedSlot(SlotOutcome):
 
     @classmethod
     def of(cls, outcome: SlotOutcome, *, over_time_limit: bool, plan_wall_s: float) -> PlannedSlot:
-        return cls(**{f.name: getattr(outcome, f.name) for f in fields(SlotOutcome)},
-                   over_time_limit=over_time_limit, plan_wall_s=plan_wall_s)
+        return cls(
+            **{f.name: getattr(outcome, f.name) for f in fields(SlotOutcome)},
+            over_time_limit=over_time_limit,
+            plan_wall_s=plan_wall_s,
+        )
 
 
 @dataclass
@@ -48,10 +66,17 @@ class Episode:
     landscape: Landscape | None = None  # its grid's size and place (episode.geojson)
 
 
-def run_episode(scenario: Scenario | str | Path | MissionEnv, planner: str | Callable, seed: int | None = None, *,
-                time_limit: float = 30.0, gap: float = 1e-3, surrogate: ConvexSurrogate | None | str = "default",
-                on_slot: Callable[[SlotOutcome], None] | None = None,
-                options: dict | None = None) -> Episode:
+def run_episode(
+    scenario: Scenario | str | Path | MissionEnv,
+    planner: str | Callable,
+    seed: int | None = None,
+    *,
+    time_limit: float = 30.0,
+    gap: float = 1e-3,
+    surrogate: ConvexSurrogate | None | str = "default",
+    on_slot: Callable[[SlotOutcome], None] | None = None,
+    options: dict | None = None,
+) -> Episode:
     """Run one episode of a scenario (a name, a file, a loaded Scenario, or a MissionEnv already built
     from one) with a planner given by name (`get_planner`) or as a function (the summary names it as
     `pyroswarm.plan.checked.planner_label` does); `on_slot` is called after every slot (progress).
@@ -84,8 +109,16 @@ def run_episode(scenario: Scenario | str | Path | MissionEnv, planner: str | Cal
     done = env.done
     cost = 0.0
     while not done:
-        got = run_checked(plan_fn, label, obs.instance, time_limit=time_limit, gap=gap, seed=env.seed + obs.slot,
-                          options=options, where=f", slot {obs.slot} of {scn.general.name}")
+        got = run_checked(
+            plan_fn,
+            label,
+            obs.instance,
+            time_limit=time_limit,
+            gap=gap,
+            seed=env.seed + obs.slot,
+            options=options,
+            where=f", slot {obs.slot} of {scn.general.name}",
+        )
         obs, reward, terminated, truncated, info = env.step(got.result)
         cost -= reward
         slot = PlannedSlot.of(info["outcome"], over_time_limit=got.over_time_limit, plan_wall_s=got.wall_s)

@@ -71,7 +71,7 @@ def _open_burning(status: np.ndarray) -> np.ndarray:
     for dr in (-1, 0, 1):
         for dc in (-1, 0, 1):
             if dr or dc:
-                open_ |= status[:, 1 + dr:1 + dr + h, 1 + dc:1 + dc + w] == UNBURNED
+                open_ |= status[:, 1 + dr : 1 + dr + h, 1 + dc : 1 + dc + w] == UNBURNED
     return (open_ & (status[:, 1:-1, 1:-1] == BURNING)).reshape(status.shape[0], -1)
 
 
@@ -109,15 +109,16 @@ def _batches(state: FireState, runs: np.ndarray, draws: int, noise: np.ndarray |
     h, w = state.status.shape[1:]
     chunk = max(1, int(MEMORY_PER_CHUNK // (h * w * 40)))  # status, progress, hfi, ignited_at
     for a in range(0, runs.size, chunk):
-        r = runs[a:a + chunk]
+        r = runs[a : a + chunk]
         st = state.take(np.zeros(r.size, dtype=np.int64))
         if noise is not None:
             st.noise = noise[np.arange(a, a + r.size) % draws]
         yield a, r, st
 
 
-def _run_on(sim: FireSimulator, st: FireState, periods: int, fleet: FleetModel | None = None,
-            weights=None) -> np.ndarray:
+def _run_on(
+    sim: FireSimulator, st: FireState, periods: int, fleet: FleetModel | None = None, weights=None
+) -> np.ndarray:
     """Step the batch `st` up to `periods` fire periods (fewer once nothing burns), `fleet` (if any)
     putting out its cells before each. Returns what the fleet spent per run, base weight x bases used
     + move weight x metres (with `weights`; else 0)."""
@@ -150,8 +151,16 @@ def with_holdover(d: np.ndarray, state: FireState, value: np.ndarray, holdover: 
     return out
 
 
-def future_damage(sim: FireSimulator, state: FireState, value: np.ndarray, slots_left: int, *,
-                  samples: int = 4, seed: int = 0, holdover: float = 0.0) -> np.ndarray:
+def future_damage(
+    sim: FireSimulator,
+    state: FireState,
+    value: np.ndarray,
+    slots_left: int,
+    *,
+    samples: int = 4,
+    seed: int = 0,
+    holdover: float = 0.0,
+) -> np.ndarray:
     """d [I] for the burning cells of simulation 0 of `state` in flat (row-major) order, the order of
     `SlotInstance.cells` (see the module docstring). value [rows * cols]; slots_left: engine periods
     K after the next one (0: d = 0).
@@ -198,8 +207,15 @@ class FleetModel:
     spent. Each drop flies to the nearest base's cell and back. A model, not the planner: no safe
     distance, delivery times or per-drone flight time (the capacity carries those)."""
 
-    def __init__(self, shape: tuple[int, int], cell_size_m: float, base_rc: np.ndarray, battery_range_m: float,
-                 kw_per_drop: float, capacity: int):
+    def __init__(
+        self,
+        shape: tuple[int, int],
+        cell_size_m: float,
+        base_rc: np.ndarray,
+        battery_range_m: float,
+        kw_per_drop: float,
+        capacity: int,
+    ):
         rows, cols = shape
         r, c = np.divmod(np.arange(rows * cols), cols)
         self.dist_m = np.full(rows * cols, np.inf)
@@ -237,7 +253,7 @@ class FleetModel:
         inside = (rr >= r0) & (rr < r1) & (cc >= c0) & (cc < c1)
         o, ro, co = self.order[inside], rr[inside], cc[inside]
         n = st.batch
-        want = _open_burning(st.status[:, r0:r1 + 2, c0:c1 + 2])[:, (ro - r0) * (c1 - c0) + (co - c0)]
+        want = _open_burning(st.status[:, r0 : r1 + 2, c0 : c1 + 2])[:, (ro - r0) * (c1 - c0) + (co - c0)]
         # only the open burning cells, row by row in the fleet's order (a front is a thin share of the box)
         b, k = np.nonzero(want)
         need = drops_needed(st.hfi[b, ro[k] + 1, co[k] + 1], self.kw_per_drop).astype(np.int64)
@@ -254,8 +270,17 @@ class FleetModel:
         return mask, flown, used.sum(axis=1)
 
 
-def fight_pays(sim: FireSimulator, state: FireState, value: np.ndarray, slots_left: int, fleet: FleetModel,
-               weights, *, samples: int = 4, seed: int = 0) -> tuple[bool, float, float, float]:
+def fight_pays(
+    sim: FireSimulator,
+    state: FireState,
+    value: np.ndarray,
+    slots_left: int,
+    fleet: FleetModel,
+    weights,
+    *,
+    samples: int = 4,
+    seed: int = 0,
+) -> tuple[bool, float, float, float]:
     """(fighting pays, cost fighting, cost not flying, share put out): the weighted cost (burn weight x
     burn added, base weight x bases used per slot, move weight x metres) of this slot and `slots_left`
     more, in engine runs where `fleet` fights every slot, against runs where nothing flies; and the
@@ -273,8 +298,16 @@ def fight_pays(sim: FireSimulator, state: FireState, value: np.ndarray, slots_le
     return bool(cost[0] < cost[1]), float(cost[0]), float(cost[1]), out
 
 
-def fought_damage(sim: FireSimulator, state: FireState, value: np.ndarray, slots_left: int, fleet: FleetModel, *,
-                  samples: int = 4, seed: int = 0) -> np.ndarray:
+def fought_damage(
+    sim: FireSimulator,
+    state: FireState,
+    value: np.ndarray,
+    slots_left: int,
+    fleet: FleetModel,
+    *,
+    samples: int = 4,
+    seed: int = 0,
+) -> np.ndarray:
     """d [I] for the burning cells of simulation 0 (the order of `SlotInstance.cells`) with the fleet
     fighting on: the burn after the next period when `fleet` fights this slot and `slots_left` more,
     against the same runs with front cell i's decision of this slot flipped (put out if the fleet
@@ -305,8 +338,19 @@ def fought_damage(sim: FireSimulator, state: FireState, value: np.ndarray, slots
     return out
 
 
-def slot_future(sim: FireSimulator, state: FireState, value: np.ndarray, slots_left: int, inst, base_rc: np.ndarray,
-                kw_per_drop: float, *, samples: int = 4, seed: int = 0, holdover: float = 0.0) -> np.ndarray:
+def slot_future(
+    sim: FireSimulator,
+    state: FireState,
+    value: np.ndarray,
+    slots_left: int,
+    inst,
+    base_rc: np.ndarray,
+    kw_per_drop: float,
+    *,
+    samples: int = 4,
+    seed: int = 0,
+    holdover: float = 0.0,
+) -> np.ndarray:
     """The value of the future of the slot instance `inst` (built from `state`, simulation 0), as the
     default objective uses it (see the module docstring): d, its holdover floor counted for every
     slot of the window where the fleet is winning (CONTAIN_SLOTS rho >= 1) and once elsewhere; where
@@ -318,11 +362,14 @@ def slot_future(sim: FireSimulator, state: FireState, value: np.ndarray, slots_l
     drops = len(greedy_pairs(inst))  # rho = drops / needed: the share greedy's plan delivers this slot
     rho = min(1.0, drops / float(inst.drops_needed.sum()))
     if CONTAIN_SLOTS * rho >= 1.0:  # winning: a cell left lit stays a holdover for every slot of the window
-        return future_damage(sim, state, value, slots_left, samples=samples, seed=seed,
-                             holdover=holdover * slots_left)
+        return future_damage(sim, state, value, slots_left, samples=samples, seed=seed, holdover=holdover * slots_left)
     d = future_damage(sim, state, value, slots_left, samples=samples, seed=seed, holdover=holdover)
     fleet = FleetModel.for_slot(sim, inst, base_rc, kw_per_drop, drops)
     if fight_pays(sim, state, value, slots_left, fleet, inst.weights, samples=samples, seed=seed)[0]:
         return d
-    return with_holdover(np.minimum(fought_damage(sim, state, value, slots_left, fleet, samples=samples, seed=seed),
-                                    d), state, value, holdover)
+    return with_holdover(
+        np.minimum(fought_damage(sim, state, value, slots_left, fleet, samples=samples, seed=seed), d),
+        state,
+        value,
+        holdover,
+    )

@@ -61,9 +61,17 @@ class FireSwarmEnv(gym.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
 
-    def __init__(self, scenario: str | Path | Scenario = "forest20-a", *, max_targets: int = 64,
-                 sorties_per_drone: int = 4, render_mode: str | None = None, planner_features: bool = False,
-                 invalid_penalty: float = 0.0, random_ignition: bool = False):
+    def __init__(
+        self,
+        scenario: str | Path | Scenario = "forest20-a",
+        *,
+        max_targets: int = 64,
+        sorties_per_drone: int = 4,
+        render_mode: str | None = None,
+        planner_features: bool = False,
+        invalid_penalty: float = 0.0,
+        random_ignition: bool = False,
+    ):
         """scenario: a bundled name, a TOML file, a loaded Scenario, or "random" (a scenario drawn by
         the random suite's generator at every reset, from the reset's seed); max_targets: listed
         cells, an int in 1..MAX_TARGETS; sorties_per_drone: an int in 1..MAX_SORTIES; render_mode:
@@ -106,19 +114,23 @@ class FireSwarmEnv(gym.Env):
             self.horizon = int(self.mission.scenario.general.horizon_slots)
         self.n_drones, self.n_bases = n, n_bases
         f32 = np.float32
-        self.observation_space = spaces.Dict({
-            "fire": spaces.Box(0, 4, shape=(self.rows, self.cols), dtype=np.uint8),
-            # bounds wide enough for any landscape and fire: row, col, drops, MW/m, km
-            "targets": spaces.Box(np.array([[0, 0, 0, 0, -1]] * self.k, dtype=f32),
-                                  np.array([[max(self.rows - 1, 1), max(self.cols - 1, 1), 1e4, 1e5, 1e4]] * self.k,
-                                           dtype=f32)),
-            "target_mask": spaces.MultiBinary(self.k),
-            # (a bound of at least 1 on the base index: a Box whose low equals its high is degenerate)
-            "drones": spaces.Box(np.zeros((n, 4), dtype=f32),
-                                 np.array([[max(n_bases - 1, 1), 1, 1e4, 1]] * n, dtype=f32)),
-            "action_mask": spaces.MultiBinary((n, self.k + 1)),
-            "slot": spaces.Discrete(self.horizon + 1),
-        })
+        self.observation_space = spaces.Dict(
+            {
+                "fire": spaces.Box(0, 4, shape=(self.rows, self.cols), dtype=np.uint8),
+                # bounds wide enough for any landscape and fire: row, col, drops, MW/m, km
+                "targets": spaces.Box(
+                    np.array([[0, 0, 0, 0, -1]] * self.k, dtype=f32),
+                    np.array([[max(self.rows - 1, 1), max(self.cols - 1, 1), 1e4, 1e5, 1e4]] * self.k, dtype=f32),
+                ),
+                "target_mask": spaces.MultiBinary(self.k),
+                # (a bound of at least 1 on the base index: a Box whose low equals its high is degenerate)
+                "drones": spaces.Box(
+                    np.zeros((n, 4), dtype=f32), np.array([[max(n_bases - 1, 1), 1, 1e4, 1]] * n, dtype=f32)
+                ),
+                "action_mask": spaces.MultiBinary((n, self.k + 1)),
+                "slot": spaces.Discrete(self.horizon + 1),
+            }
+        )
         # one flat vector, drone-major: choice m of drone l is entry l * sorties_per_drone + m (what SB3's
         # PPO/A2C and sb3-contrib's MaskablePPO take as they are)
         self.action_space = spaces.MultiDiscrete(np.full(n * self.s, self.k + 1, dtype=np.int64))
@@ -157,8 +169,10 @@ class FireSwarmEnv(gym.Env):
         names = ("rows", "cols", "drones", "bases", "horizon_slots")
         over = [f"{k} {h} > {r}" for k, h, r in zip(names, have, room, strict=True) if h > r]
         if over:
-            raise InputError(f"FireSwarm-v0.reset: scenario {scn.general.name} does not fit this env's spaces "
-                             f"({', '.join(over)}); make an env for it instead")
+            raise InputError(
+                f"FireSwarm-v0.reset: scenario {scn.general.name} does not fit this env's spaces "
+                f"({', '.join(over)}); make an env for it instead"
+            )
         self.mission, self._current = mission, scn
 
     def _draw_ignition(self, episode: int) -> list[int]:
@@ -192,8 +206,10 @@ class FireSwarmEnv(gym.Env):
             raise InputError(f"FireSwarm-v0.reset: options must be a dict, got {argcheck.shown(options)}")
         unknown = sorted(set(options) - set(RESET_OPTIONS), key=str)
         if unknown:
-            raise InputError(f"FireSwarm-v0.reset: unknown option(s) {', '.join(map(repr, unknown))}; "
-                             f"options are {', '.join(RESET_OPTIONS)}")
+            raise InputError(
+                f"FireSwarm-v0.reset: unknown option(s) {', '.join(map(repr, unknown))}; "
+                f"options are {', '.join(RESET_OPTIONS)}"
+            )
         super().reset(seed=seed)
         episode = int(seed) if seed is not None else int(self.np_random.integers(0, 2**31 - 1))
         if "scenario" in options:
@@ -232,10 +248,18 @@ class FireSwarmEnv(gym.Env):
         burn_added = info["burn_cost"] - flown.before_cost
         penalty = self.invalid_penalty * dropped
         self._paths = out.paths
-        info = {"burn_cost": info["burn_cost"], "burn_added": burn_added, "dropped": dropped,
-                "invalid_penalty": penalty, "burn": w.burn * burn_added, "bases": w.base * out.bases_active,
-                "moves": w.move * out.distance_m, "drops": out.drops, "quenched": out.quenched,
-                "burning": self.mission.burning_now}
+        info = {
+            "burn_cost": info["burn_cost"],
+            "burn_added": burn_added,
+            "dropped": dropped,
+            "invalid_penalty": penalty,
+            "burn": w.burn * burn_added,
+            "bases": w.base * out.bases_active,
+            "moves": w.move * out.distance_m,
+            "drops": out.drops,
+            "quenched": out.quenched,
+            "burning": self.mission.burning_now,
+        }
         return self._observation(), float(reward) - penalty, bool(terminated), bool(truncated), info
 
     def action_masks(self) -> np.ndarray:
@@ -274,8 +298,10 @@ class FireSwarmEnv(gym.Env):
         if action.shape == (self.n_drones * self.s,):
             action = action.reshape(self.n_drones, self.s)
         if action.shape != (self.n_drones, self.s):
-            raise InputError(f"FireSwarm-v0: action shape must be ({self.n_drones * self.s},) (or "
-                             f"{(self.n_drones, self.s)}), got {action.shape}")
+            raise InputError(
+                f"FireSwarm-v0: action shape must be ({self.n_drones * self.s},) (or "
+                f"{(self.n_drones, self.s)}), got {action.shape}"
+            )
         inst = self._obs.instance
         mask = self._action_mask  # the observation's, as the agent saw it
         out: list[Sortie] = []
@@ -338,19 +364,34 @@ class FireSwarmEnv(gym.Env):
         targets = np.zeros((self.k, 5), dtype=np.float32)
         cells = inst.cells[order]
         hfi = obs.state.intensity()[0].reshape(-1)[cells]
-        targets[: len(order)] = np.stack([cells // cols, cells % cols, inst.drops_needed[order], hfi / 1000.0,
-                                          np.where(np.isfinite(near[order]), near[order] / 1000.0, -1.0)], axis=1)
+        targets[: len(order)] = np.stack(
+            [
+                cells // cols,
+                cells % cols,
+                inst.drops_needed[order],
+                hfi / 1000.0,
+                np.where(np.isfinite(near[order]), near[order] / 1000.0, -1.0),
+            ],
+            axis=1,
+        )
         tmask = np.zeros(self.k, dtype=np.int8)
         tmask[: len(order)] = 1
         drones = np.zeros((self.n_drones, 4), dtype=np.float32)  # rows past the fleet stay 0
-        drones[: inst.n_drones] = np.stack([inst.drone_base, obs.battery, obs.busy_minutes,
-                                            inst.base_safe[inst.drone_base]], axis=1)
+        drones[: inst.n_drones] = np.stack(
+            [inst.drone_base, obs.battery, obs.busy_minutes, inst.base_safe[inst.drone_base]], axis=1
+        )
         fire = np.full((self.rows, self.cols), NONFUEL, dtype=np.uint8)  # cells past the grid: non-fuel
         grid = obs.state.cells()[0]
         fire[: grid.shape[0], : grid.shape[1]] = grid
         self._action_mask = self._mask()
-        return {"fire": fire, "targets": targets, "target_mask": tmask, "drones": drones,
-                "action_mask": self._action_mask.copy(), "slot": int(obs.slot)}
+        return {
+            "fire": fire,
+            "targets": targets,
+            "target_mask": tmask,
+            "drones": drones,
+            "action_mask": self._action_mask.copy(),
+            "slot": int(obs.slot),
+        }
 
 
 def make_env(**kwargs) -> gym.Env:
@@ -371,8 +412,9 @@ BASE_RGB = (255, 255, 255)
 DRONE_RGB = (20, 20, 20)
 
 
-def draw_fleet(img: np.ndarray, base_rc: np.ndarray, paths: list, rows: int, cols: int,
-               drones_at: np.ndarray | None = None) -> np.ndarray:
+def draw_fleet(
+    img: np.ndarray, base_rc: np.ndarray, paths: list, rows: int, cols: int, drones_at: np.ndarray | None = None
+) -> np.ndarray:
     """The frame `img` (uint8 [H, W, 3] of a rows x cols grid) with each flown sortie of `paths` (base
     row, col, cell row, col, dropped) as a line from its base to its cell ending in a drop mark, and
     each base as a white square holding one dark dot per drone based there (`drones_at`: the count
@@ -405,8 +447,12 @@ def draw_fleet(img: np.ndarray, base_rc: np.ndarray, paths: list, rows: int, col
         side = int(np.ceil(np.sqrt(k))) if k else 0
         for m in range(k):  # the base's drones as a small grid of dots inside its square
             dy, dx = divmod(m, side)
-            box(y - half + (dy + 0.5) * 2 * half / side, x - half + (dx + 0.5) * 2 * half / side,
-                max(0.5, 0.35 * half / side), DRONE_RGB)
+            box(
+                y - half + (dy + 0.5) * 2 * half / side,
+                x - half + (dx + 0.5) * 2 * half / side,
+                max(0.5, 0.35 * half / side),
+                DRONE_RGB,
+            )
     return img
 
 
@@ -442,8 +488,15 @@ class PlannerPolicy:
     naming the planner, the slot and the scenario; `last` is the latest call's `Checked` (result,
     wall-clock seconds, whether it overran the time limit)."""
 
-    def __init__(self, env: gym.Env, planner: str | Callable = "greedy", *, time_limit: float = 30.0,
-                 gap: float = 1e-3, seed: int = 0):
+    def __init__(
+        self,
+        env: gym.Env,
+        planner: str | Callable = "greedy",
+        *,
+        time_limit: float = 30.0,
+        gap: float = 1e-3,
+        seed: int = 0,
+    ):
         from pyroswarm import argcheck
         from pyroswarm.plan.checked import resolve
 
@@ -460,8 +513,15 @@ class PlannerPolicy:
         from pyroswarm.plan.checked import run_checked
 
         m = self.env.mission
-        self.last = run_checked(self.planner, self.label, self.env.instance, time_limit=self.time_limit, gap=self.gap,
-                                seed=self.seed, where=f", slot {m.slot} of {m.scenario.general.name}")
+        self.last = run_checked(
+            self.planner,
+            self.label,
+            self.env.instance,
+            time_limit=self.time_limit,
+            gap=self.gap,
+            seed=self.seed,
+            where=f", slot {m.slot} of {m.scenario.general.name}",
+        )
         return self.env.action_from_plan(self.last.result)
 
 

@@ -58,14 +58,20 @@ class FireSwarmParallel(ParallelEnv):
         shared = self.env.observation_space.spaces
         k = self.env.k
         drone = shared["drones"]
-        self._obs_space = spaces.Dict({
-            "fire": shared["fire"], "targets": shared["targets"], "target_mask": shared["target_mask"],
-            "drones": drone, "slot": shared["slot"],
-            "drone": spaces.Box(drone.low[0], drone.high[0], dtype=drone.dtype),
-            "mask": spaces.MultiBinary(k + 1),
-        })
-        self._act_space = {a: spaces.MultiDiscrete(np.full(self.env.s, k + 1, dtype=np.int64))
-                           for a in self.possible_agents}
+        self._obs_space = spaces.Dict(
+            {
+                "fire": shared["fire"],
+                "targets": shared["targets"],
+                "target_mask": shared["target_mask"],
+                "drones": drone,
+                "slot": shared["slot"],
+                "drone": spaces.Box(drone.low[0], drone.high[0], dtype=drone.dtype),
+                "mask": spaces.MultiBinary(k + 1),
+            }
+        )
+        self._act_space = {
+            a: spaces.MultiDiscrete(np.full(self.env.s, k + 1, dtype=np.int64)) for a in self.possible_agents
+        }
         self._obs_spaces = {a: self._obs_space for a in self.possible_agents}
 
     def observation_space(self, agent: str) -> spaces.Space:  # the same object every call, as PettingZoo asks
@@ -80,8 +86,15 @@ class FireSwarmParallel(ParallelEnv):
         for a in self.agents:
             l = self._index[a]
             row = obs["action_mask"][l]
-            out[a] = {"fire": obs["fire"], "targets": obs["targets"], "target_mask": obs["target_mask"],
-                      "drones": obs["drones"], "slot": obs["slot"], "drone": obs["drones"][l], "mask": row.copy()}
+            out[a] = {
+                "fire": obs["fire"],
+                "targets": obs["targets"],
+                "target_mask": obs["target_mask"],
+                "drones": obs["drones"],
+                "slot": obs["slot"],
+                "drone": obs["drones"][l],
+                "mask": row.copy(),
+            }
             infos[a] = {"action_mask": tuple(row.copy() for _ in range(self.env.s)), "dropped": int(dropped[l])}
         return out, infos
 
@@ -89,8 +102,11 @@ class FireSwarmParallel(ParallelEnv):
         options = dict(options or {})
         unknown = sorted(set(options) - set(RESET_OPTIONS), key=str)
         if unknown:
-            warnings.warn(f"FireSwarm parallel env: reset options {', '.join(map(repr, unknown))} ignored; "
-                          f"it takes {', '.join(RESET_OPTIONS)}", stacklevel=2)
+            warnings.warn(
+                f"FireSwarm parallel env: reset options {', '.join(map(repr, unknown))} ignored; "
+                f"it takes {', '.join(RESET_OPTIONS)}",
+                stacklevel=2,
+            )
             for key in unknown:
                 options.pop(key)
         obs, _ = self.env.reset(seed=seed, options=options)

@@ -21,8 +21,9 @@ def _read_csv(path: Path) -> list[dict]:
         with open(path, newline="") as fh:
             return list(csv.DictReader(fh))
     except OSError as exc:
-        raise InputError(f"{path}: cannot read it ({exc.strerror}); --run needs a folder `pyroswarm run` wrote") \
-            from None
+        raise InputError(
+            f"{path}: cannot read it ({exc.strerror}); --run needs a folder `pyroswarm run` wrote"
+        ) from None
 
 
 def replay_to_slot(run: str | Path, slot: int, *, planner_features: bool = True):
@@ -50,8 +51,10 @@ def replay_to_slot(run: str | Path, slot: int, *, planner_features: bool = True)
     obs, _ = env.reset(seed=int(summary["seed"]))
     for k in range(slot + 1):
         if obs.instance.n_cells != int(slots[k]["burning"]):
-            raise InputError(f"{run}: replaying its plans, slot {k} starts with {obs.instance.n_cells} burning "
-                             f"cells, slots.csv says {slots[k]['burning']} (written by another pyroswarm?)")
+            raise InputError(
+                f"{run}: replaying its plans, slot {k} starts with {obs.instance.n_cells} burning "
+                f"cells, slots.csv says {slots[k]['burning']} (written by another pyroswarm?)"
+            )
         if k == slot:
             break
         inst = obs.instance
@@ -61,8 +64,10 @@ def replay_to_slot(run: str | Path, slot: int, *, planner_features: bool = True)
         for row in by_slot.get(k, []):
             cell = int(row["cell"]) - 1  # sorties.csv names cells by their 1-based Cell2Fire id
             if cell not in index or row["base"] not in base:
-                raise InputError(f"{run / 'sorties.csv'}: slot {k} has a sortie to cell {row['cell']} from base "
-                                 f"{row['base']}, which the replayed slot does not have")
+                raise InputError(
+                    f"{run / 'sorties.csv'}: slot {k} has a sortie to cell {row['cell']} from base "
+                    f"{row['base']}, which the replayed slot does not have"
+                )
             plan.append(Sortie(int(row["drone"]), base[row["base"]], index[cell], int(row["order"])))
         obs, *_ = env.step(plan)
     return env, summary

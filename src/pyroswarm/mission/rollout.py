@@ -39,12 +39,19 @@ def _base_instance(world, state, battery, busy):
     """A slot instance without predictor or future terms: greedy needs only the geometry and fleet."""
     from pyroswarm.mission.world import slot_instance
 
-    return slot_instance(world, state, battery, np.ones(len(battery), dtype=bool), None, busy_minutes=busy,
-                         lookahead="slot", threat=False)
+    return slot_instance(
+        world,
+        state,
+        battery,
+        np.ones(len(battery), dtype=bool),
+        None,
+        busy_minutes=busy,
+        lookahead="slot",
+        threat=False,
+    )
 
 
-def simulate(ctx, inst: SlotInstance, sorties: list[Sortie], rng: np.random.Generator,
-             noise: float | None) -> float:
+def simulate(ctx, inst: SlotInstance, sorties: list[Sortie], rng: np.random.Generator, noise: float | None) -> float:
     """Realised cost of flying `sorties` now and greedy after, to the horizon, for one draw."""
     from pyroswarm.mission.delivery import sample_tau, sample_tau_at
     from pyroswarm.mission.env import advance
@@ -67,8 +74,11 @@ def simulate(ctx, inst: SlotInstance, sorties: list[Sortie], rng: np.random.Gene
         # this slot: every candidate on the same draw of every cell (common random numbers; its copula
         # is computed once for all of them). Later slots, where the runs' fires differ anyway: only the
         # planned cells' times, as the slot's full copula would be most of the run's cost
-        tau = sample_tau(cur.mu, cur.sigma, rng) if cur is inst else \
-            sample_tau_at(cur.mu, cur.sigma, np.unique([x.cell for x in plan]), rng)
+        tau = (
+            sample_tau(cur.mu, cur.sigma, rng)
+            if cur is inst
+            else sample_tau_at(cur.mu, cur.sigma, np.unique([x.cell for x in plan]), rng)
+        )
         r = advance(world, state, battery, cur, plan, tau, busy)
         battery, busy = r.battery, r.busy
         cost += w.base * len({g.sortie.base for g in r.legs if g.flown}) + w.move * float(r.flown.sum())
@@ -98,8 +108,9 @@ def _greedy(inst: SlotInstance) -> list[Sortie]:
 def _minus(inst: SlotInstance, mip: list[Sortie], n: int) -> list[tuple[str, list[Sortie]]]:
     """mip-ccro's plan without each of its n least valuable cells (by the value of the future), one at a time."""
     cells = sorted({s.cell for s in mip}, key=lambda i: (inst.future[i] if inst.future is not None else 0.0, i))
-    return [(f"mip-ccro-minus-{i}", order_sorties(inst, [(s.drone, s.cell) for s in mip if s.cell != i]))
-            for i in cells[:n]]
+    return [
+        (f"mip-ccro-minus-{i}", order_sorties(inst, [(s.drone, s.cell) for s in mip if s.cell != i])) for i in cells[:n]
+    ]
 
 
 def _unique(out: list[tuple[str, list[Sortie]]]) -> list[tuple[str, list[Sortie]]]:
@@ -164,6 +175,8 @@ def check(ctx, inst: SlotInstance, plan: list[Sortie], *, seed: int, samples: in
     if full[0] and mean[best] >= mean[0] - 1e-9 * max(1.0, abs(mean[0])):  # the model's plan wins ties
         best = 0
     return cands[best][1], cands[best][0], {name: float(m) for (name, _), m in zip(cands, mean, strict=True)}
+
+
 def sample_draw(seed: int, slot: int, k: int, ros_cv: float) -> tuple[np.random.SeedSequence, float | None]:
     """Sample k of a slot: the seed of its delivery-time draws, and its ROS noise factor (None without
     ROS noise)."""
@@ -179,8 +192,9 @@ def draw_costs(ctx, inst: SlotInstance, plans: list[list[Sortie]], seed: int, k:
     return np.array([simulate(ctx, inst, p, np.random.default_rng(draw), noise) for p in plans])
 
 
-def plan_rollout(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3, seed: int = 0, *,
-                 samples: int = SAMPLES) -> PlanResult:
+def plan_rollout(
+    inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3, seed: int = 0, *, samples: int = SAMPLES
+) -> PlanResult:
     from pyroswarm.plan.feasibility import nothing_to_do
 
     t0 = time.perf_counter()
@@ -189,8 +203,10 @@ def plan_rollout(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3
         return empty
     ctx = inst.context
     if ctx is None:
-        raise InputError("planner rollout simulates the rest of the mission: run it with `pyroswarm run` or "
-                         "`bench`, not on a single slot")
+        raise InputError(
+            "planner rollout simulates the rest of the mission: run it with `pyroswarm run` or "
+            "`bench`, not on a single slot"
+        )
     from pyroswarm.plan.planners import checked_budget
 
     cands = candidates(inst, *checked_budget(time_limit, gap), seed)
@@ -201,7 +217,11 @@ def plan_rollout(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3
         costs = np.vstack([costs, draw_costs(ctx, inst, [plan for _, plan in cands], seed, k)])
     mean = costs.mean(axis=0)
     best = int(np.argmin(mean))
-    return PlanResult.from_plan("rollout", Status.HEURISTIC, inst, cands[best][1],
-                                runtime_s=time.perf_counter() - t0,
-                                reason=f"{cands[best][0]} of {len(cands)} candidates, {costs.shape[0]} samples, "
-                                       f"mean cost {mean[best]:.1f}")
+    return PlanResult.from_plan(
+        "rollout",
+        Status.HEURISTIC,
+        inst,
+        cands[best][1],
+        runtime_s=time.perf_counter() - t0,
+        reason=f"{cands[best][0]} of {len(cands)} candidates, {costs.shape[0]} samples, mean cost {mean[best]:.1f}",
+    )

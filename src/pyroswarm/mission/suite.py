@@ -98,8 +98,7 @@ def _in_path(sim, state, ignitions: list[int], reach: int) -> np.ndarray:
     return np.flatnonzero(reached)
 
 
-def _communities(rng: np.random.Generator, lsc, ignitions: list[int], land_seed: int,
-                 path: np.ndarray) -> dict | None:
+def _communities(rng: np.random.Generator, lsc, ignitions: list[int], land_seed: int, path: np.ndarray) -> dict | None:
     """The landscape keys of 1-4 communities of 4-16 cells, each cell worth one of COMMUNITY_VALUES,
     grown from cells of the fire's free path `path` (`_in_path`), as many as fit there (None if not
     even one fits)."""
@@ -137,8 +136,9 @@ def draw_scenario(seed: int, k: int, kind: str = "random") -> SuiteScenario:
     rng = np.random.default_rng([int(seed), int(k), VALUES_SUITE] if valued else [int(seed), int(k)])
     name = f"{'values' if valued else 'suite'}{seed}-{k:03d}"
     for _ in range(50):
-        values: dict[str, dict] = {"": {"name": name, "seed": int(rng.integers(0, 2**31 - 1)),
-                                        "slot_minutes": 60, "horizon_slots": 12}}
+        values: dict[str, dict] = {
+            "": {"name": name, "seed": int(rng.integers(0, 2**31 - 1)), "slot_minutes": 60, "horizon_slots": 12}
+        }
         if not valued and rng.random() < 0.4:  # values: generated landscapes only (communities)
             inst = str(rng.choice(BUNDLED))
             lsc = load_instance(inst)
@@ -147,12 +147,26 @@ def draw_scenario(seed: int, k: int, kind: str = "random") -> SuiteScenario:
         else:
             size = int(rng.integers(2, 11)) * 10
             fuels = [str(f) for f in rng.choice(FUELS, size=int(rng.integers(1, 4)), replace=False)]
-            land = {"generator": "patchy", "rows": size, "cols": size, "cell_size_m": 100.0,
-                    "fuel_types": fuels, "nonfuel_fraction": round(float(rng.uniform(0.0, 0.2)), 3),
-                    "relief_m": float(rng.choice([0.0, 0.0, 30.0, 80.0])), "seed": int(rng.integers(0, 2**31 - 1))}
-            lsc = generate_patchy(size, size, np.random.default_rng(land["seed"]), fuel_types=tuple(fuels),
-                                  nonfuel_fraction=land["nonfuel_fraction"], relief_m=land["relief_m"],
-                                  cell_size_m=100.0, name=name)
+            land = {
+                "generator": "patchy",
+                "rows": size,
+                "cols": size,
+                "cell_size_m": 100.0,
+                "fuel_types": fuels,
+                "nonfuel_fraction": round(float(rng.uniform(0.0, 0.2)), 3),
+                "relief_m": float(rng.choice([0.0, 0.0, 30.0, 80.0])),
+                "seed": int(rng.integers(0, 2**31 - 1)),
+            }
+            lsc = generate_patchy(
+                size,
+                size,
+                np.random.default_rng(land["seed"]),
+                fuel_types=tuple(fuels),
+                nonfuel_fraction=land["nonfuel_fraction"],
+                relief_m=land["relief_m"],
+                cell_size_m=100.0,
+                name=name,
+            )
             desc = f"generated {size}x{size} ({', '.join(fuels)})"
         if "instance" in land and rng.random() < 0.5:
             files = np.asarray(WEATHER_FILES[land["instance"]])
@@ -161,10 +175,12 @@ def draw_scenario(seed: int, k: int, kind: str = "random") -> SuiteScenario:
             wx = replace(read_weather(lsc.resolve(wfile), label=wfile), hold_last=True)
             desc += f", weather {wfile}"
         else:
-            weather = {"ws_kmh": round(float(rng.uniform(0.0, 40.0)), 1),
-                       "wd_deg": float(rng.integers(0, 8) * 45),
-                       "ffmc": round(float(rng.uniform(85.0, 94.0)), 1),
-                       "bui": round(float(rng.uniform(30.0, 120.0)), 1)}
+            weather = {
+                "ws_kmh": round(float(rng.uniform(0.0, 40.0)), 1),
+                "wd_deg": float(rng.integers(0, 8) * 45),
+                "ffmc": round(float(rng.uniform(85.0, 94.0)), 1),
+                "bui": round(float(rng.uniform(30.0, 120.0)), 1),
+            }
             wx = constant_weather(weather["ws_kmh"], weather["wd_deg"], weather["ffmc"], weather["bui"])
             desc += f", wind {weather['ws_kmh']:g} km/h from {weather['wd_deg']:g} deg"
         burnable = np.flatnonzero(lsc.burnable)
@@ -182,11 +198,11 @@ def draw_scenario(seed: int, k: int, kind: str = "random") -> SuiteScenario:
             continue
         cells = state.cells()[0]
         fire = np.argwhere((cells != UNBURNED) & (cells != NONFUEL))  # burning, burned or quenched
-        rr, cc = np.mgrid[0:lsc.rows, 0:lsc.cols]
+        rr, cc = np.mgrid[0 : lsc.rows, 0 : lsc.cols]
         grid = np.stack([rr.reshape(-1), cc.reshape(-1)], axis=1)
         d = np.full(grid.shape[0], np.inf)
         for a in range(0, fire.shape[0], 256):  # chunks keep a 100x100 map's distances small
-            f = fire[a:a + 256]
+            f = fire[a : a + 256]
             d = np.minimum(d, np.sqrt(((grid[:, None, :] - f[None, :, :]) ** 2).sum(axis=2)).min(axis=1))
         d *= lsc.cell_size_m
         ok = np.flatnonzero((d >= SAFE_DISTANCE_M + 2 * lsc.cell_size_m) & (d <= BASE_MAX_DISTANCE_M))
@@ -197,8 +213,10 @@ def draw_scenario(seed: int, k: int, kind: str = "random") -> SuiteScenario:
         # values: fleets that cannot put every fire out at once, so that where they fly first decides
         n_drones = int(rng.integers(max(4, n_bases), VALUES_MAX_DRONES + 1 if valued else 51))
         split = np.ones(n_bases, dtype=int) + rng.multinomial(n_drones - n_bases, np.ones(n_bases) / n_bases)
-        bases = [{"name": chr(ord("A") + j), "row": int(r), "col": int(c), "drones": int(n)}
-                 for j, ((r, c), n) in enumerate(zip(spots, split, strict=True))]
+        bases = [
+            {"name": chr(ord("A") + j), "row": int(r), "col": int(c), "drones": int(n)}
+            for j, ((r, c), n) in enumerate(zip(spots, split, strict=True))
+        ]
         if "generator" in land:
             vrng = np.random.default_rng([int(seed), int(k), VALUES_STREAM])
             comm = None
@@ -209,8 +227,10 @@ def draw_scenario(seed: int, k: int, kind: str = "random") -> SuiteScenario:
             if comm is not None:
                 land = {**land, **comm}
                 n_comm = len(comm["community_rc"])
-                desc += (f"; {n_comm} communit{'y' if n_comm == 1 else 'ies'} in the fire's path, of "
-                         f"{comm['community_cells']} cells worth {comm['community_value']:g}")
+                desc += (
+                    f"; {n_comm} communit{'y' if n_comm == 1 else 'ies'} in the fire's path, of "
+                    f"{comm['community_cells']} cells worth {comm['community_value']:g}"
+                )
         values["landscape"] = land
         values["weather"] = weather
         values["ignition"] = {"cells": ign}
@@ -219,8 +239,10 @@ def draw_scenario(seed: int, k: int, kind: str = "random") -> SuiteScenario:
         values["objective"] = {"burn": round(float(rng.uniform(1.0, 10.0)), 1)}
         values["safety"] = {"safe_distance_m": SAFE_DISTANCE_M, "risk": 0.05}
         values["spread"] = {"ros_cv": float(rng.choice([0.0, 0.2]))}
-        comment = (f"{kind} suite {seed}, scenario {k}: {desc}; {len(ign)} ignition(s), found after {delay} h; "
-                   f"{n_bases} base(s), {n_drones} drones")
+        comment = (
+            f"{kind} suite {seed}, scenario {k}: {desc}; {len(ign)} ignition(s), found after {delay} h; "
+            f"{n_bases} base(s), {n_drones} drones"
+        )
         return SuiteScenario(name, toml_text(values, bases, comment, digits=6))
     raise InputError(f"suite {seed}: scenario {k} could not be drawn in 50 tries")
 

@@ -30,8 +30,14 @@ class FireSwarmVectorEnv(SyncVectorEnv):
     the scenario's horizon), their fire spread batched; otherwise a `SyncVectorEnv` (same spaces,
     reset, autoreset modes, `call`, `render`)."""
 
-    def __init__(self, num_envs: int = 1, *, autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
-                 copy: bool = True, **kwargs):
+    def __init__(
+        self,
+        num_envs: int = 1,
+        *,
+        autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
+        copy: bool = True,
+        **kwargs,
+    ):
         from pyroswarm import argcheck
 
         num_envs = argcheck.integer("FireSwarm-v0 vector env", "num_envs", num_envs, 1, 4096)
@@ -59,22 +65,30 @@ class FireSwarmVectorEnv(SyncVectorEnv):
                 infos = self._add_info(infos, env_info, i)
             else:
                 if mode == AutoresetMode.DISABLED and self._autoreset_envs[i]:
-                    raise InputError(f"FireSwarm-v0 vector env: env {i} ended; reset it (options reset_mask) "
-                                     "before stepping it with autoreset_mode DISABLED")
+                    raise InputError(
+                        f"FireSwarm-v0 vector env: env {i} ended; reset it (options reset_mask) "
+                        "before stepping it with autoreset_mode DISABLED"
+                    )
                 pending[i] = self.envs[i]._fly(action)
         self._spread([self.envs[i].mission for i in pending])
         for i, flown in pending.items():
             env = self.envs[i]
-            (self._env_obs[i], self._rewards[i], self._terminations[i], self._truncations[i],
-             env_info) = env._settle(flown)
+            (self._env_obs[i], self._rewards[i], self._terminations[i], self._truncations[i], env_info) = env._settle(
+                flown
+            )
             if mode == AutoresetMode.SAME_STEP and (self._terminations[i] or self._truncations[i]):
                 infos = self._add_info(infos, {"final_obs": self._env_obs[i], "final_info": env_info}, i)
                 self._env_obs[i], env_info = env.reset()
             infos = self._add_info(infos, env_info, i)
         self._observations = concatenate(self.single_observation_space, self._env_obs, self._observations)
         self._autoreset_envs = np.logical_or(self._terminations, self._truncations)
-        return (deepcopy(self._observations) if self.copy else self._observations, np.copy(self._rewards),
-                np.copy(self._terminations), np.copy(self._truncations), infos)
+        return (
+            deepcopy(self._observations) if self.copy else self._observations,
+            np.copy(self._rewards),
+            np.copy(self._terminations),
+            np.copy(self._truncations),
+            infos,
+        )
 
     @staticmethod
     def _spread(missions: list) -> None:

@@ -54,9 +54,17 @@ def build_world(scn: Scenario) -> World:
         except InputError as exc:  # the instance's own file and line, after the key that named it
             raise InputError(f"{where}: landscape.instance: {exc}") from None
     else:
-        lsc = generate_patchy(lv.rows, lv.cols, np.random.default_rng(lv.seed), fuel_types=lv.fuel_types,
-                              nonfuel_fraction=lv.nonfuel_fraction, relief_m=lv.relief_m,
-                              cell_size_m=lv.cell_size_m, name=scn.name, fuel_system=lv.fuel_system)
+        lsc = generate_patchy(
+            lv.rows,
+            lv.cols,
+            np.random.default_rng(lv.seed),
+            fuel_types=lv.fuel_types,
+            nonfuel_fraction=lv.nonfuel_fraction,
+            relief_m=lv.relief_m,
+            cell_size_m=lv.cell_size_m,
+            name=scn.name,
+            fuel_system=lv.fuel_system,
+        )
     wv = scn.weather
     if wv.file is not None:
         p = weather_path(scn, lsc.folder)
@@ -85,15 +93,21 @@ def build_world(scn: Scenario) -> World:
     drone_base = []
     for j, b in enumerate(scn.bases):
         if not (b.row < lsc.rows and b.col < lsc.cols):
-            raise InputError(f"{where}: fleet.bases[{j}] ({b.name}) at row {b.row}, col {b.col} is off the "
-                             f"{lsc.rows}x{lsc.cols} grid")
+            raise InputError(
+                f"{where}: fleet.bases[{j}] ({b.name}) at row {b.row}, col {b.col} is off the "
+                f"{lsc.rows}x{lsc.cols} grid"
+            )
         if lsc.cell_id(b.row, b.col) in ids:
-            raise InputError(f"{where}: fleet.bases[{j}] ({b.name}) at row {b.row}, col {b.col} is on an ignition "
-                             f"cell (a base must be outside the fire)")
+            raise InputError(
+                f"{where}: fleet.bases[{j}] ({b.name}) at row {b.row}, col {b.col} is on an ignition "
+                f"cell (a base must be outside the fire)"
+            )
         base_rc.append((b.row, b.col))
         drone_base += [j] * b.drones
-    sim = FireSimulator(lsc, EngineSettings(period_minutes=scn.general.slot_minutes, ros_cv=scn.spread.ros_cv,
-                                            moisture=wv.fuel_moisture))
+    sim = FireSimulator(
+        lsc,
+        EngineSettings(period_minutes=scn.general.slot_minutes, ros_cv=scn.spread.ros_cv, moisture=wv.fuel_moisture),
+    )
     return World(scn, lsc, weather, tuple(ids), np.array(base_rc), np.array(drone_base, dtype=np.int64), sim)
 
 
@@ -116,8 +130,16 @@ def _with_values(scn: Scenario, lsc: Landscape, ignitions: list[int]) -> Landsca
             raise InputError(f"{scn.path}: landscape.values: {exc}") from None
     if count:
         try:
-            value = place_communities(lsc, ignitions, count, lv.community_cells, lv.community_value,
-                                      lv.seed, base=value, centres=lv.community_rc)
+            value = place_communities(
+                lsc,
+                ignitions,
+                count,
+                lv.community_cells,
+                lv.community_value,
+                lv.seed,
+                base=value,
+                centres=lv.community_rc,
+            )
         except InputError as exc:
             raise InputError(f"{scn.path}: {exc}") from None
     return replace(lsc, value=value)
@@ -134,9 +156,18 @@ def ignite(world: World, seed: int | None = None, cells: list[int] | None = None
     return state
 
 
-def slot_instance(world: World, state: FireState, battery: np.ndarray, available: np.ndarray,
-                  surrogate: ConvexSurrogate | None, busy_minutes: np.ndarray | None = None, *,
-                  seed: int = 0, lookahead: str | None = None, threat: bool = True) -> SlotInstance:
+def slot_instance(
+    world: World,
+    state: FireState,
+    battery: np.ndarray,
+    available: np.ndarray,
+    surrogate: ConvexSurrogate | None,
+    busy_minutes: np.ndarray | None = None,
+    *,
+    seed: int = 0,
+    lookahead: str | None = None,
+    threat: bool = True,
+) -> SlotInstance:
     """The planning instance of the slot starting at `state` (simulation 0). With the default
     objective.lookahead = "mission", the value of the future comes from engine runs over the next
     objective.future_slots slots (`pyroswarm.mission.future`; `seed` draws their ROS noise) and a cell
@@ -150,23 +181,37 @@ def slot_instance(world: World, state: FireState, battery: np.ndarray, available
     epigraph = None
     if surrogate is not None:
         x = features(world.sim, state.take([0]))[0]
-        epigraph = surrogate.epigraph_near(x, np.flatnonzero(burning.reshape(-1)), world.landscape.value,
-                                           state.ever_ignited()[0])
+        epigraph = surrogate.epigraph_near(
+            x, np.flatnonzero(burning.reshape(-1)), world.landscape.value, state.ever_ignited()[0]
+        )
     d = s.delivery
     o = s.objective
     from pyroswarm.plan.threat import fire_threat
 
     # for greedy-threat (threat=False: callers whose planner never reads it, as rollout's inner greedy)
     threat = fire_threat(world.sim, state, world.landscape.value) if threat else None
-    inst = build_instance(burning, state.intensity()[0], world.landscape.cell_size_m, world.base_rc,
-                          tuple(b.name for b in s.bases), world.drone_base, battery, available,
-                          slot_minutes=s.general.slot_minutes, speed_m_per_min=s.fleet.speed_m_per_min,
-                          battery_range_m=s.fleet.battery_range_m,
-                          kw_per_drop=s.drops.intensity_kw_per_m_per_drop,
-                          safe_distance_m=s.safety.safe_distance_m, risk=s.safety.risk,
-                          delivery=DeliveryModel(d.mean_minutes, d.cv, d.correlation_length_m),
-                          weights=Weights(o.burn, o.base, o.move), epigraph=epigraph,
-                          busy_minutes=busy_minutes, quenched_value=quenched_value, threat=threat)
+    inst = build_instance(
+        burning,
+        state.intensity()[0],
+        world.landscape.cell_size_m,
+        world.base_rc,
+        tuple(b.name for b in s.bases),
+        world.drone_base,
+        battery,
+        available,
+        slot_minutes=s.general.slot_minutes,
+        speed_m_per_min=s.fleet.speed_m_per_min,
+        battery_range_m=s.fleet.battery_range_m,
+        kw_per_drop=s.drops.intensity_kw_per_m_per_drop,
+        safe_distance_m=s.safety.safe_distance_m,
+        risk=s.safety.risk,
+        delivery=DeliveryModel(d.mean_minutes, d.cv, d.correlation_length_m),
+        weights=Weights(o.burn, o.base, o.move),
+        epigraph=epigraph,
+        busy_minutes=busy_minutes,
+        quenched_value=quenched_value,
+        threat=threat,
+    )
     if not mission:
         return inst
     from pyroswarm.mission.future import slot_future
@@ -174,7 +219,16 @@ def slot_instance(world: World, state: FireState, battery: np.ndarray, available
     # a receding window: the fire does not stop at the mission's horizon, so every slot values the
     # same number of slots ahead (default horizon_slots - 1, what the first slot sees)
     left = s.objective.future_slots or int(s.general.horizon_slots) - 1
-    future = slot_future(world.sim, state.take([0]), world.landscape.value, left, inst, world.base_rc,
-                         s.drops.intensity_kw_per_m_per_drop, samples=o.future_samples, seed=seed,
-                         holdover=o.holdover)
+    future = slot_future(
+        world.sim,
+        state.take([0]),
+        world.landscape.value,
+        left,
+        inst,
+        world.base_rc,
+        s.drops.intensity_kw_per_m_per_drop,
+        samples=o.future_samples,
+        seed=seed,
+        holdover=o.holdover,
+    )
     return replace(inst, future=future)

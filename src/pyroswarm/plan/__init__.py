@@ -27,6 +27,20 @@ def build_model(instance: SlotInstance, *, chance: bool = True, sortie_cap: int 
     return build(instance, chance=chance, sortie_cap=sortie_cap)
 
 
-__all__ = ["PLANNERS", "DeliveryModel", "PlanResult", "Planner", "SlotInstance", "Sortie", "Status", "Weights",
-           "build_instance", "build_model", "check_plan", "get_planner", "order_sorties", "register_planner",
-           "solve"]
+__all__ = [
+    "PLANNERS",
+    "DeliveryModel",
+    "PlanResult",
+    "Planner",
+    "SlotInstance",
+    "Sortie",
+    "Status",
+    "Weights",
+    "build_instance",
+    "build_model",
+    "check_plan",
+    "get_planner",
+    "order_sorties",
+    "register_planner",
+    "solve",
+]

@@ -63,8 +63,9 @@ def plan_benders(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3
         key = bset.tobytes()
         if key not in evaluated:
             start = polished_start(replace(inst, base_safe=inst.base_safe & bset), time_limit=0.25 * left())
-            evaluated[key] = solve_slot(inst, "benders", chance=True, time_limit=left(), gap=gap, seed=seed,
-                                        fixed_bases=bset, start=start)
+            evaluated[key] = solve_slot(
+                inst, "benders", chance=True, time_limit=left(), gap=gap, seed=seed, fixed_bases=bset, start=start
+            )
         res = evaluated[key]
         q = res.burn + res.move
         q_dual = q if res.dual_bound is None else min(q, res.dual_bound - w_base * int(bset.sum()))
@@ -104,8 +105,13 @@ def plan_benders(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3
         if res.objective < best_total:
             best_total, best = res.objective, res
     gap = max(0.0, (best_total - bound) / max(abs(best_total), 1e-9)) if np.isfinite(bound) else None
-    return PlanResult.from_plan("benders", status if best.status != Status.TIME_LIMIT else Status.TIME_LIMIT, inst,
-                                best.sorties, gap=gap, dual_bound=bound if np.isfinite(bound) else None,
-                                runtime_s=time.perf_counter() - t0,
-                                reason=f"{iterations} integer subproblems, {lp_rounds} relaxation rounds over "
-                                       f"{int(safe.sum())} safe bases")
+    return PlanResult.from_plan(
+        "benders",
+        status if best.status != Status.TIME_LIMIT else Status.TIME_LIMIT,
+        inst,
+        best.sorties,
+        gap=gap,
+        dual_bound=bound if np.isfinite(bound) else None,
+        runtime_s=time.perf_counter() - t0,
+        reason=f"{iterations} integer subproblems, {lp_rounds} relaxation rounds over {int(safe.sum())} safe bases",
+    )

@@ -97,8 +97,11 @@ def contract_problem(inst: SlotInstance, res) -> str | None:
             return f"{key} {v!r} is not a number"
     if not isinstance(res.sorties, list | tuple):
         return f"sorties is a {type(res.sorties).__name__}, expected a list of pyroswarm.plan.Sortie"
-    sizes = {"drone": (inst.n_drones, "the fleet has drones"), "base": (inst.n_bases, "the slot has bases"),
-             "cell": (inst.n_cells, "the slot's burning cells are")}
+    sizes = {
+        "drone": (inst.n_drones, "the fleet has drones"),
+        "base": (inst.n_bases, "the slot has bases"),
+        "cell": (inst.n_cells, "the slot's burning cells are"),
+    }
     for k, s in enumerate(res.sorties):
         if not isinstance(s, Sortie):
             return f"sortie {k} is a {type(s).__name__}, expected a pyroswarm.plan.Sortie"
@@ -133,13 +136,31 @@ def check_result(name: str, inst: SlotInstance, res, *, where: str = "") -> Plan
     if abs(claim - parts.objective) > CLAIM_TOL * max(1.0, abs(parts.objective)):
         note = f"claimed objective {claim:.6g}, scored {parts.objective:.6g}"
         reason = f"{reason}; {note}" if reason else note
-    return replace(res, status=Status(res.status), sorties=sorties, objective=parts.objective, burn=parts.burn,
-                   base=parts.base, move=parts.move, predicted_burn=parts.predicted_burn, claimed_objective=claim,
-                   reason=reason)
+    return replace(
+        res,
+        status=Status(res.status),
+        sorties=sorties,
+        objective=parts.objective,
+        burn=parts.burn,
+        base=parts.base,
+        move=parts.move,
+        predicted_burn=parts.predicted_burn,
+        claimed_objective=claim,
+        reason=reason,
+    )
 
 
-def run_checked(fn: Callable, name: str, inst: SlotInstance, *, time_limit: float, gap: float, seed: int,
-                options: dict | None = None, where: str = "") -> Checked:
+def run_checked(
+    fn: Callable,
+    name: str,
+    inst: SlotInstance,
+    *,
+    time_limit: float,
+    gap: float,
+    seed: int,
+    options: dict | None = None,
+    where: str = "",
+) -> Checked:
     """Call planner `fn` (called `name`) on `inst` and check what it returns (`check_result`), timed.
     An exception from the planner is a PlannerError naming it and `where`; a SolverError it raises
     keeps its kind under the same prefix, and an InputError (exit 2, e.g. a scenario key the slot's
@@ -171,7 +192,9 @@ def resolve(where: str, planner) -> tuple[Callable, str]:
     if callable(planner) and not isinstance(planner, str):
         return planner, planner_label(planner)
     if not isinstance(planner, str) or not planner.strip():
-        raise InputError(f"{where}: planner must be a planner name (str), e.g. 'greedy' or "
-                         f"'package.module:function', or a function (instance, *, time_limit, gap, seed) -> "
-                         f"PlanResult, got {argcheck.shown(planner)}")
+        raise InputError(
+            f"{where}: planner must be a planner name (str), e.g. 'greedy' or "
+            f"'package.module:function', or a function (instance, *, time_limit, gap, seed) -> "
+            f"PlanResult, got {argcheck.shown(planner)}"
+        )
     return get_planner(planner), planner

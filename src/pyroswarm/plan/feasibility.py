@@ -26,8 +26,9 @@ def nothing_to_do(name: str, inst: SlotInstance, reason: str, t0: float) -> Plan
         why = "no burning cell is reachable from a safe base"
     else:
         return None
-    return PlanResult.from_plan(name, Status.NOTHING_TO_DO, inst, [], runtime_s=time.perf_counter() - t0,
-                                reason=reason or why)
+    return PlanResult.from_plan(
+        name, Status.NOTHING_TO_DO, inst, [], runtime_s=time.perf_counter() - t0, reason=reason or why
+    )
 
 
 def greedy_pairs(inst: SlotInstance, order: np.ndarray | None = None) -> list[tuple[int, int]]:
@@ -37,7 +38,7 @@ def greedy_pairs(inst: SlotInstance, order: np.ndarray | None = None) -> list[tu
     near = np.where(usable, d_drone, np.inf).min(axis=1)
     loads: dict[int, list[int]] = {}
     pairs = []
-    for i in (np.argsort(near, kind="stable") if order is None else order):
+    for i in np.argsort(near, kind="stable") if order is None else order:
         i = int(i)
         if not np.isfinite(near[i]):
             if order is None:

@@ -48,8 +48,15 @@ def repair(inst: SlotInstance, pairs: np.ndarray, genome: np.ndarray) -> list[tu
     return [(l, i) for l, cells in chosen.items() for i in cells]
 
 
-def plan_ga(inst: SlotInstance, time_limit: float = 5.0, gap: float = 0.0, seed: int = 0, *,
-            population: int = 40, generations: int = 200) -> PlanResult:
+def plan_ga(
+    inst: SlotInstance,
+    time_limit: float = 5.0,
+    gap: float = 0.0,
+    seed: int = 0,
+    *,
+    population: int = 40,
+    generations: int = 200,
+) -> PlanResult:
     """GA with a wall-clock budget (`time_limit` seconds) or `generations`, whichever ends first."""
     import pygad
 
@@ -69,13 +76,31 @@ def plan_ga(inst: SlotInstance, time_limit: float = 5.0, gap: float = 0.0, seed:
     def on_generation(_ga):
         return "stop" if time.perf_counter() - t0 > time_limit else None
 
-    ga = pygad.GA(num_generations=generations, num_parents_mating=max(2, population // 2), fitness_func=fitness,
-                  initial_population=init, gene_space=[0, 1], gene_type=int, parent_selection_type="tournament",
-                  K_tournament=3, keep_elitism=2, crossover_type="uniform", mutation_type="random",
-                  mutation_probability=min(0.2, 2.0 / len(pairs) + 0.01), random_seed=int(seed),
-                  on_generation=on_generation, suppress_warnings=True)
+    ga = pygad.GA(
+        num_generations=generations,
+        num_parents_mating=max(2, population // 2),
+        fitness_func=fitness,
+        initial_population=init,
+        gene_space=[0, 1],
+        gene_type=int,
+        parent_selection_type="tournament",
+        K_tournament=3,
+        keep_elitism=2,
+        crossover_type="uniform",
+        mutation_type="random",
+        mutation_probability=min(0.2, 2.0 / len(pairs) + 0.01),
+        random_seed=int(seed),
+        on_generation=on_generation,
+        suppress_warnings=True,
+    )
     ga.run()
     best, _, _ = ga.best_solution()
     sorties = order_sorties(inst, repair(inst, pairs, best))
-    return PlanResult.from_plan("ga", Status.HEURISTIC, inst, sorties, runtime_s=time.perf_counter() - t0,
-                                reason=f"{ga.generations_completed} generations")
+    return PlanResult.from_plan(
+        "ga",
+        Status.HEURISTIC,
+        inst,
+        sorties,
+        runtime_s=time.perf_counter() - t0,
+        reason=f"{ga.generations_completed} generations",
+    )

@@ -27,8 +27,10 @@ class DeliveryModel:
 
     def __post_init__(self):
         if self.mean_minutes <= 0 or self.cv < 0 or self.correlation_length_m <= 0:
-            raise InputError(f"delivery: mean_minutes and correlation_length_m must be > 0 and cv >= 0, got "
-                             f"{self.mean_minutes}, {self.correlation_length_m}, {self.cv}")
+            raise InputError(
+                f"delivery: mean_minutes and correlation_length_m must be > 0 and cv >= 0, got "
+                f"{self.mean_minutes}, {self.correlation_length_m}, {self.cv}"
+            )
 
     def moments(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(mu [I], Sigma [I, I]) for targets at xy [I, 2] metres."""
@@ -181,8 +183,9 @@ class SlotInstance:
         return u & (u.sum(axis=1) >= self.drops_needed)[:, None]
 
 
-def segment_blocked(base_xy: np.ndarray, cell_xy: np.ndarray, burning_rc: np.ndarray, shape: tuple[int, int],
-                    cell_size_m: float) -> np.ndarray:
+def segment_blocked(
+    base_xy: np.ndarray, cell_xy: np.ndarray, burning_rc: np.ndarray, shape: tuple[int, int], cell_size_m: float
+) -> np.ndarray:
     """bool [I, J]: the straight path from base j to burning cell i crosses another burning cell.
 
     The segment is sampled every quarter cell; a sample inside a burning cell other than i blocks it.
@@ -206,20 +209,41 @@ def segment_blocked(base_xy: np.ndarray, cell_xy: np.ndarray, burning_rc: np.nda
     return (burning.reshape(-1)[flat] & (flat != own)).any(axis=2)
 
 
-def build_instance(burning: np.ndarray, intensity_kw_m: np.ndarray, cell_size_m: float, base_rc: np.ndarray,
-                   base_names: tuple[str, ...], drone_base: np.ndarray, battery: np.ndarray, available: np.ndarray, *,
-                   slot_minutes: float, speed_m_per_min: float, battery_range_m: float, kw_per_drop: float,
-                   safe_distance_m: float, risk: float, delivery: DeliveryModel = DeliveryModel(),
-                   weights: Weights = Weights(), epigraph: Epigraph | None = None,
-                   busy_minutes: np.ndarray | None = None, future: np.ndarray | None = None,
-                   quenched_value: np.ndarray | None = None, threat: np.ndarray | None = None) -> SlotInstance:
+def build_instance(
+    burning: np.ndarray,
+    intensity_kw_m: np.ndarray,
+    cell_size_m: float,
+    base_rc: np.ndarray,
+    base_names: tuple[str, ...],
+    drone_base: np.ndarray,
+    battery: np.ndarray,
+    available: np.ndarray,
+    *,
+    slot_minutes: float,
+    speed_m_per_min: float,
+    battery_range_m: float,
+    kw_per_drop: float,
+    safe_distance_m: float,
+    risk: float,
+    delivery: DeliveryModel = DeliveryModel(),
+    weights: Weights = Weights(),
+    epigraph: Epigraph | None = None,
+    busy_minutes: np.ndarray | None = None,
+    future: np.ndarray | None = None,
+    quenched_value: np.ndarray | None = None,
+    threat: np.ndarray | None = None,
+) -> SlotInstance:
     """Make the slot instance from a fire state (burning bool [R, C], intensity kW/m [R, C]) and a fleet.
     A drone busy for the whole slot (busy_minutes >= slot_minutes) is unavailable. threat: [I] as
     `SlotInstance.threat`, in the order of np.flatnonzero(burning)."""
     if not 0 < risk < 1:
         raise InputError(f"safety.risk must be in (0, 1), got {risk}")
-    for name, v in (("slot_minutes", slot_minutes), ("speed_m_per_min", speed_m_per_min),
-                    ("battery_range_m", battery_range_m), ("kw_per_drop", kw_per_drop)):
+    for name, v in (
+        ("slot_minutes", slot_minutes),
+        ("speed_m_per_min", speed_m_per_min),
+        ("battery_range_m", battery_range_m),
+        ("kw_per_drop", kw_per_drop),
+    ):
         if not 0 < v < np.inf:
             raise InputError(f"{name} must be a positive finite number, got {v}")
     if not 0 <= safe_distance_m < np.inf:
@@ -239,13 +263,29 @@ def build_instance(burning: np.ndarray, intensity_kw_m: np.ndarray, cell_size_m:
     if busy_minutes is not None:
         busy_minutes = np.maximum(0.0, np.asarray(busy_minutes, dtype=np.float64))
         available = available & (busy_minutes < slot_minutes)
-    return SlotInstance(cells=cells, cell_xy=cell_xy, drops_needed=need, base_xy=base_xy, base_names=tuple(base_names),
-                        base_safe=base_safe, drone_base=np.asarray(drone_base, dtype=np.int64),
-                        battery=np.asarray(battery, dtype=np.float64), available=available,
-                        dist_m=dist, reach=reach, mu=mu, sigma=sigma, slot_minutes=slot_minutes,
-                        speed_m_per_min=speed_m_per_min, battery_range_m=battery_range_m, risk=risk,
-                        safe_distance_m=safe_distance_m, weights=weights, epigraph=epigraph,
-                        busy_minutes=busy_minutes,
-                        future=None if future is None else np.asarray(future, dtype=np.float64),
-                        quenched_value=None if quenched_value is None else np.asarray(quenched_value, np.float64),
-                        threat=None if threat is None else np.asarray(threat, dtype=np.float64))
+    return SlotInstance(
+        cells=cells,
+        cell_xy=cell_xy,
+        drops_needed=need,
+        base_xy=base_xy,
+        base_names=tuple(base_names),
+        base_safe=base_safe,
+        drone_base=np.asarray(drone_base, dtype=np.int64),
+        battery=np.asarray(battery, dtype=np.float64),
+        available=available,
+        dist_m=dist,
+        reach=reach,
+        mu=mu,
+        sigma=sigma,
+        slot_minutes=slot_minutes,
+        speed_m_per_min=speed_m_per_min,
+        battery_range_m=battery_range_m,
+        risk=risk,
+        safe_distance_m=safe_distance_m,
+        weights=weights,
+        epigraph=epigraph,
+        busy_minutes=busy_minutes,
+        future=None if future is None else np.asarray(future, dtype=np.float64),
+        quenched_value=None if quenched_value is None else np.asarray(quenched_value, np.float64),
+        threat=None if threat is None else np.asarray(threat, dtype=np.float64),
+    )

@@ -102,8 +102,9 @@ def whole_cells(inst: SlotInstance, pairs: list[tuple[int, int]]) -> list[tuple[
     return out
 
 
-def improve_plan(inst: SlotInstance, pairs: list[tuple[int, int]], *, time_limit: float = 2.0,
-                 max_iters: int = 1000) -> list[tuple[int, int]]:
+def improve_plan(
+    inst: SlotInstance, pairs: list[tuple[int, int]], *, time_limit: float = 2.0, max_iters: int = 1000
+) -> list[tuple[int, int]]:
     """Local search from a feasible plan (a list of (drone, cell) pairs; partial cells are removed
     first); returns a whole-cell plan that is feasible and no worse. Deterministic (no random draw,
     no clock unless time_limit is reached)."""
@@ -209,9 +210,13 @@ def improve_plan(inst: SlotInstance, pairs: list[tuple[int, int]], *, time_limit
                     plan = add_plan(i_in, b2, set(), extra)
                     if plan is None:
                         continue
-                    est = (toggle[i_out] + toggle[i_in] + plan[0]
-                           - sum(2.0 * w.move * drones[l].d[i_out] for l in ls_out)
-                           - w.base * sum(1 for j in range(inst.n_bases) if base_n[j] > 0 and b2[j] == 0))
+                    est = (
+                        toggle[i_out]
+                        + toggle[i_in]
+                        + plan[0]
+                        - sum(2.0 * w.move * drones[l].d[i_out] for l in ls_out)
+                        - w.base * sum(1 for j in range(inst.n_bases) if base_n[j] > 0 and b2[j] == 0)
+                    )
                     if est < -_TOL:
                         mv = [(l, i_out, -1) for l in ls_out if l not in plan[1]]
                         mv += [(l, i_out, i_in) if l in ls_out else (l, -1, i_in) for l in plan[1]]
@@ -219,7 +224,7 @@ def improve_plan(inst: SlotInstance, pairs: list[tuple[int, int]], *, time_limit
         # make room: add a valuable cell with drones that each give up one cell for it (a removed
         # cell is lost by all its drones: whole cells)
         if holders and adds:
-            for i_in in sorted(adds, key=lambda i: toggle[i])[:2 * SWAP_CANDIDATES]:
+            for i_in in sorted(adds, key=lambda i: toggle[i])[: 2 * SWAP_CANDIDATES]:
                 opts = []  # (cost, drone, cell it gives up or -1)
                 for l in drone_ids:
                     dr = drones[l]

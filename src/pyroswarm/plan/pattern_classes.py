@@ -59,8 +59,12 @@ class _Class:
         base_t = 0.0
         while True:
             new_ss = ss + 2.0 * s + np.diag(self.sigma)
-            t = (nom + self.nominal - np.maximum(dmax, self.d) / self.alpha
-                 + self.kappa * np.sqrt(np.maximum(new_ss, 0.0)))
+            t = (
+                nom
+                + self.nominal
+                - np.maximum(dmax, self.d) / self.alpha
+                + self.kappa * np.sqrt(np.maximum(new_ss, 0.0))
+            )
             ok = (~sel) & (profit > _TOL) & (t <= self.time - _TOL) & (2.0 * (dist + self.d) <= self.battery - _TOL)
             if not ok.any():
                 return out
@@ -143,11 +147,12 @@ class _Class:
             self.hot = (rows, inc[rows])
         return pats, max(0.0, float(val.max()))
 
-    def _top(self, inc: sparse.csr_matrix, val: np.ndarray, rho: float, rows: np.ndarray | None = None
-             ) -> list[tuple[int, ...]]:
+    def _top(
+        self, inc: sparse.csr_matrix, val: np.ndarray, rho: float, rows: np.ndarray | None = None
+    ) -> list[tuple[int, ...]]:
         """The COLUMNS patterns (rows of inc, sorted cell ids) of largest profit val above rho."""
         top = np.flatnonzero(val > rho + 1e-7)  # the columns that price out: few, so this is faster
-        if len(top) > COLUMNS:                  # than partitioning all of val
+        if len(top) > COLUMNS:  # than partitioning all of val
             top = top[np.argpartition(-val[top], COLUMNS - 1)[:COLUMNS]]
         top = top[np.argsort(-val[top], kind="stable")]
         if rows is not None:
@@ -156,7 +161,7 @@ class _Class:
         ptr, idx = inc.indptr, inc.indices
         # (greedy constructions' columns as well made the integer programs slower, not better:
         # seeds 2 and 7 of docs/plan.md's goal row took twice as long for the same plans)
-        return [tuple(sorted(int(i) for i in self.cells[idx[ptr[p]:ptr[p + 1]]])) for p in top]
+        return [tuple(sorted(int(i) for i in self.cells[idx[ptr[p] : ptr[p + 1]]])) for p in top]
 
     def search(self, profit: np.ndarray, rho: float, cap: int) -> tuple[list[tuple[int, ...]], float] | None:
         """Exact pricing for a class too big to enumerate: the COLUMNS most profitable feasible patterns
@@ -319,8 +324,10 @@ class _Walk:
         are not built (None)."""
         last, sets, nom, dist, ss = level
         d = self.d
-        end = np.minimum(np.searchsorted(self.least, self.room(level), side="right"),
-                         np.searchsorted(d, 0.5 * (self.c.battery - _TOL) - dist, side="right"))
+        end = np.minimum(
+            np.searchsorted(self.least, self.room(level), side="right"),
+            np.searchsorted(d, 0.5 * (self.c.battery - _TOL) - dist, side="right"),
+        )
         count = np.maximum(end - last - 1, 0)  # positions last+1 .. end-1 may still fit
         if count.sum() > cap:
             return None

@@ -17,8 +17,9 @@ if TYPE_CHECKING:
     from pyroswarm.plan.pattern_classes import _Class
 
 
-def _deal(inst: SlotInstance, cls: list[_Class], used: list[tuple[int, tuple[int, ...], int]],
-          on: set[int] | None = None) -> list[tuple[int, int]]:
+def _deal(
+    inst: SlotInstance, cls: list[_Class], used: list[tuple[int, tuple[int, ...], int]], on: set[int] | None = None
+) -> list[tuple[int, int]]:
     """(drone, cell) pairs from patterns with counts ((class, cells, count)): each pattern dealt to
     that many of its class's drones, cells outside `on` (when given) left out, then `whole_cells`:
     surplus drops removed (each cell keeps its ceil(g) nearest drones: fewer sorties only loosen C1
@@ -42,8 +43,9 @@ class _Background:
 
         self.holder: dict = {}
         self.result, self.error = None, None
-        self.thread = threading.Thread(target=self._run, args=(fn, args, dict(kw, holder=self.holder)),
-                                       daemon=True, name="pyroswarm-columns")
+        self.thread = threading.Thread(
+            target=self._run, args=(fn, args, dict(kw, holder=self.holder)), daemon=True, name="pyroswarm-columns"
+        )
         self.thread.start()
 
     def _run(self, fn, args, kw) -> None:
@@ -71,10 +73,19 @@ class _Background:
         return self.result
 
 
-def solve_columns(inst: SlotInstance, cls: list[_Class], cols: list[tuple[int, tuple[int, ...]]],
-                  start: list[tuple[int, int]], *, time_limit: float, seed: int = 0,
-                  fixed_bases: np.ndarray | None = None, fixed_y: np.ndarray | None = None,
-                  stop_at: float | None = None, holder: dict | None = None) -> list[tuple[int, int]]:
+def solve_columns(
+    inst: SlotInstance,
+    cls: list[_Class],
+    cols: list[tuple[int, tuple[int, ...]]],
+    start: list[tuple[int, int]],
+    *,
+    time_limit: float,
+    seed: int = 0,
+    fixed_bases: np.ndarray | None = None,
+    fixed_y: np.ndarray | None = None,
+    stop_at: float | None = None,
+    holder: dict | None = None,
+) -> list[tuple[int, int]]:
     """The master as an integer program over the columns cols ((class index, sorted cells) pairs):
     y binary, pattern counts integer, in SCIP, started from `start`'s patterns (which must be among
     the columns). The solution's patterns are dealt to the class's drones and surplus drops removed
@@ -113,8 +124,12 @@ def solve_columns(inst: SlotInstance, cls: list[_Class], cols: list[tuple[int, t
     b = {}
     for j in range(inst.n_bases):
         lo = hi = float(bool(fixed_bases[j])) if fixed_bases is not None else None
-        b[j] = m.addVar(f"b{j}", vtype="B", lb=lo if lo is not None else 0.0,
-                        ub=0.0 if not inst.base_safe[j] else (hi if hi is not None else 1.0))
+        b[j] = m.addVar(
+            f"b{j}",
+            vtype="B",
+            lb=lo if lo is not None else 0.0,
+            ub=0.0 if not inst.base_safe[j] else (hi if hi is not None else 1.0),
+        )
     lam = [m.addVar(f"p{p}", vtype="I", lb=0.0, ub=float(len(cls[k].drones))) for p, (k, _) in enumerate(cols)]
     cover: dict[int, list] = {i: [] for i in y}
     for p, (_, pat) in enumerate(cols):
@@ -138,8 +153,9 @@ def solve_columns(inst: SlotInstance, cls: list[_Class], cols: list[tuple[int, t
             m.addCons(z[q] >= scip.quicksum(terms[q]) + float(ep.c[q]))
         burn = w.burn * scip.quicksum(float(ep.obj[q]) * z[q] for q in np.flatnonzero(ep.obj))
     burn = burn + w.burn * scip.quicksum(float(coef[i]) * v for i, v in y.items() if coef[i] != 0.0)
-    move = scip.quicksum(float(2.0 * w.move * inst.dist_m[list(pat), cls[k].j].sum()) * lam[p]
-                         for p, (k, pat) in enumerate(cols))
+    move = scip.quicksum(
+        float(2.0 * w.move * inst.dist_m[list(pat), cls[k].j].sum()) * lam[p] for p, (k, pat) in enumerate(cols)
+    )
     m.setObjective(burn + w.base * scip.quicksum(b.values()) + move, "minimize")
     # the start as a complete solution
     index = {col: p for p, col in enumerate(cols)}

@@ -162,14 +162,24 @@ class _Master:
         vals += [-1.0] * ny
         self.n0 = ny + nz + nb + ny
         self.n_rows = ny + nz + nk
-        self.rhs = np.concatenate([np.zeros(ny), -np.asarray(ep.c, dtype=np.float64) if nz else np.zeros(0),
-                                   np.zeros(nk)])
-        self.c_fixed = np.concatenate([w.burn * coef[cand], w.burn * np.asarray(ep.obj, dtype=np.float64) if nz else [],
-                                       w.base * np.ones(nb), penalty * np.ones(ny)])
+        self.rhs = np.concatenate(
+            [np.zeros(ny), -np.asarray(ep.c, dtype=np.float64) if nz else np.zeros(0), np.zeros(nk)]
+        )
+        self.c_fixed = np.concatenate(
+            [
+                w.burn * coef[cand],
+                w.burn * np.asarray(ep.obj, dtype=np.float64) if nz else [],
+                w.base * np.ones(nb),
+                penalty * np.ones(ny),
+            ]
+        )
         base_lo = np.zeros(nb) if fixed_bases is None else np.asarray(fixed_bases, dtype=np.float64)
         base_hi = np.where(inst.base_safe, 1.0 if fixed_bases is None else base_lo, 0.0)
-        self.bounds_rest = ([(0.0, None)] * nz + [(min(lo, hi), hi) for lo, hi in zip(base_lo, base_hi, strict=True)]
-                            + [(0.0, None)] * ny)
+        self.bounds_rest = (
+            [(0.0, None)] * nz
+            + [(min(lo, hi), hi) for lo, hi in zip(base_lo, base_hi, strict=True)]
+            + [(0.0, None)] * ny
+        )
         self.cols: list[tuple[int, tuple[int, ...]]] = []
         self.seen: set[tuple[int, tuple[int, ...]]] = set()
         self.rounds = 0
@@ -186,8 +196,15 @@ class _Master:
         lower[ny:] = [lo for lo, _ in self.bounds_rest]
         h.addVars(self.n0, lower, upper)
         h.changeColsCost(self.n0, np.arange(self.n0, dtype=np.int32), self.c_fixed)
-        h.addRows(self.n_rows, np.full(self.n_rows, -inf), self.rhs, ar.nnz, ar.indptr[:-1].astype(np.int32),
-                  ar.indices.astype(np.int32), ar.data)
+        h.addRows(
+            self.n_rows,
+            np.full(self.n_rows, -inf),
+            self.rhs,
+            ar.nnz,
+            ar.indptr[:-1].astype(np.int32),
+            ar.indices.astype(np.int32),
+            ar.data,
+        )
         self.inf = inf
         self.kOptimal = highspy.HighsModelStatus.kOptimal
         self.groups = need_groups(need[cand])
@@ -216,18 +233,19 @@ class _Master:
         """Add the base rows (see __init__) that the LP solution x breaks; returns how many. None where
         opening every half-open base fully would raise the LP by less than `room`: there the cuts
         cannot matter to the gap, and their rows only slow the LPs."""
-        b = x[self.ny + self.nz:self.ny + self.nz + self.nb]
+        b = x[self.ny + self.nz : self.ny + self.nz + self.nb]
         half = (b > 1e-6) & (b < 1.0 - 1e-6)
         if self.inst.weights.base * float((1.0 - b[half]).sum()) < room:
             return 0
         flown: dict[tuple[int, int], float] = {}
-        for (k, pat), v in zip(self.cols, x[self.n0:], strict=False):
+        for (k, pat), v in zip(self.cols, x[self.n0 :], strict=False):
             if v > 1e-9:
                 for i in pat:
                     flown[i, self.cls[k].j] = flown.get((i, self.cls[k].j), 0.0) + float(v)
         need = self.inst.drops_needed
-        new = [(i, j) for (i, j), v in sorted(flown.items())
-               if (i, j) not in self.base_row and v > need[i] * b[j] + 1e-6]
+        new = [
+            (i, j) for (i, j), v in sorted(flown.items()) if (i, j) not in self.base_row and v > need[i] * b[j] + 1e-6
+        ]
         for i, j in new:
             cols = [self.n0 + c for c, (k, pat) in enumerate(self.cols) if self.cls[k].j == j and i in pat]
             idx = np.array([self.ny + self.nz + j] + cols, dtype=np.int32)
@@ -235,9 +253,17 @@ class _Master:
             self.base_row[i, j] = self.n_rows + len(self.base_row)
         return len(new)
 
-    def generate(self, lo: np.ndarray, hi: np.ndarray, deadline: float, max_rounds: int = 500,
-                 stop: tuple[float, float] | None = None, basis=None, full: bool = False,
-                 groups: tuple[np.ndarray, np.ndarray] | None = None) -> dict:
+    def generate(
+        self,
+        lo: np.ndarray,
+        hi: np.ndarray,
+        deadline: float,
+        max_rounds: int = 500,
+        stop: tuple[float, float] | None = None,
+        basis=None,
+        full: bool = False,
+        groups: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> dict:
         """Column generation with y in [lo, hi] (over candidate cells) and the group counts in groups
         (lower, upper; None: free): until no column prices out
         (exact classes), the round limit, the deadline, or (stop = (objective, gap)) a bound that
@@ -247,12 +273,17 @@ class _Master:
         bound (the best Lagrangian bound of the rounds, valid for this y box), last (the last round's),
         rc (y's reduced costs there), y [n_cells], lam, converged, basis (the last LP's)."""
         h = self.h
-        h.changeColsBounds(self.ny, np.arange(self.ny, dtype=np.int32), np.asarray(lo, dtype=np.float64),
-                           np.asarray(hi, dtype=np.float64))
+        h.changeColsBounds(
+            self.ny,
+            np.arange(self.ny, dtype=np.int32),
+            np.asarray(lo, dtype=np.float64),
+            np.asarray(hi, dtype=np.float64),
+        )
         if self.groups:
             gl, gu = self.free_groups() if groups is None else groups
-            h.changeRowsBounds(len(self.groups), self.group_rows, np.asarray(gl, dtype=np.float64),
-                               np.asarray(gu, dtype=np.float64))
+            h.changeRowsBounds(
+                len(self.groups), self.group_rows, np.asarray(gl, dtype=np.float64), np.asarray(gu, dtype=np.float64)
+            )
         if basis is not None:
             cols, rows = basis
             start = self._highspy.HighsBasis()
@@ -282,7 +313,7 @@ class _Master:
             marg = -np.asarray(sol.row_dual)
             pi = np.zeros(self.inst.n_cells)
             pi[self.cand] = np.maximum(marg[: self.ny], 0.0)
-            rho = np.maximum(marg[self.ny + self.nz:self.ny + self.nz + self.nk], 0.0)
+            rho = np.maximum(marg[self.ny + self.nz : self.ny + self.nz + self.nk], 0.0)
             # a base row's dual (<= 0) prices cell i for the patterns of that base's classes
             at_base = None
             if self.base_row:
@@ -304,8 +335,15 @@ class _Master:
             y = np.zeros(self.inst.n_cells)
             y[self.cand] = x[: self.ny]
             lagrange -= 1e-7 * max(1.0, abs(lagrange))
-            out.update(lp=lp, y=y, lam=x[self.n0:], bound=max(out["bound"], lagrange), last=lagrange,
-                       rc=np.asarray(sol.col_dual)[: self.ny], slack=float(x[self.n0 - self.ny:self.n0].sum()))
+            out.update(
+                lp=lp,
+                y=y,
+                lam=x[self.n0 :],
+                bound=max(out["bound"], lagrange),
+                last=lagrange,
+                rc=np.asarray(sol.col_dual)[: self.ny],
+                slack=float(x[self.n0 - self.ny : self.n0].sum()),
+            )
             if stop is not None and rel_gap(stop[0], out["bound"]) <= stop[1]:
                 return out  # the bound already proves the plan stop[0] within the gap stop[1]
             if not added:
@@ -371,8 +409,14 @@ def _fractional(v: np.ndarray) -> np.ndarray:
     return (v > 1e-6) & (v < 1 - 1e-6)
 
 
-def _branch(yc: np.ndarray, lo: np.ndarray, hi: np.ndarray, grp: tuple[np.ndarray, np.ndarray],
-            groups: list[np.ndarray], need: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, tuple]]:
+def _branch(
+    yc: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    grp: tuple[np.ndarray, np.ndarray],
+    groups: list[np.ndarray],
+    need: np.ndarray,
+) -> list[tuple[np.ndarray, np.ndarray, tuple]]:
     """A branch-and-price node's two children, as (lo, hi, group bounds) (the caller explores the one of
     lower bound first): on the count of a group (`_Master`) whose count is fractional at the node's y (yc, over the
     candidate cells; need: their drops), the most fractional weighted by its drops, count >= ceil
@@ -428,9 +472,16 @@ class PatternPlan:
     seconds: float = 0.0
 
 
-def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit: float = 5.0,
-                 max_rounds: int = 200, seed: int = 0, fixed_bases: np.ndarray | None = None,
-                 gap: float = 1e-3) -> PatternPlan:
+def pattern_plan(
+    inst: SlotInstance,
+    start: list[tuple[int, int]],
+    *,
+    time_limit: float = 5.0,
+    max_rounds: int = 200,
+    seed: int = 0,
+    fixed_bases: np.ndarray | None = None,
+    gap: float = 1e-3,
+) -> PatternPlan:
     """A whole-cell plan (list of (drone, cell) pairs) from drone patterns, never worse than the plan
     `start`, and a lower bound on the slot's optimum (`PatternPlan`). fixed_bases (bool [J]): bases
     open or shut as given (Benders' subproblem).
@@ -498,9 +549,12 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
     if root["lp"] < best - gap * abs(best):
         share = ROOT_IP_LOOSE if gap >= LOOSE_GAP else ROOT_IP
         args = (inst, cls, list(master.cols), start)
-        kw = dict(seed=seed, fixed_bases=fixed_bases,
-                  time_limit=max(0.05, min(share * time_limit, deadline - time.perf_counter())),
-                  stop_at=root["bound"] * (1.0 + gap) if root["bound"] > 0 else None)
+        kw = dict(
+            seed=seed,
+            fixed_bases=fixed_bases,
+            time_limit=max(0.05, min(share * time_limit, deadline - time.perf_counter())),
+            stop_at=root["bound"] * (1.0 + gap) if root["bound"] > 0 else None,
+        )
         if root["converged"] and gap < LOOSE_GAP:
             # Not for a loose gap: there the branch and price often proves the gap first with a worse
             # plan, and stopping SCIP then gave the bundled 300-cell fire (1 %) 20 % more flying
@@ -545,8 +599,16 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
             node is one of the tree's, so its bound stays in the final one if its plan is not within
             the gap (not for the y-dive's leaf, whose bound is its own branch's only)."""
             nonlocal best, best_pairs
-            pairs = solve_columns(inst, cls, master.cols, [], seed=seed, fixed_bases=fixed_bases, fixed_y=np.round(y),
-                                  time_limit=max(0.05, min(0.1 * time_limit, deadline - time.perf_counter())))
+            pairs = solve_columns(
+                inst,
+                cls,
+                master.cols,
+                [],
+                seed=seed,
+                fixed_bases=fixed_bases,
+                fixed_y=np.round(y),
+                time_limit=max(0.05, min(0.1 * time_limit, deadline - time.perf_counter())),
+            )
             obj = score(inst, order_sorties(inst, pairs)).objective
             if rel_gap(obj, b) > gap:  # (a dive at most DIVE of the time, as SCIP's program above has 0.1)
                 used = master.dive(y, min(deadline, time.perf_counter() + DIVE * time_limit))
@@ -592,8 +654,13 @@ def pattern_plan(inst: SlotInstance, start: list[tuple[int, int]], *, time_limit
                 if node["y"] is not None and node["converged"] and node["slack"] > 1e-6 and lo[q] == 1.0:
                     lo[q] = hi[q] = 0.0
                     node = master.generate(lo, hi, end, max_rounds, basis=last["basis"])
-                if (node["y"] is None or not node["converged"] or node["slack"] > 1e-6
-                        or rel_gap(best, node["lp"]) <= gap or node["lp"] >= best):
+                if (
+                    node["y"] is None
+                    or not node["converged"]
+                    or node["slack"] > 1e-6
+                    or rel_gap(best, node["lp"]) <= gap
+                    or node["lp"] >= best
+                ):
                     return
 
         def closed(b: float) -> bool:

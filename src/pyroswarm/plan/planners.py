@@ -33,8 +33,14 @@ PlannerFn = Planner | Callable[..., PlanResult]
 def plan_none(inst: SlotInstance, time_limit: float = 0.0, gap: float = 0.0, seed: int = 0) -> PlanResult:
     """No drones fly (the counterfactual)."""
     t0 = time.perf_counter()
-    return PlanResult.from_plan("none", Status.NOTHING_TO_DO if inst.n_cells == 0 else Status.HEURISTIC, inst, [],
-                                runtime_s=time.perf_counter() - t0, reason="no drones by design")
+    return PlanResult.from_plan(
+        "none",
+        Status.NOTHING_TO_DO if inst.n_cells == 0 else Status.HEURISTIC,
+        inst,
+        [],
+        runtime_s=time.perf_counter() - t0,
+        reason="no drones by design",
+    )
 
 
 def plain_mip_cap(inst: SlotInstance) -> int:
@@ -83,9 +89,15 @@ def plan_mip_ccro(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-
             kept = f"kept over {len(costs) - 1} engine-checked alternatives"
             res.reason = f"{res.reason}; {kept}" if res.reason else kept
         return res
-    return PlanResult.from_plan("mip-ccro", Status.HEURISTIC, inst, plan, runtime_s=time.perf_counter() - t0,
-                                reason=f"engine check: {won} ({costs[won]:.1f}) over the model's plan "
-                                       f"({costs['mip-ccro']:.1f}), mean of {samples} runs")
+    return PlanResult.from_plan(
+        "mip-ccro",
+        Status.HEURISTIC,
+        inst,
+        plan,
+        runtime_s=time.perf_counter() - t0,
+        reason=f"engine check: {won} ({costs[won]:.1f}) over the model's plan "
+        f"({costs['mip-ccro']:.1f}), mean of {samples} runs",
+    )
 
 
 def solve_mip_ccro(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3, seed: int = 0) -> PlanResult:
@@ -97,8 +109,15 @@ def solve_mip_ccro(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e
     if empty is not None:
         return empty
     start = polished_start(inst, time_limit=0.25 * time_limit)
-    res = solve_slot(inst, "mip-ccro", chance=True, time_limit=max(0.01, time_limit - (time.perf_counter() - t0)),
-                     gap=gap, seed=seed, start=start)
+    res = solve_slot(
+        inst,
+        "mip-ccro",
+        chance=True,
+        time_limit=max(0.01, time_limit - (time.perf_counter() - t0)),
+        gap=gap,
+        seed=seed,
+        start=start,
+    )
     res.runtime_s = time.perf_counter() - t0
     return res
 
@@ -108,8 +127,9 @@ def plan_mip(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3, se
     from pyroswarm.plan.scip import solve_slot
 
     t0 = time.perf_counter()
-    return nothing_to_do("mip", inst, "", t0) or solve_slot(inst, "mip", chance=False, sortie_cap=plain_mip_cap(inst),
-                                                     time_limit=time_limit, gap=gap, seed=seed)
+    return nothing_to_do("mip", inst, "", t0) or solve_slot(
+        inst, "mip", chance=False, sortie_cap=plain_mip_cap(inst), time_limit=time_limit, gap=gap, seed=seed
+    )
 
 
 def plan_greedy(inst: SlotInstance, time_limit: float = 0.0, gap: float = 0.0, seed: int = 0) -> PlanResult:
@@ -120,12 +140,20 @@ def plan_greedy(inst: SlotInstance, time_limit: float = 0.0, gap: float = 0.0, s
     empty = nothing_to_do("greedy", inst, "", t0)
     if empty is not None:
         return empty
-    return PlanResult.from_plan("greedy", Status.HEURISTIC, inst, order_sorties(inst, greedy_pairs(inst)),
-                                runtime_s=time.perf_counter() - t0)
+    return PlanResult.from_plan(
+        "greedy", Status.HEURISTIC, inst, order_sorties(inst, greedy_pairs(inst)), runtime_s=time.perf_counter() - t0
+    )
 
 
-def plan_ga(inst: SlotInstance, time_limit: float = 5.0, gap: float = 0.0, seed: int = 0, *,
-            generations: int = 200, population: int = 40) -> PlanResult:
+def plan_ga(
+    inst: SlotInstance,
+    time_limit: float = 5.0,
+    gap: float = 0.0,
+    seed: int = 0,
+    *,
+    generations: int = 200,
+    population: int = 40,
+) -> PlanResult:
     """The genetic-algorithm baseline (`pyroswarm.plan.ga`): a wall-clock budget or `generations`,
     whichever ends first."""
     from pyroswarm.plan.ga import plan_ga as run
@@ -156,9 +184,17 @@ def plan_benders(inst: SlotInstance, time_limit: float = 30.0, gap: float = 1e-3
     return run(inst, time_limit=time_limit, gap=gap, seed=seed)
 
 
-PLANNERS: dict[str, PlannerFn] = {"mip": plan_mip, "mip-ccro": plan_mip_ccro, "benders": plan_benders, "ga": plan_ga,
-                                  "greedy": plan_greedy, "greedy-threat": plan_greedy_threat, "none": plan_none,
-                                  "rollout": plan_rollout, "clairvoyant": plan_clairvoyant}
+PLANNERS: dict[str, PlannerFn] = {
+    "mip": plan_mip,
+    "mip-ccro": plan_mip_ccro,
+    "benders": plan_benders,
+    "ga": plan_ga,
+    "greedy": plan_greedy,
+    "greedy-threat": plan_greedy_threat,
+    "none": plan_none,
+    "rollout": plan_rollout,
+    "clairvoyant": plan_clairvoyant,
+}
 _BUILTIN = frozenset(PLANNERS)
 
 
@@ -174,8 +210,10 @@ def register_planner(name: str, fn: PlannerFn) -> None:
     if name in _BUILTIN:
         raise InputError(f"planner name {name!r} is a built-in planner's")
     if not callable(fn):
-        raise InputError(f"planner {name!r}: expected a function (instance, *, time_limit, gap, seed) -> "
-                         f"PlanResult, got {type(fn).__name__}")
+        raise InputError(
+            f"planner {name!r}: expected a function (instance, *, time_limit, gap, seed) -> "
+            f"PlanResult, got {type(fn).__name__}"
+        )
     PLANNERS[name] = fn
 
 
@@ -189,8 +227,9 @@ def get_planner(name: str) -> PlannerFn:
     if name in PLANNERS:
         extra = EXTRAS.get(name)
         if extra is not None and importlib.util.find_spec(extra[0]) is None:
-            raise InputError(f"planner {name!r} needs {extra[1]}, which is not installed: "
-                             f"pip install 'pyroswarm[{extra[2]}]'")
+            raise InputError(
+                f"planner {name!r} needs {extra[1]}, which is not installed: pip install 'pyroswarm[{extra[2]}]'"
+            )
         return PLANNERS[name]
     if ":" in name:
         return _from_path(name)
@@ -199,14 +238,14 @@ def get_planner(name: str) -> PlannerFn:
         try:
             fn = found.load()
         except Exception as exc:  # a broken plug-in: say which and why, in one line
-            raise InputError(f"planner {name!r} (entry point {found.value}): cannot load it "
-                             f"({type(exc).__name__}: {exc})") from None
+            raise InputError(
+                f"planner {name!r} (entry point {found.value}): cannot load it ({type(exc).__name__}: {exc})"
+            ) from None
         return _checked(name, fn)
     known = list(PLANNERS) + sorted(_entry_points())
     close = difflib.get_close_matches(name, known, n=1)
     hint = f"; did you mean {close[0]!r}?" if close else ""
-    raise InputError(f"unknown planner {name!r} (known: {', '.join(known)}; or give package.module:function)"
-                     f"{hint}")
+    raise InputError(f"unknown planner {name!r} (known: {', '.join(known)}; or give package.module:function){hint}")
 
 
 def _from_path(spec: str) -> PlannerFn:
@@ -229,8 +268,10 @@ def _from_path(spec: str) -> PlannerFn:
 
 def _checked(name: str, fn) -> PlannerFn:
     if not callable(fn):
-        raise InputError(f"planner {name!r}: expected a function (instance, *, time_limit, gap, seed) -> "
-                         f"PlanResult, got {type(fn).__name__}")
+        raise InputError(
+            f"planner {name!r}: expected a function (instance, *, time_limit, gap, seed) -> "
+            f"PlanResult, got {type(fn).__name__}"
+        )
     return fn
 
 
@@ -240,8 +281,14 @@ def _entry_points() -> dict:
     return {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP) if ep.name not in _BUILTIN}
 
 
-def solve(instance: SlotInstance, planner: str | PlannerFn = "mip-ccro", *, time_limit: float = 30.0,
-          gap: float = 1e-3, seed: int = 0) -> PlanResult:
+def solve(
+    instance: SlotInstance,
+    planner: str | PlannerFn = "mip-ccro",
+    *,
+    time_limit: float = 30.0,
+    gap: float = 1e-3,
+    seed: int = 0,
+) -> PlanResult:
     """Plan one slot with a planner given by name (`get_planner`) or as a function. The result is
     checked and re-scored (`pyroswarm.plan.checked`): a planner that raises, returns anything but a
     well-formed PlanResult or breaks a rule of `check_plan` is a PlannerError naming it. time_limit:
@@ -252,8 +299,10 @@ def solve(instance: SlotInstance, planner: str | PlannerFn = "mip-ccro", *, time
     if not isinstance(instance, SlotInstance):
         raise InputError(f"solve: instance must be a pyroswarm.plan.SlotInstance, got {argcheck.shown(instance)}")
     if not isinstance(planner, str) and not callable(planner):
-        raise InputError("solve: planner must be a planner name (str) or a function (instance, *, time_limit, gap, "
-                         f"seed) -> PlanResult, got {argcheck.shown(planner)}")
+        raise InputError(
+            "solve: planner must be a planner name (str) or a function (instance, *, time_limit, gap, "
+            f"seed) -> PlanResult, got {argcheck.shown(planner)}"
+        )
     time_limit = argcheck.time_limit("solve", time_limit)
     gap = argcheck.gap("solve", gap)
     seed = argcheck.seed("solve", seed)

@@ -51,23 +51,58 @@ class PlanResult:
     claimed_objective: float | None = None
 
     @classmethod
-    def from_plan(cls, planner: str, status: Status, inst: SlotInstance, sorties: list[Sortie], *,
-                  runtime_s: float = 0.0, gap: float | None = None, dual_bound: float | None = None,
-                  reason: str = "") -> PlanResult:
+    def from_plan(
+        cls,
+        planner: str,
+        status: Status,
+        inst: SlotInstance,
+        sorties: list[Sortie],
+        *,
+        runtime_s: float = 0.0,
+        gap: float | None = None,
+        dual_bound: float | None = None,
+        reason: str = "",
+    ) -> PlanResult:
         """The result of a plan, its objective and parts from `score` (so they cannot disagree with
         the plan): the one way the built-in planners build one."""
         parts = score(inst, sorties)
-        return cls(planner, status, list(sorties), parts.objective, parts.burn, parts.base, parts.move,
-                   parts.predicted_burn, gap=gap, dual_bound=dual_bound, runtime_s=runtime_s, reason=reason)
+        return cls(
+            planner,
+            status,
+            list(sorties),
+            parts.objective,
+            parts.burn,
+            parts.base,
+            parts.move,
+            parts.predicted_burn,
+            gap=gap,
+            dual_bound=dual_bound,
+            runtime_s=runtime_s,
+            reason=reason,
+        )
 
     def to_json(self, inst: SlotInstance) -> dict:
-        return {"planner": self.planner, "status": str(self.status), "objective": self.objective,
-                "claimed_objective": self.claimed_objective,
-                "objective_parts": {"burn": self.burn, "base": self.base, "move": self.move},
-                "predicted_burn": self.predicted_burn, "gap": self.gap, "dual_bound": self.dual_bound,
-                "runtime_s": self.runtime_s, "reason": self.reason,
-                "sorties": [{"drone": s.drone, "base": inst.base_names[s.base], "cell": int(inst.cells[s.cell]) + 1,
-                             "order": s.order} for s in self.sorties]}
+        return {
+            "planner": self.planner,
+            "status": str(self.status),
+            "objective": self.objective,
+            "claimed_objective": self.claimed_objective,
+            "objective_parts": {"burn": self.burn, "base": self.base, "move": self.move},
+            "predicted_burn": self.predicted_burn,
+            "gap": self.gap,
+            "dual_bound": self.dual_bound,
+            "runtime_s": self.runtime_s,
+            "reason": self.reason,
+            "sorties": [
+                {
+                    "drone": s.drone,
+                    "base": inst.base_names[s.base],
+                    "cell": int(inst.cells[s.cell]) + 1,
+                    "order": s.order,
+                }
+                for s in self.sorties
+            ],
+        }
 
 
 def order_sorties(inst: SlotInstance, pairs: list[tuple[int, int]]) -> list[Sortie]:

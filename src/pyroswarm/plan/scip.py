@@ -96,8 +96,10 @@ def optimize(model) -> None:
     import signal
     import threading
 
-    if threading.current_thread() is not threading.main_thread() or \
-            signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+    if (
+        threading.current_thread() is not threading.main_thread()
+        or signal.getsignal(signal.SIGINT) is not signal.default_int_handler
+    ):
         # Not ours to manage (a worker thread, or the caller handles SIGINT), but not SCIP's either: its
         # handler is the process's while it solves, so from a thread it took Ctrl-C from the main thread
         # and printed "pressed CTRL-C" on stdout, where results go. The signal is the caller's (for the
@@ -144,15 +146,20 @@ def check_coefficients(inst: SlotInstance) -> None:
         terms = (
             ("safety.risk", "the chance constraint's factor sqrt((1 - risk) / risk)", inst.kappa),
             ("fleet.speed_m_per_min", "flight minutes per metre, 1 / speed", 1.0 / inst.speed_m_per_min),
-            ("fleet.speed_m_per_min", "the longest flight's minutes, 2 x distance / speed",
-             2.0 * d / inst.speed_m_per_min),
+            (
+                "fleet.speed_m_per_min",
+                "the longest flight's minutes, 2 x distance / speed",
+                2.0 * d / inst.speed_m_per_min,
+            ),
             ("delivery.mean_minutes", "the mean delivery minutes", float(np.max(inst.mu, initial=0.0))),
             ("delivery.cv", "the delivery-time variance (min^2)", float(np.max(np.abs(inst.sigma), initial=0.0))),
         )
     for key, what, v in terms:
         if not (np.isfinite(v) and abs(v) <= COEF_MAX):
-            raise InputError(f"{key}: {what} is {v:.3g}, past the {COEF_MAX:.0e} the solver takes; give {key} a "
-                             f"value nearer its default")
+            raise InputError(
+                f"{key}: {what} is {v:.3g}, past the {COEF_MAX:.0e} the solver takes; give {key} a "
+                f"value nearer its default"
+            )
 
 
 @contextmanager
@@ -166,15 +173,28 @@ def scip_errors(what: str):
     except Exception as exc:
         if not str(exc).startswith("SCIP"):
             raise
-        raise SolverError(f"{what}: {exc} (SCIP could not solve the model; numbers far from the scenario "
-                          f"defaults, e.g. objective weights, can cause this)") from None
+        raise SolverError(
+            f"{what}: {exc} (SCIP could not solve the model; numbers far from the scenario "
+            f"defaults, e.g. objective weights, can cause this)"
+        ) from None
 
 
-def solve_slot(inst: SlotInstance, name: str, *, chance: bool = True, sortie_cap: int | None = None,
-               time_limit: float = 30.0, gap: float = 1e-3, seed: int = 0,
-               fixed_bases: np.ndarray | None = None, verbose: bool = False,
-               params: dict | None = None, start: list | None = None, dive: bool = True,
-               patterns: bool = True) -> PlanResult:
+def solve_slot(
+    inst: SlotInstance,
+    name: str,
+    *,
+    chance: bool = True,
+    sortie_cap: int | None = None,
+    time_limit: float = 30.0,
+    gap: float = 1e-3,
+    seed: int = 0,
+    fixed_bases: np.ndarray | None = None,
+    verbose: bool = False,
+    params: dict | None = None,
+    start: list | None = None,
+    dive: bool = True,
+    patterns: bool = True,
+) -> PlanResult:
     """Solve one slot. fixed_bases (bool [J]) fixes b (used by Benders' subproblem); verbose shows
     SCIP's log on stdout; start (a list of Sortie, e.g. greedy's plan) is handed to SCIP as a complete
     solution, its first incumbent; patterns (robust model with a start): first improve the start by
@@ -183,9 +203,21 @@ def solve_slot(inst: SlotInstance, name: str, *, chance: bool = True, sortie_cap
     naming the key (`check_coefficients`); SCIP's own errors a one-line SolverError (`scip_errors`)."""
     check_coefficients(inst)
     with scip_errors(f"planner {name}: the slot of {inst.n_cells} burning cells"):
-        return _solve_slot(inst, name, chance=chance, sortie_cap=sortie_cap, time_limit=time_limit, gap=gap,
-                           seed=seed, fixed_bases=fixed_bases, verbose=verbose, params=params, start=start,
-                           dive=dive, patterns=patterns)
+        return _solve_slot(
+            inst,
+            name,
+            chance=chance,
+            sortie_cap=sortie_cap,
+            time_limit=time_limit,
+            gap=gap,
+            seed=seed,
+            fixed_bases=fixed_bases,
+            verbose=verbose,
+            params=params,
+            start=start,
+            dive=dive,
+            patterns=patterns,
+        )
 
 
 def build_model(inst: SlotInstance, *, chance: bool = True, sortie_cap: int | None = None, name: str = "slot"):
@@ -203,9 +235,22 @@ def build_model(inst: SlotInstance, *, chance: bool = True, sortie_cap: int | No
     return m
 
 
-def _solve_slot(inst: SlotInstance, name: str, *, chance: bool, sortie_cap: int | None, time_limit: float,
-                gap: float, seed: int, fixed_bases: np.ndarray | None, verbose: bool, params: dict | None,
-                start: list | None, dive: bool, patterns: bool) -> PlanResult:
+def _solve_slot(
+    inst: SlotInstance,
+    name: str,
+    *,
+    chance: bool,
+    sortie_cap: int | None,
+    time_limit: float,
+    gap: float,
+    seed: int,
+    fixed_bases: np.ndarray | None,
+    verbose: bool,
+    params: dict | None,
+    start: list | None,
+    dive: bool,
+    patterns: bool,
+) -> PlanResult:
     t0 = time.perf_counter()
     bound, patterned = -np.inf, False
     if start and chance and patterns and inst.coverable().any():  # (cells _build gives a y)
@@ -213,8 +258,14 @@ def _solve_slot(inst: SlotInstance, name: str, *, chance: bool, sortie_cap: int 
         # A better start from drone patterns, and their Lagrangian bound: if it proves the start within
         # the gap, SCIP is not needed (nor its model, made only after: 2.4 ms to create one, 30 ms to
         # build it, of a slot of 0.03-0.1 s); otherwise the bound enters it as a row on the objective.
-        found = pattern_plan(inst, [(s.drone, s.cell) for s in start], seed=seed, fixed_bases=fixed_bases,
-                             time_limit=PATTERN_SHARE * time_limit, gap=gap)
+        found = pattern_plan(
+            inst,
+            [(s.drone, s.cell) for s in start],
+            seed=seed,
+            fixed_bases=fixed_bases,
+            time_limit=PATTERN_SHARE * time_limit,
+            gap=gap,
+        )
         start = order_sorties(inst, found.pairs)
         bound = found.bound
         if found.proven:
@@ -236,9 +287,17 @@ def _solve_slot(inst: SlotInstance, name: str, *, chance: bool, sortie_cap: int 
         m.setParam("limits/nodes", 1)
         optimize(m)
         if m.getStatus() == "nodelimit" and m.getGap() > gap:
-            plan = _y_dive(scip, inst, aux, chance=chance, sortie_cap=sortie_cap, fixed_bases=fixed_bases,
-                           time_limit=min(DIVE_SHARE * time_limit, time_limit - (time.perf_counter() - t0)),
-                           gap=gap, params=params)
+            plan = _y_dive(
+                scip,
+                inst,
+                aux,
+                chance=chance,
+                sortie_cap=sortie_cap,
+                fixed_bases=fixed_bases,
+                time_limit=min(DIVE_SHARE * time_limit, time_limit - (time.perf_counter() - t0)),
+                gap=gap,
+                params=params,
+            )
             if plan:
                 sol = m.createOrigSol()  # the problem is transformed by now
                 _fill(m, sol, inst, x, b, aux, plan, fixed_bases)
@@ -256,8 +315,9 @@ def _solve_slot(inst: SlotInstance, name: str, *, chance: bool, sortie_cap: int 
     sol = m.getBestSol()
     pairs = [(l, i) for (i, l), v in x.items() if m.getSolVal(sol, v) > 0.5]
     sorties = order_sorties(inst, pairs)
-    st = {"optimal": Status.OPTIMAL, "gaplimit": Status.OPTIMAL, "timelimit": Status.TIME_LIMIT}.get(status,
-                                                                                                 Status.FEASIBLE)
+    st = {"optimal": Status.OPTIMAL, "gaplimit": Status.OPTIMAL, "timelimit": Status.TIME_LIMIT}.get(
+        status, Status.FEASIBLE
+    )
     dual = max(float(m.getDualbound()), bound)
     if st == Status.TIME_LIMIT and rel_gap(score(inst, sorties).objective, dual) <= gap:
         st = Status.OPTIMAL  # the patterns' bound closes what SCIP's did not
@@ -266,8 +326,15 @@ def _solve_slot(inst: SlotInstance, name: str, *, chance: bool, sortie_cap: int 
 
 def _result(name: str, inst: SlotInstance, sorties: list, status: Status, dual: float, runtime: float) -> PlanResult:
     g = rel_gap(score(inst, sorties).objective, dual)
-    return PlanResult.from_plan(name, status, inst, sorties, gap=g if np.isfinite(g) else None,
-                                dual_bound=dual if np.isfinite(dual) else None, runtime_s=runtime)
+    return PlanResult.from_plan(
+        name,
+        status,
+        inst,
+        sorties,
+        gap=g if np.isfinite(g) else None,
+        dual_bound=dual if np.isfinite(dual) else None,
+        runtime_s=runtime,
+    )
 
 
 def _set_params(m, time_limit: float, gap: float, seed: int, params: dict | None) -> None:
@@ -291,8 +358,18 @@ def _set_params(m, time_limit: float, gap: float, seed: int, params: dict | None
         m.setParam(k, v)
 
 
-def _y_dive(scip, inst: SlotInstance, aux: dict, *, chance: bool, sortie_cap: int | None,
-            fixed_bases: np.ndarray | None, time_limit: float, gap: float, params: dict | None):
+def _y_dive(
+    scip,
+    inst: SlotInstance,
+    aux: dict,
+    *,
+    chance: bool,
+    sortie_cap: int | None,
+    fixed_bases: np.ndarray | None,
+    time_limit: float,
+    gap: float,
+    params: dict | None,
+):
     """A plan from the root LP of the slot model: the same model with y fixed where the LP's y is 0
     or 1 (fractional ones left free), solved for x. Returns (drone, cell) pairs, or None.
 
@@ -323,8 +400,9 @@ def _y_dive(scip, inst: SlotInstance, aux: dict, *, chance: bool, sortie_cap: in
     return [(l, i) for (i, l), v in x.items() if sub.getSolVal(sol, v) > 0.5]
 
 
-def _warm_start(m, inst: SlotInstance, x: dict, b: dict, aux: dict, plan: list[tuple[int, int]],
-                fixed_bases: np.ndarray | None) -> bool:
+def _warm_start(
+    m, inst: SlotInstance, x: dict, b: dict, aux: dict, plan: list[tuple[int, int]], fixed_bases: np.ndarray | None
+) -> bool:
     """Hand SCIP a plan (a list of (drone, cell) pairs) as a complete solution, its first incumbent.
     A partial solution over x and b alone is not enough: SCIP 10 ignores one whose share of unset
     variables exceeds 85 % ("unknown rate is too large"), which it is here, with the cone and predictor
@@ -337,8 +415,16 @@ def _warm_start(m, inst: SlotInstance, x: dict, b: dict, aux: dict, plan: list[t
     return bool(m.addSol(sol))
 
 
-def _fill(m, sol, inst: SlotInstance, x: dict, b: dict, aux: dict, plan: list[tuple[int, int]],
-          fixed_bases: np.ndarray | None = None) -> None:
+def _fill(
+    m,
+    sol,
+    inst: SlotInstance,
+    x: dict,
+    b: dict,
+    aux: dict,
+    plan: list[tuple[int, int]],
+    fixed_bases: np.ndarray | None = None,
+) -> None:
     """Set every variable of `_build`'s model in sol to the values a plan implies: x and b (b as fixed,
     if it is), m on each drone's farthest cell, t = slack / kappa and w = R'x, and z by the predictor's
     forward pass."""
@@ -373,8 +459,16 @@ def _fill(m, sol, inst: SlotInstance, x: dict, b: dict, aux: dict, plan: list[tu
             m.setSolVal(sol, zk, float(val))
 
 
-def _build(scip, m, inst: SlotInstance, *, chance: bool, sortie_cap: int | None,
-           fixed_bases: np.ndarray | None, relax: np.ndarray | None = None):
+def _build(
+    scip,
+    m,
+    inst: SlotInstance,
+    *,
+    chance: bool,
+    sortie_cap: int | None,
+    fixed_bases: np.ndarray | None,
+    relax: np.ndarray | None = None,
+):
     """Add the slot model to m; returns (x, b, base_rows, aux), aux holding the other variables for
     `_fill` (per drone: cells, last = the m, t and w with R; z). With relax = b_bar (float [J]), the
     model is the continuous relaxation at b = b_bar: x and m continuous, no b variables but one row per base
@@ -434,8 +528,9 @@ def _build(scip, m, inst: SlotInstance, *, chance: bool, sortie_cap: int | None,
         j = int(inst.drone_base[l])
         d = inst.dist_m[cells, j]
         xs = [x[i, l] for i in cells]
-        m.addCons(scip.quicksum(2.0 * di * v for di, v in zip(d, xs, strict=True))
-                  <= inst.battery_range_m * inst.battery[l])
+        m.addCons(
+            scip.quicksum(2.0 * di * v for di, v in zip(d, xs, strict=True)) <= inst.battery_range_m * inst.battery[l]
+        )
         last = [m.addVar(f"m{i}_{l}", vtype=vtype, lb=0.0, ub=1.0) for i in cells]
         aux["drone"][l] = {"cells": cells, "last": last}
         for mv, xv in zip(last, xs, strict=True):
@@ -525,8 +620,9 @@ def _relaxation_cut(inst: SlotInstance, b_bar: np.ndarray) -> tuple[float, np.nd
     m.setPresolve(scip.SCIP_PARAMSETTING.OFF)
     m.setHeuristics(scip.SCIP_PARAMSETTING.OFF)
     m.disablePropagation()
-    _, _, rows, aux = _build(scip, m, inst, chance=True, sortie_cap=None, fixed_bases=None,
-                        relax=np.asarray(b_bar, dtype=np.float64))
+    _, _, rows, aux = _build(
+        scip, m, inst, chance=True, sortie_cap=None, fixed_bases=None, relax=np.asarray(b_bar, dtype=np.float64)
+    )
     optimize(m)
     if m.getStatus() != "optimal":
         raise SolverError(f"the Benders relaxation did not solve (status {m.getStatus()})")
@@ -536,16 +632,18 @@ def _relaxation_cut(inst: SlotInstance, b_bar: np.ndarray) -> tuple[float, np.nd
     return float(m.getObjVal()) + aux["offset"], g
 
 
-def solve_master(base_cost: float, safe: np.ndarray, lower: float, cuts: list[tuple[float, np.ndarray]],
-                 time_limit: float = 30.0) -> tuple[np.ndarray, float, float]:
+def solve_master(
+    base_cost: float, safe: np.ndarray, lower: float, cuts: list[tuple[float, np.ndarray]], time_limit: float = 30.0
+) -> tuple[np.ndarray, float, float]:
     """Benders master: min base_cost sum b + eta, eta >= lower, b_j = 0 for unsafe bases, and for each
     cut (a0, a) the row eta >= a0 + a'b. Returns (b, bound, eta at the solution)."""
     with scip_errors("planner benders: the master problem"):
         return _solve_master(base_cost, safe, lower, cuts, time_limit)
 
 
-def _solve_master(base_cost: float, safe: np.ndarray, lower: float, cuts: list[tuple[float, np.ndarray]],
-                  time_limit: float) -> tuple[np.ndarray, float, float]:
+def _solve_master(
+    base_cost: float, safe: np.ndarray, lower: float, cuts: list[tuple[float, np.ndarray]], time_limit: float
+) -> tuple[np.ndarray, float, float]:
     scip = _scip()
     m = scip.Model("benders-master")
     m.hideOutput()
@@ -559,5 +657,4 @@ def _solve_master(base_cost: float, safe: np.ndarray, lower: float, cuts: list[t
     if m.getNSols() == 0:
         raise SolverError(f"Benders master found no solution (status {m.getStatus()})")
     sol = m.getBestSol()
-    return (np.array([m.getSolVal(sol, v) > 0.5 for v in b]), float(m.getDualbound()),
-            float(m.getSolVal(sol, eta)))
+    return (np.array([m.getSolVal(sol, v) > 0.5 for v in b]), float(m.getDualbound()), float(m.getSolVal(sol, eta)))

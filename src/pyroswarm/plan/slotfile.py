@@ -20,8 +20,20 @@ from pyroswarm.errors import InputError
 FORMAT = "pyroswarm-slot"
 VERSION = 1
 SCALARS = ("slot_minutes", "speed_m_per_min", "battery_range_m", "risk", "safe_distance_m")
-ARRAYS = ("cells", "cell_xy", "drops_needed", "base_xy", "base_safe", "drone_base", "battery", "available",
-          "dist_m", "reach", "mu", "sigma")
+ARRAYS = (
+    "cells",
+    "cell_xy",
+    "drops_needed",
+    "base_xy",
+    "base_safe",
+    "drone_base",
+    "battery",
+    "available",
+    "dist_m",
+    "reach",
+    "mu",
+    "sigma",
+)
 OPTIONAL = ("busy_minutes", "future", "quenched_value", "threat")
 EPIGRAPH = "epigraph."  # prefix of the predictor epigraph's arrays in the npz
 
@@ -40,12 +52,19 @@ def save_instance(inst, path: str | Path, meta: dict | None = None) -> tuple[Pat
         for f in dataclasses.fields(inst.epigraph):
             arrays[EPIGRAPH + f.name] = np.asarray(getattr(inst.epigraph, f.name))
     npz = path.with_suffix(".npz")
-    head = {"format": FORMAT, "version": VERSION, "arrays": npz.name,
-            **{k: float(getattr(inst, k)) for k in SCALARS},
-            "base_names": list(inst.base_names), "weights": dataclasses.asdict(inst.weights),
-            "n_cells": inst.n_cells, "n_bases": inst.n_bases, "n_drones": inst.n_drones,
-            "has": sorted(k for k in (*OPTIONAL, "epigraph") if getattr(inst, k) is not None),
-            "meta": meta or {}}
+    head = {
+        "format": FORMAT,
+        "version": VERSION,
+        "arrays": npz.name,
+        **{k: float(getattr(inst, k)) for k in SCALARS},
+        "base_names": list(inst.base_names),
+        "weights": dataclasses.asdict(inst.weights),
+        "n_cells": inst.n_cells,
+        "n_bases": inst.n_bases,
+        "n_drones": inst.n_drones,
+        "has": sorted(k for k in (*OPTIONAL, "epigraph") if getattr(inst, k) is not None),
+        "meta": meta or {},
+    }
     with staged_files(path, npz) as (tmp_json, tmp_npz):
         with open(tmp_npz, "wb") as fh:
             np.savez_compressed(fh, **arrays)
@@ -75,18 +94,19 @@ def load_instance(path: str | Path):
         kw = {k: float(head[k]) for k in SCALARS}
         kw.update({k: arrays[k] for k in ARRAYS})
         kw.update({k: arrays[k] for k in OPTIONAL if k in arrays})
-        ep = {k[len(EPIGRAPH):]: v for k, v in arrays.items() if k.startswith(EPIGRAPH)}
+        ep = {k[len(EPIGRAPH) :]: v for k, v in arrays.items() if k.startswith(EPIGRAPH)}
         if ep:
             ep["const"] = float(ep["const"])
             kw["epigraph"] = Epigraph(**ep)
         kw["base_names"] = tuple(str(b) for b in head["base_names"])
         kw["weights"] = Weights(**head["weights"])
     except (OSError, KeyError, TypeError, ValueError) as exc:
-        raise InputError(f"{path}: incomplete slot instance ({type(exc).__name__}: {exc}; arrays in {npz})") \
-            from None
+        raise InputError(f"{path}: incomplete slot instance ({type(exc).__name__}: {exc}; arrays in {npz})") from None
     inst = SlotInstance(**kw)
     said = (head.get("n_cells"), head.get("n_bases"), head.get("n_drones"))
     if (inst.n_cells, inst.n_bases, inst.n_drones) != said:
-        raise InputError(f"{path}: its arrays hold {inst.n_cells} cells, {inst.n_bases} bases and "
-                         f"{inst.n_drones} drones, the file says {said[0]}, {said[1]}, {said[2]}")
+        raise InputError(
+            f"{path}: its arrays hold {inst.n_cells} cells, {inst.n_bases} bases and "
+            f"{inst.n_drones} drones, the file says {said[0]}, {said[1]}, {said[2]}"
+        )
     return inst

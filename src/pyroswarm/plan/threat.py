@@ -53,9 +53,17 @@ def hop_periods(distance_m: np.ndarray, ros_m_min: np.ndarray, period_minutes: f
     return np.where(ros_m_min > 0, np.maximum(n, 1.0), np.inf)
 
 
-def arrival(ros_dir: np.ndarray, sends: np.ndarray, ignites: np.ndarray, sources: np.ndarray,
-            cell_size_m: float, period_minutes: float, *, progress: np.ndarray | None = None,
-            periods: int = THREAT_PERIODS) -> tuple[np.ndarray, np.ndarray]:
+def arrival(
+    ros_dir: np.ndarray,
+    sends: np.ndarray,
+    ignites: np.ndarray,
+    sources: np.ndarray,
+    cell_size_m: float,
+    period_minutes: float,
+    *,
+    progress: np.ndarray | None = None,
+    periods: int = THREAT_PERIODS,
+) -> tuple[np.ndarray, np.ndarray]:
     """First arrival of the fire from burning `sources` at every cell, over the 8-neighbour graph.
 
     ros_dir :: float [8, R, C] m/min, each cell's ROS toward neighbour k (`NEIGHBOURS` order)
@@ -106,10 +114,12 @@ def arrival(ros_dir: np.ndarray, sends: np.ndarray, ignites: np.ndarray, sources
     tails.append(np.full(n_src, start))
     heads.append(src_flat)
     weights.append(period_minutes * 1e-9 * (1.0 + np.arange(n_src)) / n_src)
-    graph = coo_matrix((np.concatenate(weights), (np.concatenate(tails), np.concatenate(heads))),
-                       shape=(n + 1, n + 1)).tocsr()
-    dist, pred = dijkstra(graph, directed=True, indices=start, return_predecessors=True,
-                          limit=(periods + 0.5) * period_minutes)
+    graph = coo_matrix(
+        (np.concatenate(weights), (np.concatenate(tails), np.concatenate(heads))), shape=(n + 1, n + 1)
+    ).tocsr()
+    dist, pred = dijkstra(
+        graph, directed=True, indices=start, return_predecessors=True, limit=(periods + 0.5) * period_minutes
+    )
     dist, pred = dist[:n], pred[:n]
     reached = np.isfinite(dist) & ~is_src.reshape(-1)
     # walk each reached cell back to its source (a path has at most `periods` hops)
@@ -125,8 +135,9 @@ def arrival(ros_dir: np.ndarray, sends: np.ndarray, ignites: np.ndarray, sources
     return minutes, root
 
 
-def fire_arrival(sim: FireSimulator, state: FireState, *,
-                 periods: int = THREAT_PERIODS) -> tuple[np.ndarray, np.ndarray]:
+def fire_arrival(
+    sim: FireSimulator, state: FireState, *, periods: int = THREAT_PERIODS
+) -> tuple[np.ndarray, np.ndarray]:
     """`arrival` for simulation 0 of `state` on the engine's own rates: (minutes [rows, cols], root
     [rows, cols] indexing np.argwhere of its burning cells), at the weather of the next fire period
     and without ROS noise (the dispatcher knows the forecast, not the draw)."""
@@ -146,14 +157,22 @@ def fire_arrival(sim: FireSimulator, state: FireState, *,
     sends = (hros > st.ros_threshold_m_min) & (hfi > st.hfi_threshold_kw_m)
     ignites = (cells[box] == UNBURNED) & (hros > st.ros_threshold_m_min)
     progress = state.progress[0, src[:, 0] + 1, src[:, 1] + 1]
-    minutes[box], root[box] = arrival(rates["ros_dir"][:, box[0], box[1]], sends, ignites, src - [r0, c0],
-                                      sim.landscape.cell_size_m, st.period_minutes, progress=progress,
-                                      periods=periods)
+    minutes[box], root[box] = arrival(
+        rates["ros_dir"][:, box[0], box[1]],
+        sends,
+        ignites,
+        src - [r0, c0],
+        sim.landscape.cell_size_m,
+        st.period_minutes,
+        progress=progress,
+        periods=periods,
+    )
     return minutes, root
 
 
-def fire_threat(sim: FireSimulator, state: FireState, value: np.ndarray, *,
-                periods: int = THREAT_PERIODS) -> np.ndarray:
+def fire_threat(
+    sim: FireSimulator, state: FireState, value: np.ndarray, *, periods: int = THREAT_PERIODS
+) -> np.ndarray:
     """float [I]: threat_i (value units) of each burning cell of simulation 0 of `state`, in flat
     index order (as `SlotInstance.cells`), from `fire_arrival`. value: [rows * cols] each cell's value."""
     minutes, root = fire_arrival(sim, state, periods=periods)
@@ -200,5 +219,6 @@ def plan_greedy_threat(inst: SlotInstance, time_limit: float = 0.0, gap: float =
         return empty
     threat = proxy_threat(inst) if inst.threat is None else inst.threat
     pairs = greedy_pairs(inst, threat_order(inst, threat))
-    return PlanResult.from_plan("greedy-threat", Status.HEURISTIC, inst, order_sorties(inst, pairs),
-                                runtime_s=time.perf_counter() - t0)
+    return PlanResult.from_plan(
+        "greedy-threat", Status.HEURISTIC, inst, order_sorties(inst, pairs), runtime_s=time.perf_counter() - t0
+    )

@@ -20,8 +20,9 @@ from pyroswarm.plan.result import Sortie
 TOL = 1e-6
 
 
-def check_plan(inst: SlotInstance, sorties: list[Sortie], *, chance: bool = True,
-               sortie_cap: int | None = None) -> list[str]:
+def check_plan(
+    inst: SlotInstance, sorties: list[Sortie], *, chance: bool = True, sortie_cap: int | None = None
+) -> list[str]:
     """Every violated constraint, as readable strings (empty = valid).
 
     Checks availability (fly1-fly2), home base (y), base safety (C8), reachability (C2), whole-cell drops
@@ -103,11 +104,12 @@ def check_plan(inst: SlotInstance, sorties: list[Sortie], *, chance: bool = True
             bad.append(f"drone {l} flies {flown[l]:.0f} m, battery allows {allowed[l]:.0f}")
         # the slot minus the overrun the drone carries in (zeta_l)
         if nominal[l] > slot[l] + TOL:
-            bad.append(f"drone {l} needs {nominal[l]:.2f} min at mean delivery times, it has {slot[l]:.2f} of the "
-                       "slot")
+            bad.append(f"drone {l} needs {nominal[l]:.2f} min at mean delivery times, it has {slot[l]:.2f} of the slot")
         if chance and robust[l] > slot[l] + TOL:
-            bad.append(f"drone {l}: robust time {robust[l]:.2f} min exceeds its {slot[l]:.2f} min of the slot "
-                       f"(risk {inst.risk})")
+            bad.append(
+                f"drone {l}: robust time {robust[l]:.2f} min exceeds its {slot[l]:.2f} min of the slot "
+                f"(risk {inst.risk})"
+            )
         if sortie_cap is not None and n_sorties[l] > sortie_cap:
             bad.append(f"drone {l} flies {n_sorties[l]} sorties, the uniform cap is {sortie_cap}")
     return bad

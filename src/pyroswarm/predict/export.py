@@ -34,11 +34,11 @@ def conv(w: np.ndarray, x: np.ndarray, b: np.ndarray | None = None) -> np.ndarra
     h, wd = x.shape[-2:]
     ph, pw = kh // 2, kw // 2
     xp = np.zeros((i, h + 2 * ph, wd + 2 * pw), dtype=np.float64)
-    xp[:, ph:ph + h, pw:pw + wd] = x
+    xp[:, ph : ph + h, pw : pw + wd] = x
     out = np.zeros((o, h, wd), dtype=np.float64)
     for dy in range(kh):
         for dx in range(kw):
-            out += np.einsum("oi,ihw->ohw", w[:, :, dy, dx], xp[:, dy:dy + h, dx:dx + wd])
+            out += np.einsum("oi,ihw->ohw", w[:, :, dy, dx], xp[:, dy : dy + h, dx : dx + wd])
     if b is not None:
         out += b[:, None, None]
     return out
@@ -169,8 +169,9 @@ class Epigraph:
             lo[rows], hi[rows] = np.maximum(0.0, low), np.maximum(0.0, high)
             linear = (low >= 0.0) & (high > 0.0)
             free = (low < 0.0) & (high > 0.0)
-            unit = sparse.csr_matrix((np.ones(free.sum()), (np.flatnonzero(free), nq + rows[free])),
-                                     shape=(rows.size, nq + n))
+            unit = sparse.csr_matrix(
+                (np.ones(free.sum()), (np.flatnonzero(free), nq + rows[free])), shape=(rows.size, nq + n)
+            )
             blocks.append((sparse.diags(linear.astype(np.float64)) @ pre + unit).tocsr())
             e0[rows] = np.where(linear, p0, 0.0)
             keep[rows] = free
@@ -183,12 +184,21 @@ class Epigraph:
         new[kept] = np.arange(kept.size)
         pre = sparse.vstack(pres).tocoo()  # the kept units' inputs, over [q | z]
         isq = pre.col < nq
-        out = replace(self, z_layer=self.z_layer[kept], z_channel=self.z_channel[kept], z_cell=self.z_cell[kept],
-                      a_rows=pre.row[~isq].astype(np.int64), a_cols=new[pre.col[~isq] - nq].astype(np.int64),
-                      a_vals=pre.data[~isq].astype(np.float64), b_rows=pre.row[isq].astype(np.int64),
-                      b_cols=pre.col[isq].astype(np.int64), b_vals=pre.data[isq].astype(np.float64),
-                      c=np.concatenate(p0s).astype(np.float64), obj=obj[nq + kept],
-                      const=float(self.const + self.obj @ e0))
+        out = replace(
+            self,
+            z_layer=self.z_layer[kept],
+            z_channel=self.z_channel[kept],
+            z_cell=self.z_cell[kept],
+            a_rows=pre.row[~isq].astype(np.int64),
+            a_cols=new[pre.col[~isq] - nq].astype(np.int64),
+            a_vals=pre.data[~isq].astype(np.float64),
+            b_rows=pre.row[isq].astype(np.int64),
+            b_cols=pre.col[isq].astype(np.int64),
+            b_vals=pre.data[isq].astype(np.float64),
+            c=np.concatenate(p0s).astype(np.float64),
+            obj=obj[nq + kept],
+            const=float(self.const + self.obj @ e0),
+        )
         return out, obj[:nq]
 
     @cached_property
@@ -206,11 +216,13 @@ class Epigraph:
             ppos = np.full(self.n_z, -1)
             ppos[prev] = np.arange(prev.size)
             sel = pos[self.b_rows] >= 0
-            b = sparse.csr_matrix((self.b_vals[sel], (pos[self.b_rows[sel]], self.b_cols[sel])),
-                                  shape=(rows.size, self.q_cells.size))
+            b = sparse.csr_matrix(
+                (self.b_vals[sel], (pos[self.b_rows[sel]], self.b_cols[sel])), shape=(rows.size, self.q_cells.size)
+            )
             sel = pos[self.a_rows] >= 0
-            a = sparse.csr_matrix((self.a_vals[sel], (pos[self.a_rows[sel]], ppos[self.a_cols[sel]])),
-                                  shape=(rows.size, prev.size))
+            a = sparse.csr_matrix(
+                (self.a_vals[sel], (pos[self.a_rows[sel]], ppos[self.a_cols[sel]])), shape=(rows.size, prev.size)
+            )
             out.append((rows, prev, b, a, self.c[rows]))
         return out
 
@@ -285,8 +297,9 @@ class ConvexSurrogate:
         plus one for the LP's neighbour terms."""
         return 2 * self.layers + 2
 
-    def epigraph_near(self, x: np.ndarray, q_cells: np.ndarray, value: np.ndarray | None,
-                      footprint: np.ndarray) -> Epigraph:
+    def epigraph_near(
+        self, x: np.ndarray, q_cells: np.ndarray, value: np.ndarray | None, footprint: np.ndarray
+    ) -> Epigraph:
         """`epigraph` on the window of the grid around `footprint` (bool [H, W]: every cell that burns or
         ever burned), `window_margin` cells wider; the whole grid when that window holds more than a
         quarter of it. Inside the window every coefficient is the whole grid's (the margin covers
@@ -306,8 +319,9 @@ class ConvexSurrogate:
         value = np.ones(h * w) if value is None else np.asarray(value, dtype=np.float64).reshape(-1)
         q_cells = np.asarray(q_cells, dtype=np.int64)
         qr, qc = np.divmod(q_cells, w)
-        sub = self.epigraph(x[..., r0:r1, c0:c1], (qr - r0) * (c1 - c0) + (qc - c0),
-                            value.reshape(h, w)[r0:r1, c0:c1].reshape(-1))
+        sub = self.epigraph(
+            x[..., r0:r1, c0:c1], (qr - r0) * (c1 - c0) + (qc - c0), value.reshape(h, w)[r0:r1, c0:c1].reshape(-1)
+        )
         zr, zc = np.divmod(sub.z_cell, c1 - c0)
         return replace(sub, q_cells=q_cells, z_cell=(zr + r0) * w + (zc + c0))
 
@@ -387,10 +401,21 @@ class ConvexSurrogate:
             return np.concatenate(parts_) if parts_ else np.zeros(0)
 
         keep = cat(av) != 0
-        return Epigraph(q_cells=q_cells, z_layer=z_layer, z_channel=z_channel, z_cell=z_cell,
-                        a_rows=cat(ar).astype(np.int64)[keep], a_cols=cat(ac).astype(np.int64)[keep],
-                        a_vals=cat(av)[keep], b_rows=cat(br).astype(np.int64), b_cols=cat(bc).astype(np.int64),
-                        b_vals=cat(bv), c=c, obj=obj, const=const)
+        return Epigraph(
+            q_cells=q_cells,
+            z_layer=z_layer,
+            z_channel=z_channel,
+            z_cell=z_cell,
+            a_rows=cat(ar).astype(np.int64)[keep],
+            a_cols=cat(ac).astype(np.int64)[keep],
+            a_vals=cat(av)[keep],
+            b_rows=cat(br).astype(np.int64),
+            b_cols=cat(bc).astype(np.int64),
+            b_vals=cat(bv),
+            c=c,
+            obj=obj,
+            const=const,
+        )
 
 
 def _dilate(mask: np.ndarray) -> np.ndarray:
@@ -400,5 +425,5 @@ def _dilate(mask: np.ndarray) -> np.ndarray:
     out = np.zeros_like(mask)
     for dy in range(3):
         for dx in range(3):
-            out |= p[dy:dy + h, dx:dx + w]
+            out |= p[dy : dy + h, dx : dx + w]
     return out

@@ -34,9 +34,12 @@ class Confusion:
         def ratio(a, b):
             return float(a / b) if b else 0.0
 
-        out = {"sensitivity": ratio(self.tp, self.tp + self.fn), "specificity": ratio(self.tn, self.tn + self.fp),
-               "precision": ratio(self.tp, self.tp + self.fp),
-               "accuracy": ratio(self.tp + self.tn, self.tp + self.tn + self.fp + self.fn)}
+        out = {
+            "sensitivity": ratio(self.tp, self.tp + self.fn),
+            "specificity": ratio(self.tn, self.tn + self.fp),
+            "precision": ratio(self.tp, self.tp + self.fp),
+            "accuracy": ratio(self.tp + self.tn, self.tp + self.tn + self.fp + self.fn),
+        }
         if iou:
             out["iou"] = ratio(self.new_inter, self.new_union)
         return out
@@ -65,5 +68,8 @@ class Scorer:
         self.pers_front.update(y0, y, front)
 
     def report(self) -> dict:
-        return {"all": self.model_all.scores(), "frontier": self.model_front.scores(iou=True),
-                "persistence": {"all": self.pers_all.scores(), "frontier": self.pers_front.scores(iou=True)}}
+        return {
+            "all": self.model_all.scores(),
+            "frontier": self.model_front.scores(iou=True),
+            "persistence": {"all": self.pers_all.scores(), "frontier": self.pers_front.scores(iou=True)},
+        }

@@ -46,8 +46,10 @@ class SpreadModel:
             q = np.zeros((x.shape[0], *x.shape[2:]), dtype=np.float32)
         fx, fy = split_inputs(self.kind, x, q)
         with torch.no_grad():
-            z, _ = self.net(torch.from_numpy(np.ascontiguousarray(fx, dtype=np.float32)),
-                            torch.from_numpy(np.ascontiguousarray(fy, dtype=np.float32)))
+            z, _ = self.net(
+                torch.from_numpy(np.ascontiguousarray(fx, dtype=np.float32)),
+                torch.from_numpy(np.ascontiguousarray(fy, dtype=np.float32)),
+            )
         return z.numpy()
 
     def save(self, path: str | Path) -> None:
@@ -56,8 +58,10 @@ class SpreadModel:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(f".{path.name}.tmp")
-        torch.save({"kind": self.kind, "config": self.net.config(), "state": self.net.state_dict(),
-                    "meta": dumps(self.meta)}, tmp)
+        torch.save(
+            {"kind": self.kind, "config": self.net.config(), "state": self.net.state_dict(), "meta": dumps(self.meta)},
+            tmp,
+        )
         tmp.replace(path)
 
 
@@ -86,7 +90,8 @@ def load_model(name_or_path: str | Path) -> SpreadModel:
     except Exception as exc:  # noqa: BLE001 - any unreadable file is the same user error
         # torch's unpickling errors come with paragraphs of advice about weights_only: the type says enough
         why = type(exc).__name__ if "Unpickl" in type(exc).__name__ else f"{type(exc).__name__}: {exc}"
-        raise InputError(f"{path}: not a pyroswarm model ({why.splitlines()[0]}; expected a file written by "
-                         f"pyroswarm train)") from None
+        raise InputError(
+            f"{path}: not a pyroswarm model ({why.splitlines()[0]}; expected a file written by pyroswarm train)"
+        ) from None
     net.eval()
     return SpreadModel(blob["kind"], net, json.loads(blob["meta"]))

@@ -32,15 +32,15 @@ class ConvPICNN(nn.Module):
         if layers < 1:
             raise ValueError(f"layers must be >= 1, got {layers}")
         self.in_x, self.in_y, self.hidden_u, self.hidden_z, self.layers = in_x, in_y, hidden_u, hidden_z, layers
-        self.u = nn.ModuleList([nn.Conv2d(in_x if k == 0 else hidden_u, hidden_u, 3, padding=1)
-                                for k in range(layers - 1)])
+        self.u = nn.ModuleList(
+            [nn.Conv2d(in_x if k == 0 else hidden_u, hidden_u, 3, padding=1) for k in range(layers - 1)]
+        )
         u_ch = [in_x] + [hidden_u] * (layers - 1)
         out_ch = [hidden_z] * (layers - 1) + [1]
         self.wy = nn.ModuleList([nn.Conv2d(in_y, out_ch[k], 3, padding=1, bias=False) for k in range(layers)])
         self.gy = nn.ModuleList([nn.Conv2d(u_ch[k], in_y, 1) for k in range(layers)])
         self.wu = nn.ModuleList([nn.Conv2d(u_ch[k], out_ch[k], 3, padding=1) for k in range(layers)])
-        self.wz = nn.ModuleList([nn.Conv2d(hidden_z, out_ch[k], 3, padding=1, bias=False)
-                                 for k in range(1, layers)])
+        self.wz = nn.ModuleList([nn.Conv2d(hidden_z, out_ch[k], 3, padding=1, bias=False) for k in range(1, layers)])
         self.gz = nn.ModuleList([nn.Conv2d(u_ch[k], hidden_z, 1) for k in range(1, layers)])
         with torch.no_grad():
             for w in self.wz:
@@ -72,5 +72,10 @@ class ConvPICNN(nn.Module):
         return z[:, 0], s[:, 0]
 
     def config(self) -> dict:
-        return {"in_x": self.in_x, "in_y": self.in_y, "hidden_u": self.hidden_u, "hidden_z": self.hidden_z,
-                "layers": self.layers}
+        return {
+            "in_x": self.in_x,
+            "in_y": self.in_y,
+            "hidden_u": self.hidden_u,
+            "hidden_z": self.hidden_z,
+            "layers": self.layers,
+        }

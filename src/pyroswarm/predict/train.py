@@ -35,9 +35,21 @@ def _split_envs(n: int) -> tuple[list[int], list[int]]:
     return train, val or train
 
 
-def train_model(ds: Dataset, kind: str, seed: int, *, max_epochs: int = 30, patience: int = 4, batch_size: int = 64,
-                lr: float = 2e-3, time_budget_s: float = 540.0, hidden_u: int = 32, hidden_z: int = 4,
-                layers: int = 2, on_epoch: Callable[[int, float, float], None] | None = None) -> SpreadModel:
+def train_model(
+    ds: Dataset,
+    kind: str,
+    seed: int,
+    *,
+    max_epochs: int = 30,
+    patience: int = 4,
+    batch_size: int = 64,
+    lr: float = 2e-3,
+    time_budget_s: float = 540.0,
+    hidden_u: int = 32,
+    hidden_z: int = 4,
+    layers: int = 2,
+    on_epoch: Callable[[int, float, float], None] | None = None,
+) -> SpreadModel:
     """Train Convex-NN-`kind` on `ds`, seeded, with early stopping on the validation environments."""
     import torch
 
@@ -83,10 +95,18 @@ def train_model(ds: Dataset, kind: str, seed: int, *, max_epochs: int = 30, pati
     net.load_state_dict(best)
     net.eval()
     model = SpreadModel(kind, net, {})
-    model.meta = {"kind": kind, "seed": seed, "epochs": epochs, "train_seconds": round(time.perf_counter() - t0, 1),
-                  "val_loss": best_val, "train_envs": len(train_idx), "val_envs": len(val_idx),
-                  "dataset": {k: ds.meta.get(k) for k in ("seed", "pairs", "environments", "settings")},
-                  "channels": list(CHANNELS), "validation": evaluate(model, val_ds)}
+    model.meta = {
+        "kind": kind,
+        "seed": seed,
+        "epochs": epochs,
+        "train_seconds": round(time.perf_counter() - t0, 1),
+        "val_loss": best_val,
+        "train_envs": len(train_idx),
+        "val_envs": len(val_idx),
+        "dataset": {k: ds.meta.get(k) for k in ("seed", "pairs", "environments", "settings")},
+        "channels": list(CHANNELS),
+        "validation": evaluate(model, val_ds),
+    }
     return model
 
 
@@ -121,7 +141,10 @@ def evaluate(model: SpreadModel, ds: Dataset, quenched: bool | None = None) -> d
     if cost_err:
         err = np.concatenate(cost_err)
         true = np.concatenate(cost_true)
-        out["burn_cost"] = {"mean_abs_error": float(np.abs(err).mean()), "mean_error": float(err.mean()),
-                            "mean_true": float(true.mean()),
-                            "mean_abs_relative_error": float((np.abs(err) / np.maximum(true, 1)).mean())}
+        out["burn_cost"] = {
+            "mean_abs_error": float(np.abs(err).mean()),
+            "mean_error": float(err.mean()),
+            "mean_true": float(true.mean()),
+            "mean_abs_relative_error": float((np.abs(err) / np.maximum(true, 1)).mean()),
+        }
     return out

@@ -56,8 +56,12 @@ def fire_window(states: np.ndarray, points: np.ndarray | None = None, margin: in
         cc = np.concatenate([cc, np.asarray(points)[:, 1]])
     if rr.size == 0:
         return 0, rows, 0, cols
-    return (max(0, int(rr.min()) - margin), min(rows, int(rr.max()) + margin + 1),
-            max(0, int(cc.min()) - margin), min(cols, int(cc.max()) + margin + 1))
+    return (
+        max(0, int(rr.min()) - margin),
+        min(rows, int(rr.max()) + margin + 1),
+        max(0, int(cc.min()) - margin),
+        min(cols, int(cc.max()) + margin + 1),
+    )
 
 
 def frame_scale(rows: int, cols: int, max_px: int, min_px: int = 1) -> tuple[int, int]:
@@ -69,8 +73,9 @@ def frame_scale(rows: int, cols: int, max_px: int, min_px: int = 1) -> tuple[int
     return min_px, -(-side * min_px // max_px)
 
 
-def write_gif(path: Path, states: np.ndarray, seconds_per_frame: float = 0.5, max_px: int = 480,
-              period_hours: float = 1.0) -> None:
+def write_gif(
+    path: Path, states: np.ndarray, seconds_per_frame: float = 0.5, max_px: int = 480, period_hours: float = 1.0
+) -> None:
     """Write fire states [T, rows, cols] as an animated GIF (one frame per period, looping), each frame
     with its hours after ignition and the colour key (`keyed`); a landscape of more than max_px cells
     a side is reduced (`reduce_states`) to fit."""
@@ -82,8 +87,13 @@ def write_gif(path: Path, states: np.ndarray, seconds_per_frame: float = 0.5, ma
     iio.imwrite(path, frames, extension=".gif", duration=int(seconds_per_frame * 1000), loop=0)
 
 
-KEY = (("unburned", UNBURNED), ("burning", BURNING), ("burned out", BURNED), ("put out", QUENCHED),
-       ("non-fuel", NONFUEL))
+KEY = (
+    ("unburned", UNBURNED),
+    ("burning", BURNING),
+    ("burned out", BURNED),
+    ("put out", QUENCHED),
+    ("non-fuel", NONFUEL),
+)
 
 
 def keyed(rgb: np.ndarray, period_hours: float = 1.0) -> np.ndarray:

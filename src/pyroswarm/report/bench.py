@@ -12,9 +12,17 @@ from pyroswarm.stats import groups, mean_ci, ran
 
 # one colour per planner in every report (matplotlib's tab10 by a fixed order); any other planner
 # gets one of the rest by a hash of its name, so it too keeps its colour from report to report
-PLANNER_COLOURS = {"mip-ccro": "#1f77b4", "greedy": "#ff7f0e", "greedy-threat": "#2ca02c", "rollout": "#d62728",
-                   "clairvoyant": "#9467bd", "mip": "#8c564b", "ga": "#e377c2", "none": "#7f7f7f",
-                   "benders": "#bcbd22"}
+PLANNER_COLOURS = {
+    "mip-ccro": "#1f77b4",
+    "greedy": "#ff7f0e",
+    "greedy-threat": "#2ca02c",
+    "rollout": "#d62728",
+    "clairvoyant": "#9467bd",
+    "mip": "#8c564b",
+    "ga": "#e377c2",
+    "none": "#7f7f7f",
+    "benders": "#bcbd22",
+}
 _SPARE = ("#17becf", "#aec7e8", "#ffbb78", "#98df8a", "#ff9896", "#c5b0d5", "#c49c94", "#f7b6d2")
 # costs within this share of each other are a tie (episodes of two planners are often the very same)
 TIE = 1e-3
@@ -26,9 +34,12 @@ def colour(planner: str) -> str:
     return PLANNER_COLOURS.get(planner) or _SPARE[zlib.crc32(planner.encode()) % len(_SPARE)]
 
 
-METRICS = (("burn_cost", "burn cost (value of cells burned)"), ("moves", "distance flown (cells)"),
-           ("mission_cost", "mission cost (the scenario's weights)"),
-           ("solve_time_per_slot_s", "planner seconds per slot"))
+METRICS = (
+    ("burn_cost", "burn cost (value of cells burned)"),
+    ("moves", "distance flown (cells)"),
+    ("mission_cost", "mission cost (the scenario's weights)"),
+    ("solve_time_per_slot_s", "planner seconds per slot"),
+)
 
 
 def _grouped(scenarios: list[str], planners: list[str], values: dict, ylabel: str, interval: str) -> str:
@@ -41,11 +52,11 @@ def _grouped(scenarios: list[str], planners: list[str], values: dict, ylabel: st
         got = [values.get((s, pl), (np.nan, None, None)) for s in scenarios]
         mean = [m for m, _, _ in got]
         # no bar where there is no interval (one value): a zero-length one
-        err = np.array([[0.0 if lo is None else m - lo for m, lo, _ in got],
-                        [0.0 if hi is None else hi - m for m, _, hi in got]])
+        err = np.array(
+            [[0.0 if lo is None else m - lo for m, lo, _ in got], [0.0 if hi is None else hi - m for m, _, hi in got]]
+        )
         err = np.maximum(np.nan_to_num(err), 0.0)  # matplotlib refuses a bound a rounding error past its mean
-        ax.bar(x + (k - (len(planners) - 1) / 2) * width, mean, width, yerr=err, capsize=2, label=pl,
-               color=colour(pl))
+        ax.bar(x + (k - (len(planners) - 1) / 2) * width, mean, width, yerr=err, capsize=2, label=pl, color=colour(pl))
     ax.set_xticks(x, scenarios, rotation=20, ha="right", fontsize=8)
     means = np.array([v[0] for v in values.values()], dtype=float)
     pos = means[np.isfinite(means) & (means > 0)]
@@ -167,6 +178,7 @@ document.querySelectorAll("table.sortable th").forEach(function (th, k) {
 
 def _table(table_id: str, heads: list[str], rows: list[list]) -> str:
     """A sortable HTML table (click a heading); numbers keep their value in data-v."""
+
     def cell(v) -> str:
         if isinstance(v, float):
             return f'<td data-v="{v:.9g}">{v:,.3f}</td>' if abs(v) < 10 else f'<td data-v="{v:.9g}">{v:,.1f}</td>'
@@ -196,23 +208,36 @@ def comparison_html(rows: list[dict], scenarios: list[str], planners: list[str])
         contained = 100.0 * np.mean([bool(r["extinguished"]) for r in eps]) if eps else float("nan")
         w, t, l = win_tie_loss(costs, p, ref)
         over.append([p, len(eps), contained, float(np.mean([c[p] for c in costs.values() if p in c])), total, w, t, l])
-    heads = ["planner", "episodes", "contained (%)", "mission cost (mean of scenario means)",
-             f"Σ cost / {ref}'s", f"wins vs {ref}", "ties", "losses"]
+    heads = [
+        "planner",
+        "episodes",
+        "contained (%)",
+        "mission cost (mean of scenario means)",
+        f"Σ cost / {ref}'s",
+        f"wins vs {ref}",
+        "ties",
+        "losses",
+    ]
     per = [[name, *[c.get(p, float("nan")) for p in ran_pl]] for name, c in costs.items()]
-    parts = [f"<h2>Against {html.escape(ref)}</h2>",
-             f"<p>Scenario by scenario, by mean mission cost (the scenario's weights; lower is better); a tie "
-             f"is within {100 * TIE:g} %. Click a heading to sort.</p>",
-             _table("overall", heads, over),
-             "<h2>Mission cost per scenario (mean over episodes)</h2>",
-             _table("per-scenario", ["scenario", *ran_pl], per)]
+    parts = [
+        f"<h2>Against {html.escape(ref)}</h2>",
+        f"<p>Scenario by scenario, by mean mission cost (the scenario's weights; lower is better); a tie "
+        f"is within {100 * TIE:g} %. Click a heading to sort.</p>",
+        _table("overall", heads, over),
+        "<h2>Mission cost per scenario (mean over episodes)</h2>",
+        _table("per-scenario", ["scenario", *ran_pl], per),
+    ]
     if len(costs) > 1 and len(ran_pl) > 1:
-        parts += [f"<h2>Paired ratios to {html.escape(ref)}</h2>",
-                  "<p>Each planner's mean mission cost over the reference's on each scenario (both plus 1, so a "
-                  "fire of no cost compares), sorted.</p>", _paired_svg(costs, ran_pl, ref),
-                  "<h2>Performance profile</h2>",
-                  "<p>Dolan and More (2002): for each planner the share of scenarios on which its mission cost "
-                  "(plus 1) is within tau times the best planner's; higher and further left is better.</p>",
-                  _profile_svg(profile(costs, ran_pl))]
+        parts += [
+            f"<h2>Paired ratios to {html.escape(ref)}</h2>",
+            "<p>Each planner's mean mission cost over the reference's on each scenario (both plus 1, so a "
+            "fire of no cost compares), sorted.</p>",
+            _paired_svg(costs, ran_pl, ref),
+            "<h2>Performance profile</h2>",
+            "<p>Dolan and More (2002): for each planner the share of scenarios on which its mission cost "
+            "(plus 1) is within tau times the best planner's; higher and further left is better.</p>",
+            _profile_svg(profile(costs, ran_pl)),
+        ]
     return "\n".join(parts)
 
 
@@ -230,11 +255,14 @@ def bench_html(rows: list[dict], scenarios: list[str], planners: list[str], comm
             if ci is not None:
                 m, h = ci
                 vals[key][(names[s], pl)] = (m, None if h is None else m - h, None if h is None else m + h)
-    charts = [("Containment", _grouped(labels, planners, contain, "episodes extinguished (%)",
-                                       "Wilson 95 % interval"))]
-    charts += [(label[0].upper() + label[1:], _grouped(labels, planners, vals[key], label,
-                                                     "95 % t interval over episodes (none for one)"))
-               for key, label in METRICS]
+    charts = [("Containment", _grouped(labels, planners, contain, "episodes extinguished (%)", "Wilson 95 % interval"))]
+    charts += [
+        (
+            label[0].upper() + label[1:],
+            _grouped(labels, planners, vals[key], label, "95 % t interval over episodes (none for one)"),
+        )
+        for key, label in METRICS
+    ]
     body = "\n".join(f"<h2>{html.escape(t)}</h2>\n{svg}" for t, svg in charts)
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>pyroswarm bench</title>

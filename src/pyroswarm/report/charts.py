@@ -25,4 +25,4 @@ def to_svg(fig) -> str:
     fig.savefig(buf, format="svg", bbox_inches="tight")
     pyplot().close(fig)
     text = buf.getvalue()
-    return text[text.index("<svg"):]
+    return text[text.index("<svg") :]

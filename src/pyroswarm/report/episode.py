@@ -20,9 +20,29 @@ from pyroswarm.mission.episode import SUMMARY_KEYS, Episode
 from pyroswarm.outputs import staged_output
 from pyroswarm.report.animation import KEY, STATE_COLOURS, colour_frames, fire_window, frame_scale, reduce_states
 
-SLOT_COLUMNS = ("slot", "burning", "predicted_next", "actual_next", "sorties_planned", "sorties_flown", "drops",
-                "drops_lost", "overrun", "quenched", "distance_m", "bases_active", "battery_min", "battery_mean",
-                "busy_drones", "swaps", "status", "solve_time_s", "gap", "plan_wall_s", "over_time_limit")
+SLOT_COLUMNS = (
+    "slot",
+    "burning",
+    "predicted_next",
+    "actual_next",
+    "sorties_planned",
+    "sorties_flown",
+    "drops",
+    "drops_lost",
+    "overrun",
+    "quenched",
+    "distance_m",
+    "bases_active",
+    "battery_min",
+    "battery_mean",
+    "busy_drones",
+    "swaps",
+    "status",
+    "solve_time_s",
+    "gap",
+    "plan_wall_s",
+    "over_time_limit",
+)
 
 
 def _records_csv(columns: tuple[str, ...], records, floats: str) -> str:
@@ -34,8 +54,17 @@ def _records_csv(columns: tuple[str, ...], records, floats: str) -> str:
         row = []
         for c in columns:
             v = getattr(r, c)
-            row.append("" if v is None else "true" if v is True else "false" if v is False
-                       else format(v, floats) if isinstance(v, float) else v)
+            row.append(
+                ""
+                if v is None
+                else "true"
+                if v is True
+                else "false"
+                if v is False
+                else format(v, floats)
+                if isinstance(v, float)
+                else v
+            )
         w.writerow(row)
     return buf.getvalue()
 
@@ -96,8 +125,9 @@ def episode_frames(ep: Episode, max_px: int = 480) -> np.ndarray:
     lsc = getattr(ep, "landscape", None)  # an episode-like record without one shows no values
     if lsc is not None and lsc.value.size == rows * cols:
         valued = lsc.value.reshape(rows, cols) > 1.0
-    r0, r1, c0, c1 = fire_window(ep.frames, np.concatenate([np.asarray(ep.base_rc).reshape(-1, 2),
-                                                            np.argwhere(valued)]))
+    r0, r1, c0, c1 = fire_window(
+        ep.frames, np.concatenate([np.asarray(ep.base_rc).reshape(-1, 2), np.argwhere(valued)])
+    )
     margin = 76  # right of the map: north, the wind and the scale, never over the fire
     px, f = frame_scale(r1 - r0, c1 - c0, max_px - margin, min_px=2)  # the frame, margin included, in max_px
     rgb = colour_frames(reduce_states(ep.frames[:, r0:r1, c0:c1], f), px)
@@ -129,8 +159,11 @@ def episode_frames(ep: Episode, max_px: int = 480) -> np.ndarray:
             side = max(px, 4)
             dr.rectangle([x0, y0, x0 + side - 1, y0 + side - 1], outline=(0, 0, 0), fill=(255, 255, 255))
             if j < len(names):  # the base's name beside it, kept inside the frame
-                tx = x0 + side + 2 if x0 + side + 2 + dr.textlength(names[j]) < rgb.shape[2] else \
-                    x0 - 2 - dr.textlength(names[j])
+                tx = (
+                    x0 + side + 2
+                    if x0 + side + 2 + dr.textlength(names[j]) < rgb.shape[2]
+                    else x0 - 2 - dr.textlength(names[j])
+                )
                 dr.text((tx, max(top, y0 - 2)), names[j], fill=(0, 0, 0))
         if cell_m:  # a scale bar in the margin, under the compass
             metres = _nice_metres((margin - 14) * f * cell_m / px)
@@ -180,8 +213,14 @@ def _compass(dr, wind: tuple[float, float] | None, width: int, top: int) -> None
     dx, dy = math.sin(to) * ln, -math.cos(to) * ln
     dr.line([(cx - dx, cy - dy), (cx + dx, cy + dy)], fill=(30, 30, 160), width=2)
     hx, hy = math.sin(to), -math.cos(to)
-    dr.polygon([(cx + dx + 3 * hx, cy + dy + 3 * hy), (cx + dx - 4 * hy - 2 * hx, cy + dy + 4 * hx - 2 * hy),
-                (cx + dx + 4 * hy - 2 * hx, cy + dy - 4 * hx - 2 * hy)], fill=(30, 30, 160))
+    dr.polygon(
+        [
+            (cx + dx + 3 * hx, cy + dy + 3 * hy),
+            (cx + dx - 4 * hy - 2 * hx, cy + dy + 4 * hx - 2 * hy),
+            (cx + dx + 4 * hy - 2 * hx, cy + dy - 4 * hx - 2 * hy),
+        ],
+        fill=(30, 30, 160),
+    )
     dr.text((width - 66, top + 42), f"{ws:.0f} km/h", fill=(30, 30, 160))
 
 
@@ -215,22 +254,30 @@ def _maps_html(ep: Episode, frames: np.ndarray) -> str:
     for k, frame in enumerate(frames):
         data = base64.b64encode(iio.imwrite("<bytes>", frame, extension=".png")).decode("ascii")
         label = f"slot {k}" if k < len(ep.slots) else "the end"
-        figs.append(f'<figure class="map"><img alt="map, {label}" src="data:image/png;base64,{data}">'
-                    f"<figcaption>{label}</figcaption></figure>")
+        figs.append(
+            f'<figure class="map"><img alt="map, {label}" src="data:image/png;base64,{data}">'
+            f"<figcaption>{label}</figcaption></figure>"
+        )
     return "\n".join(figs)
 
 
 # what each summary.json key means, with its unit (report.html's summary table)
 SUMMARY_MEANING = {
-    "scenario": "scenario name", "planner": "planner", "seed": "episode seed",
-    "extinguished": "no cell burning at the end", "rounds": "slots until extinguished (empty if never)",
+    "scenario": "scenario name",
+    "planner": "planner",
+    "seed": "episode seed",
+    "extinguished": "no cell burning at the end",
+    "rounds": "slots until extinguished (empty if never)",
     "burned_cells": "cells that ever burned (put-out cells included)",
     "value_lost": "value of those cells, in ordinary cells (landscape.values, communities; else 1 a cell)",
     "burn_cost": "the same value, as the mission charges it (burn weight x what was added after detection)",
-    "moves": "distance flown, in cells (metres / cell size)", "moves_m": "distance flown, metres",
-    "drops": "drops delivered in time", "sorties_overrun": "sorties whose drop was lost or that were not flown",
+    "moves": "distance flown, in cells (metres / cell size)",
+    "moves_m": "distance flown, metres",
+    "drops": "drops delivered in time",
+    "sorties_overrun": "sorties whose drop was lost or that were not flown",
     "battery_swaps": "batteries swapped (below the swap level after a slot)",
-    "solve_time_s": "planner seconds per slot", "status": "planner status per slot",
+    "solve_time_s": "planner seconds per slot",
+    "status": "planner status per slot",
 }
 
 
@@ -271,8 +318,9 @@ def _charts(ep: Episode) -> tuple[str, str, str]:
     ax.plot(slots + 1, actual, "-o", color="#2b8a3e", ms=3, label="what happened")
     for k, (p, a) in enumerate(zip(pred, actual, strict=True)):  # each forecast's miss, where it has one
         if np.isfinite(p) and a > 0:
-            ax.annotate(f"{100 * (p / a - 1):+.0f} %", (k + 1, p), ha="center", va="bottom", fontsize=7,
-                        color="#1c7ed6")
+            ax.annotate(
+                f"{100 * (p / a - 1):+.0f} %", (k + 1, p), ha="center", va="bottom", fontsize=7, color="#1c7ed6"
+            )
     ax.set_title("labels: predicted / what happened - 1", fontsize=8, loc="left")
     ax.set_ylim(bottom=0)
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False, fontsize=8)
@@ -289,8 +337,11 @@ def _charts(ep: Episode) -> tuple[str, str, str]:
 
 def _miss_text(ep: Episode) -> str:
     """One sentence: the predictor's largest relative miss over the slots, and where."""
-    misses = [(x.predicted_next / x.actual_next - 1.0, x.slot) for x in ep.slots
-              if x.predicted_next is not None and x.actual_next > 0]
+    misses = [
+        (x.predicted_next / x.actual_next - 1.0, x.slot)
+        for x in ep.slots
+        if x.predicted_next is not None and x.actual_next > 0
+    ]
     if not misses:
         return "This planner made no forecast."
     miss, slot = max(misses, key=lambda m: abs(m[0]))
@@ -301,9 +352,20 @@ def _decision_rows(ep: Episode) -> list[str]:
     out = []
     for x in ep.slots:
         closed = ", ".join(x.bases_unsafe) if x.bases_unsafe else ""
-        cells = [x.slot, x.burning, x.sorties_planned, x.sorties_flown, x.drops, x.drops_lost, x.quenched,
-                 x.bases_active, closed, x.status, "" if x.gap is None else f"{100 * x.gap:.2f}",
-                 f"{x.solve_time_s:.2f}"]
+        cells = [
+            x.slot,
+            x.burning,
+            x.sorties_planned,
+            x.sorties_flown,
+            x.drops,
+            x.drops_lost,
+            x.quenched,
+            x.bases_active,
+            closed,
+            x.status,
+            "" if x.gap is None else f"{100 * x.gap:.2f}",
+            f"{x.solve_time_s:.2f}",
+        ]
         out.append("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in cells) + "</tr>")
     return out
 
@@ -312,8 +374,10 @@ def _valued_text(ep: Episode) -> str:
     s = ep.summary
     if not s.get("valued_cells"):
         return "none in this scenario, every cell is worth 1"
-    return (f"{s['valued_cells']} cells, {s.get('valued_cells_burned', 0)} of them burned; value lost "
-            f"{s['value_lost']:.2f} ordinary cells")
+    return (
+        f"{s['valued_cells']} cells, {s.get('valued_cells_burned', 0)} of them burned; value lost "
+        f"{s['value_lost']:.2f} ordinary cells"
+    )
 
 
 def _cost_parts(ep: Episode) -> dict[str, float]:
@@ -341,53 +405,95 @@ def _briefing(ep: Episode, base: Episode | None, others: tuple = ()) -> str:
 
     def col(e: Episode) -> list[str]:
         parts = _cost_parts(e)
-        return [f"{e.summary['burned_cells'] * ha:,.1f} ha ({e.summary['burned_cells']} cells)",
-                f"{e.summary['value_lost']:,.1f}", when(e), f"{e.summary['mission_cost']:,.1f}",
-                f"{parts['burn']:,.1f} burn + {parts['bases']:,.1f} bases + {parts['flying']:,.1f} flying",
-                f"{e.summary['sorties']} sorties, {e.summary['moves_m'] / 1000:,.1f} km flown"]
+        return [
+            f"{e.summary['burned_cells'] * ha:,.1f} ha ({e.summary['burned_cells']} cells)",
+            f"{e.summary['value_lost']:,.1f}",
+            when(e),
+            f"{e.summary['mission_cost']:,.1f}",
+            f"{parts['burn']:,.1f} burn + {parts['bases']:,.1f} bases + {parts['flying']:,.1f} flying",
+            f"{e.summary['sorties']} sorties, {e.summary['moves_m'] / 1000:,.1f} km flown",
+        ]
 
-    names = ["area burned", "value lost (ordinary cells)", "contained", "mission cost (the scenario's weights)",
-             "its parts", "flying"]
+    names = [
+        "area burned",
+        "value lost (ordinary cells)",
+        "contained",
+        "mission cost (the scenario's weights)",
+        "its parts",
+        "flying",
+    ]
     cols = [col(ep)] + [col(o) for o in others] + ([col(base)] if base is not None else [])
-    head = (f"<th>{html.escape(s['planner'])}</th>" + "".join(f"<th>{html.escape(o.summary['planner'])}</th>"
-                                                               for o in others)
-            + ("<th>no drones</th>" if base is not None else ""))
-    rows = "\n".join(f"<tr><th scope=\"row\">{n}</th>" + "".join(f"<td>{html.escape(c[k])}</td>" for c in cols)
-                     + "</tr>" for k, n in enumerate(names))
+    head = (
+        f"<th>{html.escape(s['planner'])}</th>"
+        + "".join(f"<th>{html.escape(o.summary['planner'])}</th>" for o in others)
+        + ("<th>no drones</th>" if base is not None else "")
+    )
+    rows = "\n".join(
+        f'<tr><th scope="row">{n}</th>' + "".join(f"<td>{html.escape(c[k])}</td>" for c in cols) + "</tr>"
+        for k, n in enumerate(names)
+    )
     saved = ""
     if base is not None:
         d = base.summary["burned_cells"] - s["burned_cells"]
-        saved = (f"<p id=\"saved\">Against flying nothing: {d * ha:,.1f} ha ({d} cells) and "
-                 f"{base.summary['value_lost'] - s['value_lost']:,.1f} of value saved, mission cost "
-                 f"{base.summary['mission_cost'] - s['mission_cost']:,.1f} lower.</p>")
+        saved = (
+            f'<p id="saved">Against flying nothing: {d * ha:,.1f} ha ({d} cells) and '
+            f"{base.summary['value_lost'] - s['value_lost']:,.1f} of value saved, mission cost "
+            f"{base.summary['mission_cost'] - s['mission_cost']:,.1f} lower.</p>"
+        )
     lv, wv, g, o = scn.landscape, scn.weather, scn.general, scn.objective
     lsc = ep.landscape
-    size = (f"{lsc.rows} x {lsc.cols} cells of {lsc.cell_size_m:g} m ({lsc.rows * lsc.cols * ha:,.0f} ha)"
-            if lsc is not None else "")
+    size = (
+        f"{lsc.rows} x {lsc.cols} cells of {lsc.cell_size_m:g} m ({lsc.rows * lsc.cols * ha:,.0f} ha)"
+        if lsc is not None
+        else ""
+    )
     land = f"{lv.instance or 'generated patchy landscape'}, {size}"
-    weather = (f"hourly weather from {wv.file}" if wv.file is not None else
-               f"constant wind {wv.ws_kmh:g} km/h from {wv.wd_deg:g} degrees, FFMC {wv.ffmc:g}, BUI {wv.bui:g}")
+    weather = (
+        f"hourly weather from {wv.file}"
+        if wv.file is not None
+        else f"constant wind {wv.ws_kmh:g} km/h from {wv.wd_deg:g} degrees, FFMC {wv.ffmc:g}, BUI {wv.bui:g}"
+    )
     winds = [w for w in slot_winds(ep)[:-1] if w is not None] if wv.file is not None else []
     if winds:  # what the mission's slots saw of the file
         ws, wd = [w[0] for w in winds], [w[1] for w in winds]
-        weather += (f": wind {min(ws):.0f}-{max(ws):.0f} km/h, from {min(wd):.0f}-{max(wd):.0f} degrees over "
-                    f"the {len(winds)} slots")
+        weather += (
+            f": wind {min(ws):.0f}-{max(ws):.0f} km/h, from {min(wd):.0f}-{max(wd):.0f} degrees over "
+            f"the {len(winds)} slots"
+        )
     fleet = "; ".join(f"{b.name} (row {b.row}, col {b.col}): {b.drones} drones" for b in scn.bases)
-    plan = [("landscape", land), ("weather", weather), ("fleet", fleet),
-            ("slots", f"{g.horizon_slots} of {g.slot_minutes:g} min; the fire found {g.detection_delay_minutes:g} "
-                      f"min after ignition"),
-            ("weights", f"burn {o.burn:g} per unit of value, {o.base:g} per base used a slot, {o.move:g} per metre")]
-    planned = "\n".join(f"<tr><th scope=\"row\">{k}</th><td>{html.escape(v)}</td></tr>" for k, v in plan)
+    plan = [
+        ("landscape", land),
+        ("weather", weather),
+        ("fleet", fleet),
+        (
+            "slots",
+            f"{g.horizon_slots} of {g.slot_minutes:g} min; the fire found {g.detection_delay_minutes:g} "
+            f"min after ignition",
+        ),
+        ("weights", f"burn {o.burn:g} per unit of value, {o.base:g} per base used a slot, {o.move:g} per metre"),
+    ]
+    planned = "\n".join(f'<tr><th scope="row">{k}</th><td>{html.escape(v)}</td></tr>' for k, v in plan)
     cell_m = lsc.cell_size_m if lsc is not None else 100.0
     use = []
     for b in scn.bases:  # per base: what it flew, and the slots the safety rule closed it
         flown = [x for sl in ep.slots for x in sl.sorties if x.base == b.name and x.depart_min is not None]
         km = sum(2.0 * np.hypot(x.row - b.row, x.col - b.col) * cell_m for x in flown) / 1000.0
         closed = sum(b.name in sl.bases_unsafe for sl in ep.slots)
-        use.append(f"<tr><th scope=\"row\">{html.escape(b.name)}</th><td>{b.drones}</td><td>{len(flown)}</td>"
-                   f"<td>{sum(x.delivered for x in flown)}</td><td>{km:,.1f}</td><td>{closed}</td></tr>")
-    use_heads = "".join(f"<th>{h}</th>" for h in ("base", "drones", "sorties flown", "drops in time",
-                                                    "km flown (there and back)", "slots closed (fire too near)"))
+        use.append(
+            f'<tr><th scope="row">{html.escape(b.name)}</th><td>{b.drones}</td><td>{len(flown)}</td>'
+            f"<td>{sum(x.delivered for x in flown)}</td><td>{km:,.1f}</td><td>{closed}</td></tr>"
+        )
+    use_heads = "".join(
+        f"<th>{h}</th>"
+        for h in (
+            "base",
+            "drones",
+            "sorties flown",
+            "drops in time",
+            "km flown (there and back)",
+            "slots closed (fire too near)",
+        )
+    )
     return f"""<h2>What happened</h2>
 <table id="headline"><thead><tr><th></th>{head}</tr></thead><tbody>
 {rows}
@@ -403,14 +509,20 @@ def _briefing(ep: Episode, base: Episode | None, others: tuple = ()) -> str:
 </tbody></table>"""
 
 
-def report_html(ep: Episode, gif: bytes, base: Episode | None = None, frames: np.ndarray | None = None,
-                others: tuple = ()) -> str:
+def report_html(
+    ep: Episode, gif: bytes, base: Episode | None = None, frames: np.ndarray | None = None, others: tuple = ()
+) -> str:
     s = ep.summary
-    maps = "" if frames is None else (
-        "<h2>Maps, slot by slot</h2>\n<p>The fire at each slot's observation, what burned and what drones put "
-        "out, the bases by name with the slot's sorties, the valued cells outlined, north, the wind (its "
-        "speed, and an arrow the way it blows) and a scale bar; the animation below plays the same maps.</p>\n"
-        f'<div id="maps">{_maps_html(ep, frames)}</div>')
+    maps = (
+        ""
+        if frames is None
+        else (
+            "<h2>Maps, slot by slot</h2>\n<p>The fire at each slot's observation, what burned and what drones put "
+            "out, the bases by name with the slot's sorties, the valued cells outlined, north, the wind (its "
+            "speed, and an arrow the way it blows) and a scale bar; the animation below plays the same maps.</p>\n"
+            f'<div id="maps">{_maps_html(ep, frames)}</div>'
+        )
+    )
     rows = []
     for k in SUMMARY_KEYS:
         v = s[k]
@@ -420,15 +532,31 @@ def report_html(ep: Episode, gif: bytes, base: Episode | None = None, frames: np
             v = ", ".join(f"{n}x {st}" for st, n in sorted({x: v.count(x) for x in v}.items()))
         elif isinstance(v, float):
             v = f"{v:.2f}"
-        rows.append(f'<tr data-key="{html.escape(k)}"><th scope="row">{html.escape(k)}</th>'
-                    f'<td>{html.escape(str(v))}</td><td>{html.escape(SUMMARY_MEANING.get(k, ""))}</td></tr>')
+        rows.append(
+            f'<tr data-key="{html.escape(k)}"><th scope="row">{html.escape(k)}</th>'
+            f"<td>{html.escape(str(v))}</td><td>{html.escape(SUMMARY_MEANING.get(k, ''))}</td></tr>"
+        )
     fire, pred, times = _charts(ep)
     safe = ""
     if ep.scenario is not None:
-        safe = (f" A base is closed for a slot when a burning cell is within "
-                f"{ep.scenario.safety.safe_distance_m:g} m of it (the safety rule).")
-    heads = ["slot", "burning (cells)", "sorties planned", "sorties flown", "drops in time", "drops lost",
-             "cells put out", "bases used", "bases closed", "planner status", "gap (%)", "planner time (s)"]
+        safe = (
+            f" A base is closed for a slot when a burning cell is within "
+            f"{ep.scenario.safety.safe_distance_m:g} m of it (the safety rule)."
+        )
+    heads = [
+        "slot",
+        "burning (cells)",
+        "sorties planned",
+        "sorties flown",
+        "drops in time",
+        "drops lost",
+        "cells put out",
+        "bases used",
+        "bases closed",
+        "planner status",
+        "gap (%)",
+        "planner time (s)",
+    ]
     data = base64.b64encode(gif).decode("ascii")
     title = f"pyroswarm: {s['scenario']} with {s['planner']}, seed {s['seed']}"
     return f"""<!DOCTYPE html>
@@ -473,12 +601,29 @@ drop came after the slot ended; black outlines mark the cells worth more than an
 """
 
 
-SORTIE_COLUMNS = ("slot", "drone", "base", "cell", "row", "col", "order", "depart_min", "drop_min", "return_min",
-                  "delivered", "cell_put_out", "reason")
+SORTIE_COLUMNS = (
+    "slot",
+    "drone",
+    "base",
+    "cell",
+    "row",
+    "col",
+    "order",
+    "depart_min",
+    "drop_min",
+    "return_min",
+    "delivered",
+    "cell_put_out",
+    "reason",
+)
 # the file's header: which episode each row is of (so files of several runs join), and minutes named
 # for what they count from
-SORTIE_HEADER = ("scenario", "planner", "seed", *(f"{c}_from_slot_start" if c.endswith("_min") else c
-                                                  for c in SORTIE_COLUMNS))
+SORTIE_HEADER = (
+    "scenario",
+    "planner",
+    "seed",
+    *(f"{c}_from_slot_start" if c.endswith("_min") else c for c in SORTIE_COLUMNS),
+)
 
 
 def sorties_csv(ep: Episode) -> str:
@@ -505,8 +650,9 @@ def no_drones(ep: Episode) -> Episode | None:
     return run_episode(MissionEnv(ep.scenario, planner_features=False), "none", int(ep.summary["seed"]))
 
 
-def write_run(out: Path, ep: Episode, grids: bool = False, inputs=(), base: Episode | None = None,
-              others: tuple = ()) -> None:
+def write_run(
+    out: Path, ep: Episode, grids: bool = False, inputs=(), base: Episode | None = None, others: tuple = ()
+) -> None:
     """Write the run folder `out` whole (staged, then swapped in, `pyroswarm.outputs`: never over a
     folder pyroswarm did not write, nor over one of `inputs`); with `grids`, also the fire at each
     observation as Cell2Fire-style `Grids/Grids1/ForestGridNN.csv` (1 = burning, burned or put out).
@@ -535,8 +681,11 @@ def write_run(out: Path, ep: Episode, grids: bool = False, inputs=(), base: Epis
 
             # the episode's seed and planner, so that `run --scenario` on this file flies it again
             general = replace(ep.scenario.general, seed=int(ep.summary["seed"]), planner=str(ep.summary["planner"]))
-            (tmp / "scenario.toml").write_text(scenario_toml(replace(ep.scenario, general=general),
-                                                             "the scenario of this run, with its seed and planner"))
+            (tmp / "scenario.toml").write_text(
+                scenario_toml(
+                    replace(ep.scenario, general=general), "the scenario of this run, with its seed and planner"
+                )
+            )
         (tmp / "episode.gif").write_bytes(gif)
         if grids:
             from pyroswarm.fire.engine import burned_mask

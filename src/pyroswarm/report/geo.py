@@ -60,8 +60,10 @@ def lonlat_transform(crs_text: str | None):
     try:
         import pyproj
     except ImportError:
-        return None, ("the landscape's coordinate system is known but pyproj is not installed "
-                      "(pip install 'pyroswarm[geotiff]'): grid map units")
+        return None, (
+            "the landscape's coordinate system is known but pyproj is not installed "
+            "(pip install 'pyroswarm[geotiff]'): grid map units"
+        )
     try:
         try:
             crs = pyproj.CRS.from_user_input(crs_text)
@@ -100,8 +102,13 @@ def episode_geojson(ep) -> dict:
     if transform is not None and not _finite_corners(transform, xll, yll, cols * cs, rows * cs):
         # pyproj gives inf for points outside a projection's domain (a .prj that does not fit the
         # grid's coordinates): the file would hold no usable coordinate, so grid units instead
-        transform, note = None, ("the landscape's coordinate system does not map the grid to longitude, "
-                                 "latitude (points outside its domain): grid map units")
+        transform, note = (
+            None,
+            (
+                "the landscape's coordinate system does not map the grid to longitude, "
+                "latitude (points outside its domain): grid map units"
+            ),
+        )
 
     def xy(r: float, c: float) -> tuple[float, float]:
         """The map point at fractional grid position (row r from the top edge, column c from the left)."""
@@ -141,8 +148,10 @@ def episode_geojson(ep) -> dict:
         out = []
         for p in parts:
             p = orient(p, sign=1.0)
-            out.append([[list(map(float, xy)) for xy in p.exterior.coords]]
-                       + [[list(map(float, xy)) for xy in h.coords] for h in p.interiors])
+            out.append(
+                [[list(map(float, xy)) for xy in p.exterior.coords]]
+                + [[list(map(float, xy)) for xy in h.coords] for h in p.interiors]
+            )
         return out
 
     feats = []
@@ -151,35 +160,76 @@ def episode_geojson(ep) -> dict:
         props = {"kind": "base", "row": int(r), "col": int(c)}
         if k < len(names):
             props.update(name=names[k].name, drones=names[k].drones)
-        feats.append({"type": "Feature", "geometry": {"type": "Point", "coordinates": point(r + 0.5, c + 0.5)},
-                      "properties": props})
+        feats.append(
+            {
+                "type": "Feature",
+                "geometry": {"type": "Point", "coordinates": point(r + 0.5, c + 0.5)},
+                "properties": props,
+            }
+        )
     brc = {x.name: (r, c) for x, (r, c) in zip(names, ep.base_rc, strict=False)}  # base name -> row, col
     for s in ep.slots:
         frame = ep.frames[s.slot]
-        feats.append({"type": "Feature", "geometry": {"type": "MultiPolygon",
-                                                      "coordinates": area(frame == BURNING)},
-                      "properties": {"kind": "fire", "slot": s.slot, "burning_cells": int(s.burning)}})
+        feats.append(
+            {
+                "type": "Feature",
+                "geometry": {"type": "MultiPolygon", "coordinates": area(frame == BURNING)},
+                "properties": {"kind": "fire", "slot": s.slot, "burning_cells": int(s.burning)},
+            }
+        )
         reached = (frame == BURNED) | (frame == BURNING) | (frame == QUENCHED)
-        feats.append({"type": "Feature", "geometry": {"type": "MultiPolygon", "coordinates": area(reached)},
-                      "properties": {"kind": "perimeter", "slot": s.slot, "cells": int(reached.sum())}})
+        feats.append(
+            {
+                "type": "Feature",
+                "geometry": {"type": "MultiPolygon", "coordinates": area(reached)},
+                "properties": {"kind": "perimeter", "slot": s.slot, "cells": int(reached.sum())},
+            }
+        )
         for x in s.sorties:
             if x.depart_min is None or x.base not in brc:
                 continue
             br, bc = brc[x.base]
-            feats.append({"type": "Feature",
-                          "geometry": {"type": "LineString",
-                                       "coordinates": [point(br + 0.5, bc + 0.5), point(x.row + 0.5, x.col + 0.5)]},
-                          "properties": {"kind": "sortie", "slot": x.slot, "drone": x.drone, "base": x.base,
-                                         "cell": x.cell, "order": x.order, "delivered": x.delivered,
-                                         "cell_put_out": x.cell_put_out, "reason": x.reason}})
+            feats.append(
+                {
+                    "type": "Feature",
+                    "geometry": {
+                        "type": "LineString",
+                        "coordinates": [point(br + 0.5, bc + 0.5), point(x.row + 0.5, x.col + 0.5)],
+                    },
+                    "properties": {
+                        "kind": "sortie",
+                        "slot": x.slot,
+                        "drone": x.drone,
+                        "base": x.base,
+                        "cell": x.cell,
+                        "order": x.order,
+                        "delivered": x.delivered,
+                        "cell_put_out": x.cell_put_out,
+                        "reason": x.reason,
+                    },
+                }
+            )
     final = ep.frames[-1]
-    feats.append({"type": "Feature",
-                  "geometry": {"type": "MultiPolygon", "coordinates": area((final == BURNED) | (final == BURNING)
-                                                                           | (final == QUENCHED))},
-                  "properties": {"kind": "footprint", "slot": len(ep.slots)}})
-    return {"type": "FeatureCollection", "features": feats,
-            "pyroswarm": {"coordinates": note, "cell_size_m": cs, "grid_lower_left": [xll, yll],
-                          "crs": lsc.crs_text if lsc is not None else None}}
+    feats.append(
+        {
+            "type": "Feature",
+            "geometry": {
+                "type": "MultiPolygon",
+                "coordinates": area((final == BURNED) | (final == BURNING) | (final == QUENCHED)),
+            },
+            "properties": {"kind": "footprint", "slot": len(ep.slots)},
+        }
+    )
+    return {
+        "type": "FeatureCollection",
+        "features": feats,
+        "pyroswarm": {
+            "coordinates": note,
+            "cell_size_m": cs,
+            "grid_lower_left": [xll, yll],
+            "crs": lsc.crs_text if lsc is not None else None,
+        },
+    }
 
 
 def raster_crs(crs_text: str | None):
@@ -223,9 +273,14 @@ def write_episode_rasters(out, ep) -> list[str]:
     reached = np.isin(frames, (BURNING, BURNED, QUENCHED))
     first = np.argmax(reached, axis=0)
     arrival = np.where(reached.any(axis=0), first * slot_minutes, ARRIVAL_NODATA).astype(np.float32)
-    profile = {"driver": "GTiff", "height": rows, "width": cols, "count": 1,
-               "crs": raster_crs(lsc.crs_text if lsc is not None else None),
-               "transform": from_origin(xll, yll + rows * cs, cs, cs)}
+    profile = {
+        "driver": "GTiff",
+        "height": rows,
+        "width": cols,
+        "count": 1,
+        "crs": raster_crs(lsc.crs_text if lsc is not None else None),
+        "transform": from_origin(xll, yll + rows * cs, cs, cs),
+    }
     with rasterio.open(out / "fire.tif", "w", dtype="uint8", **profile) as dst:
         dst.write(frames[-1].astype(np.uint8), 1)
         dst.set_band_description(1, "cell state at the end: 0 unburned 1 burning 2 burned out 3 put out 4 non-fuel")
