@@ -144,3 +144,44 @@ def test_the_bases_table_adds_up_to_the_run(tmp_path, capsys):
     planned = _text(page, "planned")
     assert "km/h, from" in planned and "over the" in planned  # the weather file's winds over the slots
     capsys.readouterr()
+
+
+@pytest.mark.slow
+def test_the_run_report_prints_on_a4_pages(tmp_path, capsys):
+    """Chromium's print of the briefing: A4 pages (595 x 842 pt), the animation left out of print (its
+    maps are printed), a page count the slots account for."""
+    import re
+    import shutil
+    import subprocess
+
+    browser = next(
+        (shutil.which(n) for n in ("chromium", "chromium-browser", "google-chrome") if shutil.which(n)), None
+    )
+    if browser is None:
+        pytest.skip("no Chromium on this machine (.ci/run installs Debian's chromium)")
+    out = tmp_path / "r"
+    assert main(["run", "--scenario", "forest20-a", "--planner", "greedy", "--out", str(out)]) == 0
+    page = (out / "report.html").read_text()
+    assert "@page{size:A4" in page and "#animation{display:none}" in page
+    pdf = tmp_path / "report.pdf"
+    flags = [
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-quic",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        f"--user-data-dir={tmp_path / 'profile'}",
+        "--no-pdf-header-footer",
+    ]
+    subprocess.run(
+        [browser, *flags, f"--print-to-pdf={pdf}", (out / "report.html").as_uri()], capture_output=True, timeout=120
+    )
+    data = pdf.read_bytes()
+    boxes = re.findall(rb"/MediaBox\s*\[\s*0 0 ([\d.]+) ([\d.]+)\s*\]", data)
+    assert boxes and all(abs(float(w) - 595) < 2 and abs(float(h) - 842) < 2 for w, h in boxes)
+    slots = json.loads((out / "summary.json").read_text())["slots"]
+    assert 1 <= len(boxes) <= 4 + slots  # the briefing, a map per slot at two to a row, the tables and charts
+    capsys.readouterr()

@@ -565,7 +565,10 @@ def report_html(
 table{{border-collapse:collapse;margin-bottom:1em}}th,td{{border:1px solid #ccc;padding:3px 8px;text-align:left}}
 th{{background:#f4f4f4}}#summary td:nth-child(3){{color:#555}}svg{{max-width:100%;height:auto}}
 figure.map{{display:inline-block;margin:4px;width:300px}}figure.map img{{width:100%}}
-figure.map figcaption{{font-size:12px;text-align:center}}@media print{{figure.map{{width:45%}}}}</style></head><body>
+figure.map figcaption{{font-size:12px;text-align:center}}
+@page{{size:A4;margin:12mm}}
+@media print{{body{{max-width:none;margin:0;font-size:10pt}}figure.map{{width:45%}}
+figure,table,svg,img{{break-inside:avoid}}h1,h2,h3{{break-after:avoid}}#animation{{display:none}}}}</style></head><body>
 <h1>{html.escape(title)}</h1>
 {_briefing(ep, base, others) if ep.scenario is not None else ""}
 <h2>All figures (summary.json)</h2>
