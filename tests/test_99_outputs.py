@@ -167,3 +167,25 @@ def test_fire_and_arrival_rasters_match_the_episode_and_its_geojson(tmp_path):
         x, y = t @ (c + 0.5, r + 0.5)
         assert footprint.contains(Point(x, y)), (r, c)
     assert footprint.area == pytest.approx(reached.sum() * cs * cs)
+
+
+def test_the_rasters_carry_the_landscapes_coordinate_system(tmp_path):
+    """On a landscape with a .prj, fire.tif has its coordinate system: a cell centre goes to longitude,
+    latitude where episode.geojson puts the grid (Alberta), and back onto the same cell."""
+    rasterio = pytest.importorskip("rasterio")
+    pytest.importorskip("pyproj")
+    from rasterio.warp import transform
+
+    text = bundled_scenarios()["forest20-c"].read_text().replace('instance = "Sub20x20"', 'instance = "400cellsC1"')
+    (tmp_path / "c1.toml").write_text(text)
+    out = _run(tmp_path, tmp_path / "c1.toml", planner="greedy")
+    with rasterio.open(out / "fire.tif") as src:
+        crs, t, shape = src.crs, src.transform, src.shape
+    assert crs is not None
+    for r, c in ((0, 0), (shape[0] - 1, shape[1] - 1), (7, 12)):
+        x, y = t @ (c + 0.5, r + 0.5)
+        (lon,), (lat,) = transform(crs, "EPSG:4326", [x], [y])
+        assert -117.7 < lon < -117.5 and 51.6 < lat < 51.7
+        (bx,), (by,) = transform("EPSG:4326", crs, [lon], [lat])
+        col, row = ~t @ (bx, by)
+        assert (int(row), int(col)) == (r, c)
