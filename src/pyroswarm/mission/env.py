@@ -432,8 +432,10 @@ class MissionEnv:
         self.battery = np.ones(n)
         self.busy = np.zeros(n)
         self.slot = 0
-        self.done = self.burning_now == 0
-        return self._observe(), {"burning": self.burning_now, "burn_cost": self.burn_cost()}
+        burning = self.burning_now
+        self.done = burning == 0
+        self._cost = self.burn_cost()  # the burn cost so far, kept from step to step (the state changes only there)
+        return self._observe(), {"burning": burning, "burn_cost": self._cost}
 
     def check_ignitions(self, where: str, cells) -> list[int]:
         """1-based ignition ids: a non-empty list of distinct ints, each a burnable cell of the grid
@@ -516,7 +518,7 @@ class MissionEnv:
             raise InputError(f"MissionEnv.step: plan must be a PlanResult or a list of Sortie, got {shown(plan)}")
         sorties = list(plan.sorties if isinstance(plan, PlanResult) else plan)
         self.check(sorties)
-        before_cost = self.burn_cost()
+        before_cost = self._cost
         burning = inst.n_cells
         tau = sample_tau(inst.mu, inst.sigma, self.rng, distribution=self.distribution)
         r = advance(self.world, self.state, self.battery, inst, sorties, tau, self.busy, spread=False)
@@ -536,7 +538,7 @@ class MissionEnv:
         dist = float(flown.sum())
         bases_used = len({x.base for x, _ in done})
         w = s.objective
-        after_cost = self.burn_cost()
+        after_cost = self._cost = self.burn_cost()
         reward = -(w.burn * (after_cost - before_cost) + w.base * bases_used + w.move * dist)
         status = plan.status.value if isinstance(plan, PlanResult) else "external"
         nxt = target(self.state)[0]  # what the predictor predicts: burning or burned out, not quenched
@@ -576,8 +578,15 @@ class MissionEnv:
                 for x, ok in done
             ],
         )
-        terminated = self.burning_now == 0
+        burning_after = self.burning_now
+        terminated = burning_after == 0
         truncated = not terminated and self.slot >= s.general.horizon_slots
         self.done = terminated or truncated
         obs = self._observe()
-        return obs, reward, terminated, truncated, {"outcome": outcome, "burn_cost": after_cost}
+        return (
+            obs,
+            reward,
+            terminated,
+            truncated,
+            {"outcome": outcome, "burn_cost": after_cost, "burning": burning_after},
+        )

@@ -258,7 +258,7 @@ class FireSwarmEnv(gym.Env):
             "moves": w.move * out.distance_m,
             "drops": out.drops,
             "quenched": out.quenched,
-            "burning": self.mission.burning_now,
+            "burning": info["burning"],
         }
         return self._observation(), float(reward) - penalty, bool(terminated), bool(truncated), info
 
