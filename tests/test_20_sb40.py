@@ -312,3 +312,24 @@ def test_a_generated_sb40_landscape_runs_the_planners_through_bench(tmp_path):
     assert {x["planner"] for x in rows} == {"mip-ccro", "greedy"}
     assert all(x["failed"] == "False" and int(x["burned_cells"]) > 0 for x in rows), rows
     assert int(next(x for x in rows if x["planner"] == "greedy")["drops"]) > 0  # sorties fly and drop on sb40
+
+
+def test_with_no_wind_on_flat_ground_the_fire_spreads_as_a_circle():
+    """H = B = flank: Behave's ellipse is a circle, and the fire leaves its ignition cell in all eight
+    directions at that one rate (the fitted ellipse's two axes tie there to rounding)."""
+    from pyroswarm.fire.sb40 import focal_ros
+
+    for m in ("D1L1", "D2L2", "D3L3", "D4L4"):
+        r = rothermel_rates(np.array([186]), np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(1), parse_moisture(m))
+        assert r.hros[0] == pytest.approx(r.bros[0]) and r.hros[0] > 0
+        np.testing.assert_allclose(
+            focal_ros(r.hros, r.bros, r.raz_deg, NEIGHBOUR_AZIMUTH_DEG)[0], r.hros[0], rtol=1e-12
+        )
+    codes = np.full((11, 11), 186)
+    lsc = generate_patchy(
+        11, 11, np.random.default_rng(0), fuel_types=("TL6",), nonfuel_fraction=0.0, cell_size_m=5.0, fuel_system="sb40"
+    )
+    assert (lsc.fuel == codes.reshape(-1)).all()
+    sim = FireSimulator(lsc, EngineSettings(moisture=parse_moisture("D3L3")))
+    burned = sim.run([lsc.cell_id(5, 5)], constant_weather(0.0, 0.0), 4)[0, -1]
+    assert burned.sum() > 9 and (burned == burned[::-1]).all() and (burned == burned[:, ::-1]).all()

@@ -374,7 +374,12 @@ class FireSimulator:
                 lat=lsc.lat,
                 lon=lsc.lon,
             )
-        self._rosdir[ur, uc] = directional_ros(r.hros, r.fros, r.bros, r.raz_deg, NEIGHBOUR_AZIMUTH_DEG)
+        if lsc.fuel_system == "sb40":  # Behave's own ellipse in closed form (a circle stays a circle)
+            from pyroswarm.fire.sb40 import focal_ros
+
+            self._rosdir[ur, uc] = focal_ros(r.hros, r.bros, r.raz_deg, NEIGHBOUR_AZIMUTH_DEG)
+        else:
+            self._rosdir[ur, uc] = directional_ros(r.hros, r.fros, r.bros, r.raz_deg, NEIGHBOUR_AZIMUTH_DEG)
         self._hros[ur, uc] = r.hros
         self._hfi[ur, uc] = r.hfi
         self._known[ur, uc] = True

@@ -203,6 +203,21 @@ FIRE_TYPES = {"surface": 1, "torching": 2, "crowning": 3, "conditional_crown_fir
 DEFAULT_FOLIAR_MOISTURE = 1.0  # fraction of dry weight (100 %), pyrothermel's default
 
 
+def focal_ros(hros: np.ndarray, bros: np.ndarray, raz_deg: np.ndarray, azimuth_deg: np.ndarray) -> np.ndarray:
+    """[item, k] ROS (m/min) from the ignition point toward each azimuth on Behave's fire ellipse (the
+    ignition point at its rear focus): a (1 - e^2) / (1 - e cos theta), a = (H + B) / 2,
+    e = (H - B) / (H + B), theta off the head `raz_deg`. The engine's fitted ellipse gives the same
+    where it is defined; this closed form also keeps a circle (no wind, flat ground, H = B) a circle,
+    where the fit's two axes tie to rounding and its Cell2Fire rule would stop the fire."""
+    h = np.asarray(hros, dtype=np.float64)[:, None]
+    b = np.asarray(bros, dtype=np.float64)[:, None]
+    theta = np.radians(np.asarray(azimuth_deg, dtype=np.float64)[None, :] - np.asarray(raz_deg)[:, None])
+    a = (h + b) / 2.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        e = np.where(a > 0, (h - b) / (h + b), 0.0)
+    return np.where(a > 0, a * (1.0 - e * e) / (1.0 - e * np.cos(theta)), 0.0)
+
+
 def rothermel_rates(
     fuel: np.ndarray,
     slope_pct: np.ndarray,
