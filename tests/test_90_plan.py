@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import itertools
+from pathlib import Path
 
 import numpy as np
 import pytest
-import torch
 
 from pyroswarm.errors import InputError
 from pyroswarm.plan.instance import DeliveryModel, Weights, build_instance
@@ -14,21 +14,45 @@ from pyroswarm.plan.planners import PLANNERS, get_planner, plain_mip_cap
 from pyroswarm.plan.result import Sortie, Status, order_sorties, score
 from pyroswarm.plan.validate import check_plan
 from pyroswarm.predict.export import ConvexSurrogate
-from pyroswarm.predict.model import SpreadModel
-from pyroswarm.predict.picnn import ConvPICNN
 
 N_CH = 25
+# small random predictors as numpy surrogates, so that planning is tested without PyTorch, as it runs
+# (`test_the_stored_surrogates_are_the_seeded_networks` rebuilds them where torch is installed)
+SURROGATES = Path(__file__).parent / "data" / "surrogates"
+
+
+def _seeded_network(seed: int, hidden_u: int, hidden_z: int, layers: int, quench_lowers: bool):
+    import torch
+
+    from pyroswarm.predict.model import SpreadModel
+    from pyroswarm.predict.picnn import ConvPICNN
+
+    torch.manual_seed(seed)
+    net = ConvPICNN(N_CH, 1, hidden_u=hidden_u, hidden_z=hidden_z, layers=layers)
+    if quench_lowers:
+        with torch.no_grad():
+            for w in net.wy:
+                w.weight.copy_(-w.weight.abs())  # quenching lowers the predicted burn, as a trained SQ does
+    net.eval()
+    return ConvexSurrogate.from_model(SpreadModel("sq", net, {}))
+
+
+STORED = {"plan-small.npz": (0, 6, 3, 2, True), "plan-deep.npz": (1, 5, 4, 3, False)}
 
 
 @pytest.fixture(scope="module")
 def surrogate():
-    torch.manual_seed(0)
-    net = ConvPICNN(N_CH, 1, hidden_u=6, hidden_z=3, layers=2)
-    with torch.no_grad():
-        for w in net.wy:
-            w.weight.copy_(-w.weight.abs())  # quenching lowers the predicted burn, as a trained SQ does
-    net.eval()
-    return ConvexSurrogate.from_model(SpreadModel("sq", net, {}))
+    return ConvexSurrogate.load(SURROGATES / "plan-small.npz")
+
+
+def test_the_stored_surrogates_are_the_seeded_networks(tmp_path):
+    pytest.importorskip("torch")
+    for name, args in STORED.items():
+        _seeded_network(*args).save(tmp_path / name)
+        want, got = np.load(SURROGATES / name), np.load(tmp_path / name)
+        assert sorted(want.files) == sorted(got.files)
+        for key in want.files:
+            np.testing.assert_array_equal(want[key], got[key], err_msg=f"{name}: {key}")
 
 
 def random_instance(
@@ -271,10 +295,7 @@ def test_epigraph_batches_and_one_cell_changes_match_single_passes(surrogate, mo
     single pass against the network)."""
     from pyroswarm.predict import export
 
-    torch.manual_seed(1)
-    net3 = ConvPICNN(N_CH, 1, hidden_u=5, hidden_z=4, layers=3)
-    net3.eval()
-    deep = ConvexSurrogate.from_model(SpreadModel("sq", net3, {}))
+    deep = ConvexSurrogate.load(SURROGATES / "plan-deep.npz")
     rng = np.random.default_rng(5)
     checked = 0
     for sur in (surrogate, deep):
