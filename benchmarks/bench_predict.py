@@ -357,7 +357,7 @@ def mission_section(scenario: str, model_sq: str) -> None:
     twice: as shipped, and with the planner's
     features passed through `quenched_as_nonfuel`. Per slot: the plan's predicted C_t+1 (slots.csv's
     predicted_next) against the slot's (actual_next: burning or burned out, not put out)."""
-    from pyroswarm.cli import surrogate_path
+    from pyroswarm.cli_data import surrogate_path
     from pyroswarm.data import features as feat
     from pyroswarm.mission.episode import run_episode
     from pyroswarm.predict.export import ConvexSurrogate

@@ -118,7 +118,7 @@ def test_dataset_and_train_refuse_a_folder_as_their_file(tmp_path, capsys):
 
 
 def test_output_limits_and_the_flag_past_them(tmp_path, monkeypatch, capsys):
-    import pyroswarm.cli as cli
+    import pyroswarm.cli_data as cli
 
     monkeypatch.setattr(cli, "MAX_GRID_FILES", 5)
     argv = ["simulate", "--instance", "Sub20x20", "--hours", "5", "--ignition", "95", "--out", str(tmp_path / "o")]

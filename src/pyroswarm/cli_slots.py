@@ -8,13 +8,7 @@ import time
 from pathlib import Path
 
 from pyroswarm.errors import InputError
-from pyroswarm.progress import progress_bar
-
-
-def _log(msg: str) -> None:
-    from pyroswarm.cli import _log as log  # (cli imports this module: its logger, looked up when used)
-
-    log(msg)
+from pyroswarm.progress import log, progress_bar
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
@@ -102,7 +96,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
                 tmp.write_text(dumps(out, indent=2) + "\n")
         except OSError as exc:
             raise InputError(f"--out {path}: cannot write ({exc.strerror})") from None
-        _log(f"wrote {path}")
+        log(f"wrote {path}")
     if args.json:
         print(dumps(out))
         return 0
@@ -161,5 +155,5 @@ def cmd_instances(args: argparse.Namespace) -> int:
             res = solve(inst, args.planner, time_limit=args.time_limit, gap=args.gap, seed=seed)
             obs, *_ = env.step(res)
             prog.update(task, advance=1, description=f"instances {scn.general.name}: slot {k}, {inst.n_cells} burning")
-    _log(f"wrote {env.slot} slots to {args.out} (slot-NNN.json, .npz, .cip; scenario.toml)")
+    log(f"wrote {env.slot} slots to {args.out} (slot-NNN.json, .npz, .cip; scenario.toml)")
     return 0

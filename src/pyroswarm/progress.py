@@ -5,6 +5,11 @@ from __future__ import annotations
 import sys
 
 
+def log(msg: str) -> None:
+    """A log line of a command: on stderr, where results never go."""
+    print(msg, file=sys.stderr)
+
+
 class _Quiet:
     """The part of rich's Progress that pyroswarm uses, doing nothing. Where stderr is not a terminal
     rich draws no live bar anyway, and not importing it saves a short command a third of its start-up
