@@ -113,7 +113,8 @@ def test_ascii_grid_fast_path_equals_the_line_by_line_parse(tmp_path):
     "parser, newline, last", [("numpy", "\n", "\n"), ("numpy", "\r\n", ""), ("pandas", "\n", "\n")]
 )
 def test_numeric_columns_fast_path_equals_the_line_by_line_parse(tmp_path, monkeypatch, parser, newline, last):
-    from pyroswarm.fire.landscape import _read_data_csv
+    from pyroswarm.fire.io import read_data_csv
+    from pyroswarm.fire.landscape import DATA_RANGES
 
     rng = np.random.default_rng(1)
     n = 300
@@ -139,13 +140,13 @@ def test_numeric_columns_fast_path_equals_the_line_by_line_parse(tmp_path, monke
     p = tmp_path / "Data.csv"
     p.write_bytes((newline.join(lines) + last).encode())
     monkeypatch.setattr(io, "FAST_CSV_BYTES", 1 << 40)
-    slow = _read_data_csv(p, n)
+    slow = read_data_csv(p, n, DATA_RANGES)
     monkeypatch.setattr(io, "FAST_CSV_BYTES", 0)
     monkeypatch.setattr(io, "PANDAS_CSV_BYTES", 0 if parser == "pandas" else 1 << 40)
     if parser == "numpy":  # the numpy path runs, without pandas
         monkeypatch.setitem(sys.modules, "pandas", None)
     assert io.read_numeric_columns(p, ("ps", "elev")) is not None  # the fast path does run
-    fast = _read_data_csv(p, n)
+    fast = read_data_csv(p, n, DATA_RANGES)
     assert sorted(fast) == sorted(slow)
     for key in slow:
         assert np.array_equal(fast[key], slow[key], equal_nan=True), key
@@ -153,4 +154,4 @@ def test_numeric_columns_fast_path_equals_the_line_by_line_parse(tmp_path, monke
     p.write_text("\n".join(lines[:5] + [lines[5].replace("51.6", "north")] + lines[6:]) + "\n")
     assert io.read_numeric_columns(p, ("lat",)) is None
     with pytest.raises(InputError, match=r"Data.csv:6: column lat must be a number, got 'north'"):
-        _read_data_csv(p, n)
+        read_data_csv(p, n, DATA_RANGES)

@@ -7,7 +7,8 @@ import pytest
 
 from pyroswarm.errors import InputError
 from pyroswarm.fire import io
-from pyroswarm.fire.landscape import generate_patchy, homogeneous, load_instance, parse_fuel_name, slope_aspect
+from pyroswarm.fire.generate import generate_patchy, homogeneous, slope_aspect
+from pyroswarm.fire.landscape import load_instance, parse_fuel_name
 
 
 @pytest.mark.parametrize(

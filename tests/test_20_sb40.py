@@ -16,7 +16,8 @@ pyrothermel = pytest.importorskip("pyrothermel")
 
 from pyroswarm.errors import InputError  # noqa: E402
 from pyroswarm.fire.engine import NEIGHBOUR_AZIMUTH_DEG, EngineSettings, FireSimulator, directional_ros  # noqa: E402
-from pyroswarm.fire.landscape import generate_patchy, load_instance  # noqa: E402
+from pyroswarm.fire.generate import generate_patchy  # noqa: E402
+from pyroswarm.fire.landscape import load_instance  # noqa: E402
 from pyroswarm.fire.sb40 import (  # noqa: E402
     ANDERSON_NAMES,
     SB40_NAMES,

@@ -24,7 +24,7 @@ from pyroswarm.fire import (
 )
 from pyroswarm.fire.compare import hourly_iou
 from pyroswarm.fire.engine import NEIGHBOURS, directional_ros, fit_fire_ellipse
-from pyroswarm.fire.landscape import generate_patchy
+from pyroswarm.fire.generate import generate_patchy
 
 REFERENCE = Path(__file__).parent / "data" / "cell2fire-reference"
 IOU_FLOOR = 0.99  # measured: 1.0 for every hour of all 40 runs (benchmarks/bench_fire_fidelity.py)

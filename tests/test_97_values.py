@@ -16,7 +16,7 @@ from pyroswarm.cli import main
 from pyroswarm.config import load_scenario, scenario_toml, toml_text
 from pyroswarm.errors import InputError
 from pyroswarm.fire.engine import BURNED, BURNING, QUENCHED
-from pyroswarm.fire.landscape import COMMUNITY_MIN_DISTANCE
+from pyroswarm.fire.generate import COMMUNITY_MIN_DISTANCE
 from pyroswarm.mission.episode import run_episode
 from pyroswarm.mission.world import build_world
 

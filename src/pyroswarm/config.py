@@ -83,7 +83,7 @@ class LandscapeSpec:
     relief_m: float = _key(0.0, "float", 0.0, 9000.0)
     seed: int = _key(0, "int", 0, SEED_MAX)
     # values at risk: a grid of per-cell values (relative to the scenario file's folder), and clusters of
-    # valued cells a generated landscape places by its seed (pyroswarm.fire.landscape.place_communities)
+    # valued cells a generated landscape places by its seed (pyroswarm.fire.generate.place_communities)
     values: str | None = _key(None, "str?")
     communities: int = _key(0, "int", 0, 1000)
     community_cells: int = _key(9, "int", 1, 10000)

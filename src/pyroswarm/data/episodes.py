@@ -27,7 +27,8 @@ import numpy as np
 from pyroswarm.data.features import landscape_channels, state_channels, target, weather_channels
 from pyroswarm.errors import InputError
 from pyroswarm.fire.engine import EngineSettings, FireSimulator, FireState, drops_needed
-from pyroswarm.fire.landscape import BUNDLED, Landscape, generate_patchy, load_instance
+from pyroswarm.fire.generate import generate_patchy
+from pyroswarm.fire.landscape import BUNDLED, Landscape, load_instance
 from pyroswarm.fire.weather import Weather, constant_weather, read_weather
 
 HOURS = 8  # M0..M8

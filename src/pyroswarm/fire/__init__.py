@@ -10,7 +10,8 @@ from pyroswarm.fire.engine import (
     FireSimulator,
     FireState,
 )
-from pyroswarm.fire.landscape import Landscape, generate_patchy, homogeneous, load_instance
+from pyroswarm.fire.generate import generate_patchy, homogeneous
+from pyroswarm.fire.landscape import Landscape, load_instance
 from pyroswarm.fire.weather import Weather, constant_weather, read_weather
 
 __all__ = [

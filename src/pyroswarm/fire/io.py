@@ -596,3 +596,49 @@ def read_forest_grid(path: str | Path) -> np.ndarray:
     if not np.isin(arr, (0, 1)).all():
         raise InputError(f"{path}: expected only 0 and 1 values")
     return arr.astype(bool)
+
+
+def data_line(path: Path, k: int) -> int:
+    """Line number of Data.csv's k-th data row (0-based), as the line parser counts lines."""
+    _, rows = read_csv_rows(path)
+    return rows[k][0] if k < len(rows) else k + 2
+
+
+# Every word numpy or pandas reads as a missing value (nan, NaN, NA, N/A, null, None, #N/A, <NA>, 1.#IND,
+# ...) has one of these bytes or "Na"; a Data.csv holding one is read line by line, so that a 'nan'
+# written out is an error and only an empty field means "not given". Single bytes, as finding one
+# in a 1000x1000 Data.csv is a memchr pass.
+_NA_BYTES = tuple(bytes([c]) for c in b"nAU#/<")
+
+
+def read_data_csv(path: Path, n: int, ranges: dict[str, tuple[float, float, str]]) -> dict[str, np.ndarray]:
+    """Cell2Fire's Data.csv: the columns of `ranges` (column -> (low, high, what it is)) that it has,
+    a value per cell, nan where the field is empty. A field that is not a finite number is an
+    InputError naming the line and column."""
+    keys = tuple(ranges)
+    fast = read_numeric_columns(path, keys, reject=(*_NA_BYTES, b"Na"))
+    if fast is not None and fast[0] == n and not any(np.isinf(v).any() for v in fast[1].values()):
+        return fast[1]
+    header, rows = read_csv_rows(path)
+    if len(rows) != n:
+        raise InputError(f"{path}: expected one row per cell of Forest.asc ({n}), got {len(rows)}")
+    lower = [h.lower() for h in header]
+    out = {}
+    for key in keys:
+        if key not in lower:
+            continue
+        j = lower.index(key)
+        vals = np.full(n, np.nan)
+        for k, (line, cells) in enumerate(rows):
+            text = cells[j] if j < len(cells) else ""
+            if text:
+                try:
+                    vals[k] = float(text)
+                except ValueError:
+                    raise InputError(f"{path}:{line}: column {key} must be a number, got {text!r}") from None
+                if not np.isfinite(vals[k]):
+                    raise InputError(
+                        f"{path}:{line}: column {key} must be a finite number ({ranges[key][2]}), got {text!r}"
+                    )
+        out[key] = vals
+    return out

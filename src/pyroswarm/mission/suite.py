@@ -81,7 +81,7 @@ def _in_path(sim, state, ignitions: list[int], reach: int) -> np.ndarray:
     """Flat cells the fire of `state` (at detection, no noise) ignites within `reach` periods if nothing
     flies, that were not ignited at detection and lie at least COMMUNITY_MIN_DISTANCE cells from every
     ignition: where a community is threatened during the mission."""
-    from pyroswarm.fire.landscape import COMMUNITY_MIN_DISTANCE
+    from pyroswarm.fire.generate import COMMUNITY_MIN_DISTANCE
 
     lsc = sim.landscape
     free = state.take([0])
@@ -102,7 +102,7 @@ def _communities(rng: np.random.Generator, lsc, ignitions: list[int], land_seed:
     """The landscape keys of 1-4 communities of 4-16 cells, each cell worth one of COMMUNITY_VALUES,
     grown from cells of the fire's free path `path` (`_in_path`), as many as fit there (None if not
     even one fits)."""
-    from pyroswarm.fire.landscape import place_communities
+    from pyroswarm.fire.generate import place_communities
 
     count = int(rng.integers(1, 5))
     cells = int(rng.integers(4, 17))

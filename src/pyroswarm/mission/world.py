@@ -116,7 +116,7 @@ def _with_values(scn: Scenario, lsc: Landscape, ignitions: list[int]) -> Landsca
     `landscape.communities` clusters placed on top (their cells take community_value); unchanged
     (every cell worth 1) when neither is set."""
     from pyroswarm.config import VALUE_MAX, values_path
-    from pyroswarm.fire.landscape import place_communities, read_values
+    from pyroswarm.fire.generate import place_communities, read_values
 
     lv = scn.landscape
     count = len(lv.community_rc) if lv.community_rc is not None else lv.communities
