@@ -52,7 +52,11 @@ def test_batched_spread_flies_the_sync_vector_envs_episodes(mode):
 
 
 def test_a_random_scenario_per_env_is_stepped_on_its_own_engine():
-    assert _fly_both("random", 2, 6, AutoresetMode.NEXT_STEP, seed=11) >= 0
+    """Each env draws its own landscape (so its own engine); the episodes are still sync's."""
+    _fly_both("random", 2, 6, AutoresetMode.NEXT_STEP, seed=11)  # (it asserts every step equal)
+    env = FireSwarmVectorEnv(2, scenario="random")
+    env.reset(seed=11)
+    assert env.envs[0].mission.world.sim is not env.envs[1].mission.world.sim
 
 
 def test_stacked_states_step_as_the_separate_ones():
